@@ -1,0 +1,3 @@
+from fgrn_warp.cli import main
+
+raise SystemExit(main())
