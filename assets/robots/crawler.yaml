@@ -1,0 +1,10 @@
+# ATRON robot 'crawler' (format: docs/robots.md). Reference: shared/data/atron/robots.json.
+# lattice: integer point, centre = lattice * 0.08 m, z-up; orientation: named lattice orientation.
+name: crawler
+description: "Five modules: a spine, two shoulders fa1 fa2, arm fl1 pointing down and arm fl2 pointing up."
+modules:
+  - {name: Spline, role: "spine", lattice: [0, 0, 0], orientation: "+x/90"}
+  - {name: fa1, role: "shoulder", lattice: [1, 1, 0], orientation: "-y/90"}
+  - {name: fa2, role: "shoulder", lattice: [1, -1, 0], orientation: "+y/270"}
+  - {name: fl1, role: "arm (starts pointing down)", lattice: [1, 2, -1], orientation: "+z/0"}
+  - {name: fl2, role: "arm (starts pointing up)", lattice: [1, -2, 1], orientation: "+z/0"}

@@ -1,0 +1,531 @@
+"""ATRON robot descriptions: loading, validation and morphology analysis (ATRON.md §1–2).
+
+No simulator is imported here. A robot file (format in `docs/robots.md`) lists
+modules with a lattice position and an orientation; everything else — which
+connectors are mated, which hemispheres are welded into one rigid body, the
+articulation tree and the FGRN inputs of each module — is derived from the geometry.
+
+Bad input raises `RobotError` at load time, naming the file, the module and the field.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+# --- ATRON constants (ATRON.md §1, §2) -------------------------------------------
+LATTICE_PITCH = 0.08  # m, module centre = integer lattice point * pitch
+MODULE_RADIUS = 0.055  # m
+MODULE_MASS = 0.850  # kg, split evenly between the two hemispheres
+MOTOR_MAX_SPEED = 1.047  # rad/s (360 deg in 6 s)
+MOTOR_MAX_TORQUE = 3.0  # N m
+TYRE_SCALE = 1.05  # north hemisphere hull scale of a wheel module
+CONNECTOR_U = 0.0282843  # m
+CONNECTOR_H = 0.04  # m
+MATE_TOLERANCE = 1e-3  # m, connectors closer than this are mated
+MIN_CENTRE_DISTANCE = 0.11  # m, centres closer than this overlap
+N_CONNECTORS = 8
+
+# Connector k in the module frame; 0-3 north (z<0), 4-7 south (z>0); even = male.
+CONNECTORS_MODULE_FRAME = np.array(
+    [
+        (CONNECTOR_U, CONNECTOR_U, -CONNECTOR_H),
+        (-CONNECTOR_U, CONNECTOR_U, -CONNECTOR_H),
+        (-CONNECTOR_U, -CONNECTOR_U, -CONNECTOR_H),
+        (CONNECTOR_U, -CONNECTOR_U, -CONNECTOR_H),
+        (CONNECTOR_U, CONNECTOR_U, CONNECTOR_H),
+        (-CONNECTOR_U, CONNECTOR_U, CONNECTOR_H),
+        (-CONNECTOR_U, -CONNECTOR_U, CONNECTOR_H),
+        (CONNECTOR_U, -CONNECTOR_U, CONNECTOR_H),
+    ],
+    dtype=np.float64,
+)
+
+NORTH = 0
+SOUTH = 1
+HEMISPHERE_SUFFIX = ("N", "S")
+
+ROBOTS_DIR = Path(__file__).resolve().parents[2] / "assets" / "robots"
+
+ROBOT_FIELDS = {"name", "description", "modules", "overrides"}
+MODULE_FIELDS = {"name", "role", "lattice", "orientation", "wheel"}
+MODULE_REQUIRED = ("name", "lattice", "orientation")
+OVERRIDE_FIELDS = {"mass", "radius", "torque", "speed", "tyre_scale"}
+
+
+class RobotError(ValueError):
+    """A robot description that cannot be assembled; the message names file, module, field."""
+
+
+def connector_is_male(k: int) -> bool:
+    """Even connectors are male, odd ones female (robots.json `connector_gender`)."""
+    return k % 2 == 0
+
+
+def connector_hemisphere(k: int) -> int:
+    """Connectors 0-3 sit on the north hemisphere, 4-7 on the south."""
+    return NORTH if k < 4 else SOUTH
+
+
+# --- quaternions (wxyz, NumPy) -----------------------------------------------------
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a*b of wxyz quaternions."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ]
+    )
+
+
+def quat_axis_angle(axis, angle: float) -> np.ndarray:
+    """Unit wxyz quaternion rotating by `angle` about the unit `axis`."""
+    axis = np.asarray(axis, dtype=np.float64)
+    s = math.sin(angle / 2.0)
+    return np.array([math.cos(angle / 2.0), axis[0] * s, axis[1] * s, axis[2] * s])
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """3x3 rotation matrix of a unit wxyz quaternion."""
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+# --- named lattice orientations ------------------------------------------------------
+# A name "<axis>/<spin>" (e.g. "+x/90") is the rotation that first spins the module by
+# 45 deg + spin about its own +z (so connectors point along lattice directions), then
+# carries +z onto <axis> by the fixed rotation below. 6 axes x 4 spins = the 24
+# lattice orientations; every lattice-aligned quaternion has exactly one name.
+_AXIS_ALIGN = {
+    "+z": quat_axis_angle((1, 0, 0), 0.0),
+    "-z": quat_axis_angle((1, 0, 0), math.pi),
+    "+x": quat_axis_angle((0, 1, 0), math.pi / 2),
+    "-x": quat_axis_angle((0, 1, 0), -math.pi / 2),
+    "+y": quat_axis_angle((1, 0, 0), -math.pi / 2),
+    "-y": quat_axis_angle((1, 0, 0), math.pi / 2),
+}
+_SPINS = (0, 90, 180, 270)
+
+
+def named_orientation(name: str) -> np.ndarray:
+    """Quaternion (wxyz) of a named lattice orientation such as "+x/90"; KeyError if unknown."""
+    axis, _, spin = name.strip().partition("/")
+    spin_deg = int(spin) if spin else 0
+    if axis not in _AXIS_ALIGN or spin_deg not in _SPINS:
+        raise KeyError(name)
+    spin_q = quat_axis_angle((0, 0, 1), math.radians(45 + spin_deg))
+    q = quat_mul(_AXIS_ALIGN[axis], spin_q)
+    return q / np.linalg.norm(q)
+
+
+ORIENTATION_NAMES = tuple(f"{a}/{s}" for a in _AXIS_ALIGN for s in _SPINS)
+
+
+def orientation_name(q: np.ndarray, tol: float = 1e-4) -> str | None:
+    """The lattice orientation name of quaternion `q` (either sign), or None if not lattice-aligned."""
+    q = np.asarray(q, dtype=np.float64)
+    for name in ORIENTATION_NAMES:
+        if abs(abs(float(np.dot(named_orientation(name), q))) - 1.0) < tol:
+            return name
+    return None
+
+
+# --- the description ---------------------------------------------------------------
+@dataclass
+class ModuleSpec:
+    """One module as written in a robot file (orientation resolved to a unit quaternion)."""
+
+    name: str
+    role: str
+    lattice: tuple[int, int, int]
+    quat_wxyz: np.ndarray  # (4,) float64, module frame -> world
+    wheel: bool = False
+
+    @property
+    def centre(self) -> np.ndarray:
+        """World position of the module centre (m, z-up, before placement on the ground)."""
+        return np.asarray(self.lattice, dtype=np.float64) * LATTICE_PITCH
+
+
+@dataclass
+class RobotSpec:
+    """A validated robot description: modules plus physical parameters."""
+
+    name: str
+    modules: list[ModuleSpec]
+    source: str = "<dict>"
+    description: str = ""
+    mass: float = MODULE_MASS  # kg per module
+    radius: float = MODULE_RADIUS  # m
+    torque: float = MOTOR_MAX_TORQUE  # N m
+    speed: float = MOTOR_MAX_SPEED  # rad/s
+    tyre_scale: float = TYRE_SCALE
+
+
+def _err(source: str, where: str, msg: str) -> RobotError:
+    return RobotError(f"{source}: {where}: {msg}")
+
+
+def _number(value, source, where, fieldname) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise _err(source, where, f"field '{fieldname}' must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _parse_orientation(value, source: str, where: str) -> np.ndarray:
+    if isinstance(value, str):
+        try:
+            return named_orientation(value)
+        except (KeyError, ValueError):
+            raise _err(
+                source,
+                where,
+                f"field 'orientation': unknown lattice orientation {value!r}; "
+                f"use one of {', '.join(ORIENTATION_NAMES)} or a quaternion [w, x, y, z]",
+            ) from None
+    if not isinstance(value, (list, tuple)) or len(value) != 4:
+        raise _err(source, where, f"field 'orientation' must be a name like '+x/90' or [w, x, y, z], got {value!r}")
+    q = np.array([_number(v, source, where, "orientation") for v in value], dtype=np.float64)
+    n = float(np.linalg.norm(q))
+    # 1e-3 admits quaternions printed with 6 decimals; anything further off is a typo.
+    if abs(n - 1.0) > 1e-3:
+        raise _err(source, where, f"field 'orientation': quaternion {list(value)} is not unit (norm {n:.6f})")
+    return q / n
+
+
+def robot_from_dict(data, source: str = "<dict>") -> RobotSpec:
+    """Build and validate a RobotSpec from a parsed robot file; raises RobotError."""
+    if not isinstance(data, dict):
+        raise _err(source, "robot", "the file must be a mapping with a 'modules' list")
+    unknown = set(data) - ROBOT_FIELDS
+    if unknown:
+        raise _err(source, "robot", f"unknown field(s) {sorted(unknown)}; allowed: {sorted(ROBOT_FIELDS)}")
+    if "modules" not in data:
+        raise _err(source, "robot", "missing field 'modules'")
+    mods_raw = data["modules"]
+    if not isinstance(mods_raw, list) or not mods_raw:
+        raise _err(source, "robot", "field 'modules' must be a non-empty list")
+    name = str(data.get("name", Path(source).stem if source != "<dict>" else "robot"))
+
+    kwargs = {}
+    overrides = data.get("overrides") or {}
+    if not isinstance(overrides, dict):
+        raise _err(source, "overrides", "field 'overrides' must be a mapping")
+    unknown = set(overrides) - OVERRIDE_FIELDS
+    if unknown:
+        raise _err(source, "overrides", f"unknown field(s) {sorted(unknown)}; allowed: {sorted(OVERRIDE_FIELDS)}")
+    for key, val in overrides.items():
+        v = _number(val, source, "overrides", key)
+        if v <= 0:
+            raise _err(source, "overrides", f"field '{key}' must be positive, got {v}")
+        kwargs[key] = v
+
+    modules: list[ModuleSpec] = []
+    seen: set[str] = set()
+    for i, m in enumerate(mods_raw):
+        where = f"module #{i}"
+        if not isinstance(m, dict):
+            raise _err(source, where, "each module must be a mapping")
+        if isinstance(m.get("name"), str):
+            where = f"module '{m['name']}'"
+        unknown = set(m) - MODULE_FIELDS
+        if unknown:
+            raise _err(source, where, f"unknown field(s) {sorted(unknown)}; allowed: {sorted(MODULE_FIELDS)}")
+        for req in MODULE_REQUIRED:
+            if req not in m:
+                raise _err(source, where, f"missing field '{req}'")
+        mname = m["name"]
+        if not isinstance(mname, str) or not mname or any(c.isspace() for c in mname) or "=" in mname or "," in mname:
+            raise _err(source, where, f"field 'name' must be a non-empty string without spaces, '=' or ',', got {mname!r}")
+        if mname in seen:
+            raise _err(source, where, "field 'name': duplicate module name")
+        seen.add(mname)
+        lat = m["lattice"]
+        if (
+            not isinstance(lat, (list, tuple))
+            or len(lat) != 3
+            or not all(isinstance(v, int) and not isinstance(v, bool) for v in lat)
+        ):
+            raise _err(source, where, f"field 'lattice' must be three integers [x, y, z], got {lat!r}")
+        q = _parse_orientation(m["orientation"], source, where)
+        wheel = m.get("wheel", False)
+        if not isinstance(wheel, bool):
+            raise _err(source, where, f"field 'wheel' must be true or false, got {wheel!r}")
+        role = m.get("role", "")
+        if not isinstance(role, str):
+            raise _err(source, where, f"field 'role' must be a string, got {role!r}")
+        modules.append(ModuleSpec(name=mname, role=role, lattice=tuple(lat), quat_wxyz=q, wheel=wheel))
+
+    spec = RobotSpec(name=name, modules=modules, source=source, description=str(data.get("description", "")), **kwargs)
+    analyse(spec)  # geometry errors (overlap, gender, pieces, loops) surface at load time
+    return spec
+
+
+def resolve_robot_path(name_or_path: str | Path) -> Path:
+    """A robot name in assets/robots (e.g. 'quadruped') or a path to a YAML file."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        if not p.exists():
+            raise RobotError(f"{p}: robot file not found")
+        return p
+    candidate = ROBOTS_DIR / f"{name_or_path}.yaml"
+    if candidate.exists():
+        return candidate
+    known = sorted(q.stem for q in ROBOTS_DIR.glob("*.yaml"))
+    raise RobotError(f"{name_or_path}: no such robot; known robots: {', '.join(known)} (or give a path to a .yaml file)")
+
+
+def available_robots() -> list[str]:
+    """Names of the robot files shipped in assets/robots."""
+    return sorted(q.stem for q in ROBOTS_DIR.glob("*.yaml"))
+
+
+def load_robot(name_or_path: str | Path) -> RobotSpec:
+    """Load and validate a robot file; raises RobotError naming file, module and field."""
+    path = resolve_robot_path(name_or_path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        raise RobotError(f"{path}: not valid YAML: {e}") from None
+    return robot_from_dict(data, source=str(path))
+
+
+# --- analysis -----------------------------------------------------------------------
+@dataclass
+class Morphology:
+    """Everything derived from a robot's geometry. Hemisphere h = 2*module + (0 north, 1 south)."""
+
+    spec: RobotSpec
+    module_names: list[str]
+    centres: np.ndarray  # (M, 3) float64, module centres as assembled (lattice * pitch)
+    quats: np.ndarray  # (M, 4) float64 wxyz, module frame -> world
+    axes: np.ndarray  # (M, 3) module hinge axis in the world (north -> south)
+    wheel: np.ndarray  # (M,) bool
+    connector_positions: np.ndarray  # (M, 8, 3) world positions of connectors
+    connections: list[tuple[str, int, str, int]]  # (mod_a, conn_a, mod_b, conn_b), a before b in file order
+    mated: np.ndarray  # (M, 8) bool
+    hemisphere_group: np.ndarray  # (2M,) int, rigid group of each hemisphere
+    rigid_groups: list[list[str]]  # hemisphere labels like 'x1_N' per group
+    # Articulation tree over rigid groups: the root group, and per module the
+    # (parent group, child group) of its joint and whether the child is its south side.
+    root_group: int
+    joint_parent: np.ndarray  # (M,) int
+    joint_child: np.ndarray  # (M,) int
+    joint_child_is_south: np.ndarray  # (M,) bool
+    joint_order: list[int]  # modules in tree order (parents before children)
+
+    @property
+    def n_modules(self) -> int:
+        return len(self.module_names)
+
+    @property
+    def n_groups(self) -> int:
+        return len(self.rigid_groups)
+
+    def module_index(self, name: str) -> int:
+        """Index of module `name`; RobotError listing the names if unknown."""
+        try:
+            return self.module_names.index(name)
+        except ValueError:
+            raise RobotError(
+                f"{self.spec.source}: no module named {name!r}; modules: {', '.join(self.module_names)}"
+            ) from None
+
+
+def analyse(spec: RobotSpec) -> Morphology:
+    """Derive connections, rigid groups and the articulation tree from the geometry.
+
+    Raises RobotError for overlapping modules, male-male / female-female contacts,
+    a robot in pieces and closed kinematic loops.
+    """
+    src = spec.source
+    names = [m.name for m in spec.modules]
+    n = len(names)
+    centres = np.array([m.centre for m in spec.modules]).reshape(n, 3)
+    quats = np.array([m.quat_wxyz for m in spec.modules]).reshape(n, 4)
+    rots = np.array([quat_to_matrix(q) for q in quats]).reshape(n, 3, 3)
+    axes = rots[:, :, 2].copy()
+    conn_pos = centres[:, None, :] + np.einsum("mij,kj->mki", rots, CONNECTORS_MODULE_FRAME)
+
+    for a in range(n):
+        for b in range(a + 1, n):
+            d = float(np.linalg.norm(centres[a] - centres[b]))
+            if d < MIN_CENTRE_DISTANCE:
+                raise _err(
+                    src,
+                    f"module '{names[b]}'",
+                    f"field 'lattice': overlaps module '{names[a]}' (centres {d:.4f} m apart, "
+                    f"at least {MIN_CENTRE_DISTANCE} m needed)",
+                )
+
+    connections: list[tuple[str, int, str, int]] = []
+    mated = np.zeros((n, N_CONNECTORS), dtype=bool)
+    for a in range(n):
+        for b in range(a + 1, n):
+            dist = np.linalg.norm(conn_pos[a][:, None, :] - conn_pos[b][None, :, :], axis=-1)
+            for ka, kb in zip(*np.nonzero(dist < MATE_TOLERANCE)):
+                ka, kb = int(ka), int(kb)
+                if connector_is_male(ka) == connector_is_male(kb):
+                    kind = "male" if connector_is_male(ka) else "female"
+                    raise _err(
+                        src,
+                        f"module '{names[b]}'",
+                        f"field 'orientation': its connector {kb} meets connector {ka} of module "
+                        f"'{names[a]}' {kind} on {kind}; a connection must pair a male (even) with a female (odd)",
+                    )
+                if mated[a, ka] or mated[b, kb]:
+                    raise _err(src, f"module '{names[b]}'", f"connector {kb} meets more than one connector")
+                mated[a, ka] = mated[b, kb] = True
+                # Earlier module (file order) first, as in robots.json.
+                connections.append((names[a], ka, names[b], kb))
+
+    # Union-find over hemispheres: mated connectors weld their hemispheres.
+    parent = list(range(2 * n))
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for ma, ka, mb, kb in connections:
+        ha = 2 * names.index(ma) + connector_hemisphere(ka)
+        hb = 2 * names.index(mb) + connector_hemisphere(kb)
+        parent[find(ha)] = find(hb)
+
+    # Groups numbered in order of their first hemisphere, so output is stable.
+    roots: dict[int, int] = {}
+    hemisphere_group = np.zeros(2 * n, dtype=np.int64)
+    for h in range(2 * n):
+        r = find(h)
+        if r not in roots:
+            roots[r] = len(roots)
+        hemisphere_group[h] = roots[r]
+    n_groups = len(roots)
+    rigid_groups: list[list[str]] = [[] for _ in range(n_groups)]
+    for h in range(2 * n):
+        rigid_groups[hemisphere_group[h]].append(f"{names[h // 2]}_{HEMISPHERE_SUFFIX[h % 2]}")
+
+    for i in range(n):
+        if n > 1 and not mated[i].any():
+            raise _err(src, f"module '{names[i]}'", "is connected to nothing (the robot is in pieces); check 'lattice' and 'orientation'")
+        if hemisphere_group[2 * i] == hemisphere_group[2 * i + 1]:
+            raise _err(
+                src,
+                f"module '{names[i]}'",
+                "its north and south hemispheres are welded together through other modules "
+                "(a closed loop); the assembly handles tree-shaped robots only",
+            )
+
+    # Articulation: groups are nodes, each module's joint an edge. A tree has
+    # n_groups - 1 edges and is connected; BFS from the heaviest-connected group.
+    adj: list[list[tuple[int, int]]] = [[] for _ in range(n_groups)]
+    for i in range(n):
+        gn, gs = int(hemisphere_group[2 * i]), int(hemisphere_group[2 * i + 1])
+        adj[gn].append((i, gs))
+        adj[gs].append((i, gn))
+    # Root = the group with most hemispheres (the robot's core); ties -> lowest index.
+    sizes = [len(g) for g in rigid_groups]
+    root = int(max(range(n_groups), key=lambda g: (sizes[g], -g)))
+    joint_parent = np.full(n, -1, dtype=np.int64)
+    joint_child = np.full(n, -1, dtype=np.int64)
+    child_is_south = np.zeros(n, dtype=bool)
+    visited = {root}
+    order: list[int] = []
+    queue = [root]
+    while queue:
+        g = queue.pop(0)
+        for i, other in adj[g]:
+            if joint_parent[i] >= 0:
+                continue
+            if other in visited:
+                raise _err(
+                    src,
+                    f"module '{names[i]}'",
+                    "closes a kinematic loop (its joint links two bodies already linked by other joints); "
+                    "the assembly handles tree-shaped robots only",
+                )
+            visited.add(other)
+            joint_parent[i] = g
+            joint_child[i] = other
+            child_is_south[i] = other == hemisphere_group[2 * i + 1]
+            order.append(i)
+            queue.append(other)
+    if len(visited) != n_groups:
+        lost = sorted({names[h // 2] for h in range(2 * n) if hemisphere_group[h] not in visited})
+        raise _err(src, f"module '{lost[0]}'", f"not connected to the rest of the robot (robot in pieces: {lost})")
+
+    return Morphology(
+        spec=spec,
+        module_names=names,
+        centres=centres,
+        quats=quats,
+        axes=axes,
+        wheel=np.array([m.wheel for m in spec.modules], dtype=bool),
+        connector_positions=conn_pos,
+        connections=connections,
+        mated=mated,
+        hemisphere_group=hemisphere_group,
+        rigid_groups=rigid_groups,
+        root_group=root,
+        joint_parent=joint_parent,
+        joint_child=joint_child,
+        joint_child_is_south=child_is_south,
+        joint_order=order,
+    )
+
+
+def module_inputs(morph: Morphology, tilt: bool) -> np.ndarray:
+    """FGRN inputs per module (FGRN.md §6): float32 (M, 9), or (M, 10) with tilt.
+
+    input 0 = 1; inputs 1..8 = connector 0..7 mated; input 9 = (1 - a_z)/2 with a_z the
+    world-z component of the module axis (north -> south) at assembly.
+    """
+    m = morph.n_modules
+    out = np.zeros((m, 10 if tilt else 9), dtype=np.float32)
+    out[:, 0] = 1.0
+    out[:, 1:9] = morph.mated.astype(np.float32)
+    if tilt:
+        out[:, 9] = (1.0 - morph.axes[:, 2]) / 2.0
+    return out
+
+
+def describe(morph: Morphology, tilt: bool = False) -> str:
+    """Human-readable summary: modules, connections, rigid groups, features."""
+    lines = [f"robot {morph.spec.name}  ({morph.spec.source})", f"{morph.n_modules} modules:"]
+    feats = module_inputs(morph, tilt=True)
+    for i, m in enumerate(morph.spec.modules):
+        ax = morph.axes[i]
+        oname = orientation_name(m.quat_wxyz) or "quat " + str(np.round(m.quat_wxyz, 6).tolist())
+        mated = [k for k in range(N_CONNECTORS) if morph.mated[i, k]]
+        lines.append(
+            f"  {m.name:<10} role={m.role or '-':<24} lattice={list(m.lattice)} orientation={oname} "
+            f"axis=({ax[0]:+.2f},{ax[1]:+.2f},{ax[2]:+.2f}){' wheel' if m.wheel else ''}"
+        )
+        row = " ".join(f"{v:g}" for v in feats[i, : 10 if tilt else 9])
+        lines.append(f"  {'':<10} mated={mated} inputs=[{row}]" + ("" if tilt else f" (tilt {feats[i, 9]:g})"))
+    lines.append("connections (module:connector, even = male):")
+    for ma, ka, mb, kb in morph.connections:
+        lines.append(f"  {ma}:{ka} - {mb}:{kb}")
+    lines.append("rigid groups (one body each):")
+    for g, grp in enumerate(morph.rigid_groups):
+        mark = "  (root)" if g == morph.root_group else ""
+        lines.append(f"  body {g}: {', '.join(grp)}{mark}")
+    lines.append("joints (parent body -> child body):")
+    for i in morph.joint_order:
+        lines.append(f"  {morph.module_names[i]}: body {morph.joint_parent[i]} -> body {morph.joint_child[i]}")
+    return "\n".join(lines)
