@@ -1,0 +1,27 @@
+# Experiment 1 of Zahadat et al. (SAB 2010) for the two_wheeler (EXPERIMENTS.md, Table 1).
+# Run it with: make evolve ROBOT=two_wheeler   (or: python -m fgrn_warp evolve two_wheeler)
+format: fgrn-experiment/1
+name: two_wheeler
+robot: two_wheeler            # a robot of data/atron/robots.json (ATRON.md §5)
+seed: 1              # run i draws from SeedSequence(seed, spawn_key=(i,))
+runs: 10             # independent runs, evaluated together in one batch
+device: null         # Warp device (cpu, cuda:0); null = Warp's default
+failed_modules: []   # modules disabled for the whole run (ATRON.md §6)
+ga:                  # EXPERIMENTS.md: steady-state GA with lifespan limits
+  population: 20     # P
+  children: 16       # K per generation
+  generations: 50    # generation 0 is the initial population: 20 + 49 x 16 = 804 evaluations
+  crossover_rate: 0.4
+  mutation_rate: 0.01
+  parent_fraction: 0.4
+  parent_from_all_rate: 0.01
+  lifespan: 10
+genome:
+  environmental_genes: 9   # at birth (Table 1)
+  tilt_input: false        # FGRN.md §6 input 9
+trial:               # ATRON.md §4
+  settle_s: 1.0
+  control_period_s: 1.5
+  decisions: 34      # at t = 0, 1.5, ..., 49.5 s
+  duration_s: 50.0   # velocity = distance / duration_s
+simulation: {}       # passed unchanged to fgrn_warp.sim.config (its defaults when empty)

@@ -1,0 +1,129 @@
+"""The `evolve`, `resume` and `report` commands. `add_parsers(subparsers)` registers
+them on the main parser; each sets `func`, a handler taking the parsed arguments
+and returning the exit status (2 for bad input, with a one-line message)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from fgrn_warp.evo.config import ConfigError, experiment_path, load_config, read_config_mapping, with_trial_seconds
+from fgrn_warp.evo.evaluator import EvaluatorNotBuiltError
+from fgrn_warp.evo.run_folder import RunFolderError
+from fgrn_warp.fgrn.genome import GenomeError
+
+USER_ERRORS = (ConfigError, RunFolderError, EvaluatorNotBuiltError, GenomeError)
+
+
+def add_parsers(subparsers) -> None:
+    p = subparsers.add_parser("evolve", help="evolve controllers for a robot; writes a run folder under --out")
+    p.add_argument("experiment", metavar="ROBOT_OR_CONFIG", help="an experiment of assets/experiments (two_wheeler, quadruped, crawler) or a config file")
+    p.add_argument("--seed", type=int, help="base seed; run i uses SeedSequence(seed, spawn_key=(i,))")
+    p.add_argument("--runs", type=int, help="independent runs, evaluated together")
+    p.add_argument("--generations", type=int, help="generations including the initial population (paper: 50)")
+    p.add_argument("--pop", type=int, help="population size P (children scale with it unless --children is given)")
+    p.add_argument("--children", type=int, help="children per generation K")
+    p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0")
+    p.add_argument("--out", default="runs", help="folder that receives the run folder (default: runs)")
+    p.add_argument("--trial-seconds", type=float, help="trial length in seconds (decisions follow)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override any config field, e.g. --set ga.mutation_rate=0.02 (repeatable)")
+    _run_options(p)
+    p.set_defaults(func=cmd_evolve)
+
+    p = subparsers.add_parser("resume", help="continue an interrupted run folder to the result an uninterrupted run gives")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("--device", help="Warp device for the rest of the run")
+    _run_options(p)
+    p.set_defaults(func=cmd_resume)
+
+    p = subparsers.add_parser("report", help="Table 2 and Fig. 7 from run folders")
+    p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+")
+    p.add_argument("--out", default="reports", help="folder for report.md and fig7.png (default: reports)")
+    p.set_defaults(func=cmd_report)
+
+
+def _run_options(p) -> None:
+    p.add_argument("--stop-after", type=int, metavar="GEN", help="stop after generation GEN (resume continues)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+
+
+def config_from_args(args):
+    """The experiment config with the command line's overrides applied."""
+    path = experiment_path(args.experiment)
+    flags = {"seed": args.seed, "runs": args.runs, "device": args.device, "ga.generations": args.generations, "ga.population": args.pop, "ga.children": args.children}
+    values = {k: v for k, v in flags.items() if v is not None}
+    if args.pop is not None and args.children is None:
+        # Keep the file's K/P ratio (16/20), so `make evolve POP=10` is a valid GA.
+        ga = read_config_mapping(path).get("ga") or {}
+        population, children = ga.get("population", 20), ga.get("children", 16)
+        if isinstance(population, int) and isinstance(children, int) and population > 0:
+            values["ga.children"] = max(1, min(args.pop, round(args.pop * children / population)))
+    config = load_config(path, args.set, values)
+    if args.trial_seconds is not None:
+        config = with_trial_seconds(config, args.trial_seconds)
+    return config
+
+
+def cmd_evolve(args, evaluator=None) -> int:
+    from fgrn_warp.evo.evolution import start_evolution
+
+    try:
+        config = config_from_args(args)
+        evolution = start_evolution(config, args.out, evaluator, argv=sys.argv)
+    except USER_ERRORS as exc:
+        return _fail(exc)
+    return _run(evolution, args)
+
+
+def cmd_resume(args, evaluator=None) -> int:
+    from fgrn_warp.evo.evolution import resume_evolution
+
+    try:
+        evolution = resume_evolution(args.run_dir, evaluator, device=args.device, argv=sys.argv)
+    except USER_ERRORS as exc:
+        return _fail(exc)
+    return _run(evolution, args)
+
+
+def cmd_report(args) -> int:
+    from fgrn_warp.report.run_report import write_report
+
+    try:
+        path = write_report(args.run_dirs, args.out)
+    except USER_ERRORS as exc:
+        return _fail(exc)
+    print(path.read_text())
+    print(f"wrote {path} and {path.with_name('fig7.png')}")
+    return 0
+
+
+def _fail(exc: Exception) -> int:
+    print(f"error: {exc}", file=sys.stderr)
+    return 2
+
+
+def _run(evolution, args) -> int:
+    from fgrn_warp.evo.progress import EvolutionProgress
+
+    config = evolution.config
+    print(f"{config.name}: {config.runs} runs × {config.ga.generations} generations ({config.ga.evaluations} evaluations each) on {evolution.evaluator.device_name}")
+    print(f"run folder: {evolution.folder}")
+    with EvolutionProgress(evolution, enabled=not args.quiet) as progress:
+        evolution.run(stop_after=args.stop_after, on_generation=progress.update)
+    if evolution.complete:
+        print(f"done: {evolution.folder / 'summary.md'}")
+    else:
+        print(f"stopped after generation {evolution.generation - 1}; continue with: python -m fgrn_warp resume {evolution.folder}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry for these commands (the project's main is fgrn_warp.cli)."""
+    parser = argparse.ArgumentParser(prog="fgrn_warp")
+    add_parsers(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

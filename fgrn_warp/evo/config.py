@@ -1,0 +1,312 @@
+"""Experiment configs (`assets/experiments/*.yaml`, format `fgrn-experiment/1`).
+
+A config says everything a run needs: robot, seeds, the GA of EXPERIMENTS.md, the
+genome composition, the trial and a `simulation` mapping handed unchanged to the
+simulator (whose own config, `fgrn_warp.sim.config`, validates it). Every section the
+GA owns is validated strictly at load time; errors name the file and the field.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+
+import yaml
+
+FORMAT = "fgrn-experiment/1"
+EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "assets" / "experiments"
+
+
+class ConfigError(ValueError):
+    """An experiment config (file, override or run folder) that cannot be used."""
+
+
+@dataclass(frozen=True)
+class GAParams:
+    """The steady-state GA with lifespan limits (EXPERIMENTS.md, Table 1)."""
+
+    population: int = 20  # P
+    children: int = 16  # K, made and evaluated each generation
+    generations: int = 50  # the initial population counts as generation 0
+    crossover_rate: float = 0.4
+    mutation_rate: float = 0.01
+    parent_fraction: float = 0.4  # parents come from this best fraction of the population ...
+    parent_from_all_rate: float = 0.01  # ... except with this probability, from all of it
+    lifespan: int = 10  # a parent of this age dies
+
+    @property
+    def evaluations(self) -> int:
+        """Evaluations of one run: P + (generations − 1)·K (804 for Table 1)."""
+        return self.population + (self.generations - 1) * self.children
+
+
+@dataclass(frozen=True)
+class GenomeSettings:
+    environmental_genes: int = 9  # at birth (Table 1: 10 for the crawler)
+    tilt_input: bool = False  # FGRN.md §6 input 9 (the crawler enables it)
+
+
+@dataclass(frozen=True)
+class TrialSettings:
+    """ATRON.md §4: settle, then `decisions` control periods over `duration_s`."""
+
+    settle_s: float = 1.0
+    control_period_s: float = 1.5
+    decisions: int = 34  # at t = 0, 1.5, …, 49.5 s
+    duration_s: float = 50.0  # velocity = distance / duration_s
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def decisions_for(duration_s: float, control_period_s: float) -> int:
+    """Decisions at t = 0, period, … strictly before the end of the trial."""
+    return max(1, math.ceil(duration_s / control_period_s - 1e-9))
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    name: str  # names the run folders: runs/<name>-<time>-s<seed>/
+    robot: str  # a robot of data/atron/robots.json
+    seed: int = 1
+    runs: int = 10  # independent runs, evaluated together
+    device: str | None = None  # Warp device; None = the default device
+    failed_modules: tuple[str, ...] = ()  # modules disabled for the whole run (ATRON.md §6)
+    ga: GAParams = field(default_factory=GAParams)
+    genome: GenomeSettings = field(default_factory=GenomeSettings)
+    trial: TrialSettings = field(default_factory=TrialSettings)
+    simulation: dict = field(default_factory=dict)  # passed through to fgrn_warp.sim.config
+    source: str = field(default="<config>", compare=False)  # where it was read, for errors
+
+    def to_dict(self) -> dict:
+        """The resolved config, as written to a run folder's config.yaml."""
+        return {
+            "format": FORMAT,
+            "name": self.name,
+            "robot": self.robot,
+            "seed": self.seed,
+            "runs": self.runs,
+            "device": self.device,
+            "failed_modules": list(self.failed_modules),
+            "ga": asdict(self.ga),
+            "genome": asdict(self.genome),
+            "trial": asdict(self.trial),
+            "simulation": dict(self.simulation),
+        }
+
+    @classmethod
+    def from_dict(cls, data, source: str = "<config>") -> "ExperimentConfig":
+        """Validate a `fgrn-experiment/1` mapping; errors name `source` and the field."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"{source}: expected a mapping of config fields, got {type(data).__name__}")
+        top = {"format", "name", "robot", "seed", "runs", "device", "failed_modules", "ga", "genome", "trial", "simulation"}
+        _no_unknown(data, top, source, "")
+        if data.get("format") != FORMAT:
+            raise ConfigError(f"{source}: field 'format' must be {FORMAT!r}, got {data.get('format')!r}")
+        for key in ("name", "robot"):
+            if key not in data:
+                raise ConfigError(f"{source}: missing field {key!r}")
+            _check_type(data[key], str, source, key)
+            if not data[key]:
+                raise ConfigError(f"{source}: field {key!r} is empty")
+        if not all(c.isalnum() or c in "_-" for c in data["name"]):
+            raise ConfigError(f"{source}: field 'name' may hold only letters, digits, '_' and '-' (it names run folders), got {data['name']!r}")
+        seed = _int(data.get("seed", 1), source, "seed", minimum=0)
+        runs = _int(data.get("runs", 10), source, "runs", minimum=1)
+        device = data.get("device")
+        if device is not None:
+            _check_type(device, str, source, "device")
+        failed = data.get("failed_modules", [])
+        if not isinstance(failed, list) or not all(isinstance(m, str) and m for m in failed):
+            raise ConfigError(f"{source}: field 'failed_modules' must be a list of module names, got {failed!r}")
+        simulation = data.get("simulation", {})
+        if simulation is None:
+            simulation = {}
+        if not isinstance(simulation, dict):
+            raise ConfigError(f"{source}: field 'simulation' must be a mapping (passed to fgrn_warp.sim.config), got {type(simulation).__name__}")
+        ga = _section(GAParams, data.get("ga", {}), source, "ga")
+        genome = _section(GenomeSettings, data.get("genome", {}), source, "genome")
+        trial = _section(TrialSettings, data.get("trial", {}), source, "trial")
+        _check_ga(ga, source)
+        if genome.environmental_genes < 0:
+            raise ConfigError(f"{source}: field 'genome.environmental_genes' must be ≥ 0, got {genome.environmental_genes}")
+        _check_trial(trial, source)
+        return cls(
+            name=data["name"], robot=data["robot"], seed=seed, runs=runs, device=device,
+            failed_modules=tuple(failed), ga=ga, genome=genome, trial=trial,
+            simulation=dict(simulation), source=source,
+        )  # fmt: skip
+
+
+def _no_unknown(data: dict, allowed: set[str], source: str, prefix: str) -> None:
+    unknown = sorted(set(map(str, data)) - allowed)
+    if unknown:
+        where = f"section '{prefix}'" if prefix else "the top level"
+        raise ConfigError(
+            f"{source}: unknown field(s) {', '.join(prefix_key(prefix, k) for k in unknown)} in {where}; "
+            f"allowed: {', '.join(sorted(allowed))}"
+        )
+
+
+def prefix_key(prefix: str, key: str) -> str:
+    return f"'{prefix}.{key}'" if prefix else f"'{key}'"
+
+
+def _check_type(value, kind, source: str, key: str) -> None:
+    if not isinstance(value, kind):
+        raise ConfigError(f"{source}: field '{key}' must be a {kind.__name__}, got {value!r}")
+
+
+def _int(value, source: str, key: str, minimum: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{source}: field '{key}' must be an integer, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise ConfigError(f"{source}: field '{key}' must be ≥ {minimum}, got {value}")
+    return value
+
+
+def _section(cls, data, source: str, name: str):
+    """A frozen dataclass from a mapping: known keys only, each of its field's type."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: field '{name}' must be a mapping, got {type(data).__name__}")
+    _no_unknown(data, {f.name for f in fields(cls)}, source, name)
+    values = {}
+    for f in fields(cls):
+        if f.name not in data:
+            continue
+        value, key = data[f.name], f"{name}.{f.name}"
+        kind = type(f.default)
+        if kind is bool:
+            if not isinstance(value, bool):
+                raise ConfigError(f"{source}: field '{key}' must be true or false, got {value!r}")
+        elif kind is int:
+            value = _int(value, source, key)
+        elif kind is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ConfigError(f"{source}: field '{key}' must be a finite number, got {value!r}")
+            value = float(value)
+        values[f.name] = value
+    return cls(**values)
+
+
+def _check_ga(ga: GAParams, source: str) -> None:
+    def bad(key, why, value):
+        raise ConfigError(f"{source}: field 'ga.{key}' {why}, got {value}")
+
+    if ga.population < 2:
+        bad("population", "must be ≥ 2", ga.population)
+    if not 1 <= ga.children <= ga.population:
+        bad("children", f"must be between 1 and ga.population ({ga.population})", ga.children)
+    if ga.generations < 1:
+        bad("generations", "must be ≥ 1 (generation 0 is the initial population)", ga.generations)
+    if ga.lifespan < 1:
+        bad("lifespan", "must be ≥ 1", ga.lifespan)
+    for key in ("crossover_rate", "mutation_rate", "parent_from_all_rate"):
+        if not 0.0 <= getattr(ga, key) <= 1.0:
+            bad(key, "must be a probability in [0, 1]", getattr(ga, key))
+    if not 0.0 < ga.parent_fraction <= 1.0:
+        bad("parent_fraction", "must be in (0, 1]", ga.parent_fraction)
+
+
+def _check_trial(trial: TrialSettings, source: str) -> None:
+    for key in ("control_period_s", "duration_s"):
+        if getattr(trial, key) <= 0:
+            raise ConfigError(f"{source}: field 'trial.{key}' must be > 0, got {getattr(trial, key)}")
+    if trial.settle_s < 0:
+        raise ConfigError(f"{source}: field 'trial.settle_s' must be ≥ 0, got {trial.settle_s}")
+    expected = decisions_for(trial.duration_s, trial.control_period_s)
+    if trial.decisions != expected:
+        raise ConfigError(
+            f"{source}: field 'trial.decisions' is {trial.decisions}, but a {trial.duration_s:g} s trial with "
+            f"control period {trial.control_period_s:g} s has {expected} decisions (t = 0, {trial.control_period_s:g}, …); "
+            f"set trial.decisions to {expected}"
+        )
+
+
+# ---- finding, loading and overriding -----------------------------------------------------
+
+
+def available_experiments() -> list[str]:
+    return sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.yaml"))
+
+
+def experiment_path(robot_or_config: str | Path) -> Path:
+    """A config file path, or the name of one in assets/experiments/."""
+    path = Path(robot_or_config)
+    if path.is_file():
+        return path
+    named = EXPERIMENTS_DIR / f"{robot_or_config}.yaml"
+    if named.is_file():
+        return named
+    raise ConfigError(
+        f"{robot_or_config}: no such config file, and no experiment of that name in {EXPERIMENTS_DIR}; "
+        f"known experiments: {', '.join(available_experiments()) or 'none'}"
+    )
+
+
+def read_config_mapping(path: str | Path) -> dict:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read config file ({exc.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of config fields, got {type(data).__name__}")
+    return data
+
+
+def load_config(path: str | Path, overrides: list[str] = (), values: dict | None = None) -> ExperimentConfig:
+    """Read and validate a config file, after setting `values` ({"ga.population": 10})
+    and then applying `key.sub=value` overrides (command-line `--set`)."""
+    data = read_config_mapping(path)
+    changes = [f"{k}={v}" for k, v in (values or {}).items()]
+    for key, value in (values or {}).items():
+        set_field(data, key, value, str(path))
+    for item in overrides:
+        apply_override(data, item, str(path))
+    changes += list(overrides)
+    source = str(path) if not changes else f"{path} (with overrides {', '.join(changes)})"
+    return ExperimentConfig.from_dict(data, source=source)
+
+
+def load_experiment(robot_or_config: str | Path, overrides: list[str] = (), values: dict | None = None) -> ExperimentConfig:
+    return load_config(experiment_path(robot_or_config), overrides, values)
+
+
+def apply_override(data: dict, item: str, source: str) -> None:
+    """Apply `key.sub=value` to a config mapping; the value is read as YAML (1, 0.5, true, [a])."""
+    key, sep, text = item.partition("=")
+    if not sep or not key:
+        raise ConfigError(f"override {item!r}: expected KEY=VALUE, e.g. ga.population=10")
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"override {item!r}: value is not valid YAML: {exc}") from None
+    set_field(data, key, value, source)
+
+
+def set_field(data: dict, key: str, value, source: str) -> None:
+    """Set the dotted field `key` of a config mapping (validation comes after)."""
+    parts = key.split(".")
+    node = data
+    for depth, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise ConfigError(f"override {key!r}: {source} field '{'.'.join(parts[: depth + 1])}' is not a section")
+        node = child
+    node[parts[-1]] = value
+
+
+def with_trial_seconds(config: ExperimentConfig, seconds: float) -> ExperimentConfig:
+    """The same experiment with a shorter or longer trial (decisions follow)."""
+    trial = replace(config.trial, duration_s=float(seconds), decisions=decisions_for(seconds, config.trial.control_period_s))
+    return ExperimentConfig.from_dict({**config.to_dict(), "trial": asdict(trial)}, source=config.source)

@@ -1,0 +1,263 @@
+"""Evolution of several independent runs, batched, with a run folder and exact resume.
+
+`start_evolution` makes a run folder and returns an `Evolution`; `resume_evolution`
+rebuilds one from a folder's checkpoint. `Evolution.run()` then does generation after
+generation: the children of every run go to the evaluator in one batch (runs ×
+children), and after each generation the whole state, RNG streams included, is
+checkpointed. Run i draws from `SeedSequence(seed, spawn_key=(i,))`, so its result
+depends neither on how many runs share the batch nor on where it was interrupted.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.evo.config import ExperimentConfig
+from fgrn_warp.evo.evaluator import Evaluator, check_result, make_evaluator
+from fgrn_warp.evo.ga import (
+    GenerationStats,
+    Individual,
+    initial_genomes,
+    make_children,
+    next_population,
+    population_stats,
+    rank,
+)
+from fgrn_warp.fgrn.genome import Genome, GenomeError
+
+
+def run_seed_sequence(seed: int, run: int) -> np.random.SeedSequence:
+    """Run `run`'s seed: the same as `SeedSequence(seed).spawn(n)[run]` for any n > run."""
+    return np.random.SeedSequence(seed, spawn_key=(run,))
+
+
+@dataclass
+class RunState:
+    """One independent run: its RNG stream, ranked population and best so far."""
+
+    index: int
+    rng: np.random.Generator
+    population: list[Individual]
+    best: Individual | None = None  # the best individual ever evaluated (first of equals)
+    evaluations: int = 0
+    invalid: int = 0
+
+
+class Evolution:
+    """All runs of an experiment in one run folder; `generation` is the next to do."""
+
+    def __init__(self, folder: Path, config: ExperimentConfig, evaluator: Evaluator, runs: list[RunState], generation: int, history: list[dict]):
+        self.folder = Path(folder)
+        self.config = config
+        self.evaluator = evaluator
+        self.runs = runs
+        self.generation = generation
+        self.history = history  # generations.csv rows, in order
+
+    @property
+    def complete(self) -> bool:
+        return self.generation >= self.config.ga.generations
+
+    def run(self, stop_after: int | None = None, on_generation: Callable[["Evolution", list[GenerationStats]], None] | None = None) -> "Evolution":
+        """Evolve up to the configured number of generations (or through generation
+        `stop_after`), checkpointing after each; at the end write fig7.png and summary.md."""
+        last = self.config.ga.generations - 1 if stop_after is None else min(stop_after, self.config.ga.generations - 1)
+        while self.generation <= last:
+            stats = self.step()
+            self.save()
+            if on_generation is not None:
+                on_generation(self, stats)
+        if self.complete:
+            self.finish()
+        return self
+
+    def step(self) -> list[GenerationStats]:
+        """Make, evaluate (one batch for all runs) and select one generation."""
+        g, ga = self.generation, self.config.ga
+        if g == 0:
+            batches = [initial_genomes(r.rng, ga, self.config.genome.environmental_genes) for r in self.runs]
+        else:
+            batches = [make_children(r.population, r.rng, ga) for r in self.runs]
+        genomes = [genome for batch in batches for genome in batch]
+        started = time.perf_counter()
+        result = check_result(self.evaluator.evaluate(genomes), len(genomes), self.evaluator)
+        elapsed = time.perf_counter() - started
+        rate = len(genomes) / elapsed if elapsed > 0 else float("inf")
+        stats, offset = [], 0
+        for run, batch in zip(self.runs, batches):
+            born = [
+                Individual(genome, float(result.velocity[offset + i]), bool(result.valid[offset + i]), result.reasons[offset + i], born=g)
+                for i, genome in enumerate(batch)
+            ]
+            offset += len(batch)
+            run.population = rank(born) if g == 0 else next_population(run.population, born, ga)
+            for ind in born:
+                if run.best is None or ind.velocity > run.best.velocity:
+                    run.best = ind
+            invalid = sum(not ind.valid for ind in born)
+            run.evaluations += len(born)
+            run.invalid += invalid
+            best, mean, std = population_stats(run.population)
+            stats.append(GenerationStats(g, run.index, best, mean, std, run.best.velocity, len(born), invalid, run.evaluations, rate))
+        self.history.extend(s.to_row() for s in stats)
+        self.generation += 1
+        return stats
+
+    # ---- the run folder ------------------------------------------------------------------
+
+    def save(self) -> None:
+        """Checkpoint first (the truth), then the files derived from it."""
+        rf.atomic_write_json(self.folder / rf.CHECKPOINT, self.checkpoint())
+        self.write_derived()
+
+    def write_derived(self) -> None:
+        rf.atomic_write_text(self.folder / rf.GENERATIONS, rf.generations_csv(self.history, GenerationStats.COLUMNS))
+        for run in self.runs:
+            if run.best is not None:
+                path = rf.best_path(self.folder, run.index)
+                path.parent.mkdir(exist_ok=True)
+                rf.atomic_write_json(path, self.best_record(run))
+
+    def best_record(self, run: RunState) -> dict:
+        """run-NN/best.json: metadata, then the genome; `load_genome` reads it."""
+        best = run.best
+        return {
+            "kind": "best-of-run",
+            "run_format": rf.RUN_FORMAT,
+            "experiment": self.config.name,
+            "robot": self.config.robot,
+            "run": run.index,
+            "seed": self.config.seed,
+            "spawn_key": [run.index],
+            "velocity": best.velocity,
+            "valid": best.valid,
+            "born": best.born,
+            "generations_done": self.generation,
+            "generations": self.config.ga.generations,
+            "trial": self.config.trial.to_dict(),
+            "tilt_input": self.config.genome.tilt_input,
+            "failed_modules": list(self.config.failed_modules),
+            "genome": best.genome.to_dict(),
+        }
+
+    def checkpoint(self) -> dict:
+        return {
+            "format": rf.RUN_FORMAT,
+            "kind": "checkpoint",
+            "generation": self.generation,  # the next generation to make
+            "complete": self.complete,
+            "config": self.config.to_dict(),
+            "runs": [
+                {
+                    "run": r.index,
+                    "rng": r.rng.bit_generator.state,
+                    "evaluations": r.evaluations,
+                    "invalid": r.invalid,
+                    "best": None if r.best is None else _individual_to_dict(r.best),
+                    "population": [_individual_to_dict(ind) for ind in r.population],
+                }
+                for r in self.runs
+            ],
+            "history": self.history,
+        }
+
+    def finish(self) -> None:
+        from fgrn_warp.report.run_report import write_run_report
+
+        write_run_report(self.folder)
+
+
+def _individual_to_dict(ind: Individual) -> dict:
+    return {"velocity": ind.velocity, "valid": ind.valid, "reason": ind.reason, "born": ind.born, "age": ind.age, "genome": ind.genome.to_dict()}
+
+
+def _individual_from_dict(data, where: str) -> Individual:
+    try:
+        genome = Genome.from_dict(data["genome"], source=where)
+        return Individual(genome, float(data["velocity"]), bool(data["valid"]), data["reason"], int(data["born"]), int(data["age"]))
+    except (KeyError, TypeError, ValueError, GenomeError) as exc:
+        raise rf.RunFolderError(f"{where}: corrupt individual: {exc}") from None
+
+
+def fresh_runs(config: ExperimentConfig) -> list[RunState]:
+    return [RunState(i, np.random.default_rng(run_seed_sequence(config.seed, i)), []) for i in range(config.runs)]
+
+
+def seed_records(config: ExperimentConfig) -> list[dict]:
+    return [{"run": i, "entropy": config.seed, "spawn_key": [i]} for i in range(config.runs)]
+
+
+def start_evolution(config: ExperimentConfig, out: str | Path = "runs", evaluator: Evaluator | None = None, argv: list[str] | None = None) -> Evolution:
+    """A new run folder under `out` for `config`, ready to `run()`. The evaluator is
+    built (and may fail) before anything is written."""
+    evaluator = make_evaluator(config) if evaluator is None else evaluator
+    folder = rf.new_run_folder(out, config)
+    rf.write_config(folder, config)
+    session = rf.session_record(evaluator.device_name, 0, argv)
+    rf.atomic_write_json(folder / rf.MANIFEST, rf.new_manifest(config, seed_records(config), session))
+    return Evolution(folder, config, evaluator, fresh_runs(config), 0, [])
+
+
+def load_evolution_state(folder: str | Path) -> tuple[ExperimentConfig, dict, int, list[RunState], list[dict]]:
+    """Read and check everything in a run folder, writing nothing.
+    Returns (config, manifest, next generation, runs, history)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise rf.RunFolderError(f"{folder}: no such run folder")
+    config = rf.read_config(folder)
+    manifest = rf.read_json(folder / rf.MANIFEST, "manifest")
+    if manifest.get("seed") != config.seed or len(manifest.get("runs", [])) != config.runs:
+        raise rf.RunFolderError(f"{folder}: {rf.MANIFEST} (seed {manifest.get('seed')}) does not match {rf.CONFIG} (seed {config.seed}, {config.runs} runs)")
+    if not (folder / rf.CHECKPOINT).exists():
+        # Interrupted before generation 0 was done: the seed alone determines the state.
+        return config, manifest, 0, fresh_runs(config), []
+    path = folder / rf.CHECKPOINT
+    data = rf.read_json(path, "checkpoint")
+    if data.get("config") != config.to_dict():
+        raise rf.RunFolderError(f"{path}: the checkpoint's config differs from {folder / rf.CONFIG}; was config.yaml edited after the run started?")
+    try:
+        generation = int(data["generation"])
+        history = list(data["history"])
+        entries = list(data["runs"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise rf.RunFolderError(f"{path}: corrupt checkpoint: missing or bad field {exc}") from None
+    if len(entries) != config.runs or not 1 <= generation <= config.ga.generations:
+        raise rf.RunFolderError(f"{path}: corrupt checkpoint: {len(entries)} runs at generation {generation}, config says {config.runs} runs of {config.ga.generations} generations")
+    if len(history) != generation * config.runs:
+        raise rf.RunFolderError(f"{path}: corrupt checkpoint: {len(history)} history rows for {generation} generations of {config.runs} runs")
+    runs = []
+    for i, entry in enumerate(entries):
+        where = f"{path}: run {i}"
+        rng = np.random.default_rng(run_seed_sequence(config.seed, i))
+        try:
+            rng.bit_generator.state = entry["rng"]
+            population = [_individual_from_dict(d, f"{where} individual {k}") for k, d in enumerate(entry["population"])]
+            best = _individual_from_dict(entry["best"], f"{where} best")
+            runs.append(RunState(i, rng, population, best, int(entry["evaluations"]), int(entry["invalid"])))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise rf.RunFolderError(f"{where}: corrupt checkpoint entry: {exc}") from None
+    return config, manifest, generation, runs, history
+
+
+def resume_evolution(folder: str | Path, evaluator: Evaluator | None = None, device: str | None = None, argv: list[str] | None = None) -> Evolution:
+    """The Evolution of an interrupted run folder, exactly where its checkpoint left it.
+    `device` overrides the config's device for the rest of the run (recorded in the
+    manifest; the config stays as it was)."""
+    folder = Path(folder)
+    config, manifest, generation, runs, history = load_evolution_state(folder)
+    if generation >= config.ga.generations:
+        raise rf.RunFolderError(f"{folder}: the run is complete ({generation} of {config.ga.generations} generations); nothing to resume")
+    run_config = config if device is None else replace(config, device=device)
+    evaluator = make_evaluator(run_config) if evaluator is None else evaluator
+    manifest.setdefault("sessions", []).append(rf.session_record(evaluator.device_name, generation, argv))
+    rf.atomic_write_json(folder / rf.MANIFEST, manifest)
+    evolution = Evolution(folder, config, evaluator, runs, generation, history)
+    if generation > 0:
+        evolution.write_derived()  # repairs a crash between the checkpoint and the CSV
+    return evolution

@@ -1,0 +1,190 @@
+"""A run folder: the self-describing record of one `evolve` invocation (docs/runs.md).
+
+    runs/<name>-<YYYYmmdd-HHMMSS>-s<seed>/
+      config.yaml        the resolved experiment config (fgrn-experiment/1)
+      manifest.json      versions, device, git commit, seeds, command lines (fgrn-run/1)
+      checkpoint.json    the whole GA state after the last finished generation
+      generations.csv    one row per generation and run (derived from the checkpoint)
+      run-00/best.json   best individual of run 0 so far (genome in fgrn-genome/1)
+      fig7.png, summary.md   written when the last generation is done
+
+Every file is written whole to a temporary file and moved into place with
+`os.replace`, so a reader (or a crash) never sees half a file. The checkpoint is
+the truth; the CSV and the best files are rewritten from it on resume.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+import yaml
+
+from fgrn_warp.evo.config import ConfigError, ExperimentConfig
+
+RUN_FORMAT = "fgrn-run/1"
+CONFIG = "config.yaml"
+MANIFEST = "manifest.json"
+CHECKPOINT = "checkpoint.json"
+GENERATIONS = "generations.csv"
+FIGURE = "fig7.png"
+SUMMARY = "summary.md"
+PACKAGES = ("fgrn_warp", "numpy", "warp-lang", "newton", "mujoco", "mujoco-warp", "pyyaml", "matplotlib", "rich")
+
+
+class RunFolderError(ValueError):
+    """A run folder that is missing, incomplete, corrupt or from another version."""
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w", encoding="utf-8", newline="") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_write_json(path: Path, data) -> None:
+    atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
+
+
+def best_path(folder: Path, run: int) -> Path:
+    return folder / f"run-{run:02d}" / "best.json"
+
+
+def new_run_folder(parent: str | Path, config: ExperimentConfig) -> Path:
+    """Create `parent/<name>-<YYYYmmdd-HHMMSS>-s<seed>/` (a suffix if that exists)."""
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime())
+    base = Path(parent) / f"{config.name}-{stamp}-s{config.seed}"
+    for k in range(100):
+        path = base if k == 0 else base.with_name(f"{base.name}-{k}")
+        try:
+            path.mkdir(parents=True)
+            return path
+        except FileExistsError:
+            continue
+    raise RunFolderError(f"{base}: cannot find a free run folder name")
+
+
+def write_config(folder: Path, config: ExperimentConfig) -> None:
+    header = f"# Resolved from {config.source}; this file is what the run used.\n"
+    atomic_write_text(folder / CONFIG, header + yaml.safe_dump(config.to_dict(), sort_keys=False))
+
+
+def read_config(folder: Path) -> ExperimentConfig:
+    path = folder / CONFIG
+    if not path.is_file():
+        raise RunFolderError(f"{folder}: not a run folder, or an incomplete one: {CONFIG} is missing")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise RunFolderError(f"{path}: corrupt, not valid YAML: {exc}") from None
+    try:
+        return ExperimentConfig.from_dict(data, source=str(path))
+    except ConfigError as exc:
+        raise RunFolderError(f"{exc} (run folder written by another version?)") from None
+
+
+# ---- manifest.json ----------------------------------------------------------------------
+
+
+def package_versions() -> dict[str, str | None]:
+    versions = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def git_commit() -> dict:
+    """The commit of the fgrn_warp checkout and whether it had uncommitted changes."""
+    repo = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True, timeout=10)
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=repo, capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return {"commit": None, "dirty": None}
+    if commit.returncode != 0:
+        return {"commit": None, "dirty": None}
+    return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip())}
+
+
+def session_record(device_name: str, start_generation: int, argv: list[str] | None) -> dict:
+    return {
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
+        "command": list(sys.argv if argv is None else argv),
+        "device": device_name,
+        "start_generation": start_generation,
+        "host": platform.node(),
+    }
+
+
+def new_manifest(config: ExperimentConfig, seeds: list[dict], session: dict) -> dict:
+    return {
+        "format": RUN_FORMAT,
+        "experiment": config.name,
+        "robot": config.robot,
+        "seed": config.seed,
+        "runs": seeds,
+        "evaluations_per_run": config.ga.evaluations,
+        "packages": package_versions(),
+        "git": git_commit(),
+        "platform": platform.platform(),
+        "sessions": [session],  # the first `evolve`, then one per `resume`
+    }
+
+
+def read_json(path: Path, what: str) -> dict:
+    if not path.is_file():
+        raise RunFolderError(f"{path.parent}: incomplete run folder: {path.name} ({what}) is missing")
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise RunFolderError(f"{path}: corrupt {what}, not valid JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise RunFolderError(f"{path}: corrupt {what}: expected a JSON object")
+    if data.get("format") != RUN_FORMAT:
+        raise RunFolderError(
+            f"{path}: {what} has format {data.get('format')!r}; this fgrn_warp reads {RUN_FORMAT!r} "
+            f"(the folder comes from another version)"
+        )
+    return data
+
+
+# ---- generations.csv ---------------------------------------------------------------------
+
+
+def generations_csv(rows: list[dict], columns: tuple[str, ...]) -> str:
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+    return out.getvalue()
+
+
+def read_generations(folder: Path) -> list[dict]:
+    """generations.csv as a list of rows with numbers parsed."""
+    path = folder / GENERATIONS
+    if not path.is_file():
+        raise RunFolderError(f"{folder}: incomplete run folder: {GENERATIONS} is missing")
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    parsed = []
+    for i, row in enumerate(rows):
+        try:
+            parsed.append({k: (int(v) if k in ("generation", "run", "evaluated", "invalid", "evaluations") else float(v)) for k, v in row.items()})
+        except (TypeError, ValueError) as exc:
+            raise RunFolderError(f"{path}: corrupt row {i + 2}: {exc}") from None
+    return parsed

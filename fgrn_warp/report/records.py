@@ -1,0 +1,81 @@
+"""What a report reads from run folders: config, generations.csv and the best files."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.evo.config import ExperimentConfig
+
+
+@dataclass
+class RunFolderRecord:
+    folder: Path
+    config: ExperimentConfig
+    rows: list[dict]  # generations.csv
+    best_velocity: np.ndarray  # (runs,) best velocity ever evaluated, per run
+    generations_done: int
+
+    @property
+    def complete(self) -> bool:
+        return self.generations_done >= self.config.ga.generations
+
+    def per_generation(self, column: str) -> np.ndarray:
+        """`column` of generations.csv as (runs, generations_done)."""
+        table = np.full((self.config.runs, self.generations_done), np.nan)
+        for row in self.rows:
+            if row["generation"] < self.generations_done:
+                table[row["run"], row["generation"]] = row[column]
+        return table
+
+
+def load_run_folder(folder: str | Path) -> RunFolderRecord:
+    """A run folder, complete or not; errors name the folder and the file."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise rf.RunFolderError(f"{folder}: no such run folder")
+    config = rf.read_config(folder)
+    rf.read_json(folder / rf.MANIFEST, "manifest")
+    rows = rf.read_generations(folder)
+    done = 1 + max((r["generation"] for r in rows), default=-1)
+    if len(rows) != done * config.runs:
+        raise rf.RunFolderError(f"{folder / rf.GENERATIONS}: {len(rows)} rows for {done} generations of {config.runs} runs")
+    best = np.zeros(config.runs)
+    for run in range(config.runs):
+        path = rf.best_path(folder, run)
+        try:
+            best[run] = float(json.loads(path.read_text())["velocity"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise rf.RunFolderError(f"{path}: missing or corrupt best-of-run file: {exc}") from None
+    return RunFolderRecord(folder, config, rows, best, done)
+
+
+def group_by_experiment(records: list[RunFolderRecord]) -> dict[str, list[RunFolderRecord]]:
+    """Folders of the same experiment (same config apart from seed, runs and device) pool
+    their runs, labelled by the experiment name; a name used with different settings
+    gets the first folder's name added to its label."""
+    groups: dict[str, list[RunFolderRecord]] = {}
+    for record in records:
+        groups.setdefault(_settings_key(record.config), []).append(record)
+    names = [group[0].config.name for group in groups.values()]
+    labelled = {}
+    for group in groups.values():
+        name = group[0].config.name
+        labelled[name if names.count(name) == 1 else f"{name} [{group[0].folder.name}]"] = group
+    return labelled
+
+
+def _settings_key(config: ExperimentConfig) -> str:
+    settings = {k: v for k, v in config.to_dict().items() if k not in ("seed", "runs", "device")}
+    return json.dumps(settings, sort_keys=True)
+
+
+def pooled(group: list[RunFolderRecord], column: str) -> np.ndarray:
+    """`column` per generation, the runs of all folders stacked: (runs, generations),
+    cut to the generations every folder has done."""
+    done = min(r.generations_done for r in group)
+    return np.concatenate([r.per_generation(column)[:, :done] for r in group], axis=0)

@@ -1,0 +1,76 @@
+"""Reports: `write_run_report` for one finished run folder (fig7.png, summary.md),
+`write_report` for any number of run folders (report.md with the paper's tables,
+fig7.png)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+
+from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.report.figures import plot_fig7
+from fgrn_warp.report.records import RunFolderRecord, load_run_folder
+from fgrn_warp.report.tables import REPORT_TABLES, mean_std, velocity
+
+
+def summary_markdown(record: RunFolderRecord) -> str:
+    config = record.config
+    invalid = sum(r["invalid"] for r in record.rows)
+    evaluations = sum(r["evaluated"] for r in record.rows)
+    mean, std = mean_std(record.best_velocity)
+    lines = [
+        f"# {config.name}: {config.runs} run{'s' if config.runs != 1 else ''}, seed {config.seed}",
+        "",
+        f"- robot `{config.robot}`, {record.generations_done} of {config.ga.generations} generations"
+        f" (P = {config.ga.population}, K = {config.ga.children}), {evaluations} evaluations, {invalid} invalid",
+        f"- trial: {config.trial.duration_s:g} s, {config.trial.decisions} decisions every {config.trial.control_period_s:g} s"
+        f" after {config.trial.settle_s:g} s settling; tilt input {'on' if config.genome.tilt_input else 'off'}"
+        + (f"; failed modules: {', '.join(config.failed_modules)}" if config.failed_modules else ""),
+        f"- final best velocity: mean {velocity(mean)} m/s, std {velocity(std)} m/s over runs",
+        "",
+        "| run | best velocity (m/s) | born in generation | best file |",
+        "| --- | --- | --- | --- |",
+    ]
+    for run in range(config.runs):
+        path = rf.best_path(record.folder, run)
+        born = json.loads(path.read_text())["born"]
+        lines.append(f"| {run} | {velocity(record.best_velocity[run])} | {born} | `{path.relative_to(record.folder)}` |")
+    lines += ["", f"Per generation: `{rf.GENERATIONS}`; figure: `{rf.FIGURE}`."]
+    return "\n".join(lines) + "\n"
+
+
+def write_run_report(folder: str | Path) -> None:
+    """fig7.png and summary.md of one run folder."""
+    record = load_run_folder(folder)
+    plot_fig7([record], record.folder / rf.FIGURE)
+    rf.atomic_write_text(record.folder / rf.SUMMARY, summary_markdown(record))
+
+
+def report_markdown(records: list[RunFolderRecord], figure_name: str) -> str:
+    parts = ["# Reproduction of Zahadat et al. (SAB 2010)", ""]
+    for build in REPORT_TABLES:
+        table = build(records)
+        if table is not None:
+            parts.append(table.to_markdown())
+    parts.append(f"![Fig. 7: velocity over generations]({figure_name})\n")
+    parts.append("Fig. 7: best and population-average velocity per generation, mean over runs, band ± 1 std.\n")
+    parts.append("Run folders:\n")
+    parts += [f"- `{r.folder}` ({r.config.name}, seed {r.config.seed}, {r.config.runs} runs)" for r in records]
+    return "\n".join(parts) + "\n"
+
+
+def write_report(run_dirs: list[str | Path], out: str | Path = "reports") -> Path:
+    """report.md and fig7.png under `out` for the given run folders; returns report.md."""
+    if not run_dirs:
+        raise rf.RunFolderError("report: no run folders given")
+    records = [load_run_folder(d) for d in run_dirs]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    plot_fig7(records, out / rf.FIGURE)
+    path = out / "report.md"
+    rf.atomic_write_text(path, report_markdown(records, rf.FIGURE))
+    return path
+
+
+__all__ = ["write_run_report", "write_report", "summary_markdown", "report_markdown"]
