@@ -99,7 +99,7 @@ class Evolution:
             run.population = rank(born) if g == 0 else next_population(run.population, born, ga)
             for ind in born:
                 if run.best is None or ind.velocity > run.best.velocity:
-                    run.best = ind
+                    run.best = replace(ind)  # a snapshot: the population's copy ages
             invalid = sum(not ind.valid for ind in born)
             run.evaluations += len(born)
             run.invalid += invalid

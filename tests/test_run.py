@@ -1,0 +1,179 @@
+"""Run folders: what they hold, exact resume, and refusing folders that cannot be resumed."""
+
+import argparse
+import csv
+import json
+import sys
+
+import pytest
+
+from fgrn_warp.evo import cli
+from fgrn_warp.evo import evolution as evolution_module
+from fgrn_warp.evo.config import load_experiment
+from fgrn_warp.evo.evaluator import EvaluatorNotBuiltError, make_evaluator
+from fgrn_warp.evo.evolution import resume_evolution, start_evolution
+from fgrn_warp.evo.run_folder import RunFolderError
+from fgrn_warp.evo.synthetic import SyntheticEvaluator
+from fgrn_warp.fgrn.genome import load_genome
+
+SMALL = {"runs": 2, "ga.population": 8, "ga.children": 6, "ga.generations": 6}
+# Files whose whole content an interrupted-and-resumed run must share with an uninterrupted one.
+EQUAL_FILES = ("config.yaml", "run-00/best.json", "run-01/best.json", "summary.md")
+
+
+def small_config(**values):
+    return load_experiment("crawler", values={**SMALL, **values})
+
+
+def csv_without_timing(folder):
+    with open(folder / "generations.csv", newline="") as f:
+        return [{k: v for k, v in row.items() if k != "evaluations_per_s"} for row in csv.DictReader(f)]
+
+
+def checkpoint_without_timing(folder):
+    data = json.loads((folder / "checkpoint.json").read_text())
+    for row in data["history"]:
+        del row["evaluations_per_s"]
+    return data
+
+
+def assert_same_run(a, b):
+    for name in EQUAL_FILES:
+        assert (a / name).read_text() == (b / name).read_text(), name
+    assert csv_without_timing(a) == csv_without_timing(b)
+    assert checkpoint_without_timing(a) == checkpoint_without_timing(b)
+
+
+@pytest.fixture
+def uninterrupted(tmp_path):
+    return start_evolution(small_config(), tmp_path / "whole", SyntheticEvaluator()).run().folder
+
+
+def test_run_folder_contents(uninterrupted):
+    folder = uninterrupted
+    assert folder.name.startswith("crawler-") and folder.name.endswith("-s1")
+    for name in ("config.yaml", "manifest.json", "checkpoint.json", "generations.csv", "fig7.png", "summary.md", "run-00/best.json", "run-01/best.json"):
+        assert (folder / name).is_file(), name
+    assert not list(folder.rglob(".*.tmp"))
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["format"] == "fgrn-run/1" and manifest["seed"] == 1
+    assert manifest["runs"] == [{"run": 0, "entropy": 1, "spawn_key": [0]}, {"run": 1, "entropy": 1, "spawn_key": [1]}]
+    assert manifest["packages"]["numpy"] and manifest["packages"]["python"]
+    assert manifest["sessions"][0]["device"] == SyntheticEvaluator.device_name
+    assert "commit" in manifest["git"]
+    rows = csv_without_timing(folder)
+    assert len(rows) == 6 * 2 and rows[0].keys() >= {"generation", "run", "best", "mean", "std", "invalid"}
+    best = json.loads((folder / "run-01" / "best.json").read_text())
+    assert best["run"] == 1 and best["genome"]["format"] == "fgrn-genome/1"
+    genome = load_genome(folder / "run-01" / "best.json")
+    assert len(genome) == len(best["genome"]["genes"])
+    assert max(float(r["best_ever"]) for r in rows if r["run"] == "1") == best["velocity"]
+    assert checkpoint_without_timing(folder)["complete"] is True
+
+
+@pytest.mark.parametrize("batches", [0, 1, 3, 5])
+def test_resume_after_a_crash_equals_an_uninterrupted_run(tmp_path, uninterrupted, batches):
+    evolution = start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator(fail_after=batches))
+    with pytest.raises(RuntimeError, match="interrupted"):
+        evolution.run()
+    assert not (evolution.folder / "summary.md").exists()
+    resumed = resume_evolution(evolution.folder, SyntheticEvaluator()).run()
+    assert resumed.complete
+    assert_same_run(resumed.folder, uninterrupted)
+    sessions = json.loads((resumed.folder / "manifest.json").read_text())["sessions"]
+    assert [s["start_generation"] for s in sessions] == [0, batches]
+
+
+def test_stop_and_resume_twice(tmp_path, uninterrupted):
+    folder = start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()).run(stop_after=1).folder
+    assert checkpoint_without_timing(folder)["generation"] == 2
+    resume_evolution(folder, SyntheticEvaluator()).run(stop_after=3)
+    resume_evolution(folder, SyntheticEvaluator()).run()
+    assert_same_run(folder, uninterrupted)
+
+
+def snapshot(folder):
+    return {p.relative_to(folder): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+@pytest.fixture
+def stopped(tmp_path):
+    return start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()).run(stop_after=2).folder
+
+
+def edit_json(path, change):
+    data = json.loads(path.read_text())
+    change(data)
+    path.write_text(json.dumps(data))
+
+
+@pytest.mark.parametrize(
+    "damage, message",
+    [
+        (lambda f: (f / "checkpoint.json").write_text('{"format": "fgrn-run/1", "gen'), "corrupt checkpoint, not valid JSON"),
+        (lambda f: edit_json(f / "checkpoint.json", lambda d: d.update(format="fgrn-run/0")), "another version"),
+        (lambda f: edit_json(f / "manifest.json", lambda d: d.update(format="fgrn-run/2")), "another version"),
+        (lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"].pop()), "corrupt checkpoint"),
+        (lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1]["population"][0]["genome"].update(genes=[])), "run 1 individual 0"),
+        (lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0].update(rng={"bit_generator": "MT19937"})), "run 0"),
+        (lambda f: (f / "config.yaml").write_text((f / "config.yaml").read_text().replace("lifespan: 10", "lifespan: 9")), "was config.yaml edited"),
+        (lambda f: (f / "config.yaml").write_text((f / "config.yaml").read_text().replace("lifespan: 10", "lifespan: 10\n  elitism: 2")), "ga.elitism"),
+        (lambda f: (f / "config.yaml").unlink(), "config.yaml is missing"),
+        (lambda f: (f / "manifest.json").unlink(), "manifest.json"),
+    ],
+)
+def test_a_damaged_folder_is_refused_and_left_alone(stopped, damage, message):
+    damage(stopped)
+    before = snapshot(stopped)
+    with pytest.raises(RunFolderError, match=message):
+        resume_evolution(stopped, SyntheticEvaluator())
+    assert snapshot(stopped) == before
+
+
+def test_a_complete_folder_is_not_resumed(uninterrupted):
+    before = snapshot(uninterrupted)
+    with pytest.raises(RunFolderError, match="complete"):
+        resume_evolution(uninterrupted, SyntheticEvaluator())
+    assert snapshot(uninterrupted) == before
+
+
+def test_resume_repairs_files_derived_from_the_checkpoint(tmp_path, stopped, uninterrupted):
+    (stopped / "generations.csv").write_text("generation,run\n")  # as if killed between the two writes
+    (stopped / "run-00" / "best.json").unlink()
+    resume_evolution(stopped, SyntheticEvaluator()).run()
+    assert_same_run(stopped, uninterrupted)
+
+
+def test_without_the_episode_evaluator_evolve_stops_clearly(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "fgrn_warp.sim.episode", None)  # as if not built
+    with pytest.raises(EvaluatorNotBuiltError, match="episode evaluator is not built yet"):
+        make_evaluator(small_config())
+    assert cli.main(["evolve", "crawler", "--out", str(tmp_path)]) == 2
+    assert not any(tmp_path.iterdir())  # no run folder started
+
+
+def parse(argv):
+    parser = argparse.ArgumentParser()
+    cli.add_parsers(parser.add_subparsers(dest="command", required=True))
+    return parser.parse_args(argv)
+
+
+def test_cli_evolve_stop_resume_report(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config: SyntheticEvaluator())
+    out = tmp_path / "runs"
+    args = parse(["evolve", "two_wheeler", "--seed", "7", "--runs", "2", "--pop", "10", "--generations", "4", "--trial-seconds", "6", "--set", "ga.mutation_rate=0.05", "--out", str(out), "--stop-after", "1", "--quiet"])
+    assert args.func(args) == 0
+    (folder,) = out.iterdir()
+    assert folder.name.endswith("-s7")
+    config = (folder / "config.yaml").read_text()
+    assert "population: 10" in config and "children: 8" in config and "mutation_rate: 0.05" in config
+    assert "duration_s: 6.0" in config and "decisions: 4" in config
+    assert "resume" in capsys.readouterr().out
+    args = parse(["resume", str(folder), "--quiet"])
+    assert args.func(args) == 0
+    assert (folder / "summary.md").is_file()
+    args = parse(["report", str(folder), "--out", str(tmp_path / "report")])
+    assert args.func(args) == 0
+    assert "two-wheeler" in (tmp_path / "report" / "report.md").read_text()
+    assert parse(["resume", str(folder)]).func(parse(["resume", str(folder)])) == 2
+    assert "complete" in capsys.readouterr().err
