@@ -432,7 +432,7 @@ def analyse(spec: RobotSpec) -> Morphology:
             )
 
     # Articulation: groups are nodes, each module's joint an edge. A tree has
-    # n_groups - 1 edges and is connected; BFS from the heaviest-connected group.
+    # n_groups - 1 edges and is connected; walk it depth-first from the root group.
     adj: list[list[tuple[int, int]]] = [[] for _ in range(n_groups)]
     for i in range(n):
         gn, gs = int(hemisphere_group[2 * i]), int(hemisphere_group[2 * i + 1])
@@ -446,9 +446,9 @@ def analyse(spec: RobotSpec) -> Morphology:
     child_is_south = np.zeros(n, dtype=bool)
     visited = {root}
     order: list[int] = []
-    queue = [root]
-    while queue:
-        g = queue.pop(0)
+
+    # Depth-first pre-order: MuJoCo wants joints of a subtree to follow their parent.
+    def visit(g: int) -> None:
         for i, other in adj[g]:
             if joint_parent[i] >= 0:
                 continue
@@ -464,7 +464,9 @@ def analyse(spec: RobotSpec) -> Morphology:
             joint_child[i] = other
             child_is_south[i] = other == hemisphere_group[2 * i + 1]
             order.append(i)
-            queue.append(other)
+            visit(other)
+
+    visit(root)
     if len(visited) != n_groups:
         lost = sorted({names[h // 2] for h in range(2 * n) if hemisphere_group[h] not in visited})
         raise _err(src, f"module '{lost[0]}'", f"not connected to the rest of the robot (robot in pieces: {lost})")

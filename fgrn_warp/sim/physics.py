@@ -1,0 +1,278 @@
+"""Batched ATRON robot worlds: Newton model + MuJoCo solver + servo (ATRON.md §3-4, §6).
+
+`RobotWorlds` owns everything that changes while stepping. The episode loop writes
+int32 commands into `commands` (W, M), then calls `step_control_period()`, which
+launches only device work (no host sync), so on CUDA it can be captured once with
+`wp.ScopedCapture` and replayed with `wp.capture_launch`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+import newton
+from fgrn_warp.robot.morphology import Morphology
+from fgrn_warp.robot.newton_model import RobotLayout, build_model
+from fgrn_warp.sim import servo as servo_mod
+from fgrn_warp.sim.config import SimConfig
+
+# Validity reason codes of `RobotWorlds.invalid` (0 = valid). The first reason sticks.
+VALID = 0
+INVALID_NON_FINITE = 1
+INVALID_LAUNCHED_HIGH = 2
+INVALID_TOO_FAST = 3
+INVALID_OVERFLOW = 4
+INVALID_REASONS = {
+    VALID: "valid",
+    INVALID_NON_FINITE: "non-finite state",
+    INVALID_LAUNCHED_HIGH: "body launched (COM too high)",
+    INVALID_TOO_FAST: "body launched (too fast)",
+    INVALID_OVERFLOW: "contact/constraint buffer overflow",
+}
+
+
+@wp.kernel
+def _world_com(
+    body_q: wp.array(dtype=wp.transform),
+    body_com: wp.array(dtype=wp.vec3),
+    body_mass: wp.array(dtype=wp.float32),
+    bodies_per_world: int,
+    com: wp.array(dtype=wp.vec3),
+):
+    w = wp.tid()
+    acc = wp.vec3(0.0)
+    mass = float(0.0)
+    for i in range(bodies_per_world):
+        b = w * bodies_per_world + i
+        m = body_mass[b]
+        acc += m * wp.transform_point(body_q[b], body_com[b])
+        mass += m
+    com[w] = acc / mass
+
+
+@wp.kernel
+def _check_validity(
+    body_q: wp.array(dtype=wp.transform),
+    body_qd: wp.array(dtype=wp.spatial_vector),
+    com: wp.array(dtype=wp.vec3),
+    overflow: wp.array(dtype=wp.int32),
+    bodies_per_world: int,
+    max_com_height: float,
+    max_speed: float,
+    invalid: wp.array(dtype=wp.int32),
+):
+    w = wp.tid()
+    if invalid[w] != 0:
+        return
+    reason = int(0)
+    for i in range(bodies_per_world):
+        b = w * bodies_per_world + i
+        p = wp.transform_get_translation(body_q[b])
+        q = wp.transform_get_rotation(body_q[b])
+        v = wp.spatial_top(body_qd[b])
+        omega = wp.spatial_bottom(body_qd[b])
+        s = p[0] + p[1] + p[2] + q[0] + q[1] + q[2] + q[3] + v[0] + v[1] + v[2] + omega[0] + omega[1] + omega[2]
+        if not wp.isfinite(s):
+            reason = 1
+        elif reason == 0 and wp.length(v) > max_speed:
+            reason = 3
+    c = com[w]
+    if reason == 0 and not wp.isfinite(c[0] + c[1] + c[2]):
+        reason = 1
+    if reason == 0 and c[2] > max_com_height:
+        reason = 2
+    if reason == 0 and overflow[w] != 0:
+        reason = 4
+    invalid[w] = reason
+
+
+class RobotWorlds:
+    """`n_worlds` copies of one robot, each in its own Newton world, stepped together.
+
+    Device arrays for the episode loop (all on `device`):
+    - `commands`: int32 (W, M), read once per control period (+1 right, -1 left, 0 stop);
+    - `failed`: int32 (W, M), nonzero = module failed (holds its angle, ignores commands);
+    - `invalid`: int32 (W,), 0 valid, else a reason code of `INVALID_REASONS` (sticky);
+    - `hinge_angles`: float32 (W, M), measured hinge angles after the latest step;
+    - `com()`: float32 vec3 (W,), mass-weighted centre of mass per world.
+    """
+
+    def __init__(self, morph: Morphology, n_worlds: int, sim_config: SimConfig | None = None, device=None):
+        self.morph = morph
+        self.cfg = sim_config or SimConfig()
+        self.n_worlds = int(n_worlds)
+        self.n_modules = morph.n_modules
+        self.device = wp.get_device(device)
+        cfg = self.cfg
+        with wp.ScopedDevice(self.device):
+            self.model, self.layout = build_model(morph, self.n_worlds, cfg, device=self.device)
+            lay: RobotLayout = self.layout
+            self.bodies_per_world = lay.n_bodies
+            self.solver = newton.solvers.SolverMuJoCo(
+                self.model,
+                solver=cfg.solver,
+                integrator=cfg.integrator,
+                cone=cfg.cone,
+                iterations=cfg.iterations,
+                ls_iterations=cfg.ls_iterations,
+                tolerance=cfg.tolerance,
+                njmax=cfg.njmax or self._auto_njmax(),
+                nconmax=cfg.nconmax or self._auto_nconmax(),
+                use_mujoco_cpu=cfg.use_mujoco_cpu,
+            )
+            self.state_0 = self.model.state()
+            self.state_1 = self.model.state()
+            self.control = self.model.control()
+            self._observables = None
+            if self.solver.ObservableKind.OVERFLOW in self.solver.supported_observables:
+                self._observables = self.solver.observables({self.solver.ObservableKind.OVERFLOW})
+                self._overflow = self._observables.overflow
+            else:
+                # MuJoCo C reports no per-world overflow; it grows its own buffers.
+                self._overflow = wp.zeros(self.n_worlds, dtype=wp.int32)
+
+            w, m = self.n_worlds, self.n_modules
+            world_q = np.arange(w)[:, None] * lay.coords_per_world
+            world_qd = np.arange(w)[:, None] * lay.dofs_per_world
+            self._q_index = wp.array((world_q + lay.module_q[None, :]).astype(np.int32), dtype=wp.int32)
+            self._dof_index = wp.array((world_qd + lay.module_qd[None, :]).astype(np.int32), dtype=wp.int32)
+            self._sign = wp.array(lay.module_sign.astype(np.float32), dtype=wp.float32)
+            self.commands = wp.zeros((w, m), dtype=wp.int32)
+            self.failed = wp.zeros((w, m), dtype=wp.int32)
+            self.invalid = wp.zeros(w, dtype=wp.int32)
+            self.servo = servo_mod.ServoState.zeros(w, m, self.device)
+            self._com = wp.zeros(w, dtype=wp.vec3)
+            self._zero_commands = wp.zeros((w, m), dtype=wp.int32)
+            self._initial_joint_q = wp.clone(self.model.joint_q)
+            self._initial_joint_qd = wp.clone(self.model.joint_qd)
+        self.reset()
+
+    # --- sizing ---------------------------------------------------------------------
+    def _auto_nconmax(self) -> int:
+        # Resting contacts: a few per hemisphere touching the ground plus
+        # module-module touches; 4 per hull pair-contact is MuJoCo's upper bound.
+        return 4 * (2 * self.n_modules) + 16
+
+    def _auto_njmax(self) -> int:
+        # Pyramidal cone: 2*(condim-1) = 4 rows per contact; plus joint rows.
+        return 4 * self._auto_nconmax() + 2 * self.n_modules + 8
+
+    @property
+    def dt(self) -> float:
+        """Physics step in seconds."""
+        return self.cfg.dt
+
+    # --- stages -----------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the assembled pose at rest, goals = current angles, commands and validity cleared.
+
+        The `failed` mask is kept (the caller owns it).
+        """
+        with wp.ScopedDevice(self.device):
+            for st in (self.state_0, self.state_1):
+                wp.copy(st.joint_q, self._initial_joint_q)
+                wp.copy(st.joint_qd, self._initial_joint_qd)
+                newton.eval_fk(self.model, st.joint_q, st.joint_qd, st)
+            self.commands.zero_()
+            self.invalid.zero_()
+            servo_mod.reset_servo(
+                self.servo, self.state_0.joint_q, self._q_index, self._dof_index, self._sign, self.control.joint_target_q
+            )
+            self._update_com()
+
+    def substep(self) -> None:
+        """One physics step: servo kernel, solver step, validity check."""
+        cfg = self.cfg
+        servo_mod.servo_step(
+            self.servo,
+            self.state_0.joint_q,
+            self._q_index,
+            self._dof_index,
+            self._sign,
+            self.failed,
+            self.morph.spec.speed,
+            cfg.windup_limit,
+            cfg.dt,
+            self.control.joint_target_q,
+        )
+        self.state_0.clear_forces()
+        self.solver.step(self.state_0, self.state_1, self.control, None, cfg.dt, observables=self._observables)
+        self.state_0, self.state_1 = self.state_1, self.state_0
+        self._update_com()
+        wp.launch(
+            _check_validity,
+            dim=self.n_worlds,
+            inputs=[
+                self.state_0.body_q,
+                self.state_0.body_qd,
+                self._com,
+                self._overflow,
+                self.bodies_per_world,
+                float(cfg.max_com_height),
+                float(cfg.max_body_speed),
+            ],
+            outputs=[self.invalid],
+            device=self.device,
+        )
+
+    def run_steps(self, n: int) -> None:
+        """`n` physics steps with the current goals (no new commands)."""
+        for _ in range(n):
+            self.substep()
+        # An odd count leaves the newest state in what was state_1 at capture time;
+        # copy back so a captured graph always ends with its result in the same buffers.
+        if n % 2 == 1:
+            self.state_1.assign(self.state_0)
+            self.state_0, self.state_1 = self.state_1, self.state_0
+
+    def settle(self) -> None:
+        """`settle_time` (1 s) with all motors holding their current goals."""
+        self.run_steps(self.cfg.settle_steps)
+
+    def step_control_period(self) -> None:
+        """Apply `commands` once as new goals, then run all physics steps of one control period.
+
+        Device work only (capturable as a CUDA graph); `commands` is read at launch time.
+        """
+        servo_mod.apply_commands(self.servo, self.commands, self.failed)
+        self.run_steps(self.cfg.substeps)
+
+    def _update_com(self) -> None:
+        wp.launch(
+            _world_com,
+            dim=self.n_worlds,
+            inputs=[self.state_0.body_q, self.model.body_com, self.model.body_mass, self.bodies_per_world],
+            outputs=[self._com],
+            device=self.device,
+        )
+
+    # --- outputs ----------------------------------------------------------------------
+    def com(self) -> wp.array:
+        """Mass-weighted centre of mass per world, wp.array(dtype=vec3, shape=(W,)), current state."""
+        return self._com
+
+    @property
+    def hinge_angles(self) -> wp.array:
+        """Measured hinge angles (north relative to south, rad), float32 (W, M)."""
+        return self.servo.hinge
+
+    @property
+    def body_q(self) -> wp.array:
+        """Body transforms of the current state, (W * bodies_per_world,)."""
+        return self.state_0.body_q
+
+    @property
+    def body_qd(self) -> wp.array:
+        """Body velocities (linear, angular) of the current state, (W * bodies_per_world,)."""
+        return self.state_0.body_qd
+
+    def set_commands(self, commands: np.ndarray) -> None:
+        """Host convenience: copy an int (W, M) or (M,) array into `commands`."""
+        c = np.broadcast_to(np.asarray(commands, dtype=np.int32), (self.n_worlds, self.n_modules))
+        self.commands.assign(np.ascontiguousarray(c))
+
+    def set_failed(self, failed: np.ndarray) -> None:
+        """Host convenience: copy a bool/int (W, M) or (M,) mask into `failed`."""
+        f = np.broadcast_to(np.asarray(failed, dtype=np.int32), (self.n_worlds, self.n_modules))
+        self.failed.assign(np.ascontiguousarray(f))
