@@ -52,7 +52,8 @@ def table2(records: list[RunFolderRecord]) -> Table | None:
     columns = ["robot", "learning, mean (paper)", "FGRN, mean (paper)", "FGRN, std (paper)", "FGRN, mean (ours)", "FGRN, std (ours)", "runs", "generations"]
     rows, notes = [], []
     order = {robot: i for i, robot in enumerate(paper.TABLE2)}
-    for label, group in sorted(groups.items(), key=lambda item: (order.get(item[1][0].config.robot, len(order)), item[0])):
+    # The paper's row order; otherwise the order the folders were given in (a stable sort).
+    for label, group in sorted(groups.items(), key=lambda item: order.get(item[1][0].config.robot, len(order))):
         config = group[0].config
         ref = paper.TABLE2.get(config.robot) if not config.failed_modules else None
         mean, std = mean_std(final_best(group))

@@ -1,0 +1,113 @@
+"""Experiment configs: the paper's settings, strict validation naming file and field,
+overrides from the command line."""
+
+import pytest
+import yaml
+
+from fgrn_warp.evo.config import (
+    EXPERIMENTS_DIR,
+    ConfigError,
+    ExperimentConfig,
+    GAParams,
+    available_experiments,
+    load_config,
+    load_experiment,
+    with_trial_seconds,
+)
+
+
+def write(tmp_path, change=None, name="exp.yaml"):
+    data = yaml.safe_load((EXPERIMENTS_DIR / "quadruped.yaml").read_text())
+    if change:
+        change(data)
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_the_three_experiments_have_table1_settings():
+    assert {"two_wheeler", "quadruped", "crawler"} <= set(available_experiments())
+    for robot in ("two_wheeler", "quadruped", "crawler"):
+        config = load_experiment(robot)
+        assert config.robot == robot and config.name == robot
+        assert config.runs == 10 and config.ga == GAParams()
+        assert (config.ga.population, config.ga.children, config.ga.generations) == (20, 16, 50)
+        assert (config.ga.crossover_rate, config.ga.mutation_rate, config.ga.lifespan) == (0.4, 0.01, 10)
+        assert (config.trial.settle_s, config.trial.decisions, config.trial.control_period_s, config.trial.duration_s) == (1.0, 34, 1.5, 50.0)
+        crawler = robot == "crawler"
+        assert config.genome.environmental_genes == (10 if crawler else 9)
+        assert config.genome.tilt_input is crawler
+        assert config.failed_modules == ()
+
+
+def test_resolved_config_round_trips():
+    config = load_experiment("crawler")
+    again = ExperimentConfig.from_dict(yaml.safe_load(yaml.safe_dump(config.to_dict())))
+    assert again == config
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        (lambda d: d.update(sed=3), "'sed'"),
+        (lambda d: d["ga"].update(popsize=3), "'ga.popsize'"),
+        (lambda d: d["trial"].update(seconds=3), "'trial.seconds'"),
+        (lambda d: d["genome"].update(regulatory_genes=3), "'genome.regulatory_genes'"),
+        (lambda d: d["ga"].update(population="twenty"), "'ga.population' must be an integer"),
+        (lambda d: d["ga"].update(mutation_rate=1.5), "'ga.mutation_rate' must be a probability"),
+        (lambda d: d["ga"].update(children=21), "'ga.children'"),
+        (lambda d: d["genome"].update(tilt_input="yes"), "'genome.tilt_input' must be true or false"),
+        (lambda d: d.update(runs=0), "'runs' must be ≥ 1"),
+        (lambda d: d.update(seed=True), "'seed' must be an integer"),
+        (lambda d: d.update(format="fgrn-experiment/0"), "'format'"),
+        (lambda d: d.pop("robot"), "missing field 'robot'"),
+        (lambda d: d.update(name="my run"), "'name'"),
+        (lambda d: d.update(simulation=[1]), "'simulation' must be a mapping"),
+        (lambda d: d.update(failed_modules="fl1"), "'failed_modules'"),
+        (lambda d: d["trial"].update(duration_s=10.0), "'trial.decisions' is 34.*set trial.decisions to 7"),
+        (lambda d: d.update(ga=[1]), "'ga' must be a mapping"),
+    ],
+)
+def test_errors_name_the_file_and_the_field(tmp_path, change, field):
+    path = write(tmp_path, change)
+    with pytest.raises(ConfigError, match=str(path)) as info:
+        load_config(path)
+    assert pytest.importorskip("re").search(field, str(info.value)), str(info.value)
+
+
+def test_the_simulation_section_is_passed_through(tmp_path):
+    path = write(tmp_path, lambda d: d.update(simulation={"substeps": 300, "solver": "cg", "anything": [1, 2]}))
+    assert load_config(path).simulation == {"substeps": 300, "solver": "cg", "anything": [1, 2]}
+
+
+def test_file_errors(tmp_path):
+    with pytest.raises(ConfigError, match="known experiments: .*quadruped"):
+        load_experiment("hexapod")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ga: [unclosed")
+    with pytest.raises(ConfigError, match="bad.yaml: not valid YAML"):
+        load_config(bad)
+    bad.write_text("- a list")
+    with pytest.raises(ConfigError, match="bad.yaml: expected a mapping"):
+        load_config(bad)
+
+
+def test_overrides():
+    config = load_experiment("quadruped", ["ga.mutation_rate=0.02", "simulation.substeps=300", "failed_modules=[y1]", "device=cuda:0"], {"seed": 5, "ga.population": 30})
+    assert config.ga.mutation_rate == 0.02 and config.simulation == {"substeps": 300}
+    assert config.failed_modules == ("y1",) and config.device == "cuda:0"
+    assert config.seed == 5 and config.ga.population == 30
+    assert "with overrides" in config.source
+    with pytest.raises(ConfigError, match="quadruped.yaml .*'ga.mutaton_rate'"):
+        load_experiment("quadruped", ["ga.mutaton_rate=0.02"])
+    with pytest.raises(ConfigError, match="expected KEY=VALUE"):
+        load_experiment("quadruped", ["ga.mutation_rate"])
+    with pytest.raises(ConfigError, match="'seed' is not a section"):
+        load_experiment("quadruped", ["seed.x=1"])
+
+
+def test_trial_seconds():
+    config = with_trial_seconds(load_experiment("crawler"), 6)
+    assert (config.trial.duration_s, config.trial.decisions) == (6.0, 4)
+    assert with_trial_seconds(config, 49.5).trial.decisions == 33
+    assert with_trial_seconds(config, 50).trial.decisions == 34

@@ -1,0 +1,69 @@
+"""The report on tiny run folders: Table 2 in the paper's layout, Fig. 7."""
+
+import json
+
+import pytest
+
+from fgrn_warp.evo.config import load_experiment
+from fgrn_warp.evo.evolution import start_evolution
+from fgrn_warp.evo.run_folder import RunFolderError
+from fgrn_warp.evo.synthetic import SyntheticEvaluator
+from fgrn_warp.report.records import group_by_experiment, load_run_folder
+from fgrn_warp.report.run_report import write_report
+from fgrn_warp.report.tables import table2
+
+TINY = {"runs": 2, "ga.population": 6, "ga.children": 4, "ga.generations": 3}
+
+
+def tiny_run(out, robot, stop_after=None, **values):
+    config = load_experiment(robot, values={**TINY, **values})
+    return start_evolution(config, out, SyntheticEvaluator()).run(stop_after=stop_after).folder
+
+
+def test_report_table2_and_fig7(tmp_path):
+    folders = [tiny_run(tmp_path / "runs", "two_wheeler"), tiny_run(tmp_path / "runs", "quadruped"), tiny_run(tmp_path / "runs", "quadruped", seed=2)]
+    path = write_report(folders, tmp_path / "report")
+    text = path.read_text()
+    assert (tmp_path / "report" / "fig7.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    header = "| robot | learning, mean (paper) | FGRN, mean (paper) | FGRN, std (paper) | FGRN, mean (ours) | FGRN, std (ours) | runs | generations |"
+    assert header in text
+    rows = [line for line in text.splitlines() if line.startswith("| quadruped") or line.startswith("| two-wheeler")]
+    # The paper's row order; the two quadruped folders pool their runs.
+    assert rows[0].startswith("| quadruped | 0.0208 | 0.0260 | 0.0011 |") and rows[0].endswith("| 4 | 3 |")
+    assert rows[1].startswith("| two-wheeler | 0.0383 | 0.0586 | 0.0007 |") and rows[1].endswith("| 2 | 3 |")
+    records = [load_run_folder(f) for f in folders]
+    best = [json.loads((f / "run-00" / "best.json").read_text())["velocity"] for f in folders[1:]]
+    best += [json.loads((f / "run-01" / "best.json").read_text())["velocity"] for f in folders[1:]]
+    assert f"| {sum(best) / 4:.4f} |" in rows[0]
+    assert table2(records).columns[0] == "robot"
+
+
+def test_an_incomplete_folder_is_reported_as_such(tmp_path):
+    folder = tiny_run(tmp_path, "crawler", stop_after=0)
+    assert not (folder / "summary.md").exists()
+    text = write_report([folder], tmp_path / "report").read_text()
+    assert "| crawler | 0.0210 | 0.0248 | 0.0038 |" in text and "1 of 3 (incomplete)" in text
+
+
+def test_experiments_outside_table2_and_clashing_names(tmp_path):
+    failed = tiny_run(tmp_path, "crawler", failed_modules=["fl1"])
+    other = tiny_run(tmp_path, "crawler", **{"ga.mutation_rate": 0.1})
+    plain = tiny_run(tmp_path, "crawler")
+    groups = group_by_experiment([load_run_folder(f) for f in (failed, other, plain)])
+    assert len(groups) == 3 and all(label.startswith("crawler") for label in groups)
+    text = write_report([failed, other, plain], tmp_path / "report").read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| crawler [")]
+    assert len(rows) == 3  # one name, three settings: each labelled by its first folder
+    assert [row.count("| 0.0210 | 0.0248 | 0.0038 |") for row in rows] == [0, 1, 1]  # no paper numbers with a failed module
+    assert rows[0].startswith(f"| crawler [{failed.name}] | – | – | – |")
+
+
+def test_report_errors_name_the_folder(tmp_path):
+    with pytest.raises(RunFolderError, match="no such run folder"):
+        write_report([tmp_path / "nothing"])
+    folder = tiny_run(tmp_path, "quadruped")
+    (folder / "run-01" / "best.json").unlink()
+    with pytest.raises(RunFolderError, match="run-01/best.json"):
+        write_report([folder], tmp_path / "report")
+    with pytest.raises(RunFolderError, match="config.yaml is missing"):
+        write_report([tmp_path], tmp_path / "report")
