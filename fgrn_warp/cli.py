@@ -1,0 +1,132 @@
+"""Command line: `python -m fgrn_warp <command> …` (see `--help`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from fgrn_warp.fgrn.genome import GenomeError, load_genome
+
+
+class UsageError(Exception):
+    """Bad command-line input, reported as `error: …` with exit status 2."""
+
+
+def _inputs(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--inputs must be comma-separated numbers, got {text!r}") from None
+    if not values or any(not 0.0 <= v <= 1.0 for v in values):
+        raise argparse.ArgumentTypeError(f"--inputs needs at least one value, each in [0, 1]; got {text!r}")
+    return values
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def cmd_trace(args) -> int:
+    genome = load_genome(args.genome)
+    if args.reference:
+        from fgrn_warp.fgrn.trace import trace_reference
+
+        ticks = trace_reference(genome, args.inputs, args.ticks)
+        device = "numpy reference"
+    else:
+        from fgrn_warp.devices import init_warp
+        from fgrn_warp.fgrn.trace import trace_cells
+
+        device = init_warp(args.device)
+        ticks = trace_cells([genome], [args.inputs], args.ticks, device)[0]
+    if args.json:
+        print(json.dumps({"ticks": ticks}))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{args.genome} on {device}, inputs {args.inputs}")
+    for col in ("tick", "output", "command", "regulatory"):
+        table.add_column(col, justify="right" if col != "regulatory" else "left")
+    names = {1: "right", -1: "left", 0: "stop"}
+    for k, t in enumerate(ticks, 1):
+        table.add_row(str(k), f"{t['output']:.4f}", names[t["command"]], " ".join(f"{c:.3f}" for c in t["regulatory"]))
+    Console().print(table)
+    return 0
+
+
+def cmd_raster(args) -> int:
+    from fgrn_warp.fgrn.reference import ITERATIONS, SIDE, rasterise
+
+    pixels = rasterise((args.x, args.y, args.z)).reshape(SIDE, SIDE)
+    if args.png:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        try:
+            plt.imsave(args.png, pixels, cmap="gray", vmin=0, vmax=ITERATIONS, origin="lower")
+        except (OSError, ValueError) as exc:
+            raise UsageError(f"--png {args.png}: cannot write image ({exc})") from None
+        print(f"wrote {args.png}")
+        return 0
+    for row in pixels:
+        print(" ".join(f"{v:3d}" for v in row))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m fgrn_warp", description="Fractal gene regulatory networks for ATRON modular robots."
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("trace", help="run one cell of a genome and print every tick")
+    p.add_argument("genome", help="genome file (fgrn-genome/1, JSON or YAML)")
+    p.add_argument("--inputs", type=_inputs, required=True, help="comma-separated inputs in [0, 1], e.g. 1,0,1")
+    p.add_argument("--ticks", type=_positive, default=10, help="developmental cycles to run (default 10)")
+    p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
+    p.add_argument("--reference", action="store_true", help="use the NumPy reference instead of the kernels")
+    p.add_argument("--json", action="store_true", help="print the trace as JSON")
+    p.set_defaults(run=cmd_trace)
+
+    p = sub.add_parser("raster", help="print a fractal protein's 15x15 pixels or save them as an image")
+    p.add_argument("x", type=float)
+    p.add_argument("y", type=float)
+    p.add_argument("z", type=float, help="window side (negative mirrors the window)")
+    p.add_argument("--png", metavar="FILE", help="save the raster as a PNG instead of printing it")
+    p.set_defaults(run=cmd_raster)
+
+    for module in _EXTENSIONS:
+        try:
+            ext = __import__(module, fromlist=["add_parser"])
+        except ImportError as exc:
+            if exc.name != module:
+                raise
+            continue
+        ext.add_parser(sub)
+    return parser
+
+
+# Commands of the other packages, each registering its own sub-parsers.
+_EXTENSIONS: tuple[str, ...] = ()
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from fgrn_warp.devices import DeviceError
+
+    try:
+        return args.run(args)
+    except (GenomeError, UsageError, DeviceError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2

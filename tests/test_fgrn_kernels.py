@@ -1,0 +1,143 @@
+"""The Warp kernels against the conformance vectors and the NumPy reference."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from conftest import cuda_devices, shared_json
+from fgrn_cases import ALL_BLACK, edge_genomes, wild_genome
+from fgrn_warp.fgrn import genome as G
+from fgrn_warp.fgrn import kernels as K
+from fgrn_warp.fgrn.reference import ReferenceCell, rasterise
+from fgrn_warp.fgrn.trace import trace_cells, trace_reference
+
+
+def _windows(genomes):
+    return [(k, l, which, w) for k, g in enumerate(genomes) for l in range(len(g))
+            for which, w in ((0, g.promoter[l]), (1, g.coding[l]))]
+
+
+def test_reference_rasters_match_vectors():
+    vectors = shared_json("data/fgrn/rasters.json")
+    for v in vectors:
+        assert rasterise(v["window"]).tolist() == v["pixels"], v["window"]
+    black = [int((rasterise(w) == 0).sum()) for w in G.PRE_EVOLVED_WINDOWS]
+    assert black == [131, 79, 151, 86, 115, 65, 154, 144, 111, 78]
+
+
+@pytest.mark.parametrize("device", ["cpu"] + cuda_devices())
+def test_kernel_rasters_match_vectors(device):
+    vectors = shared_json("data/fgrn/rasters.json")
+    genome = G.Genome([0] * len(vectors), [v["window"] for v in vectors], [v["window"] for v in vectors][::-1],
+                      np.zeros(len(vectors)), np.zeros(len(vectors)))
+    rasters = K.GenomeBatch.from_genomes([genome], device=device).rasters.numpy()
+    for l, v in enumerate(vectors):
+        assert rasters[0, l, 0].tolist() == v["pixels"]
+        assert rasters[0, len(vectors) - 1 - l, 1].tolist() == v["pixels"]
+
+
+def _trace_inputs(traces):
+    # 9-input vectors leave the 10th environmental gene at 200, i.e. an input of 1.
+    inputs = np.ones((len(traces), max(len(t["inputs"]) for t in traces)))
+    for k, t in enumerate(traces):
+        inputs[k, : len(t["inputs"])] = t["inputs"]
+    return inputs
+
+
+def _assert_trace(got, expect, atol):
+    for k, (g, e) in enumerate(zip(got, expect)):
+        assert g["command"] == e["command"], f"tick {k + 1}"
+        assert g["output"] == pytest.approx(e["output"], abs=atol), f"tick {k + 1}"
+        np.testing.assert_allclose(g["regulatory"], e["regulatory"], atol=atol, err_msg=f"tick {k + 1}")
+
+
+def test_reference_matches_trace_vectors():
+    for t in shared_json("data/fgrn/traces.json"):
+        got = trace_reference(G.Genome.from_dict(t["genome"]), t["inputs"], len(t["expect"]))
+        _assert_trace(got, t["expect"], atol=1e-9)
+
+
+@pytest.mark.parametrize("device", ["cpu"] + cuda_devices())
+def test_kernels_match_trace_vectors(warp_cpu, device):
+    traces = shared_json("data/fgrn/traces.json")
+    genomes = [G.Genome.from_dict(t["genome"]) for t in traces]
+    got = trace_cells(genomes, _trace_inputs(traces), 33, device)
+    for g, t in zip(got, traces):
+        _assert_trace(g, t["expect"], atol=1e-9)  # float64 state: far inside the 1e-3 the spec allows
+
+
+def _random_batch(seed, n_genomes, n_cells, ticks_inputs=10):
+    rng = np.random.default_rng(seed)
+    genomes = edge_genomes(rng)
+    lengths = rng.integers(1, 48, n_genomes - len(genomes))
+    genomes += [wild_genome(rng, int(n)) if k % 2 else G.random_genome(rng, int(rng.integers(0, 12)))
+                for k, n in enumerate(lengths)]
+    owner = np.concatenate([np.arange(n_genomes), rng.integers(0, n_genomes, n_cells - n_genomes)])
+    inputs = rng.choice([0.0, 1.0, 0.5, rng.uniform()], size=(n_cells, ticks_inputs))
+    inputs[rng.random(n_cells) < 0.1] = 0.0  # no environmental protein present at all
+    return genomes, owner, inputs
+
+
+def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500):
+    genomes, owner, inputs = _random_batch(seed, n_genomes, n_cells)
+    batch = K.GenomeBatch.from_genomes(genomes, device=device)
+    rasters = batch.rasters.numpy()
+    windows = _windows(genomes)
+    # The reference rasteriser is slow in Python: check a sample of the windows with it,
+    # then let the reference cells use those (checked) kernel rasters.
+    for n in np.random.default_rng(seed).choice(len(windows), min(raster_checks, len(windows)), replace=False):
+        k, l, which, w = windows[n]
+        assert np.array_equal(rasters[k, l, which], rasterise(w)), (k, l, which)
+    cells = K.CellState.create(batch, owner)
+    refs = [ReferenceCell(genomes[g], rasters=(rasters[g, : len(genomes[g]), 0], rasters[g, : len(genomes[g]), 1]))
+            for g in owner]
+    cell_inputs = wp.array(inputs, dtype=wp.float64, device=device)
+    commands_seen = set()
+    for t in range(ticks):
+        K.tick(batch, cells, cell_inputs)
+        outputs, commands, conc = cells.output.numpy(), cells.command.numpy(), cells.regulatory(batch)
+        for c, ref in enumerate(refs):
+            o, cmd = ref.tick(inputs[c])
+            assert commands[c] == cmd, (c, t)
+            assert outputs[c] == pytest.approx(o, abs=1e-9), (c, t)
+            np.testing.assert_allclose(conc[c], ref.regulatory(), atol=1e-9, err_msg=f"cell {c} tick {t}")
+            commands_seen.add(cmd)
+    assert commands_seen == {-1, 0, 1}  # the cases exercise every command
+
+
+def test_kernels_match_reference_on_1000_random_genomes(warp_cpu):
+    _compare("cpu", seed=20261213, n_genomes=1000, n_cells=1200, ticks=5)
+
+
+@pytest.mark.parametrize("device", cuda_devices())
+def test_cuda_matches_reference(device):
+    _compare(device, seed=99, n_genomes=300, n_cells=400, ticks=5)
+
+
+def test_all_black_promoter_never_binds_on_affinity_alone(warp_cpu):
+    # D = 0 and C̄ = 0 for an empty M: binds for AT < 0, and is active only when CT <= 0.
+    g = G.Genome([G.BEHAVIOURAL, G.RECEPTOR, G.ENVIRONMENTAL], [ALL_BLACK, ALL_BLACK, ALL_BLACK],
+                 [G.PRE_EVOLVED_WINDOWS[1], G.PRE_EVOLVED_WINDOWS[1], G.PRE_EVOLVED_WINDOWS[1]],
+                 [-5.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    out = trace_cells([g], [[1.0]], 2, "cpu")[0]
+    assert out[0]["output"] == 0.0 and out[0]["command"] == 0
+
+
+def test_cell_state_reset_restarts_from_birth(warp_cpu):
+    genomes, owner, inputs = _random_batch(5, 40, 60)
+    batch = K.GenomeBatch.from_genomes(genomes, device="cpu")
+    cells = K.CellState.create(batch, owner)
+    x = wp.array(inputs, dtype=wp.float64, device="cpu")
+    runs = []
+    for _ in range(2):
+        cells.reset()
+        for _ in range(4):
+            K.tick(batch, cells, x)
+        runs.append((cells.output.numpy().copy(), cells.conc.numpy().copy()))
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+
+
+def test_bad_cell_owner_is_rejected(warp_cpu):
+    batch = K.GenomeBatch.from_genomes([G.random_genome(np.random.default_rng(0))], device="cpu")
+    with pytest.raises(ValueError, match="cell_genome"):
+        K.CellState.create(batch, [0, 1])
