@@ -177,3 +177,16 @@ def test_cli_evolve_stop_resume_report(tmp_path, monkeypatch, capsys):
     assert "two-wheeler" in (tmp_path / "report" / "report.md").read_text()
     assert parse(["resume", str(folder)]).func(parse(["resume", str(folder)])) == 2
     assert "complete" in capsys.readouterr().err
+
+
+def test_non_finite_velocities_are_invalid():
+    import numpy as np
+
+    from fgrn_warp.evo.evaluator import EvaluationResult
+
+    result = EvaluationResult([0.01, float("nan"), float("inf"), 0.02], [True, True, False, False], [None, None, "launched", "contact overflow"])
+    assert result.velocity.tolist() == [0.01, 0.0, 0.0, 0.0]
+    assert result.valid.tolist() == [True, False, False, False]
+    assert result.reasons == [None, "non-finite velocity", "launched", "contact overflow"]
+    with pytest.raises(ValueError, match="one entry per genome"):
+        EvaluationResult(np.zeros(2), np.ones(3, bool), [None, None])

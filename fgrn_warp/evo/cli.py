@@ -108,8 +108,13 @@ def _run(evolution, args) -> int:
     config = evolution.config
     print(f"{config.name}: {config.runs} runs × {config.ga.generations} generations ({config.ga.evaluations} evaluations each) on {evolution.evaluator.device_name}")
     print(f"run folder: {evolution.folder}")
-    with EvolutionProgress(evolution, enabled=not args.quiet) as progress:
-        evolution.run(stop_after=args.stop_after, on_generation=progress.update)
+    try:
+        with EvolutionProgress(evolution, enabled=not args.quiet) as progress:
+            evolution.run(stop_after=args.stop_after, on_generation=progress.update)
+    except KeyboardInterrupt:
+        # The checkpoint of the last finished generation is on disk, whole.
+        print(f"interrupted; continue with: python -m fgrn_warp resume {evolution.folder}", file=sys.stderr)
+        return 130
     if evolution.complete:
         print(f"done: {evolution.folder / 'summary.md'}")
     else:

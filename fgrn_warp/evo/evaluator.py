@@ -46,8 +46,11 @@ class EvaluationResult:
                 f"EvaluationResult: velocity has {n} entries, valid {self.valid.shape[0]}, "
                 f"reasons {len(self.reasons)}; all three must have one entry per genome"
             )
-        # An invalid individual is not a fitness: the GA sees 0 (ATRON.md §4).
-        self.velocity = np.where(self.valid & np.isfinite(self.velocity), self.velocity, 0.0)
+        # A non-finite velocity is no fitness either; an invalid individual scores 0 (ATRON.md §4).
+        finite = np.isfinite(self.velocity)
+        self.reasons = [r if ok or not v else "non-finite velocity" for r, ok, v in zip(self.reasons, finite, self.valid)]
+        self.valid = self.valid & finite
+        self.velocity = np.where(self.valid, self.velocity, 0.0)
 
 
 @runtime_checkable

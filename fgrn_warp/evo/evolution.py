@@ -88,7 +88,7 @@ class Evolution:
         started = time.perf_counter()
         result = check_result(self.evaluator.evaluate(genomes), len(genomes), self.evaluator)
         elapsed = time.perf_counter() - started
-        rate = len(genomes) / elapsed if elapsed > 0 else float("inf")
+        rate = len(genomes) / elapsed if elapsed > 0 else 0.0  # 0: too fast to time
         stats, offset = [], 0
         for run, batch in zip(self.runs, batches):
             born = [
@@ -113,7 +113,7 @@ class Evolution:
 
     def save(self) -> None:
         """Checkpoint first (the truth), then the files derived from it."""
-        rf.atomic_write_json(self.folder / rf.CHECKPOINT, self.checkpoint())
+        rf.atomic_write_json(self.folder / rf.CHECKPOINT, self.checkpoint(), indent=None)
         self.write_derived()
 
     def write_derived(self) -> None:

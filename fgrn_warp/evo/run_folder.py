@@ -53,8 +53,9 @@ def atomic_write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def atomic_write_json(path: Path, data) -> None:
-    atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
+def atomic_write_json(path: Path, data, indent: int | None = 1) -> None:
+    """`indent=None` for big files: one line, but json's C encoder (10× faster)."""
+    atomic_write_text(path, json.dumps(data, indent=indent, allow_nan=False) + "\n")
 
 
 def best_path(folder: Path, run: int) -> Path:
