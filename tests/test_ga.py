@@ -116,6 +116,10 @@ def test_invalid_individuals_score_zero_and_are_counted(tmp_path):
     invalid = sum(r["invalid"] for r in evolution.history)
     assert invalid > 0
     assert sum(r.invalid for r in evolution.runs) == invalid
+    for row in evolution.history:
+        assert row["invalid_reasons"] == (f"no behavioural gene: {row['invalid']}" if row["invalid"] else "")
+    summary = (evolution.folder / "summary.md").read_text()
+    assert f"{invalid} invalid (no behavioural gene: {invalid})" in summary
     for run in evolution.runs:
         for ind in run.population:
             if not ind.valid:

@@ -67,3 +67,10 @@ def test_report_errors_name_the_folder(tmp_path):
         write_report([folder], tmp_path / "report")
     with pytest.raises(RunFolderError, match="config.yaml is missing"):
         write_report([tmp_path], tmp_path / "report")
+    skipped = []
+    with pytest.raises(RunFolderError, match="no readable run folder among 2"):
+        write_report([tmp_path, folder], tmp_path / "report", skip_unreadable=skipped.append)
+    assert len(skipped) == 2
+    good = tiny_run(tmp_path, "crawler")
+    write_report([folder, good], tmp_path / "report", skip_unreadable=skipped.append)
+    assert "crawler" in (tmp_path / "report" / "report.md").read_text() and len(skipped) == 3

@@ -89,7 +89,7 @@ def cmd_report(args) -> int:
     from fgrn_warp.report.run_report import write_report
 
     try:
-        path = write_report(args.run_dirs, args.out)
+        path = write_report(args.run_dirs, args.out, skip_unreadable=lambda exc: print(f"warning: skipped: {exc}", file=sys.stderr))
     except USER_ERRORS as exc:
         return _fail(exc)
     print(path.read_text())

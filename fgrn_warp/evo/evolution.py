@@ -24,6 +24,7 @@ from fgrn_warp.evo.ga import (
     GenerationStats,
     Individual,
     initial_genomes,
+    invalid_summary,
     make_children,
     next_population,
     population_stats,
@@ -100,11 +101,11 @@ class Evolution:
             for ind in born:
                 if run.best is None or ind.velocity > run.best.velocity:
                     run.best = replace(ind)  # a snapshot: the population's copy ages
-            invalid = sum(not ind.valid for ind in born)
+            invalid, reasons = invalid_summary(born)
             run.evaluations += len(born)
             run.invalid += invalid
             best, mean, std = population_stats(run.population)
-            stats.append(GenerationStats(g, run.index, best, mean, std, run.best.velocity, len(born), invalid, run.evaluations, rate))
+            stats.append(GenerationStats(g, run.index, best, mean, std, run.best.velocity, len(born), invalid, reasons, run.evaluations, rate))
         self.history.extend(s.to_row() for s in stats)
         self.generation += 1
         return stats

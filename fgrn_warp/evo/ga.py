@@ -9,6 +9,7 @@ surviving parent ranks before a child, and an earlier child before a later one.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,15 +88,23 @@ class GenerationStats:
     best_ever: float  # best velocity evaluated so far in the run
     evaluated: int  # evaluations in this generation
     invalid: int  # of them, invalid
+    invalid_reasons: str  # "reason: count; …" of those, in order of first appearance
     evaluations: int  # evaluations so far in the run
     evaluations_per_s: float  # of the whole batch (all runs), wall clock
 
-    COLUMNS = ("generation", "run", "best", "mean", "std", "best_ever", "evaluated", "invalid", "evaluations", "evaluations_per_s")
+    COLUMNS = ("generation", "run", "best", "mean", "std", "best_ever", "evaluated", "invalid", "invalid_reasons", "evaluations", "evaluations_per_s")
 
     def to_row(self) -> dict:
         return {c: getattr(self, c) for c in self.COLUMNS}
 
 
 def population_stats(population: list[Individual]) -> tuple[float, float, float]:
+    """Best, mean and standard deviation (ddof 0) of the population's velocities."""
     v = np.array([ind.velocity for ind in population], dtype=np.float64)
     return float(v.max()), float(v.mean()), float(v.std())
+
+
+def invalid_summary(individuals: list[Individual]) -> tuple[int, str]:
+    """How many are invalid, and why: "launched: 2; non-finite velocity: 1"."""
+    reasons = Counter(ind.reason or "unknown" for ind in individuals if not ind.valid)
+    return sum(reasons.values()), "; ".join(f"{reason}: {n}" for reason, n in reasons.items())

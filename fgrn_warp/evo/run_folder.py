@@ -182,10 +182,11 @@ def read_generations(folder: Path) -> list[dict]:
         raise RunFolderError(f"{folder}: incomplete run folder: {GENERATIONS} is missing")
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
+    integers, texts = ("generation", "run", "evaluated", "invalid", "evaluations"), ("invalid_reasons",)
     parsed = []
     for i, row in enumerate(rows):
         try:
-            parsed.append({k: (int(v) if k in ("generation", "run", "evaluated", "invalid", "evaluations") else float(v)) for k, v in row.items()})
+            parsed.append({k: (v if k in texts else int(v) if k in integers else float(v)) for k, v in row.items()})
         except (TypeError, ValueError) as exc:
             raise RunFolderError(f"{path}: corrupt row {i + 2}: {exc}") from None
     return parsed

@@ -5,7 +5,9 @@ fig7.png)."""
 from __future__ import annotations
 
 import json
+from collections import Counter
 from pathlib import Path
+from typing import Callable
 
 
 from fgrn_warp.evo import run_folder as rf
@@ -17,13 +19,19 @@ from fgrn_warp.report.tables import REPORT_TABLES, mean_std, velocity
 def summary_markdown(record: RunFolderRecord) -> str:
     config = record.config
     invalid = sum(r["invalid"] for r in record.rows)
+    reasons = Counter()
+    for row in record.rows:
+        for item in filter(None, row.get("invalid_reasons", "").split("; ")):
+            reason, _, n = item.rpartition(": ")
+            reasons[reason] += int(n)
+    why = f" ({'; '.join(f'{r}: {n}' for r, n in reasons.items())})" if reasons else ""
     evaluations = sum(r["evaluated"] for r in record.rows)
     mean, std = mean_std(record.best_velocity)
     lines = [
         f"# {config.name}: {config.runs} run{'s' if config.runs != 1 else ''}, seed {config.seed}",
         "",
         f"- robot `{config.robot}`, {record.generations_done} of {config.ga.generations} generations"
-        f" (P = {config.ga.population}, K = {config.ga.children}), {evaluations} evaluations, {invalid} invalid",
+        f" (P = {config.ga.population}, K = {config.ga.children}), {evaluations} evaluations, {invalid} invalid{why}",
         f"- trial: {config.trial.duration_s:g} s, {config.trial.decisions} decisions every {config.trial.control_period_s:g} s"
         f" after {config.trial.settle_s:g} s settling; tilt input {'on' if config.genome.tilt_input else 'off'}"
         + (f"; failed modules: {', '.join(config.failed_modules)}" if config.failed_modules else ""),
@@ -60,11 +68,20 @@ def report_markdown(records: list[RunFolderRecord], figure_name: str) -> str:
     return "\n".join(parts) + "\n"
 
 
-def write_report(run_dirs: list[str | Path], out: str | Path = "reports") -> Path:
-    """report.md and fig7.png under `out` for the given run folders; returns report.md."""
-    if not run_dirs:
-        raise rf.RunFolderError("report: no run folders given")
-    records = [load_run_folder(d) for d in run_dirs]
+def write_report(run_dirs: list[str | Path], out: str | Path = "reports", skip_unreadable: Callable[[Exception], None] | None = None) -> Path:
+    """report.md and fig7.png under `out` for the given run folders; returns report.md.
+    A folder that cannot be read is an error, or, with `skip_unreadable`, is passed
+    over after calling it with the error (`make report` on a runs/ with a stray folder)."""
+    records = []
+    for folder in run_dirs:
+        try:
+            records.append(load_run_folder(folder))
+        except rf.RunFolderError as exc:
+            if skip_unreadable is None:
+                raise
+            skip_unreadable(exc)
+    if not records:
+        raise rf.RunFolderError(f"report: no readable run folder among {len(run_dirs)} given")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     plot_fig7(records, out / rf.FIGURE)
