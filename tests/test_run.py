@@ -154,7 +154,7 @@ def test_without_the_episode_evaluator_evolve_stops_clearly(tmp_path, monkeypatc
 
 def parse(argv):
     parser = argparse.ArgumentParser()
-    cli.add_parsers(parser.add_subparsers(dest="command", required=True))
+    cli.add_parser(parser.add_subparsers(dest="command", required=True))
     return parser.parse_args(argv)
 
 
@@ -162,7 +162,7 @@ def test_cli_evolve_stop_resume_report(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(evolution_module, "make_evaluator", lambda config: SyntheticEvaluator())
     out = tmp_path / "runs"
     args = parse(["evolve", "two_wheeler", "--seed", "7", "--runs", "2", "--pop", "10", "--generations", "4", "--trial-seconds", "6", "--set", "ga.mutation_rate=0.05", "--out", str(out), "--stop-after", "1", "--quiet"])
-    assert args.func(args) == 0
+    assert args.run(args) == 0
     (folder,) = out.iterdir()
     assert folder.name.endswith("-s7")
     config = (folder / "config.yaml").read_text()
@@ -170,12 +170,13 @@ def test_cli_evolve_stop_resume_report(tmp_path, monkeypatch, capsys):
     assert "duration_s: 6.0" in config and "decisions: 4" in config
     assert "resume" in capsys.readouterr().out
     args = parse(["resume", str(folder), "--quiet"])
-    assert args.func(args) == 0
+    assert args.run(args) == 0
     assert (folder / "summary.md").is_file()
     args = parse(["report", str(folder), "--out", str(tmp_path / "report")])
-    assert args.func(args) == 0
+    assert args.run(args) == 0
     assert "two-wheeler" in (tmp_path / "report" / "report.md").read_text()
-    assert parse(["resume", str(folder)]).func(parse(["resume", str(folder)])) == 2
+    args = parse(["resume", str(folder)])
+    assert args.run(args) == 2
     assert "complete" in capsys.readouterr().err
 
 
@@ -190,3 +191,15 @@ def test_non_finite_velocities_are_invalid():
     assert result.reasons == [None, "non-finite velocity", "launched", "contact overflow"]
     with pytest.raises(ValueError, match="one entry per genome"):
         EvaluationResult(np.zeros(2), np.ones(3, bool), [None, None])
+
+
+def test_the_main_command_line_runs_these_commands(tmp_path, monkeypatch):
+    import fgrn_warp.cli as main_cli
+
+    if "fgrn_warp.evo.cli" not in main_cli._EXTENSIONS:
+        monkeypatch.setattr(main_cli, "_EXTENSIONS", (*main_cli._EXTENSIONS, "fgrn_warp.evo.cli"))
+    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config: SyntheticEvaluator())
+    argv = ["evolve", "quadruped", "--runs", "1", "--pop", "5", "--generations", "2", "--out", str(tmp_path), "--quiet"]
+    assert main_cli.main(argv) == 0
+    (folder,) = tmp_path.iterdir()
+    assert (folder / "summary.md").is_file()

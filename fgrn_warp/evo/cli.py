@@ -1,6 +1,7 @@
-"""The `evolve`, `resume` and `report` commands. `add_parsers(subparsers)` registers
-them on the main parser; each sets `func`, a handler taking the parsed arguments
-and returning the exit status (2 for bad input, with a one-line message)."""
+"""The `evolve`, `resume` and `report` commands. `add_parser(subparsers)` registers
+them on the main parser (`fgrn_warp.cli` lists this module in `_EXTENSIONS`); each
+sets `run`, a handler taking the parsed arguments and returning the exit status
+(2 for bad input, with a one-line `error: …` message)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from fgrn_warp.fgrn.genome import GenomeError
 USER_ERRORS = (ConfigError, RunFolderError, EvaluatorNotBuiltError, GenomeError)
 
 
-def add_parsers(subparsers) -> None:
+def add_parser(subparsers) -> None:
     p = subparsers.add_parser("evolve", help="evolve controllers for a robot; writes a run folder under --out")
     p.add_argument("experiment", metavar="ROBOT_OR_CONFIG", help="an experiment of assets/experiments (two_wheeler, quadruped, crawler) or a config file")
     p.add_argument("--seed", type=int, help="base seed; run i uses SeedSequence(seed, spawn_key=(i,))")
@@ -28,18 +29,21 @@ def add_parsers(subparsers) -> None:
     p.add_argument("--trial-seconds", type=float, help="trial length in seconds (decisions follow)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override any config field, e.g. --set ga.mutation_rate=0.02 (repeatable)")
     _run_options(p)
-    p.set_defaults(func=cmd_evolve)
+    p.set_defaults(run=cmd_evolve)
 
     p = subparsers.add_parser("resume", help="continue an interrupted run folder to the result an uninterrupted run gives")
     p.add_argument("run_dir", metavar="RUN_DIR")
     p.add_argument("--device", help="Warp device for the rest of the run")
     _run_options(p)
-    p.set_defaults(func=cmd_resume)
+    p.set_defaults(run=cmd_resume)
 
     p = subparsers.add_parser("report", help="Table 2 and Fig. 7 from run folders")
     p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+")
     p.add_argument("--out", default="reports", help="folder for report.md and fig7.png (default: reports)")
-    p.set_defaults(func=cmd_report)
+    p.set_defaults(run=cmd_report)
+
+
+add_parsers = add_parser  # the name in the issue text
 
 
 def _run_options(p) -> None:
@@ -125,9 +129,9 @@ def _run(evolution, args) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Stand-alone entry for these commands (the project's main is fgrn_warp.cli)."""
     parser = argparse.ArgumentParser(prog="fgrn_warp")
-    add_parsers(parser.add_subparsers(dest="command", required=True))
+    add_parser(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)
-    return args.func(args)
+    return args.run(args)
 
 
 if __name__ == "__main__":

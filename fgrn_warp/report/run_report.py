@@ -11,6 +11,7 @@ from typing import Callable
 
 
 from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.report import paper
 from fgrn_warp.report.figures import plot_fig7
 from fgrn_warp.report.records import RunFolderRecord, load_run_folder
 from fgrn_warp.report.tables import REPORT_TABLES, mean_std, velocity
@@ -35,7 +36,7 @@ def summary_markdown(record: RunFolderRecord) -> str:
         f"- trial: {config.trial.duration_s:g} s, {config.trial.decisions} decisions every {config.trial.control_period_s:g} s"
         f" after {config.trial.settle_s:g} s settling; tilt input {'on' if config.genome.tilt_input else 'off'}"
         + (f"; failed modules: {', '.join(config.failed_modules)}" if config.failed_modules else ""),
-        f"- final best velocity: mean {velocity(mean)} m/s, std {velocity(std)} m/s over runs",
+        f"- final best velocity: mean {velocity(mean)} m/s, std {velocity(std)} m/s over runs" + _paper_note(config),
         "",
         "| run | best velocity (m/s) | born in generation | best file |",
         "| --- | --- | --- | --- |",
@@ -46,6 +47,13 @@ def summary_markdown(record: RunFolderRecord) -> str:
         lines.append(f"| {run} | {velocity(record.best_velocity[run])} | {born} | `{path.relative_to(record.folder)}` |")
     lines += ["", f"Per generation: `{rf.GENERATIONS}`; figure: `{rf.FIGURE}`."]
     return "\n".join(lines) + "\n"
+
+
+def _paper_note(config) -> str:
+    ref = paper.TABLE2.get(config.robot)
+    if ref is None or config.failed_modules:
+        return ""
+    return f" (paper, Table 2: {velocity(ref.fgrn_mean)} ± {velocity(ref.fgrn_std)} m/s)"
 
 
 def write_run_report(folder: str | Path) -> None:
