@@ -66,6 +66,10 @@ def test_resolved_config_round_trips():
         (lambda d: d.update(failed_modules="fl1"), "'failed_modules'"),
         (lambda d: d["trial"].update(duration_s=10.0), "'trial.decisions' is 34.*set trial.decisions to 7"),
         (lambda d: d.update(ga=[1]), "'ga' must be a mapping"),
+        (lambda d: d.update(continue_from="runs/x"), "'continue_from' must be a mapping"),
+        (lambda d: d.update(continue_from={"folder": "runs/x"}), "'continue_from.folder'"),
+        (lambda d: d.update(continue_from={"run_folder": "runs/x", "runs": [0, 1]}), "'continue_from.runs' lists 2 source runs but field 'runs' is 10"),
+        (lambda d: d.update(continue_from={"run_folder": "runs/x", "runs": "all"}), "'continue_from.runs' must be a list"),
     ],
 )
 def test_errors_name_the_file_and_the_field(tmp_path, change, field):

@@ -203,3 +203,50 @@ def test_the_main_command_line_runs_these_commands(tmp_path, monkeypatch):
     assert main_cli.main(argv) == 0
     (folder,) = tmp_path.iterdir()
     assert (folder / "summary.md").is_file()
+
+
+class RecordingEvaluator(SyntheticEvaluator):
+    def __init__(self, fail_after=None):
+        super().__init__(fail_after)
+        self.batches_seen = []
+
+    def evaluate(self, genomes):
+        result = super().evaluate(genomes)
+        self.batches_seen.append([g.copy() for g in genomes])
+        return result
+
+
+def continuing(source, tmp_path, **values):
+    return load_experiment("crawler", [f"continue_from.run_folder={source}"], {**SMALL, "runs": 1, "failed_modules": ["fl1"], "continue_from.runs": [1], **values})
+
+
+def test_continue_from_another_run_folder(tmp_path, uninterrupted):
+    import shutil
+
+    source = tmp_path / "source"
+    shutil.copytree(uninterrupted, source)
+    final = json.loads((source / "checkpoint.json").read_text())["runs"][1]["population"]
+    evaluator = RecordingEvaluator()
+    whole = start_evolution(continuing(source, tmp_path), tmp_path / "whole2", evaluator).run().folder
+    assert [g.to_dict() for g in evaluator.batches_seen[0]] == [ind["genome"] for ind in final]
+    assert (whole / "initial_population.json").is_file()
+    cut = start_evolution(continuing(source, tmp_path), tmp_path / "cut", SyntheticEvaluator(fail_after=2))
+    with pytest.raises(RuntimeError):
+        cut.run()
+    shutil.rmtree(source)  # resuming needs only the folder itself
+    resume_evolution(cut.folder, SyntheticEvaluator()).run()
+    for name in ("config.yaml", "run-00/best.json", "summary.md", "initial_population.json"):
+        assert (cut.folder / name).read_text() == (whole / name).read_text(), name
+    assert csv_without_timing(cut.folder) == csv_without_timing(whole)
+
+
+def test_continue_from_errors(tmp_path, uninterrupted, stopped):
+    with pytest.raises(RunFolderError, match="resume it first"):
+        start_evolution(continuing(stopped, tmp_path), tmp_path / "x", SyntheticEvaluator())
+    with pytest.raises(RunFolderError, match=r"names run\(s\) \[5\]"):
+        start_evolution(continuing(uninterrupted, tmp_path, **{"continue_from.runs": [5]}), tmp_path / "x", SyntheticEvaluator())
+    with pytest.raises(RunFolderError, match="'ga.population' is 9"):
+        start_evolution(continuing(uninterrupted, tmp_path, **{"ga.population": 9}), tmp_path / "x", SyntheticEvaluator())
+    with pytest.raises(RunFolderError, match="'continue_from.run_folder'.*no such run folder"):
+        start_evolution(continuing(tmp_path / "nowhere", tmp_path), tmp_path / "x", SyntheticEvaluator())
+    assert not (tmp_path / "x").exists()

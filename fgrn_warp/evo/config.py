@@ -60,6 +60,18 @@ class TrialSettings:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class ContinueFrom:
+    """Generation 0 is another run folder's final populations, re-evaluated here
+    (e.g. with a module failed: EXPERIMENTS.md, experiment 2, step 3)."""
+
+    run_folder: str
+    runs: tuple[int, ...] | None = None  # the source runs to continue, one new run each; None = all
+
+    def to_dict(self) -> dict:
+        return {"run_folder": self.run_folder, "runs": None if self.runs is None else list(self.runs)}
+
+
 def decisions_for(duration_s: float, control_period_s: float) -> int:
     """Decisions at t = 0, period, … strictly before the end of the trial."""
     return max(1, math.ceil(duration_s / control_period_s - 1e-9))
@@ -77,6 +89,7 @@ class ExperimentConfig:
     genome: GenomeSettings = field(default_factory=GenomeSettings)
     trial: TrialSettings = field(default_factory=TrialSettings)
     simulation: dict = field(default_factory=dict)  # passed through to fgrn_warp.sim.config
+    continue_from: ContinueFrom | None = None  # None: generation 0 is random genomes
     source: str = field(default="<config>", compare=False)  # where it was read, for errors
 
     def to_dict(self) -> dict:
@@ -93,6 +106,7 @@ class ExperimentConfig:
             "genome": asdict(self.genome),
             "trial": asdict(self.trial),
             "simulation": dict(self.simulation),
+            "continue_from": None if self.continue_from is None else self.continue_from.to_dict(),
         }
 
     @classmethod
@@ -100,7 +114,7 @@ class ExperimentConfig:
         """Validate a `fgrn-experiment/1` mapping; errors name `source` and the field."""
         if not isinstance(data, dict):
             raise ConfigError(f"{source}: expected a mapping of config fields, got {type(data).__name__}")
-        top = {"format", "name", "robot", "seed", "runs", "device", "failed_modules", "ga", "genome", "trial", "simulation"}
+        top = {"format", "name", "robot", "seed", "runs", "device", "failed_modules", "ga", "genome", "trial", "simulation", "continue_from"}
         _no_unknown(data, top, source, "")
         if data.get("format") != FORMAT:
             raise ConfigError(f"{source}: field 'format' must be {FORMAT!r}, got {data.get('format')!r}")
@@ -132,10 +146,11 @@ class ExperimentConfig:
         if genome.environmental_genes < 0:
             raise ConfigError(f"{source}: field 'genome.environmental_genes' must be ≥ 0, got {genome.environmental_genes}")
         _check_trial(trial, source)
+        continue_from = _continue_from(data.get("continue_from"), source, runs)
         return cls(
             name=data["name"], robot=data["robot"], seed=seed, runs=runs, device=device,
             failed_modules=tuple(failed), ga=ga, genome=genome, trial=trial,
-            simulation=dict(simulation), source=source,
+            simulation=dict(simulation), continue_from=continue_from, source=source,
         )  # fmt: skip
 
 
@@ -190,6 +205,25 @@ def _section(cls, data, source: str, name: str):
             value = float(value)
         values[f.name] = value
     return cls(**values)
+
+
+def _continue_from(data, source: str, runs: int) -> ContinueFrom | None:
+    if data is None:
+        return None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: field 'continue_from' must be a mapping with 'run_folder' (and 'runs'), or null")
+    _no_unknown(data, {"run_folder", "runs"}, source, "continue_from")
+    folder = data.get("run_folder")
+    if not isinstance(folder, str) or not folder:
+        raise ConfigError(f"{source}: field 'continue_from.run_folder' must be the path of a run folder, got {folder!r}")
+    chosen = data.get("runs")
+    if chosen is not None:
+        if not isinstance(chosen, list) or not all(isinstance(r, int) and not isinstance(r, bool) and r >= 0 for r in chosen):
+            raise ConfigError(f"{source}: field 'continue_from.runs' must be a list of run indices (0, 1, …) or null, got {chosen!r}")
+        if len(chosen) != runs:
+            raise ConfigError(f"{source}: field 'continue_from.runs' lists {len(chosen)} source runs but field 'runs' is {runs}; one new run continues each")
+        chosen = tuple(chosen)
+    return ContinueFrom(folder, chosen)
 
 
 def _check_ga(ga: GAParams, source: str) -> None:

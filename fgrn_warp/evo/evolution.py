@@ -53,8 +53,18 @@ class RunState:
 class Evolution:
     """All runs of an experiment in one run folder; `generation` is the next to do."""
 
-    def __init__(self, folder: Path, config: ExperimentConfig, evaluator: Evaluator, runs: list[RunState], generation: int, history: list[dict]):
+    def __init__(
+        self,
+        folder: Path,
+        config: ExperimentConfig,
+        evaluator: Evaluator | None,
+        runs: list[RunState],
+        generation: int,
+        history: list[dict],
+        initial: list[list[Genome]] | None = None,
+    ):
         self.folder = Path(folder)
+        self.initial = initial  # generation 0 of each run when continuing another folder
         self.config = config
         self.evaluator = evaluator
         self.runs = runs
@@ -81,7 +91,9 @@ class Evolution:
     def step(self) -> list[GenerationStats]:
         """Make, evaluate (one batch for all runs) and select one generation."""
         g, ga = self.generation, self.config.ga
-        if g == 0:
+        if g == 0 and self.initial is not None:
+            batches = [[genome.copy() for genome in population] for population in self.initial]
+        elif g == 0:
             batches = [initial_genomes(r.rng, ga, self.config.genome.environmental_genes) for r in self.runs]
         else:
             batches = [make_children(r.population, r.rng, ga) for r in self.runs]
@@ -196,18 +208,45 @@ def seed_records(config: ExperimentConfig) -> list[dict]:
 
 def start_evolution(config: ExperimentConfig, out: str | Path = "runs", evaluator: Evaluator | None = None, argv: list[str] | None = None) -> Evolution:
     """A new run folder under `out` for `config`, ready to `run()`. The evaluator is
-    built (and may fail) before anything is written."""
+    built, and a `continue_from` folder read, before anything is written."""
+    initial = None if config.continue_from is None else source_populations(config)
     evaluator = make_evaluator(config) if evaluator is None else evaluator
     folder = rf.new_run_folder(out, config)
     rf.write_config(folder, config)
+    if initial is not None:
+        # A copy, so that resuming never depends on the source folder again.
+        record = {"format": rf.RUN_FORMAT, "kind": "initial-population", "source": str(Path(config.continue_from.run_folder).resolve()), "runs": [[g.to_dict() for g in population] for population in initial]}
+        rf.atomic_write_json(folder / rf.INITIAL_POPULATION, record, indent=None)
     session = rf.session_record(evaluator.device_name, 0, argv)
     rf.atomic_write_json(folder / rf.MANIFEST, rf.new_manifest(config, seed_records(config), session))
-    return Evolution(folder, config, evaluator, fresh_runs(config), 0, [])
+    return Evolution(folder, config, evaluator, fresh_runs(config), 0, [], initial)
 
 
-def load_evolution_state(folder: str | Path) -> tuple[ExperimentConfig, dict, int, list[RunState], list[dict]]:
-    """Read and check everything in a run folder, writing nothing.
-    Returns (config, manifest, next generation, runs, history)."""
+def source_populations(config: ExperimentConfig) -> list[list[Genome]]:
+    """The final populations of the runs `config.continue_from` names, in order."""
+    source = config.continue_from
+    where = f"{config.source}: field 'continue_from.run_folder'"
+    try:
+        done, _ = load_evolution(source.run_folder)
+    except rf.RunFolderError as exc:
+        raise rf.RunFolderError(f"{where}: {exc}") from None
+    if not done.complete:
+        raise rf.RunFolderError(f"{where}: {source.run_folder} stopped at generation {done.generation} of {done.config.ga.generations}; resume it first")
+    chosen = list(range(done.config.runs)) if source.runs is None else list(source.runs)
+    missing = [r for r in chosen if r >= done.config.runs]
+    if missing:
+        raise rf.RunFolderError(f"{config.source}: field 'continue_from.runs' names run(s) {missing}, but {source.run_folder} has runs 0..{done.config.runs - 1}")
+    if len(chosen) != config.runs:
+        raise rf.RunFolderError(f"{config.source}: field 'runs' is {config.runs} but {source.run_folder} has {len(chosen)} runs to continue; set runs or continue_from.runs")
+    populations = [[ind.genome for ind in done.runs[r].population] for r in chosen]
+    if any(len(p) != config.ga.population for p in populations):
+        raise rf.RunFolderError(f"{config.source}: field 'ga.population' is {config.ga.population}, but the populations of {source.run_folder} hold {len(populations[0])}")
+    return populations
+
+
+def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
+    """Read and check everything in a run folder, writing nothing. Returns the
+    Evolution (without an evaluator) where its checkpoint left it, and the manifest."""
     folder = Path(folder)
     if not folder.is_dir():
         raise rf.RunFolderError(f"{folder}: no such run folder")
@@ -215,9 +254,10 @@ def load_evolution_state(folder: str | Path) -> tuple[ExperimentConfig, dict, in
     manifest = rf.read_json(folder / rf.MANIFEST, "manifest")
     if manifest.get("seed") != config.seed or len(manifest.get("runs", [])) != config.runs:
         raise rf.RunFolderError(f"{folder}: {rf.MANIFEST} (seed {manifest.get('seed')}) does not match {rf.CONFIG} (seed {config.seed}, {config.runs} runs)")
+    initial = None if config.continue_from is None else _read_initial_populations(folder, config)
     if not (folder / rf.CHECKPOINT).exists():
         # Interrupted before generation 0 was done: the seed alone determines the state.
-        return config, manifest, 0, fresh_runs(config), []
+        return Evolution(folder, config, None, fresh_runs(config), 0, [], initial), manifest
     path = folder / rf.CHECKPOINT
     data = rf.read_json(path, "checkpoint")
     if data.get("config") != config.to_dict():
@@ -243,22 +283,33 @@ def load_evolution_state(folder: str | Path) -> tuple[ExperimentConfig, dict, in
             runs.append(RunState(i, rng, population, best, int(entry["evaluations"]), int(entry["invalid"])))
         except (KeyError, TypeError, ValueError) as exc:
             raise rf.RunFolderError(f"{where}: corrupt checkpoint entry: {exc}") from None
-    return config, manifest, generation, runs, history
+    return Evolution(folder, config, None, runs, generation, history, initial), manifest
+
+
+def _read_initial_populations(folder: Path, config: ExperimentConfig) -> list[list[Genome]]:
+    path = folder / rf.INITIAL_POPULATION
+    data = rf.read_json(path, "initial population")
+    try:
+        populations = [[Genome.from_dict(g, source=f"{path}: run {i} genome {k}") for k, g in enumerate(run)] for i, run in enumerate(data["runs"])]
+    except (KeyError, TypeError, GenomeError) as exc:
+        raise rf.RunFolderError(f"{path}: corrupt initial population: {exc}") from None
+    if len(populations) != config.runs or any(len(p) != config.ga.population for p in populations):
+        raise rf.RunFolderError(f"{path}: corrupt initial population: expected {config.runs} runs of {config.ga.population} genomes")
+    return populations
 
 
 def resume_evolution(folder: str | Path, evaluator: Evaluator | None = None, device: str | None = None, argv: list[str] | None = None) -> Evolution:
     """The Evolution of an interrupted run folder, exactly where its checkpoint left it.
     `device` overrides the config's device for the rest of the run (recorded in the
     manifest; the config stays as it was)."""
-    folder = Path(folder)
-    config, manifest, generation, runs, history = load_evolution_state(folder)
-    if generation >= config.ga.generations:
-        raise rf.RunFolderError(f"{folder}: the run is complete ({generation} of {config.ga.generations} generations); nothing to resume")
+    evolution, manifest = load_evolution(folder)
+    config = evolution.config
+    if evolution.complete:
+        raise rf.RunFolderError(f"{folder}: the run is complete ({evolution.generation} of {config.ga.generations} generations); nothing to resume")
     run_config = config if device is None else replace(config, device=device)
-    evaluator = make_evaluator(run_config) if evaluator is None else evaluator
-    manifest.setdefault("sessions", []).append(rf.session_record(evaluator.device_name, generation, argv))
-    rf.atomic_write_json(folder / rf.MANIFEST, manifest)
-    evolution = Evolution(folder, config, evaluator, runs, generation, history)
-    if generation > 0:
+    evolution.evaluator = make_evaluator(run_config) if evaluator is None else evaluator
+    manifest.setdefault("sessions", []).append(rf.session_record(evolution.evaluator.device_name, evolution.generation, argv))
+    rf.atomic_write_json(evolution.folder / rf.MANIFEST, manifest)
+    if evolution.generation > 0:
         evolution.write_derived()  # repairs a crash between the checkpoint and the CSV
     return evolution

@@ -7,6 +7,7 @@
       generations.csv    one row per generation and run (derived from the checkpoint)
       run-00/best.json   best individual of run 0 so far (genome in fgrn-genome/1)
       fig7.png, summary.md   written when the last generation is done
+      initial_population.json   generation 0, when the config continues another folder
 
 Every file is written whole to a temporary file and moved into place with
 `os.replace`, so a reader (or a crash) never sees half a file. The checkpoint is
@@ -37,6 +38,7 @@ CHECKPOINT = "checkpoint.json"
 GENERATIONS = "generations.csv"
 FIGURE = "fig7.png"
 SUMMARY = "summary.md"
+INITIAL_POPULATION = "initial_population.json"  # only when continuing another run folder
 PACKAGES = ("fgrn_warp", "numpy", "warp-lang", "newton", "mujoco", "mujoco-warp", "pyyaml", "matplotlib", "rich")
 
 
