@@ -159,12 +159,12 @@ def _no_unknown(data: dict, allowed: set[str], source: str, prefix: str) -> None
     if unknown:
         where = f"section '{prefix}'" if prefix else "the top level"
         raise ConfigError(
-            f"{source}: unknown field(s) {', '.join(prefix_key(prefix, k) for k in unknown)} in {where}; "
+            f"{source}: unknown field(s) {', '.join(_field_name(prefix, k) for k in unknown)} in {where}; "
             f"allowed: {', '.join(sorted(allowed))}"
         )
 
 
-def prefix_key(prefix: str, key: str) -> str:
+def _field_name(prefix: str, key: str) -> str:
     return f"'{prefix}.{key}'" if prefix else f"'{key}'"
 
 

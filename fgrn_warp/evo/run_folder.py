@@ -29,7 +29,7 @@ from pathlib import Path
 
 import yaml
 
-from fgrn_warp.evo.config import ConfigError, ExperimentConfig
+from fgrn_warp.evo.config import ConfigError, ExperimentConfig, read_config_mapping
 
 RUN_FORMAT = "fgrn-run/1"
 CONFIG = "config.yaml"
@@ -88,13 +88,9 @@ def read_config(folder: Path) -> ExperimentConfig:
     if not path.is_file():
         raise RunFolderError(f"{folder}: not a run folder, or an incomplete one: {CONFIG} is missing")
     try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise RunFolderError(f"{path}: corrupt, not valid YAML: {exc}") from None
-    try:
-        return ExperimentConfig.from_dict(data, source=str(path))
+        return ExperimentConfig.from_dict(read_config_mapping(path), source=str(path))
     except ConfigError as exc:
-        raise RunFolderError(f"{exc} (run folder written by another version?)") from None
+        raise RunFolderError(f"{exc} (a corrupt run folder, or one written by another version)") from None
 
 
 # ---- manifest.json ----------------------------------------------------------------------

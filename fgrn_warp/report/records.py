@@ -17,8 +17,13 @@ class RunFolderRecord:
     folder: Path
     config: ExperimentConfig
     rows: list[dict]  # generations.csv
-    best_velocity: np.ndarray  # (runs,) best velocity ever evaluated, per run
+    best: list[dict]  # run-NN/best.json, per run
     generations_done: int
+
+    @property
+    def best_velocity(self) -> np.ndarray:
+        """(runs,) the best velocity each run ever evaluated."""
+        return np.array([b["velocity"] for b in self.best], dtype=np.float64)
 
     @property
     def complete(self) -> bool:
@@ -44,11 +49,12 @@ def load_run_folder(folder: str | Path) -> RunFolderRecord:
     done = 1 + max((r["generation"] for r in rows), default=-1)
     if len(rows) != done * config.runs:
         raise rf.RunFolderError(f"{folder / rf.GENERATIONS}: {len(rows)} rows for {done} generations of {config.runs} runs")
-    best = np.zeros(config.runs)
+    best = []
     for run in range(config.runs):
         path = rf.best_path(folder, run)
         try:
-            best[run] = float(json.loads(path.read_text())["velocity"])
+            record = json.loads(path.read_text())
+            best.append({**record, "velocity": float(record["velocity"]), "born": int(record["born"])})
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise rf.RunFolderError(f"{path}: missing or corrupt best-of-run file: {exc}") from None
     return RunFolderRecord(folder, config, rows, best, done)

@@ -4,7 +4,6 @@ fig7.png)."""
 
 from __future__ import annotations
 
-import json
 from collections import Counter
 from pathlib import Path
 from typing import Callable
@@ -42,9 +41,8 @@ def summary_markdown(record: RunFolderRecord) -> str:
         "| --- | --- | --- | --- |",
     ]
     for run in range(config.runs):
-        path = rf.best_path(record.folder, run)
-        born = json.loads(path.read_text())["born"]
-        lines.append(f"| {run} | {velocity(record.best_velocity[run])} | {born} | `{path.relative_to(record.folder)}` |")
+        path = rf.best_path(record.folder, run).relative_to(record.folder)
+        lines.append(f"| {run} | {velocity(record.best[run]['velocity'])} | {record.best[run]['born']} | `{path}` |")
     lines += ["", f"Per generation: `{rf.GENERATIONS}`; figure: `{rf.FIGURE}`."]
     return "\n".join(lines) + "\n"
 
