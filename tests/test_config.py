@@ -79,6 +79,14 @@ def test_errors_name_the_file_and_the_field(tmp_path, change, field):
     assert pytest.importorskip("re").search(field, str(info.value)), str(info.value)
 
 
+def test_robot_and_failed_modules_are_checked(tmp_path):
+    with pytest.raises(ConfigError, match="field 'robot': hexapod: no such robot"):
+        load_config(write(tmp_path, lambda d: d.update(robot="hexapod")))
+    with pytest.raises(ConfigError, match=r"field 'failed_modules' names \['fl1'\].*its modules: x1"):
+        load_config(write(tmp_path, lambda d: d.update(failed_modules=["x1", "fl1"])))
+    assert load_experiment("crawler", ["failed_modules=[fl1]"]).failed_modules == ("fl1",)
+
+
 def test_the_simulation_section_is_passed_through(tmp_path):
     path = write(tmp_path, lambda d: d.update(simulation={"substeps": 300, "solver": "cg", "anything": [1, 2]}))
     assert load_config(path).simulation == {"substeps": 300, "solver": "cg", "anything": [1, 2]}

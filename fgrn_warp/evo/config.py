@@ -307,7 +307,23 @@ def load_config(path: str | Path, overrides: list[str] = (), values: dict | None
         apply_override(data, item, str(path))
     changes += list(overrides)
     source = str(path) if not changes else f"{path} (with overrides {', '.join(changes)})"
-    return ExperimentConfig.from_dict(data, source=source)
+    config = ExperimentConfig.from_dict(data, source=source)
+    check_robot(config)
+    return config
+
+
+def check_robot(config: ExperimentConfig) -> None:
+    """The robot exists and every failed module is one of its modules."""
+    from fgrn_warp.robot.morphology import RobotError, load_robot
+
+    try:
+        robot = load_robot(config.robot)
+    except RobotError as exc:
+        raise ConfigError(f"{config.source}: field 'robot': {exc}") from None
+    names = [m.name for m in robot.modules]
+    unknown = [m for m in config.failed_modules if m not in names]
+    if unknown:
+        raise ConfigError(f"{config.source}: field 'failed_modules' names {unknown}, not modules of {config.robot!r}; its modules: {', '.join(names)}")
 
 
 def load_experiment(robot_or_config: str | Path, overrides: list[str] = (), values: dict | None = None) -> ExperimentConfig:
