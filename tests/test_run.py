@@ -137,6 +137,15 @@ def test_a_complete_folder_is_not_resumed(uninterrupted):
     assert snapshot(uninterrupted) == before
 
 
+def test_resume_finishes_a_complete_folder_without_its_summary(uninterrupted, capsys):
+    summary = (uninterrupted / "summary.md").read_text()
+    (uninterrupted / "summary.md").unlink()
+    (uninterrupted / "fig7.png").unlink()
+    args = parse(["resume", str(uninterrupted), "--quiet"])
+    assert args.run(args) == 0 and "already complete" in capsys.readouterr().out
+    assert (uninterrupted / "summary.md").read_text() == summary and (uninterrupted / "fig7.png").is_file()
+
+
 def test_resume_repairs_files_derived_from_the_checkpoint(tmp_path, stopped, uninterrupted):
     (stopped / "generations.csv").write_text("generation,run\n")  # as if killed between the two writes
     (stopped / "run-00" / "best.json").unlink()

@@ -110,6 +110,9 @@ def _run(evolution, args) -> int:
     from fgrn_warp.evo.progress import EvolutionProgress
 
     config = evolution.config
+    if evolution.complete:
+        print(f"already complete; wrote {evolution.folder / 'summary.md'}")
+        return 0
     print(f"{config.name}: {config.runs} runs × {config.ga.generations} generations ({config.ga.evaluations} evaluations each) on {evolution.evaluator.device_name}")
     print(f"run folder: {evolution.folder}")
     try:

@@ -299,11 +299,14 @@ def _read_initial_populations(folder: Path, config: ExperimentConfig) -> list[li
 
 
 def resume_evolution(folder: str | Path, evaluator: Evaluator | None = None, device: str | None = None, argv: list[str] | None = None) -> Evolution:
-    """The Evolution of an interrupted run folder, exactly where its checkpoint left it.
-    `device` overrides the config's device for the rest of the run (recorded in the
+    """The Evolution of an interrupted run folder, exactly where its checkpoint left it
+    (a complete one without its summary gets it, and no evaluator). `device` overrides the config's device for the rest of the run (recorded in the
     manifest; the config stays as it was)."""
     evolution, manifest = load_evolution(folder)
     config = evolution.config
+    if evolution.complete and not (evolution.folder / rf.SUMMARY).exists():
+        evolution.finish()  # interrupted while writing the figure or the summary
+        return evolution
     if evolution.complete:
         raise rf.RunFolderError(f"{folder}: the run is complete ({evolution.generation} of {config.ga.generations} generations); nothing to resume")
     run_config = config if device is None else replace(config, device=device)
