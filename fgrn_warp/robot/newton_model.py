@@ -106,6 +106,9 @@ def build_robot(morph: Morphology, cfg: SimConfig) -> tuple[newton.ModelBuilder,
         density=0.0,  # mass and inertia are set per body from ATRON.md §1
         mu_torsional=0.0,
         mu_rolling=0.0,
+        # No speculative gap: Newton's default 0.1 m makes MuJoCo report every
+        # hemisphere within 10 cm as a (inactive) contact, which costs time.
+        gap=cfg.contact_gap,
     )
     verts, tris = hemisphere_hull(spec.radius, cfg.hull_rings, cfg.hull_segments)
     mesh = newton.Mesh(verts.astype(np.float32), tris, compute_inertia=False)
@@ -226,12 +229,39 @@ def build_robot(morph: Morphology, cfg: SimConfig) -> tuple[newton.ModelBuilder,
     return b, layout
 
 
-def build_model(morph: Morphology, n_worlds: int, cfg: SimConfig, device=None) -> tuple[newton.Model, RobotLayout]:
-    """Finalised Newton model with `n_worlds` copies of the robot (one per world) on one ground plane."""
+ROBOT_SPACING = 8.0  # m between robots sharing one world (far beyond any 50 s trial)
+ROBOTS_PER_ROW = 8
+
+
+def robot_offsets(n_robots: int) -> np.ndarray:
+    """(n, 3) placement of robot k when all robots share one world.
+
+    A fixed 8-column grid, so robot k sits at the same place whatever the batch size
+    (its arithmetic, and so its trajectory, does not depend on how many robots follow).
+    """
+    k = np.arange(n_robots)
+    return np.stack([(k % ROBOTS_PER_ROW) * ROBOT_SPACING, (k // ROBOTS_PER_ROW) * ROBOT_SPACING, 0.0 * k], axis=1)
+
+
+def build_model(
+    morph: Morphology, n_robots: int, cfg: SimConfig, device=None, separate_worlds: bool = True
+) -> tuple[newton.Model, RobotLayout]:
+    """Finalised Newton model with `n_robots` copies of the robot on one ground plane.
+
+    `separate_worlds=True`: one Newton world per robot, all at the origin.
+    `separate_worlds=False`: all robots in one world at `robot_offsets` (for MuJoCo C,
+    which simulates a single world).
+    """
     robot, layout = build_robot(morph, cfg)
     scene = newton.ModelBuilder()
-    scene.replicate(robot, n_worlds)
-    scene.add_ground_plane(cfg=newton.ModelBuilder.ShapeConfig(mu=cfg.friction, mu_torsional=0.0, mu_rolling=0.0))
+    if separate_worlds:
+        scene.replicate(robot, n_robots)
+    else:
+        xforms = [wp.transform(wp.vec3(*o), wp.quat_identity()) for o in robot_offsets(n_robots)]
+        scene.replicate(robot, n_robots, separate_worlds=False, xforms=xforms)
+    scene.add_ground_plane(
+        cfg=newton.ModelBuilder.ShapeConfig(mu=cfg.friction, mu_torsional=0.0, mu_rolling=0.0, gap=cfg.contact_gap)
+    )
     model = scene.finalize(device=device)
     return model, layout
 

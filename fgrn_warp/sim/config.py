@@ -36,18 +36,27 @@ class SimConfig:
     iterations: int = 10
     ls_iterations: int = 5
     tolerance: float = 1e-6
+    # MuJoCo's noslip post-pass removes most soft-contact creep under steady
+    # traction (the two-wheeler's tyres creep ~18 % without it).
+    noslip_iterations: int = 5
+    impratio: float = 1.0  # frictional-to-normal impedance ratio; > 1 reduces soft-contact creep
     njmax: int = 0  # constraint rows per world; 0 = sized from the robot
     nconmax: int = 0  # contacts per world; 0 = sized from the robot
-    use_mujoco_cpu: bool = False  # MuJoCo C instead of MuJoCo-Warp (CPU fallback)
+    # "mujoco_warp": MuJoCo-Warp, one Newton world per robot (GPU path, graph-capturable).
+    # "mujoco_cpu": MuJoCo C, all robots in one world far apart (each its own
+    # constraint island, so robots stay independent); ~15x faster than MuJoCo-Warp
+    # on the Warp CPU device. "auto" picks mujoco_cpu on CPU, mujoco_warp on CUDA.
+    backend: str = "auto"
     # Contact (ATRON.md §4: friction 1.0 with the ground and between modules).
     friction: float = 1.0
+    contact_gap: float = 0.0  # m, contacts reported before touching (Newton's default 0.1 m is costly)
     # Position servo: PD gains on the hinge, torque clipped by the module's torque limit.
     servo_kp: float = 30.0  # N m / rad
     servo_kd: float = 0.3  # N m s / rad
     armature: float = 0.002  # kg m^2, reflected motor inertia; keeps stiff PD stable
     windup_limit: float = math.pi / 4  # rad, reference never leads the measured angle by more
-    hull_rings: int = 2  # latitude rings between equator and pole of the faceted hemisphere
-    hull_segments: int = 20  # equator vertices; 20 and 2 rings give a 48-vertex hull
+    hull_rings: int = 1  # latitude rings between equator and pole of the faceted hemisphere
+    hull_segments: int = 32  # equator vertices; 32 and 1 ring give a 56-vertex hull (smooth rolling)
     # Validity (ATRON.md §4: a launched body makes the individual invalid).
     max_com_height: float = 1.0  # m
     max_body_speed: float = 5.0  # m/s
@@ -128,14 +137,18 @@ class SimConfig:
         need(self.substeps >= 1, "substeps", "must be at least 1")
         need(self.settle_time >= 0, "settle_time", "must be non-negative")
         need(self.solver in ("newton", "cg"), "solver", "must be 'newton' or 'cg'")
+        need(self.backend in ("auto", "mujoco_warp", "mujoco_cpu"), "backend", "must be auto/mujoco_warp/mujoco_cpu")
         need(self.integrator in ("euler", "implicitfast", "implicit"), "integrator", "must be euler/implicitfast/implicit")
         need(self.cone in ("pyramidal", "elliptic"), "cone", "must be 'pyramidal' or 'elliptic'")
         need(self.iterations >= 1, "iterations", "must be at least 1")
         need(self.ls_iterations >= 1, "ls_iterations", "must be at least 1")
         need(self.tolerance >= 0, "tolerance", "must be non-negative")
+        need(self.impratio > 0, "impratio", "must be positive")
+        need(self.noslip_iterations >= 0, "noslip_iterations", "must be non-negative")
         need(self.njmax >= 0, "njmax", "must be non-negative (0 = automatic)")
         need(self.nconmax >= 0, "nconmax", "must be non-negative (0 = automatic)")
         need(self.friction >= 0, "friction", "must be non-negative")
+        need(self.contact_gap >= 0, "contact_gap", "must be non-negative")
         need(self.servo_kp > 0, "servo_kp", "must be positive")
         need(self.servo_kd >= 0, "servo_kd", "must be non-negative")
         need(self.armature >= 0, "armature", "must be non-negative")

@@ -13,7 +13,7 @@ import warp as wp
 
 import newton
 from fgrn_warp.robot.morphology import Morphology
-from fgrn_warp.robot.newton_model import RobotLayout, build_model
+from fgrn_warp.robot.newton_model import RobotLayout, build_model, robot_offsets
 from fgrn_warp.sim import servo as servo_mod
 from fgrn_warp.sim.config import SimConfig
 
@@ -37,6 +37,7 @@ def _world_com(
     body_q: wp.array(dtype=wp.transform),
     body_com: wp.array(dtype=wp.vec3),
     body_mass: wp.array(dtype=wp.float32),
+    offset: wp.array(dtype=wp.vec3),
     bodies_per_world: int,
     com: wp.array(dtype=wp.vec3),
 ):
@@ -48,7 +49,8 @@ def _world_com(
         m = body_mass[b]
         acc += m * wp.transform_point(body_q[b], body_com[b])
         mass += m
-    com[w] = acc / mass
+    # Robot-local: robots sharing one world (MuJoCo C backend) sit at fixed offsets.
+    com[w] = acc / mass - offset[w]
 
 
 @wp.kernel
@@ -105,22 +107,39 @@ class RobotWorlds:
         self.n_modules = morph.n_modules
         self.device = wp.get_device(device)
         cfg = self.cfg
+        backend = cfg.backend
+        if backend == "auto":
+            # Measured (docs/robots.md): MuJoCo-Warp on the Warp CPU device costs
+            # ~18 ms per step for 16 quadrupeds, MuJoCo C ~1.3 ms.
+            backend = "mujoco_cpu" if self.device.is_cpu else "mujoco_warp"
+        self.backend = backend
+        separate = backend == "mujoco_warp"
         with wp.ScopedDevice(self.device):
-            self.model, self.layout = build_model(morph, self.n_worlds, cfg, device=self.device)
+            self.model, self.layout = build_model(morph, self.n_worlds, cfg, device=self.device, separate_worlds=separate)
             lay: RobotLayout = self.layout
             self.bodies_per_world = lay.n_bodies
+            offsets = np.zeros((self.n_worlds, 3)) if separate else robot_offsets(self.n_worlds)
+            self._offset = wp.array(offsets.astype(np.float32), dtype=wp.vec3)
             self.solver = newton.solvers.SolverMuJoCo(
                 self.model,
+                separate_worlds=separate,
                 solver=cfg.solver,
                 integrator=cfg.integrator,
                 cone=cfg.cone,
                 iterations=cfg.iterations,
                 ls_iterations=cfg.ls_iterations,
                 tolerance=cfg.tolerance,
-                njmax=cfg.njmax or self._auto_njmax(),
-                nconmax=cfg.nconmax or self._auto_nconmax(),
-                use_mujoco_cpu=cfg.use_mujoco_cpu,
+                impratio=cfg.impratio,
+                njmax=(cfg.njmax or self._auto_njmax()) * (1 if separate else self.n_worlds),
+                nconmax=(cfg.nconmax or self._auto_nconmax()) * (1 if separate else self.n_worlds),
+                use_mujoco_cpu=not separate,
             )
+            if cfg.noslip_iterations:
+                # Not a SolverMuJoCo argument; set it on the compiled MuJoCo model.
+                if separate:
+                    self.solver.mjw_model.opt.noslip_iterations = cfg.noslip_iterations
+                else:
+                    self.solver.mj_model.opt.noslip_iterations = cfg.noslip_iterations
             self.state_0 = self.model.state()
             self.state_1 = self.model.state()
             self.control = self.model.control()
@@ -134,9 +153,7 @@ class RobotWorlds:
 
             w, m = self.n_worlds, self.n_modules
             world_q = np.arange(w)[:, None] * lay.coords_per_world
-            world_qd = np.arange(w)[:, None] * lay.dofs_per_world
             self._q_index = wp.array((world_q + lay.module_q[None, :]).astype(np.int32), dtype=wp.int32)
-            self._dof_index = wp.array((world_qd + lay.module_qd[None, :]).astype(np.int32), dtype=wp.int32)
             self._sign = wp.array(lay.module_sign.astype(np.float32), dtype=wp.float32)
             self.commands = wp.zeros((w, m), dtype=wp.int32)
             self.failed = wp.zeros((w, m), dtype=wp.int32)
@@ -177,7 +194,7 @@ class RobotWorlds:
             self.commands.zero_()
             self.invalid.zero_()
             servo_mod.reset_servo(
-                self.servo, self.state_0.joint_q, self._q_index, self._dof_index, self._sign, self.control.joint_target_q
+                self.servo, self.state_0.joint_q, self._q_index, self._sign, self.control.joint_target_q
             )
             self._update_com()
 
@@ -188,7 +205,6 @@ class RobotWorlds:
             self.servo,
             self.state_0.joint_q,
             self._q_index,
-            self._dof_index,
             self._sign,
             self.failed,
             self.morph.spec.speed,
@@ -242,7 +258,7 @@ class RobotWorlds:
         wp.launch(
             _world_com,
             dim=self.n_worlds,
-            inputs=[self.state_0.body_q, self.model.body_com, self.model.body_mass, self.bodies_per_world],
+            inputs=[self.state_0.body_q, self.model.body_com, self.model.body_mass, self._offset, self.bodies_per_world],
             outputs=[self._com],
             device=self.device,
         )

@@ -62,7 +62,6 @@ def _apply_commands(
 def _servo_step(
     joint_q: wp.array(dtype=wp.float32),
     q_index: wp.array2d(dtype=wp.int32),
-    dof_index: wp.array2d(dtype=wp.int32),
     sign: wp.array(dtype=wp.float32),
     failed: wp.array2d(dtype=wp.int32),
     max_step: float,
@@ -92,14 +91,13 @@ def _servo_step(
     r = r + wp.clamp(target - r, -max_step, max_step)
     r = wp.clamp(r, measured - windup, measured + windup)
     ref[w, m] = r
-    joint_target_q[dof_index[w, m]] = s * r
+    joint_target_q[q_index[w, m]] = s * r
 
 
 @wp.kernel
 def _reset_servo(
     joint_q: wp.array(dtype=wp.float32),
     q_index: wp.array2d(dtype=wp.int32),
-    dof_index: wp.array2d(dtype=wp.int32),
     sign: wp.array(dtype=wp.float32),
     goal: wp.array2d(dtype=wp.float32),
     ref: wp.array2d(dtype=wp.float32),
@@ -115,7 +113,7 @@ def _reset_servo(
     hold[w, m] = a
     was_failed[w, m] = 0
     hinge[w, m] = a
-    joint_target_q[dof_index[w, m]] = sign[m] * a
+    joint_target_q[q_index[w, m]] = sign[m] * a
 
 
 def apply_commands(servo: ServoState, commands: wp.array, failed: wp.array) -> None:
@@ -127,7 +125,6 @@ def servo_step(
     servo: ServoState,
     joint_q: wp.array,
     q_index: wp.array,
-    dof_index: wp.array,
     sign: wp.array,
     failed: wp.array,
     max_speed: float,
@@ -139,18 +136,18 @@ def servo_step(
     wp.launch(
         _servo_step,
         dim=servo.goal.shape,
-        inputs=[joint_q, q_index, dof_index, sign, failed, float(max_speed * dt), float(windup)],
+        inputs=[joint_q, q_index, sign, failed, float(max_speed * dt), float(windup)],
         outputs=[servo.goal, servo.ref, servo.hold, servo.was_failed, servo.hinge, joint_target_q],
         device=joint_q.device,
     )
 
 
-def reset_servo(servo: ServoState, joint_q, q_index, dof_index, sign, joint_target_q) -> None:
+def reset_servo(servo: ServoState, joint_q, q_index, sign, joint_target_q) -> None:
     """Set goal = reference = hold = the current hinge angle; clear the failure history."""
     wp.launch(
         _reset_servo,
         dim=servo.goal.shape,
-        inputs=[joint_q, q_index, dof_index, sign],
+        inputs=[joint_q, q_index, sign],
         outputs=[servo.goal, servo.ref, servo.hold, servo.was_failed, servo.hinge, joint_target_q],
         device=joint_q.device,
     )
