@@ -78,7 +78,7 @@ def _random_batch(seed, n_genomes, n_cells, ticks_inputs=10):
     return genomes, owner, inputs
 
 
-def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500):
+def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500, per_pixel=None):
     genomes, owner, inputs = _random_batch(seed, n_genomes, n_cells)
     batch = K.GenomeBatch.from_genomes(genomes, device=device)
     rasters = batch.rasters.numpy()
@@ -94,7 +94,7 @@ def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500):
     cell_inputs = wp.array(inputs, dtype=wp.float64, device=device)
     commands_seen = set()
     for t in range(ticks):
-        K.tick(batch, cells, cell_inputs)
+        K.tick(batch, cells, cell_inputs, per_pixel=per_pixel)
         outputs, commands, conc = cells.output.numpy(), cells.command.numpy(), cells.regulatory(batch)
         for c, ref in enumerate(refs):
             o, cmd = ref.tick(inputs[c])
@@ -107,6 +107,11 @@ def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500):
 
 def test_kernels_match_reference_on_1000_random_genomes(warp_cpu):
     _compare("cpu", seed=20261213, n_genomes=1000, n_cells=1200, ticks=5)
+
+
+def test_per_pixel_layout_matches_reference_on_cpu(warp_cpu):
+    # The GPU's layout of the cytoplasm merge, run on the CPU so CI checks it too.
+    _compare("cpu", seed=7, n_genomes=200, n_cells=260, ticks=4, per_pixel=True)
 
 
 @pytest.mark.parametrize("device", cuda_devices())

@@ -24,6 +24,9 @@ from fgrn_warp.fgrn.reference import ITERATIONS, MAX_CONC, PRESENT, SIDE
 
 PADDING = -1  # gene type of the unused slots of a padded genome
 
+# Forward-only kernels; O3 lets the CPU compiler vectorise the pixel loops.
+wp.set_module_options({"enable_backward": False, "optimization_level": 3})
+
 
 @dataclass
 class GenomeBatch:
@@ -99,8 +102,11 @@ class CellState:
     behaviour: wp.array  # float64 (C, L): behavioural outputs o_b
     output: wp.array  # float64 (C,): cell output o
     command: wp.array  # int32 (C,): +1 rotate right, -1 rotate left, 0 stop
-    cyto_value: wp.array  # uint8 (C, S*S): this tick's cytoplasm pixels
+    # int32, not uint8: byte stores alias everything in C, which slows the CPU loops.
+    cyto_value: wp.array  # int32 (C, S*S): this tick's cytoplasm pixels
     cyto_conc: wp.array  # float64 (C, S*S): and their concentrations
+    env_value: wp.array  # int32 (C, S*S): scratch of the per-cell layout: merged environment
+    env_conc: wp.array  # float64 (C, S*S)
 
     @classmethod
     def create(cls, genomes: GenomeBatch, cell_genome) -> "CellState":
@@ -118,8 +124,10 @@ class CellState:
             behaviour=wp.zeros((n, length), dtype=wp.float64, device=device),
             output=wp.zeros(n, dtype=wp.float64, device=device),
             command=wp.zeros(n, dtype=wp.int32, device=device),
-            cyto_value=wp.zeros((n, pixels), dtype=wp.uint8, device=device),
+            cyto_value=wp.zeros((n, pixels), dtype=wp.int32, device=device),
             cyto_conc=wp.zeros((n, pixels), dtype=wp.float64, device=device),
+            env_value=wp.zeros((n, pixels), dtype=wp.int32, device=device),
+            env_conc=wp.zeros((n, pixels), dtype=wp.float64, device=device),
         )
 
     def reset(self):
@@ -215,7 +223,7 @@ def _decay(ticks: wp.array(dtype=wp.int32), conc: wp.array2d(dtype=wp.float64)):
 
 
 @wp.kernel
-def _cytoplasm(
+def _cytoplasm_per_pixel(
     cell_genome: wp.array(dtype=wp.int32),
     gene_count: wp.array(dtype=wp.int32),
     gene_type: wp.array2d(dtype=wp.int32),
@@ -224,38 +232,97 @@ def _cytoplasm(
     receptor_mask: wp.array2d(dtype=wp.uint8),
     conc: wp.array2d(dtype=wp.float64),
     inputs: wp.array2d(dtype=wp.float64),
-    cyto_value: wp.array2d(dtype=wp.uint8),
+    cyto_value: wp.array2d(dtype=wp.int32),
     cyto_conc: wp.array2d(dtype=wp.float64),
 ):
-    # One thread per (cell, pixel). Merge: strictly paler wins, so ties keep the earlier
-    # protein and black (0) never wins against the all-black start.
+    # GPU layout: one thread per (cell, pixel), the merges in registers. Merge rule:
+    # strictly paler wins, so ties keep the earlier protein and black (0) never wins.
     c, p = wp.tid()
     g = cell_genome[c]
     present = wp.float64(PRESENT)
-    env_v = int(0)
-    env_c = wp.float64(0.0)
-    reg_v = int(0)
-    reg_c = wp.float64(0.0)
+    e_v = int(0)
+    e_c = wp.float64(0.0)
+    r_v = int(0)
+    r_c = wp.float64(0.0)
     for l in range(gene_count[g]):
         t = gene_type[g, l]
         if t == ENVIRONMENTAL:
             ce = _env_conc(inputs, c, env_rank[g, l])
-            v = int(rasters[g, l, 1, p])
-            if ce > present and v > env_v:
-                env_v = v
-                env_c = ce
+            if ce > present:
+                v = int(rasters[g, l, 1, p])
+                if v > e_v:
+                    e_v = v
+                    e_c = ce
         elif t == REGULATORY:
             cg = conc[c, l]
-            v = int(rasters[g, l, 1, p])
-            if cg > present and v > reg_v:
-                reg_v = v
-                reg_c = cg
+            if cg > present:
+                v = int(rasters[g, l, 1, p])
+                if v > r_v:
+                    r_v = v
+                    r_c = cg
     # The masked environment comes last: it wins only where strictly paler.
-    if receptor_mask[g, p] > wp.uint8(0) and env_v > reg_v:
-        reg_v = env_v
-        reg_c = env_c
-    cyto_value[c, p] = wp.uint8(reg_v)
-    cyto_conc[c, p] = reg_c
+    if receptor_mask[g, p] > wp.uint8(0) and e_v > r_v:
+        r_v = e_v
+        r_c = e_c
+    cyto_value[c, p] = r_v
+    cyto_conc[c, p] = r_c
+
+
+@wp.kernel
+def _cytoplasm_per_cell(
+    cell_genome: wp.array(dtype=wp.int32),
+    gene_count: wp.array(dtype=wp.int32),
+    gene_type: wp.array2d(dtype=wp.int32),
+    env_rank: wp.array2d(dtype=wp.int32),
+    rasters: wp.array(dtype=wp.uint8),
+    receptor_mask: wp.array(dtype=wp.uint8),
+    conc: wp.array2d(dtype=wp.float64),
+    inputs: wp.array2d(dtype=wp.float64),
+    pixels: int,
+    cyto_value: wp.array(dtype=wp.int32),
+    cyto_conc: wp.array(dtype=wp.float64),
+    env_value: wp.array(dtype=wp.int32),
+    env_conc: wp.array(dtype=wp.float64),
+):
+    # CPU layout: one thread per cell, gene by gene over the whole raster, so absent
+    # proteins are skipped once per cell and a Warp thread's fixed cost is paid once.
+    # The same merge as _cytoplasm_per_pixel, with the accumulators in scratch rows;
+    # flat arrays keep the inner loops to one add per index.
+    c = wp.tid()
+    g = cell_genome[c]
+    row = c * pixels
+    present = wp.float64(PRESENT)
+    for p in range(pixels):
+        cyto_value[row + p] = 0
+        cyto_conc[row + p] = wp.float64(0.0)
+        env_value[row + p] = 0
+        env_conc[row + p] = wp.float64(0.0)
+    for l in range(gene_count[g]):
+        t = gene_type[g, l]
+        coding = ((g * gene_type.shape[1] + l) * 2 + 1) * pixels
+        if t == ENVIRONMENTAL:
+            ce = _env_conc(inputs, c, env_rank[g, l])
+            if ce > present:
+                for p in range(pixels):
+                    # Branch-free: which protein wins a pixel is data, not control flow.
+                    v = int(rasters[coding + p])
+                    old = env_value[row + p]
+                    env_value[row + p] = wp.max(v, old)
+                    env_conc[row + p] = wp.where(v > old, ce, env_conc[row + p])
+        elif t == REGULATORY:
+            cg = conc[c, l]
+            if cg > present:
+                for p in range(pixels):
+                    v = int(rasters[coding + p])
+                    old = cyto_value[row + p]
+                    cyto_value[row + p] = wp.max(v, old)
+                    cyto_conc[row + p] = wp.where(v > old, cg, cyto_conc[row + p])
+    mask = g * pixels
+    for p in range(pixels):
+        e = env_value[row + p] * int(receptor_mask[mask + p])  # the mask is 0 or 1
+        old = cyto_value[row + p]
+        cyto_value[row + p] = wp.max(e, old)
+        cyto_conc[row + p] = wp.where(e > old, env_conc[row + p], cyto_conc[row + p])
 
 
 @wp.kernel
@@ -267,7 +334,7 @@ def _promoter_match(
     conc_threshold: wp.array2d(dtype=wp.float64),
     rasters: wp.array4d(dtype=wp.uint8),
     promoter_size: wp.array2d(dtype=wp.int32),
-    cyto_value: wp.array2d(dtype=wp.uint8),
+    cyto_value: wp.array2d(dtype=wp.int32),
     cyto_conc: wp.array2d(dtype=wp.float64),
     conc: wp.array2d(dtype=wp.float64),
     behaviour: wp.array2d(dtype=wp.float64),
@@ -287,7 +354,7 @@ def _promoter_match(
     for p in range(cyto_value.shape[1]):
         pv = int(rasters[g, l, 0, p])
         if pv > 0:
-            distance += wp.abs(int(cyto_value[c, p]) - pv)
+            distance += wp.abs(cyto_value[c, p] - pv)
             total += cyto_conc[c, p]
     size = promoter_size[g, l]
     mean = wp.float64(0.0)
@@ -362,30 +429,37 @@ def rasterise_genomes(genomes: GenomeBatch):
     )
 
 
-def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array):
+def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_pixel: bool | None = None):
     """One developmental cycle of every cell (FGRN.md §5), all on the device.
 
     `inputs` is a float64 array (C, n_inputs) with values in [0, 1]. Afterwards
-    `cells.output` and `cells.command` hold this tick's results."""
+    `cells.output` and `cells.command` hold this tick's results. `per_pixel` picks the
+    cytoplasm layout (default: per pixel on CUDA, per cell on the CPU); both give the
+    same result."""
     device = genomes.device
     n, length, pixels = cells.n_cells, genomes.max_genes, genomes.side * genomes.side
     wp.launch(_decay, dim=(n, length), inputs=[cells.ticks], outputs=[cells.conc], device=device)
-    wp.launch(
-        _cytoplasm,
-        dim=(n, pixels),
-        inputs=[
-            cells.cell_genome,
-            genomes.gene_count,
-            genomes.gene_type,
-            genomes.env_rank,
-            genomes.rasters,
-            genomes.receptor_mask,
-            cells.conc,
-            inputs,
-        ],
-        outputs=[cells.cyto_value, cells.cyto_conc],
-        device=device,
-    )
+    if per_pixel is None:
+        per_pixel = wp.get_device(device).is_cuda
+    if per_pixel:
+        wp.launch(
+            _cytoplasm_per_pixel,
+            dim=(n, pixels),
+            inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, genomes.env_rank, genomes.rasters,
+                    genomes.receptor_mask, cells.conc, inputs],
+            outputs=[cells.cyto_value, cells.cyto_conc],
+            device=device,
+        )
+    else:
+        wp.launch(
+            _cytoplasm_per_cell,
+            dim=n,
+            inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, genomes.env_rank,
+                    genomes.rasters.flatten(), genomes.receptor_mask.flatten(), cells.conc, inputs, pixels],
+            outputs=[cells.cyto_value.flatten(), cells.cyto_conc.flatten(), cells.env_value.flatten(),
+                     cells.env_conc.flatten()],
+            device=device,
+        )
     wp.launch(
         _promoter_match,
         dim=(n, length),
