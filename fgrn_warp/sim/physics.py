@@ -89,13 +89,35 @@ def _check_validity(
     invalid[w] = reason
 
 
+@wp.kernel
+def _quarantine(
+    invalid: wp.array(dtype=wp.int32),
+    initial_q: wp.array(dtype=wp.float32),
+    coords_per_world: int,
+    dofs_per_world: int,
+    joint_q: wp.array(dtype=wp.float32),
+    joint_qd: wp.array(dtype=wp.float32),
+):
+    # An invalid robot is frozen at its assembled pose so that its bad state never
+    # reaches the solver again: with MuJoCo C all robots share one world, and one
+    # NaN there spreads to every robot within a step.
+    w, i = wp.tid()
+    if invalid[w] == 0:
+        return
+    if i < coords_per_world:
+        joint_q[w * coords_per_world + i] = initial_q[w * coords_per_world + i]
+    if i < dofs_per_world:
+        joint_qd[w * dofs_per_world + i] = 0.0
+
+
 class RobotWorlds:
     """`n_worlds` copies of one robot, each in its own Newton world, stepped together.
 
     Device arrays for the episode loop (all on `device`):
     - `commands`: int32 (W, M), read once per control period (+1 right, -1 left, 0 stop);
     - `failed`: int32 (W, M), nonzero = module failed (holds its angle, ignores commands);
-    - `invalid`: int32 (W,), 0 valid, else a reason code of `INVALID_REASONS` (sticky);
+    - `invalid`: int32 (W,), 0 valid, else a reason code of `INVALID_REASONS` (sticky
+      until `reset()`; an invalid robot is frozen at its assembled pose from then on);
     - `hinge_angles`: float32 (W, M), measured hinge angles after the latest step;
     - `com()`: float32 vec3 (W,), mass-weighted centre of mass per world.
     """
@@ -134,6 +156,12 @@ class RobotWorlds:
                 nconmax=(cfg.nconmax or self._auto_nconmax()) * (1 if separate else self.n_worlds),
                 use_mujoco_cpu=not separate,
             )
+            if not separate:
+                import mujoco
+
+                # MuJoCo C resets the whole (shared) world on a NaN; keep the NaN so
+                # the validity kernel flags only the robot that blew up.
+                self.solver.mj_model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
             if cfg.noslip_iterations:
                 # Not a SolverMuJoCo argument; set it on the compiled MuJoCo model.
                 if separate:
@@ -211,6 +239,14 @@ class RobotWorlds:
             cfg.windup_limit,
             cfg.dt,
             self.control.joint_target_q,
+        )
+        lay = self.layout
+        wp.launch(
+            _quarantine,
+            dim=(self.n_worlds, lay.coords_per_world),
+            inputs=[self.invalid, self._initial_joint_q, lay.coords_per_world, lay.dofs_per_world],
+            outputs=[self.state_0.joint_q, self.state_0.joint_qd],
+            device=self.device,
         )
         self.state_0.clear_forces()
         self.solver.step(self.state_0, self.state_1, self.control, None, cfg.dt, observables=self._observables)
