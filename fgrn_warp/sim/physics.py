@@ -282,13 +282,14 @@ class RobotWorlds:
         """`settle_time` (1 s) with all motors holding their current goals."""
         self.run_steps(self.cfg.settle_steps)
 
-    def step_control_period(self) -> None:
+    def step_control_period(self, n_steps: int | None = None) -> None:
         """Apply `commands` once as new goals, then run all physics steps of one control period.
 
         Device work only (capturable as a CUDA graph); `commands` is read at launch time.
+        `n_steps` (default: `substeps`) shortens the period, e.g. for a trial's last part.
         """
         servo_mod.apply_commands(self.servo, self.commands, self.failed)
-        self.run_steps(self.cfg.substeps)
+        self.run_steps(self.cfg.substeps if n_steps is None else n_steps)
 
     def _update_com(self) -> None:
         wp.launch(

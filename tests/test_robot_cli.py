@@ -1,0 +1,65 @@
+"""`robot show` / `robot drive` (fgrn_warp/robot/cli.py) through argparse, in-process."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import re
+
+import pytest
+
+from fgrn_warp.robot import cli
+from fgrn_warp.robot.morphology import RobotError
+
+
+def _run(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser()
+    cli.add_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.run(args)
+
+
+def test_show_lists_modules_groups_and_features(capsys):
+    assert _run(["robot", "show", "crawler", "--tilt"]) == 0
+    out = capsys.readouterr().out
+    for name in ("Spline", "fa1", "fa2", "fl1", "fl2"):
+        assert name in out
+    assert "fa2:3 - fl2:0" in out
+    assert "body 3: fa2_N, fl2_N" in out
+    assert "inputs=[1 1 0 0 0 0 0 0 0 0]" in out  # fl2: connector 0 mated, tilt 0
+
+
+def test_show_bad_robot(capsys, tmp_path):
+    assert _run(["robot", "show", "no_such_robot"]) == 2
+    assert "known robots" in capsys.readouterr().err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("modules:\n  - {name: a, lattice: [0, 0, 0], orientation: '+z/0', colour: red}\n")
+    assert _run(["robot", "show", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert str(bad) in err and "'a'" in err and "colour" in err
+
+
+def test_parse_commands():
+    names = ["axle", "wheel1", "wheel2"]
+    assert cli.parse_commands("wheel1=left,wheel2=right", names) == [0, -1, 1]
+    assert cli.parse_commands("axle=stop, wheel2=-1", names) == [0, 0, -1]
+    with pytest.raises(RobotError, match="no module named 'wheel3'"):
+        cli.parse_commands("wheel3=left", names)
+    with pytest.raises(RobotError, match="unknown command"):
+        cli.parse_commands("wheel1=forward", names)
+    with pytest.raises(RobotError, match="MODULE="):
+        cli.parse_commands("wheel1", names)
+
+
+def test_drive_prints_velocity(capsys):
+    assert _run(["robot", "drive", "two_wheeler", "--commands", "wheel1=left,wheel2=right", "--seconds", "3", "--device", "cpu"]) == 0
+    out = capsys.readouterr().out
+    m = re.search(r"^velocity: ([0-9.]+) m/s$", out, re.M)
+    assert m, out
+    assert 0.03 < float(m.group(1)) < 0.0605
+
+
+@pytest.mark.skipif(importlib.util.find_spec("pxr") is not None, reason="usd-core installed")
+def test_drive_usd_without_usd_core(capsys, tmp_path):
+    assert _run(["robot", "drive", "two_wheeler", "--commands", "wheel1=left", "--usd", str(tmp_path / "x.usd")]) == 2
+    assert "pip install usd-core" in capsys.readouterr().err
