@@ -206,7 +206,7 @@ def test_mujoco_warp_backend_agrees():
 
 
 def test_sim_config_validation(tmp_path):
-    assert SimConfig().dt == pytest.approx(0.01)
+    assert SimConfig().dt == pytest.approx(0.005)
     assert SimConfig.from_dict({"dt": 0.005}).substeps == 300
     with pytest.raises(SimConfigError, match="unknown field"):
         SimConfig.from_dict({"dtt": 0.01})

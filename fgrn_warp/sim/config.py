@@ -27,7 +27,7 @@ class SimConfig:
     """
 
     control_period: float = 1.5  # s, one 90 deg turn at full speed (ATRON.md §4)
-    substeps: int = 150  # physics steps per control period -> dt = 10 ms (benchmarks/physics_check.py)
+    substeps: int = 300  # physics steps per control period -> dt = 5 ms (chosen by benchmarks/physics_check.py)
     settle_time: float = 1.0  # s, motors holding before the trial (ATRON.md §4)
     # MuJoCo(-Warp) solver options.
     solver: str = "newton"  # "newton" or "cg"
@@ -154,6 +154,6 @@ class SimConfig:
         need(self.armature >= 0, "armature", "must be non-negative")
         need(0 < self.windup_limit <= math.pi, "windup_limit", "must be in (0, pi]")
         need(1 <= self.hull_rings <= 6, "hull_rings", "must be 1..6")
-        need(8 <= self.hull_segments <= 48, "hull_segments", "must be 8..48")
+        need(8 <= self.hull_segments <= 96, "hull_segments", "must be 8..96")
         need(self.max_com_height > 0, "max_com_height", "must be positive")
         need(self.max_body_speed > 0, "max_body_speed", "must be positive")

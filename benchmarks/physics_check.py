@@ -1,0 +1,158 @@
+"""Physics-step check (ATRON.md §4): halving the step must change each robot's
+scripted-gait velocity by less than 5 %.
+
+For each robot: settle 1 s, drive with a fixed command per module re-issued every
+control period, velocity = horizontal COM displacement / driving time. Runs the
+default step, half of it and (for information) twice it; prints velocities, the
+ratio and whether each step passes. Also prints the cost per step.
+
+    .venv/bin/python benchmarks/physics_check.py [--seconds 30] [--backend auto] [--device cpu]
+
+`--cost W1,W2,...` instead measures the wall time per physics step of the quadruped
+for those batch sizes (on CUDA with the control period captured as a graph).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+# Scripted gaits: the fastest constant-direction pattern of each robot (tests/test_physics.py).
+GAITS = {
+    "two_wheeler": [0, -1, 1],
+    "quadruped": [1, -1, 1, -1, 1, 1, 1, 1],
+    "crawler": [1, 1, -1, 1, -1],
+    "crawler_both_arms_down": [1, 1, -1, 1, -1],
+}
+
+
+def gait_velocity(robot: str, substeps: int, seconds: float, backend: str, device: str) -> tuple[float, float]:
+    """(velocity m/s, wall seconds per physics step) of `robot`'s scripted gait."""
+    from fgrn_warp.robot.morphology import analyse, load_robot
+    from fgrn_warp.sim.config import SimConfig
+    from fgrn_warp.sim.physics import RobotWorlds
+
+    cfg = SimConfig().replace(substeps=substeps, backend=backend)
+    rw = RobotWorlds(analyse(load_robot(robot)), 1, cfg, device=device)
+    rw.settle()
+    start = rw.com().numpy()[0].copy()
+    rw.set_commands(np.array(GAITS[robot]))
+    periods = max(1, round(seconds / cfg.control_period))
+    t0 = time.perf_counter()
+    for _ in range(periods):
+        rw.step_control_period()
+    end = rw.com().numpy()[0]
+    wall = (time.perf_counter() - t0) / (periods * substeps)
+    if rw.invalid.numpy()[0]:
+        return float("nan"), wall
+    return float(np.linalg.norm((end - start)[:2]) / (periods * cfg.control_period)), wall
+
+
+def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int) -> dict:
+    """Wall time per physics step of `n_worlds` robots driving their scripted gait."""
+    import warp as wp
+
+    from fgrn_warp.robot.morphology import analyse, load_robot
+    from fgrn_warp.sim.config import SimConfig
+    from fgrn_warp.sim.physics import RobotWorlds
+
+    cfg = SimConfig().replace(backend=backend)
+    t0 = time.perf_counter()
+    rw = RobotWorlds(analyse(load_robot(robot)), n_worlds, cfg, device=device)
+    build = time.perf_counter() - t0
+    rw.set_commands(np.array(GAITS[robot]))
+    rw.step_control_period()  # warm-up: compiles kernels
+    wp.synchronize_device(rw.device)
+    graph = None
+    if rw.device.is_cuda:
+        with wp.ScopedCapture(device=rw.device) as capture:
+            rw.step_control_period()
+        graph = capture.graph
+    t0 = time.perf_counter()
+    for _ in range(periods):
+        if graph is not None:
+            wp.capture_launch(graph)
+        else:
+            rw.step_control_period()
+    wp.synchronize_device(rw.device)
+    wall = time.perf_counter() - t0
+    steps = periods * cfg.substeps
+    return {
+        "robot": robot,
+        "worlds": n_worlds,
+        "backend": rw.backend,
+        "device": str(rw.device),
+        "graph": graph is not None,
+        "build_s": build,
+        "ms_per_step": wall / steps * 1000,
+        "robot_s_per_s": n_worlds * steps * cfg.dt / wall,
+        "invalid": int((rw.invalid.numpy() != 0).sum()),
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seconds", type=float, default=30.0, help="driving time per run (default 30 s)")
+    parser.add_argument("--backend", default="auto", help="auto, mujoco_cpu or mujoco_warp")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--robots", default=",".join(GAITS), help="comma-separated robot names")
+    parser.add_argument("--substeps", type=int, default=None, help="steps per control period to check (default: SimConfig)")
+    parser.add_argument("--cost", metavar="W,...", help="measure per-step cost for these batch sizes instead")
+    parser.add_argument("--cost-robot", default="quadruped")
+    parser.add_argument("--periods", type=int, default=2, help="control periods timed per --cost run")
+    args = parser.parse_args(argv)
+
+    import warp as wp
+
+    from fgrn_warp.sim.config import SimConfig
+
+    wp.config.log_level = wp.LOG_WARNING
+    wp.config.quiet = True
+    warnings.filterwarnings("ignore", module="newton")
+    if args.cost:
+        backends = ["mujoco_cpu", "mujoco_warp"] if args.backend == "both" else [args.backend]
+        for backend in backends:
+            for n in (int(v) for v in args.cost.split(",")):
+                r = step_cost(args.cost_robot, n, backend, args.device, args.periods)
+                print(
+                    f"{r['robot']} W={r['worlds']:<5} {r['backend']:<11} {r['device']:<7} graph={r['graph']!s:<5} "
+                    f"build {r['build_s']:6.1f} s  {r['ms_per_step']:8.3f} ms/step  "
+                    f"{r['robot_s_per_s']:9.1f} robot-s/s  invalid {r['invalid']}",
+                    flush=True,
+                )
+        return 0
+    default = args.substeps or SimConfig().substeps
+    period = SimConfig().control_period
+    steps = {"2dt": default // 2, "dt": default, "dt/2": default * 2}
+    print(f"default dt = {period / default * 1000:g} ms; driving {args.seconds:g} s per run; backend {args.backend}")
+    print(f"{'robot':<24} {'dt [ms]':>8} {'v(dt)':>9} {'v(dt/2)':>9} {'ratio':>7}  pass   ms/step")
+    ok = True
+    for robot in args.robots.split(","):
+        v = {}
+        cost = {}
+        for key, n in steps.items():
+            v[key], cost[key] = gait_velocity(robot, n, args.seconds, args.backend, args.device)
+        for coarse, fine in (("dt", "dt/2"), ("2dt", "dt")):
+            ratio = v[fine] / v[coarse] if v[coarse] > 0 else float("nan")
+            passed = abs(ratio - 1.0) < 0.05
+            if coarse == "dt":
+                ok &= passed
+            dt_ms = period / steps[coarse] * 1000
+            print(
+                f"{robot:<24} {dt_ms:>8g} {v[coarse]:>9.5f} {v[fine]:>9.5f} {ratio:>7.3f}  "
+                f"{'yes' if passed else 'NO ':<5} {cost[coarse] * 1000:>7.3f}"
+                + ("" if coarse == "dt" else "   (coarser step, for information)")
+            )
+    print("default step passes" if ok else "default step FAILS the 5 % check")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

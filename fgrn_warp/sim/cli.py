@@ -1,0 +1,86 @@
+"""`python -m fgrn_warp evaluate GENOME --robot ROBOT …`: one trial of one genome."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+COMMAND_NAMES = {1: "R", -1: "L", 0: "."}
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("evaluate", help="run one trial of a genome on a robot; print velocity and gait")
+    p.add_argument("genome", help="genome file (fgrn-genome/1, or a best.json / champion file)")
+    p.add_argument("--robot", required=True, help="robot name in assets/robots or a robot YAML file")
+    p.add_argument("--failed", nargs="+", default=[], metavar="MODULE", help="modules that fail (ATRON.md §6)")
+    p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
+    p.add_argument("--seconds", type=float, default=50.0, help="trial length after settling (default 50)")
+    p.add_argument("--tilt", action=argparse_bool(), default=None,
+                   help="give the cells the tilt input (default: on for crawlers, as in the experiments)")
+    p.add_argument("--trace", metavar="FILE.npz", help="save commands, outputs, COM and hinge angles per decision")
+    p.add_argument("--json", action="store_true", help="print {velocity, valid, commands} as JSON")
+    p.set_defaults(run=cmd_evaluate)
+
+
+def argparse_bool():
+    import argparse
+
+    return argparse.BooleanOptionalAction
+
+
+def default_tilt(robot: str) -> bool:
+    """The experiments give crawlers the tilt input (FGRN.md §6, Table 1: 10 environmental genes)."""
+    return Path(robot).stem.startswith("crawler")
+
+
+def trial_for(seconds: float, period: float = 1.5, settle: float = 1.0) -> dict:
+    """The trial of `seconds` with decisions every `period` strictly before its end."""
+    from fgrn_warp.cli import UsageError
+
+    if not seconds > 0:
+        raise UsageError(f"--seconds must be positive, got {seconds}")
+    decisions = max(1, int(np.ceil(seconds / period - 1e-9)))
+    return {"settle_s": settle, "control_period_s": period, "decisions": decisions, "duration_s": float(seconds)}
+
+
+def cmd_evaluate(args) -> int:
+    from fgrn_warp.cli import UsageError
+    from fgrn_warp.fgrn.genome import load_genome
+    from fgrn_warp.robot.morphology import RobotError
+    from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
+
+    genome = load_genome(args.genome)
+    trace = Path(args.trace) if args.trace else None
+    if trace and not trace.parent.is_dir():
+        raise UsageError(f"--trace {trace}: folder {trace.parent} does not exist")
+    tilt = default_tilt(args.robot) if args.tilt is None else args.tilt
+    try:
+        evaluator = EpisodeEvaluator(args.robot, trial=trial_for(args.seconds), device=args.device,
+                                     tilt_input=tilt, failed_modules=args.failed)
+    except (RobotError, EpisodeError) as exc:
+        raise UsageError(str(exc)) from None
+    result = evaluator.run([genome])
+    names = evaluator.morph.module_names
+    commands = {name: result.commands[0, :, m].tolist() for m, name in enumerate(names)}
+    if trace:
+        np.savez_compressed(trace, modules=np.array(names), commands=result.commands[0], outputs=result.outputs[0],
+                            com=result.com[0], hinge=result.hinge[0], velocity=result.velocity[0],
+                            valid=result.valid[0], control_period=evaluator.trial.control_period_s)
+    if args.json:
+        print(json.dumps({"velocity": float(result.velocity[0]), "valid": bool(result.valid[0]), "commands": commands}))
+        return 0
+    print(f"robot {evaluator.morph.spec.name}, {len(genome)} genes, device {evaluator.device_name}"
+          + (f", failed: {', '.join(args.failed)}" if args.failed else ""))
+    width = max(len(n) for n in names)
+    print(f"{'decision':>{width}}  " + "".join(str(d % 10) for d in range(result.commands.shape[1])))
+    for name, row in commands.items():
+        print(f"{name:>{width}}  " + "".join(COMMAND_NAMES[c] for c in row))
+    print("(R = rotate right, L = rotate left, . = stop)")
+    if not result.valid[0]:
+        print(f"invalid: {result.reasons[0]}")
+    print(f"velocity: {result.velocity[0]:.6f} m/s")
+    if trace:
+        print(f"wrote {trace}")
+    return 0

@@ -1,0 +1,330 @@
+"""The coupled episode (ATRON.md §3–§6, FGRN.md §6): FGRN cells and Newton physics in
+one loop, W worlds, one robot and one genome each.
+
+Per trial: settle 1 s with motors holding, then `decisions` control decisions one
+control period apart. At each decision every cell of every world runs one FGRN tick,
+its command goes to the servo, then the physics substeps of the period run. All of it
+is device work: no host sync and no Python loop over worlds or modules. On CUDA one
+control period is captured once per batch as a graph and replayed.
+
+`Episode` owns the coupling and nothing else; `EpisodeEvaluator` adapts it to the GA's
+`Evaluator` interface (robot name, config dicts in, velocities out).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from fgrn_warp.fgrn.genome import Genome
+from fgrn_warp.fgrn.kernels import CellState, GenomeBatch, tick
+from fgrn_warp.robot.morphology import Morphology, analyse, load_robot, module_inputs
+from fgrn_warp.sim import servo
+from fgrn_warp.sim.config import SimConfig, SimConfigError
+from fgrn_warp.sim.physics import INVALID_REASONS, RobotWorlds
+
+
+class EpisodeError(ValueError):
+    """An episode asked for with inconsistent settings (named in the message)."""
+
+
+@dataclass(frozen=True)
+class Trial:
+    """ATRON.md §4: settle, then `decisions` decisions at t = 0, period, …; the velocity
+    is the horizontal centre-of-mass distance over `duration_s`, divided by it."""
+
+    settle_s: float = 1.0
+    control_period_s: float = 1.5
+    decisions: int = 34
+    duration_s: float = 50.0
+
+    @classmethod
+    def from_dict(cls, data: dict | None, source: str = "trial") -> "Trial":
+        data = dict(data or {})
+        known = set(cls.__dataclass_fields__)
+        unknown = set(data) - known
+        if unknown:
+            raise EpisodeError(f"{source}: unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
+        trial = cls(**data)
+        if trial.decisions < 1 or trial.control_period_s <= 0 or trial.settle_s < 0:
+            raise EpisodeError(f"{source}: needs decisions >= 1, control_period_s > 0, settle_s >= 0; got {trial}")
+        last = trial.duration_s - (trial.decisions - 1) * trial.control_period_s
+        if not 0 < last <= trial.control_period_s + 1e-9:
+            raise EpisodeError(
+                f"{source}: duration_s = {trial.duration_s} does not fit {trial.decisions} decisions "
+                f"{trial.control_period_s} s apart (the last decision must fall inside the trial)"
+            )
+        return trial
+
+    def last_period_steps(self, sim: SimConfig) -> int:
+        """Physics steps after the last decision (0.5 s of the paper's 50 s trial)."""
+        last = self.duration_s - (self.decisions - 1) * self.control_period_s
+        return max(1, round(last / sim.dt))
+
+
+@dataclass
+class EpisodeResult:
+    """One trial of W worlds, host arrays."""
+
+    velocity: np.ndarray  # float64 (W,), 0 where invalid
+    valid: np.ndarray  # bool (W,)
+    reasons: list[str | None]  # None where valid
+    commands: np.ndarray  # int32 (W, D, M): each module's command at each decision (0 if failed)
+    outputs: np.ndarray  # float64 (W, D, M): the cells' outputs
+    com: np.ndarray  # float32 (W, D + 1, 3): centre of mass at each decision and at the end
+    hinge: np.ndarray  # float32 (W, D + 1, M): hinge angles at the same instants
+
+
+# ---- kernels -----------------------------------------------------------------------------
+
+
+@wp.kernel
+def _issue_commands(
+    cell_command: wp.array(dtype=wp.int32),
+    cell_output: wp.array(dtype=wp.float64),
+    failed: wp.array2d(dtype=wp.int32),
+    com: wp.array(dtype=wp.vec3),
+    hinge: wp.array2d(dtype=wp.float32),
+    decision: wp.array(dtype=wp.int32),
+    commands: wp.array2d(dtype=wp.int32),
+    command_log: wp.array3d(dtype=wp.int32),
+    output_log: wp.array3d(dtype=wp.float64),
+    com_log: wp.array2d(dtype=wp.vec3),
+    hinge_log: wp.array3d(dtype=wp.float32),
+):
+    # Cell c = w * M + m drives module m of world w; a failed module's cell has no
+    # influence (ATRON.md §6), so its command is 0 and the servo holds it anyway.
+    w, m = wp.tid()
+    n_modules = commands.shape[1]
+    c = w * n_modules + m
+    d = decision[0]
+    cmd = cell_command[c]
+    if failed[w, m] != 0:
+        cmd = 0
+    commands[w, m] = cmd
+    command_log[w, d, m] = cmd
+    output_log[w, d, m] = cell_output[c]
+    hinge_log[w, d, m] = hinge[w, m]
+    if m == 0:
+        com_log[w, d] = com[w]
+
+
+@wp.kernel
+def _next_decision(decision: wp.array(dtype=wp.int32)):
+    decision[0] = decision[0] + 1
+
+
+@wp.kernel
+def _record_end(
+    com: wp.array(dtype=wp.vec3),
+    hinge: wp.array2d(dtype=wp.float32),
+    decision: wp.array(dtype=wp.int32),
+    com_log: wp.array2d(dtype=wp.vec3),
+    hinge_log: wp.array3d(dtype=wp.float32),
+):
+    w, m = wp.tid()
+    d = decision[0]
+    hinge_log[w, d, m] = hinge[w, m]
+    if m == 0:
+        com_log[w, d] = com[w]
+
+
+@wp.kernel
+def _velocity(
+    com_log: wp.array2d(dtype=wp.vec3),
+    invalid: wp.array(dtype=wp.int32),
+    duration: float,
+    velocity: wp.array(dtype=wp.float64),
+):
+    w = wp.tid()
+    start = com_log[w, 0]
+    end = com_log[w, com_log.shape[1] - 1]
+    dx = wp.float64(end[0]) - wp.float64(start[0])
+    dy = wp.float64(end[1]) - wp.float64(start[1])
+    v = wp.sqrt(dx * dx + dy * dy) / wp.float64(duration)
+    if invalid[w] != 0 or not wp.isfinite(v):
+        v = wp.float64(0.0)
+    velocity[w] = v
+
+
+# ---- the episode -------------------------------------------------------------------------
+
+
+class Episode:
+    """W worlds of one robot, each evaluating one genome per trial.
+
+    The physics (`RobotWorlds`) is built once; `run` takes a new set of genomes and a
+    failure mask each time, so a GA generation costs no model rebuild."""
+
+    def __init__(
+        self,
+        morph: Morphology,
+        n_worlds: int,
+        sim: SimConfig | None = None,
+        trial: Trial | None = None,
+        device=None,
+        tilt_input: bool = False,
+    ):
+        self.morph = morph
+        self.trial = trial or Trial()
+        sim = sim or SimConfig()
+        self.sim = sim.replace(control_period=self.trial.control_period_s, settle_time=self.trial.settle_s)
+        self.n_worlds = int(n_worlds)
+        self.n_modules = morph.n_modules
+        self.device = wp.get_device(device)
+        self.worlds = RobotWorlds(morph, self.n_worlds, self.sim, device=self.device)
+        w, m, d = self.n_worlds, self.n_modules, self.trial.decisions
+        inputs = np.tile(module_inputs(morph, tilt_input).astype(np.float64), (w, 1))
+        with wp.ScopedDevice(self.device):
+            self.inputs = wp.array(inputs, dtype=wp.float64)
+            self.decision = wp.zeros(1, dtype=wp.int32)
+            self.command_log = wp.zeros((w, d, m), dtype=wp.int32)
+            self.output_log = wp.zeros((w, d, m), dtype=wp.float64)
+            self.com_log = wp.zeros((w, d + 1), dtype=wp.vec3)
+            self.hinge_log = wp.zeros((w, d + 1, m), dtype=wp.float32)
+            self.velocity = wp.zeros(w, dtype=wp.float64)
+        self._cell_genome = np.repeat(np.arange(w), m)
+        self.fgrn_enabled = True  # the benchmark switches it off to time the physics alone
+
+    def _decide(self, genomes: GenomeBatch, cells: CellState):
+        """One decision: FGRN tick of every cell, commands to the servo, log."""
+        worlds = self.worlds
+        if self.fgrn_enabled:
+            tick(genomes, cells, self.inputs)
+        wp.launch(
+            _issue_commands,
+            dim=(self.n_worlds, self.n_modules),
+            inputs=[cells.command, cells.output, worlds.failed, worlds.com(), worlds.hinge_angles, self.decision],
+            outputs=[worlds.commands, self.command_log, self.output_log, self.com_log, self.hinge_log],
+            device=self.device,
+        )
+        wp.launch(_next_decision, dim=1, inputs=[self.decision], device=self.device)
+
+    def _control_period(self, genomes: GenomeBatch, cells: CellState):
+        self._decide(genomes, cells)
+        self.worlds.step_control_period()
+
+    def run(self, genomes: list[Genome], failed: np.ndarray | None = None) -> EpisodeResult:
+        """One trial: world w runs `genomes[w]` (fewer genomes than worlds: the rest idle
+        on copies of the first, and are dropped from the result)."""
+        n = len(genomes)
+        if not 1 <= n <= self.n_worlds:
+            raise EpisodeError(f"an episode of {self.n_worlds} worlds takes 1..{self.n_worlds} genomes, got {n}")
+        padded = list(genomes) + [genomes[0]] * (self.n_worlds - n)
+        mask = np.zeros((self.n_worlds, self.n_modules), np.int32)
+        if failed is not None:
+            mask[:n] = np.broadcast_to(np.asarray(failed, dtype=bool), (n, self.n_modules))
+        worlds, trial = self.worlds, self.trial
+        batch = GenomeBatch.from_genomes(padded, device=self.device)
+        cells = CellState.create(batch, self._cell_genome)
+
+        worlds.set_failed(mask)
+        worlds.reset()
+        worlds.settle()
+        self.decision.zero_()
+        graph = None
+        for _ in range(trial.decisions - 1):
+            if graph is not None:
+                wp.capture_launch(graph)
+            elif self.device.is_cuda and self.worlds.backend == "mujoco_warp":
+                with wp.ScopedCapture(device=self.device) as capture:
+                    self._control_period(batch, cells)
+                graph = capture.graph
+                wp.capture_launch(graph)  # capturing records the period without running it
+            else:
+                self._control_period(batch, cells)
+        # The last decision runs only to the end of the trial (0.5 s of the paper's 50 s).
+        self._decide(batch, cells)
+        servo.apply_commands(worlds.servo, worlds.commands, worlds.failed)
+        worlds.run_steps(trial.last_period_steps(self.sim))
+        with wp.ScopedDevice(self.device):
+            wp.launch(_record_end, dim=(self.n_worlds, self.n_modules),
+                      inputs=[worlds.com(), worlds.hinge_angles, self.decision],
+                      outputs=[self.com_log, self.hinge_log])
+            wp.launch(_velocity, dim=self.n_worlds, inputs=[self.com_log, worlds.invalid, float(trial.duration_s)],
+                      outputs=[self.velocity])
+
+        invalid = worlds.invalid.numpy()[:n]
+        return EpisodeResult(
+            velocity=self.velocity.numpy()[:n].copy(),
+            valid=invalid == 0,
+            reasons=[None if code == 0 else INVALID_REASONS.get(int(code), f"invalid ({code})") for code in invalid],
+            commands=self.command_log.numpy()[:n].copy(),
+            outputs=self.output_log.numpy()[:n].copy(),
+            com=self.com_log.numpy()[:n].copy(),
+            hinge=self.hinge_log.numpy()[:n].copy(),
+        )
+
+
+def failure_mask(morph: Morphology, failed_modules, source: str = "failed modules") -> np.ndarray:
+    """Bool (M,) mask of the named modules; an unknown name is an error listing the robot's."""
+    mask = np.zeros(morph.n_modules, bool)
+    for name in failed_modules or ():
+        if name not in morph.module_names:
+            raise EpisodeError(
+                f"{source}: robot {morph.spec.name!r} has no module {name!r}; its modules are "
+                f"{', '.join(morph.module_names)}"
+            )
+        mask[morph.module_names.index(name)] = True
+    return mask
+
+
+def sim_config(sim: dict | None, trial: Trial, source: str = "simulation") -> SimConfig:
+    """The simulation section with the trial's timing; a clash between them is an error."""
+    sim = dict(sim or {})
+    for key, value in (("control_period", trial.control_period_s), ("settle_time", trial.settle_s)):
+        if key in sim and not math.isclose(float(sim[key]), value):
+            raise EpisodeError(f"{source}: field {key!r} = {sim[key]} disagrees with the trial's {value}")
+        sim[key] = value
+    try:
+        return SimConfig.from_dict(sim, source=source)
+    except SimConfigError as exc:
+        raise EpisodeError(str(exc)) from None
+
+
+class EpisodeEvaluator:
+    """The GA's `Evaluator` (fgrn_warp.evo.evaluator) backed by `Episode`.
+
+    Episodes are built lazily per batch size and kept (a GA uses two sizes: the
+    initial population and the children of a generation)."""
+
+    def __init__(
+        self,
+        robot: str,
+        sim: dict | None = None,
+        trial: dict | None = None,
+        device: str | None = None,
+        tilt_input: bool = False,
+        failed_modules=(),
+    ):
+        from fgrn_warp.devices import device_description, init_warp
+
+        self.morph = analyse(load_robot(robot))
+        self.trial = Trial.from_dict(trial)
+        self.sim = sim_config(sim, self.trial)
+        self.tilt_input = tilt_input
+        self.failed = failure_mask(self.morph, failed_modules)
+        self.device = init_warp(device)
+        self.device_name = device_description(self.device)
+        self._episodes: dict[int, Episode] = {}
+
+    def episode(self, n_worlds: int) -> Episode:
+        if n_worlds not in self._episodes:
+            self._episodes[n_worlds] = Episode(
+                self.morph, n_worlds, self.sim, self.trial, self.device, tilt_input=self.tilt_input
+            )
+        return self._episodes[n_worlds]
+
+    def run(self, genomes: list[Genome], failed: np.ndarray | None = None) -> EpisodeResult:
+        """The whole record of one batch; `failed` (M,) or (N, M) overrides the default mask."""
+        mask = self.failed if failed is None else failed
+        return self.episode(len(genomes)).run(genomes, mask)
+
+    def evaluate(self, genomes: list[Genome]):
+        from fgrn_warp.evo.evaluator import EvaluationResult
+
+        result = self.run(genomes)
+        return EvaluationResult(result.velocity, result.valid, result.reasons)

@@ -1,0 +1,147 @@
+"""The coupled episode: FGRN ticks drive the servo of every module of every world."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from handmade import rotate_where
+from fgrn_warp.fgrn import genome as G
+from fgrn_warp.fgrn.genome import save_genome
+from fgrn_warp.fgrn.trace import trace_reference
+from fgrn_warp.robot.morphology import module_inputs
+from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator, Trial
+
+SHORT = {"settle_s": 1.0, "control_period_s": 1.5, "decisions": 4, "duration_s": 6.0}
+
+
+@pytest.fixture(scope="module")
+def crawler(warp_cpu):
+    return EpisodeEvaluator("crawler", trial=SHORT, device="cpu", tilt_input=True)
+
+
+@pytest.fixture(scope="module")
+def quadruped(warp_cpu):
+    return EpisodeEvaluator("quadruped", trial=SHORT, device="cpu")
+
+
+def test_logged_commands_are_the_cells_own_ticks(crawler):
+    rng = np.random.default_rng(3)
+    genomes = [rotate_where(1), rotate_where(0, +1)] + [G.random_genome(rng, 10) for _ in range(4)]
+    result = crawler.run(genomes)
+    inputs = module_inputs(crawler.morph, tilt=True)
+    for w, genome in enumerate(genomes):
+        for m in range(crawler.morph.n_modules):
+            ticks = trace_reference(genome, inputs[m], SHORT["decisions"])
+            assert result.commands[w, :, m].tolist() == [t["command"] for t in ticks], (w, m)
+            np.testing.assert_allclose(result.outputs[w, :, m], [t["output"] for t in ticks], atol=1e-9)
+
+
+def test_one_module_gait_moves_only_that_module(crawler):
+    # Connector 0 is mated only on fl2: input 1 reaches fl2 alone.
+    result = crawler.run([rotate_where(1)])
+    fl2 = crawler.morph.module_names.index("fl2")
+    moving = np.abs(result.commands[0]).sum(axis=0)
+    assert moving[fl2] == SHORT["decisions"] and moving.sum() == moving[fl2]
+    turned = np.abs(result.hinge[0, -1] - result.hinge[0, 0])
+    assert turned[fl2] > 3.0 and np.delete(turned, fl2).max() < 0.05
+
+
+def test_rotating_crawler_moves_and_a_stopped_one_does_not(crawler):
+    never = G.Genome([G.BEHAVIOURAL], [G.PRE_EVOLVED_WINDOWS[1]], [G.PRE_EVOLVED_WINDOWS[2]], [-1e9], [300.0])
+    result = crawler.run([rotate_where(0), never])  # every module rotates left / every module stops
+    assert result.valid.all()
+    assert (result.commands[0] == -1).all() and (result.commands[1] == 0).all()
+    assert result.velocity[0] > 0.005
+    assert result.velocity[1] < 1e-4
+    com_path = np.linalg.norm(result.com[0, -1, :2] - result.com[0, 0, :2])
+    assert result.velocity[0] == pytest.approx(com_path / SHORT["duration_s"], rel=1e-5)
+
+
+def test_failed_module_holds_and_logs_no_command(warp_cpu):
+    ev = EpisodeEvaluator("crawler", trial=SHORT, device="cpu", tilt_input=True, failed_modules=["fl2"])
+    result = ev.run([rotate_where(1)])
+    fl2 = ev.morph.module_names.index("fl2")
+    assert (result.commands[0, :, fl2] == 0).all()
+    assert np.abs(result.hinge[0, :, fl2] - result.hinge[0, 0, fl2]).max() < 0.05
+    repaired = ev.run([rotate_where(1)], failed=np.zeros(ev.morph.n_modules, bool))
+    assert (repaired.commands[0, :, fl2] == -1).all()
+
+
+def test_same_genome_same_velocity_run_after_run_and_whatever_shares_the_batch(quadruped):
+    # CPU default backend (MuJoCo C, all robots in one world at fixed grid offsets):
+    # bit-identical run after run, and a world's result depends neither on the batch
+    # size nor on the genomes in the other worlds.
+    rng = np.random.default_rng(11)
+    genomes = [rotate_where(0), rotate_where(2, +1)] + [G.random_genome(rng) for _ in range(2)]
+    first = quadruped.run(genomes).velocity
+    again = quadruped.run(genomes).velocity
+    assert np.array_equal(first, again)
+    alone = quadruped.run(genomes[:1]).velocity
+    assert alone[0] == first[0]
+    others = quadruped.run(genomes[:2] + [rotate_where(1), rotate_where(3, +1), genomes[3]]).velocity
+    assert np.array_equal(others[:2], first[:2])
+
+
+def test_same_result_at_any_world_index_with_mujoco_warp(warp_cpu):
+    # MuJoCo-Warp (the GPU backend, here on the CPU device): one Newton world per
+    # robot, all at the origin, so even the world index does not matter.
+    trial = {"settle_s": 0.5, "control_period_s": 1.5, "decisions": 2, "duration_s": 2.0}
+    ev = EpisodeEvaluator("two_wheeler", sim={"backend": "mujoco_warp"}, trial=trial, device="cpu")
+    genomes = [rotate_where(0), rotate_where(2, +1), rotate_where(1)]
+    first = ev.run(genomes).velocity
+    assert first.min() > 0 and np.array_equal(first, ev.run(genomes).velocity)
+    assert np.array_equal(ev.run(genomes[::-1]).velocity[::-1], first)
+    assert ev.run(genomes[2:]).velocity[0] == first[2]
+
+
+def test_launched_robot_is_invalid_with_a_reason(warp_cpu):
+    ev = EpisodeEvaluator("quadruped", sim={"max_com_height": 0.01}, trial=SHORT, device="cpu")
+    result = ev.run([rotate_where(0)])
+    assert not result.valid[0] and result.velocity[0] == 0.0
+    assert "COM too high" in result.reasons[0]
+    evaluation = ev.evaluate([rotate_where(0)])
+    assert not evaluation.valid[0] and evaluation.reasons[0] == result.reasons[0]
+
+
+def test_bad_settings_are_errors_before_any_simulation(warp_cpu):
+    with pytest.raises(EpisodeError, match="no module 'arm9'.*fl1"):
+        EpisodeEvaluator("crawler", trial=SHORT, device="cpu", failed_modules=["arm9"])
+    with pytest.raises(EpisodeError, match="control_period"):
+        EpisodeEvaluator("crawler", sim={"control_period": 2.0}, trial=SHORT, device="cpu")
+    with pytest.raises(EpisodeError, match="unknown field"):
+        Trial.from_dict({"decisions": 3, "length": 4})
+    with pytest.raises(EpisodeError, match="does not fit"):
+        Trial.from_dict({"decisions": 3, "duration_s": 50.0})
+
+
+RUN = [sys.executable, "-m", "fgrn_warp"]
+
+
+def test_evaluate_cli_json_and_table(tmp_path):
+    path = tmp_path / "g.json"
+    save_genome(rotate_where(1), path)
+    out = subprocess.run(RUN + ["evaluate", str(path), "--robot", "crawler", "--seconds", "3", "--device", "cpu",
+                                "--json", "--trace", str(tmp_path / "t.npz")], capture_output=True, text=True, check=True)
+    data = json.loads(out.stdout)
+    assert set(data) == {"velocity", "valid", "commands"} and data["valid"]
+    assert data["commands"]["fl2"] == [-1, -1] and data["commands"]["fa1"] == [0, 0]
+    trace = np.load(tmp_path / "t.npz")
+    assert trace["commands"].shape == (2, 5) and trace["hinge"].shape == (3, 5)
+    out = subprocess.run(RUN + ["evaluate", str(path), "--robot", "crawler", "--seconds", "1.5", "--device", "cpu"],
+                         capture_output=True, text=True, check=True)
+    assert "fl2  L" in out.stdout and "velocity:" in out.stdout
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--robot", "crawler", "--failed", "arm9"], "no module 'arm9'"),
+    (["--robot", "hexapod"], "hexapod"),
+    (["--robot", "crawler", "--seconds", "0"], "--seconds"),
+])
+def test_evaluate_cli_errors(tmp_path, extra, message):
+    path = tmp_path / "g.json"
+    save_genome(rotate_where(1), path)
+    out = subprocess.run(RUN + ["evaluate", str(path), "--device", "cpu"] + extra, capture_output=True, text=True)
+    assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr
