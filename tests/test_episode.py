@@ -15,6 +15,7 @@ from fgrn_warp.robot.morphology import module_inputs
 from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator, Trial
 
 SHORT = {"settle_s": 1.0, "control_period_s": 1.5, "decisions": 4, "duration_s": 6.0}
+SHORT_LAST_STEPS = 300  # 6.0 - 3 x 1.5 = 1.5 s at 5 ms
 
 
 @pytest.fixture(scope="module")
@@ -145,3 +146,16 @@ def test_evaluate_cli_errors(tmp_path, extra, message):
     save_genome(rotate_where(1), path)
     out = subprocess.run(RUN + ["evaluate", str(path), "--device", "cpu"] + extra, capture_output=True, text=True)
     assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr
+
+
+def test_recorded_frames_follow_the_same_trial(crawler):
+    genome = rotate_where(1)
+    plain = crawler.run([genome])
+    recorded = crawler.run([genome], frame_every=30)
+    assert recorded.velocity[0] == plain.velocity[0]
+    frames = recorded.frames
+    steps = crawler.sim.settle_steps + 3 * crawler.sim.substeps + SHORT_LAST_STEPS
+    assert frames.body_q.shape[:2] == (1, 1 + -(-steps // 30)) and frames.body_q.shape[3] == 7
+    assert frames.hinge.shape == (1, frames.body_q.shape[1], crawler.morph.n_modules)
+    np.testing.assert_allclose(frames.com[0, -1], recorded.com[0, -1], atol=1e-6)
+    assert frames.dt == pytest.approx(30 * crawler.sim.dt)

@@ -48,12 +48,20 @@ class GenomeBatch:
 
     @classmethod
     def from_genomes(
-        cls, genomes: list[Genome], device=None, side: int = SIDE, iterations: int = ITERATIONS
+        cls,
+        genomes: list[Genome],
+        device=None,
+        side: int = SIDE,
+        iterations: int = ITERATIONS,
+        max_genes: int | None = None,
     ) -> "GenomeBatch":
-        """Pack genomes into padded arrays on `device` and rasterise every protein once."""
+        """Pack genomes into padded arrays on `device` and rasterise every protein once.
+
+        `max_genes` pads every genome to at least that many gene slots (padding is
+        inert), so batches of different genomes can share the same array shapes."""
         if not genomes:
             raise ValueError("a GenomeBatch needs at least one genome")
-        g_count, length = len(genomes), max(len(g) for g in genomes)
+        g_count, length = len(genomes), max(max(len(g) for g in genomes), max_genes or 0)
         types = np.full((g_count, length), PADDING, np.int32)
         env_rank = np.full((g_count, length), -1, np.int32)
         affinity = np.zeros((g_count, length))
@@ -89,6 +97,18 @@ class GenomeBatch:
     @property
     def device(self):
         return self.gene_type.device
+
+    def arrays(self) -> tuple[wp.array, ...]:
+        return (self.gene_count, self.gene_type, self.env_rank, self.affinity, self.conc_threshold,
+                self.windows, self.rasters, self.promoter_size, self.receptor_mask)
+
+    def assign(self, other: "GenomeBatch") -> None:
+        """Copy `other` (same shapes) into this batch's arrays, so that work captured on
+        them (a CUDA graph) runs the new genomes."""
+        if (other.n_genomes, other.max_genes, other.side) != (self.n_genomes, self.max_genes, self.side):
+            raise ValueError("GenomeBatch.assign needs a batch of the same shape")
+        for dst, src in zip(self.arrays(), other.arrays()):
+            wp.copy(dst, src)
 
 
 @dataclass

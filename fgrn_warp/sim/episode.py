@@ -76,6 +76,7 @@ class EpisodeResult:
     outputs: np.ndarray  # float64 (W, D, M): the cells' outputs
     com: np.ndarray  # float32 (W, D + 1, 3): centre of mass at each decision and at the end
     hinge: np.ndarray  # float32 (W, D + 1, M): hinge angles at the same instants
+    frames: "Frames | None" = None  # poses over time, when asked for (Episode.run(frame_every=…))
 
 
 # ---- kernels -----------------------------------------------------------------------------
@@ -187,6 +188,9 @@ class Episode:
             self.hinge_log = wp.zeros((w, d + 1, m), dtype=wp.float32)
             self.velocity = wp.zeros(w, dtype=wp.float64)
         self._cell_genome = np.repeat(np.arange(w), m)
+        self._batch: GenomeBatch | None = None
+        self._cells: CellState | None = None
+        self._graphs: dict[str, object] = {}
         self.fgrn_enabled = True  # the benchmark switches it off to time the physics alone
 
     def _decide(self, genomes: GenomeBatch, cells: CellState):
@@ -207,9 +211,59 @@ class Episode:
         self._decide(genomes, cells)
         self.worlds.step_control_period()
 
-    def run(self, genomes: list[Genome], failed: np.ndarray | None = None) -> EpisodeResult:
+    def _last_period(self, genomes: GenomeBatch, cells: CellState):
+        """The last decision runs only to the end of the trial (0.5 s of the paper's 50 s),
+        then the end state is logged and the velocity computed."""
+        worlds = self.worlds
+        self._decide(genomes, cells)
+        servo.apply_commands(worlds.servo, worlds.commands, worlds.failed)
+        worlds.run_steps(self.trial.last_period_steps(self.sim))
+        wp.launch(_record_end, dim=(self.n_worlds, self.n_modules),
+                  inputs=[worlds.com(), worlds.hinge_angles, self.decision],
+                  outputs=[self.com_log, self.hinge_log], device=self.device)
+        wp.launch(_velocity, dim=self.n_worlds, inputs=[self.com_log, worlds.invalid, float(self.trial.duration_s)],
+                  outputs=[self.velocity], device=self.device)
+
+    @property
+    def captures(self) -> bool:
+        """Whether the trial's stages run as CUDA graphs (MuJoCo-Warp on a GPU)."""
+        return self.device.is_cuda and self.worlds.backend == "mujoco_warp"
+
+    def _stage(self, name: str, fn, *args):
+        """Run one stage of the trial; on CUDA capture it once and replay the graph.
+
+        The graphs hold the addresses of this episode's arrays, so `run` copies each
+        new batch of genomes into the same arrays instead of allocating new ones."""
+        if not self.captures:
+            fn(*args)
+            return
+        graph = self._graphs.get(name)
+        if graph is None:
+            with wp.ScopedCapture(device=self.device) as capture:
+                fn(*args)
+            graph = self._graphs[name] = capture.graph
+        wp.capture_launch(graph)
+
+    def _load(self, genomes: list[Genome]) -> tuple[GenomeBatch, CellState]:
+        """The genomes in this episode's persistent batch (grown, and graphs dropped,
+        only when a genome is longer than any before)."""
+        longest = max(len(g) for g in genomes)
+        if self._batch is None or longest > self._batch.max_genes:
+            capacity = -(-longest // 8) * 8  # padding is inert; round up to reuse the shape
+            self._batch = GenomeBatch.from_genomes(genomes, device=self.device, max_genes=capacity)
+            self._cells = CellState.create(self._batch, self._cell_genome)
+            self._graphs.clear()
+        else:
+            self._batch.assign(GenomeBatch.from_genomes(genomes, device=self.device, max_genes=self._batch.max_genes))
+            self._cells.reset()
+        return self._batch, self._cells
+
+    def run(self, genomes: list[Genome], failed: np.ndarray | None = None, frame_every: int | None = None) -> EpisodeResult:
         """One trial: world w runs `genomes[w]` (fewer genomes than worlds: the rest idle
-        on copies of the first, and are dropped from the result)."""
+        on copies of the first, and are dropped from the result).
+
+        `frame_every` (physics steps) also records every body's pose, the hinge angles
+        and the centre of mass that often (host copies, for replays; no graphs)."""
         n = len(genomes)
         if not 1 <= n <= self.n_worlds:
             raise EpisodeError(f"an episode of {self.n_worlds} worlds takes 1..{self.n_worlds} genomes, got {n}")
@@ -218,34 +272,19 @@ class Episode:
         if failed is not None:
             mask[:n] = np.broadcast_to(np.asarray(failed, dtype=bool), (n, self.n_modules))
         worlds, trial = self.worlds, self.trial
-        batch = GenomeBatch.from_genomes(padded, device=self.device)
-        cells = CellState.create(batch, self._cell_genome)
+        batch, cells = self._load(padded)
 
         worlds.set_failed(mask)
         worlds.reset()
-        worlds.settle()
         self.decision.zero_()
-        graph = None
-        for _ in range(trial.decisions - 1):
-            if graph is not None:
-                wp.capture_launch(graph)
-            elif self.device.is_cuda and self.worlds.backend == "mujoco_warp":
-                with wp.ScopedCapture(device=self.device) as capture:
-                    self._control_period(batch, cells)
-                graph = capture.graph
-                wp.capture_launch(graph)  # capturing records the period without running it
-            else:
-                self._control_period(batch, cells)
-        # The last decision runs only to the end of the trial (0.5 s of the paper's 50 s).
-        self._decide(batch, cells)
-        servo.apply_commands(worlds.servo, worlds.commands, worlds.failed)
-        worlds.run_steps(trial.last_period_steps(self.sim))
-        with wp.ScopedDevice(self.device):
-            wp.launch(_record_end, dim=(self.n_worlds, self.n_modules),
-                      inputs=[worlds.com(), worlds.hinge_angles, self.decision],
-                      outputs=[self.com_log, self.hinge_log])
-            wp.launch(_velocity, dim=self.n_worlds, inputs=[self.com_log, worlds.invalid, float(trial.duration_s)],
-                      outputs=[self.velocity])
+        frames = None if frame_every is None else _FrameRecorder(self, int(frame_every))
+        if frames is None:
+            self._stage("settle", worlds.settle)
+            for _ in range(trial.decisions - 1):
+                self._stage("period", self._control_period, batch, cells)
+            self._stage("last", self._last_period, batch, cells)
+        else:
+            frames.run(batch, cells)
 
         invalid = worlds.invalid.numpy()[:n]
         return EpisodeResult(
@@ -256,6 +295,68 @@ class Episode:
             outputs=self.output_log.numpy()[:n].copy(),
             com=self.com_log.numpy()[:n].copy(),
             hinge=self.hinge_log.numpy()[:n].copy(),
+            frames=None if frames is None else frames.result(n),
+        )
+
+
+@dataclass
+class Frames:
+    """Poses recorded every `every` physics steps from the start of settling."""
+
+    dt: float  # s between frames
+    settle_frames: int  # frames of the settling phase (the trial starts after them)
+    body_q: np.ndarray  # float32 (W, F, B, 7): position and quaternion (x, y, z, w) of every body
+    hinge: np.ndarray  # float32 (W, F, M)
+    com: np.ndarray  # float32 (W, F, 3)
+
+
+class _FrameRecorder:
+    """Steps one trial eagerly, `every` physics steps at a time, copying poses to the host."""
+
+    def __init__(self, episode: Episode, every: int):
+        if every < 1:
+            raise EpisodeError(f"frame_every must be at least 1 physics step, got {every}")
+        self.episode, self.every = episode, every
+        self.body_q, self.hinge, self.com = [], [], []
+
+    def _grab(self):
+        worlds = self.episode.worlds
+        self.body_q.append(worlds.body_q.numpy().reshape(worlds.n_worlds, worlds.bodies_per_world, 7))
+        self.hinge.append(worlds.hinge_angles.numpy().copy())
+        self.com.append(worlds.com().numpy().copy())
+
+    def _steps(self, n: int):
+        worlds = self.episode.worlds
+        while n > 0:
+            k = min(self.every, n)
+            worlds.run_steps(k)
+            n -= k
+            self._grab()
+
+    def run(self, batch: GenomeBatch, cells: CellState):
+        ep = self.episode
+        worlds, trial = ep.worlds, ep.trial
+        self._grab()
+        self._steps(ep.sim.settle_steps)
+        self.settle_frames = len(self.body_q)
+        for d in range(trial.decisions):
+            ep._decide(batch, cells)
+            servo.apply_commands(worlds.servo, worlds.commands, worlds.failed)
+            last = d == trial.decisions - 1
+            self._steps(trial.last_period_steps(ep.sim) if last else ep.sim.substeps)
+        with wp.ScopedDevice(ep.device):
+            wp.launch(_record_end, dim=(ep.n_worlds, ep.n_modules),
+                      inputs=[worlds.com(), worlds.hinge_angles, ep.decision], outputs=[ep.com_log, ep.hinge_log])
+            wp.launch(_velocity, dim=ep.n_worlds, inputs=[ep.com_log, worlds.invalid, float(trial.duration_s)],
+                      outputs=[ep.velocity])
+
+    def result(self, n: int) -> Frames:
+        return Frames(
+            dt=self.every * self.episode.sim.dt,
+            settle_frames=self.settle_frames,
+            body_q=np.stack(self.body_q, axis=1)[:n],
+            hinge=np.stack(self.hinge, axis=1)[:n],
+            com=np.stack(self.com, axis=1)[:n],
         )
 
 
@@ -318,10 +419,11 @@ class EpisodeEvaluator:
             )
         return self._episodes[n_worlds]
 
-    def run(self, genomes: list[Genome], failed: np.ndarray | None = None) -> EpisodeResult:
-        """The whole record of one batch; `failed` (M,) or (N, M) overrides the default mask."""
+    def run(self, genomes: list[Genome], failed: np.ndarray | None = None, frame_every: int | None = None) -> EpisodeResult:
+        """The whole record of one batch; `failed` (M,) or (N, M) overrides the default
+        mask; `frame_every` records poses (see `Episode.run`)."""
         mask = self.failed if failed is None else failed
-        return self.episode(len(genomes)).run(genomes, mask)
+        return self.episode(len(genomes)).run(genomes, mask, frame_every=frame_every)
 
     def evaluate(self, genomes: list[Genome]):
         from fgrn_warp.evo.evaluator import EvaluationResult

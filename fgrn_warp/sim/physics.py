@@ -219,6 +219,9 @@ class RobotWorlds:
                 wp.copy(st.joint_q, self._initial_joint_q)
                 wp.copy(st.joint_qd, self._initial_joint_qd)
                 newton.eval_fk(self.model, st.joint_q, st.joint_qd, st)
+            # Also clears MuJoCo's warm start, so a trial never depends on the one before
+            # (a resumed run equals an uninterrupted one).
+            self.solver.reset(self.state_0)
             self.commands.zero_()
             self.invalid.zero_()
             servo_mod.reset_servo(
