@@ -159,3 +159,17 @@ def test_recorded_frames_follow_the_same_trial(crawler):
     assert frames.hinge.shape == (1, frames.body_q.shape[1], crawler.morph.n_modules)
     np.testing.assert_allclose(frames.com[0, -1], recorded.com[0, -1], atol=1e-6)
     assert frames.dt == pytest.approx(30 * crawler.sim.dt)
+
+
+def test_fgrn_off_replays_the_logged_commands(crawler):
+    # The benchmark's "FGRN off" mode: same commands, same physics, no ticks.
+    genomes = [rotate_where(1), rotate_where(0, +1)]
+    coupled = crawler.run(genomes)
+    episode = crawler.episode(2)
+    episode.fgrn_enabled = False
+    try:
+        replayed = crawler.run(genomes)
+    finally:
+        episode.fgrn_enabled = True
+    assert np.array_equal(replayed.commands, coupled.commands)
+    assert np.array_equal(replayed.velocity, coupled.velocity)

@@ -114,6 +114,17 @@ def _issue_commands(
 
 
 @wp.kernel
+def _replay_commands(
+    command_log: wp.array3d(dtype=wp.int32),
+    decision: wp.array(dtype=wp.int32),
+    cell_command: wp.array(dtype=wp.int32),
+):
+    # FGRN switched off (benchmark): the cells "decide" what the last coupled trial logged.
+    w, m = wp.tid()
+    cell_command[w * command_log.shape[2] + m] = command_log[w, decision[0], m]
+
+
+@wp.kernel
 def _next_decision(decision: wp.array(dtype=wp.int32)):
     decision[0] = decision[0] + 1
 
@@ -191,13 +202,28 @@ class Episode:
         self._batch: GenomeBatch | None = None
         self._cells: CellState | None = None
         self._graphs: dict[str, object] = {}
-        self.fgrn_enabled = True  # the benchmark switches it off to time the physics alone
+        # The benchmark switches the FGRN off to time the physics alone: each decision
+        # then replays the commands the previous trial logged (same physics, no ticks).
+        self._fgrn_enabled = True
+
+    @property
+    def fgrn_enabled(self) -> bool:
+        return self._fgrn_enabled
+
+    @fgrn_enabled.setter
+    def fgrn_enabled(self, on: bool) -> None:
+        if bool(on) != self._fgrn_enabled:
+            self._graphs.clear()  # captured with the other kind of decision
+        self._fgrn_enabled = bool(on)
 
     def _decide(self, genomes: GenomeBatch, cells: CellState):
         """One decision: FGRN tick of every cell, commands to the servo, log."""
         worlds = self.worlds
         if self.fgrn_enabled:
             tick(genomes, cells, self.inputs)
+        else:
+            wp.launch(_replay_commands, dim=(self.n_worlds, self.n_modules),
+                      inputs=[self.command_log, self.decision], outputs=[cells.command], device=self.device)
         wp.launch(
             _issue_commands,
             dim=(self.n_worlds, self.n_modules),

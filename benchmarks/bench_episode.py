@@ -1,0 +1,156 @@
+"""Episode benchmark: world-steps/s, evaluations/s and real-time factor against the
+number of worlds W, for the coupled loop (FGRN tick -> servo -> physics) and for the
+same physics with the FGRN step switched off, measured in one run.
+
+    make bench-episode            # or: python benchmarks/bench_episode.py [--device cuda] [--worlds 1,16,256]
+
+Each point runs one trial of W robots with random genomes (FGRN.md §7, the robot's
+experiment settings); "FGRN off" replays the commands the coupled trial logged, so both
+runs simulate the same motion and the FGRN's share of the time is a measured ratio.
+The trial is shortened (`--decisions`, default 4: 6.5 s simulated with settling);
+evaluations/s are given for the paper's 51 s trial (settle + 50 s) at the measured
+rate. `--generation` (default on for the CPU) also times one real generation: 16
+quadrupeds, the full 50 s trial. The result goes to
+benchmarks/results/episode-<device>-<time>.json and a table is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+
+from fgrn_warp.devices import device_description, init_warp
+from fgrn_warp.fgrn import genome as G
+from fgrn_warp.sim.episode import EpisodeEvaluator
+
+RESULTS = Path(__file__).resolve().parent / "results"
+ROBOTS = {"two_wheeler": False, "quadruped": False, "crawler": True}  # robot -> tilt input (Table 1)
+PAPER_TRIAL_S = 51.0  # settle 1 s + 50 s
+
+
+def genomes_for(robot: str, n: int, seed: int = 0) -> list[G.Genome]:
+    rng = np.random.default_rng(seed)
+    env = 10 if ROBOTS.get(robot) else 9
+    return [G.random_genome(rng, env) for _ in range(n)]
+
+
+def timed_run(evaluator: EpisodeEvaluator, genomes, fgrn: bool, repeats: int) -> float:
+    """Best wall seconds of `repeats` trials (the first one, which compiles and
+    captures, is not counted)."""
+    episode = evaluator.episode(len(genomes))
+    episode.fgrn_enabled = True
+    evaluator.run(genomes)  # warm-up; also logs the commands that "FGRN off" replays
+    episode.fgrn_enabled = fgrn
+    if not fgrn:
+        evaluator.run(genomes)  # capture the replaying graphs
+    best = float("inf")
+    for _ in range(repeats):
+        wp.synchronize_device(episode.device)
+        t0 = time.perf_counter()
+        evaluator.run(genomes)  # returns host arrays: synchronised
+        best = min(best, time.perf_counter() - t0)
+    episode.fgrn_enabled = True
+    return best
+
+
+def bench_point(robot: str, n_worlds: int, device: str, decisions: int, repeats: int) -> dict:
+    trial = {"settle_s": 1.0, "control_period_s": 1.5, "decisions": decisions, "duration_s": 1.5 * decisions}
+    t0 = time.perf_counter()
+    ev = EpisodeEvaluator(robot, trial=trial, device=device, tilt_input=ROBOTS.get(robot, False))
+    genomes = genomes_for(robot, n_worlds)
+    build = time.perf_counter() - t0
+    on = timed_run(ev, genomes, True, repeats)
+    off = timed_run(ev, genomes, False, repeats)
+    sim = ev.sim
+    steps = sim.settle_steps + (decisions - 1) * sim.substeps + ev.trial.last_period_steps(sim)
+    sim_seconds = steps * sim.dt
+    return {
+        "robot": robot,
+        "worlds": n_worlds,
+        "backend": ev.episode(n_worlds).worlds.backend,
+        "graphs": ev.episode(n_worlds).captures,
+        "build_s": build,
+        "trial_sim_s": sim_seconds,
+        "physics_steps": steps,
+        "wall_s": on,
+        "wall_fgrn_off_s": off,
+        "fgrn_share": max(0.0, 1.0 - off / on),
+        "world_steps_per_s": n_worlds * steps / on,
+        "robot_s_per_s": n_worlds * sim_seconds / on,
+        "evaluations_per_s": n_worlds * sim_seconds / on / PAPER_TRIAL_S,
+    }
+
+
+def bench_generation(device: str) -> dict:
+    """One generation as the GA runs it on this device: 16 quadrupeds, the 50 s trial."""
+    ev = EpisodeEvaluator("quadruped", device=device)
+    genomes = genomes_for("quadruped", 16, seed=1)
+    t0 = time.perf_counter()
+    ev.run(genomes)
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ev.run(genomes)
+    return {"robot": "quadruped", "worlds": 16, "trial_s": 50.0, "first_s": first, "wall_s": time.perf_counter() - t0}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--device", default=None, help="Warp device (default: cuda if present, else cpu)")
+    parser.add_argument("--robots", default=",".join(ROBOTS), help="comma-separated robots")
+    parser.add_argument("--worlds", help="comma-separated W (default: 1..256 on the CPU, 1..16384 on a GPU)")
+    parser.add_argument("--decisions", type=int, default=4, help="decisions per timed trial (default 4)")
+    parser.add_argument("--repeats", type=int, default=1, help="timed trials per point, best counts (default 1)")
+    parser.add_argument("--generation", action=argparse.BooleanOptionalAction, default=None,
+                        help="also time one full generation (default: on for the CPU)")
+    parser.add_argument("--out", type=Path, default=RESULTS, help="folder for the JSON result")
+    args = parser.parse_args(argv)
+
+    device = init_warp(args.device)
+    is_cuda = wp.get_device(device).is_cuda
+    if args.worlds:
+        worlds = [int(w) for w in args.worlds.split(",")]
+    else:
+        worlds = [1, 16, 256, 1024, 4096, 16384] if is_cuda else [1, 4, 16, 64, 256]
+    card = device_description(device)
+    print(f"device: {card}")
+    print(f"{'robot':<12} {'W':>6} {'backend':<11} {'world-steps/s':>14} {'robot-s/s':>10} {'evals/s':>9} "
+          f"{'FGRN off':>10} {'FGRN share':>10}")
+    points = []
+    for robot in args.robots.split(","):
+        for w in worlds:
+            r = bench_point(robot, w, device, args.decisions, args.repeats)
+            points.append(r)
+            print(f"{robot:<12} {w:>6} {r['backend']:<11} {r['world_steps_per_s']:>14.4g} {r['robot_s_per_s']:>10.4g} "
+                  f"{r['evaluations_per_s']:>9.4g} {r['wall_fgrn_off_s']:>9.3f}s {r['fgrn_share']:>10.1%}", flush=True)
+    generation = None
+    if args.generation if args.generation is not None else not is_cuda:
+        generation = bench_generation(device)
+        print(f"one generation (16 quadrupeds, 50 s trial): {generation['wall_s']:.1f} s "
+              f"(first, with compilation: {generation['first_s']:.1f} s)")
+    args.out.mkdir(parents=True, exist_ok=True)
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+    path = args.out / f"episode-{device.replace(':', '')}-{stamp}.json"
+    path.write_text(json.dumps({
+        "benchmark": "episode",
+        "device": card,
+        "host": platform.node(),
+        "python": sys.version.split()[0],
+        "warp": wp.config.version,
+        "decisions": args.decisions,
+        "points": points,
+        "generation": generation,
+    }, indent=1))
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
