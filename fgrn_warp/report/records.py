@@ -85,3 +85,69 @@ def pooled(group: list[RunFolderRecord], column: str) -> np.ndarray:
     cut to the generations every folder has done."""
     done = min(r.generations_done for r in group)
     return np.concatenate([r.per_generation(column)[:, :done] for r in group], axis=0)
+
+
+# ---- Experiment 2 (module failure): an experiment2-<digest>/ folder -------------------------
+
+
+@dataclass
+class FailureRecord:
+    """An Experiment 2 folder (`fgrn_warp.experiments.failure`): its experiment2.json,
+    the child run folders started so far, and the Experiment 1 folders it came from."""
+
+    folder: Path
+    state: dict
+    continuations: list[RunFolderRecord]
+    scratch: RunFolderRecord | None
+    sources: list[Path]
+
+    @property
+    def complete(self) -> bool:
+        return bool(self.state.get("complete"))
+
+    @property
+    def table3(self) -> dict:
+        """Table 3's numbers: the final ones, or those known so far (the ablation's)."""
+        from fgrn_warp.experiments.failure import table3_numbers
+
+        return self.state["table3"] if self.state.get("table3") else table3_numbers(self.state)
+
+
+def failure_folder_of(folder: str | Path) -> Path | None:
+    """The Experiment 2 folder that `folder` is, or is a child run folder of; else None."""
+    from fgrn_warp.experiments.failure import STATE
+
+    folder = Path(folder)
+    for candidate in (folder, folder.parent):
+        if (candidate / STATE).is_file():
+            return candidate
+    return None
+
+
+def load_failure_record(folder: str | Path) -> FailureRecord:
+    from fgrn_warp.experiments.ablation import ExperimentError
+    from fgrn_warp.experiments.failure import read_state
+
+    folder = Path(folder)
+    try:
+        state = read_state(folder)
+    except ExperimentError as exc:
+        raise rf.RunFolderError(str(exc)) from None
+    if state is None:
+        raise rf.RunFolderError(f"{folder}: not an Experiment 2 folder (no experiment2.json)")
+    continuations, scratch = [], None
+    try:
+        for child in state["children"]:
+            if child.get("folder") is None:
+                continue  # not started yet
+            if not (folder / child["folder"] / rf.GENERATIONS).is_file():
+                continue  # started, no generation done yet
+            record = load_run_folder(folder / child["folder"])
+            if child["kind"] == "continuation":
+                continuations.append(record)
+            else:
+                scratch = record
+        sources = [Path(p) for p in state["settings"]["sources"]]
+    except (KeyError, TypeError) as exc:
+        raise rf.RunFolderError(f"{folder / 'experiment2.json'}: corrupt experiment record: {exc}") from None
+    return FailureRecord(folder, state, continuations, scratch, sources)

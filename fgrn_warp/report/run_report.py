@@ -12,7 +12,7 @@ from typing import Callable
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.report import paper
 from fgrn_warp.report.figures import plot_fig7
-from fgrn_warp.report.records import RunFolderRecord, load_run_folder
+from fgrn_warp.report.records import FailureRecord, RunFolderRecord, failure_folder_of, load_failure_record, load_run_folder
 from fgrn_warp.report.tables import REPORT_TABLES, mean_std, velocity
 
 
@@ -61,16 +61,22 @@ def write_run_report(folder: str | Path) -> None:
     rf.atomic_write_text(record.folder / rf.SUMMARY, summary_markdown(record))
 
 
-def report_markdown(records: list[RunFolderRecord], figure_name: str) -> str:
+def report_markdown(records: list[RunFolderRecord], figure_name: str, failures: list[FailureRecord] = ()) -> str:
     parts = ["# Reproduction of Zahadat et al. (SAB 2010)", ""]
     for build in REPORT_TABLES:
-        table = build(records)
+        table = build(records, failures)
         if table is not None:
             parts.append(table.to_markdown())
     parts.append(f"![Fig. 7: velocity over generations]({figure_name})\n")
-    parts.append("Fig. 7: best and population-average velocity per generation, mean over runs, band ± 1 std.\n")
+    caption = "Fig. 7: best and population-average velocity per generation, mean over runs, band ± 1 std."
+    if failures:
+        caption += " After the last generation of Experiment 1 an arm fails: the continuation runs' curves follow (dotted line)."
+    parts.append(caption + "\n")
     parts.append("Run folders:\n")
     parts += [f"- `{r.folder}` ({r.config.name}, seed {r.config.seed}, {r.config.runs} runs)" for r in records]
+    for f in failures:
+        children = ", ".join(f"`{c['folder']}` ({c['kind']}, {c['arm']} failed)" for c in f.state["children"] if c.get("folder"))
+        parts.append(f"- `{f.folder}` (Experiment 2{'' if f.complete else ', incomplete'}): {children or 'no child run folder yet'}")
     return "\n".join(parts) + "\n"
 
 
@@ -78,21 +84,27 @@ def write_report(run_dirs: list[str | Path], out: str | Path = "reports", skip_u
     """report.md and fig7.png under `out` for the given run folders; returns report.md.
     A folder that cannot be read is an error, or, with `skip_unreadable`, is passed
     over after calling it with the error (`make report` on a runs/ with a stray folder)."""
-    records = []
+    records, failures, seen = [], [], set()
     for folder in run_dirs:
         try:
-            records.append(load_run_folder(folder))
+            # An Experiment 2 folder, or one of its child run folders, stands for the experiment.
+            experiment = failure_folder_of(folder)
+            if experiment is None:
+                records.append(load_run_folder(folder))
+            elif experiment.resolve() not in seen:
+                seen.add(experiment.resolve())
+                failures.append(load_failure_record(experiment))
         except rf.RunFolderError as exc:
             if skip_unreadable is None:
                 raise
             skip_unreadable(exc)
-    if not records:
+    if not records and not failures:
         raise rf.RunFolderError(f"report: no readable run folder among {len(run_dirs)} given")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    plot_fig7(records, out / rf.FIGURE)
+    plot_fig7(records, out / rf.FIGURE, failures)
     path = out / "report.md"
-    rf.atomic_write_text(path, report_markdown(records, rf.FIGURE))
+    rf.atomic_write_text(path, report_markdown(records, rf.FIGURE, failures))
     return path
 
 

@@ -1,9 +1,8 @@
 """Tables in the paper's layout, this project's numbers beside the paper's.
 
-Each table is a `Table` built from run-folder records; `REPORT_TABLES` lists the
-builders the report runs, in order. Table 3 (the crawler failure experiment) will
-be one more builder reading the failure experiment's records; it returns None when
-the records hold nothing for it, as `table2` does.
+Each table is a `Table` built from run-folder records and Experiment 2 records
+(`FailureRecord`); `REPORT_TABLES` lists the builders the report runs, in order. A
+builder returns None when the records hold nothing for it.
 """
 
 from __future__ import annotations
@@ -13,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fgrn_warp.report import paper
-from fgrn_warp.report.records import RunFolderRecord, group_by_experiment
+from fgrn_warp.report.records import FailureRecord, RunFolderRecord, group_by_experiment
 
 
 @dataclass
@@ -44,7 +43,7 @@ def mean_std(values: np.ndarray) -> tuple[float, float]:
     return float(np.mean(values)), float(np.std(values, ddof=1)) if values.size > 1 else float("nan")
 
 
-def table2(records: list[RunFolderRecord]) -> Table | None:
+def table2(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -> Table | None:
     """Table 2: per robot, mean and std over runs of the final best velocity."""
     groups = group_by_experiment(records)
     if not groups:
@@ -69,4 +68,45 @@ def table2(records: list[RunFolderRecord]) -> Table | None:
     return Table("Table 2: final best velocity", columns, rows, notes)
 
 
-REPORT_TABLES = (table2,)
+def _table3(failures: list[FailureRecord], keys: tuple[str, ...], ref: dict, title: str, notes: list[str]) -> Table | None:
+    """One of Table 3's two small tables: the paper's row, then one row per Experiment 2 folder."""
+    if not failures:
+        return None
+    rows = [["paper", *(velocity(ref[k]) for k in keys)]]
+    for f in failures:
+        label = "ours" if len(failures) == 1 else f"ours [{f.folder.name}]"
+        rows.append([label + ("" if f.complete else " (incomplete)"), *(velocity(f.table3.get(k)) for k in keys)])
+    return Table(title, ["", *keys], rows, notes)
+
+
+def table3_before(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -> Table | None:
+    notes = []
+    for f in failures:
+        state = f.state
+        arms = sorted({s["arm"] for s in state["selected"]})
+        notes.append(
+            f"`{f.folder.name}`: {len(state['selected'])} of {len(state['ablation'])} runs selected (mainly arms, intact velocity "
+            f"above the average {velocity(state['average'])} m/s); arm disabled: {', '.join(arms) or '–'}."
+        )
+    notes.append("Velocities in m/s, mean over runs of each run's best controller re-evaluated intact / with its more important arm frozen.")
+    notes.append("Paper: Zahadat et al. 2010, Table 3.")
+    return _table3(failures, paper_keys(paper.TABLE3_BEFORE), paper.TABLE3_BEFORE, "Table 3 (a): crawler, before and after an arm fails", notes)
+
+
+def table3_after(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -> Table | None:
+    notes = []
+    for f in failures:
+        scratch = [c for c in f.state["children"] if c["kind"] == "scratch"]
+        generations = f.state["settings"]["generations"]
+        notes.append(
+            f"`{f.folder.name}`: {generations - 1} more generations from each selected run's final population with its arm failed; "
+            f"from scratch: {scratch[0]['runs']} runs with {scratch[0]['arm']} failed (best velocity ever, evaluated broken)."
+        )
+    return _table3(failures, paper_keys(paper.TABLE3_AFTER), paper.TABLE3_AFTER, "Table 3 (b): after evolution with the arm failed", notes)
+
+
+def paper_keys(table: dict) -> tuple[str, ...]:
+    return tuple(table)
+
+
+REPORT_TABLES = (table2, table3_before, table3_after)

@@ -1,0 +1,227 @@
+"""Module ablation: which modules an evolved crawler gait needs (EXPERIMENTS.md,
+Experiment 2, step 1).
+
+For each run's best controller (`run-NN/best.json`), the velocity intact and with each
+module frozen in turn (ATRON.md §6: it holds its hinge, its cell has no influence).
+All (controller × frozen module) trials of a group of run folders with the same
+simulator settings go to the evaluator as one batch with a per-world failure mask.
+
+Classification rule. The loss of module m is max(0, v_intact − v_frozen(m)); the
+shoulder loss and the arm loss are the mean losses of the modules whose role (robot
+file, first word) is `shoulder`, resp. `arm`. A gait is "mainly arms" when the arm
+loss is larger, "mainly shoulders" when the shoulder loss is larger, "neither" when
+they are equal (e.g. a gait that does not move). The more important arm is the arm
+with the larger loss (the first in the robot file on a tie).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.evo.config import ExperimentConfig
+from fgrn_warp.fgrn.genome import Genome, GenomeError
+
+FORMAT = "fgrn-ablation/1"
+MAINLY_SHOULDERS, MAINLY_ARMS, NEITHER = "mainly shoulders", "mainly arms", "neither"
+
+
+class ExperimentError(ValueError):
+    """Bad input for an experiment (folder, robot, module); the message names it."""
+
+
+@dataclass(frozen=True)
+class ModuleRoles:
+    """The robot's modules in file order, and which of them are shoulders and arms."""
+
+    robot: str
+    names: tuple[str, ...]
+    shoulders: tuple[str, ...]
+    arms: tuple[str, ...]
+
+    def check_module(self, name: str, where: str) -> None:
+        if name not in self.names:
+            raise ExperimentError(f"{where}: robot {self.robot!r} has no module {name!r}; its modules: {', '.join(self.names)}")
+
+    def check_arm(self, name: str, where: str) -> None:
+        self.check_module(name, where)
+        if name not in self.arms:
+            raise ExperimentError(f"{where}: module {name!r} of robot {self.robot!r} is not an arm; its arms: {', '.join(self.arms)}")
+
+
+def module_roles(robot: str, where: str) -> ModuleRoles:
+    """Shoulders and arms by the first word of each module's role in the robot file;
+    a robot without both is an error naming `where` (a run folder)."""
+    from fgrn_warp.robot.morphology import RobotError, load_robot
+
+    try:
+        spec = load_robot(robot)
+    except RobotError as exc:
+        raise ExperimentError(f"{where}: robot {robot!r}: {exc}") from None
+    first = {m.name: (m.role.split() or [""])[0].lower() for m in spec.modules}
+    shoulders = tuple(n for n, r in first.items() if r == "shoulder")
+    arms = tuple(n for n, r in first.items() if r == "arm")
+    if not shoulders or not arms:
+        roles = ", ".join(f"{m.name}: {m.role or '-'}" for m in spec.modules)
+        raise ExperimentError(
+            f"{where}: robot {robot!r} has no modules with role 'shoulder' and 'arm' ({roles}); "
+            f"the ablation classifies crawler gaits, give crawler run folders"
+        )
+    return ModuleRoles(spec.name, tuple(first), shoulders, arms)
+
+
+@dataclass
+class BestControllers:
+    """A run folder's config and the best genome of each of its runs."""
+
+    folder: Path
+    config: ExperimentConfig
+    roles: ModuleRoles
+    recorded: list[float]  # velocity in best.json
+    genomes: list[Genome]
+
+
+def read_best_controllers(folder: str | Path) -> BestControllers:
+    """Config, robot roles and every `run-NN/best.json` of a run folder, checked, without
+    simulating; errors name the folder or the file."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ExperimentError(f"{folder}: no such run folder")
+    try:
+        config = rf.read_config(folder)
+    except rf.RunFolderError as exc:
+        raise ExperimentError(str(exc)) from None
+    roles = module_roles(config.robot, f"{folder} (robot {config.robot!r})")
+    recorded, genomes = [], []
+    for run in range(config.runs):
+        path = rf.best_path(folder, run)
+        try:
+            data = json.loads(path.read_text())
+            genomes.append(Genome.from_dict(data["genome"], source=str(path)))
+            recorded.append(float(data["velocity"]))
+        except FileNotFoundError:
+            raise ExperimentError(f"{path}: missing; the run folder has {config.runs} runs but run {run} has no best controller yet (resume it)") from None
+        except (OSError, ValueError, KeyError, TypeError, GenomeError) as exc:
+            raise ExperimentError(f"{path}: corrupt best-of-run file: {exc}") from None
+    return BestControllers(folder, config, roles, recorded, genomes)
+
+
+@dataclass(frozen=True)
+class Classification:
+    label: str  # MAINLY_SHOULDERS, MAINLY_ARMS or NEITHER
+    shoulder_loss: float  # mean velocity lost freezing one shoulder (m/s)
+    arm_loss: float  # the same for the arms
+    important_arm: str  # the arm whose freezing loses more
+
+
+def classify(intact: float, frozen: dict[str, float], roles: ModuleRoles) -> Classification:
+    """The rule of the module docstring; `frozen` holds every shoulder and arm."""
+    loss = {name: max(0.0, intact - v) for name, v in frozen.items()}
+    shoulder = float(np.mean([loss[n] for n in roles.shoulders]))
+    arm = float(np.mean([loss[n] for n in roles.arms]))
+    label = MAINLY_ARMS if arm > shoulder else MAINLY_SHOULDERS if shoulder > arm else NEITHER
+    important = max(roles.arms, key=lambda n: (loss[n], -roles.arms.index(n)))
+    return Classification(label, shoulder, arm, important)
+
+
+@dataclass
+class RunAblation:
+    """One run's best controller, intact and with each module frozen in turn."""
+
+    folder: str
+    run: int
+    recorded: float  # best.json
+    intact: float  # re-evaluated here, with the folder's own failed modules (if any)
+    frozen: dict[str, float]  # module -> velocity with it frozen
+    invalid: dict[str, str]  # "intact" or module -> why that trial was invalid (velocity 0)
+    classification: Classification
+
+    def to_dict(self) -> dict:
+        data = asdict(self)
+        data["classification"] = asdict(self.classification)
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "RunAblation":
+        return cls(**{**data, "classification": Classification(**data["classification"])})
+
+
+def evaluator_for_config(config: ExperimentConfig):
+    """The episode evaluator of a run folder's config (robot, simulation, trial, tilt)."""
+    from fgrn_warp.evo.evaluator import make_evaluator
+
+    return make_evaluator(config)
+
+
+def _settings_key(config: ExperimentConfig) -> str:
+    """Folders whose trials one evaluator can run (failed modules go in the mask)."""
+    return json.dumps([config.robot, config.simulation, config.trial.to_dict(), config.genome.tilt_input, config.device], sort_keys=True)
+
+
+def masked_batch(items: list[tuple[BestControllers, int, tuple[str, ...]]], evaluator) -> list:
+    """Evaluate (controllers, run, frozen modules) items as one batch; the folder's own
+    failed modules stay failed. Returns (velocity, reason) per item."""
+    genomes, masks = [], []
+    for controllers, run, frozen in items:
+        names = controllers.roles.names
+        failed = set(controllers.config.failed_modules) | set(frozen)
+        genomes.append(controllers.genomes[run])
+        masks.append([name in failed for name in names])
+    result = evaluator.run(genomes, failed=np.array(masks, dtype=bool))
+    velocity = np.where(np.asarray(result.valid, bool), np.asarray(result.velocity, np.float64), 0.0)
+    return [(float(v), None if ok else (reason or "invalid")) for v, ok, reason in zip(velocity, result.valid, result.reasons)]
+
+
+def ablate(
+    sources: list[BestControllers],
+    modules: list[str] | None = None,
+    device: str | None = None,
+    evaluator_for: Callable[[ExperimentConfig], object] | None = None,
+) -> list[RunAblation]:
+    """Every run of every source, intact and with each of `modules` (default: all, and
+    always every shoulder and arm, which the classification needs) frozen in turn.
+    One batch per group of folders with the same simulator settings."""
+    evaluator_for = evaluator_for or evaluator_for_config
+    chosen = {}
+    for s in sources:
+        for name in modules or ():
+            s.roles.check_module(name, f"{s.folder} (--modules)")
+        wanted = set(modules or s.roles.names) | set(s.roles.shoulders) | set(s.roles.arms)
+        chosen[id(s)] = tuple(n for n in s.roles.names if n in wanted)
+    groups: dict[str, list[BestControllers]] = {}
+    for s in sources:
+        config = s.config if device is None else replace(s.config, device=device)
+        groups.setdefault(_settings_key(config), []).append(s)
+    results: dict[tuple[int, int], RunAblation] = {}
+    for group in groups.values():
+        config = group[0].config if device is None else replace(group[0].config, device=device)
+        evaluator = evaluator_for(replace(config, failed_modules=()))
+        items = [(s, run, frozen) for s in group for run in range(s.config.runs) for frozen in [()] + [(n,) for n in chosen[id(s)]]]
+        outcomes = iter(masked_batch(items, evaluator))
+        for s in group:
+            for run in range(s.config.runs):
+                intact, why = next(outcomes)
+                invalid = {"intact": why} if why else {}
+                frozen = {}
+                for name in chosen[id(s)]:
+                    frozen[name], why = next(outcomes)
+                    if why:
+                        invalid[name] = why
+                results[id(s), run] = RunAblation(str(s.folder), run, s.recorded[run], intact, frozen, invalid, classify(intact, frozen, s.roles))
+    return [results[id(s), run] for s in sources for run in range(s.config.runs)]
+
+
+def ablation_record(ablations: list[RunAblation], device: str | None) -> dict:
+    return {"format": FORMAT, "device": device, "rule": RULE, "runs": [a.to_dict() for a in ablations]}
+
+
+RULE = (
+    "loss(m) = max(0, v_intact - v_frozen(m)); shoulder/arm loss = mean loss of the modules of that role; "
+    "mainly arms if arm loss > shoulder loss, mainly shoulders if shoulder loss > arm loss, else neither; "
+    "more important arm = the arm with the larger loss"
+)

@@ -1,0 +1,117 @@
+"""The `ablate` and `failure` commands (docs/experiments.md). `add_parser(subparsers)`
+registers them (`fgrn_warp.cli` lists this module in `_EXTENSIONS`); bad input is a
+one-line `error: …` naming the folder, module or option, exit status 2."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.evo.config import ConfigError
+from fgrn_warp.evo.evaluator import EvaluatorNotBuiltError
+from fgrn_warp.experiments.ablation import ExperimentError
+from fgrn_warp.fgrn.genome import GenomeError
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("ablate", help="velocity of each run's best crawler with each module frozen in turn; shoulders or arms")
+    p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+", help="crawler run folders")
+    p.add_argument("--modules", nargs="+", metavar="MODULE", help="modules to freeze (default: all; shoulders and arms always)")
+    p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0 (default: each folder's config)")
+    p.add_argument("--out", metavar="DIR", help="also write DIR/ablation.json")
+    p.add_argument("--json", action="store_true", help="print the ablation as JSON instead of a table")
+    p.set_defaults(run=cmd_ablate)
+
+    p = subparsers.add_parser("failure", help="Experiment 2 (Table 3, Fig. 7): an arm fails; continue evolution and evolve from scratch")
+    p.add_argument("run_dirs", metavar="CRAWLER_RUN_DIR", nargs="+", help="the finished crawler run folders of Experiment 1")
+    p.add_argument("--out", default="runs", help="folder that receives experiment2-<digest>/ (default: runs)")
+    p.add_argument("--generations", type=int, default=31, help="generations of the continuation, generation 0 included (default 31 = 30 more)")
+    p.add_argument("--runs", type=int, default=10, help="runs evolved from scratch with the arm failed (default 10)")
+    p.add_argument("--seed", type=int, help="seed of the runs from scratch (default: the first folder's seed + 1)")
+    p.add_argument("--arm", metavar="MODULE", help="fail this arm everywhere (default: each selected run's more important arm)")
+    p.add_argument("--device", help="Warp device for every evaluation and child run")
+    p.add_argument("--stop-after", type=int, metavar="GEN", help="stop each child run after generation GEN (the same command continues)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(run=cmd_failure)
+
+
+def user_errors() -> tuple[type[Exception], ...]:
+    errors = (ExperimentError, ConfigError, rf.RunFolderError, EvaluatorNotBuiltError, GenomeError)
+    try:
+        from fgrn_warp.sim.episode import EpisodeError
+    except ImportError:
+        return errors
+    return errors + (EpisodeError,)
+
+
+def _fail(exc: Exception) -> int:
+    print(f"error: {exc}", file=sys.stderr)
+    return 2
+
+
+def cmd_ablate(args, evaluator_for=None) -> int:
+    from fgrn_warp.experiments.ablation import ablate, ablation_record, read_best_controllers
+
+    try:
+        sources = [read_best_controllers(folder) for folder in args.run_dirs]
+        out = None if args.out is None else Path(args.out)
+        if out is not None and out.exists() and not out.is_dir():
+            raise ExperimentError(f"--out {out}: exists and is not a folder")
+        ablations = ablate(sources, args.modules, args.device, evaluator_for)
+    except user_errors() as exc:
+        return _fail(exc)
+    record = ablation_record(ablations, args.device)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        rf.atomic_write_json(out / "ablation.json", record)
+    if args.json:
+        print(json.dumps(record, indent=1))
+    else:
+        print_ablation(ablations)
+        if out is not None:
+            print(f"wrote {out / 'ablation.json'}")
+    return 0
+
+
+def print_ablation(ablations) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    modules = list(dict.fromkeys(name for a in ablations for name in a.frozen))
+    table = Table(title="velocity (m/s) with each module frozen in turn")
+    for column in ["folder", "run", "best.json", "intact", *modules, "shoulder loss", "arm loss", "classification", "more important arm"]:
+        table.add_column(column, justify="left" if column in ("folder", "classification") else "right")
+    for a in ablations:
+        c = a.classification
+        frozen = [f"{a.frozen[n]:.4f}" + ("*" if n in a.invalid else "") if n in a.frozen else "–" for n in modules]
+        table.add_row(Path(a.folder).name, str(a.run), f"{a.recorded:.4f}", f"{a.intact:.4f}", *frozen,
+                      f"{c.shoulder_loss:.4f}", f"{c.arm_loss:.4f}", c.label, c.important_arm)  # fmt: skip
+    Console(width=max(160, Console().width)).print(table)
+    print("loss = max(0, intact − frozen); classification by the mean loss of the shoulders vs the arms (* = invalid trial, velocity 0)")
+
+
+def cmd_failure(args, evaluator_for=None) -> int:
+    from fgrn_warp.experiments.failure import format_table3, run_failure, settings_for
+
+    progress = None
+    if not args.quiet:
+        from fgrn_warp.evo.progress import EvolutionProgress
+
+        progress = EvolutionProgress
+    try:
+        settings = settings_for(args.run_dirs, args.generations, args.runs, args.seed, args.arm)
+        folder = run_failure(settings, args.out, args.device, args.stop_after, evaluator_for, progress=progress, argv=sys.argv)
+    except user_errors() as exc:
+        return _fail(exc)
+    except KeyboardInterrupt:
+        print("interrupted; run the same command again to continue", file=sys.stderr)
+        return 130
+    from fgrn_warp.experiments.failure import read_state
+
+    state = read_state(folder)
+    if state["complete"]:
+        print(format_table3(state["table3"]))
+        print(f"done: {folder / 'experiment2.json'}; report with: python -m fgrn_warp report {folder}")
+    return 0

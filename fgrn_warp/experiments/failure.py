@@ -1,0 +1,358 @@
+"""Experiment 2 of EXPERIMENTS.md (Fig. 7, Table 3): the crawler with a failed arm.
+
+From the crawler run folders of Experiment 1:
+1. ablate every run's best controller (`ablation`) and classify it;
+2. select the "mainly arms" runs whose intact velocity is above the average of all
+   runs; each selected run's more important arm is disabled (`--arm` forces one arm
+   for all) and its velocity measured broken (that number comes from the ablation);
+3. continue evolution with that arm failed (`failed_modules: [arm]`, `continue_from`
+   the selected runs, `ga.generations: 31` = 30 more), one child run folder per
+   (source folder, arm); evaluate the new best controllers broken and repaired;
+4. evolve `runs` runs from scratch with one arm failed: the arm chosen most often in
+   step 2 (ties and no selection: the arm with the larger summed loss over all runs,
+   then the first in the robot file).
+
+Everything lives in `OUT/experiment2-<digest>/` (digest of the arguments that define
+the experiment, so the same command finds the same folder): `experiment2.json`
+(atomic writes; the ablation, the selection, the child folders, Table 3) and the
+child run folders. Re-running the same command reuses the recorded ablation and
+resumes the recorded child folders; it never starts over.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections import Counter
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.evo.config import ConfigError, ExperimentConfig, check_robot
+from fgrn_warp.experiments.ablation import (
+    MAINLY_ARMS,
+    BestControllers,
+    ExperimentError,
+    RunAblation,
+    ablate,
+    evaluator_for_config,
+    masked_batch,
+    read_best_controllers,
+    RULE,
+)
+
+FORMAT = "fgrn-experiment2/1"
+STATE = "experiment2.json"
+BEFORE_KEYS = ("all runs", "before failure (selected)", "after failure (selected)")
+AFTER_KEYS = ("after 30 more generations, broken", "same controllers, repaired", "from scratch, broken (all runs)")
+
+
+@dataclass(frozen=True)
+class FailureSettings:
+    """What defines an experiment 2: the same settings find the same folder."""
+
+    sources: tuple[str, ...]  # resolved Experiment 1 run folders, sorted
+    generations: int = 31  # of each continuation, its generation 0 included: 30 more
+    runs: int = 10  # from scratch
+    seed: int | None = None  # from scratch; None: the first source's seed + 1
+    arm: str | None = None  # None: each selected run's more important arm
+
+    def to_dict(self) -> dict:
+        return {"sources": list(self.sources), "generations": self.generations, "runs": self.runs, "seed": self.seed, "arm": self.arm}
+
+    def digest(self) -> str:
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:10]
+
+
+def settings_for(folders: list[str | Path], generations: int = 31, runs: int = 10, seed: int | None = None, arm: str | None = None) -> FailureSettings:
+    if not folders:
+        raise ExperimentError("failure: give the crawler run folders of Experiment 1 (e.g. runs/crawler-*)")
+    for name, value, least in (("--generations", generations, 1), ("--runs", runs, 1), ("--seed", seed, 0)):
+        if value is not None and value < least:
+            raise ExperimentError(f"failure: {name} must be ≥ {least}, got {value}")
+    sources = sorted(dict.fromkeys(str(Path(f).resolve()) for f in folders))
+    return FailureSettings(tuple(sources), generations, runs, seed, arm)
+
+
+def experiment_folder(out: str | Path, settings: FailureSettings) -> Path:
+    return Path(out) / f"experiment2-{settings.digest()}"
+
+
+# ---- checking the sources (nothing written) ------------------------------------------------
+
+
+def check_sources(settings: FailureSettings) -> list[BestControllers]:
+    """Experiment 1 folders: finished crawler runs without failed modules, one robot."""
+    from fgrn_warp.evo.evolution import load_evolution
+
+    sources = []
+    for folder in settings.sources:
+        controllers = read_best_controllers(folder)
+        if controllers.config.failed_modules:
+            raise ExperimentError(f"{folder}: its runs had modules {list(controllers.config.failed_modules)} failed; experiment 2 starts from Experiment 1 folders (no failed modules)")
+        try:
+            done, _ = load_evolution(folder)
+        except rf.RunFolderError as exc:
+            raise ExperimentError(str(exc)) from None
+        if not done.complete:
+            raise ExperimentError(f"{folder}: stopped at generation {done.generation} of {done.config.ga.generations}; finish it first (python -m fgrn_warp resume {folder})")
+        sources.append(controllers)
+    robots = {s.config.robot for s in sources}
+    if len(robots) > 1:
+        raise ExperimentError(f"failure: the run folders are of different robots ({', '.join(sorted(robots))}); give the folders of one crawler experiment")
+    if settings.arm is not None:
+        sources[0].roles.check_arm(settings.arm, "failure --arm")
+    return sources
+
+
+# ---- step 2: selection ---------------------------------------------------------------------
+
+
+def select_runs(ablations: list[RunAblation], arm: str | None = None) -> tuple[float, list[RunAblation], dict[str, str]]:
+    """The average intact velocity of all runs, the "mainly arms" runs above it, and
+    each one's arm to disable (keyed by "folder#run")."""
+    average = float(np.mean([a.intact for a in ablations]))
+    selected = [a for a in ablations if a.classification.label == MAINLY_ARMS and a.intact > average]
+    arms = {run_key(a): arm or a.classification.important_arm for a in selected}
+    return average, selected, arms
+
+
+def scratch_arm(ablations: list[RunAblation], arms: dict[str, str], robot_arms: tuple[str, ...], forced: str | None) -> str:
+    """The arm chosen most often; ties (or none chosen): larger summed loss over all runs, then file order."""
+    if forced is not None:
+        return forced
+    count = Counter(arms.values())
+    loss = {n: sum(max(0.0, a.intact - a.frozen[n]) for a in ablations) for n in robot_arms}
+    return max(robot_arms, key=lambda n: (count[n], loss[n], -robot_arms.index(n)))
+
+
+def run_key(a: RunAblation) -> str:
+    return f"{a.folder}#{a.run}"
+
+
+# ---- the child run folders -----------------------------------------------------------------
+
+
+def continuation_config(source: BestControllers, arm: str, runs: list[int], generations: int, device: str | None) -> ExperimentConfig:
+    data = source.config.to_dict()
+    data.update(
+        name=f"{source.config.name}_{arm}_continued", failed_modules=[arm], runs=len(runs), device=device if device is not None else data["device"],
+        continue_from={"run_folder": str(source.folder), "runs": list(runs)},
+    )
+    data["ga"]["generations"] = generations
+    return _config(data, f"experiment 2: {source.folder} runs {runs} continued with {arm} failed")
+
+
+def scratch_config(source: BestControllers, arm: str, runs: int, seed: int, device: str | None) -> ExperimentConfig:
+    data = source.config.to_dict()
+    data.update(name=f"{source.config.name}_{arm}_scratch", failed_modules=[arm], runs=runs, seed=seed, continue_from=None, device=device if device is not None else data["device"])
+    return _config(data, f"experiment 2: {runs} runs from scratch with {arm} failed")
+
+
+def _config(data: dict, source: str) -> ExperimentConfig:
+    try:
+        config = ExperimentConfig.from_dict(data, source=source)
+        check_robot(config)
+    except ConfigError as exc:
+        raise ExperimentError(str(exc)) from None
+    return config
+
+
+def plan_children(sources: list[BestControllers], selected: list[RunAblation], arms: dict[str, str], scratch: str, settings: FailureSettings) -> list[dict]:
+    """One continuation per (source folder, arm), in folder then robot order, then the scratch runs."""
+    children = []
+    for s in sources:
+        for arm in s.roles.arms:
+            runs = [a.run for a in selected if a.folder == str(s.folder) and arms[run_key(a)] == arm]
+            if runs:
+                children.append({"kind": "continuation", "source": str(s.folder), "arm": arm, "runs": runs, "folder": None})
+    seed = settings.seed if settings.seed is not None else sources[0].config.seed + 1
+    children.append({"kind": "scratch", "source": str(sources[0].folder), "arm": scratch, "runs": settings.runs, "seed": seed, "folder": None})
+    return children
+
+
+def child_config(child: dict, by_folder: dict[str, BestControllers], settings: FailureSettings, device: str | None) -> ExperimentConfig:
+    source = by_folder[child["source"]]
+    if child["kind"] == "continuation":
+        return continuation_config(source, child["arm"], child["runs"], settings.generations, device)
+    return scratch_config(source, child["arm"], child["runs"], child["seed"], device)
+
+
+# ---- the whole experiment ------------------------------------------------------------------
+
+
+def read_state(folder: Path) -> dict | None:
+    path = folder / STATE
+    if not path.exists():
+        return None
+    try:
+        state = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ExperimentError(f"{path}: corrupt experiment record: {exc}") from None
+    if not isinstance(state, dict) or state.get("format") != FORMAT:
+        raise ExperimentError(f"{path}: format {state.get('format') if isinstance(state, dict) else None!r}, this fgrn_warp reads {FORMAT!r}")
+    return state
+
+
+def run_failure(
+    settings: FailureSettings,
+    out: str | Path = "runs",
+    device: str | None = None,
+    stop_after: int | None = None,
+    evaluator_for: Callable[[ExperimentConfig], object] | None = None,
+    log: Callable[[str], None] = print,
+    progress: Callable | None = None,
+    argv: list[str] | None = None,
+) -> Path:
+    """Do (or continue) the whole experiment; returns the experiment folder. Every check
+    comes before the first write; `stop_after` stops each child run folder after that
+    generation (running the same call again continues). `evaluator_for(config)` builds
+    the evaluator of a config (default: the episode evaluator); `progress(evolution)`
+    returns a context manager with `update` (the `evolve` command's display)."""
+    from fgrn_warp.evo.evolution import load_evolution, resume_evolution, start_evolution
+
+    evaluator_for = evaluator_for or evaluator_for_config
+    sources = check_sources(settings)
+    by_folder = {str(s.folder): s for s in sources}
+    folder = experiment_folder(out, settings)
+    path = folder / STATE
+    state = read_state(folder)
+    if state is not None and state.get("settings") != settings.to_dict():
+        raise ExperimentError(f"{path}: recorded for other settings ({state.get('settings')}); use another --out")
+    if state is None:
+        ablations = ablate(sources, device=device, evaluator_for=evaluator_for)
+        average, selected, arms = select_runs(ablations, settings.arm)
+        scratch = scratch_arm(ablations, arms, sources[0].roles.arms, settings.arm)
+        children = plan_children(sources, selected, arms, scratch, settings)
+        configs = [child_config(c, by_folder, settings, device) for c in children]  # all checked before writing
+        state = {
+            "format": FORMAT,
+            "settings": settings.to_dict(),
+            "rule": RULE,
+            "selection_rule": "selected = mainly-arms runs whose intact velocity is above the average of all runs",
+            "ablation": [a.to_dict() for a in ablations],
+            "average": average,
+            "selected": [{"folder": a.folder, "run": a.run, "arm": arms[run_key(a)]} for a in selected],
+            "children": children,
+            "results": None,
+            "table3": None,
+            "complete": False,
+        }
+        folder.mkdir(parents=True, exist_ok=True)
+        rf.atomic_write_json(path, state)
+        log(f"experiment 2 folder: {folder}")
+        log(f"{len(selected)} of {len(ablations)} runs selected (mainly arms, above the average {average:.4f} m/s); from scratch with {scratch} failed")
+    else:
+        log(f"experiment 2 folder: {folder} (continuing)")
+        configs = [child_config(c, by_folder, settings, device) for c in state["children"]]
+
+    complete = True
+    for child, config in zip(state["children"], configs):
+        label = f"{child['kind']} with {child['arm']} failed"
+        if child["folder"] is None:
+            evolution = start_evolution(config, folder, evaluator_for(config), argv=argv)
+            child["folder"] = evolution.folder.name
+            rf.atomic_write_json(path, state)  # recorded before its first generation
+        else:
+            child_folder = folder / child["folder"]
+            try:
+                done, _ = load_evolution(child_folder)
+                if done.complete and (child_folder / rf.SUMMARY).exists():
+                    log(f"{label}: {child_folder} complete")
+                    continue
+                evaluator = evaluator_for(done.config if device is None else replace(done.config, device=device))
+                evolution = resume_evolution(child_folder, evaluator, device=device, argv=argv)
+            except rf.RunFolderError as exc:
+                raise ExperimentError(f"{path}: child run folder {child['folder']}: {exc}") from None
+            if evolution.complete:
+                continue
+        log(f"{label}: {evolution.folder}, generation {evolution.generation} of {evolution.config.ga.generations}")
+        if progress is None:
+            evolution.run(stop_after=stop_after)
+        else:
+            with progress(evolution) as display:
+                evolution.run(stop_after=stop_after, on_generation=display.update)
+        complete = complete and evolution.complete
+
+    if not complete:
+        log(f"stopped; run the same command again to continue ({path})")
+        return folder
+    if state["results"] is None:
+        state["results"] = final_results(state, folder, by_folder, device, evaluator_for)
+        state["table3"] = table3_numbers(state)
+        state["complete"] = True
+        rf.atomic_write_json(path, state)
+    return folder
+
+
+def final_results(state: dict, folder: Path, by_folder: dict[str, BestControllers], device: str | None, evaluator_for) -> dict:
+    """Each continuation run's new best controller broken and repaired (one batch per
+    simulator settings), and the scratch runs' best velocities (evaluated broken)."""
+    groups: dict[str, list] = {}
+    for child in state["children"]:
+        if child["kind"] != "continuation":
+            continue
+        best = read_best_controllers(folder / child["folder"])
+        config = best.config if device is None else replace(best.config, device=device)
+        key = json.dumps([config.robot, config.simulation, config.trial.to_dict(), config.genome.tilt_input, config.device], sort_keys=True)
+        groups.setdefault(key, []).append((child, best, config))
+    continued = []
+    for group in groups.values():
+        evaluator = evaluator_for(replace(group[0][2], failed_modules=()))
+        repaired = [replace(best, config=replace(best.config, failed_modules=())) for _, best, _ in group]
+        items = [(best, run, ()) for _, best, _ in group for run in range(best.config.runs)]
+        items += [(r, run, ()) for r in repaired for run in range(r.config.runs)]
+        outcomes = masked_batch(items, evaluator)
+        half = len(items) // 2
+        k = 0
+        for child, best, _ in group:
+            for run in range(best.config.runs):
+                continued.append({
+                    "folder": child["folder"], "source": child["source"], "source_run": child["runs"][run], "run": run, "arm": child["arm"],
+                    "recorded": best.recorded[run], "broken": outcomes[k][0], "repaired": outcomes[half + k][0],
+                    "invalid": {n: why for n, (_, why) in (("broken", outcomes[k]), ("repaired", outcomes[half + k])) if why},
+                })  # fmt: skip
+                k += 1
+    scratch = [c for c in state["children"] if c["kind"] == "scratch"][0]
+    best = read_best_controllers(folder / scratch["folder"])
+    return {"continued": continued, "scratch": {"folder": scratch["folder"], "arm": scratch["arm"], "best": best.recorded}}
+
+
+def _mean(values) -> float | None:
+    values = list(values)
+    return float(np.mean(values)) if values else None
+
+
+def table3_numbers(state: dict) -> dict:
+    """Every number of Table 3 (None where no run contributes), keyed as the paper's."""
+    ablation = [RunAblation.from_dict(a) for a in state["ablation"]]
+    chosen = {(s["folder"], s["run"]): s["arm"] for s in state["selected"]}
+    selected = [a for a in ablation if (a.folder, a.run) in chosen]
+    results = state.get("results") or {}
+    continued = results.get("continued", [])
+    return {
+        "all runs": _mean(a.intact for a in ablation),
+        "before failure (selected)": _mean(a.intact for a in selected),
+        "after failure (selected)": _mean(a.frozen[chosen[a.folder, a.run]] for a in selected),
+        "after 30 more generations, broken": _mean(c["broken"] for c in continued),
+        "same controllers, repaired": _mean(c["repaired"] for c in continued),
+        "from scratch, broken (all runs)": _mean(results["scratch"]["best"]) if results.get("scratch") else None,
+    }
+
+
+def format_table3(numbers: dict) -> str:
+    from fgrn_warp.report import paper
+
+    lines = []
+    for keys, ref in ((BEFORE_KEYS, paper.TABLE3_BEFORE), (AFTER_KEYS, paper.TABLE3_AFTER)):
+        lines += ["| | " + " | ".join(keys) + " |", "| --- |" + " --- |" * len(keys)]
+        lines.append("| paper | " + " | ".join(f"{ref[k]:.4f}" for k in keys) + " |")
+        lines.append("| ours | " + " | ".join("–" if numbers.get(k) is None else f"{numbers[k]:.4f}" for k in keys) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+__all__ = ["FailureSettings", "settings_for", "run_failure", "experiment_folder", "read_state", "table3_numbers", "format_table3", "STATE"]
