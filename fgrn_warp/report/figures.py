@@ -47,7 +47,7 @@ def plot_fig7(records: list[RunFolderRecord], path: str | Path, failures: list[F
     for ax, failure in zip(axes[len(groups):], alone):
         _failure_curves(ax, failure, _source_generations(failure))
         _labels(ax, f"{failure.folder.name} (arm failed)")
-    axes[0].legend(loc="lower right", fontsize="small")
+    axes[0].legend(loc="lower right" if not failures else "best", fontsize="small")
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120, metadata={"Software": None})

@@ -76,7 +76,7 @@ def _table3(failures: list[FailureRecord], keys: tuple[str, ...], ref: dict, tit
     for f in failures:
         label = "ours" if len(failures) == 1 else f"ours [{f.folder.name}]"
         rows.append([label + ("" if f.complete else " (incomplete)"), *(velocity(f.table3.get(k)) for k in keys)])
-    return Table(title, ["", *keys], rows, notes)
+    return Table(title, ["velocity (m/s)", *keys], rows, notes)
 
 
 def table3_before(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -> Table | None:

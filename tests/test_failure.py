@@ -1,0 +1,171 @@
+"""Experiment 2 (module failure) on tiny run folders with a synthetic evaluator that
+knows failure masks: the steps, exact resume, the report's Table 3 and bad input."""
+
+import json
+
+import numpy as np
+import pytest
+
+from fgrn_warp.cli import main
+from fgrn_warp.evo.config import load_experiment
+from fgrn_warp.evo.evaluator import EvaluationResult
+from fgrn_warp.evo.evolution import start_evolution
+from fgrn_warp.evo.synthetic import SyntheticEvaluator, landscape_velocity
+from fgrn_warp.experiments import failure
+from fgrn_warp.experiments.failure import FORMAT, run_failure, settings_for
+from fgrn_warp.report.run_report import write_report
+from fgrn_warp.robot.morphology import load_robot
+
+TINY = {"runs": 4, "ga.population": 6, "ga.children": 4, "ga.generations": 3}
+EQUAL_FILES = ("config.yaml", "initial_population.json", "summary.md", "run-00/best.json")
+
+
+class MaskedSynthetic:
+    """The synthetic landscape, scaled by the share of the modules still working. The
+    shares depend on the genome: the arms carry most of it, fl1 or fl2 more."""
+
+    device_name = "synthetic with failure masks"
+
+    def __init__(self, config):
+        self.names = [m.name for m in load_robot(config.robot).modules]
+        self.default = np.array([n in config.failed_modules for n in self.names])
+
+    def shares(self, genome):
+        f = np.modf(abs(float(genome.coding.sum())) * 7.31)[0]
+        return np.array([0.05, 0.1, 0.1, 0.2 + 0.5 * f, 0.7 - 0.5 * f])
+
+    def run(self, genomes, failed=None):
+        failed = np.broadcast_to(self.default if failed is None else np.asarray(failed, bool), (len(genomes), len(self.names)))
+        velocity = [landscape_velocity(g) * (1 - self.shares(g)[mask].sum()) for g, mask in zip(genomes, failed)]
+        return EvaluationResult(velocity, np.ones(len(genomes), bool), [None] * len(genomes))
+
+    evaluate = run
+
+
+def experiment1(out, **values):
+    config = load_experiment("crawler", values={**TINY, **values})
+    return start_evolution(config, out, SyntheticEvaluator()).run().folder
+
+
+@pytest.fixture(scope="module")
+def sources(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    return [experiment1(out), experiment1(out, seed=2)]
+
+
+@pytest.fixture(scope="module")
+def whole(sources, tmp_path_factory):
+    settings = settings_for(sources, generations=4, runs=2)
+    return run_failure(settings, tmp_path_factory.mktemp("whole"), evaluator_for=MaskedSynthetic, log=lambda _: None)
+
+
+def normalised_state(folder):
+    """experiment2.json with the child folder names (they hold the time) replaced by what they are."""
+    state = json.loads((folder / failure.STATE).read_text())
+    names = {c["folder"]: f"{c['kind']} {c['arm']} of {c['source']}" for c in state["children"]}
+    for item in state["children"] + state["results"]["continued"] + [state["results"]["scratch"]]:
+        item["folder"] = names[item["folder"]]
+    return state
+
+
+def test_the_steps_of_experiment2(whole, sources):
+    state = json.loads((whole / failure.STATE).read_text())
+    assert state["format"] == FORMAT and state["complete"]
+    ablation = state["ablation"]
+    assert len(ablation) == 8 and all(a["classification"]["label"] == "mainly arms" for a in ablation)
+    average = np.mean([a["intact"] for a in ablation])
+    assert state["average"] == pytest.approx(average)
+    selected = {(s["folder"], s["run"]): s["arm"] for s in state["selected"]}
+    assert selected == {(a["folder"], a["run"]): a["classification"]["important_arm"] for a in ablation if a["intact"] > average}
+    continuations = [c for c in state["children"] if c["kind"] == "continuation"]
+    # One child run folder per (source folder, arm), continuing exactly the selected runs.
+    assert sorted((c["source"], r, c["arm"]) for c in continuations for r in c["runs"]) == sorted((f, r, arm) for (f, r), arm in selected.items())
+    for child in state["children"]:
+        config = load_experiment(whole / child["folder"] / "config.yaml")
+        assert config.failed_modules == (child["arm"],)
+        assert config.ga.generations == (4 if child["kind"] == "continuation" else 3)
+    scratch = [c for c in state["children"] if c["kind"] == "scratch"][0]
+    counts = {arm: list(selected.values()).count(arm) for arm in ("fl1", "fl2")}
+    assert counts[scratch["arm"]] == max(counts.values()) and scratch["runs"] == 2 and scratch["seed"] == 2
+    table = state["table3"]
+    assert table["before failure (selected)"] > table["all runs"] > 0
+    assert table["after failure (selected)"] < table["before failure (selected)"]
+    continued = state["results"]["continued"]
+    assert len(continued) == len(selected) and all(c["repaired"] >= c["broken"] == c["recorded"] for c in continued)
+    assert table["same controllers, repaired"] == pytest.approx(np.mean([c["repaired"] for c in continued]))
+    # Running the finished experiment again changes nothing and starts no new folder.
+    before = sorted(p.name for p in whole.iterdir())
+    text = (whole / failure.STATE).read_text()
+    run_failure(settings_for(sources, generations=4, runs=2), whole.parent, evaluator_for=MaskedSynthetic, log=lambda _: None)
+    assert sorted(p.name for p in whole.iterdir()) == before and (whole / failure.STATE).read_text() == text
+
+
+@pytest.mark.parametrize("stop_after", [0, 2])
+def test_an_interrupted_experiment_resumes_to_the_same_result(whole, sources, tmp_path, stop_after):
+    settings = settings_for(sources, generations=4, runs=2)
+    cut = run_failure(settings, tmp_path, stop_after=stop_after, evaluator_for=MaskedSynthetic, log=lambda _: None)
+    state = json.loads((cut / failure.STATE).read_text())
+    assert not state["complete"] and state["table3"] is None and all(c["folder"] for c in state["children"])
+    run_failure(settings, tmp_path, evaluator_for=MaskedSynthetic, log=lambda _: None)
+    assert normalised_state(cut) == normalised_state(whole)
+    ours = json.loads((cut / failure.STATE).read_text())["children"]
+    theirs = json.loads((whole / failure.STATE).read_text())["children"]
+    assert len(list(cut.iterdir())) == len(ours) + 1  # the children recorded, reused: no new folders
+    for a, b in zip(ours, theirs):
+        for name in EQUAL_FILES:
+            if (whole / b["folder"] / name).exists():
+                assert (cut / a["folder"] / name).read_text() == (whole / b["folder"] / name).read_text(), (b["folder"], name)
+        checkpoints = [json.loads((f / "checkpoint.json").read_text()) for f in (cut / a["folder"], whole / b["folder"])]
+        for data in checkpoints:
+            for row in data["history"]:
+                del row["evaluations_per_s"]
+        assert checkpoints[0] == checkpoints[1]
+
+
+def test_report_prints_table3_beside_the_paper_and_extends_fig7(whole, sources, tmp_path):
+    children = json.loads((whole / failure.STATE).read_text())["children"]
+    for given in ([whole, *sources], [whole / children[0]["folder"]]):
+        text = write_report(given, tmp_path / "report").read_text()
+        assert "| velocity (m/s) | all runs | before failure (selected) | after failure (selected) |" in text
+        assert "| paper | 0.0248 | 0.0262 | 0.0145 |" in text
+        assert "| velocity (m/s) | after 30 more generations, broken | same controllers, repaired | from scratch, broken (all runs) |" in text
+        assert "| paper | 0.0245 | 0.0235 | 0.0244 |" in text
+        table = json.loads((whole / failure.STATE).read_text())["table3"]
+        assert "| ours | " + " | ".join(f"{table[k]:.4f}" for k in failure.BEFORE_KEYS) + " |" in text
+        assert "| ours | " + " | ".join(f"{table[k]:.4f}" for k in failure.AFTER_KEYS) + " |" in text
+        assert (tmp_path / "report" / "fig7.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "| crawler | 0.0210 | 0.0248 | 0.0038 |" not in text  # Table 2 only for the folders given
+
+
+@pytest.mark.parametrize("case", ["quadruped", "no-such-arm", "shoulder", "incomplete", "failed-source"])
+def test_bad_input_names_the_folder_or_module_and_writes_nothing(sources, tmp_path, capsys, case):
+    given = [str(sources[0])]
+    extra = []
+    if case == "quadruped":
+        given.append(str(_quadruped(tmp_path)))
+        expected = ["quadruped", "no modules with role 'shoulder' and 'arm'"]
+    elif case == "no-such-arm":
+        extra, expected = ["--arm", "arm9"], ["--arm", "no module 'arm9'", "fl1"]
+    elif case == "shoulder":
+        extra, expected = ["--arm", "fa1"], ["'fa1'", "not an arm", "fl1, fl2"]
+    elif case == "incomplete":
+        config = load_experiment("crawler", values=TINY)
+        folder = start_evolution(config, tmp_path / "cut", SyntheticEvaluator()).run(stop_after=0).folder
+        given.append(str(folder))
+        expected = [str(folder), "stopped at generation 1 of 3", "resume"]
+    else:
+        folder = experiment1(tmp_path / "failed", failed_modules=["fl1"])
+        given.append(str(folder))
+        expected = [str(folder), "failed"]
+    out = tmp_path / "out"
+    assert main(["failure", *given, "--out", str(out), "--quiet", *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "Traceback" not in err
+    for text in expected:
+        assert text in err, (text, err)
+    assert not out.exists()
+
+
+def _quadruped(tmp_path):
+    config = load_experiment("quadruped", values=TINY)
+    return start_evolution(config, tmp_path / "q", SyntheticEvaluator()).run().folder
