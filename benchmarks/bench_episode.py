@@ -123,31 +123,31 @@ def main(argv=None) -> int:
     print(f"device: {card}")
     print(f"{'robot':<12} {'W':>6} {'backend':<11} {'world-steps/s':>14} {'robot-s/s':>10} {'evals/s':>9} "
           f"{'FGRN off':>10} {'FGRN share':>10}")
-    points = []
-    for robot in args.robots.split(","):
-        for w in worlds:
-            r = bench_point(robot, w, device, args.decisions, args.repeats)
-            points.append(r)
-            print(f"{robot:<12} {w:>6} {r['backend']:<11} {r['world_steps_per_s']:>14.4g} {r['robot_s_per_s']:>10.4g} "
-                  f"{r['evaluations_per_s']:>9.4g} {r['wall_fgrn_off_s']:>9.3f}s {r['fgrn_share']:>10.1%}", flush=True)
-    generation = None
-    if args.generation if args.generation is not None else not is_cuda:
-        generation = bench_generation(device)
-        print(f"one generation (16 quadrupeds, 50 s trial): {generation['wall_s']:.1f} s "
-              f"(first, with compilation: {generation['first_s']:.1f} s)")
     args.out.mkdir(parents=True, exist_ok=True)
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     path = args.out / f"episode-{device.replace(':', '')}-{stamp}.json"
-    path.write_text(json.dumps({
+    record = {
         "benchmark": "episode",
         "device": card,
         "host": platform.node(),
         "python": sys.version.split()[0],
         "warp": wp.config.version,
         "decisions": args.decisions,
-        "points": points,
-        "generation": generation,
-    }, indent=1))
+        "points": [],
+        "generation": None,
+    }
+    for robot in args.robots.split(","):
+        for w in worlds:
+            r = bench_point(robot, w, device, args.decisions, args.repeats)
+            record["points"].append(r)
+            path.write_text(json.dumps(record, indent=1))  # after every point: a cut-off run keeps its figures
+            print(f"{robot:<12} {w:>6} {r['backend']:<11} {r['world_steps_per_s']:>14.4g} {r['robot_s_per_s']:>10.4g} "
+                  f"{r['evaluations_per_s']:>9.4g} {r['wall_fgrn_off_s']:>9.3f}s {r['fgrn_share']:>10.1%}", flush=True)
+    if args.generation if args.generation is not None else not is_cuda:
+        generation = record["generation"] = bench_generation(device)
+        path.write_text(json.dumps(record, indent=1))
+        print(f"one generation (16 quadrupeds, 50 s trial): {generation['wall_s']:.1f} s "
+              f"(first, with compilation: {generation['first_s']:.1f} s)")
     print(f"wrote {path}")
     return 0
 

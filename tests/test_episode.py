@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pytest
 
+from conftest import cuda_devices
 from handmade import rotate_where
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn.genome import save_genome
@@ -173,3 +174,20 @@ def test_fgrn_off_replays_the_logged_commands(crawler):
         episode.fgrn_enabled = True
     assert np.array_equal(replayed.commands, coupled.commands)
     assert np.array_equal(replayed.velocity, coupled.velocity)
+
+
+@pytest.mark.parametrize("device", cuda_devices())
+def test_cuda_graphs_same_result_run_after_run_and_at_any_world_index(device):
+    # MuJoCo-Warp with the trial's stages captured as CUDA graphs, replayed for new genomes.
+    ev = EpisodeEvaluator("quadruped", trial=SHORT, device=device)
+    rng = np.random.default_rng(5)
+    genomes = [rotate_where(0), rotate_where(2, +1), rotate_where(1)] + [G.random_genome(rng) for _ in range(3)]
+    first = ev.run(genomes)
+    assert ev.episode(len(genomes)).captures and first.valid.all()
+    assert first.velocity[0] > 0.005
+    assert np.array_equal(ev.run(genomes).velocity, first.velocity)
+    assert np.array_equal(ev.run(genomes[::-1]).velocity[::-1], first.velocity)
+    assert ev.run(genomes[:1]).velocity[0] == first.velocity[0]
+    # The same commands as the CPU's logged ticks (the kernels are exact on both devices).
+    cpu = EpisodeEvaluator("quadruped", trial=SHORT, device="cpu").run(genomes)
+    assert np.array_equal(cpu.commands[:3], first.commands[:3])

@@ -3,6 +3,8 @@ evaluations per second, ETA."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
@@ -12,6 +14,7 @@ class EvolutionProgress:
         self.enabled = enabled
         self.total = evolution.config.ga.generations
         self.start = evolution.generation
+        self.began = time.monotonic()
         self.progress = Progress(
             TextColumn("[bold]generation"),
             MofNCompleteColumn(),
@@ -22,6 +25,7 @@ class EvolutionProgress:
             TextColumn("ETA"),
             TimeRemainingColumn(),
             disable=not enabled,
+            redirect_stdout=False,
         )
 
     def __enter__(self):
@@ -36,6 +40,10 @@ class EvolutionProgress:
         best = max(s.best for s in stats)
         mean = float(np.mean([s.mean for s in stats]))
         rate = stats[0].evaluations_per_s
+        if self.enabled and not self.progress.console.is_terminal:
+            # A log file, not a terminal: one plain line per generation.
+            print(f"generation {evolution.generation}/{self.total}: best {best:.4f} m/s, mean {mean:.4f} m/s, "
+                  f"{rate:,.1f} eval/s, {time.monotonic() - self.began:,.0f} s", flush=True)
         self.progress.update(
             self.task,
             completed=evolution.generation,

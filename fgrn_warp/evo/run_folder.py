@@ -113,9 +113,10 @@ def git_commit() -> dict:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True, timeout=10)
         status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=repo, capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.TimeoutExpired):
-        return {"commit": None, "dirty": None}
-    if commit.returncode != 0:
-        return {"commit": None, "dirty": None}
+        commit = None
+    if commit is None or commit.returncode != 0:
+        # A copy of the tree without .git (the GPU machine): the commit it was copied from, if given.
+        return {"commit": os.environ.get("FGRN_WARP_GIT_COMMIT"), "dirty": None}
     return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip())}
 
 
