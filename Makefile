@@ -11,6 +11,8 @@ RUNS ?=
 GENERATIONS ?=
 POP ?=
 OUT ?=
+# The crawler run folders of Experiment 1 that `make failure` starts from.
+FAILURE_FROM ?= $(wildcard runs/crawler-*)
 
 evolve_args = $(ROBOT) \
 	$(if $(SEED),--seed $(SEED)) $(if $(RUNS),--runs $(RUNS)) \
@@ -43,7 +45,8 @@ report: $(STAMP)
 	$(PY) -m fgrn_warp report runs/*/
 
 failure: $(STAMP)
-	$(PY) -m fgrn_warp failure
+	@test -n "$(strip $(FAILURE_FROM))" || { echo "error: make failure needs the crawler run folders of Experiment 1: none match runs/crawler-*; run 'make evolve ROBOT=crawler' first, or set FAILURE_FROM=DIR..." >&2; exit 2; }
+	$(PY) -m fgrn_warp failure $(FAILURE_FROM) $(if $(DEVICE),--device $(DEVICE)) $(if $(OUT),--out $(OUT))
 
 clean-venv:
 	rm -rf $(VENV)

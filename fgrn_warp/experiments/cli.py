@@ -82,7 +82,7 @@ def print_ablation(ablations) -> None:
     modules = list(dict.fromkeys(name for a in ablations for name in a.frozen))
     table = Table(title="velocity (m/s) with each module frozen in turn")
     for column in ["folder", "run", "best.json", "intact", *modules, "shoulder loss", "arm loss", "classification", "more important arm"]:
-        table.add_column(column, justify="left" if column in ("folder", "classification") else "right")
+        table.add_column(column, justify="left" if column in ("folder", "classification") else "right", overflow="fold")
     for a in ablations:
         c = a.classification
         frozen = [f"{a.frozen[n]:.4f}" + ("*" if n in a.invalid else "") if n in a.frozen else "–" for n in modules]

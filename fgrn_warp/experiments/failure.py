@@ -348,7 +348,7 @@ def format_table3(numbers: dict) -> str:
 
     lines = []
     for keys, ref in ((BEFORE_KEYS, paper.TABLE3_BEFORE), (AFTER_KEYS, paper.TABLE3_AFTER)):
-        lines += ["| | " + " | ".join(keys) + " |", "| --- |" + " --- |" * len(keys)]
+        lines += ["| velocity (m/s) | " + " | ".join(keys) + " |", "| --- |" + " --- |" * len(keys)]
         lines.append("| paper | " + " | ".join(f"{ref[k]:.4f}" for k in keys) + " |")
         lines.append("| ours | " + " | ".join("–" if numbers.get(k) is None else f"{numbers[k]:.4f}" for k in keys) + " |")
         lines.append("")
