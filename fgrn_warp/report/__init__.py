@@ -1,3 +1,3 @@
-"""Reports from run folders: Table 2 (and later Table 3) in the paper's layout beside
+"""Reports from run folders: Table 2 and Table 3 (Experiment 2 folders) in the paper's layout beside
 the paper's numbers (`tables`, `paper`), Fig. 7 (`figures`), per-folder summaries and
 the whole report (`run_report`)."""
