@@ -124,6 +124,9 @@ def _run(evolution, args) -> int:
         return 130
     if evolution.complete:
         print(f"done: {evolution.folder / 'summary.md'}")
+        from fgrn_warp.replay.champion import write_champion_media  # skipped for non-physics evaluators; never raises
+
+        write_champion_media(evolution.folder, evolution.evaluator)
     else:
         print(f"stopped after generation {evolution.generation - 1}; continue with: python -m fgrn_warp resume {evolution.folder}")
     return 0

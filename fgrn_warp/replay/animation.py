@@ -1,0 +1,164 @@
+"""A short headless animation of a replay: the robot from above and from the side,
+each hemisphere a ball coloured by its module (north darker, failed modules grey),
+the centre-of-mass path behind it. Drawn with matplotlib (Agg), saved as a GIF with
+Pillow or as an MP4 through ffmpeg."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from fgrn_warp.replay.record import Replay, ReplayError, hemisphere_positions, temporary_beside
+
+WIDTH, HEIGHT = 480, 240  # px of every animation frame
+DPI = 100
+
+
+def module_colours(n_modules: int, failed: np.ndarray | None = None) -> np.ndarray:
+    """RGB (M, 3), one distinct colour per module; failed modules grey."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab10" if n_modules <= 10 else "tab20"]
+    colours = np.array([cmap(i % cmap.N)[:3] for i in range(n_modules)])
+    if failed is not None:
+        colours[np.asarray(failed, bool)] = (0.6, 0.6, 0.6)
+    return colours
+
+
+def ffmpeg_path() -> str | None:
+    return shutil.which("ffmpeg")
+
+
+def check_mp4_support() -> None:
+    if ffmpeg_path() is None:
+        raise ReplayError("--mp4 needs ffmpeg on PATH (e.g. apt-get install ffmpeg, or conda install ffmpeg); "
+                          "--gif writes an animation without it")
+
+
+def _travel_axis(com: np.ndarray) -> np.ndarray:
+    """Unit horizontal direction of the trial's net travel (x when it barely moved)."""
+    d = com[-1, :2] - com[0, :2]
+    n = float(np.hypot(*d))
+    return d / n if n > 0.02 else np.array([1.0, 0.0])
+
+
+def frames(replay: Replay, width: int = WIDTH, height: int = HEIGHT):
+    """Yield every animation frame as an RGB uint8 array (height, width, 3)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.collections import EllipseCollection
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    pos = hemisphere_positions(replay)  # (F, H, 3)
+    h = replay.hemispheres
+    base = module_colours(replay.morph.n_modules, replay.failed)[h.module]
+    colours = np.where(h.north[:, None], base * 0.65, base)
+    com = replay.frame_com
+    axis = _travel_axis(com)
+    across = np.array([-axis[1], axis[0]])
+    along = pos[..., :2] @ axis  # (F, H) side view: horizontal coordinate along the travel
+    depth = pos[..., :2] @ across
+    reach = float(np.max(np.linalg.norm(pos[..., :2] - com[:, None, :2], axis=-1))) + h.radius
+    half = max(0.15, 1.15 * reach)
+    top_z = float(np.max(pos[..., 2])) + h.radius
+    times = replay.frame_times
+    diameter = np.full(len(h.body), 2 * 0.8 * h.radius)  # a little smaller: neighbours stay apart
+
+    fig = Figure(figsize=(width / DPI, height / DPI), dpi=DPI)
+    FigureCanvasAgg(fig)
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.04, top=0.86, wspace=0.08)
+    ax_top, ax_side = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    side_w = 2 * half
+    side_h = side_w * (ax_side.get_position().height * height) / (ax_side.get_position().width * width)
+    for ax in (ax_top, ax_side):
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.set_aspect("equal")
+    ax_top.set_title("from above", fontsize=8)
+    ax_side.set_title("from the side (along the travel)", fontsize=8)
+    ax_side.axhline(0.0, color="0.3", lw=1.0)
+    ax_side.set_facecolor((0.93, 0.93, 0.9))
+    ax_top.set_facecolor((0.93, 0.93, 0.9))
+    path, = ax_top.plot([], [], color="k", lw=0.8, alpha=0.6)
+    balls = {}
+    for name, ax in (("top", ax_top), ("side", ax_side)):
+        coll = EllipseCollection(diameter, diameter, np.zeros_like(diameter), units="xy",
+                                 offsets=np.zeros((len(diameter), 2)), offset_transform=ax.transData,
+                                 edgecolors="k", linewidths=0.4)
+        ax.add_collection(coll)
+        balls[name] = coll
+    title = fig.suptitle("", fontsize=8, y=0.98)
+    label = replay.source.label
+    fig.canvas.draw()  # the canvas exists from here on
+    for f in range(len(pos)):
+        cx, cy = com[f, :2]
+        ax_top.set_xlim(cx - half, cx + half)
+        ax_top.set_ylim(cy - half, cy + half)
+        c_along = float(com[f, :2] @ axis)
+        ax_side.set_xlim(c_along - side_w / 2, c_along + side_w / 2)
+        ax_side.set_ylim(-0.03, max(top_z + 0.02, side_h - 0.03))
+        order = np.argsort(pos[f, :, 2])  # from above: higher balls over lower ones
+        balls["top"].set_offsets(pos[f, order, :2])
+        balls["top"].set_facecolors(colours[order])
+        order = np.argsort(-depth[f])  # from the side: nearer balls over farther ones
+        balls["side"].set_offsets(np.stack([along[f, order], pos[f, order, 2]], axis=1))
+        balls["side"].set_facecolors(colours[order])
+        path.set_data(com[: f + 1, 0], com[: f + 1, 1])
+        t = times[f]
+        phase = "settling" if t < 0 else f"decision {min(int(t // replay.trial.control_period_s), replay.commands.shape[0] - 1)}"
+        title.set_text(f"{label}   t = {t:5.1f} s   {phase}")
+        fig.canvas.draw()
+        yield np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+
+
+def write_animation(replay: Replay, gif: Path | None = None, mp4: Path | None = None, fps: float = 10.0) -> int:
+    """Render the replay once into a GIF and/or an MP4; returns the number of frames.
+
+    Each file is written beside itself under a temporary name and moved into place
+    when complete."""
+    from PIL import Image
+
+    if mp4 is not None:
+        check_mp4_support()
+    images = []
+    encoder = None
+    tmp_mp4 = temporary_beside(mp4) if mp4 is not None else None
+    n = 0
+    try:
+        for rgb in frames(replay):
+            n += 1
+            if gif is not None:
+                images.append(Image.fromarray(rgb).convert("P", palette=Image.Palette.ADAPTIVE, colors=64))
+            if mp4 is not None:
+                if encoder is None:
+                    encoder = _ffmpeg(tmp_mp4, rgb.shape[1], rgb.shape[0], fps)
+                encoder.stdin.write(rgb.tobytes())
+        if encoder is not None:
+            encoder.stdin.close()
+            if encoder.wait() != 0:
+                raise ReplayError(f"--mp4 {mp4}: ffmpeg failed: {encoder.stderr.read().decode(errors='replace').strip()}")
+            os.replace(tmp_mp4, mp4)
+        if gif is not None:
+            tmp = temporary_beside(gif)
+            # disposal 1 and no optimisation: every frame stays a whole frame of its own.
+            images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps),
+                           loop=0, optimize=False, disposal=1)
+            os.replace(tmp, gif)
+    finally:
+        if encoder is not None and encoder.poll() is None:
+            encoder.kill()
+        if tmp_mp4 is not None and tmp_mp4.exists():
+            tmp_mp4.unlink()
+    return n
+
+
+def _ffmpeg(path: Path, width: int, height: int, fps: float):
+    cmd = [ffmpeg_path(), "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}",
+           "-r", f"{fps:g}", "-i", "-", "-an", "-vcodec", "libx264", "-pix_fmt", "yuv420p", "-f", "mp4", str(path)]
+    return subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)

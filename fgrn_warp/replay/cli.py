@@ -1,0 +1,107 @@
+"""`python -m fgrn_warp replay GENOME_OR_RUN_DIR …`: replay one evaluation and show it
+(GIF / MP4 animation, USD, gait diagram, FGRN picture, Newton's GL viewer).
+
+Everything the command line names is checked before the trial runs, so a bad path or
+module name writes nothing."""
+
+from __future__ import annotations
+
+import time
+
+OUTPUT_SUFFIXES = {"gif": (".gif",), "mp4": (".mp4",), "usd": (".usd", ".usda", ".usdc"),
+                      "gait": (".png",), "fgrn": (".png",)}
+
+
+def add_parser(subparsers) -> None:
+    from fgrn_warp.sim.cli import argparse_bool
+
+    p = subparsers.add_parser("replay", help="replay one evaluation: animation, USD, gait diagram, FGRN picture")
+    p.add_argument("source", metavar="GENOME_OR_RUN_DIR",
+                   help="a run folder (its best run's best.json under its config) or a genome file (needs --robot)")
+    p.add_argument("--robot", help="robot name in assets/robots or a robot YAML (genome files only)")
+    p.add_argument("--run", dest="run_number", type=int, metavar="N", help="replay run N's best.json of a run folder (default: the best run)")
+    p.add_argument("--failed", nargs="+", metavar="MODULE", help="modules that fail (default: the run folder's)")
+    p.add_argument("--seconds", type=float, help="trial length (default: the run folder's trial, else 50)")
+    p.add_argument("--tilt", action=argparse_bool(), default=None,
+                   help="give the cells the tilt input (default: the run folder's / best.json's setting, on for crawlers)")
+    p.add_argument("--device", default="cpu", help="Warp device (default cpu: MuJoCo C, fastest for one robot)")
+    p.add_argument("--gif", metavar="FILE.gif", help="write an animation (top and side views), Pillow")
+    p.add_argument("--mp4", metavar="FILE.mp4", help="write the animation as MP4 (needs ffmpeg on PATH)")
+    p.add_argument("--usd", metavar="FILE.usd", help="write a USD stage through Newton's ViewerUSD (needs usd-core)")
+    p.add_argument("--gait", metavar="FILE.png", help="write the gait diagram: commands, hinge angles, COM path")
+    p.add_argument("--fgrn", metavar="FILE.png", help="write the FGRN picture: proteins, gene activity, concentrations")
+    p.add_argument("--viewer", choices=("gl",), help="play the replay in Newton's interactive GL viewer (needs a display)")
+    p.set_defaults(run=cmd_replay)
+
+
+def cmd_replay(args) -> int:
+    from fgrn_warp.cli import UsageError
+    from fgrn_warp.replay.record import ReplayError
+
+    try:
+        return _replay(args)
+    except ReplayError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _replay(args) -> int:
+    from fgrn_warp.replay import animation, viewers
+    from fgrn_warp.replay.record import check_output, record, replay_source
+
+    outputs = {key: check_output(getattr(args, key), f"--{key}", suffixes) for key, suffixes in OUTPUT_SUFFIXES.items()}
+    paths = [p for p in outputs.values() if p is not None]
+    if len(set(paths)) != len(paths):
+        from fgrn_warp.replay.record import ReplayError
+
+        raise ReplayError("two outputs name the same file; give each its own")
+    if outputs["mp4"]:
+        animation.check_mp4_support()
+    if outputs["usd"]:
+        viewers.check_usd_support()
+    if args.viewer == "gl":
+        viewers.check_gl_support()
+    source = replay_source(args.source, robot=args.robot, run=args.run_number, seconds=args.seconds, failed=args.failed,
+                           tilt=args.tilt)
+    start = time.perf_counter()
+    replay = record(source, device=args.device)
+    _print_summary(replay, time.perf_counter() - start)
+
+    if outputs["gif"] or outputs["mp4"]:
+        start = time.perf_counter()
+        n = animation.write_animation(replay, gif=outputs["gif"], mp4=outputs["mp4"])
+        for key in ("gif", "mp4"):
+            if outputs[key]:
+                print(f"wrote {outputs[key]} ({n} frames, {replay.frame_dt:g} s of the trial each, "
+                      f"{time.perf_counter() - start:.1f} s)")
+    if outputs["usd"]:
+        viewers.write_usd(replay, outputs["usd"])
+        print(f"wrote {outputs['usd']} ({len(replay.body_q)} time samples)")
+    if outputs["gait"]:
+        from fgrn_warp.replay.gait import write_gait
+
+        print(f"wrote {write_gait(replay, outputs['gait'])}")
+    if outputs["fgrn"]:
+        from fgrn_warp.replay.fgrn_picture import write_fgrn_picture
+
+        print(f"wrote {write_fgrn_picture(replay, outputs['fgrn'])}")
+    if args.viewer == "gl":
+        viewers.open_gl(replay)
+    if not paths and not args.viewer:
+        print("(nothing written: add --gif, --mp4, --usd, --gait, --fgrn or --viewer gl)")
+    return 0
+
+
+def _print_summary(replay, seconds: float) -> None:
+    from fgrn_warp.sim.cli import COMMAND_NAMES
+
+    src = replay.source
+    failed = [n for n, f in zip(replay.module_names, replay.failed) if f]
+    print(f"{src.label}: robot {replay.morph.spec.name}, {len(src.genome)} genes, {replay.trial.decisions} decisions, "
+          f"device {replay.device}" + (f", failed: {', '.join(failed)}" if failed else "") + f" ({seconds:.1f} s)")
+    width = max(len(n) for n in replay.module_names)
+    for m, name in enumerate(replay.module_names):
+        print(f"{name:>{width}}  " + "".join(COMMAND_NAMES[int(c)] for c in replay.commands[:, m]))
+    if not replay.valid:
+        print(f"invalid: {replay.reason}")
+    recorded = "" if src.recorded_velocity is None else f" (run folder: {src.recorded_velocity:.6f})"
+    print(f"velocity: {replay.velocity:.6f} m/s{recorded}")

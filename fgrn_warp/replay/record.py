@@ -1,0 +1,321 @@
+"""One recorded replay: a genome's trial on its robot with every body's pose over time.
+
+`replay_source` turns what the user named (a run folder or a genome file) into the
+genome and the settings of its evaluation; `record` runs that one trial once with pose
+frames, and every picture, animation and USD file is drawn from the `Replay` it
+returns, so all of them show the same trial.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fgrn_warp.fgrn.genome import Genome, load_genome
+
+MAX_FRAMES = 200  # animation frames at most (GIFs stay small)
+FPS = 10  # animation frames per second of playback
+
+
+class ReplayError(ValueError):
+    """A replay asked for with a bad source or bad settings (named in the message)."""
+
+
+@dataclass
+class ReplaySource:
+    """A genome and the settings it was (or is to be) evaluated under."""
+
+    genome: Genome
+    robot: str
+    label: str  # where the genome came from, for titles and messages
+    trial: dict  # fgrn_warp.sim.episode.Trial fields
+    sim: dict = field(default_factory=dict)  # the simulation section of a config
+    tilt_input: bool = False
+    failed_modules: tuple[str, ...] = ()
+    recorded_velocity: float | None = None  # the velocity the run folder recorded, if any
+
+
+def run_folder_best(folder: Path, run: int | None = None) -> Path:
+    """run-NN/best.json of `run`, or of the run with the best recorded velocity."""
+    from fgrn_warp.evo.run_folder import best_path
+
+    if run is not None:
+        path = best_path(folder, run)
+        if not path.is_file():
+            raise ReplayError(f"{folder}: run {run} has no best.json ({path} is missing); runs with one: "
+                              f"{', '.join(str(n) for n, _ in _bests(folder)) or 'none'}")
+        return path
+    bests = _bests(folder)
+    if not bests:
+        raise ReplayError(f"{folder}: no run-NN/best.json yet (the run folder has not finished generation 0)")
+    return max(bests, key=lambda item: _velocity(item[1]))[1]
+
+
+def _bests(folder: Path) -> list[tuple[int, Path]]:
+    out = []
+    for path in sorted(folder.glob("run-*/best.json")):
+        try:
+            out.append((int(path.parent.name.split("-", 1)[1]), path))
+        except ValueError:
+            continue
+    return out
+
+
+def _velocity(path: Path) -> float:
+    try:
+        return float(json.loads(path.read_text()).get("velocity", -math.inf))
+    except (OSError, ValueError, AttributeError):
+        return -math.inf
+
+
+def replay_source(path: str | Path, robot: str | None = None, run: int | None = None, seconds: float | None = None,
+                  failed: list[str] | None = None, tilt: bool | None = None) -> ReplaySource:
+    """The genome and settings named by `path`: a run folder (its best run's best.json,
+    or run `run`'s, under the folder's config) or a genome file (then `robot` is needed).
+
+    `seconds`, `failed` and `tilt` override what the folder or file says."""
+    from fgrn_warp.evo.config import ConfigError
+    from fgrn_warp.evo.run_folder import RunFolderError, read_config
+    from fgrn_warp.sim.cli import default_tilt, trial_for
+
+    path = Path(path)
+    if path.is_dir():
+        try:
+            config = read_config(path)
+        except (RunFolderError, ConfigError) as exc:
+            raise ReplayError(str(exc)) from None
+        if robot is not None and Path(robot).stem != Path(config.robot).stem:
+            raise ReplayError(f"--robot {robot}: the run folder {path} evolved robot {config.robot!r}; "
+                              "leave --robot out for a run folder")
+        best = run_folder_best(path, run)
+        genome = load_genome(best)
+        record = json.loads(best.read_text())
+        return ReplaySource(
+            genome=genome,
+            robot=config.robot,
+            label=f"{path.name} run {int(record.get('run', 0))}",
+            trial=(config.trial.to_dict() if seconds is None
+                   else trial_for(seconds, config.trial.control_period_s, config.trial.settle_s)),
+            sim=dict(config.simulation),
+            tilt_input=config.genome.tilt_input if tilt is None else tilt,
+            failed_modules=tuple(config.failed_modules if failed is None else failed),
+            recorded_velocity=None if seconds is not None or failed is not None else record.get("velocity"),
+        )
+    if not path.exists():
+        raise ReplayError(f"{path}: no such genome file or run folder")
+    if run is not None:
+        raise ReplayError(f"--run {run}: {path} is a genome file, not a run folder")
+    genome = load_genome(path)
+    meta = _metadata(path)
+    if robot is None:
+        raise ReplayError(f"{path}: a genome file needs --robot ROBOT (a name in assets/robots or a robot YAML)")
+    if tilt is None:
+        tilt = bool(meta["tilt_input"]) if "tilt_input" in meta else default_tilt(robot)
+    return ReplaySource(
+        genome=genome,
+        robot=robot,
+        label=path.name,
+        trial=trial_for(50.0 if seconds is None else seconds),
+        tilt_input=tilt,
+        failed_modules=tuple(failed or ()),
+    )
+
+
+def _metadata(path: Path) -> dict:
+    """The metadata beside the genome of a best.json / champion file ({} otherwise)."""
+    try:
+        data = json.loads(path.read_text()) if path.suffix == ".json" else None
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) and "genome" in data else {}
+
+
+# ---- the recording -----------------------------------------------------------------------
+
+
+@dataclass
+class Hemispheres:
+    """Where each hemisphere of one robot sits on its body, for drawing.
+
+    A hemisphere is drawn as a ball of `radius` around `local` (its dome's centroid
+    region, 3R/8 from the flat face), which keeps north and south apart on screen."""
+
+    body: np.ndarray  # int (H,), body index within the world
+    local: np.ndarray  # float (H, 3), point in the body frame
+    module: np.ndarray  # int (H,), module index
+    north: np.ndarray  # bool (H,)
+    radius: float
+
+
+@dataclass
+class Replay:
+    """One recorded trial of one genome (world 0 of the episode, host arrays)."""
+
+    source: ReplaySource
+    morph: object  # fgrn_warp.robot.morphology.Morphology
+    trial: object  # fgrn_warp.sim.episode.Trial
+    failed: np.ndarray  # bool (M,)
+    inputs: np.ndarray  # float (M, 9 or 10): each module's FGRN inputs
+    velocity: float
+    valid: bool
+    reason: str | None
+    commands: np.ndarray  # int (D, M)
+    outputs: np.ndarray  # float (D, M)
+    com: np.ndarray  # (D + 1, 3) at each decision and at the end
+    hinge: np.ndarray  # (D + 1, M)
+    frame_dt: float  # s between animation frames
+    settle_frames: int  # frames of the settling phase; the last of them is the first decision's
+    body_q: np.ndarray  # (F, B, 7): position, quaternion xyzw
+    frame_hinge: np.ndarray  # (F, M)
+    frame_com: np.ndarray  # (F, 3)
+    hemispheres: Hemispheres
+    model: object = None  # the Newton model (for USD and the GL viewer)
+    device: str = "cpu"
+
+    @property
+    def module_names(self) -> list[str]:
+        return list(self.morph.module_names)
+
+    @property
+    def frame_times(self) -> np.ndarray:
+        """Seconds since the first decision (negative while settling)."""
+        return (np.arange(len(self.body_q)) - (self.settle_frames - 1)) * self.frame_dt
+
+
+def frame_every(total_s: float, dt: float, max_frames: int = MAX_FRAMES, fps: float = FPS, phases=()) -> int:
+    """Physics steps between frames: real time at `fps` when it fits in `max_frames`,
+    else sped up so the whole trial does. Where possible a divisor of every phase's
+    length (`phases`: settle, period and last-period steps), so frames stay evenly spaced
+    (the recorder starts counting afresh in each phase)."""
+    frame_s = max(1.0 / fps, total_s / (max_frames - 1))
+    need = max(1, math.ceil(frame_s / dt - 1e-9))
+    common = math.gcd(*[int(p) for p in phases]) if phases else 0
+    fitting = [k for k in range(need, common + 1) if common % k == 0]
+    return fitting[0] if fitting else need
+
+
+def record(source: ReplaySource, device: str | None = "cpu", max_frames: int = MAX_FRAMES, fps: float = FPS,
+           evaluator=None) -> Replay:
+    """Run the source's trial once with pose frames (at most `max_frames`).
+
+    Bad settings (robot, trial, failed module names) raise ReplayError before any
+    simulation; `evaluator` reuses an EpisodeEvaluator built for the same settings."""
+    import warnings
+
+    from fgrn_warp.robot.morphology import RobotError, module_inputs
+    from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
+
+    warnings.filterwarnings("ignore", module="newton")  # solver set-up notes, not errors
+    if evaluator is None:
+        try:
+            evaluator = EpisodeEvaluator(source.robot, sim=source.sim, trial=source.trial, device=device,
+                                         tilt_input=source.tilt_input, failed_modules=list(source.failed_modules))
+        except (RobotError, EpisodeError) as exc:
+            raise ReplayError(str(exc)) from None
+    morph, trial, sim = evaluator.morph, evaluator.trial, evaluator.sim
+    total_s = trial.settle_s + trial.duration_s
+    every = frame_every(total_s, sim.dt, max_frames, fps, (sim.settle_steps, sim.substeps, trial.last_period_steps(sim)))
+    result = evaluator.run([source.genome], frame_every=every)
+    frames = result.frames
+    keep = _thin(len(frames.body_q[0]), max_frames)
+    settle_frames = int(np.searchsorted(keep, frames.settle_frames - 1)) + 1
+    worlds = evaluator.episode(1).worlds
+    return Replay(
+        source=source,
+        morph=morph,
+        trial=trial,
+        failed=np.asarray(evaluator.failed, bool).copy(),
+        inputs=module_inputs(morph, evaluator.tilt_input).astype(np.float64),
+        velocity=float(result.velocity[0]),
+        valid=bool(result.valid[0]),
+        reason=result.reasons[0],
+        commands=result.commands[0],
+        outputs=result.outputs[0],
+        com=result.com[0],
+        hinge=result.hinge[0],
+        frame_dt=frames.dt * (keep[1] - keep[0] if len(keep) > 1 else 1),
+        settle_frames=settle_frames,
+        body_q=frames.body_q[0][keep],
+        frame_hinge=frames.hinge[0][keep],
+        frame_com=frames.com[0][keep],
+        hemispheres=hemispheres(worlds.model, morph),
+        model=worlds.model,
+        device=evaluator.device_name,
+    )
+
+
+def _thin(n: int, max_frames: int) -> np.ndarray:
+    """Every k-th frame index, k the smallest stride that keeps at most `max_frames`."""
+    stride = max(1, math.ceil(n / max_frames))
+    return np.arange(0, n, stride)
+
+
+def hemispheres(model, morph) -> Hemispheres:
+    """The hemisphere shapes of world 0 of a Newton model of `morph` (labelled
+    `<module>_N` / `<module>_S` by fgrn_warp.robot.newton_model)."""
+    labels = list(model.shape_label)
+    bodies = model.shape_body.numpy()
+    xforms = model.shape_transform.numpy()
+    scales = model.shape_scale.numpy()
+    names = {name: i for i, name in enumerate(morph.module_names)}
+    radius = float(morph.spec.radius)
+    body, local, module, north = [], [], [], []
+    seen = set()
+    for s, label in enumerate(labels):
+        name, _, side = str(label).rsplit("/", 1)[-1].rpartition("_")
+        if bodies[s] < 0 or side not in ("N", "S") or name not in names or (name, side) in seen:
+            continue  # the ground, or a copy in another world
+        seen.add((name, side))
+        pos, quat = xforms[s, :3], xforms[s, 3:7]
+        dome = quat_rotate(quat, np.array([0.0, 0.0, -3.0 * radius / 8.0 * float(scales[s][2])]))
+        body.append(int(bodies[s]))
+        local.append(pos + dome)
+        module.append(names[name])
+        north.append(side == "N")
+    return Hemispheres(np.array(body), np.array(local), np.array(module), np.array(north), radius)
+
+
+def quat_rotate(q_xyzw: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors `v` (..., 3) by unit quaternions (x, y, z, w) (broadcast)."""
+    q = np.asarray(q_xyzw, np.float64)
+    u, w = q[..., :3], q[..., 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def hemisphere_positions(replay: Replay) -> np.ndarray:
+    """(F, H, 3) world position of every hemisphere's drawing point in every frame."""
+    h = replay.hemispheres
+    q = replay.body_q[:, h.body]  # (F, H, 7)
+    return q[..., :3] + quat_rotate(q[..., 3:7], h.local[None])
+
+
+# ---- output files -----------------------------------------------------------------------
+
+
+def check_output(path: str | Path | None, option: str, suffixes: tuple[str, ...]) -> Path | None:
+    """`path` as an output file: its folder exists and is writable, the name ends in one
+    of `suffixes`; raises ReplayError naming the option otherwise (before anything runs)."""
+    if path is None:
+        return None
+    path = Path(path)
+    if path.suffix.lower() not in suffixes:
+        raise ReplayError(f"{option} {path}: the file name must end in {' or '.join(suffixes)}")
+    folder = path.parent
+    if not folder.is_dir():
+        raise ReplayError(f"{option} {path}: folder {folder} does not exist; create it first")
+    if path.is_dir():
+        raise ReplayError(f"{option} {path}: is a folder; give a file name")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ReplayError(f"{option} {path}: folder {folder} is not writable")
+    return path
+
+
+def temporary_beside(path: Path) -> Path:
+    """A temporary name in the same folder (written, then moved into place whole)."""
+    return path.with_name(f".{path.stem}.tmp{path.suffix}")

@@ -1,0 +1,235 @@
+"""`replay`: the animation, gait diagram, FGRN picture and USD of one evaluation, the
+champion's media at the end of `evolve`, and clear errors that write nothing."""
+
+import contextlib
+import io
+import json
+import re
+import shutil
+
+import pytest
+import yaml
+from PIL import Image
+
+from fgrn_warp.cli import main
+from fgrn_warp.evo import evolution as evolution_module
+from fgrn_warp.evo.synthetic import SyntheticEvaluator
+from fgrn_warp.fgrn.genome import save_genome
+from fgrn_warp.fgrn.reference import ReferenceCell
+from fgrn_warp.replay.animation import HEIGHT, WIDTH
+from fgrn_warp.replay.champion import CHAMPION_FILES, write_champion_media
+from fgrn_warp.replay.fgrn_picture import trace_cell
+from fgrn_warp.replay.gait import GAIT_SIZE
+from fgrn_warp.replay.record import MAX_FRAMES, frame_every
+from fgrn_warp.replay.viewers import USD_MISSING, usd_available
+from handmade import rotate_where
+
+SECONDS = "3"  # two decisions: every test trial stays short
+
+
+@pytest.fixture(scope="module")
+def genome_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("genome") / "spin_fl2.json"
+    save_genome(rotate_where(1, 1), path)  # crawler: only fl2 has input 1 = 1 and rotates right
+    return path
+
+
+@pytest.fixture(scope="module")
+def replayed(tmp_path_factory, genome_file):
+    """One replay of the crawler with fa1 failed, every headless output asked for."""
+    out = tmp_path_factory.mktemp("media")
+    files = {"gif": out / "crawler.gif", "gait": out / "gait.png", "fgrn": out / "fgrn.png"}
+    argv = ["replay", str(genome_file), "--robot", "crawler", "--seconds", SECONDS, "--failed", "fa1"]
+    for key, path in files.items():
+        argv += [f"--{key}", str(path)]
+    if usd_available():
+        files["usd"] = out / "crawler.usd"
+        argv += ["--usd", str(files["usd"])]
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        status = main(argv)
+    return status, stdout.getvalue(), files
+
+
+def test_replay_prints_the_gait_and_writes_every_output(replayed):
+    status, out, files = replayed
+    assert status == 0
+    assert "fl2  RR" in out and "fa1  .." in out and "failed: fa1" in out
+    for path in files.values():
+        assert path.is_file() and path.stat().st_size > 0, path
+    assert not [p for p in files["gif"].parent.iterdir() if p.name.startswith(".")]  # no temporary left
+
+
+def test_animation_has_the_frames_it_says_and_the_expected_size(replayed):
+    _, out, files = replayed
+    n = int(re.search(r"crawler\.gif \((\d+) frames", out).group(1))
+    gif = Image.open(files["gif"])
+    assert gif.size == (WIDTH, HEIGHT)
+    assert gif.n_frames == n
+    # 1 s settling + 3 s trial at 10 frames per second, plus the start frame.
+    assert n == 41
+    assert files["gif"].stat().st_size < 2_000_000
+
+
+def test_pictures_have_the_expected_size(replayed):
+    _, _, files = replayed
+    assert Image.open(files["gait"]).size == GAIT_SIZE
+    width, height = Image.open(files["fgrn"]).size
+    assert width == 1200 and 400 < height < 2000
+
+
+def test_usd_file_or_a_clear_message(replayed, genome_file, tmp_path, capsys):
+    if not usd_available():
+        target = tmp_path / "x.usd"
+        status = main(["replay", str(genome_file), "--robot", "crawler", "--seconds", SECONDS, "--usd", str(target)])
+        assert status == 2 and "usd-core" in capsys.readouterr().err and not target.exists()
+        assert "pip install usd-core" in USD_MISSING
+    pxr = pytest.importorskip("pxr")
+    stage = pxr.Usd.Stage.Open(str(replayed[2]["usd"]))
+    assert stage.GetEndTimeCode() > stage.GetStartTimeCode()
+    assert any("fl2" in str(prim.GetPath()) or prim.GetTypeName() for prim in stage.Traverse())
+
+
+def test_frames_stay_few_and_evenly_spaced_for_a_whole_trial():
+    # The paper's trial: settle 200 steps, periods of 300, a last one of 100 (dt 5 ms).
+    every = frame_every(51.0, 0.005, phases=(200, 300, 100))
+    assert 100 % every == 0
+    assert 1 + 10200 // every <= MAX_FRAMES
+    assert frame_every(4.0, 0.005, phases=(200, 300, 300)) == 20  # 10 fps of real time
+
+
+def test_reference_cell_trace_matches_the_genome_design():
+    genome = rotate_where(1, -1)
+    on = trace_cell(genome, [1, 1, 0, 0, 0, 0, 0, 0, 0], ticks=3)
+    off = trace_cell(genome, [1, 0, 0, 0, 0, 0, 0, 0, 0], ticks=3)
+    behavioural = len(genome) - 1
+    assert on.command.tolist() == [-1, -1, -1] and on.active[:, behavioural].all()
+    assert off.command.tolist() == [0, 0, 0] and not off.active[:, behavioural].any()
+    cell = ReferenceCell(genome)
+    assert [cell.tick([1, 1, 0, 0, 0, 0, 0, 0, 0])[1] for _ in range(3)] == on.command.tolist()  # the probe changes nothing
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--failed", "arm9"], "arm9"),
+        (["--gif", "{tmp}/missing/x.gif"], "does not exist"),
+        (["--gait", "{tmp}/file.txt/x.png"], "does not exist"),
+        (["--gif", "{tmp}/x.png"], "must end in .gif"),
+        (["--fgrn", "{tmp}"], "must end in .png"),
+        (["--gait", "{tmp}/same.png", "--fgrn", "{tmp}/same.png"], "same file"),
+        (["--mp4", "{tmp}/x.mp4"], "ffmpeg"),
+        (["--viewer", "gl"], "display"),
+        (["--run", "1"], "not a run folder"),
+    ],
+)
+def test_bad_input_is_a_clear_error_and_writes_nothing(tmp_path, genome_file, capsys, monkeypatch, extra, message):
+    if "--mp4" in extra and shutil.which("ffmpeg"):
+        pytest.skip("ffmpeg is installed here")
+    if "--viewer" in extra:
+        monkeypatch.delenv("DISPLAY", raising=False)
+        monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    (tmp_path / "file.txt").write_text("")
+    extra = [e.format(tmp=tmp_path) for e in extra]
+    before = sorted(tmp_path.rglob("*"))
+    argv = ["replay", str(genome_file), "--robot", "crawler", "--seconds", SECONDS] + extra
+    if "--gif" not in extra:
+        argv += ["--gif", str(tmp_path / "a.gif")]  # a good output beside the bad input: it must not appear
+    status = main(argv)
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err.startswith("error: ") and message in err and "Traceback" not in err
+    assert sorted(tmp_path.rglob("*")) == before
+
+
+def test_missing_genome_and_missing_robot_are_clear_errors(tmp_path, genome_file, capsys):
+    assert main(["replay", str(tmp_path / "nope.json"), "--robot", "crawler"]) == 2
+    assert "nope.json" in capsys.readouterr().err
+    assert main(["replay", str(genome_file)]) == 2
+    assert "--robot" in capsys.readouterr().err
+    assert main(["replay", str(genome_file), "--robot", "no_such_robot", "--seconds", SECONDS]) == 2
+    assert "no_such_robot" in capsys.readouterr().err
+
+
+def test_unwritable_folder_is_a_clear_error(tmp_path, genome_file, capsys):
+    import os
+
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        if os.access(locked, os.W_OK):
+            pytest.skip("running as a user who can write anywhere (root)")
+        assert main(["replay", str(genome_file), "--robot", "crawler", "--gait", str(locked / "g.png")]) == 2
+        assert "not writable" in capsys.readouterr().err
+        assert not list(locked.iterdir())
+    finally:
+        locked.chmod(0o700)
+
+
+def _run_folder(tmp_path, genome_file, velocities=(0.01, 0.02)):
+    """A minimal finished run folder: config.yaml and run-NN/best.json."""
+    from fgrn_warp.evo.config import load_experiment, with_trial_seconds
+    from fgrn_warp.evo.run_folder import write_config
+
+    folder = tmp_path / "crawler-run"
+    folder.mkdir()
+    config = with_trial_seconds(load_experiment("crawler", values={"runs": len(velocities)}), float(SECONDS))
+    write_config(folder, config)
+    genome = json.loads(genome_file.read_text())
+    for run, velocity in enumerate(velocities):
+        (folder / f"run-{run:02d}").mkdir()
+        (folder / f"run-{run:02d}" / "best.json").write_text(json.dumps({"run": run, "velocity": velocity, "genome": genome}))
+    return folder
+
+
+def test_champion_media_in_a_run_folder(tmp_path, genome_file, capsys):
+    folder = _run_folder(tmp_path, genome_file)
+    written = write_champion_media(folder)
+    assert [p.name for p in written] == list(CHAMPION_FILES)
+    out = capsys.readouterr().out
+    assert "run 1" in out  # the run with the best recorded velocity
+    assert Image.open(folder / "champion.gif").n_frames == 41
+    assert Image.open(folder / "champion-gait.png").size == GAIT_SIZE
+
+
+def test_champion_media_skip_other_evaluators_and_never_raise(tmp_path, genome_file, capsys):
+    folder = _run_folder(tmp_path, genome_file)
+    assert write_champion_media(folder, SyntheticEvaluator()) == []
+    assert not any((folder / name).exists() for name in CHAMPION_FILES)
+    config = (folder / "config.yaml").read_text()
+    (folder / "config.yaml").write_text(config.replace("robot: crawler", "robot: no_such_robot"))
+    assert write_champion_media(folder) == []
+    assert "warning: champion media" in capsys.readouterr().err
+    assert yaml.safe_load((folder / "config.yaml").read_text())["robot"] == "no_such_robot"  # left as it was
+
+
+def test_evolve_with_a_synthetic_evaluator_writes_no_media(tmp_path, monkeypatch):
+    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config: SyntheticEvaluator())
+    assert main(["evolve", "crawler", "--runs", "1", "--pop", "3", "--generations", "2", "--out", str(tmp_path), "--quiet"]) == 0
+    (folder,) = tmp_path.iterdir()
+    assert (folder / "summary.md").is_file()
+    assert not any((folder / name).exists() for name in CHAMPION_FILES)
+
+
+def test_replay_of_a_run_folder_uses_its_settings(tmp_path, genome_file, capsys):
+    folder = _run_folder(tmp_path, genome_file)
+    assert main(["replay", str(folder), "--run", "0", "--gait", str(tmp_path / "g.png")]) == 0
+    out = capsys.readouterr().out
+    assert "crawler-run run 0" in out and "2 decisions" in out and "fl2  RR" in out
+    assert Image.open(tmp_path / "g.png").size == GAIT_SIZE
+    assert main(["replay", str(folder), "--run", "7"]) == 2
+    assert "run 7" in capsys.readouterr().err
+    assert main(["replay", str(folder), "--robot", "quadruped"]) == 2
+    assert "crawler" in capsys.readouterr().err
+
+
+def test_evolve_with_physics_leaves_the_champion_media(tmp_path, capsys):
+    argv = ["evolve", "crawler", "--runs", "1", "--pop", "2", "--children", "1", "--generations", "1",
+            "--trial-seconds", SECONDS, "--device", "cpu", "--out", str(tmp_path), "--quiet"]
+    assert main(argv) == 0
+    (folder,) = tmp_path.iterdir()
+    assert (folder / "summary.md").is_file() and (folder / "run-00" / "best.json").is_file()
+    for name in CHAMPION_FILES:
+        assert (folder / name).stat().st_size > 0, name
+    assert "champion (" in capsys.readouterr().out
