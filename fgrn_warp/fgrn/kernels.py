@@ -306,43 +306,46 @@ def _cytoplasm_per_cell(
 ):
     # CPU layout: one thread per cell, gene by gene over the whole raster, so absent
     # proteins are skipped once per cell and a Warp thread's fixed cost is paid once.
-    # The same merge as _cytoplasm_per_pixel, with the accumulators in scratch rows;
-    # flat arrays keep the inner loops to one add per index.
+    # The same merge as _cytoplasm_per_pixel, as one integer max per pixel and gene:
+    # key = value * 2^16 + (2^16 - 1 - gene), so the paler protein wins and, at equal
+    # value, the earlier one; a black pixel's key (value 0) loses to any non-black one,
+    # and its concentration is 0 at the end. The winner's concentration is looked up
+    # once per pixel at the end. Flat arrays keep the inner loops to one add per index.
     c = wp.tid()
     g = cell_genome[c]
     row = c * pixels
     present = wp.float64(PRESENT)
     for p in range(pixels):
         cyto_value[row + p] = 0
-        cyto_conc[row + p] = wp.float64(0.0)
         env_value[row + p] = 0
-        env_conc[row + p] = wp.float64(0.0)
     for l in range(gene_count[g]):
         t = gene_type[g, l]
         coding = ((g * gene_type.shape[1] + l) * 2 + 1) * pixels
+        tag = 65535 - l
         if t == ENVIRONMENTAL:
-            ce = _env_conc(inputs, c, env_rank[g, l])
-            if ce > present:
+            if _env_conc(inputs, c, env_rank[g, l]) > present:
                 for p in range(pixels):
-                    # Branch-free: which protein wins a pixel is data, not control flow.
-                    v = int(rasters[coding + p])
-                    old = env_value[row + p]
-                    env_value[row + p] = wp.max(v, old)
-                    env_conc[row + p] = wp.where(v > old, ce, env_conc[row + p])
+                    env_value[row + p] = wp.max(int(rasters[coding + p]) * 65536 + tag, env_value[row + p])
         elif t == REGULATORY:
-            cg = conc[c, l]
-            if cg > present:
+            if conc[c, l] > present:
                 for p in range(pixels):
-                    v = int(rasters[coding + p])
-                    old = cyto_value[row + p]
-                    cyto_value[row + p] = wp.max(v, old)
-                    cyto_conc[row + p] = wp.where(v > old, cg, cyto_conc[row + p])
+                    cyto_value[row + p] = wp.max(int(rasters[coding + p]) * 65536 + tag, cyto_value[row + p])
     mask = g * pixels
     for p in range(pixels):
-        e = env_value[row + p] * int(receptor_mask[mask + p])  # the mask is 0 or 1
-        old = cyto_value[row + p]
-        cyto_value[row + p] = wp.max(e, old)
-        cyto_conc[row + p] = wp.where(e > old, env_conc[row + p], cyto_conc[row + p])
+        rk = cyto_value[row + p]
+        ek = env_value[row + p]
+        rv = rk // 65536
+        ev = (ek // 65536) * int(receptor_mask[mask + p])  # the mask is 0 or 1
+        value = rv
+        cc = wp.float64(0.0)
+        if ev > rv:
+            value = ev
+            le = 65535 - ek % 65536
+            cc = _env_conc(inputs, c, env_rank[g, le])
+        elif rv > 0:
+            cc = conc[c, 65535 - rk % 65536]
+        cyto_value[row + p] = value
+        cyto_conc[row + p] = cc
 
 
 @wp.kernel
