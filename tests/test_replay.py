@@ -7,6 +7,7 @@ import json
 import re
 import shutil
 
+import numpy as np
 import pytest
 import yaml
 from PIL import Image
@@ -233,3 +234,24 @@ def test_evolve_with_physics_leaves_the_champion_media(tmp_path, capsys):
     for name in CHAMPION_FILES:
         assert (folder / name).stat().st_size > 0, name
     assert "champion (" in capsys.readouterr().out
+
+
+def test_recorded_poses_are_each_frames_own(genome_file):
+    """Every frame holds the bodies' pose of its own instant: the centre of mass computed
+    from it is the one the episode recorded then, and fl2's rotation shows."""
+    from fgrn_warp.fgrn.genome import load_genome
+    from fgrn_warp.replay.record import ReplaySource, hemisphere_positions, quat_rotate, record
+    from fgrn_warp.sim.cli import trial_for
+
+    replay = record(ReplaySource(load_genome(genome_file), "crawler", "spin", trial_for(float(SECONDS)), tilt_input=True))
+    mass = replay.model.body_mass.numpy()[: replay.body_q.shape[1]]
+    local = replay.model.body_com.numpy()[: replay.body_q.shape[1]]
+    q = replay.body_q
+    com = ((q[..., :3] + quat_rotate(q[..., 3:7], local[None])) * mass[None, :, None]).sum(axis=1) / mass.sum()
+    np.testing.assert_allclose(com, replay.frame_com, atol=1e-5)
+    fl2 = replay.module_names.index("fl2")
+    pos = hemisphere_positions(replay, markers=True)
+    moved = np.linalg.norm(pos[-1] - pos[replay.settle_frames - 1], axis=1)
+    mine = replay.hemispheres.module == fl2
+    assert moved[mine].max() > 0.02  # fl2 turned about 90 degrees a period
+    assert abs(np.degrees(replay.frame_hinge[-1, fl2] - replay.frame_hinge[replay.settle_frames - 1, fl2])) > 90

@@ -55,20 +55,26 @@ def frames(replay: Replay, width: int = WIDTH, height: int = HEIGHT):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    pos = hemisphere_positions(replay)  # (F, H, 3)
     h = replay.hemispheres
+    balls = hemisphere_positions(replay)  # (F, H, 3)
+    dots = hemisphere_positions(replay, markers=True)
+    # Dots sit on the hull surface: push them out a little so they sort over their own ball.
+    dots = balls + (dots - balls) * (0.8 * h.radius / np.maximum(np.linalg.norm(dots - balls, axis=-1, keepdims=True), 1e-9))
+    pos = np.concatenate([balls, dots], axis=1)
+    n_balls = balls.shape[1]
     base = module_colours(replay.morph.n_modules, replay.failed)[h.module]
-    colours = np.where(h.north[:, None], base * 0.65, base)
+    colours = np.concatenate([np.where(h.north[:, None], base * 0.65, base), np.full_like(base, 0.97)])
     com = replay.frame_com
     axis = _travel_axis(com)
     across = np.array([-axis[1], axis[0]])
     along = pos[..., :2] @ axis  # (F, H) side view: horizontal coordinate along the travel
     depth = pos[..., :2] @ across
-    reach = float(np.max(np.linalg.norm(pos[..., :2] - com[:, None, :2], axis=-1))) + h.radius
+    reach = float(np.max(np.linalg.norm(balls[..., :2] - com[:, None, :2], axis=-1))) + h.radius
     half = max(0.15, 1.15 * reach)
-    top_z = float(np.max(pos[..., 2])) + h.radius
+    top_z = float(np.max(balls[..., 2])) + h.radius
     times = replay.frame_times
-    diameter = np.full(len(h.body), 2 * 0.8 * h.radius)  # a little smaller: neighbours stay apart
+    # Balls a little smaller than the hull, so neighbours stay apart; dots a fifth of them.
+    diameter = np.concatenate([np.full(n_balls, 2 * 0.8 * h.radius), np.full(n_balls, 0.3 * h.radius)])
 
     fig = Figure(figsize=(width / DPI, height / DPI), dpi=DPI)
     FigureCanvasAgg(fig)
@@ -86,13 +92,13 @@ def frames(replay: Replay, width: int = WIDTH, height: int = HEIGHT):
     ax_side.set_facecolor((0.93, 0.93, 0.9))
     ax_top.set_facecolor((0.93, 0.93, 0.9))
     path, = ax_top.plot([], [], color="k", lw=0.8, alpha=0.6)
-    balls = {}
+    views = {}
     for name, ax in (("top", ax_top), ("side", ax_side)):
         coll = EllipseCollection(diameter, diameter, np.zeros_like(diameter), units="xy",
                                  offsets=np.zeros((len(diameter), 2)), offset_transform=ax.transData,
                                  edgecolors="k", linewidths=0.4)
         ax.add_collection(coll)
-        balls[name] = coll
+        views[name] = coll
     title = fig.suptitle("", fontsize=8, y=0.98)
     label = replay.source.label
     fig.canvas.draw()  # the canvas exists from here on
@@ -104,11 +110,15 @@ def frames(replay: Replay, width: int = WIDTH, height: int = HEIGHT):
         ax_side.set_xlim(c_along - side_w / 2, c_along + side_w / 2)
         ax_side.set_ylim(-0.03, max(top_z + 0.02, side_h - 0.03))
         order = np.argsort(pos[f, :, 2])  # from above: higher balls over lower ones
-        balls["top"].set_offsets(pos[f, order, :2])
-        balls["top"].set_facecolors(colours[order])
+        views["top"].set_offsets(pos[f, order, :2])
+        views["top"].set_facecolors(colours[order])
+        views["top"].set_widths(diameter[order])
+        views["top"].set_heights(diameter[order])
         order = np.argsort(-depth[f])  # from the side: nearer balls over farther ones
-        balls["side"].set_offsets(np.stack([along[f, order], pos[f, order, 2]], axis=1))
-        balls["side"].set_facecolors(colours[order])
+        views["side"].set_offsets(np.stack([along[f, order], pos[f, order, 2]], axis=1))
+        views["side"].set_facecolors(colours[order])
+        views["side"].set_widths(diameter[order])
+        views["side"].set_heights(diameter[order])
         path.set_data(com[: f + 1, 0], com[: f + 1, 1])
         t = times[f]
         phase = "settling" if t < 0 else f"decision {min(int(t // replay.trial.control_period_s), replay.commands.shape[0] - 1)}"

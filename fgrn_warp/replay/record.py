@@ -8,6 +8,7 @@ returns, so all of them show the same trial.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -18,6 +19,9 @@ import numpy as np
 
 from fgrn_warp.fgrn.genome import Genome, load_genome
 
+# Connector 0 of a north hemisphere in its own frame (ATRON.md, docs/robots.md); the
+# south hemisphere's shape frame is flipped, so the same point is its connector 4.
+CONNECTOR_0 = np.array([0.0283, 0.0283, -0.04])
 MAX_FRAMES = 200  # animation frames at most (GIFs stay small)
 FPS = 10  # animation frames per second of playback
 
@@ -143,10 +147,12 @@ class Hemispheres:
     """Where each hemisphere of one robot sits on its body, for drawing.
 
     A hemisphere is drawn as a ball of `radius` around `local` (its dome's centroid
-    region, 3R/8 from the flat face), which keeps north and south apart on screen."""
+    region, 3R/8 from the flat face), which keeps north and south apart on screen; a
+    dot at its first connector (`marker`) shows it turning about the hinge axis."""
 
     body: np.ndarray  # int (H,), body index within the world
     local: np.ndarray  # float (H, 3), point in the body frame
+    marker: np.ndarray  # float (H, 3), the hemisphere's first connector in the body frame
     module: np.ndarray  # int (H,), module index
     north: np.ndarray  # bool (H,)
     radius: float
@@ -220,7 +226,8 @@ def record(source: ReplaySource, device: str | None = "cpu", max_frames: int = M
     morph, trial, sim = evaluator.morph, evaluator.trial, evaluator.sim
     total_s = trial.settle_s + trial.duration_s
     every = frame_every(total_s, sim.dt, max_frames, fps, (sim.settle_steps, sim.substeps, trial.last_period_steps(sim)))
-    result = evaluator.run([source.genome], frame_every=every)
+    with _frames_copied():
+        result = evaluator.run([source.genome], frame_every=every)
     frames = result.frames
     keep = _thin(len(frames.body_q[0]), max_frames)
     settle_frames = int(np.searchsorted(keep, frames.settle_frames - 1)) + 1
@@ -249,6 +256,26 @@ def record(source: ReplaySource, device: str | None = "cpu", max_frames: int = M
     )
 
 
+@contextlib.contextmanager
+def _frames_copied():
+    """Work around fgrn_warp.sim.episode._FrameRecorder keeping `body_q.numpy()` itself:
+    on the CPU that is a view of the state buffer, so every frame would alias the last
+    pose. Each grabbed frame is copied right after it is taken (harmless once fixed)."""
+    from fgrn_warp.sim import episode
+
+    original = episode._FrameRecorder._grab
+
+    def grab(recorder):
+        original(recorder)
+        recorder.body_q[-1] = np.array(recorder.body_q[-1], copy=True)
+
+    episode._FrameRecorder._grab = grab
+    try:
+        yield
+    finally:
+        episode._FrameRecorder._grab = original
+
+
 def _thin(n: int, max_frames: int) -> np.ndarray:
     """Every k-th frame index, k the smallest stride that keeps at most `max_frames`."""
     stride = max(1, math.ceil(n / max_frames))
@@ -264,7 +291,7 @@ def hemispheres(model, morph) -> Hemispheres:
     scales = model.shape_scale.numpy()
     names = {name: i for i, name in enumerate(morph.module_names)}
     radius = float(morph.spec.radius)
-    body, local, module, north = [], [], [], []
+    body, local, marker, module, north = [], [], [], [], []
     seen = set()
     for s, label in enumerate(labels):
         name, _, side = str(label).rsplit("/", 1)[-1].rpartition("_")
@@ -275,9 +302,10 @@ def hemispheres(model, morph) -> Hemispheres:
         dome = quat_rotate(quat, np.array([0.0, 0.0, -3.0 * radius / 8.0 * float(scales[s][2])]))
         body.append(int(bodies[s]))
         local.append(pos + dome)
+        marker.append(pos + quat_rotate(quat, CONNECTOR_0 * float(scales[s][2])))
         module.append(names[name])
         north.append(side == "N")
-    return Hemispheres(np.array(body), np.array(local), np.array(module), np.array(north), radius)
+    return Hemispheres(np.array(body), np.array(local), np.array(marker), np.array(module), np.array(north), radius)
 
 
 def quat_rotate(q_xyzw: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -288,11 +316,12 @@ def quat_rotate(q_xyzw: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + w * t + np.cross(u, t)
 
 
-def hemisphere_positions(replay: Replay) -> np.ndarray:
-    """(F, H, 3) world position of every hemisphere's drawing point in every frame."""
+def hemisphere_positions(replay: Replay, markers: bool = False) -> np.ndarray:
+    """(F, H, 3) world position of every hemisphere's drawing point (or of its connector
+    marker) in every frame."""
     h = replay.hemispheres
     q = replay.body_q[:, h.body]  # (F, H, 7)
-    return q[..., :3] + quat_rotate(q[..., 3:7], h.local[None])
+    return q[..., :3] + quat_rotate(q[..., 3:7], (h.marker if markers else h.local)[None])
 
 
 # ---- output files -----------------------------------------------------------------------
