@@ -117,7 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Commands of the other packages, each registering its own sub-parsers.
-_EXTENSIONS = ("fgrn_warp.robot.cli", "fgrn_warp.sim.cli", "fgrn_warp.evo.cli", "fgrn_warp.replay.cli", "fgrn_warp.experiments.cli")
+_EXTENSIONS = ("fgrn_warp.robot.cli", "fgrn_warp.sim.cli", "fgrn_warp.evo.cli", "fgrn_warp.replay.cli", "fgrn_warp.experiments.cli", "fgrn_warp.champions_cli")
 
 
 def main(argv=None) -> int:

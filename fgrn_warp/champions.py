@@ -1,0 +1,372 @@
+"""Champion files: one evolved genome per robot, re-evaluated on the CPU, kept in
+`assets/champions/<robot>.json` as the velocity-regression reference (docs/champions.md).
+
+`make_champion(run_folders)` picks the best `run-NN/best.json` of the folders, evaluates
+it once as world 0 of a batch of 1 (the reference velocity) and once in a batch of
+`SPREAD_WORLDS` copies (how much the velocity moves with the world index alone: the
+chaos level of this genome, which sets the regression tolerance); `write_champion`
+writes the record atomically. `load_champion`, `check_simulation`,
+`champion_velocity` and `compare_velocity` are what `tests/test_champions.py` runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import platform
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fgrn_warp.fgrn.genome import Genome, GenomeError
+
+FORMAT = "fgrn-champion/1"
+CHAMPIONS_DIR = Path(__file__).resolve().parents[1] / "assets" / "champions"
+ROBOTS = ("two_wheeler", "quadruped", "crawler")
+
+SPREAD_WORLDS = 8  # world indices 0..7 of one MuJoCo C batch
+SPREAD_FACTOR = 4.0  # tolerance = max(SPREAD_FACTOR x spread, MIN_TOLERANCE)
+MIN_TOLERANCE = 0.005
+MAX_TOLERANCE = 0.05  # a champion more chaotic than this is no use as a reference
+
+# Absolute floors (m/s) of the CPU velocity, a little under the provisional champions
+# (docs/champions.md); raise them when paper-settings champions replace these.
+VELOCITY_FLOORS = {"two_wheeler": 0.005, "quadruped": 0.032, "crawler": 0.038}
+
+RECORD_FIELDS = (
+    "format", "robot", "provenance", "source", "cpu_velocity", "regression", "simulation", "simulation_sha256",
+    "trial", "tilt_input", "failed_modules", "packages", "created", "genome",
+)
+
+
+class ChampionError(ValueError):
+    """A champion asked for from bad input, or a champion file that cannot be used."""
+
+
+# ---- the simulation settings and their hash ---------------------------------------------
+
+
+def simulation_hash(sim: dict) -> str:
+    """sha256 of the canonical JSON of a full SimConfig dict (sorted keys, no spaces)."""
+    text = json.dumps(sim, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def resolved_simulation(simulation: dict, trial: dict) -> dict:
+    """The full SimConfig (every field) an episode of this config runs with."""
+    from fgrn_warp.sim.episode import EpisodeError, Trial, sim_config
+
+    try:
+        return dataclasses.asdict(sim_config(simulation, Trial.from_dict(trial)))
+    except EpisodeError as exc:
+        raise ChampionError(str(exc)) from None
+
+
+def check_simulation(record: dict, source: str = "champion") -> dict:
+    """The recorded simulation dict merged onto the current SimConfig defaults; its hash
+    must equal the recorded one, else the simulation changed (a field added, removed or
+    renamed) and the recorded velocity no longer applies."""
+    from fgrn_warp.sim.config import SimConfig, SimConfigError
+
+    recorded = record["simulation"]
+    current = dataclasses.asdict(SimConfig())
+    gone = sorted(set(recorded) - set(current))
+    if gone:
+        raise ChampionError(f"{source}: the simulation changed: SimConfig no longer has field(s) {gone}; "
+                            "re-make the champion (python -m fgrn_warp champion …)")
+    merged = {**current, **recorded}
+    try:
+        SimConfig.from_dict(merged, source=f"{source}: simulation")
+    except SimConfigError as exc:
+        raise ChampionError(f"{source}: the simulation changed: {exc}") from None
+    digest = simulation_hash(merged)
+    if digest != record["simulation_sha256"]:
+        new = sorted(set(current) - set(recorded))
+        why = f"SimConfig has new field(s) {new}" if new else "the recorded simulation does not match its hash"
+        raise ChampionError(f"{source}: the simulation changed ({why}): sha256 {digest[:12]}… != recorded "
+                            f"{record['simulation_sha256'][:12]}…; re-make the champion if the change is intended")
+    return merged
+
+
+# ---- picking the champion -----------------------------------------------------------------
+
+
+@dataclass
+class Candidate:
+    """The best individual of one run of a run folder."""
+
+    folder: Path
+    run: int
+    velocity: float
+    best: dict  # the run-NN/best.json record
+    config: object  # fgrn_warp.evo.config.ExperimentConfig of the folder
+
+
+def read_candidates(folders: list[str | Path]) -> list[Candidate]:
+    """Every run's best.json of the given run folders, all checked before any evaluation:
+    each must be a run folder with at least one best.json, all of one robot."""
+    from fgrn_warp.evo.config import ConfigError
+    from fgrn_warp.evo.run_folder import RunFolderError, read_config
+
+    if not folders:
+        raise ChampionError("no run folder given")
+    candidates: list[Candidate] = []
+    robot_of: dict[str, str] = {}
+    for item in folders:
+        folder = Path(item)
+        if not folder.is_dir():
+            raise ChampionError(f"{folder}: not a run folder (no such directory)")
+        try:
+            config = read_config(folder)
+        except (RunFolderError, ConfigError) as exc:
+            raise ChampionError(str(exc)) from None
+        robot_of[str(folder)] = config.robot
+        bests = sorted(folder.glob("run-*/best.json"))
+        if not bests:
+            raise ChampionError(f"{folder}: no run-NN/best.json (the run folder has not finished generation 0)")
+        for path in bests:
+            try:
+                best = json.loads(path.read_text())
+                run = int(best["run"])
+                velocity = float(best["velocity"])
+                Genome.from_dict(best["genome"], source=str(path))
+            except (OSError, ValueError, KeyError, TypeError, GenomeError) as exc:
+                raise ChampionError(f"{path}: not a readable best-of-run record ({type(exc).__name__}: {exc})") from None
+            if best.get("robot") != config.robot:
+                raise ChampionError(f"{path}: robot {best.get('robot')!r} differs from its folder's config ({config.robot!r})")
+            candidates.append(Candidate(folder, run, velocity, best, config))
+    robots = sorted(set(robot_of.values()))
+    if len(robots) > 1:
+        listing = "; ".join(f"{f}: {r}" for f, r in robot_of.items())
+        raise ChampionError(f"the run folders evolved different robots ({listing}); give folders of one robot")
+    return candidates
+
+
+def pick_best(candidates: list[Candidate]) -> Candidate:
+    """Highest recorded velocity; ties go to the earlier folder, then the lower run."""
+    valid = [c for c in candidates if c.best.get("valid", True) and math.isfinite(c.velocity)]
+    if not valid:
+        raise ChampionError(f"{candidates[0].folder}: no run has a valid best individual")
+    return max(valid, key=lambda c: c.velocity)  # max keeps the first of equals
+
+
+def run_session(folder: Path, born: int) -> dict:
+    """The manifest session (device, card, host) that ran generation `born`: the last
+    session that started at or before it."""
+    from fgrn_warp.evo.run_folder import MANIFEST, RunFolderError, read_json
+
+    try:
+        manifest = read_json(folder / MANIFEST, "manifest")
+    except RunFolderError as exc:
+        raise ChampionError(str(exc)) from None
+    sessions = manifest.get("sessions") or []
+    if not sessions:
+        raise ChampionError(f"{folder / MANIFEST}: no sessions recorded")
+    earlier = [s for s in sessions if int(s.get("start_generation", 0)) <= born] or sessions[:1]
+    session = earlier[-1]
+    return {"device": session.get("device"), "host": session.get("host"), "started": session.get("started"),
+            "git": manifest.get("git"), "packages": manifest.get("packages")}
+
+
+# ---- evaluation ------------------------------------------------------------------------------
+
+
+def cpu_evaluator(robot: str, simulation: dict, trial: dict, tilt_input: bool, failed_modules=()):
+    from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
+
+    try:
+        return EpisodeEvaluator(robot, sim=simulation, trial=trial, device="cpu", tilt_input=tilt_input,
+                                failed_modules=list(failed_modules))
+    except EpisodeError as exc:
+        raise ChampionError(str(exc)) from None
+
+
+def record_evaluator(record: dict, robot: str | None = None):
+    """A CPU evaluator with the champion's settings (`robot` replaces its robot file,
+    e.g. a modified YAML)."""
+    return cpu_evaluator(robot or record["robot"], record["simulation"], record["trial"], record["tilt_input"],
+                         record.get("failed_modules", ()))
+
+
+def champion_velocity(record: dict, evaluator=None, n_worlds: int = 1) -> list[float]:
+    """The champion's velocity in each of `n_worlds` worlds of one batch (world 0 of a
+    batch of 1 is the regression's measurement); an invalid trial is an error."""
+    evaluator = evaluator or record_evaluator(record)
+    genome = Genome.from_dict(record["genome"], source=f"champion {record['robot']}: genome")
+    result = evaluator.run([genome] * n_worlds)
+    for w, (ok, reason) in enumerate(zip(result.valid, result.reasons)):
+        if not ok:
+            raise ChampionError(f"champion {record['robot']}: world {w} of {n_worlds} is invalid ({reason})")
+    return [float(v) for v in result.velocity]
+
+
+def world_spread(reference: float, velocities: list[float]) -> dict:
+    """How far the velocity moves with the world index alone, and the tolerance it gives."""
+    spread = max(abs(v - reference) for v in velocities) / reference
+    tolerance = max(SPREAD_FACTOR * spread, MIN_TOLERANCE)
+    return {"worlds": len(velocities), "velocities": velocities, "spread": spread, "tolerance": tolerance,
+            "rule": f"max({SPREAD_FACTOR:g} x spread, {MIN_TOLERANCE:g}); spread = max over world indices "
+                    f"0..{len(velocities) - 1} of |v_w - cpu_velocity| / cpu_velocity"}
+
+
+@dataclass
+class VelocityCheck:
+    """The regression comparison of one measured velocity with a champion's record."""
+
+    robot: str
+    recorded: float
+    measured: float
+    tolerance: float
+    floor: float | None
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    @property
+    def relative_error(self) -> float:
+        return (self.measured - self.recorded) / self.recorded
+
+    def __str__(self) -> str:
+        head = (f"{self.robot}: measured {self.measured:.6f} m/s, recorded {self.recorded:.6f} m/s "
+                f"({100 * self.relative_error:+.3f} %, tolerance ±{100 * self.tolerance:.2f} %"
+                + (f", floor {self.floor:.4f} m/s)" if self.floor is not None else ")"))
+        return head + ("" if self.ok else ": " + "; ".join(self.problems))
+
+
+def compare_velocity(record: dict, measured: float, floor: float | None = None) -> VelocityCheck:
+    """Whether `measured` reproduces the recorded CPU velocity within the champion's
+    tolerance, and clears the absolute floor."""
+    tolerance = float(record["regression"]["tolerance"])
+    check = VelocityCheck(record["robot"], float(record["cpu_velocity"]), float(measured), tolerance, floor)
+    if not math.isfinite(check.measured):
+        check.problems.append("the velocity is not finite")
+        return check
+    if tolerance > MAX_TOLERANCE:
+        check.problems.append(f"the recorded tolerance {tolerance:.3%} exceeds {MAX_TOLERANCE:.0%}: "
+                              "the champion is too chaotic to be a reference")
+    if abs(check.relative_error) > tolerance:
+        check.problems.append(f"off by {check.relative_error:+.3%}, more than ±{tolerance:.3%}")
+    if floor is not None and check.measured < floor:
+        check.problems.append(f"below the floor of {floor} m/s")
+    return check
+
+
+# ---- the record -------------------------------------------------------------------------------
+
+
+def cpu_model() -> str:
+    """The host CPU's name (Warp compiles its CPU kernels for it)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def make_champion(folders: list[str | Path], provenance: str | None = None, log=print) -> dict:
+    """The champion record of the best genome over all runs of `folders` (see module doc)."""
+    from fgrn_warp.evo.run_folder import package_versions
+
+    best = pick_best(read_candidates(folders))
+    config = best.config
+    trial = config.trial.to_dict()
+    simulation = resolved_simulation(dict(config.simulation), trial)
+    tilt, failed = bool(config.genome.tilt_input), list(config.failed_modules)
+    born = int(best.best.get("born", 0))
+    session = run_session(best.folder, born)
+    record = {
+        "format": FORMAT,
+        "robot": config.robot,
+        "provenance": provenance or f"best of the runs of {', '.join(Path(f).name for f in folders)}",
+        "source": {
+            "run_folder": best.folder.name,
+            "run": best.run,
+            "experiment": config.name,
+            "seed": config.seed,
+            "born": born,
+            "generations_done": best.best.get("generations_done"),
+            "velocity": best.velocity,  # as the run recorded it, on its own device
+            "device": session["device"],
+            "host": session["host"],
+            "git": session["git"],
+            "packages": session["packages"],
+        },
+    }
+    log(f"champion: {best.folder.name} run {best.run}, {best.velocity:.6f} m/s on {session['device']}; "
+        f"re-evaluating on the CPU ({trial['duration_s']:g} s trial)")
+    evaluator = cpu_evaluator(config.robot, simulation, trial, tilt, failed)
+    probe = {"robot": config.robot, "genome": best.best["genome"]}
+    start = time.perf_counter()
+    reference = champion_velocity(probe, evaluator, 1)[0]
+    log(f"  cpu velocity {reference:.6f} m/s (world 0 of 1, {time.perf_counter() - start:.1f} s)")
+    start = time.perf_counter()
+    spread = world_spread(reference, champion_velocity(probe, evaluator, SPREAD_WORLDS))
+    log(f"  world spread {spread['spread']:.3%} over {SPREAD_WORLDS} worlds -> tolerance {spread['tolerance']:.3%} "
+        f"({time.perf_counter() - start:.1f} s)")
+    if spread["tolerance"] > MAX_TOLERANCE:
+        log(f"  warning: tolerance above {MAX_TOLERANCE:.0%}: this genome is too chaotic to be a reference")
+    spread["host_cpu"] = cpu_model()
+    record.update({
+        "cpu_velocity": reference,
+        "regression": spread,
+        "simulation": simulation,
+        "simulation_sha256": simulation_hash(simulation),
+        "trial": trial,
+        "tilt_input": tilt,
+        "failed_modules": failed,
+        "packages": package_versions(),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
+        "genome": best.best["genome"],
+    })
+    return record
+
+
+def check_out_path(out: str | Path) -> Path:
+    """Where the champion goes; its folder must exist (checked before any evaluation)."""
+    out = Path(out)
+    if out.is_dir():
+        raise ChampionError(f"--out {out}: is a directory; give a file name, e.g. {out / 'ROBOT.json'}")
+    if not out.parent.is_dir():
+        raise ChampionError(f"--out {out}: the folder {out.parent} does not exist")
+    return out
+
+
+def write_champion(record: dict, out: str | Path) -> Path:
+    from fgrn_warp.evo.run_folder import atomic_write_json
+
+    out = check_out_path(out)
+    atomic_write_json(out, record)
+    return out
+
+
+def champion_path(robot: str) -> Path:
+    return CHAMPIONS_DIR / f"{robot}.json"
+
+
+def load_champion(path: str | Path) -> dict:
+    """A champion record, checked: format, every field, the genome."""
+    path = Path(path)
+    if not path.is_file():
+        raise ChampionError(f"{path}: champion file missing; make it with python -m fgrn_warp champion RUN_DIR… "
+                            f"--out {path}")
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ChampionError(f"{path}: not a readable JSON file ({exc})") from None
+    if not isinstance(record, dict) or record.get("format") != FORMAT:
+        found = record.get("format") if isinstance(record, dict) else type(record).__name__
+        raise ChampionError(f"{path}: format {found!r}, expected {FORMAT!r}")
+    missing = [k for k in RECORD_FIELDS if k not in record]
+    if missing:
+        raise ChampionError(f"{path}: missing field(s) {missing}")
+    try:
+        Genome.from_dict(record["genome"], source=f"{path}: genome")
+    except GenomeError as exc:
+        raise ChampionError(str(exc)) from None
+    return record

@@ -1,0 +1,35 @@
+"""`python -m fgrn_warp champion RUN_DIR [RUN_DIR…] --out assets/champions/ROBOT.json`:
+the best genome of the run folders, re-evaluated on the CPU, as a champion file
+(fgrn_warp.champions, docs/champions.md). Bad input is exit 2 and writes nothing."""
+
+from __future__ import annotations
+
+import sys
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "champion", help="the best genome of run folders, re-evaluated on the CPU, as a regression champion file"
+    )
+    p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+", help="run folders of one robot (all their runs compete)")
+    p.add_argument("--out", required=True, metavar="FILE.json", help="champion file to write, e.g. assets/champions/quadruped.json")
+    p.add_argument("--provenance", metavar="TEXT", help="where the champion comes from, in words (default: the folders)")
+    p.set_defaults(run=cmd_champion)
+
+
+def cmd_champion(args) -> int:
+    from fgrn_warp.champions import ChampionError, check_out_path, make_champion, write_champion
+    from fgrn_warp.devices import init_warp
+
+    try:
+        check_out_path(args.out)
+        init_warp("cpu")
+        record = make_champion(args.run_dirs, provenance=args.provenance)
+        path = write_champion(record, args.out)
+    except ChampionError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {path}: {record['robot']}, cpu velocity {record['cpu_velocity']:.6f} m/s "
+          f"(run recorded {record['source']['velocity']:.6f} m/s on {record['source']['device']}), "
+          f"tolerance ±{100 * record['regression']['tolerance']:.2f} %")
+    return 0

@@ -1,0 +1,137 @@
+"""Velocity regression: each robot's champion (assets/champions/<robot>.json) walks as
+fast on the CPU today as when its file was made, within a tolerance measured from the
+champion's own world-index spread (docs/champions.md); and three deliberate bugs of
+the kind this must catch (slower servo, swapped command sign, broken FGRN merge rule)
+each make the comparison fail."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+
+import regression_faults as faults
+from fgrn_warp import champions as C
+from fgrn_warp.sim.episode import Trial
+
+FAULT_ROBOT = "two_wheeler"  # the cheapest trial; every fault below moves it by >= 4x the tolerance
+
+
+@pytest.fixture(scope="module")
+def evaluators(warp_cpu):
+    """One CPU evaluator per champion, shared by the regression and the fault tests."""
+    cache = {}
+
+    def get(record):
+        if record["robot"] not in cache:
+            cache[record["robot"]] = C.record_evaluator(record)
+        return cache[record["robot"]]
+
+    return get
+
+
+def champion(robot: str) -> dict:
+    record = C.load_champion(C.champion_path(robot))  # a missing file fails here (never a skip)
+    assert record["robot"] == robot
+    return record
+
+
+@pytest.mark.parametrize("robot", C.ROBOTS)
+def test_champion_velocity_is_unchanged(robot, evaluators):
+    record = champion(robot)
+    C.check_simulation(record, source=str(C.champion_path(robot)))  # raises: "the simulation changed"
+    assert Trial.from_dict(record["trial"]) == Trial(), "the regression runs the paper's full 50 s trial"
+    velocity = C.champion_velocity(record, evaluators(record))[0]
+    check = C.compare_velocity(record, velocity, C.VELOCITY_FLOORS[robot])
+    print(check)
+    assert check.ok, str(check)
+
+
+def _assert_caught(record, velocity, fault: str):
+    check = C.compare_velocity(record, velocity, C.VELOCITY_FLOORS[record["robot"]])
+    print(f"{fault}: {check}")
+    assert not check.ok, f"{fault} was not caught: {check}"
+
+
+def test_a_servo_ten_percent_slower_is_caught(tmp_path, evaluators):
+    record = champion(FAULT_ROBOT)
+    slow = C.record_evaluator(record, robot=str(faults.slower_servo_robot(FAULT_ROBOT, tmp_path, 0.9)))
+    _assert_caught(record, C.champion_velocity(record, slow)[0], "servo speed x 0.9")
+
+
+def test_swapped_command_sign_is_caught(monkeypatch, evaluators):
+    record = champion(FAULT_ROBOT)
+    faults.sign_swapped_apply_commands(monkeypatch)
+    _assert_caught(record, C.champion_velocity(record, evaluators(record))[0], "every command's sign swapped")
+
+
+def test_broken_merge_rule_is_caught(monkeypatch, evaluators):
+    record = champion(FAULT_ROBOT)
+    faults.broken_merge_rule(monkeypatch)
+    _assert_caught(record, C.champion_velocity(record, evaluators(record))[0], "merge ties to the later protein")
+
+
+# ---- the champion file and command (no physics) ------------------------------------------
+
+
+def test_simulation_change_is_reported():
+    record = champion(FAULT_ROBOT)
+    # A champion made before SimConfig had servo_kd: today's config has a field it lacks.
+    older = {k: v for k, v in record["simulation"].items() if k != "servo_kd"}
+    with pytest.raises(C.ChampionError, match=r"simulation changed \(SimConfig has new field\(s\) \['servo_kd'\]"):
+        C.check_simulation({**record, "simulation": older, "simulation_sha256": C.simulation_hash(older)})
+    edited = {**record, "simulation": {**record["simulation"], "servo_kp": 31.0}}
+    with pytest.raises(C.ChampionError, match="does not match its hash"):
+        C.check_simulation(edited)
+    extra = {**record, "simulation": {**record["simulation"], "retired_option": 1}}
+    with pytest.raises(C.ChampionError, match="simulation changed.*retired_option"):
+        C.check_simulation(extra)
+
+
+def test_comparison_tolerance_and_floor():
+    record = {"robot": "r", "cpu_velocity": 0.010, "regression": {"tolerance": 0.005}}
+    assert C.compare_velocity(record, 0.01004, 0.008).ok
+    assert not C.compare_velocity(record, 0.01006, 0.008).ok
+    assert not C.compare_velocity(record, 0.010, 0.011).ok
+    assert not C.compare_velocity(record, float("nan")).ok
+    chaotic = {**record, "regression": {"tolerance": 0.2}}
+    assert not C.compare_velocity(chaotic, 0.010).ok
+
+
+def test_world_spread_sets_the_tolerance():
+    assert C.world_spread(1.0, [1.0, 1.0001])["tolerance"] == C.MIN_TOLERANCE
+    assert C.world_spread(1.0, [1.0, 0.99])["tolerance"] == pytest.approx(0.04)
+
+
+def _champion_cli(capsys, *args):
+    from fgrn_warp.cli import main
+
+    code = main(["champion", *map(str, args)])
+    return code, capsys.readouterr().err
+
+
+def _fake_run_folder(path, robot: str):
+    path.mkdir()
+    (path / "config.yaml").write_text(yaml.safe_dump({"format": "fgrn-experiment/1", "name": robot, "robot": robot}))
+    (path / "run-00").mkdir()
+    best = {"run": 0, "robot": robot, "velocity": 0.01, "valid": True, "born": 0,
+            "genome": champion(FAULT_ROBOT)["genome"]}
+    (path / "run-00" / "best.json").write_text(json.dumps(best))
+    return path
+
+
+def test_cli_bad_input_is_exit_2_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "champ.json"
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    code, err = _champion_cli(capsys, plain, "--out", out)
+    assert code == 2 and str(plain) in err and "not a run folder" in err, err
+    code, err = _champion_cli(capsys, tmp_path / "nowhere", "--out", out)
+    assert code == 2 and "nowhere" in err, err
+    wheeler, crawler = _fake_run_folder(tmp_path / "a", "two_wheeler"), _fake_run_folder(tmp_path / "b", "crawler")
+    code, err = _champion_cli(capsys, wheeler, crawler, "--out", out)
+    assert code == 2 and "different robots" in err and "crawler" in err, err
+    code, err = _champion_cli(capsys, wheeler, "--out", tmp_path / "missing" / "champ.json")
+    assert code == 2 and "missing" in err and "does not exist" in err, err
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["a", "b", "plain"]
