@@ -8,7 +8,6 @@ returns, so all of them show the same trial.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
@@ -226,8 +225,7 @@ def record(source: ReplaySource, device: str | None = "cpu", max_frames: int = M
     morph, trial, sim = evaluator.morph, evaluator.trial, evaluator.sim
     total_s = trial.settle_s + trial.duration_s
     every = frame_every(total_s, sim.dt, max_frames, fps, (sim.settle_steps, sim.substeps, trial.last_period_steps(sim)))
-    with _frames_copied():
-        result = evaluator.run([source.genome], frame_every=every)
+    result = evaluator.run([source.genome], frame_every=every)
     frames = result.frames
     keep = _thin(len(frames.body_q[0]), max_frames)
     settle_frames = int(np.searchsorted(keep, frames.settle_frames - 1)) + 1
@@ -254,26 +252,6 @@ def record(source: ReplaySource, device: str | None = "cpu", max_frames: int = M
         model=worlds.model,
         device=evaluator.device_name,
     )
-
-
-@contextlib.contextmanager
-def _frames_copied():
-    """Work around fgrn_warp.sim.episode._FrameRecorder keeping `body_q.numpy()` itself:
-    on the CPU that is a view of the state buffer, so every frame would alias the last
-    pose. Each grabbed frame is copied right after it is taken (harmless once fixed)."""
-    from fgrn_warp.sim import episode
-
-    original = episode._FrameRecorder._grab
-
-    def grab(recorder):
-        original(recorder)
-        recorder.body_q[-1] = np.array(recorder.body_q[-1], copy=True)
-
-    episode._FrameRecorder._grab = grab
-    try:
-        yield
-    finally:
-        episode._FrameRecorder._grab = original
 
 
 def _thin(n: int, max_frames: int) -> np.ndarray:

@@ -347,7 +347,8 @@ class _FrameRecorder:
 
     def _grab(self):
         worlds = self.episode.worlds
-        self.body_q.append(worlds.body_q.numpy().reshape(worlds.n_worlds, worlds.bodies_per_world, 7))
+        # .numpy() of a CPU array is a view of the live state: copy each frame.
+        self.body_q.append(worlds.body_q.numpy().reshape(worlds.n_worlds, worlds.bodies_per_world, 7).copy())
         self.hinge.append(worlds.hinge_angles.numpy().copy())
         self.com.append(worlds.com().numpy().copy())
 
