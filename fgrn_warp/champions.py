@@ -3,10 +3,10 @@
 
 `make_champion(run_folders)` picks the best `run-NN/best.json` of the folders, evaluates
 it once as world 0 of a batch of 1 (the reference velocity) and once in a batch of
-`SPREAD_WORLDS` copies (how much the velocity moves with the world index alone: the
-chaos level of this genome, which sets the regression tolerance); `write_champion`
+`SPREAD_WORLDS` copies (how much the velocity and the heading move with the world
+index alone: the chaos level of this genome, which sets the regression tolerances); `write_champion`
 writes the record atomically. `load_champion`, `check_simulation`,
-`champion_velocity` and `compare_velocity` are what `tests/test_champions.py` runs.
+`measure_champion` and `compare_velocity` are what `tests/test_champions.py` runs.
 """
 
 from __future__ import annotations
@@ -29,14 +29,16 @@ ROBOTS = ("two_wheeler", "quadruped", "crawler")
 SPREAD_WORLDS = 8  # world indices 0..7 of one MuJoCo C batch
 SPREAD_FACTOR = 4.0  # tolerance = max(SPREAD_FACTOR x spread, MIN_TOLERANCE)
 MIN_TOLERANCE = 0.005
+MIN_HEADING_DEG = 1.0  # heading tolerance = max(SPREAD_FACTOR x heading spread, MIN_HEADING_DEG)
 MAX_TOLERANCE = 0.05  # a champion more chaotic than this is no use as a reference
+MAX_HEADING_DEG = 30.0  # likewise for the heading
 
 # Absolute floors (m/s) of the CPU velocity, a little under the provisional champions
 # (docs/champions.md); raise them when paper-settings champions replace these.
 VELOCITY_FLOORS = {"two_wheeler": 0.005, "quadruped": 0.032, "crawler": 0.038}
 
 RECORD_FIELDS = (
-    "format", "robot", "provenance", "source", "cpu_velocity", "regression", "simulation", "simulation_sha256",
+    "format", "robot", "provenance", "source", "cpu_velocity", "cpu_displacement", "regression", "simulation", "simulation_sha256",
     "trial", "tilt_input", "failed_modules", "packages", "created", "genome",
 )
 
@@ -190,8 +192,21 @@ def record_evaluator(record: dict, robot: str | None = None):
                          record.get("failed_modules", ()))
 
 
-def champion_velocity(record: dict, evaluator=None, n_worlds: int = 1) -> list[float]:
-    """The champion's velocity in each of `n_worlds` worlds of one batch (world 0 of a
+@dataclass(frozen=True)
+class Measurement:
+    """One world's trial of a champion: its velocity and where it went."""
+
+    velocity: float  # m/s
+    displacement: tuple[float, float]  # m, horizontal centre-of-mass displacement over the trial
+
+    def heading_from(self, other: tuple[float, float]) -> float:
+        """Degrees (0..180) between this displacement and `other`."""
+        (x, y), (u, v) = self.displacement, other
+        return abs(math.degrees(math.atan2(x * v - y * u, x * u + y * v)))
+
+
+def measure_champion(record: dict, evaluator=None, n_worlds: int = 1) -> list[Measurement]:
+    """The champion's trial in each of `n_worlds` worlds of one batch (world 0 of a
     batch of 1 is the regression's measurement); an invalid trial is an error."""
     evaluator = evaluator or record_evaluator(record)
     genome = Genome.from_dict(record["genome"], source=f"champion {record['robot']}: genome")
@@ -199,27 +214,41 @@ def champion_velocity(record: dict, evaluator=None, n_worlds: int = 1) -> list[f
     for w, (ok, reason) in enumerate(zip(result.valid, result.reasons)):
         if not ok:
             raise ChampionError(f"champion {record['robot']}: world {w} of {n_worlds} is invalid ({reason})")
-    return [float(v) for v in result.velocity]
+    moved = result.com[:, -1, :2].astype(float) - result.com[:, 0, :2].astype(float)
+    return [Measurement(float(v), (float(d[0]), float(d[1]))) for v, d in zip(result.velocity, moved)]
 
 
-def world_spread(reference: float, velocities: list[float]) -> dict:
-    """How far the velocity moves with the world index alone, and the tolerance it gives."""
-    spread = max(abs(v - reference) for v in velocities) / reference
-    tolerance = max(SPREAD_FACTOR * spread, MIN_TOLERANCE)
-    return {"worlds": len(velocities), "velocities": velocities, "spread": spread, "tolerance": tolerance,
-            "rule": f"max({SPREAD_FACTOR:g} x spread, {MIN_TOLERANCE:g}); spread = max over world indices "
-                    f"0..{len(velocities) - 1} of |v_w - cpu_velocity| / cpu_velocity"}
+def world_spread(reference: Measurement, worlds: list[Measurement]) -> dict:
+    """How far velocity and heading move with the world index alone, and the
+    tolerances they give."""
+    spread = max(abs(m.velocity - reference.velocity) for m in worlds) / reference.velocity
+    heading = max(m.heading_from(reference.displacement) for m in worlds)
+    return {
+        "worlds": len(worlds),
+        "velocities": [m.velocity for m in worlds],
+        "headings_deg": [m.heading_from(reference.displacement) for m in worlds],
+        "spread": spread,
+        "heading_spread_deg": heading,
+        "tolerance": max(SPREAD_FACTOR * spread, MIN_TOLERANCE),
+        "heading_tolerance_deg": max(SPREAD_FACTOR * heading, MIN_HEADING_DEG),
+        "rule": f"tolerance = max({SPREAD_FACTOR:g} x spread, {MIN_TOLERANCE:g}), spread = max over world "
+                f"indices 0..{len(worlds) - 1} of |v_w - cpu_velocity| / cpu_velocity; heading_tolerance_deg = "
+                f"max({SPREAD_FACTOR:g} x heading_spread_deg, {MIN_HEADING_DEG:g}), heading_spread_deg = the "
+                f"largest angle between a world's displacement and cpu_displacement",
+    }
 
 
 @dataclass
 class VelocityCheck:
-    """The regression comparison of one measured velocity with a champion's record."""
+    """The regression comparison of one measurement with a champion's record."""
 
     robot: str
     recorded: float
     measured: float
     tolerance: float
     floor: float | None
+    heading_deg: float | None = None  # angle between the measured and recorded displacements
+    heading_tolerance_deg: float | None = None
     problems: list[str] = field(default_factory=list)
 
     @property
@@ -232,16 +261,21 @@ class VelocityCheck:
 
     def __str__(self) -> str:
         head = (f"{self.robot}: measured {self.measured:.6f} m/s, recorded {self.recorded:.6f} m/s "
-                f"({100 * self.relative_error:+.3f} %, tolerance ±{100 * self.tolerance:.2f} %"
-                + (f", floor {self.floor:.4f} m/s)" if self.floor is not None else ")"))
+                f"({100 * self.relative_error:+.3f} %, tolerance ±{100 * self.tolerance:.2f} %")
+        if self.heading_deg is not None:
+            head += f"; heading off by {self.heading_deg:.2f}°, tolerance {self.heading_tolerance_deg:.2f}°"
+        head += f"; floor {self.floor:.4f} m/s)" if self.floor is not None else ")"
         return head + ("" if self.ok else ": " + "; ".join(self.problems))
 
 
-def compare_velocity(record: dict, measured: float, floor: float | None = None) -> VelocityCheck:
-    """Whether `measured` reproduces the recorded CPU velocity within the champion's
-    tolerance, and clears the absolute floor."""
-    tolerance = float(record["regression"]["tolerance"])
-    check = VelocityCheck(record["robot"], float(record["cpu_velocity"]), float(measured), tolerance, floor)
+def compare_velocity(record: dict, measured: Measurement | float, floor: float | None = None) -> VelocityCheck:
+    """Whether `measured` reproduces the champion's recorded CPU trial: the velocity
+    within the recorded tolerance, above the absolute floor, and (for a Measurement)
+    heading the same way within the recorded heading tolerance."""
+    regression = record["regression"]
+    tolerance = float(regression["tolerance"])
+    velocity = measured.velocity if isinstance(measured, Measurement) else float(measured)
+    check = VelocityCheck(record["robot"], float(record["cpu_velocity"]), velocity, tolerance, floor)
     if not math.isfinite(check.measured):
         check.problems.append("the velocity is not finite")
         return check
@@ -252,6 +286,15 @@ def compare_velocity(record: dict, measured: float, floor: float | None = None) 
         check.problems.append(f"off by {check.relative_error:+.3%}, more than ±{tolerance:.3%}")
     if floor is not None and check.measured < floor:
         check.problems.append(f"below the floor of {floor} m/s")
+    if isinstance(measured, Measurement):
+        check.heading_deg = measured.heading_from(tuple(record["cpu_displacement"]))
+        check.heading_tolerance_deg = float(regression["heading_tolerance_deg"])
+        if check.heading_tolerance_deg > MAX_HEADING_DEG:
+            check.problems.append(f"the recorded heading tolerance {check.heading_tolerance_deg:.1f}° exceeds "
+                                  f"{MAX_HEADING_DEG:g}°: the champion is too chaotic to be a reference")
+        if not check.heading_deg <= check.heading_tolerance_deg:
+            check.problems.append(f"heads {check.heading_deg:.1f}° away from the recorded direction, "
+                                  f"more than {check.heading_tolerance_deg:.2f}°")
     return check
 
 
@@ -303,17 +346,19 @@ def make_champion(folders: list[str | Path], provenance: str | None = None, log=
     evaluator = cpu_evaluator(config.robot, simulation, trial, tilt, failed)
     probe = {"robot": config.robot, "genome": best.best["genome"]}
     start = time.perf_counter()
-    reference = champion_velocity(probe, evaluator, 1)[0]
-    log(f"  cpu velocity {reference:.6f} m/s (world 0 of 1, {time.perf_counter() - start:.1f} s)")
+    reference = measure_champion(probe, evaluator, 1)[0]
+    log(f"  cpu velocity {reference.velocity:.6f} m/s (world 0 of 1, {time.perf_counter() - start:.1f} s)")
     start = time.perf_counter()
-    spread = world_spread(reference, champion_velocity(probe, evaluator, SPREAD_WORLDS))
-    log(f"  world spread {spread['spread']:.3%} over {SPREAD_WORLDS} worlds -> tolerance {spread['tolerance']:.3%} "
+    spread = world_spread(reference, measure_champion(probe, evaluator, SPREAD_WORLDS))
+    log(f"  world spread {spread['spread']:.4%} and {spread['heading_spread_deg']:.4f}° over {SPREAD_WORLDS} worlds "
+        f"-> tolerance {spread['tolerance']:.3%}, {spread['heading_tolerance_deg']:.2f}° "
         f"({time.perf_counter() - start:.1f} s)")
     if spread["tolerance"] > MAX_TOLERANCE:
         log(f"  warning: tolerance above {MAX_TOLERANCE:.0%}: this genome is too chaotic to be a reference")
     spread["host_cpu"] = cpu_model()
     record.update({
-        "cpu_velocity": reference,
+        "cpu_velocity": reference.velocity,
+        "cpu_displacement": list(reference.displacement),
         "regression": spread,
         "simulation": simulation,
         "simulation_sha256": simulation_hash(simulation),

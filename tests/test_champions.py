@@ -16,6 +16,9 @@ from fgrn_warp import champions as C
 from fgrn_warp.sim.episode import Trial
 
 FAULT_ROBOT = "two_wheeler"  # the cheapest trial; every fault below moves it by >= 4x the tolerance
+# Swapping every command's sign nearly mirrors the quadruped's gait: the same speed
+# (-0.13 %, inside the tolerance), walking the other way. Only the heading catches it.
+SIGN_ROBOT = "quadruped"
 
 
 @pytest.fixture(scope="module")
@@ -42,14 +45,14 @@ def test_champion_velocity_is_unchanged(robot, evaluators):
     record = champion(robot)
     C.check_simulation(record, source=str(C.champion_path(robot)))  # raises: "the simulation changed"
     assert Trial.from_dict(record["trial"]) == Trial(), "the regression runs the paper's full 50 s trial"
-    velocity = C.champion_velocity(record, evaluators(record))[0]
-    check = C.compare_velocity(record, velocity, C.VELOCITY_FLOORS[robot])
+    measured = C.measure_champion(record, evaluators(record))[0]
+    check = C.compare_velocity(record, measured, C.VELOCITY_FLOORS[robot])
     print(check)
     assert check.ok, str(check)
 
 
-def _assert_caught(record, velocity, fault: str):
-    check = C.compare_velocity(record, velocity, C.VELOCITY_FLOORS[record["robot"]])
+def _assert_caught(record, measured, fault: str):
+    check = C.compare_velocity(record, measured, C.VELOCITY_FLOORS[record["robot"]])
     print(f"{fault}: {check}")
     assert not check.ok, f"{fault} was not caught: {check}"
 
@@ -57,19 +60,19 @@ def _assert_caught(record, velocity, fault: str):
 def test_a_servo_ten_percent_slower_is_caught(tmp_path, evaluators):
     record = champion(FAULT_ROBOT)
     slow = C.record_evaluator(record, robot=str(faults.slower_servo_robot(FAULT_ROBOT, tmp_path, 0.9)))
-    _assert_caught(record, C.champion_velocity(record, slow)[0], "servo speed x 0.9")
+    _assert_caught(record, C.measure_champion(record, slow)[0], "servo speed x 0.9")
 
 
 def test_swapped_command_sign_is_caught(monkeypatch, evaluators):
-    record = champion(FAULT_ROBOT)
+    record = champion(SIGN_ROBOT)
     faults.sign_swapped_apply_commands(monkeypatch)
-    _assert_caught(record, C.champion_velocity(record, evaluators(record))[0], "every command's sign swapped")
+    _assert_caught(record, C.measure_champion(record, evaluators(record))[0], "every command's sign swapped")
 
 
 def test_broken_merge_rule_is_caught(monkeypatch, evaluators):
     record = champion(FAULT_ROBOT)
     faults.broken_merge_rule(monkeypatch)
-    _assert_caught(record, C.champion_velocity(record, evaluators(record))[0], "merge ties to the later protein")
+    _assert_caught(record, C.measure_champion(record, evaluators(record))[0], "merge ties to the later protein")
 
 
 # ---- the champion file and command (no physics) ------------------------------------------
@@ -89,19 +92,25 @@ def test_simulation_change_is_reported():
         C.check_simulation(extra)
 
 
-def test_comparison_tolerance_and_floor():
-    record = {"robot": "r", "cpu_velocity": 0.010, "regression": {"tolerance": 0.005}}
+def test_comparison_tolerance_heading_and_floor():
+    record = {"robot": "r", "cpu_velocity": 0.010, "cpu_displacement": [0.3, 0.4],
+              "regression": {"tolerance": 0.005, "heading_tolerance_deg": 2.0}}
     assert C.compare_velocity(record, 0.01004, 0.008).ok
     assert not C.compare_velocity(record, 0.01006, 0.008).ok
     assert not C.compare_velocity(record, 0.010, 0.011).ok
     assert not C.compare_velocity(record, float("nan")).ok
-    chaotic = {**record, "regression": {"tolerance": 0.2}}
-    assert not C.compare_velocity(chaotic, 0.010).ok
+    assert not C.compare_velocity({**record, "regression": {"tolerance": 0.2}}, 0.010).ok
+    assert C.compare_velocity(record, C.Measurement(0.010, (0.3, 0.4))).ok
+    assert not C.compare_velocity(record, C.Measurement(0.010, (-0.3, -0.4))).ok  # same speed, backwards
+    assert not C.compare_velocity(record, C.Measurement(0.010, (0.4, 0.3))).ok  # 16° off
 
 
-def test_world_spread_sets_the_tolerance():
-    assert C.world_spread(1.0, [1.0, 1.0001])["tolerance"] == C.MIN_TOLERANCE
-    assert C.world_spread(1.0, [1.0, 0.99])["tolerance"] == pytest.approx(0.04)
+def test_world_spread_sets_the_tolerances():
+    ref = C.Measurement(1.0, (1.0, 0.0))
+    quiet = C.world_spread(ref, [ref, C.Measurement(1.0001, (1.0, 1e-4))])
+    assert quiet["tolerance"] == C.MIN_TOLERANCE and quiet["heading_tolerance_deg"] == C.MIN_HEADING_DEG
+    loud = C.world_spread(ref, [ref, C.Measurement(0.99, (0.99, 0.0)), C.Measurement(1.0, (1.0, 0.0349))])
+    assert loud["tolerance"] == pytest.approx(0.04) and loud["heading_tolerance_deg"] == pytest.approx(8.0, rel=1e-3)
 
 
 def _champion_cli(capsys, *args):
