@@ -4,8 +4,8 @@
 `make_champion(run_folders)` picks the best `run-NN/best.json` of the folders, evaluates
 it once as world 0 of a batch of 1 (the reference velocity) and once in a batch of
 `SPREAD_WORLDS` copies (how much the velocity and the heading move with the world
-index alone: the chaos level of this genome, which sets the regression tolerances); `write_champion`
-writes the record atomically. `load_champion`, `check_simulation`,
+index alone: the chaos level of this genome, which sets the regression tolerances);
+`write_champion` writes the record atomically. `load_champion`, `check_simulation`,
 `measure_champion` and `compare_velocity` are what `tests/test_champions.py` runs.
 """
 
@@ -38,8 +38,8 @@ MAX_HEADING_DEG = 30.0  # likewise for the heading
 VELOCITY_FLOORS = {"two_wheeler": 0.005, "quadruped": 0.032, "crawler": 0.038}
 
 RECORD_FIELDS = (
-    "format", "robot", "provenance", "source", "cpu_velocity", "cpu_displacement", "regression", "simulation", "simulation_sha256",
-    "trial", "tilt_input", "failed_modules", "packages", "created", "genome",
+    "format", "robot", "provenance", "source", "cpu_velocity", "cpu_displacement", "regression", "simulation",
+    "simulation_sha256", "trial", "tilt_input", "failed_modules", "packages", "created", "genome",
 )
 
 
@@ -119,7 +119,8 @@ def read_candidates(folders: list[str | Path]) -> list[Candidate]:
     for item in folders:
         folder = Path(item)
         if not folder.is_dir():
-            raise ChampionError(f"{folder}: not a run folder (no such directory)")
+            what = "a file, not a directory" if folder.exists() else "no such directory"
+            raise ChampionError(f"{folder}: not a run folder ({what})")
         try:
             config = read_config(folder)
         except (RunFolderError, ConfigError) as exc:
@@ -353,8 +354,9 @@ def make_champion(folders: list[str | Path], provenance: str | None = None, log=
     log(f"  world spread {spread['spread']:.4%} and {spread['heading_spread_deg']:.4f}° over {SPREAD_WORLDS} worlds "
         f"-> tolerance {spread['tolerance']:.3%}, {spread['heading_tolerance_deg']:.2f}° "
         f"({time.perf_counter() - start:.1f} s)")
-    if spread["tolerance"] > MAX_TOLERANCE:
-        log(f"  warning: tolerance above {MAX_TOLERANCE:.0%}: this genome is too chaotic to be a reference")
+    if spread["tolerance"] > MAX_TOLERANCE or spread["heading_tolerance_deg"] > MAX_HEADING_DEG:
+        log(f"  warning: tolerance above {MAX_TOLERANCE:.0%} or {MAX_HEADING_DEG:g}°: this genome is too chaotic "
+            "to be a reference (the regression test will fail); pick another")
     spread["host_cpu"] = cpu_model()
     record.update({
         "cpu_velocity": reference.velocity,
@@ -391,6 +393,7 @@ def write_champion(record: dict, out: str | Path) -> Path:
 
 
 def champion_path(robot: str) -> Path:
+    """assets/champions/<robot>.json"""
     return CHAMPIONS_DIR / f"{robot}.json"
 
 
