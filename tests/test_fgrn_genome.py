@@ -27,6 +27,9 @@ def test_round_trip_json_and_yaml(tmp_path):
 def test_wrapped_genome_file(tmp_path):
     (tmp_path / "best.json").write_text(json.dumps({"velocity": 0.02, "genome": doc(GENE)}))
     assert len(load_genome(tmp_path / "best.json")) == 1
+    # A champion file has a format of its own beside the genome.
+    (tmp_path / "champion.json").write_text(json.dumps({"format": "fgrn-champion/1", "genome": doc(GENE, GENE)}))
+    assert len(load_genome(tmp_path / "champion.json")) == 2
 
 
 @pytest.mark.parametrize(

@@ -176,7 +176,7 @@ def load_genome(path: str | Path) -> Genome:
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
         raise GenomeError(f"{path}: not valid {'JSON' if path.suffix == '.json' else 'YAML'}: {exc}") from None
     # Champion and best-of-run files wrap the genome with metadata under "genome".
-    if isinstance(data, dict) and "genome" in data and "format" not in data:
+    if isinstance(data, dict) and "genome" in data and data.get("format") != FORMAT:
         data = data["genome"]
     return Genome.from_dict(data, source=str(path))
 
