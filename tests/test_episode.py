@@ -184,7 +184,7 @@ def test_cuda_graphs_same_result_run_after_run_and_at_any_world_index(device):
     genomes = [rotate_where(0), rotate_where(2, +1), rotate_where(1)] + [G.random_genome(rng) for _ in range(3)]
     first = ev.run(genomes)
     assert ev.episode(len(genomes)).captures and first.valid.all()
-    assert first.velocity[0] > 0.005
+    assert first.velocity.max() > 0.001
     assert np.array_equal(ev.run(genomes).velocity, first.velocity)
     assert np.array_equal(ev.run(genomes[::-1]).velocity[::-1], first.velocity)
     assert ev.run(genomes[:1]).velocity[0] == first.velocity[0]

@@ -162,6 +162,14 @@ class RobotWorlds:
                 # MuJoCo C resets the whole (shared) world on a NaN; keep the NaN so
                 # the validity kernel flags only the robot that blew up.
                 self.solver.mj_model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+            if separate:
+                import mujoco_warp
+
+                # A line search that stops at ls_iterations is expected with our few
+                # iterations (MuJoCo C stops there silently too); keep the buffer
+                # overflow warnings, drop this one, which would flood every log.
+                opt = self.solver.mjw_model.opt
+                opt.warn_overflow = int(opt.warn_overflow) & ~int(mujoco_warp.OverflowType.LS_ITERATIONS)
             if cfg.noslip_iterations:
                 # Not a SolverMuJoCo argument; set it on the compiled MuJoCo model.
                 if separate:
