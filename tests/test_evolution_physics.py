@@ -1,0 +1,52 @@
+"""Short evolutions with the real episode evaluator on the CPU (MuJoCo C backend):
+reproducible bit for bit from the seed, better than their first generation, run 0
+the same whether or not another run shares its batch, and an interrupted run resumed
+to the uninterrupted result."""
+
+import json
+
+import pytest
+
+from fgrn_warp.evo.config import load_experiment, with_trial_seconds
+from fgrn_warp.evo.evolution import resume_evolution, start_evolution
+
+TINY = {"runs": 1, "seed": 4, "device": "cpu", "ga.population": 6, "ga.children": 4, "ga.generations": 5}
+
+
+def tiny(**values):
+    return with_trial_seconds(load_experiment("two_wheeler", values={**TINY, **values}), 3.0)
+
+
+def history(evolution, run=0):
+    return [{k: v for k, v in row.items() if k != "evaluations_per_s"} for row in evolution.history if row["run"] == run]
+
+
+def best(evolution, run=0):
+    return json.loads((evolution.folder / f"run-{run:02d}" / "best.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def whole(tmp_path_factory, warp_cpu):
+    return start_evolution(tiny(), tmp_path_factory.mktemp("whole"), None).run()
+
+
+def test_reproducible_from_its_seed_and_better_than_generation_0(whole, tmp_path):
+    again = start_evolution(tiny(), tmp_path, None).run()
+    assert history(again) == history(whole)
+    assert best(again) == best(whole)
+    rows = history(whole)
+    assert rows[-1]["best_ever"] > rows[0]["best"] and rows[-1]["mean"] > rows[0]["mean"]
+
+
+def test_run_0_does_not_depend_on_a_second_run_in_its_batch(whole, tmp_path):
+    two = start_evolution(tiny(runs=2), tmp_path, None).run()
+    assert history(two, 0) == history(whole)
+    assert best(two, 0) == best(whole)
+
+
+def test_interrupted_and_resumed_equals_uninterrupted(whole, tmp_path):
+    stopped = start_evolution(tiny(), tmp_path, None).run(stop_after=2)
+    assert not stopped.complete
+    resumed = resume_evolution(stopped.folder).run()
+    assert history(resumed) == history(whole)
+    assert best(resumed) == best(whole)
