@@ -35,7 +35,7 @@ MAX_HEADING_DEG = 30.0  # likewise for the heading
 
 # Absolute floors (m/s) of the CPU velocity, a little under the provisional champions
 # (docs/champions.md); raise them when paper-settings champions replace these.
-VELOCITY_FLOORS = {"two_wheeler": 0.005, "quadruped": 0.032, "crawler": 0.038}
+VELOCITY_FLOORS = {"two_wheeler": 0.008, "quadruped": 0.032, "crawler": 0.040}
 
 RECORD_FIELDS = (
     "format", "robot", "provenance", "source", "cpu_velocity", "cpu_displacement", "regression", "simulation",
