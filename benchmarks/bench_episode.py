@@ -6,7 +6,9 @@ same physics with the FGRN step switched off, measured in one run.
 
 Each point runs one trial of W robots with random genomes (FGRN.md §7, the robot's
 experiment settings); "FGRN off" replays the commands the coupled trial logged, so both
-runs simulate the same motion and the FGRN's share of the time is a measured ratio.
+runs simulate the same motion and the FGRN's share of the time is a measured ratio
+(1 - t_off / t_on, noisy on a shared CPU); "ticks alone" is the share measured
+directly: decisions x the time of one tick of all cells, over the coupled trial.
 The trial is shortened (`--decisions`, default 4: 6.5 s simulated with settling);
 evaluations/s are given for the paper's 51 s trial (settle + 50 s) at the measured
 rate. `--generation` (default on for the CPU) also times one real generation: 16
@@ -29,6 +31,7 @@ import warp as wp
 
 from fgrn_warp.devices import device_description, init_warp
 from fgrn_warp.fgrn import genome as G
+from fgrn_warp.fgrn.kernels import tick
 from fgrn_warp.sim.episode import EpisodeEvaluator
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -61,6 +64,18 @@ def timed_run(evaluator: EpisodeEvaluator, genomes, fgrn: bool, repeats: int) ->
     return best
 
 
+def time_ticks(episode, reps: int = 20) -> float:
+    """Seconds of one FGRN tick of all the episode's cells (its last batch), alone."""
+    batch, cells = episode._batch, episode._cells
+    tick(batch, cells, episode.inputs)
+    wp.synchronize_device(episode.device)
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        tick(batch, cells, episode.inputs)
+    wp.synchronize_device(episode.device)
+    return (time.perf_counter() - t0) / reps
+
+
 def bench_point(robot: str, n_worlds: int, device: str, decisions: int, repeats: int) -> dict:
     trial = {"settle_s": 1.0, "control_period_s": 1.5, "decisions": decisions, "duration_s": 1.5 * decisions}
     t0 = time.perf_counter()
@@ -69,6 +84,7 @@ def bench_point(robot: str, n_worlds: int, device: str, decisions: int, repeats:
     build = time.perf_counter() - t0
     on = timed_run(ev, genomes, True, repeats)
     off = timed_run(ev, genomes, False, repeats)
+    tick_s = time_ticks(ev.episode(n_worlds))
     sim = ev.sim
     steps = sim.settle_steps + (decisions - 1) * sim.substeps + ev.trial.last_period_steps(sim)
     sim_seconds = steps * sim.dt
@@ -83,6 +99,8 @@ def bench_point(robot: str, n_worlds: int, device: str, decisions: int, repeats:
         "wall_s": on,
         "wall_fgrn_off_s": off,
         "fgrn_share": max(0.0, 1.0 - off / on),
+        "fgrn_tick_s": tick_s,
+        "fgrn_share_direct": decisions * tick_s / on,
         "world_steps_per_s": n_worlds * steps / on,
         "robot_s_per_s": n_worlds * sim_seconds / on,
         "evaluations_per_s": n_worlds * sim_seconds / on / PAPER_TRIAL_S,
@@ -107,7 +125,7 @@ def main(argv=None) -> int:
     parser.add_argument("--robots", default=",".join(ROBOTS), help="comma-separated robots")
     parser.add_argument("--worlds", help="comma-separated W (default: 1..256 on the CPU, 1..16384 on a GPU)")
     parser.add_argument("--decisions", type=int, default=4, help="decisions per timed trial (default 4)")
-    parser.add_argument("--repeats", type=int, default=1, help="timed trials per point, best counts (default 1)")
+    parser.add_argument("--repeats", type=int, default=2, help="timed trials per point, best counts (default 2)")
     parser.add_argument("--generation", action=argparse.BooleanOptionalAction, default=None,
                         help="also time one full generation (default: on for the CPU)")
     parser.add_argument("--out", type=Path, default=RESULTS, help="folder for the JSON result")
@@ -122,7 +140,7 @@ def main(argv=None) -> int:
     card = device_description(device)
     print(f"device: {card}")
     print(f"{'robot':<12} {'W':>6} {'backend':<11} {'world-steps/s':>14} {'robot-s/s':>10} {'evals/s':>9} "
-          f"{'FGRN off':>10} {'FGRN share':>10}")
+          f"{'FGRN off':>10} {'FGRN share':>10} {'ticks alone':>11}")
     args.out.mkdir(parents=True, exist_ok=True)
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     path = args.out / f"episode-{device.replace(':', '')}-{stamp}.json"
@@ -142,7 +160,8 @@ def main(argv=None) -> int:
             record["points"].append(r)
             path.write_text(json.dumps(record, indent=1))  # after every point: a cut-off run keeps its figures
             print(f"{robot:<12} {w:>6} {r['backend']:<11} {r['world_steps_per_s']:>14.4g} {r['robot_s_per_s']:>10.4g} "
-                  f"{r['evaluations_per_s']:>9.4g} {r['wall_fgrn_off_s']:>9.3f}s {r['fgrn_share']:>10.1%}", flush=True)
+                  f"{r['evaluations_per_s']:>9.4g} {r['wall_fgrn_off_s']:>9.3f}s {r['fgrn_share']:>10.1%} "
+                  f"{r['fgrn_share_direct']:>11.2%}", flush=True)
     if args.generation if args.generation is not None else not is_cuda:
         generation = record["generation"] = bench_generation(device)
         path.write_text(json.dumps(record, indent=1))

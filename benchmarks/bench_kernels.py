@@ -110,7 +110,9 @@ def bench_reference(sizes: list[int], measured_up_to: int) -> list[dict]:
         for w in windows:
             rasterise(w)
         raster_rate = len(windows) / (time.perf_counter() - t0)
-        cells = [ReferenceCell(genomes[g]) for g in owner]
+        # Rasterise each genome once (as the kernels do); its cells share the rasters.
+        rasters = {g: (lambda c: (c.promoter, c.coding))(ReferenceCell(genomes[g])) for g in set(owner.tolist())}
+        cells = [ReferenceCell(genomes[g], rasters=rasters[g]) for g in owner]
         for c, cell in enumerate(cells):  # first tick (no decay) is not typical
             cell.tick(inputs[c])
         t0 = time.perf_counter()
