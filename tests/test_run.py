@@ -155,7 +155,7 @@ def test_resume_repairs_files_derived_from_the_checkpoint(tmp_path, stopped, uni
 
 def test_without_the_episode_evaluator_evolve_stops_clearly(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "fgrn_warp.sim.episode", None)  # as if not built
-    with pytest.raises(EvaluatorNotBuiltError, match="episode evaluator is not built yet"):
+    with pytest.raises(EvaluatorNotBuiltError, match="could not be imported"):
         make_evaluator(small_config())
     assert cli.main(["evolve", "crawler", "--out", str(tmp_path)]) == 2
     assert not any(tmp_path.iterdir())  # no run folder started

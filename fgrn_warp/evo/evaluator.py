@@ -74,7 +74,7 @@ def make_evaluator(config: "ExperimentConfig") -> Evaluator:
     except ImportError as exc:
         raise EvaluatorNotBuiltError(
             f"{config.source}: robot {config.robot!r} needs fgrn_warp.sim.episode.EpisodeEvaluator, "
-            f"and the episode evaluator is not built yet ({exc})"
+            f"which could not be imported ({exc}); is the project installed (make install)?"
         ) from None
     return EpisodeEvaluator(
         robot=config.robot,
