@@ -64,7 +64,8 @@ def _cytoplasm_ties_to_later(
     env_value: wp.array(dtype=wp.int32),
     env_conc: wp.array(dtype=wp.float64),
 ):
-    # kernels._cytoplasm_per_cell with one bug: `v >= old` instead of `v > old`, so a tie
+    # kernels._cytoplasm_per_cell (in its earlier value + concentration form, same
+    # signature) with one bug: `v >= old` instead of `v > old`, so a tie
     # goes to the later protein (and a black pixel takes the later protein's
     # concentration) instead of "strictly paler wins" (FGRN.md §5.3).
     c = wp.tid()
