@@ -33,8 +33,8 @@ MIN_HEADING_DEG = 1.0  # heading tolerance = max(SPREAD_FACTOR x heading spread,
 MAX_TOLERANCE = 0.05  # a champion more chaotic than this is no use as a reference
 MAX_HEADING_DEG = 30.0  # likewise for the heading
 
-# Absolute floors (m/s) of the CPU velocity, a little under the provisional champions
-# (docs/champions.md); raise them when paper-settings champions replace these.
+# Absolute floors (m/s) of the CPU velocity, ~80 % of the shipped champions
+# (docs/champions.md); raise them when paper-settings GPU champions replace these.
 VELOCITY_FLOORS = {"two_wheeler": 0.008, "quadruped": 0.032, "crawler": 0.040}
 
 RECORD_FIELDS = (
