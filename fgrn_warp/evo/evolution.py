@@ -11,7 +11,6 @@ depends neither on how many runs share the batch nor on where it was interrupted
 from __future__ import annotations
 
 import time
-import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
@@ -184,18 +183,7 @@ class Evolution:
     def finish(self) -> None:
         from fgrn_warp.report.run_report import write_run_report
 
-        try:
-            write_run_report(self.folder)
-        except ModuleNotFoundError as exc:
-            if not (exc.name or "").startswith("matplotlib"):
-                raise
-            # A machine without matplotlib (the GPU box) still gets the summary;
-            # `python -m fgrn_warp report RUN_DIR` draws the figure elsewhere.
-            from fgrn_warp.report.records import load_run_folder
-            from fgrn_warp.report.run_report import summary_markdown
-
-            warnings.warn(f"{self.folder}: matplotlib is not installed; no {rf.FIGURE}", stacklevel=2)
-            rf.atomic_write_text(self.folder / rf.SUMMARY, summary_markdown(load_run_folder(self.folder)))
+        write_run_report(self.folder)
 
 
 def _individual_to_dict(ind: Individual) -> dict:

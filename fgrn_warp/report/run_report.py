@@ -4,6 +4,7 @@ fig7.png)."""
 
 from __future__ import annotations
 
+import warnings
 from collections import Counter
 from pathlib import Path
 from typing import Callable
@@ -55,9 +56,15 @@ def _paper_note(config) -> str:
 
 
 def write_run_report(folder: str | Path) -> None:
-    """fig7.png and summary.md of one run folder."""
+    """fig7.png and summary.md of one run folder. Without matplotlib (the GPU box) the
+    summary is still written; `python -m fgrn_warp report RUN_DIR` draws the figure elsewhere."""
     record = load_run_folder(folder)
-    plot_fig7([record], record.folder / rf.FIGURE)
+    try:
+        plot_fig7([record], record.folder / rf.FIGURE)
+    except ModuleNotFoundError as exc:
+        if not (exc.name or "").startswith("matplotlib"):
+            raise
+        warnings.warn(f"{record.folder}: matplotlib is not installed; no {rf.FIGURE}", stacklevel=2)
     rf.atomic_write_text(record.folder / rf.SUMMARY, summary_markdown(record))
 
 

@@ -244,6 +244,11 @@ class Episode:
         self._decide(genomes, cells)
         servo.apply_commands(worlds.servo, worlds.commands, worlds.failed)
         worlds.run_steps(self.trial.last_period_steps(self.sim))
+        self._finish()
+
+    def _finish(self):
+        """Log the end state and compute every world's velocity."""
+        worlds = self.worlds
         wp.launch(_record_end, dim=(self.n_worlds, self.n_modules),
                   inputs=[worlds.com(), worlds.hinge_angles, self.decision],
                   outputs=[self.com_log, self.hinge_log], device=self.device)
@@ -371,11 +376,7 @@ class _FrameRecorder:
             servo.apply_commands(worlds.servo, worlds.commands, worlds.failed)
             last = d == trial.decisions - 1
             self._steps(trial.last_period_steps(ep.sim) if last else ep.sim.substeps)
-        with wp.ScopedDevice(ep.device):
-            wp.launch(_record_end, dim=(ep.n_worlds, ep.n_modules),
-                      inputs=[worlds.com(), worlds.hinge_angles, ep.decision], outputs=[ep.com_log, ep.hinge_log])
-            wp.launch(_velocity, dim=ep.n_worlds, inputs=[ep.com_log, worlds.invalid, float(trial.duration_s)],
-                      outputs=[ep.velocity])
+        ep._finish()
 
     def result(self, n: int) -> Frames:
         return Frames(
