@@ -92,7 +92,7 @@ def bench_kernels(device: str, sizes: list[int]) -> list[dict]:
                 "cell_ticks_per_s": n / tick_s,
                 "tick_seconds": tick_s,
                 "graph": graph is not None,
-                "bytes_per_cell_tick": K.bytes_per_cell_tick(batch, N_INPUTS),
+                "bytes_per_cell_tick": K.bytes_per_cell_tick(batch, N_INPUTS, n / batch.n_genomes),
             }
         )
         print(f"  {device:7s} {n:>8d} cells: {n / tick_s:12.4g} cell-ticks/s, {proteins / raster_s:10.4g} rasters/s",
@@ -154,7 +154,8 @@ def main(argv=None) -> int:
     from rich.table import Table
 
     table = Table(title="FGRN kernels: cell-ticks/s (8 cells per genome, 19 genes, 9 inputs)")
-    for col in ("device", "cells", "cell-ticks/s", "rasters/s", "vs numpy", "bytes/cell-tick", "of copy bandwidth"):
+    for col in ("device", "cells", "cell-ticks/s", "rasters/s", "vs numpy", "bytes/cell-tick",
+                "of copy bandwidth"):
         table.add_column(col, justify="right")
     for r in results["rows"]:
         ref = reference[r["cells"]]
@@ -163,15 +164,17 @@ def main(argv=None) -> int:
         else:
             r["speedup_vs_numpy"] = r["cell_ticks_per_s"] / ref["cell_ticks_per_s"]
             bw = results["devices"][r["device"]]["copy_bandwidth_bytes_per_s"]
-            r["bandwidth_fraction"] = r["cell_ticks_per_s"] * r["bytes_per_cell_tick"] / bw
-            speedup, frac, nbytes = f"{r['speedup_vs_numpy']:.0f}x", f"{r['bandwidth_fraction']:.1%}", str(
-                r["bytes_per_cell_tick"])
+            nb = r["bytes_per_cell_tick"]
+            r["bandwidth_fraction"] = {k: r["cell_ticks_per_s"] * v / bw for k, v in nb.items()}
+            frac = " / ".join(f"{r['bandwidth_fraction'][k]:.1%}" for k in ("compulsory", "upper_bound"))
+            speedup, nbytes = f"{r['speedup_vs_numpy']:.1f}x", f"{nb['compulsory']} / {nb['upper_bound']}"
         name = results["devices"].get(r["device"], {}).get("name", r["device"])
         table.add_row(name, str(r["cells"]), f"{r['cell_ticks_per_s']:.3g}", f"{r['rasterisations_per_s']:.3g}",
                       speedup, nbytes, frac)
     Console().print(table)
-    print("bytes/cell-tick counts every genome-table read once per cell (an upper bound on traffic);\n"
-          "'of copy bandwidth' divides that traffic by the device-to-device copy rate measured in this run.")
+    print("bytes/cell-tick: compulsory (the cell's state once, the genome tables once per genome) / upper bound\n"
+          "(every table read per cell, the cytoplasm reread per gene); 'of copy bandwidth' divides that traffic\n"
+          "by the device-to-device copy rate measured in this run.")
     out = args.out or RESULTS / f"kernels-{'-'.join(d.replace(':', '') for d in devices)}-{datetime.now():%Y%m%d-%H%M%S}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=1) + "\n")

@@ -9,8 +9,6 @@ import warp as wp
 import yaml
 
 from fgrn_warp.fgrn import kernels
-from fgrn_warp.fgrn.genome import ENVIRONMENTAL, REGULATORY
-from fgrn_warp.fgrn.kernels import _env_conc
 from fgrn_warp.fgrn.reference import PRESENT
 from fgrn_warp.robot.morphology import MOTOR_MAX_SPEED, resolve_robot_path
 from fgrn_warp.sim import servo
@@ -52,56 +50,29 @@ def sign_swapped_apply_commands(monkeypatch) -> None:
 def _cytoplasm_ties_to_later(
     cell_genome: wp.array(dtype=wp.int32),
     gene_count: wp.array(dtype=wp.int32),
-    gene_type: wp.array2d(dtype=wp.int32),
-    env_rank: wp.array2d(dtype=wp.int32),
-    rasters: wp.array(dtype=wp.uint8),
-    receptor_mask: wp.array(dtype=wp.uint8),
-    conc: wp.array2d(dtype=wp.float64),
-    inputs: wp.array2d(dtype=wp.float64),
-    pixels: int,
-    cyto_value: wp.array(dtype=wp.int32),
-    cyto_conc: wp.array(dtype=wp.float64),
-    env_value: wp.array(dtype=wp.int32),
-    env_conc: wp.array(dtype=wp.float64),
+    coding_key: wp.array3d(dtype=kernels.key_chunk),
+    source: wp.array2d(dtype=wp.float64),
+    cyto_key: wp.array2d(dtype=kernels.key_chunk),
+    cyto_value: wp.array2d(dtype=wp.int32),
+    cyto_conc: wp.array2d(dtype=wp.float64),
 ):
-    # kernels._cytoplasm_per_cell (in its earlier value + concentration form, same
-    # signature) with one bug: `v >= old` instead of `v > old`, so a tie
-    # goes to the later protein (and a black pixel takes the later protein's
-    # concentration) instead of "strictly paler wins" (FGRN.md §5.3).
+    # kernels._cytoplasm_per_cell (same signature) written as the plain merge loop, with
+    # one bug: `v >= best` instead of `v > best`, so a tie goes to the later protein
+    # instead of "strictly paler wins, ties to the earlier" (FGRN.md §5.3).
     c = wp.tid()
     g = cell_genome[c]
-    row = c * pixels
     present = wp.float64(PRESENT)
-    for p in range(pixels):
-        cyto_value[row + p] = 0
-        cyto_conc[row + p] = wp.float64(0.0)
-        env_value[row + p] = 0
-        env_conc[row + p] = wp.float64(0.0)
-    for l in range(gene_count[g]):
-        t = gene_type[g, l]
-        coding = ((g * gene_type.shape[1] + l) * 2 + 1) * pixels
-        if t == ENVIRONMENTAL:
-            ce = _env_conc(inputs, c, env_rank[g, l])
-            if ce > present:
-                for p in range(pixels):
-                    v = int(rasters[coding + p])
-                    old = env_value[row + p]
-                    env_value[row + p] = wp.max(v, old)
-                    env_conc[row + p] = wp.where(v >= old, ce, env_conc[row + p])
-        elif t == REGULATORY:
-            cg = conc[c, l]
-            if cg > present:
-                for p in range(pixels):
-                    v = int(rasters[coding + p])
-                    old = cyto_value[row + p]
-                    cyto_value[row + p] = wp.max(v, old)
-                    cyto_conc[row + p] = wp.where(v >= old, cg, cyto_conc[row + p])
-    mask = g * pixels
-    for p in range(pixels):
-        e = env_value[row + p] * int(receptor_mask[mask + p])
-        old = cyto_value[row + p]
-        cyto_value[row + p] = wp.max(e, old)
-        cyto_conc[row + p] = wp.where(e >= old, env_conc[row + p], cyto_conc[row + p])
+    for p in range(cyto_value.shape[1]):
+        best = int(0)
+        cc = wp.float64(0.0)
+        for l in range(gene_count[g]):
+            if source[c, l] > present:
+                v = coding_key[g, l, p // kernels.CHUNK][p % kernels.CHUNK] // kernels.KEY_SHIFT
+                if v > 0 and v >= best:
+                    best = v
+                    cc = source[c, l]
+        cyto_value[c, p] = best
+        cyto_conc[c, p] = cc
 
 
 def broken_merge_rule(monkeypatch) -> None:

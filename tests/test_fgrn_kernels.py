@@ -114,6 +114,29 @@ def test_per_pixel_layout_matches_reference_on_cpu(warp_cpu):
     _compare("cpu", seed=7, n_genomes=200, n_cells=260, ticks=4, per_pixel=True)
 
 
+def test_both_layouts_agree_bit_for_bit(warp_cpu):
+    # The per-cell (CPU) and per-pixel (CUDA) layouts sum in the same order.
+    genomes, owner, inputs = _random_batch(3, 120, 300)
+    runs = []
+    for per_pixel in (False, True):
+        batch = K.GenomeBatch.from_genomes(genomes, device="cpu")
+        cells = K.CellState.create(batch, owner)
+        x = wp.array(inputs, dtype=wp.float64, device="cpu")
+        history = []
+        for _ in range(6):
+            K.tick(batch, cells, x, per_pixel=per_pixel)
+            history.append((cells.output.numpy().copy(), cells.conc.numpy().copy(), cells.behaviour.numpy().copy()))
+        runs.append(history)
+    for a, b in zip(*runs):
+        for x, y in zip(a, b):
+            assert np.array_equal(x, y)
+
+
+def test_genome_too_long_for_the_merge_keys_is_an_error(warp_cpu):
+    with pytest.raises(ValueError, match="at most 32767 genes"):
+        K.GenomeBatch.from_genomes([G.random_genome(np.random.default_rng(0))], device="cpu", max_genes=40000)
+
+
 @pytest.mark.parametrize("device", cuda_devices())
 def test_cuda_matches_reference(device):
     _compare(device, seed=99, n_genomes=300, n_cells=400, ticks=5)

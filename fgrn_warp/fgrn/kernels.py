@@ -10,6 +10,15 @@ arrays with a per-genome gene count). Two containers, in the style of mujoco_war
 runs one developmental cycle of every cell. Every kernel writes only its own elements
 and sums in a fixed order: no atomics, so results are deterministic by construction.
 Protein pixels use float64 arithmetic so CPU and CUDA rasters are identical.
+
+The merge (FGRN.md §5.3) is one integer max per pixel and protein: every coding pixel
+of a regulatory or environmental gene is precomputed per genome as a *merge key*
+`value · 2^16 + priority`, so the paler protein wins and, at equal value, the
+priority decides: regulatory genes before environmental ones (the masked `E` comes
+last, so it wins only where strictly paler), earlier genes before later ones. An
+environmental key is 0 where the receptor mask is black. A cytoplasm pixel is the key
+of its winner; its concentration is the winner's (`CellState.source`), or 0 where
+the winning value is black.
 """
 
 from __future__ import annotations
@@ -23,6 +32,24 @@ from fgrn_warp.fgrn.genome import BEHAVIOURAL, ENVIRONMENTAL, RECEPTOR, REGULATO
 from fgrn_warp.fgrn.reference import ITERATIONS, MAX_CONC, PRESENT, SIDE
 
 PADDING = -1  # gene type of the unused slots of a padded genome
+KEY_SHIFT = 65536  # merge key = value * KEY_SHIFT + priority (see the module docstring)
+ENV_PRIORITY = 32767  # environmental gene l has priority 32767 - l, regulatory 65535 - l
+MAX_GENES = 32767  # longest genome the merge keys can order
+CHUNK = 16  # pixels per vector in the CPU merge (rows of keys are padded to a multiple)
+key_chunk = wp.types.vector(length=CHUNK, dtype=wp.int32)
+conc_chunk = wp.types.vector(length=CHUNK, dtype=wp.float64)
+
+
+def padded_pixels(side: int) -> int:
+    """Pixels of a row of merge keys: S*S rounded up to whole chunks (the pad is 0)."""
+    return -(-side * side // CHUNK) * CHUNK
+
+
+def chunks(rows: wp.array) -> wp.array:
+    """A zero-copy view of an int32 or float64 (..., K) array as (..., K / CHUNK) vectors."""
+    dtype = key_chunk if rows.dtype == wp.int32 else conc_chunk
+    return wp.array(ptr=rows.ptr, dtype=dtype, shape=(*rows.shape[:-1], rows.shape[-1] // CHUNK),
+                    device=rows.device, copy=False)
 
 # Forward-only kernels; O3 lets the CPU compiler vectorise the pixel loops.
 wp.set_module_options({"enable_backward": False, "optimization_level": 3})
@@ -45,6 +72,9 @@ class GenomeBatch:
     rasters: wp.array  # uint8 (G, L, 2, S*S): promoter, coding pixels
     promoter_size: wp.array  # int32 (G, L): |M|, the non-black promoter pixels
     receptor_mask: wp.array  # uint8 (G, S*S): 1 where the receptor merge is non-black
+    coding_key: wp.array  # int32 (G, L, padded_pixels): merge key of each coding pixel (0: never merged)
+    promoter_t: wp.array  # uint8 (G, S*S, L): promoter pixels, gene-minor (coalesced on CUDA)
+    promoter_row: wp.array  # int32 (G, L, padded_pixels): promoter pixels, gene-major, pad 0 (CPU)
 
     @classmethod
     def from_genomes(
@@ -62,6 +92,8 @@ class GenomeBatch:
         if not genomes:
             raise ValueError("a GenomeBatch needs at least one genome")
         g_count, length = len(genomes), max(max(len(g) for g in genomes), max_genes or 0)
+        if length > MAX_GENES:
+            raise ValueError(f"a GenomeBatch holds genomes of at most {MAX_GENES} genes, got {length}")
         types = np.full((g_count, length), PADDING, np.int32)
         env_rank = np.full((g_count, length), -1, np.int32)
         affinity = np.zeros((g_count, length))
@@ -90,6 +122,9 @@ class GenomeBatch:
             rasters=wp.zeros((g_count, length, 2, side * side), dtype=wp.uint8, device=device),
             promoter_size=wp.zeros((g_count, length), dtype=wp.int32, device=device),
             receptor_mask=wp.zeros((g_count, side * side), dtype=wp.uint8, device=device),
+            coding_key=wp.zeros((g_count, length, padded_pixels(side)), dtype=wp.int32, device=device),
+            promoter_t=wp.zeros((g_count, side * side, length), dtype=wp.uint8, device=device),
+            promoter_row=wp.zeros((g_count, length, padded_pixels(side)), dtype=wp.int32, device=device),
         )
         rasterise_genomes(batch)
         return batch
@@ -100,7 +135,8 @@ class GenomeBatch:
 
     def arrays(self) -> tuple[wp.array, ...]:
         return (self.gene_count, self.gene_type, self.env_rank, self.affinity, self.conc_threshold,
-                self.windows, self.rasters, self.promoter_size, self.receptor_mask)
+                self.windows, self.rasters, self.promoter_size, self.receptor_mask, self.coding_key,
+                self.promoter_t, self.promoter_row)
 
     def assign(self, other: "GenomeBatch") -> None:
         """Copy `other` (same shapes) into this batch's arrays, so that work captured on
@@ -122,11 +158,10 @@ class CellState:
     behaviour: wp.array  # float64 (C, L): behavioural outputs o_b
     output: wp.array  # float64 (C,): cell output o
     command: wp.array  # int32 (C,): +1 rotate right, -1 rotate left, 0 stop
-    # int32, not uint8: byte stores alias everything in C, which slows the CPU loops.
-    cyto_value: wp.array  # int32 (C, S*S): this tick's cytoplasm pixels
-    cyto_conc: wp.array  # float64 (C, S*S): and their concentrations
-    env_value: wp.array  # int32 (C, S*S): scratch of the per-cell layout: merged environment
-    env_conc: wp.array  # float64 (C, S*S)
+    source: wp.array  # float64 (C, L): this tick's concentration of each gene's protein
+    cyto_value: wp.array  # int32 (C, padded_pixels): this tick's cytoplasm pixels (pad 0)
+    cyto_conc: wp.array  # float64 (C, padded_pixels): and their concentrations (pad 0)
+    cyto_key: wp.array  # int32 (C, padded_pixels): scratch of the per-cell layout: merge keys
 
     @classmethod
     def create(cls, genomes: GenomeBatch, cell_genome) -> "CellState":
@@ -144,10 +179,10 @@ class CellState:
             behaviour=wp.zeros((n, length), dtype=wp.float64, device=device),
             output=wp.zeros(n, dtype=wp.float64, device=device),
             command=wp.zeros(n, dtype=wp.int32, device=device),
-            cyto_value=wp.zeros((n, pixels), dtype=wp.int32, device=device),
-            cyto_conc=wp.zeros((n, pixels), dtype=wp.float64, device=device),
-            env_value=wp.zeros((n, pixels), dtype=wp.int32, device=device),
-            env_conc=wp.zeros((n, pixels), dtype=wp.float64, device=device),
+            source=wp.zeros((n, length), dtype=wp.float64, device=device),
+            cyto_value=wp.zeros((n, padded_pixels(genomes.side)), dtype=wp.int32, device=device),
+            cyto_conc=wp.zeros((n, padded_pixels(genomes.side)), dtype=wp.float64, device=device),
+            cyto_key=wp.zeros((n, padded_pixels(genomes.side)), dtype=wp.int32, device=device),
         )
 
     def reset(self):
@@ -228,6 +263,50 @@ def _genome_tables(
 
 
 @wp.func
+def merge_priority(gene_type: int, l: int) -> int:
+    """Tie-break of the merge: regulatory before environmental, earlier before later."""
+    if gene_type == ENVIRONMENTAL:
+        return ENV_PRIORITY - l
+    return 2 * ENV_PRIORITY + 1 - l
+
+
+@wp.func
+def merge_winner(key: int) -> int:
+    """The gene index behind a merge key."""
+    priority = key % KEY_SHIFT
+    if priority > ENV_PRIORITY:
+        return 2 * ENV_PRIORITY + 1 - priority
+    return ENV_PRIORITY - priority
+
+
+@wp.kernel
+def _coding_keys(
+    gene_count: wp.array(dtype=wp.int32),
+    gene_type: wp.array2d(dtype=wp.int32),
+    rasters: wp.array4d(dtype=wp.uint8),
+    receptor_mask: wp.array2d(dtype=wp.uint8),
+    coding_key: wp.array3d(dtype=wp.int32),
+    promoter_t: wp.array3d(dtype=wp.uint8),
+    promoter_row: wp.array3d(dtype=wp.int32),
+):
+    g, l, p = wp.tid()
+    if p >= rasters.shape[3]:
+        coding_key[g, l, p] = 0  # the pad of the rows
+        promoter_row[g, l, p] = 0
+        return
+    promoter_t[g, p, l] = rasters[g, l, 0, p]
+    promoter_row[g, l, p] = int(rasters[g, l, 0, p])
+    t = gene_type[g, l]
+    key = int(0)
+    if l < gene_count[g] and (t == REGULATORY or t == ENVIRONMENTAL):
+        value = int(rasters[g, l, 1, p])
+        if t == ENVIRONMENTAL:
+            value = value * int(receptor_mask[g, p])  # E is black where the mask is
+        key = value * KEY_SHIFT + merge_priority(t, l)
+    coding_key[g, l, p] = key
+
+
+@wp.func
 def _env_conc(inputs: wp.array2d(dtype=wp.float64), c: int, rank: int) -> wp.float64:
     # The k-th environmental gene is bound to input k; beyond the inputs it stays at 200.
     if rank < inputs.shape[1]:
@@ -236,116 +315,147 @@ def _env_conc(inputs: wp.array2d(dtype=wp.float64), c: int, rank: int) -> wp.flo
 
 
 @wp.kernel
-def _decay(ticks: wp.array(dtype=wp.int32), conc: wp.array2d(dtype=wp.float64)):
+def _sources(
+    cell_genome: wp.array(dtype=wp.int32),
+    gene_type: wp.array2d(dtype=wp.int32),
+    env_rank: wp.array2d(dtype=wp.int32),
+    ticks: wp.array(dtype=wp.int32),
+    inputs: wp.array2d(dtype=wp.float64),
+    conc: wp.array2d(dtype=wp.float64),
+    source: wp.array2d(dtype=wp.float64),
+):
+    # Decay (FGRN.md §5.1) and this tick's protein concentrations (§5.2): c_g for a
+    # regulatory gene, c_e for an environmental one, 0 for the others (never merged).
     c, l = wp.tid()
+    g = cell_genome[c]
+    cg = conc[c, l]
     if ticks[c] > 0:
-        conc[c, l] = wp.max(wp.float64(0.8) * conc[c, l] - wp.float64(0.2), wp.float64(0.0))
+        cg = wp.max(wp.float64(0.8) * cg - wp.float64(0.2), wp.float64(0.0))
+        conc[c, l] = cg
+    t = gene_type[g, l]
+    s = wp.float64(0.0)
+    if t == REGULATORY:
+        s = cg
+    elif t == ENVIRONMENTAL:
+        s = _env_conc(inputs, c, env_rank[g, l])
+    source[c, l] = s
 
 
 @wp.kernel
 def _cytoplasm_per_pixel(
     cell_genome: wp.array(dtype=wp.int32),
     gene_count: wp.array(dtype=wp.int32),
-    gene_type: wp.array2d(dtype=wp.int32),
-    env_rank: wp.array2d(dtype=wp.int32),
-    rasters: wp.array4d(dtype=wp.uint8),
-    receptor_mask: wp.array2d(dtype=wp.uint8),
-    conc: wp.array2d(dtype=wp.float64),
-    inputs: wp.array2d(dtype=wp.float64),
+    coding_key: wp.array3d(dtype=wp.int32),
+    source: wp.array2d(dtype=wp.float64),
     cyto_value: wp.array2d(dtype=wp.int32),
     cyto_conc: wp.array2d(dtype=wp.float64),
 ):
-    # GPU layout: one thread per (cell, pixel), the merges in registers. Merge rule:
-    # strictly paler wins, so ties keep the earlier protein and black (0) never wins.
+    # GPU layout: one thread per (cell, pixel), the merge in a register.
     c, p = wp.tid()
     g = cell_genome[c]
     present = wp.float64(PRESENT)
-    e_v = int(0)
-    e_c = wp.float64(0.0)
-    r_v = int(0)
-    r_c = wp.float64(0.0)
+    key = int(0)
     for l in range(gene_count[g]):
-        t = gene_type[g, l]
-        if t == ENVIRONMENTAL:
-            ce = _env_conc(inputs, c, env_rank[g, l])
-            if ce > present:
-                v = int(rasters[g, l, 1, p])
-                if v > e_v:
-                    e_v = v
-                    e_c = ce
-        elif t == REGULATORY:
-            cg = conc[c, l]
-            if cg > present:
-                v = int(rasters[g, l, 1, p])
-                if v > r_v:
-                    r_v = v
-                    r_c = cg
-    # The masked environment comes last: it wins only where strictly paler.
-    if receptor_mask[g, p] > wp.uint8(0) and e_v > r_v:
-        r_v = e_v
-        r_c = e_c
-    cyto_value[c, p] = r_v
-    cyto_conc[c, p] = r_c
+        if source[c, l] > present:
+            key = wp.max(key, coding_key[g, l, p])
+    value = key // KEY_SHIFT
+    cc = wp.float64(0.0)
+    if value > 0:
+        cc = source[c, merge_winner(key)]
+    cyto_value[c, p] = value
+    cyto_conc[c, p] = cc
 
 
 @wp.kernel
 def _cytoplasm_per_cell(
     cell_genome: wp.array(dtype=wp.int32),
     gene_count: wp.array(dtype=wp.int32),
-    gene_type: wp.array2d(dtype=wp.int32),
-    env_rank: wp.array2d(dtype=wp.int32),
-    rasters: wp.array(dtype=wp.uint8),
-    receptor_mask: wp.array(dtype=wp.uint8),
-    conc: wp.array2d(dtype=wp.float64),
-    inputs: wp.array2d(dtype=wp.float64),
-    pixels: int,
-    cyto_value: wp.array(dtype=wp.int32),
-    cyto_conc: wp.array(dtype=wp.float64),
-    env_value: wp.array(dtype=wp.int32),
-    env_conc: wp.array(dtype=wp.float64),
+    coding_key: wp.array3d(dtype=key_chunk),
+    source: wp.array2d(dtype=wp.float64),
+    cyto_key: wp.array2d(dtype=key_chunk),
+    cyto_value: wp.array2d(dtype=wp.int32),
+    cyto_conc: wp.array2d(dtype=wp.float64),
 ):
-    # CPU layout: one thread per cell, gene by gene over the whole raster, so absent
-    # proteins are skipped once per cell and a Warp thread's fixed cost is paid once.
-    # The same merge as _cytoplasm_per_pixel, as one integer max per pixel and gene:
-    # key = value * 2^16 + (2^16 - 1 - gene), so the paler protein wins and, at equal
-    # value, the earlier one; a black pixel's key (value 0) loses to any non-black one,
-    # and its concentration is 0 at the end. The winner's concentration is looked up
-    # once per pixel at the end. Flat arrays keep the inner loops to one add per index.
+    # CPU layout: one thread per cell, protein by protein over the whole raster, so an
+    # absent protein is skipped once per cell and a Warp thread's fixed cost is paid
+    # once; the max runs on CHUNK pixels at a time, which the C compiler vectorises.
     c = wp.tid()
     g = cell_genome[c]
-    row = c * pixels
     present = wp.float64(PRESENT)
-    for p in range(pixels):
-        cyto_value[row + p] = 0
-        env_value[row + p] = 0
+    n_chunks = cyto_key.shape[1]
+    for q in range(n_chunks):
+        cyto_key[c, q] = key_chunk()
     for l in range(gene_count[g]):
-        t = gene_type[g, l]
-        coding = ((g * gene_type.shape[1] + l) * 2 + 1) * pixels
-        tag = 65535 - l
-        if t == ENVIRONMENTAL:
-            if _env_conc(inputs, c, env_rank[g, l]) > present:
-                for p in range(pixels):
-                    env_value[row + p] = wp.max(int(rasters[coding + p]) * 65536 + tag, env_value[row + p])
-        elif t == REGULATORY:
-            if conc[c, l] > present:
-                for p in range(pixels):
-                    cyto_value[row + p] = wp.max(int(rasters[coding + p]) * 65536 + tag, cyto_value[row + p])
-    mask = g * pixels
-    for p in range(pixels):
-        rk = cyto_value[row + p]
-        ek = env_value[row + p]
-        rv = rk // 65536
-        ev = (ek // 65536) * int(receptor_mask[mask + p])  # the mask is 0 or 1
-        value = rv
-        cc = wp.float64(0.0)
-        if ev > rv:
-            value = ev
-            le = 65535 - ek % 65536
-            cc = _env_conc(inputs, c, env_rank[g, le])
-        elif rv > 0:
-            cc = conc[c, 65535 - rk % 65536]
-        cyto_value[row + p] = value
-        cyto_conc[row + p] = cc
+        if source[c, l] > present:
+            for q in range(n_chunks):
+                cyto_key[c, q] = wp.max(cyto_key[c, q], coding_key[g, l, q])
+    pixels = cyto_value.shape[1]  # the pad stays 0: its keys are 0
+    for q in range(n_chunks):
+        keys = cyto_key[c, q]
+        for k in range(wp.static(CHUNK)):
+            p = q * CHUNK + k
+            if p < pixels:  # always: the rows have the same padded length
+                key = keys[k]
+                value = key // KEY_SHIFT
+                cc = wp.float64(0.0)
+                if value > 0:
+                    cc = source[c, merge_winner(key)]
+                cyto_value[c, p] = value
+                cyto_conc[c, p] = cc
+
+
+@wp.func
+def _express(
+    c: int,
+    l: int,
+    g: int,
+    t: int,
+    distance: int,
+    total: wp.float64,
+    affinity: wp.array2d(dtype=wp.float64),
+    conc_threshold: wp.array2d(dtype=wp.float64),
+    promoter_size: wp.array2d(dtype=wp.int32),
+    conc: wp.array2d(dtype=wp.float64),
+    behaviour: wp.array2d(dtype=wp.float64),
+):
+    # Activation and production of gene l of cell c (FGRN.md §5.5–7) from D and Σ c.
+    size = promoter_size[g, l]
+    mean = wp.float64(0.0)
+    if size > 0:
+        mean = total / wp.float64(size)
+    a = affinity[g, l]
+    ct = conc_threshold[g, l]
+    binds = False
+    if a < wp.float64(0.0):
+        binds = wp.float64(distance) < -a
+    else:
+        binds = wp.float64(distance) > a
+    if binds and mean >= ct:
+        if t == REGULATORY:
+            gain = mean * wp.tanh((mean - ct) / wp.float64(30.0)) / wp.float64(2.0)
+            conc[c, l] = wp.clamp(conc[c, l] + gain, wp.float64(0.0), wp.float64(MAX_CONC))
+        else:
+            sign = wp.float64(-1.0)
+            if a > wp.float64(0.0):
+                sign = wp.float64(1.0)
+            behaviour[c, l] = sign * (mean - ct)
+
+
+@wp.func
+def _lane_sum(lanes: conc_chunk) -> wp.float64:
+    total = wp.float64(0.0)
+    for k in range(wp.static(CHUNK)):
+        total += lanes[k]
+    return total
+
+
+# Both matching kernels: one thread per (cell, gene) of a regulatory or behavioural
+# gene (FGRN.md §5.4–7). Each thread writes only its own gene, after the cytoplasm was
+# built from the concentrations before production, so the update is synchronous. The
+# concentration sum over M runs in CHUNK interleaved partial sums (pixel p into lane
+# p % CHUNK, lanes added in order), the same order in both kernels, so the CPU and
+# CUDA layouts agree bit for bit; one chain of dependent float64 adds would bound the
+# CPU loop.
 
 
 @wp.kernel
@@ -355,16 +465,14 @@ def _promoter_match(
     gene_type: wp.array2d(dtype=wp.int32),
     affinity: wp.array2d(dtype=wp.float64),
     conc_threshold: wp.array2d(dtype=wp.float64),
-    rasters: wp.array4d(dtype=wp.uint8),
+    promoter_t: wp.array3d(dtype=wp.uint8),
     promoter_size: wp.array2d(dtype=wp.int32),
     cyto_value: wp.array2d(dtype=wp.int32),
     cyto_conc: wp.array2d(dtype=wp.float64),
     conc: wp.array2d(dtype=wp.float64),
     behaviour: wp.array2d(dtype=wp.float64),
 ):
-    # One thread per (cell, gene): matching, activation and production (FGRN.md §5.4–7).
-    # Each thread writes only its own gene, after the cytoplasm was built from the
-    # concentrations before production, so the update is synchronous.
+    # GPU layout: promoters gene-minor, so the threads of one cell read adjacent bytes.
     c, l = wp.tid()
     g = cell_genome[c]
     if l >= gene_count[g]:
@@ -373,33 +481,51 @@ def _promoter_match(
     if t != REGULATORY and t != BEHAVIOURAL:
         return
     distance = int(0)
-    total = wp.float64(0.0)
-    for p in range(cyto_value.shape[1]):
-        pv = int(rasters[g, l, 0, p])
-        if pv > 0:
-            distance += wp.abs(cyto_value[c, p] - pv)
-            total += cyto_conc[c, p]
-    size = promoter_size[g, l]
-    mean = wp.float64(0.0)
-    if size > 0:
-        mean = total / wp.float64(size)
-    at = affinity[g, l]
-    ct = conc_threshold[g, l]
-    binds = False
-    if at < wp.float64(0.0):
-        binds = wp.float64(distance) < -at
-    else:
-        binds = wp.float64(distance) > at
-    if not binds or mean < ct:
+    lanes = conc_chunk()
+    pixels = promoter_t.shape[1]
+    for q in range(cyto_value.shape[1] // CHUNK):
+        for k in range(wp.static(CHUNK)):
+            p = q * CHUNK + k
+            if p < pixels:
+                pv = int(promoter_t[g, p, l])
+                if pv > 0:
+                    distance += wp.abs(cyto_value[c, p] - pv)
+                    lanes[k] = lanes[k] + cyto_conc[c, p]
+    _express(c, l, g, t, distance, _lane_sum(lanes), affinity, conc_threshold, promoter_size, conc, behaviour)
+
+
+@wp.kernel
+def _promoter_match_chunks(
+    cell_genome: wp.array(dtype=wp.int32),
+    gene_count: wp.array(dtype=wp.int32),
+    gene_type: wp.array2d(dtype=wp.int32),
+    affinity: wp.array2d(dtype=wp.float64),
+    conc_threshold: wp.array2d(dtype=wp.float64),
+    promoter_row: wp.array3d(dtype=key_chunk),
+    promoter_size: wp.array2d(dtype=wp.int32),
+    cyto_value: wp.array2d(dtype=key_chunk),
+    cyto_conc: wp.array2d(dtype=conc_chunk),
+    conc: wp.array2d(dtype=wp.float64),
+    behaviour: wp.array2d(dtype=wp.float64),
+):
+    # CPU layout: CHUNK pixels at a time as vectors, which the C compiler vectorises.
+    # The pad pixels have promoter 0, so the mask drops them.
+    c, l = wp.tid()
+    g = cell_genome[c]
+    if l >= gene_count[g]:
         return
-    if t == REGULATORY:
-        gain = mean * wp.tanh((mean - ct) / wp.float64(30.0)) / wp.float64(2.0)
-        conc[c, l] = wp.clamp(conc[c, l] + gain, wp.float64(0.0), wp.float64(MAX_CONC))
-    else:
-        sign = wp.float64(-1.0)
-        if at > wp.float64(0.0):
-            sign = wp.float64(1.0)
-        behaviour[c, l] = sign * (mean - ct)
+    t = gene_type[g, l]
+    if t != REGULATORY and t != BEHAVIOURAL:
+        return
+    distance = int(0)
+    lanes = conc_chunk()
+    one = key_chunk(1)
+    for q in range(cyto_value.shape[1]):
+        pv = promoter_row[g, l, q]
+        mask = wp.min(pv, one)  # 1 on M (non-black promoter pixels), else 0
+        distance += wp.dot(wp.abs(cyto_value[c, q] - pv), mask)
+        lanes += wp.cw_mul(cyto_conc[c, q], conc_chunk(mask))
+    _express(c, l, g, t, distance, _lane_sum(lanes), affinity, conc_threshold, promoter_size, conc, behaviour)
 
 
 @wp.kernel
@@ -450,6 +576,13 @@ def rasterise_genomes(genomes: GenomeBatch):
         outputs=[genomes.promoter_size, genomes.receptor_mask],
         device=genomes.device,
     )
+    wp.launch(
+        _coding_keys,
+        dim=(g, length, padded_pixels(genomes.side)),
+        inputs=[genomes.gene_count, genomes.gene_type, genomes.rasters, genomes.receptor_mask],
+        outputs=[genomes.coding_key, genomes.promoter_t, genomes.promoter_row],
+        device=genomes.device,
+    )
 
 
 def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_pixel: bool | None = None):
@@ -457,34 +590,41 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_pixel: bo
 
     `inputs` is a float64 array (C, n_inputs) with values in [0, 1]. Afterwards
     `cells.output` and `cells.command` hold this tick's results. `per_pixel` picks the
-    cytoplasm layout (default: per pixel on CUDA, per cell on the CPU); both give the
-    same result."""
+    layout (default: per pixel on CUDA, per cell on the CPU): the cytoplasm built by one
+    thread per pixel or per cell, the promoters read gene-minor or gene-major. Both
+    give the same result."""
     device = genomes.device
     n, length, pixels = cells.n_cells, genomes.max_genes, genomes.side * genomes.side
-    wp.launch(_decay, dim=(n, length), inputs=[cells.ticks], outputs=[cells.conc], device=device)
     if per_pixel is None:
         per_pixel = wp.get_device(device).is_cuda
+    wp.launch(
+        _sources,
+        dim=(n, length),
+        inputs=[cells.cell_genome, genomes.gene_type, genomes.env_rank, cells.ticks, inputs],
+        outputs=[cells.conc, cells.source],
+        device=device,
+    )
     if per_pixel:
         wp.launch(
             _cytoplasm_per_pixel,
             dim=(n, pixels),
-            inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, genomes.env_rank, genomes.rasters,
-                    genomes.receptor_mask, cells.conc, inputs],
+            inputs=[cells.cell_genome, genomes.gene_count, genomes.coding_key, cells.source],
             outputs=[cells.cyto_value, cells.cyto_conc],
             device=device,
         )
+        match, promoters, values, concs = _promoter_match, genomes.promoter_t, cells.cyto_value, cells.cyto_conc
     else:
         wp.launch(
             _cytoplasm_per_cell,
             dim=n,
-            inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, genomes.env_rank,
-                    genomes.rasters.flatten(), genomes.receptor_mask.flatten(), cells.conc, inputs, pixels],
-            outputs=[cells.cyto_value.flatten(), cells.cyto_conc.flatten(), cells.env_value.flatten(),
-                     cells.env_conc.flatten()],
+            inputs=[cells.cell_genome, genomes.gene_count, chunks(genomes.coding_key), cells.source],
+            outputs=[chunks(cells.cyto_key), cells.cyto_value, cells.cyto_conc],
             device=device,
         )
+        match, promoters = _promoter_match_chunks, chunks(genomes.promoter_row)
+        values, concs = chunks(cells.cyto_value), chunks(cells.cyto_conc)
     wp.launch(
-        _promoter_match,
+        match,
         dim=(n, length),
         inputs=[
             cells.cell_genome,
@@ -492,10 +632,10 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_pixel: bo
             genomes.gene_type,
             genomes.affinity,
             genomes.conc_threshold,
-            genomes.rasters,
+            promoters,
             genomes.promoter_size,
-            cells.cyto_value,
-            cells.cyto_conc,
+            values,
+            concs,
         ],
         outputs=[cells.conc, cells.behaviour],
         device=device,
@@ -509,13 +649,20 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_pixel: bo
     )
 
 
-def bytes_per_cell_tick(genomes: GenomeBatch, n_inputs: int) -> int:
-    """Bytes one cell-tick reads and writes in global memory, counting each genome
-    table read once per cell (an upper bound: cells of one genome share it in cache)."""
+def bytes_per_cell_tick(genomes: GenomeBatch, n_inputs: int, cells_per_genome: float = 1.0) -> dict[str, int]:
+    """Global-memory bytes of one cell-tick, two ways.
+
+    - `compulsory`: what must move at least: the cell's own state read and written
+      once per tick, and the genome tables read once per genome (shared by
+      `cells_per_genome` cells);
+    - `upper_bound`: every genome table read once per cell, every coding key read as
+      if every protein were present, and the cytoplasm (key + winner's
+      concentration) reread by every gene's promoter matching."""
     length, pixels = genomes.max_genes, genomes.side * genomes.side
-    decay = length * 8 * 2 + 4
-    cytoplasm = length * (4 + 4 + 8 + pixels) + n_inputs * 8 + pixels * (1 + 1 + 8)
-    match = length * (4 + 8 + 8 + 4 + 8 + 8) + length * pixels  # tables, conc, promoters
-    match += pixels * (1 + 8) * length  # each matched gene rereads the cytoplasm
-    output = length * (4 + 8) + 4 + 4 + 8 + 4
-    return decay + cytoplasm + match + output
+    cell = 4 * 2 + n_inputs * 8  # ticks, inputs
+    cell += length * 8 * 2 + length * 8 * 2 + length * 8 * 2  # conc r/w, source w/r, behaviour r/w
+    cell += pixels * 4 * 2 + 8 + 4  # cytoplasm keys w/r, output, command
+    tables = length * (4 + 4 + 8 + 8 + 4) + 4  # type, env rank, AT, CT, |M|, count
+    tables += length * pixels * (4 + 1)  # coding keys, promoters
+    upper = cell + tables + length * pixels * (4 + 8)
+    return {"compulsory": int(cell + tables / cells_per_genome), "upper_bound": int(upper)}
