@@ -53,8 +53,8 @@ def _cytoplasm_ties_to_later(
     coding_key: wp.array3d(dtype=kernels.key_chunk),
     source: wp.array2d(dtype=wp.float64),
     cyto_key: wp.array2d(dtype=kernels.key_chunk),
-    cyto_value: wp.array2d(dtype=wp.int32),
-    cyto_conc: wp.array2d(dtype=wp.float64),
+    cyto_value: wp.array2d(dtype=kernels.key_chunk),
+    cyto_conc: wp.array2d(dtype=kernels.conc_chunk),
 ):
     # kernels._cytoplasm_per_cell (same signature) written as the plain merge loop, with
     # one bug: `v >= best` instead of `v > best`, so a tie goes to the later protein
@@ -62,17 +62,22 @@ def _cytoplasm_ties_to_later(
     c = wp.tid()
     g = cell_genome[c]
     present = wp.float64(PRESENT)
-    for p in range(cyto_value.shape[1]):
-        best = int(0)
-        cc = wp.float64(0.0)
-        for l in range(gene_count[g]):
-            if source[c, l] > present:
-                v = coding_key[g, l, p // kernels.CHUNK][p % kernels.CHUNK] // kernels.KEY_SHIFT
-                if v > 0 and v >= best:
-                    best = v
-                    cc = source[c, l]
-        cyto_value[c, p] = best
-        cyto_conc[c, p] = cc
+    for q in range(cyto_value.shape[1]):
+        values = kernels.key_chunk()
+        concs = kernels.conc_chunk()
+        for k in range(wp.static(kernels.CHUNK)):
+            best = int(0)
+            cc = wp.float64(0.0)
+            for l in range(gene_count[g]):
+                if source[c, l] > present:
+                    v = coding_key[g, l, q][k] // kernels.KEY_SHIFT
+                    if v > 0 and v >= best:
+                        best = v
+                        cc = source[c, l]
+            values[k] = best
+            concs[k] = cc
+        cyto_value[c, q] = values
+        cyto_conc[c, q] = concs
 
 
 def broken_merge_rule(monkeypatch) -> None:

@@ -273,10 +273,8 @@ def merge_priority(gene_type: int, l: int) -> int:
 @wp.func
 def merge_winner(key: int) -> int:
     """The gene index behind a merge key."""
-    priority = key % KEY_SHIFT
-    if priority > ENV_PRIORITY:
-        return 2 * ENV_PRIORITY + 1 - priority
-    return ENV_PRIORITY - priority
+    priority = key & (KEY_SHIFT - 1)
+    return wp.where(priority > ENV_PRIORITY, 2 * ENV_PRIORITY + 1 - priority, ENV_PRIORITY - priority)
 
 
 @wp.kernel
@@ -358,7 +356,7 @@ def _cytoplasm_per_pixel(
     for l in range(gene_count[g]):
         if source[c, l] > present:
             key = wp.max(key, coding_key[g, l, p])
-    value = key // KEY_SHIFT
+    value = key >> 16  # key // KEY_SHIFT
     cc = wp.float64(0.0)
     if value > 0:
         cc = source[c, merge_winner(key)]
@@ -373,8 +371,8 @@ def _cytoplasm_per_cell(
     coding_key: wp.array3d(dtype=key_chunk),
     source: wp.array2d(dtype=wp.float64),
     cyto_key: wp.array2d(dtype=key_chunk),
-    cyto_value: wp.array2d(dtype=wp.int32),
-    cyto_conc: wp.array2d(dtype=wp.float64),
+    cyto_value: wp.array2d(dtype=key_chunk),
+    cyto_conc: wp.array2d(dtype=conc_chunk),
 ):
     # CPU layout: one thread per cell, protein by protein over the whole raster, so an
     # absent protein is skipped once per cell and a Warp thread's fixed cost is paid
@@ -389,19 +387,15 @@ def _cytoplasm_per_cell(
         if source[c, l] > present:
             for q in range(n_chunks):
                 cyto_key[c, q] = wp.max(cyto_key[c, q], coding_key[g, l, q])
-    pixels = cyto_value.shape[1]  # the pad stays 0: its keys are 0
-    for q in range(n_chunks):
+    for q in range(n_chunks):  # the pad stays 0: its keys are 0
         keys = cyto_key[c, q]
+        values = keys / KEY_SHIFT  # keys are >= 0
+        concs = conc_chunk()
         for k in range(wp.static(CHUNK)):
-            p = q * CHUNK + k
-            if p < pixels:  # always: the rows have the same padded length
-                key = keys[k]
-                value = key // KEY_SHIFT
-                cc = wp.float64(0.0)
-                if value > 0:
-                    cc = source[c, merge_winner(key)]
-                cyto_value[c, p] = value
-                cyto_conc[c, p] = cc
+            if values[k] > 0:
+                concs[k] = source[c, merge_winner(keys[k])]
+        cyto_value[c, q] = values
+        cyto_conc[c, q] = concs
 
 
 @wp.func
@@ -618,7 +612,7 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_pixel: bo
             _cytoplasm_per_cell,
             dim=n,
             inputs=[cells.cell_genome, genomes.gene_count, chunks(genomes.coding_key), cells.source],
-            outputs=[chunks(cells.cyto_key), cells.cyto_value, cells.cyto_conc],
+            outputs=[chunks(cells.cyto_key), chunks(cells.cyto_value), chunks(cells.cyto_conc)],
             device=device,
         )
         match, promoters = _promoter_match_chunks, chunks(genomes.promoter_row)
