@@ -31,7 +31,6 @@ import warp as wp
 
 from fgrn_warp.devices import device_description, init_warp
 from fgrn_warp.fgrn import genome as G
-from fgrn_warp.fgrn.kernels import tick
 from fgrn_warp.sim.episode import EpisodeEvaluator
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -66,12 +65,11 @@ def timed_run(evaluator: EpisodeEvaluator, genomes, fgrn: bool, repeats: int) ->
 
 def time_ticks(episode, reps: int = 20) -> float:
     """Seconds of one FGRN tick of all the episode's cells (its last batch), alone."""
-    batch, cells = episode._batch, episode._cells
-    tick(batch, cells, episode.inputs)
+    episode.fgrn_tick()
     wp.synchronize_device(episode.device)
     t0 = time.perf_counter()
     for _ in range(reps):
-        tick(batch, cells, episode.inputs)
+        episode.fgrn_tick()
     wp.synchronize_device(episode.device)
     return (time.perf_counter() - t0) / reps
 

@@ -110,7 +110,7 @@ def read_candidates(folders: list[str | Path]) -> list[Candidate]:
     """Every run's best.json of the given run folders, all checked before any evaluation:
     each must be a run folder with at least one best.json, all of one robot."""
     from fgrn_warp.evo.config import ConfigError
-    from fgrn_warp.evo.run_folder import RunFolderError, read_config
+    from fgrn_warp.evo.run_folder import RunFolderError, best_paths, read_config
 
     if not folders:
         raise ChampionError("no run folder given")
@@ -126,10 +126,10 @@ def read_candidates(folders: list[str | Path]) -> list[Candidate]:
         except (RunFolderError, ConfigError) as exc:
             raise ChampionError(str(exc)) from None
         robot_of[str(folder)] = config.robot
-        bests = sorted(folder.glob("run-*/best.json"))
+        bests = best_paths(folder)
         if not bests:
             raise ChampionError(f"{folder}: no run-NN/best.json (the run folder has not finished generation 0)")
-        for path in bests:
+        for _, path in bests:
             try:
                 best = json.loads(path.read_text())
                 run = int(best["run"])

@@ -64,6 +64,17 @@ def best_path(folder: Path, run: int) -> Path:
     return folder / f"run-{run:02d}" / "best.json"
 
 
+def best_paths(folder: Path) -> list[tuple[int, Path]]:
+    """(run, path) of every run-NN/best.json present in `folder`, by run."""
+    out = []
+    for path in Path(folder).glob("run-*/best.json"):
+        try:
+            out.append((int(path.parent.name.split("-", 1)[1]), path))
+        except ValueError:
+            continue
+    return sorted(out)
+
+
 def new_run_folder(parent: str | Path, config: ExperimentConfig) -> Path:
     """Create `parent/<name>-<YYYYmmdd-HHMMSS>-s<seed>/` (a suffix if that exists)."""
     stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime())

@@ -45,28 +45,18 @@ class ReplaySource:
 
 def run_folder_best(folder: Path, run: int | None = None) -> Path:
     """run-NN/best.json of `run`, or of the run with the best recorded velocity."""
-    from fgrn_warp.evo.run_folder import best_path
+    from fgrn_warp.evo.run_folder import best_path, best_paths
 
     if run is not None:
         path = best_path(folder, run)
         if not path.is_file():
             raise ReplayError(f"{folder}: run {run} has no best.json ({path} is missing); runs with one: "
-                              f"{', '.join(str(n) for n, _ in _bests(folder)) or 'none'}")
+                              f"{', '.join(str(n) for n, _ in best_paths(folder)) or 'none'}")
         return path
-    bests = _bests(folder)
+    bests = best_paths(folder)
     if not bests:
         raise ReplayError(f"{folder}: no run-NN/best.json yet (the run folder has not finished generation 0)")
     return max(bests, key=lambda item: _velocity(item[1]))[1]
-
-
-def _bests(folder: Path) -> list[tuple[int, Path]]:
-    out = []
-    for path in sorted(folder.glob("run-*/best.json")):
-        try:
-            out.append((int(path.parent.name.split("-", 1)[1]), path))
-        except ValueError:
-            continue
-    return out
 
 
 def _velocity(path: Path) -> float:

@@ -255,6 +255,13 @@ class Episode:
         wp.launch(_velocity, dim=self.n_worlds, inputs=[self.com_log, worlds.invalid, float(self.trial.duration_s)],
                   outputs=[self.velocity], device=self.device)
 
+    def fgrn_tick(self) -> None:
+        """One FGRN tick of every cell of the batch the last `run` loaded, nothing else
+        (it advances those cells; the benchmark times the FGRN alone with it)."""
+        if self._batch is None:
+            raise EpisodeError("fgrn_tick needs a batch: call run() first")
+        tick(self._batch, self._cells, self.inputs)
+
     @property
     def captures(self) -> bool:
         """Whether the trial's stages run as CUDA graphs (MuJoCo-Warp on a GPU)."""
