@@ -100,27 +100,34 @@ def bench_kernels(device: str, sizes: list[int]) -> list[dict]:
     return rows
 
 
-def bench_reference(sizes: list[int], measured_up_to: int) -> list[dict]:
-    rows = []
+def bench_reference(sizes: list[int], measured_up_to: int, passes: int = 3) -> list[dict]:
+    """The NumPy reference's rate per size (best of `passes` ticks of all cells; sizes
+    beyond `measured_up_to` take the rate measured at that size)."""
+    rows, measured = [], {}
     for n in sizes:
         m = min(n, measured_up_to)
-        genomes, owner, inputs = make_batch(m)
-        windows = np.vstack([g.promoter for g in genomes[:50]] + [g.coding for g in genomes[:50]])
-        t0 = time.perf_counter()
-        for w in windows:
-            rasterise(w)
-        raster_rate = len(windows) / (time.perf_counter() - t0)
-        # Rasterise each genome once (as the kernels do); its cells share the rasters.
-        rasters = {g: (lambda c: (c.promoter, c.coding))(ReferenceCell(genomes[g])) for g in set(owner.tolist())}
-        cells = [ReferenceCell(genomes[g], rasters=rasters[g]) for g in owner]
-        for c, cell in enumerate(cells):  # first tick (no decay) is not typical
-            cell.tick(inputs[c])
-        t0 = time.perf_counter()
-        for c, cell in enumerate(cells):
-            cell.tick(inputs[c])
-        rate = m / (time.perf_counter() - t0)
+        if m not in measured:
+            genomes, owner, inputs = make_batch(m)
+            windows = np.vstack([g.promoter for g in genomes[:50]] + [g.coding for g in genomes[:50]])
+            t0 = time.perf_counter()
+            for w in windows:
+                rasterise(w)
+            raster_rate = len(windows) / (time.perf_counter() - t0)
+            # Rasterise each genome once (as the kernels do); its cells share the rasters.
+            rasters = {g: (lambda c: (c.promoter, c.coding))(ReferenceCell(genomes[g])) for g in set(owner.tolist())}
+            cells = [ReferenceCell(genomes[g], rasters=rasters[g]) for g in owner]
+            for c, cell in enumerate(cells):  # first tick (no decay) is not typical
+                cell.tick(inputs[c])
+            best = float("inf")
+            for _ in range(passes):
+                t0 = time.perf_counter()
+                for c, cell in enumerate(cells):
+                    cell.tick(inputs[c])
+                best = min(best, time.perf_counter() - t0)
+            measured[m] = (m / best, raster_rate)
+        rate, raster_rate = measured[m]
         rows.append({"device": "numpy", "cells": n, "measured_cells": m, "cell_ticks_per_s": rate,
-                     "rasterisations_per_s": raster_rate, "extrapolated": m < n})
+                     "rasterisations_per_s": raster_rate, "extrapolated": m < n, "passes": passes})
         print(f"  numpy   {n:>8d} cells: {rate:12.4g} cell-ticks/s{' (rate measured on %d cells)' % m if m < n else ''}",
               flush=True)
     return rows
