@@ -15,6 +15,7 @@ for those batch sizes (on CUDA with the control period captured as a graph).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 import warnings
@@ -71,7 +72,7 @@ def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int
     rw.step_control_period()  # warm-up: compiles kernels
     wp.synchronize_device(rw.device)
     graph = None
-    if rw.device.is_cuda:
+    if rw.device.is_cuda or os.environ.get("CPU_CAPTURE") == "1":
         with wp.ScopedCapture(device=rw.device) as capture:
             rw.step_control_period()
         graph = capture.graph

@@ -63,16 +63,20 @@ def test_a_servo_ten_percent_slower_is_caught(tmp_path, evaluators):
     _assert_caught(record, C.measure_champion(record, slow)[0], "servo speed x 0.9")
 
 
-def test_swapped_command_sign_is_caught(monkeypatch, evaluators):
+# The hooked faults need an evaluator built after the hook: the trial's stages are
+# captured as graphs on first use, and a graph replays the kernels it captured.
+
+
+def test_swapped_command_sign_is_caught(monkeypatch, warp_cpu):
     record = champion(SIGN_ROBOT)
     faults.sign_swapped_apply_commands(monkeypatch)
-    _assert_caught(record, C.measure_champion(record, evaluators(record))[0], "every command's sign swapped")
+    _assert_caught(record, C.measure_champion(record, C.record_evaluator(record))[0], "every command's sign swapped")
 
 
-def test_broken_merge_rule_is_caught(monkeypatch, evaluators):
+def test_broken_merge_rule_is_caught(monkeypatch, warp_cpu):
     record = champion(FAULT_ROBOT)
     faults.broken_merge_rule(monkeypatch)
-    _assert_caught(record, C.measure_champion(record, evaluators(record))[0], "merge ties to the later protein")
+    _assert_caught(record, C.measure_champion(record, C.record_evaluator(record))[0], "merge ties to the later protein")
 
 
 # ---- the champion file and command (no physics) ------------------------------------------

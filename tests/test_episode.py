@@ -72,31 +72,45 @@ def test_failed_module_holds_and_logs_no_command(warp_cpu):
     assert (repaired.commands[0, :, fl2] == -1).all()
 
 
-def test_same_genome_same_velocity_run_after_run_and_whatever_shares_the_batch(quadruped):
-    # CPU default backend (MuJoCo C, all robots in one world at fixed grid offsets):
-    # bit-identical run after run, and a world's result depends neither on the batch
-    # size nor on the genomes in the other worlds.
+def test_same_velocity_run_after_run_at_any_world_index_and_batch_size(quadruped):
+    # The default backend (MuJoCo-Warp, one world per robot at the origin, the stages
+    # replayed as Warp CPU graphs): bit-identical run after run, whatever the world
+    # index, the batch size and the genomes in the other worlds.
     rng = np.random.default_rng(11)
     genomes = [rotate_where(0), rotate_where(2, +1)] + [G.random_genome(rng) for _ in range(2)]
-    first = quadruped.run(genomes).velocity
-    again = quadruped.run(genomes).velocity
-    assert np.array_equal(first, again)
-    alone = quadruped.run(genomes[:1]).velocity
-    assert alone[0] == first[0]
-    others = quadruped.run(genomes[:2] + [rotate_where(1), rotate_where(3, +1), genomes[3]]).velocity
-    assert np.array_equal(others[:2], first[:2])
+    first = quadruped.run(genomes)
+    assert quadruped.episode(len(genomes)).captures and first.velocity[:2].min() > 1e-4
+    assert np.array_equal(quadruped.run(genomes).velocity, first.velocity)
+    assert np.array_equal(quadruped.run(genomes[::-1]).velocity[::-1], first.velocity)
+    assert quadruped.run(genomes[1:2]).velocity[0] == first.velocity[1]
+    others = quadruped.run([rotate_where(1), genomes[2], rotate_where(3, +1), genomes[0], genomes[1]]).velocity
+    assert others[1] == first.velocity[2] and others[3] == first.velocity[0] and others[4] == first.velocity[1]
 
 
-def test_same_result_at_any_world_index_with_mujoco_warp(warp_cpu):
-    # MuJoCo-Warp (the GPU backend, here on the CPU device): one Newton world per
-    # robot, all at the origin, so even the world index does not matter.
-    trial = {"settle_s": 0.5, "control_period_s": 1.5, "decisions": 2, "duration_s": 2.0}
-    ev = EpisodeEvaluator("two_wheeler", sim={"backend": "mujoco_warp"}, trial=trial, device="cpu")
+def test_mujoco_c_backend_is_independent_of_the_batch(warp_cpu):
+    # The opt-in MuJoCo C backend (all robots in one MuJoCo world at grid offsets):
+    # bit-identical run after run, and a world's result depends neither on the batch
+    # size nor on the other worlds' genomes (but on its index: see SimConfig.backend).
+    ev = EpisodeEvaluator("two_wheeler", sim={"backend": "mujoco_cpu"}, trial=SHORT, device="cpu")
     genomes = [rotate_where(0), rotate_where(2, +1), rotate_where(1)]
-    first = ev.run(genomes).velocity
-    assert first.min() > 0 and np.array_equal(first, ev.run(genomes).velocity)
-    assert np.array_equal(ev.run(genomes[::-1]).velocity[::-1], first)
-    assert ev.run(genomes[2:]).velocity[0] == first[2]
+    first = ev.run(genomes)
+    assert not ev.episode(3).captures and first.velocity.min() > 0
+    assert np.array_equal(ev.run(genomes).velocity, first.velocity)
+    assert ev.run(genomes[:1]).velocity[0] == first.velocity[0]
+    assert np.array_equal(ev.run(genomes[:2] + [rotate_where(3, +1)]).velocity[:2], first.velocity[:2])
+
+
+def test_solver_iteration_limit_is_not_an_overflow(warp_cpu):
+    # MuJoCo-Warp flags a solver that stops at its iteration limit in the same
+    # bitmask as a dropped contact; only the capacity bits make a robot invalid.
+    ev = EpisodeEvaluator("crawler", sim={"iterations": 1, "ls_iterations": 1}, trial=SHORT, device="cpu",
+                          tilt_input=True)
+    result = ev.run([rotate_where(1)])
+    import mujoco_warp
+
+    overflow = int(ev.episode(1).worlds.overflow_bits()[0])
+    assert overflow & int(mujoco_warp.OverflowType.ITERATIONS)  # the limit was hit
+    assert result.valid.all() and result.velocity[0] > 0
 
 
 def test_launched_robot_is_invalid_with_a_reason(warp_cpu):

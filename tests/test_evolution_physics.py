@@ -10,7 +10,7 @@ import pytest
 from fgrn_warp.evo.config import load_experiment, with_trial_seconds
 from fgrn_warp.evo.evolution import resume_evolution, start_evolution
 
-TINY = {"runs": 1, "seed": 4, "device": "cpu", "ga.population": 6, "ga.children": 4, "ga.generations": 5}
+TINY = {"runs": 1, "seed": 1, "device": "cpu", "ga.population": 6, "ga.children": 4, "ga.generations": 5}
 
 
 def tiny(**values):

@@ -42,11 +42,15 @@ class SimConfig:
     impratio: float = 1.0  # frictional-to-normal impedance ratio; > 1 reduces soft-contact creep
     njmax: int = 0  # constraint rows per world; 0 = sized from the robot
     nconmax: int = 0  # contacts per world; 0 = sized from the robot
-    # "mujoco_warp": MuJoCo-Warp, one Newton world per robot (GPU path, graph-capturable).
-    # "mujoco_cpu": MuJoCo C, all robots in one world far apart (each its own
-    # constraint island, so robots stay independent); ~15x faster than MuJoCo-Warp
-    # on the Warp CPU device. "auto" picks mujoco_cpu on CPU, mujoco_warp on CUDA.
-    backend: str = "auto"
+    # "mujoco_warp" (the default on every device; "auto" means it too): MuJoCo-Warp, one
+    # Newton world per robot, all at the origin, each trial stage a captured graph (CUDA
+    # graph on a GPU, Warp's CPU graph on the CPU), so a robot's result does not depend
+    # on its world index or the batch.
+    # "mujoco_cpu" (opt-in, CPU only): MuJoCo C, all robots in one MuJoCo world at grid
+    # offsets (each its own constraint island); ~3x faster on the CPU for large batches,
+    # but a robot's float32 state round trip happens at its own offset, so its result
+    # depends on its world index at the level of rounding (chaotic gaits: up to a few %).
+    backend: str = "mujoco_warp"
     # Contact (ATRON.md §4: friction 1.0 with the ground and between modules).
     friction: float = 1.0
     contact_gap: float = 0.0  # m, contacts reported before touching (Newton's default 0.1 m is costly)

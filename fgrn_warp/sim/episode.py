@@ -264,8 +264,10 @@ class Episode:
 
     @property
     def captures(self) -> bool:
-        """Whether the trial's stages run as CUDA graphs (MuJoCo-Warp on a GPU)."""
-        return self.device.is_cuda and self.worlds.backend == "mujoco_warp"
+        """Whether the trial's stages run as captured graphs: with MuJoCo-Warp, a CUDA
+        graph on a GPU, Warp's CPU graph (its launches replayed in C++) on the CPU. The
+        MuJoCo C backend steps in Python and is not captured."""
+        return self.worlds.backend == "mujoco_warp"
 
     def _stage(self, name: str, fn, *args):
         """Run one stage of the trial; on CUDA capture it once and replay the graph.

@@ -59,12 +59,15 @@ def _check_validity(
     body_qd: wp.array(dtype=wp.spatial_vector),
     com: wp.array(dtype=wp.vec3),
     overflow: wp.array(dtype=wp.int32),
+    overflow_mask: int,
     bodies_per_world: int,
     max_com_height: float,
     max_speed: float,
     invalid: wp.array(dtype=wp.int32),
+    overflow_seen: wp.array(dtype=wp.int32),
 ):
     w = wp.tid()
+    overflow_seen[w] = overflow_seen[w] | overflow[w]
     if invalid[w] != 0:
         return
     reason = int(0)
@@ -84,7 +87,7 @@ def _check_validity(
         reason = 1
     if reason == 0 and c[2] > max_com_height:
         reason = 2
-    if reason == 0 and overflow[w] != 0:
+    if reason == 0 and (overflow[w] & overflow_mask) != 0:
         reason = 4
     invalid[w] = reason
 
@@ -110,6 +113,21 @@ def _quarantine(
         joint_qd[w * dofs_per_world + i] = 0.0
 
 
+def capacity_overflow_bits() -> int:
+    """The bits of the solver's overflow observable that mean a buffer was too small
+    (contacts or constraint rows dropped: the step is wrong). A solver or line search
+    that stopped at its iteration limit is also flagged there; that is expected with
+    our few iterations (MuJoCo C stops there silently too) and leaves the step valid."""
+    import mujoco_warp
+
+    kind = mujoco_warp.OverflowType
+    benign = kind.ITERATIONS | kind.LS_ITERATIONS | kind.CONTACT_MATCH | kind.TACTILE  # the last two: sensors
+    bits = int(kind.ALL) & ~int(benign)
+    bits |= int(newton.solvers.SolverMuJoCo.OverflowBits.CONTACT_PIPELINE)
+    bits |= int(newton.solvers.SolverMuJoCo.OverflowBits.SOLVER_NCONMAX)
+    return bits
+
+
 class RobotWorlds:
     """`n_worlds` copies of one robot, each in its own Newton world, stepped together.
 
@@ -131,9 +149,7 @@ class RobotWorlds:
         cfg = self.cfg
         backend = cfg.backend
         if backend == "auto":
-            # Measured (docs/robots.md): MuJoCo-Warp on the Warp CPU device costs
-            # ~18 ms per step for 16 quadrupeds, MuJoCo C ~1.3 ms.
-            backend = "mujoco_cpu" if self.device.is_cpu else "mujoco_warp"
+            backend = "mujoco_warp"  # see SimConfig.backend
         self.backend = backend
         separate = backend == "mujoco_warp"
         with wp.ScopedDevice(self.device):
@@ -165,11 +181,12 @@ class RobotWorlds:
             if separate:
                 import mujoco_warp
 
-                # A line search that stops at ls_iterations is expected with our few
-                # iterations (MuJoCo C stops there silently too); keep the buffer
-                # overflow warnings, drop this one, which would flood every log.
+                # A solver or line search that stops at its iteration limit is expected
+                # with our few iterations (MuJoCo C stops there silently too); keep the
+                # buffer overflow warnings, drop these, which would flood every log.
                 opt = self.solver.mjw_model.opt
-                opt.warn_overflow = int(opt.warn_overflow) & ~int(mujoco_warp.OverflowType.LS_ITERATIONS)
+                benign = mujoco_warp.OverflowType.ITERATIONS | mujoco_warp.OverflowType.LS_ITERATIONS
+                opt.warn_overflow = int(opt.warn_overflow) & ~int(benign)
             if cfg.noslip_iterations:
                 # Not a SolverMuJoCo argument; set it on the compiled MuJoCo model.
                 if separate:
@@ -180,9 +197,11 @@ class RobotWorlds:
             self.state_1 = self.model.state()
             self.control = self.model.control()
             self._observables = None
+            self._overflow_mask = 0
             if self.solver.ObservableKind.OVERFLOW in self.solver.supported_observables:
                 self._observables = self.solver.observables({self.solver.ObservableKind.OVERFLOW})
                 self._overflow = self._observables.overflow
+                self._overflow_mask = capacity_overflow_bits()
             else:
                 # MuJoCo C reports no per-world overflow; it grows its own buffers.
                 self._overflow = wp.zeros(self.n_worlds, dtype=wp.int32)
@@ -194,6 +213,7 @@ class RobotWorlds:
             self.commands = wp.zeros((w, m), dtype=wp.int32)
             self.failed = wp.zeros((w, m), dtype=wp.int32)
             self.invalid = wp.zeros(w, dtype=wp.int32)
+            self._overflow_seen = wp.zeros(w, dtype=wp.int32)
             self.servo = servo_mod.ServoState.zeros(w, m, self.device)
             self._com = wp.zeros(w, dtype=wp.vec3)
             self._zero_commands = wp.zeros((w, m), dtype=wp.int32)
@@ -210,6 +230,11 @@ class RobotWorlds:
     def _auto_njmax(self) -> int:
         # Pyramidal cone: 2*(condim-1) = 4 rows per contact; plus joint rows.
         return 4 * self._auto_nconmax() + 2 * self.n_modules + 8
+
+    def overflow_bits(self) -> np.ndarray:
+        """(W,) every bit of the solver's overflow bitmask seen since `reset` (0 with
+        MuJoCo C), including the benign iteration limits."""
+        return self._overflow_seen.numpy().copy()
 
     @property
     def dt(self) -> float:
@@ -232,6 +257,7 @@ class RobotWorlds:
             self.solver.reset(self.state_0)
             self.commands.zero_()
             self.invalid.zero_()
+            self._overflow_seen.zero_()
             servo_mod.reset_servo(
                 self.servo, self.state_0.joint_q, self._q_index, self._sign, self.control.joint_target_q
             )
@@ -271,11 +297,12 @@ class RobotWorlds:
                 self.state_0.body_qd,
                 self._com,
                 self._overflow,
+                self._overflow_mask,
                 self.bodies_per_world,
                 float(cfg.max_com_height),
                 float(cfg.max_body_speed),
             ],
-            outputs=[self.invalid],
+            outputs=[self.invalid, self._overflow_seen],
             device=self.device,
         )
 
