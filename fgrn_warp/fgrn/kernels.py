@@ -475,17 +475,19 @@ def _promoter_match(
     if t != REGULATORY and t != BEHAVIOURAL:
         return
     distance = int(0)
-    lanes = conc_chunk()
+    # Lane by lane (pixels k, k + CHUNK, …), so one partial sum is live at a time, not
+    # CHUNK float64 registers; the lanes are added in order, as _lane_sum does.
+    total = wp.float64(0.0)
     pixels = promoter_t.shape[1]
-    for q in range(cyto_value.shape[1] // CHUNK):
-        for k in range(wp.static(CHUNK)):
-            p = q * CHUNK + k
-            if p < pixels:
-                pv = int(promoter_t[g, p, l])
-                if pv > 0:
-                    distance += wp.abs(cyto_value[c, p] - pv)
-                    lanes[k] = lanes[k] + cyto_conc[c, p]
-    _express(c, l, g, t, distance, _lane_sum(lanes), affinity, conc_threshold, promoter_size, conc, behaviour)
+    for k in range(CHUNK):
+        lane = wp.float64(0.0)
+        for p in range(k, pixels, CHUNK):
+            pv = int(promoter_t[g, p, l])
+            if pv > 0:
+                distance += wp.abs(cyto_value[c, p] - pv)
+                lane += cyto_conc[c, p]
+        total += lane
+    _express(c, l, g, t, distance, total, affinity, conc_threshold, promoter_size, conc, behaviour)
 
 
 @wp.kernel
