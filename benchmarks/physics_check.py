@@ -9,13 +9,12 @@ ratio and whether each step passes. Also prints the cost per step.
     .venv/bin/python benchmarks/physics_check.py [--seconds 30] [--backend auto] [--device cpu]
 
 `--cost W1,W2,...` instead measures the wall time per physics step of the quadruped
-for those batch sizes (on CUDA with the control period captured as a graph).
+for those batch sizes (with MuJoCo-Warp the control period is captured as a graph).
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 import warnings
@@ -72,7 +71,7 @@ def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int
     rw.step_control_period()  # warm-up: compiles kernels
     wp.synchronize_device(rw.device)
     graph = None
-    if rw.device.is_cuda or os.environ.get("CPU_CAPTURE") == "1":
+    if rw.backend == "mujoco_warp":  # a CUDA graph, or Warp's CPU graph (as the episode does)
         with wp.ScopedCapture(device=rw.device) as capture:
             rw.step_control_period()
         graph = capture.graph
