@@ -35,6 +35,8 @@ GAITS = {
 
 def gait_velocity(robot: str, substeps: int, seconds: float, backend: str, device: str) -> tuple[float, float]:
     """(velocity m/s, wall seconds per physics step) of `robot`'s scripted gait."""
+    import warp as wp
+
     from fgrn_warp.robot.morphology import analyse, load_robot
     from fgrn_warp.sim.config import SimConfig
     from fgrn_warp.sim.physics import RobotWorlds
@@ -46,8 +48,15 @@ def gait_velocity(robot: str, substeps: int, seconds: float, backend: str, devic
     rw.set_commands(np.array(GAITS[robot]))
     periods = max(1, round(seconds / cfg.control_period))
     t0 = time.perf_counter()
+    period = rw.step_control_period
+    if rw.backend == "mujoco_warp":  # capture one period (not run while capturing), replay it
+        with wp.ScopedCapture(device=rw.device) as capture:
+            rw.step_control_period()
+
+        def period():
+            wp.capture_launch(capture.graph)
     for _ in range(periods):
-        rw.step_control_period()
+        period()
     end = rw.com().numpy()[0]
     wall = (time.perf_counter() - t0) / (periods * substeps)
     if rw.invalid.numpy()[0]:
