@@ -657,7 +657,7 @@ def bytes_per_cell_tick(genomes: GenomeBatch, n_inputs: int, cells_per_genome: f
     length, pixels = genomes.max_genes, genomes.side * genomes.side
     cell = 4 * 2 + n_inputs * 8  # ticks, inputs
     cell += length * 8 * 2 + length * 8 * 2 + length * 8 * 2  # conc r/w, source w/r, behaviour r/w
-    cell += pixels * 4 * 2 + 8 + 4  # cytoplasm keys w/r, output, command
+    cell += pixels * (4 + 8) * 2 + 8 + 4  # cytoplasm value + concentration w/r, output, command
     tables = length * (4 + 4 + 8 + 8 + 4) + 4  # type, env rank, AT, CT, |M|, count
     tables += length * pixels * (4 + 1)  # coding keys, promoters
     upper = cell + tables + length * pixels * (4 + 8)
