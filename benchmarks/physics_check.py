@@ -33,10 +33,20 @@ GAITS = {
 }
 
 
-def gait_velocity(robot: str, substeps: int, seconds: float, backend: str, device: str) -> tuple[float, float]:
-    """(velocity m/s, wall seconds per physics step) of `robot`'s scripted gait."""
+def period_runner(rw):
+    """(run one control period, whether it is a captured graph): with MuJoCo-Warp the
+    period is captured once (not run while capturing) and replayed, as the episode does."""
     import warp as wp
 
+    if rw.backend != "mujoco_warp":
+        return rw.step_control_period, False
+    with wp.ScopedCapture(device=rw.device) as capture:
+        rw.step_control_period()
+    return (lambda: wp.capture_launch(capture.graph)), True
+
+
+def gait_velocity(robot: str, substeps: int, seconds: float, backend: str, device: str) -> tuple[float, float]:
+    """(velocity m/s, wall seconds per physics step) of `robot`'s scripted gait."""
     from fgrn_warp.robot.morphology import analyse, load_robot
     from fgrn_warp.sim.config import SimConfig
     from fgrn_warp.sim.physics import RobotWorlds
@@ -47,14 +57,8 @@ def gait_velocity(robot: str, substeps: int, seconds: float, backend: str, devic
     start = rw.com().numpy()[0].copy()
     rw.set_commands(np.array(GAITS[robot]))
     periods = max(1, round(seconds / cfg.control_period))
+    period, _ = period_runner(rw)
     t0 = time.perf_counter()
-    period = rw.step_control_period
-    if rw.backend == "mujoco_warp":  # capture one period (not run while capturing), replay it
-        with wp.ScopedCapture(device=rw.device) as capture:
-            rw.step_control_period()
-
-        def period():
-            wp.capture_launch(capture.graph)
     for _ in range(periods):
         period()
     end = rw.com().numpy()[0]
@@ -79,17 +83,10 @@ def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int
     rw.set_commands(np.array(GAITS[robot]))
     rw.step_control_period()  # warm-up: compiles kernels
     wp.synchronize_device(rw.device)
-    graph = None
-    if rw.backend == "mujoco_warp":  # a CUDA graph, or Warp's CPU graph (as the episode does)
-        with wp.ScopedCapture(device=rw.device) as capture:
-            rw.step_control_period()
-        graph = capture.graph
+    period, captured = period_runner(rw)
     t0 = time.perf_counter()
     for _ in range(periods):
-        if graph is not None:
-            wp.capture_launch(graph)
-        else:
-            rw.step_control_period()
+        period()
     wp.synchronize_device(rw.device)
     wall = time.perf_counter() - t0
     steps = periods * cfg.substeps
@@ -98,7 +95,7 @@ def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int
         "worlds": n_worlds,
         "backend": rw.backend,
         "device": str(rw.device),
-        "graph": graph is not None,
+        "graph": captured,
         "build_s": build,
         "ms_per_step": wall / steps * 1000,
         "robot_s_per_s": n_worlds * steps * cfg.dt / wall,

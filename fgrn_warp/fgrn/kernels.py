@@ -436,6 +436,17 @@ def _express(
 
 
 @wp.func
+def _matched_type(gene_count: wp.array(dtype=wp.int32), gene_type: wp.array2d(dtype=wp.int32), g: int, l: int) -> int:
+    """Gene l's type if genome g has it and it is matched (regulatory or behavioural), else -1."""
+    if l >= gene_count[g]:
+        return -1
+    t = gene_type[g, l]
+    if t != REGULATORY and t != BEHAVIOURAL:
+        return -1
+    return t
+
+
+@wp.func
 def _lane_sum(lanes: conc_chunk) -> wp.float64:
     total = wp.float64(0.0)
     for k in range(wp.static(CHUNK)):
@@ -469,10 +480,8 @@ def _promoter_match(
     # GPU layout: promoters gene-minor, so the threads of one cell read adjacent bytes.
     c, l = wp.tid()
     g = cell_genome[c]
-    if l >= gene_count[g]:
-        return
-    t = gene_type[g, l]
-    if t != REGULATORY and t != BEHAVIOURAL:
+    t = _matched_type(gene_count, gene_type, g, l)
+    if t < 0:
         return
     distance = int(0)
     # Lane by lane (pixels k, k + CHUNK, …), so one partial sum is live at a time, not
@@ -508,10 +517,8 @@ def _promoter_match_chunks(
     # The pad pixels have promoter 0, so the mask drops them.
     c, l = wp.tid()
     g = cell_genome[c]
-    if l >= gene_count[g]:
-        return
-    t = gene_type[g, l]
-    if t != REGULATORY and t != BEHAVIOURAL:
+    t = _matched_type(gene_count, gene_type, g, l)
+    if t < 0:
         return
     distance = int(0)
     lanes = conc_chunk()
