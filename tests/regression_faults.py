@@ -9,7 +9,6 @@ import warp as wp
 import yaml
 
 from fgrn_warp.fgrn import kernels
-from fgrn_warp.fgrn.reference import PRESENT
 from fgrn_warp.robot.morphology import MOTOR_MAX_SPEED, resolve_robot_path
 from fgrn_warp.sim import servo
 
@@ -61,7 +60,6 @@ def _cytoplasm_ties_to_later(
     # instead of "strictly paler wins, ties to the earlier" (FGRN.md §5.3).
     c = wp.tid()
     g = cell_genome[c]
-    present = wp.float64(PRESENT)
     for q in range(cyto_value.shape[1]):
         values = kernels.key_chunk()
         concs = kernels.conc_chunk()
@@ -69,7 +67,7 @@ def _cytoplasm_ties_to_later(
             best = int(0)
             cc = wp.float64(0.0)
             for l in range(gene_count[g]):
-                if source[c, l] > present:
+                if source[c, l] > wp.float64(0.0):  # present
                     v = coding_key[g, l, q][k] // kernels.KEY_SHIFT
                     if v > 0 and v >= best:
                         best = v

@@ -191,17 +191,27 @@ def test_fgrn_off_replays_the_logged_commands(crawler):
 
 
 @pytest.mark.parametrize("device", cuda_devices())
-def test_cuda_graphs_same_result_run_after_run_and_at_any_world_index(device):
-    # MuJoCo-Warp with the trial's stages captured as CUDA graphs, replayed for new genomes.
+def test_cuda_graphs_replay_new_genomes_with_the_same_commands(device):
+    # MuJoCo-Warp with the trial's stages captured as CUDA graphs, replayed for new
+    # genomes. The FGRN side is deterministic on CUDA: every module's commands are the
+    # same run after run, at any world index, and the CPU's. The physics is not bit for
+    # bit run to run on CUDA (MuJoCo-Warp 3.17 fills its contacts through atomic
+    # counters, and its deterministic contact and constraint orderings are stubs), so
+    # the velocities are checked for validity and motion only (docs/champions.md gives
+    # the spread this leaves).
     ev = EpisodeEvaluator("quadruped", trial=SHORT, device=device)
     rng = np.random.default_rng(5)
     genomes = [rotate_where(0), rotate_where(2, +1), rotate_where(1)] + [G.random_genome(rng) for _ in range(3)]
     first = ev.run(genomes)
-    assert ev.episode(len(genomes)).captures and first.valid.all()
-    assert first.velocity.max() > 0.001
-    assert np.array_equal(ev.run(genomes).velocity, first.velocity)
-    assert np.array_equal(ev.run(genomes[::-1]).velocity[::-1], first.velocity)
-    assert ev.run(genomes[:1]).velocity[0] == first.velocity[0]
-    # The same commands as the CPU's logged ticks (the kernels are exact on both devices).
+    assert ev.episode(len(genomes)).captures
+    runs = [first, ev.run(genomes), ev.run(genomes[::-1]), ev.run(genomes[:1])]
+    orders = [slice(None), slice(None), slice(None, None, -1), slice(0, 1)]
+    for run, order in zip(runs, orders):
+        n = len(run.commands)
+        assert run.valid.all()
+        assert np.array_equal(run.commands[order], first.commands[:n])
+        still = ~first.commands[:n].any(axis=(1, 2))
+        assert (run.velocity[order][still] < 1e-6).all() and (run.velocity[order][~still] > 1e-5).all()
+    assert (~first.commands.any(axis=(1, 2))).sum() < len(genomes) - 1  # most genomes move
     cpu = EpisodeEvaluator("quadruped", trial=SHORT, device="cpu").run(genomes)
-    assert np.array_equal(cpu.commands[:3], first.commands[:3])
+    assert np.array_equal(cpu.commands, first.commands)

@@ -78,7 +78,7 @@ def _random_batch(seed, n_genomes, n_cells, ticks_inputs=10):
     return genomes, owner, inputs
 
 
-def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500, per_pixel=None):
+def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500, per_block=None):
     genomes, owner, inputs = _random_batch(seed, n_genomes, n_cells)
     batch = K.GenomeBatch.from_genomes(genomes, device=device)
     rasters = batch.rasters.numpy()
@@ -94,7 +94,7 @@ def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500, per_pi
     cell_inputs = wp.array(inputs, dtype=wp.float64, device=device)
     commands_seen = set()
     for t in range(ticks):
-        K.tick(batch, cells, cell_inputs, per_pixel=per_pixel)
+        K.tick(batch, cells, cell_inputs, per_block=per_block)
         outputs, commands, conc = cells.output.numpy(), cells.command.numpy(), cells.regulatory(batch)
         for c, ref in enumerate(refs):
             o, cmd = ref.tick(inputs[c])
@@ -109,27 +109,45 @@ def test_kernels_match_reference_on_1000_random_genomes(warp_cpu):
     _compare("cpu", seed=20261213, n_genomes=1000, n_cells=1200, ticks=5)
 
 
-def test_per_pixel_layout_matches_reference_on_cpu(warp_cpu):
-    # The GPU's layout of the cytoplasm merge, run on the CPU so CI checks it too.
-    _compare("cpu", seed=7, n_genomes=200, n_cells=260, ticks=4, per_pixel=True)
+def test_per_block_layout_matches_reference_on_cpu(warp_cpu):
+    # The GPU's layout (a block per cell), run on the CPU so CI checks it too.
+    _compare("cpu", seed=7, n_genomes=200, n_cells=260, ticks=4, per_block=True)
 
 
-def test_both_layouts_agree_bit_for_bit(warp_cpu):
-    # The per-cell (CPU) and per-pixel (CUDA) layouts sum in the same order.
-    genomes, owner, inputs = _random_batch(3, 120, 300)
-    runs = []
-    for per_pixel in (False, True):
-        batch = K.GenomeBatch.from_genomes(genomes, device="cpu")
-        cells = K.CellState.create(batch, owner)
-        x = wp.array(inputs, dtype=wp.float64, device="cpu")
-        history = []
-        for _ in range(6):
-            K.tick(batch, cells, x, per_pixel=per_pixel)
-            history.append((cells.output.numpy().copy(), cells.conc.numpy().copy(), cells.behaviour.numpy().copy()))
-        runs.append(history)
+def _history(genomes, owner, inputs, ticks=6, device="cpu", **layout):
+    batch = K.GenomeBatch.from_genomes(genomes, device=device)
+    cells = K.CellState.create(batch, owner)
+    x = wp.array(inputs, dtype=wp.float64, device=device)
+    history = []
+    for _ in range(ticks):
+        K.tick(batch, cells, x, **layout)
+        history.append((cells.output.numpy().copy(), cells.conc.numpy().copy(), cells.behaviour.numpy().copy(),
+                        cells.command.numpy().copy()))
+    return history
+
+
+def _assert_same_bits(runs):
     for a, b in zip(*runs):
         for x, y in zip(a, b):
             assert np.array_equal(x, y)
+
+
+def test_both_layouts_agree_bit_for_bit(warp_cpu):
+    # The per-thread (CPU) and per-block (CUDA) layouts sum exactly (integers and
+    # multiples of QUANTUM), so their order does not matter.
+    genomes, owner, inputs = _random_batch(3, 120, 300)
+    _assert_same_bits([_history(genomes, owner, inputs, per_block=per_block) for per_block in (False, True)])
+
+
+@pytest.mark.parametrize("block_dim", [7, 64, 256])
+def test_block_layout_with_many_threads_per_cell_agrees_bit_for_bit(warp_cpu, monkeypatch, block_dim):
+    # Warp's CPU blocks (fibers) run block_dim threads per cell as CUDA does, so the
+    # block reduction is checked without a GPU: pixels split over 7 threads (uneven),
+    # 64 (several per thread) and 256 (one each, some threads without a pixel).
+    monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
+    genomes, owner, inputs = _random_batch(5, 40, 60)
+    _assert_same_bits([_history(genomes, owner, inputs, ticks=4, per_block=False),
+                       _history(genomes, owner, inputs, ticks=4, per_block=True, block_dim=block_dim)])
 
 
 def test_genome_too_long_for_the_merge_keys_is_an_error(warp_cpu):
@@ -140,6 +158,23 @@ def test_genome_too_long_for_the_merge_keys_is_an_error(warp_cpu):
 @pytest.mark.parametrize("device", cuda_devices())
 def test_cuda_matches_reference(device):
     _compare(device, seed=99, n_genomes=300, n_cells=400, ticks=5)
+
+
+@pytest.mark.parametrize("device", cuda_devices())
+def test_cuda_is_deterministic_at_any_block_size_and_agrees_with_the_cpu(device):
+    # On CUDA, run after run and at any block size the same bits (exact sums, no
+    # atomics); against the CPU the same commands and concentrations to 1e-9 (CUDA's
+    # tanh and fused multiply-adds may round differently from the CPU's).
+    genomes, owner, inputs = _random_batch(11, 150, 400)
+    cuda = _history(genomes, owner, inputs, device=device)
+    _assert_same_bits([cuda, _history(genomes, owner, inputs, device=device)])
+    for block_dim in (64, 128, 256):
+        _assert_same_bits([cuda, _history(genomes, owner, inputs, device=device, block_dim=block_dim)])
+    for (o_gpu, c_gpu, b_gpu, u_gpu), (o_cpu, c_cpu, b_cpu, u_cpu) in zip(cuda, _history(genomes, owner, inputs)):
+        assert np.array_equal(u_gpu, u_cpu)
+        np.testing.assert_allclose(o_gpu, o_cpu, atol=1e-9)
+        np.testing.assert_allclose(c_gpu, c_cpu, atol=1e-9)
+        np.testing.assert_allclose(b_gpu, b_cpu, atol=1e-9)
 
 
 def test_all_black_promoter_never_binds_on_affinity_alone(warp_cpu):

@@ -19,6 +19,11 @@ last, so it wins only where strictly paler), earlier genes before later ones. An
 environmental key is 0 where the receptor mask is black. A cytoplasm pixel is the key
 of its winner; its concentration is the winner's (`CellState.source`), or 0 where
 the winning value is black.
+
+Concentrations enter the cytoplasm rounded down to a multiple of `QUANTUM` = 2^-36
+(at most 1.5e-11 below the exact value): a sum of up to 2^16 / 200 such pixels is then
+exact in float64, so the mean over the promoter's pixels has the same bits whatever
+the order of the sum: one thread's vectors on the CPU or a block's reduction on CUDA.
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ PADDING = -1  # gene type of the unused slots of a padded genome
 KEY_SHIFT = 65536  # merge key = value * KEY_SHIFT + priority (see the module docstring)
 ENV_PRIORITY = 32767  # environmental gene l has priority 32767 - l, regulatory 65535 - l
 MAX_GENES = 32767  # longest genome the merge keys can order
+QUANTUM = 2.0**-36  # cytoplasm concentrations are multiples of this (see the module docstring)
+BLOCK_DIM = 32  # threads per cell in the CUDA layout (fastest of 32..256 on an H100: benchmarks/gpu/layouts.py)
 CHUNK = 16  # pixels per vector in the CPU merge (rows of keys are padded to a multiple)
 key_chunk = wp.types.vector(length=CHUNK, dtype=wp.int32)
 conc_chunk = wp.types.vector(length=CHUNK, dtype=wp.float64)
@@ -73,8 +80,7 @@ class GenomeBatch:
     promoter_size: wp.array  # int32 (G, L): |M|, the non-black promoter pixels
     receptor_mask: wp.array  # uint8 (G, S*S): 1 where the receptor merge is non-black
     coding_key: wp.array  # int32 (G, L, padded_pixels): merge key of each coding pixel (0: never merged)
-    promoter_t: wp.array  # uint8 (G, S*S, L): promoter pixels, gene-minor (coalesced on CUDA)
-    promoter_row: wp.array  # int32 (G, L, padded_pixels): promoter pixels, gene-major, pad 0 (CPU)
+    promoter_row: wp.array  # int32 (G, L, padded_pixels): promoter pixels, pad 0
 
     @classmethod
     def from_genomes(
@@ -123,7 +129,6 @@ class GenomeBatch:
             promoter_size=wp.zeros((g_count, length), dtype=wp.int32, device=device),
             receptor_mask=wp.zeros((g_count, side * side), dtype=wp.uint8, device=device),
             coding_key=wp.zeros((g_count, length, padded_pixels(side)), dtype=wp.int32, device=device),
-            promoter_t=wp.zeros((g_count, side * side, length), dtype=wp.uint8, device=device),
             promoter_row=wp.zeros((g_count, length, padded_pixels(side)), dtype=wp.int32, device=device),
         )
         rasterise_genomes(batch)
@@ -136,7 +141,7 @@ class GenomeBatch:
     def arrays(self) -> tuple[wp.array, ...]:
         return (self.gene_count, self.gene_type, self.env_rank, self.affinity, self.conc_threshold,
                 self.windows, self.rasters, self.promoter_size, self.receptor_mask, self.coding_key,
-                self.promoter_t, self.promoter_row)
+                self.promoter_row)
 
     def assign(self, other: "GenomeBatch") -> None:
         """Copy `other` (same shapes) into this batch's arrays, so that work captured on
@@ -158,7 +163,7 @@ class CellState:
     behaviour: wp.array  # float64 (C, L): behavioural outputs o_b
     output: wp.array  # float64 (C,): cell output o
     command: wp.array  # int32 (C,): +1 rotate right, -1 rotate left, 0 stop
-    source: wp.array  # float64 (C, L): this tick's concentration of each gene's protein
+    source: wp.array  # float64 (C, L): this tick's concentration of each present protein (0: absent), in QUANTUM
     cyto_value: wp.array  # int32 (C, padded_pixels): this tick's cytoplasm pixels (pad 0)
     cyto_conc: wp.array  # float64 (C, padded_pixels): and their concentrations (pad 0)
     cyto_key: wp.array  # int32 (C, padded_pixels): scratch of the per-cell layout: merge keys
@@ -284,7 +289,6 @@ def _coding_keys(
     rasters: wp.array4d(dtype=wp.uint8),
     receptor_mask: wp.array2d(dtype=wp.uint8),
     coding_key: wp.array3d(dtype=wp.int32),
-    promoter_t: wp.array3d(dtype=wp.uint8),
     promoter_row: wp.array3d(dtype=wp.int32),
 ):
     g, l, p = wp.tid()
@@ -292,7 +296,6 @@ def _coding_keys(
         coding_key[g, l, p] = 0  # the pad of the rows
         promoter_row[g, l, p] = 0
         return
-    promoter_t[g, p, l] = rasters[g, l, 0, p]
     promoter_row[g, l, p] = int(rasters[g, l, 0, p])
     t = gene_type[g, l]
     key = int(0)
@@ -323,7 +326,8 @@ def _sources(
     source: wp.array2d(dtype=wp.float64),
 ):
     # Decay (FGRN.md §5.1) and this tick's protein concentrations (§5.2): c_g for a
-    # regulatory gene, c_e for an environmental one, 0 for the others (never merged).
+    # regulatory gene, c_e for an environmental one, rounded down to QUANTUM; 0 for an
+    # absent protein and for the other types (never merged).
     c, l = wp.tid()
     g = cell_genome[c]
     cg = conc[c, l]
@@ -336,32 +340,11 @@ def _sources(
         s = cg
     elif t == ENVIRONMENTAL:
         s = _env_conc(inputs, c, env_rank[g, l])
+    if s > wp.float64(PRESENT):
+        s = wp.floor(s / wp.float64(QUANTUM)) * wp.float64(QUANTUM)
+    else:
+        s = wp.float64(0.0)
     source[c, l] = s
-
-
-@wp.kernel
-def _cytoplasm_per_pixel(
-    cell_genome: wp.array(dtype=wp.int32),
-    gene_count: wp.array(dtype=wp.int32),
-    coding_key: wp.array3d(dtype=wp.int32),
-    source: wp.array2d(dtype=wp.float64),
-    cyto_value: wp.array2d(dtype=wp.int32),
-    cyto_conc: wp.array2d(dtype=wp.float64),
-):
-    # GPU layout: one thread per (cell, pixel), the merge in a register.
-    c, p = wp.tid()
-    g = cell_genome[c]
-    present = wp.float64(PRESENT)
-    key = int(0)
-    for l in range(gene_count[g]):
-        if source[c, l] > present:
-            key = wp.max(key, coding_key[g, l, p])
-    value = key >> 16  # key // KEY_SHIFT
-    cc = wp.float64(0.0)
-    if value > 0:
-        cc = source[c, merge_winner(key)]
-    cyto_value[c, p] = value
-    cyto_conc[c, p] = cc
 
 
 @wp.kernel
@@ -379,12 +362,11 @@ def _cytoplasm_per_cell(
     # once; the max runs on CHUNK pixels at a time, which the C compiler vectorises.
     c = wp.tid()
     g = cell_genome[c]
-    present = wp.float64(PRESENT)
     n_chunks = cyto_key.shape[1]
     for q in range(n_chunks):
         cyto_key[c, q] = key_chunk()
     for l in range(gene_count[g]):
-        if source[c, l] > present:
+        if source[c, l] > wp.float64(0.0):  # present
             for q in range(n_chunks):
                 cyto_key[c, q] = wp.max(cyto_key[c, q], coding_key[g, l, q])
     for q in range(n_chunks):  # the pad stays 0: its keys are 0
@@ -454,49 +436,95 @@ def _lane_sum(lanes: conc_chunk) -> wp.float64:
     return total
 
 
-# Both matching kernels: one thread per (cell, gene) of a regulatory or behavioural
-# gene (FGRN.md §5.4–7). Each thread writes only its own gene, after the cytoplasm was
-# built from the concentrations before production, so the update is synchronous. The
-# concentration sum over M runs in CHUNK interleaved partial sums (pixel p into lane
-# p % CHUNK, lanes added in order), the same order in both kernels, so the CPU and
-# CUDA layouts agree bit for bit; one chain of dependent float64 adds would bound the
-# CPU loop.
+@wp.func
+def _output_and_command(
+    c: int,
+    g: int,
+    gene_count: wp.array(dtype=wp.int32),
+    gene_type: wp.array2d(dtype=wp.int32),
+    behaviour: wp.array2d(dtype=wp.float64),
+    ticks: wp.array(dtype=wp.int32),
+    output: wp.array(dtype=wp.float64),
+    command: wp.array(dtype=wp.int32),
+):
+    # The cell's output and command (FGRN.md §5.8–9), once its genes are expressed.
+    total = wp.float64(0.0)
+    for l in range(gene_count[g]):
+        if gene_type[g, l] == BEHAVIOURAL:
+            total += behaviour[c, l]
+    o = wp.clamp(total, wp.float64(-MAX_CONC), wp.float64(MAX_CONC))
+    output[c] = o
+    u = o / wp.float64(MAX_CONC)
+    cmd = int(0)
+    if u > wp.float64(1.0) / wp.float64(3.0):
+        cmd = 1
+    elif u < wp.float64(-1.0) / wp.float64(3.0):
+        cmd = -1
+    command[c] = cmd
+    ticks[c] = ticks[c] + 1
+
+
+# The matching (FGRN.md §5.4–7) of every regulatory and behavioural gene against the
+# cytoplasm built from the concentrations before production, so the update is
+# synchronous. D is an integer sum and the concentrations are multiples of QUANTUM, so
+# both sums are exact in any order and the two layouts agree bit for bit.
 
 
 @wp.kernel
-def _promoter_match(
+def _cell_block(
     cell_genome: wp.array(dtype=wp.int32),
     gene_count: wp.array(dtype=wp.int32),
     gene_type: wp.array2d(dtype=wp.int32),
     affinity: wp.array2d(dtype=wp.float64),
     conc_threshold: wp.array2d(dtype=wp.float64),
-    promoter_t: wp.array3d(dtype=wp.uint8),
+    coding_key: wp.array3d(dtype=wp.int32),
+    promoter_row: wp.array3d(dtype=wp.int32),
     promoter_size: wp.array2d(dtype=wp.int32),
+    source: wp.array2d(dtype=wp.float64),
     cyto_value: wp.array2d(dtype=wp.int32),
     cyto_conc: wp.array2d(dtype=wp.float64),
     conc: wp.array2d(dtype=wp.float64),
     behaviour: wp.array2d(dtype=wp.float64),
+    ticks: wp.array(dtype=wp.int32),
+    output: wp.array(dtype=wp.float64),
+    command: wp.array(dtype=wp.int32),
 ):
-    # GPU layout: promoters gene-minor, so the threads of one cell read adjacent bytes.
-    c, l = wp.tid()
+    # CUDA layout: one block per cell (`wp.launch_tiled`); thread `lane` merges and
+    # matches pixels lane, lane + block_dim, … (coalesced rows), a block reduction sums
+    # each gene's D and concentrations, and lane 0 expresses the gene. On the CPU a
+    # block is one thread, which takes every pixel.
+    c, lane = wp.tid()
     g = cell_genome[c]
-    t = _matched_type(gene_count, gene_type, g, l)
-    if t < 0:
-        return
-    distance = int(0)
-    # Lane by lane (pixels k, k + CHUNK, …), so one partial sum is live at a time, not
-    # CHUNK float64 registers; the lanes are added in order, as _lane_sum does.
-    total = wp.float64(0.0)
-    pixels = promoter_t.shape[1]
-    for k in range(CHUNK):
-        lane = wp.float64(0.0)
-        for p in range(k, pixels, CHUNK):
-            pv = int(promoter_t[g, p, l])
-            if pv > 0:
-                distance += wp.abs(cyto_value[c, p] - pv)
-                lane += cyto_conc[c, p]
-        total += lane
-    _express(c, l, g, t, distance, total, affinity, conc_threshold, promoter_size, conc, behaviour)
+    n_genes = gene_count[g]
+    pixels = coding_key.shape[2]
+    width = wp.block_dim()
+    for p in range(lane, pixels, width):
+        key = int(0)
+        for l in range(n_genes):
+            if source[c, l] > wp.float64(0.0):  # present
+                key = wp.max(key, coding_key[g, l, p])
+        value = key >> 16  # key // KEY_SHIFT
+        cc = wp.float64(0.0)
+        if value > 0:
+            cc = source[c, merge_winner(key)]
+        cyto_value[c, p] = value  # read back below by this same thread only
+        cyto_conc[c, p] = cc
+    for l in range(n_genes):
+        t = _matched_type(gene_count, gene_type, g, l)
+        if t >= 0:  # the same branch for the whole block, as the reduction needs
+            distance = int(0)
+            total = wp.float64(0.0)
+            for p in range(lane, pixels, width):
+                pv = promoter_row[g, l, p]
+                if pv > 0:
+                    distance += wp.abs(cyto_value[c, p] - pv)
+                    total += cyto_conc[c, p]
+            sums = wp.tile_sum(wp.tile(wp.vec2d(wp.float64(distance), total), preserve_type=True))[0]
+            if lane == 0:
+                _express(c, l, g, t, int(sums[0]), sums[1], affinity, conc_threshold, promoter_size, conc,
+                         behaviour)
+    if lane == 0:
+        _output_and_command(c, g, gene_count, gene_type, behaviour, ticks, output, command)
 
 
 @wp.kernel
@@ -513,8 +541,9 @@ def _promoter_match_chunks(
     conc: wp.array2d(dtype=wp.float64),
     behaviour: wp.array2d(dtype=wp.float64),
 ):
-    # CPU layout: CHUNK pixels at a time as vectors, which the C compiler vectorises.
-    # The pad pixels have promoter 0, so the mask drops them.
+    # CPU layout: one thread per (cell, gene), CHUNK pixels at a time as vectors, which
+    # the C compiler vectorises; CHUNK partial sums, so no chain of dependent float64
+    # adds bounds the loop. The pad pixels have promoter 0, so the mask drops them.
     c, l = wp.tid()
     g = cell_genome[c]
     t = _matched_type(gene_count, gene_type, g, l)
@@ -542,21 +571,7 @@ def _cell_output(
     command: wp.array(dtype=wp.int32),
 ):
     c = wp.tid()
-    g = cell_genome[c]
-    total = wp.float64(0.0)
-    for l in range(gene_count[g]):
-        if gene_type[g, l] == BEHAVIOURAL:
-            total += behaviour[c, l]
-    o = wp.clamp(total, wp.float64(-MAX_CONC), wp.float64(MAX_CONC))
-    output[c] = o
-    u = o / wp.float64(MAX_CONC)
-    cmd = int(0)
-    if u > wp.float64(1.0) / wp.float64(3.0):
-        cmd = 1
-    elif u < wp.float64(-1.0) / wp.float64(3.0):
-        cmd = -1
-    command[c] = cmd
-    ticks[c] = ticks[c] + 1
+    _output_and_command(c, cell_genome[c], gene_count, gene_type, behaviour, ticks, output, command)
 
 
 # ---- host functions ----------------------------------------------------------------------
@@ -583,23 +598,25 @@ def rasterise_genomes(genomes: GenomeBatch):
         _coding_keys,
         dim=(g, length, padded_pixels(genomes.side)),
         inputs=[genomes.gene_count, genomes.gene_type, genomes.rasters, genomes.receptor_mask],
-        outputs=[genomes.coding_key, genomes.promoter_t, genomes.promoter_row],
+        outputs=[genomes.coding_key, genomes.promoter_row],
         device=genomes.device,
     )
 
 
-def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_pixel: bool | None = None):
+def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bool | None = None,
+         block_dim: int = BLOCK_DIM):
     """One developmental cycle of every cell (FGRN.md §5), all on the device.
 
     `inputs` is a float64 array (C, n_inputs) with values in [0, 1]. Afterwards
-    `cells.output` and `cells.command` hold this tick's results. `per_pixel` picks the
-    layout (default: per pixel on CUDA, per cell on the CPU): the cytoplasm built by one
-    thread per pixel or per cell, the promoters read gene-minor or gene-major. Both
-    give the same result."""
+    `cells.output` and `cells.command` hold this tick's results. `per_block` picks the
+    layout (default: per block on CUDA, per thread on the CPU): a block of `block_dim`
+    threads per cell that share its pixels, or one thread per cell for the merge and
+    one per (cell, gene) for the matching, on vectors of CHUNK pixels. Both give the
+    same bits."""
     device = genomes.device
-    n, length, pixels = cells.n_cells, genomes.max_genes, genomes.side * genomes.side
-    if per_pixel is None:
-        per_pixel = wp.get_device(device).is_cuda
+    n, length = cells.n_cells, genomes.max_genes
+    if per_block is None:
+        per_block = wp.get_device(device).is_cuda
     wp.launch(
         _sources,
         dim=(n, length),
@@ -607,39 +624,32 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_pixel: bo
         outputs=[cells.conc, cells.source],
         device=device,
     )
-    if per_pixel:
-        wp.launch(
-            _cytoplasm_per_pixel,
-            dim=(n, pixels),
-            inputs=[cells.cell_genome, genomes.gene_count, genomes.coding_key, cells.source],
-            outputs=[cells.cyto_value, cells.cyto_conc],
-            device=device,
-        )
-        match, promoters, values, concs = _promoter_match, genomes.promoter_t, cells.cyto_value, cells.cyto_conc
-    else:
-        wp.launch(
-            _cytoplasm_per_cell,
+    if per_block:
+        wp.launch_tiled(
+            _cell_block,
             dim=n,
-            inputs=[cells.cell_genome, genomes.gene_count, chunks(genomes.coding_key), cells.source],
-            outputs=[chunks(cells.cyto_key), chunks(cells.cyto_value), chunks(cells.cyto_conc)],
+            inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, genomes.affinity,
+                    genomes.conc_threshold, genomes.coding_key, genomes.promoter_row, genomes.promoter_size,
+                    cells.source],
+            outputs=[cells.cyto_value, cells.cyto_conc, cells.conc, cells.behaviour, cells.ticks, cells.output,
+                     cells.command],
+            block_dim=block_dim,
             device=device,
         )
-        match, promoters = _promoter_match_chunks, chunks(genomes.promoter_row)
-        values, concs = chunks(cells.cyto_value), chunks(cells.cyto_conc)
+        return
     wp.launch(
-        match,
+        _cytoplasm_per_cell,
+        dim=n,
+        inputs=[cells.cell_genome, genomes.gene_count, chunks(genomes.coding_key), cells.source],
+        outputs=[chunks(cells.cyto_key), chunks(cells.cyto_value), chunks(cells.cyto_conc)],
+        device=device,
+    )
+    wp.launch(
+        _promoter_match_chunks,
         dim=(n, length),
-        inputs=[
-            cells.cell_genome,
-            genomes.gene_count,
-            genomes.gene_type,
-            genomes.affinity,
-            genomes.conc_threshold,
-            promoters,
-            genomes.promoter_size,
-            values,
-            concs,
-        ],
+        inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, genomes.affinity, genomes.conc_threshold,
+                chunks(genomes.promoter_row), genomes.promoter_size, chunks(cells.cyto_value),
+                chunks(cells.cyto_conc)],
         outputs=[cells.conc, cells.behaviour],
         device=device,
     )
@@ -666,6 +676,6 @@ def bytes_per_cell_tick(genomes: GenomeBatch, n_inputs: int, cells_per_genome: f
     cell += length * 8 * 2 + length * 8 * 2 + length * 8 * 2  # conc r/w, source w/r, behaviour r/w
     cell += pixels * (4 + 8) * 2 + 8 + 4  # cytoplasm value + concentration w/r, output, command
     tables = length * (4 + 4 + 8 + 8 + 4) + 4  # type, env rank, AT, CT, |M|, count
-    tables += length * pixels * (4 + 1)  # coding keys, promoters
+    tables += length * pixels * (4 + 4)  # coding keys, promoters
     upper = cell + tables + length * pixels * (4 + 8)
     return {"compulsory": int(cell + tables / cells_per_genome), "upper_bound": int(upper)}

@@ -1,0 +1,65 @@
+"""Cell-ticks/s of each layout of the FGRN tick on one device (diagnostic beside the
+kernel benchmark): the per-thread layout (the CPU's default) and the per-block layout
+(CUDA's default) at several block sizes, and the share of the decay/sources kernel.
+
+    python benchmarks/gpu/layouts.py [DEVICE] [CELLS,CELLS,...] [--out FILE]
+"""
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import warp as wp
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from bench_kernels import make_batch, timed  # noqa: E402
+
+from fgrn_warp.devices import device_description, init_warp  # noqa: E402
+from fgrn_warp.fgrn import kernels as K  # noqa: E402
+
+BLOCK_DIMS = (32, 64, 128, 256)
+
+
+def graphed(fn, device):
+    if not wp.get_device(device).is_cuda:
+        return fn
+    with wp.ScopedCapture(device=device) as capture:
+        fn()
+    return lambda: wp.capture_launch(capture.graph)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("device", nargs="?", default="cuda:0")
+    parser.add_argument("cells", nargs="?", default="10000,100000,1000000")
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args(argv)
+    init_warp()
+    device = args.device
+    rows = []
+    print(device_description(device))
+    for n in [int(s) for s in args.cells.split(",")]:
+        genomes, owner, inputs = make_batch(n)
+        batch = K.GenomeBatch.from_genomes(genomes, device=device)
+        x = wp.array(inputs, dtype=wp.float64, device=device)
+        layouts = [("per thread", {"per_block": False})]
+        layouts += [(f"per block {b}", {"per_block": True, "block_dim": b}) for b in BLOCK_DIMS]
+        for name, layout in layouts:
+            cells = K.CellState.create(batch, owner)
+            seconds = timed(graphed(lambda: K.tick(batch, cells, x, **layout), device), device)
+            rows.append({"cells": n, "layout": name, "cell_ticks_per_s": n / seconds, "tick_seconds": seconds})
+            print(f"{n:>8d} cells  {name:14s} {n / seconds:10.3g} cell-ticks/s  {seconds * 1e3:8.3f} ms/tick",
+                  flush=True)
+        cells = K.CellState.create(batch, owner)
+        sources = lambda: wp.launch(K._sources, dim=(n, batch.max_genes), device=device,  # noqa: E731
+                                    inputs=[cells.cell_genome, batch.gene_type, batch.env_rank, cells.ticks, x],
+                                    outputs=[cells.conc, cells.source])
+        seconds = timed(graphed(sources, device), device)
+        rows.append({"cells": n, "layout": "_sources only", "tick_seconds": seconds})
+        print(f"{n:>8d} cells  {'_sources only':14s} {'':10s}               {seconds * 1e3:8.3f} ms", flush=True)
+    if args.out:
+        args.out.write_text(json.dumps({"device": device_description(device), "rows": rows}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
