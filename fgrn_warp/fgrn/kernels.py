@@ -21,10 +21,10 @@ of its winner; its concentration is the winner's (`CellState.source`), or 0 wher
 the winning value is black.
 
 Concentrations enter the cytoplasm rounded down to a multiple of `QUANTUM` = 2^-36
-(at most 1.5e-11 below the exact value): a sum of up to 2^16 / 200 = 327 such pixels (a
-raster has 225) is then
-exact in float64, so the mean over the promoter's pixels has the same bits whatever
-the order of the sum: one thread's vectors on the CPU or a block's reduction on CUDA.
+(at most 1.5e-11 below the exact value): a sum of up to 2^16 / 200 = 327 such pixels
+(a raster has 225) is then exact in float64, so the mean over the promoter's pixels
+has the same bits whatever the order of the sum: one thread's vectors on the CPU or a
+block's reduction on CUDA.
 """
 
 from __future__ import annotations
