@@ -69,7 +69,8 @@ def make_children(population: list[Individual], rng: np.random.Generator, ga: GA
 def next_population(population: list[Individual], children: list[Individual], ga: GAParams) -> list[Individual]:
     """Every parent ages by one and dies at the lifespan; the best P − K survivors and
     the K children form the next ranked population. Survivors keep their velocity
-    (the simulation is deterministic), so nothing is re-evaluated."""
+    (EXPERIMENTS.md: the simulation is deterministic; bit for bit on the CPU, while on a
+    GPU MuJoCo-Warp is not, see docs/champions.md), so nothing is re-evaluated."""
     for parent in population:
         parent.age += 1
     survivors = [p for p in population if p.age < ga.lifespan][: ga.population - ga.children]
