@@ -57,6 +57,16 @@ def timed(fn, device, min_seconds=0.5, max_reps=1000):
         reps = min(reps * 2, max_reps)
 
 
+def graphed(fn, device):
+    """`fn` captured once as a CUDA graph and replayed (launch overhead out of the
+    timing, as the episode runs its stages); on the CPU `fn` itself."""
+    if not wp.get_device(device).is_cuda:
+        return fn
+    with wp.ScopedCapture(device=device) as capture:
+        fn()
+    return lambda: wp.capture_launch(capture.graph)
+
+
 def copy_bandwidth(device) -> float:
     """Achieved device-to-device copy bandwidth in bytes/s (read + write), as the yardstick."""
     n = 1 << 28 if wp.get_device(device).is_cuda else 1 << 25
@@ -75,14 +85,7 @@ def bench_kernels(device: str, sizes: list[int]) -> list[dict]:
         raster_s = timed(lambda: K.rasterise_genomes(batch), device, min_seconds=0.3)
         cells = K.CellState.create(batch, owner)
         x = wp.array(inputs, dtype=wp.float64, device=device)
-        step = lambda: K.tick(batch, cells, x)  # noqa: E731
-        graph = None
-        if wp.get_device(device).is_cuda:
-            with wp.ScopedCapture(device=device) as capture:
-                step()
-            graph = capture.graph
-            step = lambda: wp.capture_launch(graph)  # noqa: E731
-        tick_s = timed(step, device, min_seconds=0.5)
+        tick_s = timed(graphed(lambda: K.tick(batch, cells, x), device), device, min_seconds=0.5)
         rows.append(
             {
                 "device": device,
@@ -91,7 +94,7 @@ def bench_kernels(device: str, sizes: list[int]) -> list[dict]:
                 "rasterisations_per_s": proteins / raster_s,
                 "cell_ticks_per_s": n / tick_s,
                 "tick_seconds": tick_s,
-                "graph": graph is not None,
+                "graph": wp.get_device(device).is_cuda,
                 "bytes_per_cell_tick": K.bytes_per_cell_tick(batch, N_INPUTS, n / batch.n_genomes),
             }
         )

@@ -176,21 +176,21 @@ def run_session(folder: Path, born: int) -> dict:
 # ---- evaluation ------------------------------------------------------------------------------
 
 
-def cpu_evaluator(robot: str, simulation: dict, trial: dict, tilt_input: bool, failed_modules=()):
+def make_evaluator(robot: str, simulation: dict, trial: dict, tilt_input: bool, failed_modules=(), device="cpu"):
     from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
 
     try:
-        return EpisodeEvaluator(robot, sim=simulation, trial=trial, device="cpu", tilt_input=tilt_input,
+        return EpisodeEvaluator(robot, sim=simulation, trial=trial, device=device, tilt_input=tilt_input,
                                 failed_modules=list(failed_modules))
     except EpisodeError as exc:
         raise ChampionError(str(exc)) from None
 
 
-def record_evaluator(record: dict, robot: str | None = None):
-    """A CPU evaluator with the champion's settings (`robot` replaces its robot file,
-    e.g. a modified YAML)."""
-    return cpu_evaluator(robot or record["robot"], record["simulation"], record["trial"], record["tilt_input"],
-                         record.get("failed_modules", ()))
+def record_evaluator(record: dict, robot: str | None = None, device: str = "cpu"):
+    """An evaluator with the champion's settings, on the CPU unless `device` says
+    otherwise (`robot` replaces its robot file, e.g. a modified YAML)."""
+    return make_evaluator(robot or record["robot"], record["simulation"], record["trial"], record["tilt_input"],
+                          record.get("failed_modules", ()), device=device)
 
 
 @dataclass(frozen=True)
@@ -344,7 +344,7 @@ def make_champion(folders: list[str | Path], provenance: str | None = None, log=
     }
     log(f"champion: {best.folder.name} run {best.run}, {best.velocity:.6f} m/s on {session['device']}; "
         f"re-evaluating on the CPU ({trial['duration_s']:g} s trial)")
-    evaluator = cpu_evaluator(config.robot, simulation, trial, tilt, failed)
+    evaluator = make_evaluator(config.robot, simulation, trial, tilt, failed)
     probe = {"robot": config.robot, "genome": best.best["genome"]}
     start = time.perf_counter()
     reference = measure_champion(probe, evaluator, 1)[0]

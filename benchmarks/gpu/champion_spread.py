@@ -13,7 +13,6 @@ import numpy as np
 from fgrn_warp import champions as C
 from fgrn_warp.devices import device_description, init_warp
 from fgrn_warp.fgrn.genome import Genome
-from fgrn_warp.sim.episode import EpisodeEvaluator
 
 
 def main(argv=None):
@@ -28,8 +27,7 @@ def main(argv=None):
     print(device_description(device))
     for robot in args.robots.split(","):
         record = C.load_champion(C.champion_path(robot))
-        ev = EpisodeEvaluator(robot, sim=record["simulation"], trial=record["trial"], device=device,
-                              tilt_input=record["tilt_input"], failed_modules=list(record.get("failed_modules", ())))
+        ev = C.record_evaluator(record, device=device)
         genome = Genome.from_dict(record["genome"], source=robot)
         velocities, valid = [], []
         for _ in range(2):

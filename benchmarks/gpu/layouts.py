@@ -12,20 +12,12 @@ from pathlib import Path
 import warp as wp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from bench_kernels import make_batch, timed  # noqa: E402
+from bench_kernels import graphed, make_batch, timed  # noqa: E402
 
 from fgrn_warp.devices import device_description, init_warp  # noqa: E402
 from fgrn_warp.fgrn import kernels as K  # noqa: E402
 
 BLOCK_DIMS = (32, 64, 128, 256)
-
-
-def graphed(fn, device):
-    if not wp.get_device(device).is_cuda:
-        return fn
-    with wp.ScopedCapture(device=device) as capture:
-        fn()
-    return lambda: wp.capture_launch(capture.graph)
 
 
 def main(argv=None):
@@ -34,8 +26,7 @@ def main(argv=None):
     parser.add_argument("cells", nargs="?", default="10000,100000,1000000")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args(argv)
-    init_warp()
-    device = args.device
+    device = init_warp(args.device)
     rows = []
     print(device_description(device))
     for n in [int(s) for s in args.cells.split(",")]:
@@ -51,10 +42,7 @@ def main(argv=None):
             print(f"{n:>8d} cells  {name:14s} {n / seconds:10.3g} cell-ticks/s  {seconds * 1e3:8.3f} ms/tick",
                   flush=True)
         cells = K.CellState.create(batch, owner)
-        sources = lambda: wp.launch(K._sources, dim=(n, batch.max_genes), device=device,  # noqa: E731
-                                    inputs=[cells.cell_genome, batch.gene_type, batch.env_rank, cells.ticks, x],
-                                    outputs=[cells.conc, cells.source])
-        seconds = timed(graphed(sources, device), device)
+        seconds = timed(graphed(lambda: K.sources(batch, cells, x), device), device)
         rows.append({"cells": n, "layout": "_sources only", "tick_seconds": seconds})
         print(f"{n:>8d} cells  {'_sources only':14s} {'':10s}               {seconds * 1e3:8.3f} ms", flush=True)
     if args.out:

@@ -604,6 +604,18 @@ def rasterise_genomes(genomes: GenomeBatch):
     )
 
 
+def sources(genomes: GenomeBatch, cells: CellState, inputs: wp.array):
+    """The first stage of `tick` alone: decay and this tick's protein concentrations
+    (`cells.source`); `tick` runs it, benchmarks time it on its own."""
+    wp.launch(
+        _sources,
+        dim=(cells.n_cells, genomes.max_genes),
+        inputs=[cells.cell_genome, genomes.gene_type, genomes.env_rank, cells.ticks, inputs],
+        outputs=[cells.conc, cells.source],
+        device=genomes.device,
+    )
+
+
 def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bool | None = None,
          block_dim: int = BLOCK_DIM):
     """One developmental cycle of every cell (FGRN.md §5), all on the device.
@@ -618,13 +630,7 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bo
     n, length = cells.n_cells, genomes.max_genes
     if per_block is None:
         per_block = wp.get_device(device).is_cuda
-    wp.launch(
-        _sources,
-        dim=(n, length),
-        inputs=[cells.cell_genome, genomes.gene_type, genomes.env_rank, cells.ticks, inputs],
-        outputs=[cells.conc, cells.source],
-        device=device,
-    )
+    sources(genomes, cells, inputs)
     if per_block:
         wp.launch_tiled(
             _cell_block,
