@@ -1,21 +1,21 @@
-"""Shared fixtures: the spec's data folder and a quiet Warp."""
+"""Fixtures: the vendored reference data (tests/data) and a quiet Warp."""
 
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import pytest
 
-# The shared folder sits beside the checkout (../shared); FGRN_SHARED overrides it.
-SHARED = Path(os.environ.get("FGRN_SHARED", Path(__file__).resolve().parents[2] / "shared"))
+# Conformance vectors and robot reference data, vendored with the tests (tests/data/README.md).
+DATA = Path(__file__).resolve().parent / "data"
 
 
-def shared_json(relative: str):
-    path = SHARED / relative
+def data_json(relative: str):
+    """A reference data file of tests/data; a missing one fails the test (never a skip)."""
+    path = DATA / relative
     if not path.exists():
-        pytest.skip(f"reference data {path} not found (set FGRN_SHARED)")
+        pytest.fail(f"reference data {path} is missing from the checkout")
     return json.loads(path.read_text())
 
 

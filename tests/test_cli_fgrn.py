@@ -6,14 +6,14 @@ import sys
 
 import pytest
 
-from conftest import shared_json
+from conftest import data_json
 
 RUN = [sys.executable, "-m", "fgrn_warp"]
 
 
 @pytest.fixture
 def trace_vector(tmp_path):
-    t = shared_json("data/fgrn/traces.json")[0]
+    t = data_json("fgrn/traces.json")[0]
     path = tmp_path / "genome.json"
     path.write_text(json.dumps(t["genome"]))
     return path, t

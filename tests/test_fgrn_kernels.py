@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from conftest import cuda_devices, shared_json
+from conftest import cuda_devices, data_json
 from fgrn_cases import ALL_BLACK, edge_genomes, wild_genome
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn import kernels as K
@@ -18,7 +18,7 @@ def _windows(genomes):
 
 
 def test_reference_rasters_match_vectors():
-    vectors = shared_json("data/fgrn/rasters.json")
+    vectors = data_json("fgrn/rasters.json")
     for v in vectors:
         assert rasterise(v["window"]).tolist() == v["pixels"], v["window"]
     black = [int((rasterise(w) == 0).sum()) for w in G.PRE_EVOLVED_WINDOWS]
@@ -27,7 +27,7 @@ def test_reference_rasters_match_vectors():
 
 @pytest.mark.parametrize("device", ["cpu"] + cuda_devices())
 def test_kernel_rasters_match_vectors(device):
-    vectors = shared_json("data/fgrn/rasters.json")
+    vectors = data_json("fgrn/rasters.json")
     genome = G.Genome([0] * len(vectors), [v["window"] for v in vectors], [v["window"] for v in vectors][::-1],
                       np.zeros(len(vectors)), np.zeros(len(vectors)))
     rasters = K.GenomeBatch.from_genomes([genome], device=device).rasters.numpy()
@@ -52,14 +52,14 @@ def _assert_trace(got, expect, atol):
 
 
 def test_reference_matches_trace_vectors():
-    for t in shared_json("data/fgrn/traces.json"):
+    for t in data_json("fgrn/traces.json"):
         got = trace_reference(G.Genome.from_dict(t["genome"]), t["inputs"], len(t["expect"]))
         _assert_trace(got, t["expect"], atol=1e-9)
 
 
 @pytest.mark.parametrize("device", ["cpu"] + cuda_devices())
 def test_kernels_match_trace_vectors(warp_cpu, device):
-    traces = shared_json("data/fgrn/traces.json")
+    traces = data_json("fgrn/traces.json")
     genomes = [G.Genome.from_dict(t["genome"]) for t in traces]
     got = trace_cells(genomes, _trace_inputs(traces), 33, device)
     for g, t in zip(got, traces):

@@ -1,7 +1,7 @@
 """Morphology analysis and robot-file validation (ATRON.md §1-2, FGRN.md §6).
 
 No simulator is imported: the geometry alone must give the reference connections
-and rigid groups of shared/data/atron/robots.json.
+and rigid groups of the reference analysis tests/data/atron/robots.json.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import data_json
 
 from fgrn_warp.robot.morphology import (
     ORIENTATION_NAMES,
@@ -27,15 +28,12 @@ from fgrn_warp.robot.morphology import (
     robot_from_dict,
 )
 
-REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "data" / "atron" / "robots.json"
 ROBOTS = ["two_wheeler", "quadruped", "crawler", "crawler_both_arms_down"]
 
 
 @pytest.fixture(scope="module")
 def reference():
-    if not REFERENCE.exists():
-        pytest.skip(f"reference data not found at {REFERENCE}")
-    return json.loads(REFERENCE.read_text())["robots"]
+    return data_json("atron/robots.json")["robots"]
 
 
 def test_all_robot_files_present():
