@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
+
 import warp as wp
+
+# What Warp's native library prints on a machine without the NVIDIA driver. It is a plain
+# fprintf to stderr inside `wp.init()`, which no Warp setting (`wp.config.log_level`,
+# `verbose`) reaches, so `init_warp` drops this one line and passes everything else on.
+NO_DRIVER_WARNING = "Warp CUDA warning: Could not find or load the NVIDIA CUDA driver"
 
 
 class DeviceError(RuntimeError):
@@ -15,7 +24,7 @@ def init_warp(device: str | None = None) -> str:
     `None` picks `cuda:0` when a GPU is present, else `cpu`. Asking for `cuda` on a
     machine without one is an error, not a silent fallback."""
     wp.config.log_level = wp.LOG_WARNING  # keep stdout clean for --json output
-    wp.init()
+    _init_without_driver_warning()
     if device is None:
         return "cuda:0" if wp.is_cuda_available() else "cpu"
     if device.startswith("cuda") and not wp.is_cuda_available():
@@ -24,6 +33,27 @@ def init_warp(device: str | None = None) -> str:
         return str(wp.get_device(device))
     except (RuntimeError, ValueError) as exc:
         raise DeviceError(f"unknown device {device!r}: {exc}") from None
+
+
+def _init_without_driver_warning() -> None:
+    """`wp.init()` with file descriptor 2 caught: every line it writes there comes back
+    on stderr except the missing-driver warning (a CPU-only machine is no error)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as caught:
+        os.dup2(caught.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            caught.seek(0)
+            lines = caught.read().decode("utf-8", "replace").splitlines(keepends=True)
+            kept = "".join(line for line in lines if not line.startswith(NO_DRIVER_WARNING))
+            if kept:
+                sys.stderr.write(kept)
+                sys.stderr.flush()
 
 
 def device_description(device: str) -> str:
