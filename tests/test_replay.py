@@ -17,7 +17,8 @@ from fgrn_warp.evo import evolution as evolution_module
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
 from fgrn_warp.fgrn.genome import save_genome
 from fgrn_warp.fgrn.reference import ReferenceCell
-from fgrn_warp.replay.animation import HEIGHT, WIDTH
+from fgrn_warp.replay import animation, scene3d
+from fgrn_warp.replay.animation import FLAT_HEIGHT, FLAT_WIDTH, HEIGHT, WIDTH
 from fgrn_warp.replay.champion import CHAMPION_FILES, write_champion_media
 from fgrn_warp.replay.fgrn_picture import trace_cell
 from fgrn_warp.replay.gait import GAIT_SIZE
@@ -56,6 +57,7 @@ def test_replay_prints_the_gait_and_writes_every_output(replayed):
     status, out, files = replayed
     assert status == 0
     assert "fl2  RR" in out and "fa1  .." in out and "failed: fa1" in out
+    files = dict(files, still=files["gif"].with_suffix(".png"))
     for path in files.values():
         assert path.is_file() and path.stat().st_size > 0, path
     assert not [p for p in files["gif"].parent.iterdir() if p.name.startswith(".")]  # no temporary left
@@ -65,11 +67,62 @@ def test_animation_has_the_frames_it_says_and_the_expected_size(replayed):
     _, out, files = replayed
     n = int(re.search(r"crawler\.gif \((\d+) frames", out).group(1))
     gif = Image.open(files["gif"])
-    assert gif.size == (WIDTH, HEIGHT)
+    assert gif.size == ((WIDTH, HEIGHT) if "3-D" in out else (FLAT_WIDTH, FLAT_HEIGHT))
+    assert Image.open(files["gif"].with_suffix(".png")).size == gif.size
     assert gif.n_frames == n
     # 1 s settling + 3 s trial at 10 frames per second, plus the start frame.
     assert n == 41
     assert files["gif"].stat().st_size < 2_000_000
+
+
+def _gif_frames(path) -> list[np.ndarray]:
+    gif = Image.open(path)
+    out = []
+    for k in range(gif.n_frames):
+        gif.seek(k)
+        out.append(np.asarray(gif.convert("RGB"), dtype=np.int16))
+    return out
+
+
+def test_3d_animation_shows_the_robot_moving(replayed):
+    backend, why = scene3d.gl_backend()
+    if backend is None:
+        pytest.skip(f"no OpenGL for the 3-D replay here ({why})")
+    _, out, files = replayed
+    assert f"3-D, MuJoCo renderer on {backend}" in out
+    frames = _gif_frames(files["gif"])
+    still = np.asarray(Image.open(files["gif"].with_suffix(".png")).convert("RGB"), dtype=np.int16)
+    assert still.shape == (HEIGHT, WIDTH, 3)
+    assert still.std() > 10  # not blank: floor, sky and modules
+    saturated = (still.max(axis=2) - still.min(axis=2)) > 60  # module colours (floor and sky are near grey)
+    assert saturated.mean() > 0.01
+    np.testing.assert_array_less(np.abs(frames[-1] - still).mean(), 3)  # the still is the last frame
+    # fl2 turns 90 degrees a period: the picture changes from decision to decision.
+    def changed(a, b):  # share of the pixels that changed clearly
+        return float((np.abs(a - b).max(axis=2) > 40).mean())
+
+    mid = len(frames) // 2
+    resting = changed(frames[8], frames[9])  # settling, motors holding: (nearly) the same picture
+    assert resting < 0.0005, resting
+    assert changed(frames[-1], frames[mid]) > 0.001, changed(frames[-1], frames[mid])
+    assert changed(frames[mid], frames[10]) > 0.001, changed(frames[mid], frames[10])
+
+
+def test_no_gl_falls_back_to_the_flat_views_in_one_line(monkeypatch, capsys):
+    monkeypatch.setenv("MUJOCO_GL", "disable")
+    stream, shown = animation.view_frames(None)  # the frames are drawn lazily: none here
+    assert shown == "flat views" and stream.__name__ == "flat_frames"
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "MUJOCO_GL=disable" in err and "libosmesa6" in err and "3-D" in err
+
+
+def test_flat_option_and_default_names(tmp_path, genome_file, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["replay", str(genome_file), "--robot", "crawler", "--seconds", "1", "--gif", "--flat"]) == 0
+    out = capsys.readouterr().out
+    assert "spin_fl2.gif" in out and "flat views" in out and "spin_fl2.png (the last frame)" in out
+    assert Image.open(tmp_path / "spin_fl2.gif").size == (FLAT_WIDTH, FLAT_HEIGHT)
+    assert Image.open(tmp_path / "spin_fl2.png").size == (FLAT_WIDTH, FLAT_HEIGHT)
 
 
 def test_pictures_have_the_expected_size(replayed):

@@ -1,20 +1,27 @@
-"""A short headless animation of a replay: the robot from above and from the side,
-each hemisphere a ball coloured by its module (north darker, failed modules grey),
-the centre-of-mass path behind it. Drawn with matplotlib (Agg), saved as a GIF with
-Pillow or as an MP4 through ffmpeg."""
+"""A short headless animation of a replay, saved as a GIF with Pillow or as an MP4
+through ffmpeg, with a still PNG of its last frame.
+
+The 3-D view (`fgrn_warp.replay.scene3d`, MuJoCo's renderer) is the default. Where no
+OpenGL context can be made it falls back, saying so in one line, to the flat views
+drawn here with matplotlib (Agg): the robot from above and from the side, each
+hemisphere a ball coloured by its module (north darker, failed modules grey), the
+centre-of-mass path behind it."""
 
 from __future__ import annotations
 
 import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from fgrn_warp.replay.record import Replay, ReplayError, hemisphere_positions, temporary_beside
 
-WIDTH, HEIGHT = 480, 240  # px of every animation frame
+from fgrn_warp.replay.scene3d import HEIGHT, WIDTH  # noqa: F401  (px of every 3-D frame)
+
+FLAT_WIDTH, FLAT_HEIGHT = 480, 240  # px of every frame of the flat (2-D) fallback
 DPI = 100
 
 
@@ -46,8 +53,15 @@ def _travel_axis(com: np.ndarray) -> np.ndarray:
     return d / n if n > 0.02 else np.array([1.0, 0.0])
 
 
-def frames(replay: Replay, width: int = WIDTH, height: int = HEIGHT):
-    """Yield every animation frame as an RGB uint8 array (height, width, 3)."""
+def frame_title(replay: Replay, f: int) -> str:
+    """The caption of frame f: source, time since the first decision, phase."""
+    t = replay.frame_times[f]
+    phase = "settling" if t < 0 else f"decision {min(int(t // replay.trial.control_period_s), replay.commands.shape[0] - 1)}"
+    return f"{replay.source.label}   t = {t:5.1f} s   {phase}"
+
+
+def flat_frames(replay: Replay, width: int = FLAT_WIDTH, height: int = FLAT_HEIGHT):
+    """Yield every frame of the flat views as an RGB uint8 array (height, width, 3)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -72,7 +86,6 @@ def frames(replay: Replay, width: int = WIDTH, height: int = HEIGHT):
     reach = float(np.max(np.linalg.norm(balls[..., :2] - com[:, None, :2], axis=-1))) + h.radius
     half = max(0.15, 1.15 * reach)
     top_z = float(np.max(balls[..., 2])) + h.radius
-    times = replay.frame_times
     # Balls a little smaller than the hull, so neighbours stay apart; dots a fifth of them.
     diameter = np.concatenate([np.full(n_balls, 2 * 0.8 * h.radius), np.full(n_balls, 0.3 * h.radius)])
 
@@ -100,7 +113,6 @@ def frames(replay: Replay, width: int = WIDTH, height: int = HEIGHT):
         ax.add_collection(coll)
         views[name] = coll
     title = fig.suptitle("", fontsize=8, y=0.98)
-    label = replay.source.label
     fig.canvas.draw()  # the canvas exists from here on
     for f in range(len(pos)):
         cx, cy = com[f, :2]
@@ -120,15 +132,31 @@ def frames(replay: Replay, width: int = WIDTH, height: int = HEIGHT):
         views["side"].set_widths(diameter[order])
         views["side"].set_heights(diameter[order])
         path.set_data(com[: f + 1, 0], com[: f + 1, 1])
-        t = times[f]
-        phase = "settling" if t < 0 else f"decision {min(int(t // replay.trial.control_period_s), replay.commands.shape[0] - 1)}"
-        title.set_text(f"{label}   t = {t:5.1f} s   {phase}")
+        title.set_text(frame_title(replay, f))
         fig.canvas.draw()
         yield np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
 
 
-def write_animation(replay: Replay, gif: Path | None = None, mp4: Path | None = None, fps: float = 10.0) -> int:
-    """Render the replay once into a GIF and/or an MP4; returns the number of frames.
+def view_frames(replay: Replay, view: str = "3d", quiet: bool = False):
+    """(frames, what they show): the 3-D view where OpenGL works, else the flat views
+    with a one-line note on stderr saying why and how to get 3-D."""
+    from fgrn_warp.replay import scene3d
+
+    if view == "3d":
+        backend, why = scene3d.gl_backend()
+        if backend is not None:
+            return scene3d.frames(replay, backend), f"3-D, MuJoCo renderer on {backend}"
+        if not quiet:
+            print(f"note: no OpenGL for the 3-D replay ({why}); drawing the flat views instead; {scene3d.GL_HELP}",
+                  file=sys.stderr)
+    return flat_frames(replay), "flat views"
+
+
+def write_animation(replay: Replay, gif: Path | None = None, mp4: Path | None = None, still: Path | None = None,
+                    fps: float = 10.0, view: str = "3d") -> tuple[int, str]:
+    """Render the replay once into a GIF and/or an MP4 and, with `still`, a PNG of the
+    last frame; returns the number of frames and what they show ("3-D, …" or "flat
+    views", see `view_frames`).
 
     Each file is written beside itself under a temporary name and moved into place
     when complete."""
@@ -140,11 +168,13 @@ def write_animation(replay: Replay, gif: Path | None = None, mp4: Path | None = 
     encoder = None
     tmp_mp4 = temporary_beside(mp4) if mp4 is not None else None
     n = 0
+    rgb = None
+    stream, shown = view_frames(replay, view)
     try:
-        for rgb in frames(replay):
+        for rgb in stream:
             n += 1
             if gif is not None:
-                images.append(Image.fromarray(rgb).convert("P", palette=Image.Palette.ADAPTIVE, colors=64))
+                images.append(Image.fromarray(rgb).convert("P", palette=Image.Palette.ADAPTIVE, colors=96))
             if mp4 is not None:
                 if encoder is None:
                     encoder = _ffmpeg(tmp_mp4, rgb.shape[1], rgb.shape[0], fps)
@@ -160,12 +190,16 @@ def write_animation(replay: Replay, gif: Path | None = None, mp4: Path | None = 
             images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps),
                            loop=0, optimize=False, disposal=1)
             os.replace(tmp, gif)
+        if still is not None and rgb is not None:
+            tmp = temporary_beside(still)
+            Image.fromarray(rgb).save(tmp, format="PNG", optimize=True)
+            os.replace(tmp, still)
     finally:
         if encoder is not None and encoder.poll() is None:
             encoder.kill()
         if tmp_mp4 is not None and tmp_mp4.exists():
             tmp_mp4.unlink()
-    return n
+    return n, shown
 
 
 def _ffmpeg(path: Path, width: int, height: int, fps: float):

@@ -7,6 +7,7 @@ module name writes nothing."""
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 OUTPUT_SUFFIXES = {"gif": (".gif",), "mp4": (".mp4",), "usd": (".usd", ".usda", ".usdc"),
                       "gait": (".png",), "fgrn": (".png",)}
@@ -25,8 +26,12 @@ def add_parser(subparsers) -> None:
     p.add_argument("--tilt", action=argparse_bool(), default=None,
                    help="give the cells the tilt input (default: the run folder's / best.json's setting, on for crawlers)")
     p.add_argument("--device", default="cpu", help="Warp device (default cpu: MuJoCo C, fastest for one robot)")
-    p.add_argument("--gif", metavar="FILE.gif", help="write an animation (top and side views), Pillow")
-    p.add_argument("--mp4", metavar="FILE.mp4", help="write the animation as MP4 (needs ffmpeg on PATH)")
+    p.add_argument("--gif", metavar="FILE.gif", nargs="?", const="",
+                   help="write the 3-D animation (default name: the source's, .gif) and a PNG of its last frame")
+    p.add_argument("--mp4", metavar="FILE.mp4", nargs="?", const="",
+                   help="write the animation as MP4 (needs ffmpeg on PATH; default name: the source's, .mp4)")
+    p.add_argument("--flat", action="store_true",
+                   help="animate the flat top and side views instead of 3-D (the fallback where no OpenGL works)")
     p.add_argument("--usd", metavar="FILE.usd", help="write a USD stage through Newton's ViewerUSD (needs usd-core)")
     p.add_argument("--gait", metavar="FILE.png", help="write the gait diagram: commands, hinge angles, COM path")
     p.add_argument("--fgrn", metavar="FILE.png", help="write the FGRN picture: proteins, gene activity, concentrations")
@@ -44,16 +49,29 @@ def cmd_replay(args) -> int:
         raise UsageError(str(exc)) from None
 
 
+def _default_names(args) -> None:
+    """`--gif` / `--mp4` without a name: the source's name in the current folder."""
+    stem = Path(args.source).resolve().name if Path(args.source).is_dir() else Path(args.source).stem
+    for key in ("gif", "mp4"):
+        if getattr(args, key) == "":
+            setattr(args, key, f"{stem}.{key}")
+
+
 def _replay(args) -> int:
     from fgrn_warp.replay import animation, viewers
     from fgrn_warp.replay.record import check_output, record, replay_source
 
+    _default_names(args)
     outputs = {key: check_output(getattr(args, key), f"--{key}", suffixes) for key, suffixes in OUTPUT_SUFFIXES.items()}
+    movie = outputs["gif"] or outputs["mp4"]
+    # The still of the last frame sits beside the animation: FILE.gif -> FILE.png.
+    outputs["still"] = check_output(movie.with_suffix(".png"), "--gif/--mp4", (".png",)) if movie else None
     paths = [p for p in outputs.values() if p is not None]
     if len(set(paths)) != len(paths):
         from fgrn_warp.replay.record import ReplayError
 
-        raise ReplayError("two outputs name the same file; give each its own")
+        raise ReplayError("two outputs name the same file (the animation's still is FILE.png beside FILE.gif/.mp4); "
+                          "give each its own")
     if outputs["mp4"]:
         animation.check_mp4_support()
     if outputs["usd"]:
@@ -68,11 +86,13 @@ def _replay(args) -> int:
 
     if outputs["gif"] or outputs["mp4"]:
         start = time.perf_counter()
-        n = animation.write_animation(replay, gif=outputs["gif"], mp4=outputs["mp4"])
+        n, shown = animation.write_animation(replay, gif=outputs["gif"], mp4=outputs["mp4"], still=outputs["still"],
+                                             view="flat" if args.flat else "3d")
         for key in ("gif", "mp4"):
             if outputs[key]:
-                print(f"wrote {outputs[key]} ({n} frames, {replay.frame_dt:g} s of the trial each, "
+                print(f"wrote {outputs[key]} ({n} frames, {shown}, {replay.frame_dt:g} s of the trial each, "
                       f"{time.perf_counter() - start:.1f} s)")
+        print(f"wrote {outputs['still']} (the last frame)")
     if outputs["usd"]:
         viewers.write_usd(replay, outputs["usd"])
         print(f"wrote {outputs['usd']} ({len(replay.body_q)} time samples)")

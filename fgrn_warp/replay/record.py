@@ -69,7 +69,8 @@ def _velocity(path: Path) -> float:
 def replay_source(path: str | Path, robot: str | None = None, run: int | None = None, seconds: float | None = None,
                   failed: list[str] | None = None, tilt: bool | None = None) -> ReplaySource:
     """The genome and settings named by `path`: a run folder (its best run's best.json,
-    or run `run`'s, under the folder's config) or a genome file (then `robot` is needed).
+    or run `run`'s, under the folder's config), a champion file (its robot, simulation
+    and trial) or a genome file (then `robot` is needed).
 
     `seconds`, `failed` and `tilt` override what the folder or file says."""
     from fgrn_warp.evo.config import ConfigError
@@ -105,17 +106,28 @@ def replay_source(path: str | Path, robot: str | None = None, run: int | None = 
         raise ReplayError(f"--run {run}: {path} is a genome file, not a run folder")
     genome = load_genome(path)
     meta = _metadata(path)
+    # A champion file (fgrn-champion/1) names its robot, simulation and trial: replayed as recorded.
+    champion = meta.get("format") == "fgrn-champion/1" and (robot is None or Path(robot).stem == meta.get("robot"))
+    if robot is None:
+        robot = meta.get("robot") if isinstance(meta.get("robot"), str) else None
     if robot is None:
         raise ReplayError(f"{path}: a genome file needs --robot ROBOT (a name in assets/robots or a robot YAML)")
     if tilt is None:
         tilt = bool(meta["tilt_input"]) if "tilt_input" in meta else default_tilt(robot)
+    if failed is None and champion:
+        failed = list(meta.get("failed_modules") or ())
+    same = champion and seconds is None and tilt == bool(meta.get("tilt_input", tilt)) and list(failed or ()) == list(
+        meta.get("failed_modules") or ())
+    trial = meta.get("trial") if champion and seconds is None and isinstance(meta.get("trial"), dict) else None
     return ReplaySource(
         genome=genome,
         robot=robot,
         label=path.name,
-        trial=trial_for(50.0 if seconds is None else seconds),
+        trial=trial or trial_for(50.0 if seconds is None else seconds),
+        sim=dict(meta["simulation"]) if champion and isinstance(meta.get("simulation"), dict) else {},
         tilt_input=tilt,
         failed_modules=tuple(failed or ()),
+        recorded_velocity=meta.get("cpu_velocity") if same else None,
     )
 
 
