@@ -19,13 +19,28 @@ evolve_args = $(ROBOT) \
 	$(if $(GENERATIONS),--generations $(GENERATIONS)) $(if $(POP),--pop $(POP)) \
 	$(if $(DEVICE),--device $(DEVICE)) $(if $(OUT),--out $(OUT))
 
-.PHONY: install test evolve bench-kernels bench-episode report failure clean-venv
+.PHONY: install gl test evolve bench-kernels bench-episode report failure clean-venv
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e ".[test]"
+	@$(MAKE) --no-print-directory gl
 	@touch $(STAMP)
+
+# OpenGL for the 3-D replay, best effort: installed with apt-get where it is missing and
+# this is root on a Debian-like system; otherwise replay draws flat views and says why.
+GL_PACKAGES := libegl1 libegl-mesa0 libosmesa6
+gl_works = $(PY) -c "import sys; from fgrn_warp.replay.scene3d import gl_backend; sys.exit(gl_backend()[0] is None)"
+gl:
+	@[ -n "$$MUJOCO_GL" ] || $(gl_works) 2>/dev/null || { \
+	  if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	    echo "installing OpenGL for the 3-D replay: apt-get install $(GL_PACKAGES)"; \
+	    { apt-get install -y -qq $(GL_PACKAGES) || { apt-get update -qq && apt-get install -y -qq $(GL_PACKAGES); }; } >/dev/null 2>&1 \
+	      || echo "note: apt-get could not install $(GL_PACKAGES); replay will draw flat views"; \
+	  else \
+	    echo "note: no OpenGL (EGL/OSMesa) for the 3-D replay; as root: apt-get install $(GL_PACKAGES); replay draws flat views until then"; \
+	  fi; }
 
 install: $(STAMP)
 
