@@ -41,7 +41,7 @@ def trace_cell(genome: Genome, inputs, ticks: int, rasters=None) -> CellTrace:
 
     ReferenceCell does not report which genes bound, so activity is read off its state:
     a regulatory gene is active when its concentration rose above the decayed value
-    (binding always adds a positive amount, FGRN.md §5); a behavioural gene is active when
+    (binding always adds a positive amount, docs/model.md §5); a behavioural gene is active when
     it bound, found by ticking a copy whose behavioural outputs start as NaN (a binding
     gene overwrites its own)."""
     cell = ReferenceCell(genome, rasters=rasters)

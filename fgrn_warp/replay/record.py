@@ -18,7 +18,7 @@ import numpy as np
 
 from fgrn_warp.fgrn.genome import Genome, load_genome
 
-# Connector 0 of a north hemisphere in its own frame (ATRON.md, docs/robots.md); the
+# Connector 0 of a north hemisphere in its own frame (docs/atron.md §1); the
 # south hemisphere's shape frame is flipped, so the same point is its connector 4.
 CONNECTOR_0 = np.array([0.0283, 0.0283, -0.04])
 MAX_FRAMES = 200  # animation frames at most (GIFs stay small)

@@ -217,8 +217,8 @@ def frames(replay: Replay, backend: str, width: int = WIDTH, height: int = HEIGH
         camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         # Looking across the travel from its right, a little behind: the gait's motion reads left to right.
         camera.azimuth = math.degrees(math.atan2(travel[1], travel[0])) - 90.0 - 25.0
-        camera.elevation = -50.0
-        camera.distance = max(0.6, 3.0 * reach)
+        camera.elevation = -32.0
+        camera.distance = max(0.6, 3.2 * reach)
         q = replay.body_q
         for f in range(len(q)):
             data.mocap_pos[:] = q[f, :, :3]
