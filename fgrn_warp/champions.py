@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fgrn_warp.fgrn.genome import Genome, GenomeError
+from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 
 FORMAT = "fgrn-champion/1"
 CHAMPIONS_DIR = Path(__file__).resolve().parents[1] / "assets" / "champions"
@@ -176,21 +177,31 @@ def run_session(folder: Path, born: int) -> dict:
 # ---- evaluation ------------------------------------------------------------------------------
 
 
-def make_evaluator(robot: str, simulation: dict, trial: dict, tilt_input: bool, failed_modules=(), device="cpu"):
+def make_evaluator(robot: str, simulation: dict, trial: dict, tilt_input: bool, failed_modules=(), device="cpu",
+                   options: FgrnOptions | None = None):
     from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
 
     try:
         return EpisodeEvaluator(robot, sim=simulation, trial=trial, device=device, tilt_input=tilt_input,
-                                failed_modules=list(failed_modules))
+                                failed_modules=list(failed_modules), options=options)
     except EpisodeError as exc:
         raise ChampionError(str(exc)) from None
 
 
+def record_options(record: dict, source: str = "champion") -> FgrnOptions:
+    """The FGRN rules the champion was evolved under (a file without them was made
+    before they existed: the first rules)."""
+    try:
+        return options_of_record(record.get("fgrn"))
+    except FgrnOptionsError as exc:
+        raise ChampionError(f"{source}: {exc}") from None
+
+
 def record_evaluator(record: dict, robot: str | None = None, device: str = "cpu"):
-    """An evaluator with the champion's settings, on the CPU unless `device` says
-    otherwise (`robot` replaces its robot file, e.g. a modified YAML)."""
+    """An evaluator with the champion's settings and FGRN rules, on the CPU unless
+    `device` says otherwise (`robot` replaces its robot file, e.g. a modified YAML)."""
     return make_evaluator(robot or record["robot"], record["simulation"], record["trial"], record["tilt_input"],
-                          record.get("failed_modules", ()), device=device)
+                          record.get("failed_modules", ()), device=device, options=record_options(record))
 
 
 @dataclass(frozen=True)
@@ -313,12 +324,15 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def make_champion(folders: list[str | Path], provenance: str | None = None, log=print) -> dict:
-    """The champion record of the best genome over all runs of `folders` (see module doc)."""
+def make_champion(folders: list[str | Path], provenance: str | None = None, log=print,
+                  options: FgrnOptions | None = None) -> dict:
+    """The champion record of the best genome over all runs of `folders` (see module doc),
+    evaluated under the rules its run evolved under, or `options` where given."""
     from fgrn_warp.evo.run_folder import package_versions
 
     best = pick_best(read_candidates(folders))
     config = best.config
+    options = config.fgrn if options is None else options
     trial = config.trial.to_dict()
     simulation = resolved_simulation(dict(config.simulation), trial)
     tilt, failed = bool(config.genome.tilt_input), list(config.failed_modules)
@@ -343,8 +357,8 @@ def make_champion(folders: list[str | Path], provenance: str | None = None, log=
         },
     }
     log(f"champion: {best.folder.name} run {best.run}, {best.velocity:.6f} m/s on {session['device']}; "
-        f"re-evaluating on the CPU ({trial['duration_s']:g} s trial)")
-    evaluator = make_evaluator(config.robot, simulation, trial, tilt, failed)
+        f"re-evaluating on the CPU ({trial['duration_s']:g} s trial; FGRN rules: {options.describe()})")
+    evaluator = make_evaluator(config.robot, simulation, trial, tilt, failed, options=options)
     probe = {"robot": config.robot, "genome": best.best["genome"]}
     start = time.perf_counter()
     reference = measure_champion(probe, evaluator, 1)[0]
@@ -367,6 +381,7 @@ def make_champion(folders: list[str | Path], provenance: str | None = None, log=
         "trial": trial,
         "tilt_input": tilt,
         "failed_modules": failed,
+        "fgrn": options.to_dict(),
         "packages": package_versions(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
         "genome": best.best["genome"],

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import sys
 
+from fgrn_warp.cli import add_fgrn_set
+
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
@@ -14,17 +16,23 @@ def add_parser(subparsers) -> None:
     p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+", help="run folders of one robot (all their runs compete)")
     p.add_argument("--out", required=True, metavar="FILE.json", help="champion file to write, e.g. assets/champions/quadruped.json")
     p.add_argument("--provenance", metavar="TEXT", help="where the champion comes from, in words (default: the folders)")
+    add_fgrn_set(p, "the re-evaluation (default: the rules the run folder evolved under)")
     p.set_defaults(run=cmd_champion)
 
 
 def cmd_champion(args) -> int:
-    from fgrn_warp.champions import ChampionError, check_out_path, make_champion, write_champion
+    from fgrn_warp.champions import ChampionError, check_out_path, make_champion, read_candidates, pick_best
+    from fgrn_warp.champions import write_champion
+    from fgrn_warp.cli import fgrn_options
     from fgrn_warp.devices import init_warp
 
     try:
         check_out_path(args.out)
+        options = None
+        if args.fgrn_set:  # on the rules of the run folder the champion comes from
+            options = fgrn_options(args.fgrn_set, pick_best(read_candidates(args.run_dirs)).config.fgrn)
         init_warp("cpu")
-        record = make_champion(args.run_dirs, provenance=args.provenance)
+        record = make_champion(args.run_dirs, provenance=args.provenance, options=options)
         path = write_champion(record, args.out)
     except ChampionError as exc:
         print(f"error: {exc}", file=sys.stderr)

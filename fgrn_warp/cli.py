@@ -6,7 +6,8 @@ import argparse
 import json
 import sys
 
-from fgrn_warp.fgrn.genome import GenomeError, load_genome
+from fgrn_warp.fgrn.genome import GenomeError, load_genome_record
+from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 
 
 class UsageError(Exception):
@@ -33,26 +34,65 @@ def _positive(text: str) -> int:
     return value
 
 
+def add_fgrn_set(p, what: str = "the cells") -> None:
+    """`--set fgrn.KEY=VALUE` on a command that runs FGRN cells (docs/model.md, Options)."""
+    p.add_argument("--set", action="append", default=[], metavar="fgrn.KEY=VALUE", dest="fgrn_set",
+                   help=f"an FGRN rule for {what}: fgrn.behavioural_ct_check=true|false, fgrn.command_threshold=θ "
+                        "(repeatable; default: the rules the genome file was evolved under, else the project's)")
+
+
+def fgrn_options(sets, base: FgrnOptions | None = None) -> FgrnOptions:
+    """`base` (default: the project's rules) with `--set fgrn.KEY=VALUE` applied; a key
+    outside `fgrn.` or a bad value is a UsageError naming it."""
+    from fgrn_warp.evo.config import ConfigError, apply_override
+
+    data = {"fgrn": (base or FgrnOptions()).to_dict()}
+    for item in sets:
+        if not item.startswith("fgrn."):
+            raise UsageError(f"--set {item}: this command takes only FGRN rules, fgrn.KEY=VALUE "
+                             "(fgrn.behavioural_ct_check, fgrn.command_threshold)")
+        try:
+            apply_override(data, item, "--set")
+        except ConfigError as exc:
+            raise UsageError(str(exc)) from None
+    try:
+        return FgrnOptions.from_dict(data["fgrn"], source=f"--set {' '.join(sets)}" if sets else "fgrn")
+    except FgrnOptionsError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def recorded_options(record: dict | None) -> FgrnOptions | None:
+    """The rules a champion or best-of-run record was evolved under (the first rules for
+    one written before the options existed); None for a bare genome."""
+    if record is None:
+        return None
+    try:
+        return options_of_record(record.get("fgrn"))
+    except FgrnOptionsError as exc:
+        raise UsageError(f"the genome file's record: {exc}") from None
+
+
 def cmd_trace(args) -> int:
-    genome = load_genome(args.genome)
+    genome, record = load_genome_record(args.genome)
+    options = fgrn_options(args.fgrn_set, recorded_options(record))
     if args.reference:
         from fgrn_warp.fgrn.trace import trace_reference
 
-        ticks = trace_reference(genome, args.inputs, args.ticks)
+        ticks = trace_reference(genome, args.inputs, args.ticks, options)
         device = "numpy reference"
     else:
         from fgrn_warp.devices import init_warp
         from fgrn_warp.fgrn.trace import trace_cells
 
         device = init_warp(args.device)
-        ticks = trace_cells([genome], [args.inputs], args.ticks, device)[0]
+        ticks = trace_cells([genome], [args.inputs], args.ticks, device, options)[0]
     if args.json:
-        print(json.dumps({"ticks": ticks}))
+        print(json.dumps({"fgrn": options.to_dict(), "ticks": ticks}))
         return 0
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"{args.genome} on {device}, inputs {args.inputs}")
+    table = Table(title=f"{args.genome} on {device}, inputs {args.inputs}; {options.describe()}")
     for col in ("tick", "output", "command", "regulatory"):
         table.add_column(col, justify="right" if col != "regulatory" else "left")
     names = {1: "right", -1: "left", 0: "stop"}
@@ -96,6 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
     p.add_argument("--reference", action="store_true", help="use the NumPy reference instead of the kernels")
     p.add_argument("--json", action="store_true", help="print the trace as JSON")
+    add_fgrn_set(p, "the cell")
     p.set_defaults(run=cmd_trace)
 
     p = sub.add_parser("raster", help="print a fractal protein's 15x15 pixels or save them as an image")

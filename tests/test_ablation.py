@@ -82,6 +82,32 @@ def test_masks_are_per_world(tmp_path):
     assert [a.run for a in ablations] == [0, 1, 0, 1]
 
 
+def test_each_folder_is_ablated_under_its_own_fgrn_rules(tmp_path, monkeypatch):
+    # Folders of other rules get other evaluators; --set fgrn.KEY=VALUE changes every folder's.
+    from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
+
+    seen = []
+
+    class Recorder:
+        def __init__(self, config):
+            seen.append(config.fgrn)
+
+        def run(self, genomes, failed):
+            n = len(genomes)
+            return type("R", (), {"velocity": np.full(n, 0.01), "valid": np.ones(n, bool), "reasons": [None] * n})()
+
+    folders = [start_evolution(load_experiment("crawler", [f"fgrn.command_threshold={t}"], {**SHORT, "runs": 1}),
+                               tmp_path / str(t), SyntheticEvaluator()).run().folder for t in (0.1, 0.2)]
+    ablate([read_best_controllers(f) for f in folders], evaluator_for=Recorder)
+    assert seen == [FgrnOptions(command_threshold=0.1), FgrnOptions(command_threshold=0.2)]
+    seen.clear()
+    monkeypatch.setattr("fgrn_warp.experiments.ablation.evaluator_for_config", Recorder)
+    argv = ["ablate", *map(str, folders), "--json", "--set", "fgrn.behavioural_ct_check=true",
+            "--set", "fgrn.command_threshold=0.3333333333333333"]
+    assert main(argv) == 0
+    assert seen == [FIRST_RULES]  # one rule set now: one evaluator
+
+
 @pytest.mark.parametrize("case", ["quadruped", "module", "missing", "incomplete-best"])
 def test_bad_input_is_a_clear_error_and_writes_nothing(tmp_path, capsys, case):
     folder = run_folder_with(tmp_path / "runs", [rotate_where(0)], robot="quadruped" if case == "quadruped" else "crawler")

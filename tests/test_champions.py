@@ -148,3 +148,16 @@ def test_cli_bad_input_is_exit_2_and_writes_nothing(tmp_path, capsys):
     code, err = _champion_cli(capsys, wheeler, "--out", tmp_path / "missing" / "champ.json")
     assert code == 2 and "missing" in err and "does not exist" in err, err
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["a", "b", "plain"]
+
+
+def test_a_champion_is_evaluated_under_its_recorded_rules(warp_cpu):
+    from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
+
+    record = dict(champion(FAULT_ROBOT))
+    record["fgrn"] = {"behavioural_ct_check": False, "command_threshold": 0.2}
+    assert C.record_evaluator(record).options == FgrnOptions(False, 0.2)
+    del record["fgrn"]  # a champion file from before the options: the first rules
+    assert C.record_evaluator(record).options == FIRST_RULES
+    record["fgrn"] = {"command_threshold": 3}
+    with pytest.raises(C.ChampionError, match="'fgrn.command_threshold' must be in"):
+        C.record_evaluator(record)

@@ -4,6 +4,7 @@ overrides from the command line."""
 import pytest
 import yaml
 
+from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
 from fgrn_warp.evo.config import (
     EXPERIMENTS_DIR,
     ConfigError,
@@ -70,6 +71,12 @@ def test_resolved_config_round_trips():
         (lambda d: d.update(continue_from={"folder": "runs/x"}), "'continue_from.folder'"),
         (lambda d: d.update(continue_from={"run_folder": "runs/x", "runs": [0, 1]}), "'continue_from.runs' lists 2 source runs but field 'runs' is 10"),
         (lambda d: d.update(continue_from={"run_folder": "runs/x", "runs": "all"}), "'continue_from.runs' must be a list"),
+        (lambda d: d["fgrn"].update(command_threshold=1.0), "'fgrn.command_threshold' must be in \\[0, 1\\)"),
+        (lambda d: d["fgrn"].update(command_threshold=-0.1), "'fgrn.command_threshold' must be in"),
+        (lambda d: d["fgrn"].update(command_threshold="low"), "'fgrn.command_threshold' must be a number"),
+        (lambda d: d["fgrn"].update(behavioural_ct_check="no"), "'fgrn.behavioural_ct_check' must be true or false"),
+        (lambda d: d["fgrn"].update(theta=0.1), "'fgrn.theta'"),
+        (lambda d: d.update(fgrn=[0.1]), "'fgrn' must be a mapping"),
     ],
 )
 def test_errors_name_the_file_and_the_field(tmp_path, change, field):
@@ -123,3 +130,29 @@ def test_trial_seconds():
     assert (config.trial.duration_s, config.trial.decisions) == (6.0, 4)
     assert with_trial_seconds(config, 49.5).trial.decisions == 33
     assert with_trial_seconds(config, 50).trial.decisions == 34
+
+
+def test_the_experiments_state_their_fgrn_rules():
+    for robot in ("two_wheeler", "quadruped", "crawler"):
+        data = yaml.safe_load((EXPERIMENTS_DIR / f"{robot}.yaml").read_text())
+        assert set(data["fgrn"]) == {"behavioural_ct_check", "command_threshold"}
+        assert load_experiment(robot).fgrn == FgrnOptions(**data["fgrn"]) == FgrnOptions()
+
+
+def test_a_config_without_an_fgrn_section_means_the_first_rules(tmp_path):
+    # A config (or run folder) from before the options existed evolved under the first
+    # rules; it must never silently take today's defaults.
+    config = load_config(write(tmp_path, lambda d: d.pop("fgrn")))
+    assert config.fgrn == FIRST_RULES == FgrnOptions(True, 1 / 3)
+    assert load_config(write(tmp_path, lambda d: d.update(fgrn=None))).fgrn == FIRST_RULES
+    # Present but partial: the missing key takes the project default.
+    partial = load_config(write(tmp_path, lambda d: d.update(fgrn={"command_threshold": 0.2})))
+    assert partial.fgrn == FgrnOptions(behavioural_ct_check=FgrnOptions().behavioural_ct_check, command_threshold=0.2)
+    assert config.to_dict()["fgrn"] == {"behavioural_ct_check": True, "command_threshold": 1 / 3}
+
+
+def test_fgrn_options_from_the_command_line():
+    config = load_experiment("two_wheeler", ["fgrn.command_threshold=0.1", "fgrn.behavioural_ct_check=true"])
+    assert config.fgrn == FgrnOptions(True, 0.1)
+    with pytest.raises(ConfigError, match="'fgrn.command_threshold' must be in"):
+        load_experiment("two_wheeler", ["fgrn.command_threshold=2"])

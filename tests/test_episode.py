@@ -52,7 +52,8 @@ def test_one_module_gait_moves_only_that_module(crawler):
 
 
 def test_rotating_crawler_moves_and_a_stopped_one_does_not(crawler):
-    never = G.Genome([G.BEHAVIOURAL], [G.PRE_EVOLVED_WINDOWS[1]], [G.PRE_EVOLVED_WINDOWS[2]], [-1e9], [300.0])
+    # Never binds (D > 1e9 never holds), under either setting of the behavioural gate.
+    never = G.Genome([G.BEHAVIOURAL], [G.PRE_EVOLVED_WINDOWS[1]], [G.PRE_EVOLVED_WINDOWS[2]], [1e9], [300.0])
     result = crawler.run([rotate_where(0), never])  # every module rotates left / every module stops
     assert result.valid.all()
     assert (result.commands[0] == -1).all() and (result.commands[1] == 0).all()
@@ -142,8 +143,14 @@ def test_evaluate_cli_json_and_table(tmp_path):
     out = subprocess.run(RUN + ["evaluate", str(path), "--robot", "crawler", "--seconds", "3", "--device", "cpu",
                                 "--json", "--trace", str(tmp_path / "t.npz")], capture_output=True, text=True, check=True)
     data = json.loads(out.stdout)
-    assert set(data) == {"velocity", "valid", "commands"} and data["valid"]
+    assert set(data) == {"velocity", "valid", "commands", "fgrn"} and data["valid"]
     assert data["commands"]["fl2"] == [-1, -1] and data["commands"]["fa1"] == [0, 0]
+    # The rules reach the episode: with θ = 0.999 the cell's output (-199) is a stop.
+    out = subprocess.run(RUN + ["evaluate", str(path), "--robot", "crawler", "--seconds", "3", "--device", "cpu",
+                                "--json", "--set", "fgrn.command_threshold=0.999"], capture_output=True, text=True,
+                         check=True)
+    stopped = json.loads(out.stdout)
+    assert stopped["commands"]["fl2"] == [0, 0] and stopped["fgrn"]["command_threshold"] == 0.999
     trace = np.load(tmp_path / "t.npz")
     assert trace["commands"].shape == (2, 5) and trace["hinge"].shape == (3, 5)
     out = subprocess.run(RUN + ["evaluate", str(path), "--robot", "crawler", "--seconds", "1.5", "--device", "cpu"],
@@ -155,6 +162,7 @@ def test_evaluate_cli_json_and_table(tmp_path):
     (["--robot", "crawler", "--failed", "arm9"], "no module 'arm9'"),
     (["--robot", "hexapod"], "hexapod"),
     (["--robot", "crawler", "--seconds", "0"], "--seconds"),
+    (["--robot", "crawler", "--set", "fgrn.command_threshold=-1"], "'fgrn.command_threshold' must be in [0, 1)"),
 ])
 def test_evaluate_cli_errors(tmp_path, extra, message):
     path = tmp_path / "g.json"

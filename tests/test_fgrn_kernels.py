@@ -8,6 +8,7 @@ from conftest import cuda_devices, data_json
 from fgrn_cases import ALL_BLACK, edge_genomes, wild_genome
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn import kernels as K
+from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
 from fgrn_warp.fgrn.reference import ReferenceCell, rasterise
 from fgrn_warp.fgrn.trace import trace_cells, trace_reference
 
@@ -51,19 +52,50 @@ def _assert_trace(got, expect, atol):
         np.testing.assert_allclose(g["regulatory"], e["regulatory"], atol=atol, err_msg=f"tick {k + 1}")
 
 
+def _vector_cases():
+    """(options, case) of every trace vector: traces.json under the first rules, given
+    explicitly; traces_options.json each under its own options."""
+    cases = [(FIRST_RULES, t) for t in data_json("fgrn/traces.json")]
+    cases += [(FgrnOptions(**t["options"]), t) for t in data_json("fgrn/traces_options.json")]
+    return cases
+
+
+def test_trace_vectors_cover_both_options():
+    options = {o for o, _ in _vector_cases()}
+    assert FIRST_RULES in options
+    assert {o.behavioural_ct_check for o in options} == {True, False}
+    assert len({o.command_threshold for o in options}) >= 3
+    assert len(data_json("fgrn/traces_options.json")) == 16
+
+
 def test_reference_matches_trace_vectors():
-    for t in data_json("fgrn/traces.json"):
-        got = trace_reference(G.Genome.from_dict(t["genome"]), t["inputs"], len(t["expect"]))
+    for options, t in _vector_cases():
+        got = trace_reference(G.Genome.from_dict(t["genome"]), t["inputs"], len(t["expect"]), options)
         _assert_trace(got, t["expect"], atol=1e-9)
 
 
+def test_option_vectors_differ_from_the_first_rules():
+    # Most option cases give a different trace under the first rules: the options matter.
+    differ = 0
+    for t in data_json("fgrn/traces_options.json"):
+        genome = G.Genome.from_dict(t["genome"])
+        first = trace_reference(genome, t["inputs"], len(t["expect"]), FIRST_RULES)
+        differ += any(a["command"] != e["command"] or abs(a["output"] - e["output"]) > 1e-9
+                      for a, e in zip(first, t["expect"]))
+    assert differ >= 8
+
+
+@pytest.mark.parametrize("per_block", [False, True])
 @pytest.mark.parametrize("device", ["cpu"] + cuda_devices())
-def test_kernels_match_trace_vectors(warp_cpu, device):
-    traces = data_json("fgrn/traces.json")
-    genomes = [G.Genome.from_dict(t["genome"]) for t in traces]
-    got = trace_cells(genomes, _trace_inputs(traces), 33, device)
-    for g, t in zip(got, traces):
-        _assert_trace(g, t["expect"], atol=1e-9)  # float64 state: far inside the 1e-3 the spec allows
+def test_kernels_match_trace_vectors(warp_cpu, device, per_block):
+    by_options: dict = {}
+    for options, t in _vector_cases():
+        by_options.setdefault(options, []).append(t)
+    for options, traces in by_options.items():
+        genomes = [G.Genome.from_dict(t["genome"]) for t in traces]
+        got = trace_cells(genomes, _trace_inputs(traces), 33, device, options, per_block=per_block)
+        for g, t in zip(got, traces):
+            _assert_trace(g, t["expect"], atol=1e-9)  # float64 state: far inside the 1e-3 the spec allows
 
 
 def _random_batch(seed, n_genomes, n_cells, ticks_inputs=10):
@@ -78,9 +110,9 @@ def _random_batch(seed, n_genomes, n_cells, ticks_inputs=10):
     return genomes, owner, inputs
 
 
-def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500, per_block=None):
+def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500, per_block=None, options=None):
     genomes, owner, inputs = _random_batch(seed, n_genomes, n_cells)
-    batch = K.GenomeBatch.from_genomes(genomes, device=device)
+    batch = K.GenomeBatch.from_genomes(genomes, device=device, options=options)
     rasters = batch.rasters.numpy()
     windows = _windows(genomes)
     # The reference rasteriser is slow in Python: check a sample of the windows with it,
@@ -89,8 +121,8 @@ def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500, per_bl
         k, l, which, w = windows[n]
         assert np.array_equal(rasters[k, l, which], rasterise(w)), (k, l, which)
     cells = K.CellState.create(batch, owner)
-    refs = [ReferenceCell(genomes[g], rasters=(rasters[g, : len(genomes[g]), 0], rasters[g, : len(genomes[g]), 1]))
-            for g in owner]
+    refs = [ReferenceCell(genomes[g], rasters=(rasters[g, : len(genomes[g]), 0], rasters[g, : len(genomes[g]), 1]),
+                          options=options) for g in owner]
     cell_inputs = wp.array(inputs, dtype=wp.float64, device=device)
     commands_seen = set()
     for t in range(ticks):
@@ -105,17 +137,19 @@ def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500, per_bl
     assert commands_seen == {-1, 0, 1}  # the cases exercise every command
 
 
-def test_kernels_match_reference_on_1000_random_genomes(warp_cpu):
-    _compare("cpu", seed=20261213, n_genomes=1000, n_cells=1200, ticks=5)
+@pytest.mark.parametrize("options", [FgrnOptions(), FIRST_RULES, FgrnOptions(False, 0.0)], ids=str)
+def test_kernels_match_reference_on_1000_random_genomes(warp_cpu, options):
+    _compare("cpu", seed=20261213, n_genomes=1000, n_cells=1200, ticks=5, options=options)
 
 
-def test_per_block_layout_matches_reference_on_cpu(warp_cpu):
+@pytest.mark.parametrize("options", [FgrnOptions(), FIRST_RULES], ids=str)
+def test_per_block_layout_matches_reference_on_cpu(warp_cpu, options):
     # The GPU's layout (a block per cell), run on the CPU so CI checks it too.
-    _compare("cpu", seed=7, n_genomes=200, n_cells=260, ticks=4, per_block=True)
+    _compare("cpu", seed=7, n_genomes=200, n_cells=260, ticks=4, per_block=True, options=options)
 
 
-def _history(genomes, owner, inputs, ticks=6, device="cpu", **layout):
-    batch = K.GenomeBatch.from_genomes(genomes, device=device)
+def _history(genomes, owner, inputs, ticks=6, device="cpu", options=None, **layout):
+    batch = K.GenomeBatch.from_genomes(genomes, device=device, options=options)
     cells = K.CellState.create(batch, owner)
     x = wp.array(inputs, dtype=wp.float64, device=device)
     history = []
@@ -132,11 +166,42 @@ def _assert_same_bits(runs):
             assert np.array_equal(x, y)
 
 
-def test_both_layouts_agree_bit_for_bit(warp_cpu):
+@pytest.mark.parametrize("options", [FgrnOptions(), FIRST_RULES, FgrnOptions(False, 0.0)], ids=str)
+def test_both_layouts_agree_bit_for_bit(warp_cpu, options):
     # The per-thread (CPU) and per-block (CUDA) layouts sum exactly (integers and
     # multiples of QUANTUM), so their order does not matter.
     genomes, owner, inputs = _random_batch(3, 120, 300)
-    _assert_same_bits([_history(genomes, owner, inputs, per_block=per_block) for per_block in (False, True)])
+    _assert_same_bits([_history(genomes, owner, inputs, options=options, per_block=per_block)
+                       for per_block in (False, True)])
+
+
+def test_options_per_genome_equal_each_genome_alone(warp_cpu):
+    # One batch can hold genomes of several experiments, each under its own rules.
+    genomes, owner, inputs = _random_batch(4, 60, 90)
+    rules = [FgrnOptions(), FIRST_RULES, FgrnOptions(False, 0.0)]
+    mixed = [rules[k % 3] for k in range(len(genomes))]
+    together = _history(genomes, owner, inputs, options=mixed)
+    for r in rules:
+        alone = _history(genomes, owner, inputs, options=r)
+        cells = np.array([mixed[g] == r for g in owner])
+        for (o, c, b, u), (o1, c1, b1, u1) in zip(together, alone):
+            for x, y in ((o, o1), (c, c1), (b, b1), (u, u1)):
+                assert np.array_equal(x[cells], y[cells])
+    with pytest.raises(ValueError, match="needs as many options"):
+        K.GenomeBatch.from_genomes(genomes, device="cpu", options=rules)
+
+
+def test_options_change_the_commands(warp_cpu):
+    # The gate and θ reach the kernels: over random genomes the three rule sets give
+    # different commands, and θ = 0 stops only where the output is exactly 0.
+    genomes, owner, inputs = _random_batch(3, 120, 300)
+    last = {o: _history(genomes, owner, inputs, options=o)[-1] for o in (FgrnOptions(False, 1 / 3), FIRST_RULES,
+                                                                        FgrnOptions(False, 0.0))}
+    commands = [h[3] for h in last.values()]
+    assert not np.array_equal(commands[0], commands[1]) and not np.array_equal(commands[0], commands[2])
+    output, command = last[FgrnOptions(False, 0.0)][0], commands[2]
+    assert np.array_equal(command == 0, output == 0.0)
+    assert np.array_equal(command, np.sign(output).astype(np.int32))
 
 
 @pytest.mark.parametrize("block_dim", [7, 64, 256])
@@ -155,9 +220,10 @@ def test_genome_too_long_for_the_merge_keys_is_an_error(warp_cpu):
         K.GenomeBatch.from_genomes([G.random_genome(np.random.default_rng(0))], device="cpu", max_genes=40000)
 
 
+@pytest.mark.parametrize("options", [FgrnOptions(), FIRST_RULES], ids=str)
 @pytest.mark.parametrize("device", cuda_devices())
-def test_cuda_matches_reference(device):
-    _compare(device, seed=99, n_genomes=300, n_cells=400, ticks=5)
+def test_cuda_matches_reference(device, options):
+    _compare(device, seed=99, n_genomes=300, n_cells=400, ticks=5, options=options)
 
 
 @pytest.mark.parametrize("device", cuda_devices())
@@ -178,7 +244,8 @@ def test_cuda_is_deterministic_at_any_block_size_and_agrees_with_the_cpu(device)
 
 
 def test_all_black_promoter_never_binds_on_affinity_alone(warp_cpu):
-    # D = 0 and C̄ = 0 for an empty M: binds for AT < 0, and is active only when CT <= 0.
+    # D = 0 and C̄ = 0 for an empty M: binds for AT < 0; with CT = 0 its output is 0
+    # whether or not the behavioural gate is on.
     g = G.Genome([G.BEHAVIOURAL, G.RECEPTOR, G.ENVIRONMENTAL], [ALL_BLACK, ALL_BLACK, ALL_BLACK],
                  [G.PRE_EVOLVED_WINDOWS[1], G.PRE_EVOLVED_WINDOWS[1], G.PRE_EVOLVED_WINDOWS[1]],
                  [-5.0, 0.0, 0.0], [0.0, 0.0, 0.0])

@@ -259,3 +259,53 @@ def test_continue_from_errors(tmp_path, uninterrupted, stopped):
     with pytest.raises(RunFolderError, match="'continue_from.run_folder'.*no such run folder"):
         start_evolution(continuing(tmp_path / "nowhere", tmp_path), tmp_path / "x", SyntheticEvaluator())
     assert not (tmp_path / "x").exists()
+
+
+def _as_before_the_options(folder):
+    """Strip the `fgrn` section from a run folder, as a folder made before it existed."""
+    import yaml
+
+    path = folder / "config.yaml"
+    data = yaml.safe_load(path.read_text())
+    del data["fgrn"]
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    for name in ("checkpoint.json", "manifest.json"):
+        record = json.loads((folder / name).read_text())
+        record.get("config", {}).pop("fgrn", None)
+        record.pop("fgrn", None)
+        (folder / name).write_text(json.dumps(record))
+
+
+def test_a_folder_from_before_the_fgrn_options_resumes_under_the_first_rules(tmp_path):
+    from fgrn_warp.fgrn.options import FIRST_RULES
+
+    first = small_config(**{"fgrn.behavioural_ct_check": True, "fgrn.command_threshold": 1 / 3})
+    whole = start_evolution(first, tmp_path / "whole", SyntheticEvaluator()).run().folder
+    old = start_evolution(first, tmp_path / "old", SyntheticEvaluator()).run(stop_after=2).folder
+    _as_before_the_options(old)
+    resumed = resume_evolution(old, SyntheticEvaluator())
+    assert resumed.config.fgrn == FIRST_RULES
+    assert make_evaluator(resumed.config).options == FIRST_RULES  # the rules reach the episode
+    resumed.run()
+    assert csv_without_timing(resumed.folder) == csv_without_timing(whole)
+    assert "gate on, command threshold 0.333333" in (resumed.folder / "summary.md").read_text()
+    assert "\nfgrn:" not in (old / "config.yaml").read_text()  # what was written stays as it was
+
+
+def test_a_cohort_equals_its_evolutions_run_alone(tmp_path):
+    # Several experiments in one batch per generation (an options sweep): each run
+    # folder ends as it would alone, and the batches hold every experiment's children.
+    from fgrn_warp.evo.cohort import CohortError, run_cohort
+
+    rules = [{"fgrn.command_threshold": 0.1}, {"fgrn.behavioural_ct_check": True, "seed": 3}]
+    alone = [start_evolution(small_config(**r), tmp_path / "alone", SyntheticEvaluator()).run().folder for r in rules]
+    evaluator = SyntheticEvaluator()
+    together = [start_evolution(small_config(**r), tmp_path / "together", evaluator) for r in rules]
+    run_cohort(together, evaluator, stop_after=2)
+    assert evaluator.batch_sizes[:2] == [2 * 2 * 8, 2 * 2 * 6]
+    run_cohort([resume_evolution(e.folder, evaluator) for e in together], evaluator)
+    for a, t in zip(alone, together):
+        assert_same_run(t.folder, a)
+    other = start_evolution(load_experiment("quadruped", values=SMALL), tmp_path / "other", evaluator)
+    with pytest.raises(CohortError, match="robot"):
+        run_cohort([together[0], other], evaluator)

@@ -19,6 +19,9 @@ ga:                  # EXPERIMENTS.md: steady-state GA with lifespan limits
 genome:
   environmental_genes: 9   # at birth (Table 1)
   tilt_input: false        # FGRN.md §6 input 9
+fgrn:                # the FGRN rules that are options (docs/model.md; chosen in docs/options.md)
+  behavioural_ct_check: false   # a behavioural gene is active whenever it binds (first rules: true)
+  command_threshold: 0.05       # θ: |o|/200 above it turns the module (first rules: 1/3)
 trial:               # ATRON.md §4
   settle_s: 1.0
   control_period_s: 1.5

@@ -1,8 +1,11 @@
 """Experiment configs (`assets/experiments/*.yaml`, format `fgrn-experiment/1`).
 
 A config says everything a run needs: robot, seeds, the GA of EXPERIMENTS.md, the
-genome composition, the trial and a `simulation` mapping handed unchanged to the
-simulator (whose own config, `fgrn_warp.sim.config`, validates it). Every section the
+genome composition, the FGRN rules that are options (`fgrn:`, docs/model.md), the
+trial and a `simulation` mapping handed unchanged to the simulator (whose own config,
+`fgrn_warp.sim.config`, validates it). A config without an `fgrn:` section was written
+before the options existed and means the first rules (`FIRST_RULES`), never today's
+defaults, so an old run folder resumes and reports with the rules it evolved under. Every section the
 GA owns is validated strictly at load time; errors name the file and the field.
 """
 
@@ -13,6 +16,8 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import yaml
+
+from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 
 FORMAT = "fgrn-experiment/1"
 EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "assets" / "experiments"
@@ -87,6 +92,7 @@ class ExperimentConfig:
     failed_modules: tuple[str, ...] = ()  # modules disabled for the whole run (ATRON.md §6)
     ga: GAParams = field(default_factory=GAParams)
     genome: GenomeSettings = field(default_factory=GenomeSettings)
+    fgrn: FgrnOptions = field(default_factory=FgrnOptions)  # the FGRN rules that are options
     trial: TrialSettings = field(default_factory=TrialSettings)
     simulation: dict = field(default_factory=dict)  # passed through to fgrn_warp.sim.config
     continue_from: ContinueFrom | None = None  # None: generation 0 is random genomes
@@ -104,6 +110,7 @@ class ExperimentConfig:
             "failed_modules": list(self.failed_modules),
             "ga": asdict(self.ga),
             "genome": asdict(self.genome),
+            "fgrn": self.fgrn.to_dict(),
             "trial": asdict(self.trial),
             "simulation": dict(self.simulation),
             "continue_from": None if self.continue_from is None else self.continue_from.to_dict(),
@@ -114,7 +121,8 @@ class ExperimentConfig:
         """Validate a `fgrn-experiment/1` mapping; errors name `source` and the field."""
         if not isinstance(data, dict):
             raise ConfigError(f"{source}: expected a mapping of config fields, got {type(data).__name__}")
-        top = {"format", "name", "robot", "seed", "runs", "device", "failed_modules", "ga", "genome", "trial", "simulation", "continue_from"}
+        top = {"format", "name", "robot", "seed", "runs", "device", "failed_modules", "ga", "genome", "fgrn", "trial",
+               "simulation", "continue_from"}
         _no_unknown(data, top, source, "")
         if data.get("format") != FORMAT:
             raise ConfigError(f"{source}: field 'format' must be {FORMAT!r}, got {data.get('format')!r}")
@@ -146,10 +154,14 @@ class ExperimentConfig:
         if genome.environmental_genes < 0:
             raise ConfigError(f"{source}: field 'genome.environmental_genes' must be ≥ 0, got {genome.environmental_genes}")
         _check_trial(trial, source)
+        try:  # no section (or null): the first rules, as in a config from before the options existed
+            fgrn = options_of_record(data.get("fgrn"))
+        except FgrnOptionsError as exc:
+            raise ConfigError(f"{source}: {exc}") from None
         continue_from = _continue_from(data.get("continue_from"), source, runs)
         return cls(
             name=data["name"], robot=data["robot"], seed=seed, runs=runs, device=device,
-            failed_modules=tuple(failed), ga=ga, genome=genome, trial=trial,
+            failed_modules=tuple(failed), ga=ga, genome=genome, fgrn=fgrn, trial=trial,
             simulation=dict(simulation), continue_from=continue_from, source=source,
         )  # fmt: skip
 
@@ -335,11 +347,24 @@ def apply_override(data: dict, item: str, source: str) -> None:
     key, sep, text = item.partition("=")
     if not sep or not key:
         raise ConfigError(f"override {item!r}: expected KEY=VALUE, e.g. ga.population=10")
+    set_field(data, key, parse_value(text, item), source)
+
+
+def parse_value(text: str, item: str = "") -> object:
+    """A command-line value read as YAML (1, 0.5, true, [a]), except that every number
+    is a number: YAML 1.1 reads `1e-6` (no dot) as a string, a user means 1e-6."""
     try:
         value = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"override {item!r}: value is not valid YAML: {exc}") from None
-    set_field(data, key, value, source)
+        raise ConfigError(f"override {item or text!r}: value is not valid YAML: {exc}") from None
+    if isinstance(value, str):
+        try:
+            number = float(value)
+        except ValueError:
+            return value
+        if math.isfinite(number) and value.strip().lower() not in ("inf", "nan", "infinity"):
+            return int(value) if value.strip().lstrip("+-").isdigit() else number
+    return value
 
 
 def set_field(data: dict, key: str, value, source: str) -> None:

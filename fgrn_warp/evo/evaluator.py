@@ -83,6 +83,7 @@ def make_evaluator(config: "ExperimentConfig") -> Evaluator:
         device=config.device,
         tilt_input=config.genome.tilt_input,
         failed_modules=list(config.failed_modules),
+        options=config.fgrn,
     )
 
 

@@ -18,7 +18,7 @@ from typing import Callable
 import numpy as np
 
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.evo.config import ExperimentConfig
+from fgrn_warp.evo.config import ConfigError, ExperimentConfig
 from fgrn_warp.evo.evaluator import Evaluator, check_result, make_evaluator
 from fgrn_warp.evo.ga import (
     GenerationStats,
@@ -90,18 +90,27 @@ class Evolution:
 
     def step(self) -> list[GenerationStats]:
         """Make, evaluate (one batch for all runs) and select one generation."""
-        g, ga = self.generation, self.config.ga
-        if g == 0 and self.initial is not None:
-            batches = [[genome.copy() for genome in population] for population in self.initial]
-        elif g == 0:
-            batches = [initial_genomes(r.rng, ga, self.config.genome.environmental_genes) for r in self.runs]
-        else:
-            batches = [make_children(r.population, r.rng, ga) for r in self.runs]
+        batches = self.propose()
         genomes = [genome for batch in batches for genome in batch]
         started = time.perf_counter()
         result = check_result(self.evaluator.evaluate(genomes), len(genomes), self.evaluator)
-        elapsed = time.perf_counter() - started
-        rate = len(genomes) / elapsed if elapsed > 0 else 0.0  # 0: too fast to time
+        return self.accept(batches, result, time.perf_counter() - started)
+
+    def propose(self) -> list[list[Genome]]:
+        """This generation's genomes to evaluate, one list per run (drawn from the runs'
+        own RNG streams; call `accept` with their results next)."""
+        g, ga = self.generation, self.config.ga
+        if g == 0 and self.initial is not None:
+            return [[genome.copy() for genome in population] for population in self.initial]
+        if g == 0:
+            return [initial_genomes(r.rng, ga, self.config.genome.environmental_genes) for r in self.runs]
+        return [make_children(r.population, r.rng, ga) for r in self.runs]
+
+    def accept(self, batches: list[list[Genome]], result, elapsed: float) -> list[GenerationStats]:
+        """Select with the results of `propose`'s genomes (in its order); next generation."""
+        g, ga = self.generation, self.config.ga
+        n = sum(len(batch) for batch in batches)
+        rate = n / elapsed if elapsed > 0 else 0.0  # 0: too fast to time
         stats, offset = [], 0
         for run, batch in zip(self.runs, batches):
             born = [
@@ -156,6 +165,7 @@ class Evolution:
             "trial": self.config.trial.to_dict(),
             "tilt_input": self.config.genome.tilt_input,
             "failed_modules": list(self.config.failed_modules),
+            "fgrn": self.config.fgrn.to_dict(),
             "genome": best.genome.to_dict(),
         }
 
@@ -260,7 +270,13 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
         return Evolution(folder, config, None, fresh_runs(config), 0, [], initial), manifest
     path = folder / rf.CHECKPOINT
     data = rf.read_json(path, "checkpoint")
-    if data.get("config") != config.to_dict():
+    # Compared as configs, not as mappings: a folder from before a config section existed
+    # (e.g. `fgrn:`) reads the same from both files, whatever either spells out.
+    try:
+        saved = ExperimentConfig.from_dict(data.get("config"), source=f"{path}: config")
+    except ConfigError as exc:
+        raise rf.RunFolderError(f"{path}: corrupt checkpoint: {exc}") from None
+    if saved != config:
         raise rf.RunFolderError(f"{path}: the checkpoint's config differs from {folder / rf.CONFIG}; was config.yaml edited after the run started?")
     try:
         generation = int(data["generation"])

@@ -149,6 +149,7 @@ def new_manifest(config: ExperimentConfig, seeds: list[dict], session: dict) -> 
         "seed": config.seed,
         "runs": seeds,
         "evaluations_per_run": config.ga.evaluations,
+        "fgrn": config.fgrn.to_dict(),  # the FGRN rules that are options, as in config.yaml
         "packages": package_versions(),
         "git": git_commit(),
         "platform": platform.platform(),

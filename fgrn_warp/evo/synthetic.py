@@ -34,7 +34,8 @@ class SyntheticEvaluator:
         self.batches = 0
         self.batch_sizes: list[int] = []
 
-    def evaluate(self, genomes: list[Genome]) -> EvaluationResult:
+    def evaluate(self, genomes: list[Genome], options=None) -> EvaluationResult:
+        """`options` (the FGRN rules per genome) do not change this landscape."""
         if self.fail_after is not None and self.batches >= self.fail_after:
             raise RuntimeError(f"synthetic evaluator: interrupted after {self.batches} batches")
         self.batches += 1

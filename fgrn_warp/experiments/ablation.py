@@ -160,7 +160,8 @@ def evaluator_for_config(config: ExperimentConfig):
 
 def _settings_key(config: ExperimentConfig) -> str:
     """Folders whose trials one evaluator can run (failed modules go in the mask)."""
-    return json.dumps([config.robot, config.simulation, config.trial.to_dict(), config.genome.tilt_input, config.device], sort_keys=True)
+    return json.dumps([config.robot, config.simulation, config.trial.to_dict(), config.genome.tilt_input, config.device,
+                       config.fgrn.to_dict()], sort_keys=True)
 
 
 def masked_batch(items: list[tuple[BestControllers, int, tuple[str, ...]]], evaluator) -> list:

@@ -6,7 +6,10 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
+
+from fgrn_warp.cli import add_fgrn_set, fgrn_options
 
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.config import ConfigError
@@ -22,6 +25,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0 (default: each folder's config)")
     p.add_argument("--out", metavar="DIR", help="also write DIR/ablation.json")
     p.add_argument("--json", action="store_true", help="print the ablation as JSON instead of a table")
+    add_fgrn_set(p, "every trial (default: the rules each folder evolved under)")
     p.set_defaults(run=cmd_ablate)
 
     p = subparsers.add_parser("failure", help="Experiment 2 (Table 3, Fig. 7): an arm fails; continue evolution and evolve from scratch")
@@ -56,6 +60,8 @@ def cmd_ablate(args, evaluator_for=None) -> int:
 
     try:
         sources = [read_best_controllers(folder) for folder in args.run_dirs]
+        for source in sources:  # --set fgrn.KEY=VALUE on each folder's own rules
+            source.config = replace(source.config, fgrn=fgrn_options(args.fgrn_set, source.config.fgrn))
         out = None if args.out is None else Path(args.out)
         if out is not None and out.exists() and not out.is_dir():
             raise ExperimentError(f"--out {out}: exists and is not a folder")

@@ -166,6 +166,12 @@ def _triple(value, where: str) -> list[float]:
 
 def load_genome(path: str | Path) -> Genome:
     """Read a genome from a JSON or YAML file (by suffix; `.json` is parsed as JSON)."""
+    return load_genome_record(path)[0]
+
+
+def load_genome_record(path: str | Path) -> tuple[Genome, dict | None]:
+    """The genome of a genome, champion or best-of-run file, and the wrapping record
+    (its metadata: robot, trial, FGRN rules …) where there is one, else None."""
     path = Path(path)
     try:
         text = path.read_text()
@@ -176,9 +182,10 @@ def load_genome(path: str | Path) -> Genome:
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
         raise GenomeError(f"{path}: not valid {'JSON' if path.suffix == '.json' else 'YAML'}: {exc}") from None
     # Champion and best-of-run files wrap the genome with metadata under "genome".
+    record = None
     if isinstance(data, dict) and "genome" in data and data.get("format") != FORMAT:
-        data = data["genome"]
-    return Genome.from_dict(data, source=str(path))
+        record, data = data, data["genome"]
+    return Genome.from_dict(data, source=str(path)), record
 
 
 def save_genome(genome: Genome, path: str | Path) -> None:

@@ -3,7 +3,9 @@
 Cells belong to a batch of genomes of different lengths, held padded (structure of
 arrays with a per-genome gene count). Two containers, in the style of mujoco_warp:
 
-- `GenomeBatch`: what is fixed for a generation (gene tables, rasters, receptor masks);
+- `GenomeBatch`: what is fixed for a generation (gene tables, rasters, receptor masks,
+  and the rules each genome runs under: `FgrnOptions`, per genome, so one batch can
+  hold genomes of several experiments);
 - `CellState`: what changes every tick (concentrations, outputs, commands).
 
 `rasterise_genomes` fills the rasters once per batch; `tick(genomes, cells, inputs)`
@@ -35,6 +37,7 @@ import numpy as np
 import warp as wp
 
 from fgrn_warp.fgrn.genome import BEHAVIOURAL, ENVIRONMENTAL, RECEPTOR, REGULATORY, Genome
+from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.fgrn.reference import ITERATIONS, MAX_CONC, PRESENT, SIDE
 
 PADDING = -1  # gene type of the unused slots of a padded genome
@@ -82,6 +85,8 @@ class GenomeBatch:
     receptor_mask: wp.array  # uint8 (G, S*S): 1 where the receptor merge is non-black
     coding_key: wp.array  # int32 (G, L, padded_pixels): merge key of each coding pixel (0: never merged)
     promoter_row: wp.array  # int32 (G, L, padded_pixels): promoter pixels, pad 0
+    behavioural_gate: wp.array  # int32 (G,): 1 where a behavioural gene also needs C̄ ≥ CT (option)
+    command_threshold: wp.array  # float64 (G,): θ of each genome (option)
 
     @classmethod
     def from_genomes(
@@ -91,13 +96,20 @@ class GenomeBatch:
         side: int = SIDE,
         iterations: int = ITERATIONS,
         max_genes: int | None = None,
+        options: FgrnOptions | list[FgrnOptions] | None = None,
     ) -> "GenomeBatch":
         """Pack genomes into padded arrays on `device` and rasterise every protein once.
 
         `max_genes` pads every genome to at least that many gene slots (padding is
-        inert), so batches of different genomes can share the same array shapes."""
+        inert), so batches of different genomes can share the same array shapes.
+        `options` are the rules the genomes run under: one `FgrnOptions` for all, one
+        per genome, or None for the project's defaults."""
         if not genomes:
             raise ValueError("a GenomeBatch needs at least one genome")
+        if options is None or isinstance(options, FgrnOptions):
+            options = [options or FgrnOptions()] * len(genomes)
+        if len(options) != len(genomes):
+            raise ValueError(f"a GenomeBatch of {len(genomes)} genomes needs as many options, got {len(options)}")
         g_count, length = len(genomes), max(max(len(g) for g in genomes), max_genes or 0)
         if length > MAX_GENES:
             raise ValueError(f"a GenomeBatch holds genomes of at most {MAX_GENES} genes, got {length}")
@@ -131,6 +143,10 @@ class GenomeBatch:
             receptor_mask=wp.zeros((g_count, side * side), dtype=wp.uint8, device=device),
             coding_key=wp.zeros((g_count, length, padded_pixels(side)), dtype=wp.int32, device=device),
             promoter_row=wp.zeros((g_count, length, padded_pixels(side)), dtype=wp.int32, device=device),
+            behavioural_gate=wp.array(np.array([int(o.behavioural_ct_check) for o in options], np.int32),
+                                      dtype=wp.int32, device=device),
+            command_threshold=wp.array(np.array([o.command_threshold for o in options], np.float64),
+                                       dtype=wp.float64, device=device),
         )
         rasterise_genomes(batch)
         return batch
@@ -142,7 +158,7 @@ class GenomeBatch:
     def arrays(self) -> tuple[wp.array, ...]:
         return (self.gene_count, self.gene_type, self.env_rank, self.affinity, self.conc_threshold,
                 self.windows, self.rasters, self.promoter_size, self.receptor_mask, self.coding_key,
-                self.promoter_row)
+                self.promoter_row, self.behavioural_gate, self.command_threshold)
 
     def assign(self, other: "GenomeBatch") -> None:
         """Copy `other` (same shapes) into this batch's arrays, so that work captured on
@@ -392,10 +408,14 @@ def _express(
     affinity: wp.array2d(dtype=wp.float64),
     conc_threshold: wp.array2d(dtype=wp.float64),
     promoter_size: wp.array2d(dtype=wp.int32),
+    behavioural_gate: wp.array(dtype=wp.int32),
     conc: wp.array2d(dtype=wp.float64),
     behaviour: wp.array2d(dtype=wp.float64),
 ):
     # Activation and production of gene l of cell c (FGRN.md §5.5–7) from D and Σ c.
+    # A regulatory gene is active when it binds and C̄ ≥ CT; a behavioural gene when it
+    # binds, and also needs C̄ ≥ CT only where genome g's `behavioural_gate` (option
+    # behavioural_ct_check) is set.
     size = promoter_size[g, l]
     mean = wp.float64(0.0)
     if size > 0:
@@ -407,7 +427,8 @@ def _express(
         binds = wp.float64(distance) < -a
     else:
         binds = wp.float64(distance) > a
-    if binds and mean >= ct:
+    gated = t == REGULATORY or behavioural_gate[g] != 0
+    if binds and (mean >= ct or not gated):
         if t == REGULATORY:
             gain = mean * wp.tanh((mean - ct) / wp.float64(30.0)) / wp.float64(2.0)
             conc[c, l] = wp.clamp(conc[c, l] + gain, wp.float64(0.0), wp.float64(MAX_CONC))
@@ -444,11 +465,13 @@ def _output_and_command(
     gene_count: wp.array(dtype=wp.int32),
     gene_type: wp.array2d(dtype=wp.int32),
     behaviour: wp.array2d(dtype=wp.float64),
+    threshold: wp.array(dtype=wp.float64),
     ticks: wp.array(dtype=wp.int32),
     output: wp.array(dtype=wp.float64),
     command: wp.array(dtype=wp.int32),
 ):
-    # The cell's output and command (FGRN.md §5.8–9), once its genes are expressed.
+    # The cell's output and command (FGRN.md §5.8–9), once its genes are expressed;
+    # `threshold[g]` is genome g's option command_threshold θ.
     total = wp.float64(0.0)
     for l in range(gene_count[g]):
         if gene_type[g, l] == BEHAVIOURAL:
@@ -457,9 +480,10 @@ def _output_and_command(
     output[c] = o
     u = o / wp.float64(MAX_CONC)
     cmd = int(0)
-    if u > wp.float64(1.0) / wp.float64(3.0):
+    theta = threshold[g]
+    if u > theta:
         cmd = 1
-    elif u < wp.float64(-1.0) / wp.float64(3.0):
+    elif u < -theta:
         cmd = -1
     command[c] = cmd
     ticks[c] = ticks[c] + 1
@@ -482,6 +506,8 @@ def _cell_block(
     promoter_row: wp.array3d(dtype=wp.int32),
     promoter_size: wp.array2d(dtype=wp.int32),
     source: wp.array2d(dtype=wp.float64),
+    behavioural_gate: wp.array(dtype=wp.int32),
+    threshold: wp.array(dtype=wp.float64),
     cyto_value: wp.array2d(dtype=wp.int32),
     cyto_conc: wp.array2d(dtype=wp.float64),
     conc: wp.array2d(dtype=wp.float64),
@@ -522,10 +548,10 @@ def _cell_block(
                     total += cyto_conc[c, p]
             sums = wp.tile_sum(wp.tile(wp.vec2d(wp.float64(distance), total), preserve_type=True))[0]
             if lane == 0:
-                _express(c, l, g, t, int(sums[0]), sums[1], affinity, conc_threshold, promoter_size, conc,
-                         behaviour)
+                _express(c, l, g, t, int(sums[0]), sums[1], affinity, conc_threshold, promoter_size,
+                         behavioural_gate, conc, behaviour)
     if lane == 0:
-        _output_and_command(c, g, gene_count, gene_type, behaviour, ticks, output, command)
+        _output_and_command(c, g, gene_count, gene_type, behaviour, threshold, ticks, output, command)
 
 
 @wp.kernel
@@ -539,6 +565,7 @@ def _promoter_match_chunks(
     promoter_size: wp.array2d(dtype=wp.int32),
     cyto_value: wp.array2d(dtype=key_chunk),
     cyto_conc: wp.array2d(dtype=conc_chunk),
+    behavioural_gate: wp.array(dtype=wp.int32),
     conc: wp.array2d(dtype=wp.float64),
     behaviour: wp.array2d(dtype=wp.float64),
 ):
@@ -558,7 +585,8 @@ def _promoter_match_chunks(
         mask = wp.min(pv, one)  # 1 on M (non-black promoter pixels), else 0
         distance += wp.dot(wp.abs(cyto_value[c, q] - pv), mask)
         lanes += wp.cw_mul(cyto_conc[c, q], conc_chunk(mask))
-    _express(c, l, g, t, distance, _lane_sum(lanes), affinity, conc_threshold, promoter_size, conc, behaviour)
+    _express(c, l, g, t, distance, _lane_sum(lanes), affinity, conc_threshold, promoter_size, behavioural_gate, conc,
+             behaviour)
 
 
 @wp.kernel
@@ -567,12 +595,13 @@ def _cell_output(
     gene_count: wp.array(dtype=wp.int32),
     gene_type: wp.array2d(dtype=wp.int32),
     behaviour: wp.array2d(dtype=wp.float64),
+    threshold: wp.array(dtype=wp.float64),
     ticks: wp.array(dtype=wp.int32),
     output: wp.array(dtype=wp.float64),
     command: wp.array(dtype=wp.int32),
 ):
     c = wp.tid()
-    _output_and_command(c, cell_genome[c], gene_count, gene_type, behaviour, ticks, output, command)
+    _output_and_command(c, cell_genome[c], gene_count, gene_type, behaviour, threshold, ticks, output, command)
 
 
 # ---- host functions ----------------------------------------------------------------------
@@ -620,7 +649,8 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bo
          block_dim: int = BLOCK_DIM):
     """One developmental cycle of every cell (FGRN.md §5), all on the device.
 
-    `inputs` is a float64 array (C, n_inputs) with values in [0, 1]. Afterwards
+    `inputs` is a float64 array (C, n_inputs) with values in [0, 1]; each cell runs
+    under its genome's options (`GenomeBatch.from_genomes(options=…)`). Afterwards
     `cells.output` and `cells.command` hold this tick's results. `per_block` picks the
     layout (default: per block on CUDA, per thread on the CPU): a block of `block_dim`
     threads per cell that share its pixels, or one thread per cell for the merge and
@@ -630,6 +660,7 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bo
     n, length = cells.n_cells, genomes.max_genes
     if per_block is None:
         per_block = wp.get_device(device).is_cuda
+    gate, threshold = genomes.behavioural_gate, genomes.command_threshold
     sources(genomes, cells, inputs)
     if per_block:
         wp.launch_tiled(
@@ -637,7 +668,7 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bo
             dim=n,
             inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, genomes.affinity,
                     genomes.conc_threshold, genomes.coding_key, genomes.promoter_row, genomes.promoter_size,
-                    cells.source],
+                    cells.source, gate, threshold],
             outputs=[cells.cyto_value, cells.cyto_conc, cells.conc, cells.behaviour, cells.ticks, cells.output,
                      cells.command],
             block_dim=block_dim,
@@ -656,14 +687,14 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bo
         dim=(n, length),
         inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, genomes.affinity, genomes.conc_threshold,
                 chunks(genomes.promoter_row), genomes.promoter_size, chunks(cells.cyto_value),
-                chunks(cells.cyto_conc)],
+                chunks(cells.cyto_conc), gate],
         outputs=[cells.conc, cells.behaviour],
         device=device,
     )
     wp.launch(
         _cell_output,
         dim=n,
-        inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, cells.behaviour],
+        inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, cells.behaviour, threshold],
         outputs=[cells.ticks, cells.output, cells.command],
         device=device,
     )

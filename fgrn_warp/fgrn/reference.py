@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from fgrn_warp.fgrn.genome import BEHAVIOURAL, ENVIRONMENTAL, RECEPTOR, REGULATORY, Genome
+from fgrn_warp.fgrn.options import FgrnOptions
 
 SIDE = 15  # S: raster side
 ITERATIONS = 127  # N: Mandelbrot iteration limit
@@ -52,9 +53,12 @@ def merge(values: list[np.ndarray], concs: list[np.ndarray]):
 class ReferenceCell:
     """One FGRN cell of a genome, stepped one developmental cycle at a time."""
 
-    def __init__(self, genome: Genome, side: int = SIDE, iterations: int = ITERATIONS, rasters=None):
-        """`rasters`, when given, is (promoter, coding) pixels per gene, already checked."""
+    def __init__(self, genome: Genome, side: int = SIDE, iterations: int = ITERATIONS, rasters=None,
+                 options: FgrnOptions | None = None):
+        """`rasters`, when given, is (promoter, coding) pixels per gene, already checked;
+        `options` are the rules that are options (default: the project's)."""
         self.genome = genome
+        self.options = FgrnOptions() if options is None else options
         if rasters is None:
             rasters = [[rasterise(w, side, iterations) for w in genome.promoter],
                        [rasterise(w, side, iterations) for w in genome.coding]]
@@ -102,7 +106,9 @@ class ReferenceCell:
             mean_conc = float(cyto_c[m].mean()) if m.any() else 0.0
             at, ct = g.affinity[i], g.conc_threshold[i]
             binds = distance < abs(at) if at < 0 else distance > at
-            if not (binds and mean_conc >= ct):
+            # A regulatory gene always needs C̄ ≥ CT; a behavioural one only with the gate on.
+            gated = types[i] == REGULATORY or self.options.behavioural_ct_check
+            if not binds or (gated and mean_conc < ct):
                 continue
             if types[i] == REGULATORY:
                 gain = mean_conc * np.tanh((mean_conc - ct) / 30.0) / 2.0
@@ -112,14 +118,14 @@ class ReferenceCell:
         self.conc = new_conc
 
         output = float(np.clip(self.behaviour[types == BEHAVIOURAL].sum(), -MAX_CONC, MAX_CONC))
-        return output, command_of(output)
+        return output, command_of(output, self.options.command_threshold)
 
     def regulatory(self) -> list[float]:
         """Regulatory concentrations in genome order."""
         return [float(c) for c, t in zip(self.conc, self.genome.types) if t == REGULATORY]
 
 
-def command_of(output: float) -> int:
-    """+1 rotate right, -1 rotate left, 0 stop (FGRN.md §5.9)."""
+def command_of(output: float, threshold: float) -> int:
+    """+1 rotate right, -1 rotate left, 0 stop: `u = output / 200` against ±θ (FGRN.md §5.9)."""
     u = output / MAX_CONC
-    return 1 if u > 1.0 / 3.0 else (-1 if u < -1.0 / 3.0 else 0)
+    return 1 if u > threshold else (-1 if u < -threshold else 0)

@@ -36,6 +36,8 @@ def summary_markdown(record: RunFolderRecord) -> str:
         f"- trial: {config.trial.duration_s:g} s, {config.trial.decisions} decisions every {config.trial.control_period_s:g} s"
         f" after {config.trial.settle_s:g} s settling; tilt input {'on' if config.genome.tilt_input else 'off'}"
         + (f"; failed modules: {', '.join(config.failed_modules)}" if config.failed_modules else ""),
+        f"- FGRN rules: {config.fgrn.describe()} (`fgrn.behavioural_ct_check: "
+        f"{str(config.fgrn.behavioural_ct_check).lower()}`, `fgrn.command_threshold: {config.fgrn.command_threshold:g}`)",
         f"- final best velocity: mean {velocity(mean)} m/s, std {velocity(std)} m/s over runs" + _paper_note(config),
         "",
         "| run | best velocity (m/s) | born in generation | best file |",

@@ -48,7 +48,7 @@ def table2(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -
     groups = group_by_experiment(records)
     if not groups:
         return None
-    columns = ["robot", "learning, mean (paper)", "FGRN, mean (paper)", "FGRN, std (paper)", "FGRN, mean (ours)", "FGRN, std (ours)", "runs", "generations"]
+    columns = ["robot", "learning, mean (paper)", "FGRN, mean (paper)", "FGRN, std (paper)", "FGRN, mean (ours)", "FGRN, std (ours)", "runs", "generations", "FGRN rules (ours)"]
     rows, notes = [], []
     order = {robot: i for i, robot in enumerate(paper.TABLE2)}
     # The paper's row order; otherwise the order the folders were given in (a stable sort).
@@ -61,9 +61,10 @@ def table2(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -
         rows.append([
             ref.label if ref and label == config.robot else label,
             velocity(ref.learning_mean if ref else None), velocity(ref.fgrn_mean if ref else None), velocity(ref.fgrn_std if ref else None),
-            velocity(mean), velocity(std), str(final_best(group).size), generations,
+            velocity(mean), velocity(std), str(final_best(group).size), generations, config.fgrn.short(),
         ])  # fmt: skip
     notes.append("Velocities in m/s. Ours: the best velocity each run ever evaluated, mean and sample std (ddof 1) over runs.")
+    notes.append("FGRN rules: the behavioural C̄ ≥ CT gate and the command threshold θ (docs/model.md, Options).")
     notes.append("Paper: Zahadat et al. 2010, Table 2; learning = Christensen et al. (DARS 2008).")
     return Table("Table 2: final best velocity", columns, rows, notes)
 

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.cli import add_fgrn_set
+
 COMMAND_NAMES = {1: "R", -1: "L", 0: "."}
 
 
@@ -21,6 +23,7 @@ def add_parser(subparsers) -> None:
                    help="give the cells the tilt input (default: on for crawlers, as in the experiments)")
     p.add_argument("--trace", metavar="FILE.npz", help="save commands, outputs, COM and hinge angles per decision")
     p.add_argument("--json", action="store_true", help="print {velocity, valid, commands} as JSON")
+    add_fgrn_set(p)
     p.set_defaults(run=cmd_evaluate)
 
 
@@ -46,19 +49,20 @@ def trial_for(seconds: float, period: float = 1.5, settle: float = 1.0) -> dict:
 
 
 def cmd_evaluate(args) -> int:
-    from fgrn_warp.cli import UsageError
-    from fgrn_warp.fgrn.genome import load_genome
+    from fgrn_warp.cli import UsageError, fgrn_options, recorded_options
+    from fgrn_warp.fgrn.genome import load_genome_record
     from fgrn_warp.robot.morphology import RobotError
     from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
 
-    genome = load_genome(args.genome)
+    genome, record = load_genome_record(args.genome)
+    options = fgrn_options(args.fgrn_set, recorded_options(record))
     trace = Path(args.trace) if args.trace else None
     if trace and not trace.parent.is_dir():
         raise UsageError(f"--trace {trace}: folder {trace.parent} does not exist")
     tilt = default_tilt(args.robot) if args.tilt is None else args.tilt
     try:
         evaluator = EpisodeEvaluator(args.robot, trial=trial_for(args.seconds), device=args.device,
-                                     tilt_input=tilt, failed_modules=args.failed)
+                                     tilt_input=tilt, failed_modules=args.failed, options=options)
     except (RobotError, EpisodeError) as exc:
         raise UsageError(str(exc)) from None
     result = evaluator.run([genome])
@@ -69,9 +73,11 @@ def cmd_evaluate(args) -> int:
                             com=result.com[0], hinge=result.hinge[0], velocity=result.velocity[0],
                             valid=result.valid[0], control_period=evaluator.trial.control_period_s)
     if args.json:
-        print(json.dumps({"velocity": float(result.velocity[0]), "valid": bool(result.valid[0]), "commands": commands}))
+        print(json.dumps({"velocity": float(result.velocity[0]), "valid": bool(result.valid[0]), "commands": commands,
+                          "fgrn": options.to_dict()}))
         return 0
-    print(f"robot {evaluator.morph.spec.name}, {len(genome)} genes, device {evaluator.device_name}"
+    print(f"robot {evaluator.morph.spec.name}, {len(genome)} genes, device {evaluator.device_name}, "
+          f"FGRN rules: {options.describe()}"
           + (f", failed: {', '.join(args.failed)}" if args.failed else ""))
     width = max(len(n) for n in names)
     print(f"{'decision':>{width}}  " + "".join(str(d % 10) for d in range(result.commands.shape[1])))

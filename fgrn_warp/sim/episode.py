@@ -21,6 +21,7 @@ import warp as wp
 
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.kernels import CellState, GenomeBatch, tick
+from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.robot.morphology import Morphology, analyse, load_robot, module_inputs
 from fgrn_warp.sim import servo
 from fgrn_warp.sim.config import SimConfig, SimConfigError
@@ -179,8 +180,10 @@ class Episode:
         trial: Trial | None = None,
         device=None,
         tilt_input: bool = False,
+        options: FgrnOptions | None = None,
     ):
         self.morph = morph
+        self.options = FgrnOptions() if options is None else options  # the default rules of `run`
         self.trial = trial or Trial()
         sim = sim or SimConfig()
         self.sim = sim.replace(control_period=self.trial.control_period_s, settle_time=self.trial.settle_s)
@@ -284,35 +287,44 @@ class Episode:
             graph = self._graphs[name] = capture.graph
         wp.capture_launch(graph)
 
-    def _load(self, genomes: list[Genome]) -> tuple[GenomeBatch, CellState]:
-        """The genomes in this episode's persistent batch (grown, and graphs dropped,
-        only when a genome is longer than any before)."""
+    def _load(self, genomes: list[Genome], options: list[FgrnOptions]) -> tuple[GenomeBatch, CellState]:
+        """The genomes (each with its rules) in this episode's persistent batch (grown,
+        and graphs dropped, only when a genome is longer than any before)."""
         longest = max(len(g) for g in genomes)
         if self._batch is None or longest > self._batch.max_genes:
             capacity = -(-longest // 8) * 8  # padding is inert; round up to reuse the shape
-            self._batch = GenomeBatch.from_genomes(genomes, device=self.device, max_genes=capacity)
+            self._batch = GenomeBatch.from_genomes(genomes, device=self.device, max_genes=capacity, options=options)
             self._cells = CellState.create(self._batch, self._cell_genome)
             self._graphs.clear()
         else:
-            self._batch.assign(GenomeBatch.from_genomes(genomes, device=self.device, max_genes=self._batch.max_genes))
+            self._batch.assign(GenomeBatch.from_genomes(genomes, device=self.device, max_genes=self._batch.max_genes,
+                                                        options=options))
             self._cells.reset()
         return self._batch, self._cells
 
-    def run(self, genomes: list[Genome], failed: np.ndarray | None = None, frame_every: int | None = None) -> EpisodeResult:
+    def run(self, genomes: list[Genome], failed: np.ndarray | None = None, frame_every: int | None = None,
+            options: FgrnOptions | list[FgrnOptions] | None = None) -> EpisodeResult:
         """One trial: world w runs `genomes[w]` (fewer genomes than worlds: the rest idle
         on copies of the first, and are dropped from the result).
 
         `frame_every` (physics steps) also records every body's pose, the hinge angles
-        and the centre of mass that often (host copies, for replays; no graphs)."""
+        and the centre of mass that often (host copies, for replays; no graphs).
+        `options` are the FGRN rules: one for all genomes or one per genome (default:
+        the episode's)."""
         n = len(genomes)
         if not 1 <= n <= self.n_worlds:
             raise EpisodeError(f"an episode of {self.n_worlds} worlds takes 1..{self.n_worlds} genomes, got {n}")
+        if options is None or isinstance(options, FgrnOptions):
+            options = [options or self.options] * n
+        if len(options) != n:
+            raise EpisodeError(f"{n} genomes need as many FGRN options, got {len(options)}")
         padded = list(genomes) + [genomes[0]] * (self.n_worlds - n)
+        padded_options = list(options) + [options[0]] * (self.n_worlds - n)
         mask = np.zeros((self.n_worlds, self.n_modules), np.int32)
         if failed is not None:
             mask[:n] = np.broadcast_to(np.asarray(failed, dtype=bool), (n, self.n_modules))
         worlds, trial = self.worlds, self.trial
-        batch, cells = self._load(padded)
+        batch, cells = self._load(padded, padded_options)
 
         worlds.set_failed(mask)
         worlds.reset()
@@ -437,9 +449,11 @@ class EpisodeEvaluator:
         device: str | None = None,
         tilt_input: bool = False,
         failed_modules=(),
+        options: FgrnOptions | None = None,
     ):
         from fgrn_warp.devices import device_description, init_warp
 
+        self.options = FgrnOptions() if options is None else options
         self.morph = analyse(load_robot(robot))
         self.trial = Trial.from_dict(trial)
         self.sim = sim_config(sim, self.trial)
@@ -452,18 +466,21 @@ class EpisodeEvaluator:
     def episode(self, n_worlds: int) -> Episode:
         if n_worlds not in self._episodes:
             self._episodes[n_worlds] = Episode(
-                self.morph, n_worlds, self.sim, self.trial, self.device, tilt_input=self.tilt_input
+                self.morph, n_worlds, self.sim, self.trial, self.device, tilt_input=self.tilt_input,
+                options=self.options,
             )
         return self._episodes[n_worlds]
 
-    def run(self, genomes: list[Genome], failed: np.ndarray | None = None, frame_every: int | None = None) -> EpisodeResult:
+    def run(self, genomes: list[Genome], failed: np.ndarray | None = None, frame_every: int | None = None,
+            options: FgrnOptions | list[FgrnOptions] | None = None) -> EpisodeResult:
         """The whole record of one batch; `failed` (M,) or (N, M) overrides the default
-        mask; `frame_every` records poses (see `Episode.run`)."""
+        mask; `frame_every` records poses and `options` sets the FGRN rules, one for all
+        or one per genome (see `Episode.run`)."""
         mask = self.failed if failed is None else failed
-        return self.episode(len(genomes)).run(genomes, mask, frame_every=frame_every)
+        return self.episode(len(genomes)).run(genomes, mask, frame_every=frame_every, options=options)
 
-    def evaluate(self, genomes: list[Genome]):
+    def evaluate(self, genomes: list[Genome], options: list[FgrnOptions] | None = None):
         from fgrn_warp.evo.evaluator import EvaluationResult
 
-        result = self.run(genomes)
+        result = self.run(genomes, options=options)
         return EvaluationResult(result.velocity, result.valid, result.reasons)
