@@ -35,7 +35,9 @@ def test_reproducible_from_its_seed_and_better_than_generation_0(whole, tmp_path
     assert history(again) == history(whole)
     assert best(again) == best(whole)
     rows = history(whole)
-    assert rows[-1]["best_ever"] > rows[0]["best"] and rows[-1]["mean"] > rows[0]["mean"]
+    # Under the default rules a generation-0 two-wheeler often drives straight already,
+    # at the most a 3 s trial allows: selection shows in the population's mean.
+    assert rows[-1]["best_ever"] >= rows[0]["best"] and rows[-1]["mean"] > 2 * rows[0]["mean"]
 
 
 def test_run_0_does_not_depend_on_a_second_run_in_its_batch(whole, tmp_path):

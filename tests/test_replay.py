@@ -4,6 +4,7 @@ champion's media at the end of `evolve`, and clear errors that write nothing."""
 import contextlib
 import io
 import json
+from pathlib import Path
 import re
 import shutil
 
@@ -20,6 +21,7 @@ from fgrn_warp.fgrn.reference import ReferenceCell
 from fgrn_warp.replay import animation, scene3d
 from fgrn_warp.replay.animation import FLAT_HEIGHT, FLAT_WIDTH, HEIGHT, WIDTH
 from fgrn_warp.replay.champion import CHAMPION_FILES, write_champion_media
+from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
 from fgrn_warp.replay.fgrn_picture import trace_cell
 from fgrn_warp.replay.gait import GAIT_SIZE
 from fgrn_warp.replay.record import MAX_FRAMES, frame_every
@@ -152,15 +154,34 @@ def test_frames_stay_few_and_evenly_spaced_for_a_whole_trial():
     assert frame_every(4.0, 0.005, phases=(200, 300, 300)) == 20  # 10 fps of real time
 
 
-def test_reference_cell_trace_matches_the_genome_design():
+@pytest.mark.parametrize("options", [FIRST_RULES, FgrnOptions()], ids=str)
+def test_reference_cell_trace_matches_the_genome_design(options):
     genome = rotate_where(1, -1)
-    on = trace_cell(genome, [1, 1, 0, 0, 0, 0, 0, 0, 0], ticks=3)
-    off = trace_cell(genome, [1, 0, 0, 0, 0, 0, 0, 0, 0], ticks=3)
+    on = trace_cell(genome, [1, 1, 0, 0, 0, 0, 0, 0, 0], ticks=3, options=options)
+    off = trace_cell(genome, [1, 0, 0, 0, 0, 0, 0, 0, 0], ticks=3, options=options)
     behavioural = len(genome) - 1
     assert on.command.tolist() == [-1, -1, -1] and on.active[:, behavioural].all()
-    assert off.command.tolist() == [0, 0, 0] and not off.active[:, behavioural].any()
-    cell = ReferenceCell(genome)
+    assert off.command.tolist() == [0, 0, 0]
+    # Without the signal C̄ = 0 < CT = 1: inactive with the gate on; with it off the gene
+    # still binds and outputs -(0 - 1) = 1, below θ: a stop.
+    assert off.active[:, behavioural].any() == (not options.behavioural_ct_check)
+    cell = ReferenceCell(genome, options=options)
     assert [cell.tick([1, 1, 0, 0, 0, 0, 0, 0, 0])[1] for _ in range(3)] == on.command.tolist()  # the probe changes nothing
+
+
+def test_a_champion_replays_under_its_recorded_rules(tmp_path):
+    from fgrn_warp.replay.record import replay_source
+
+    path = Path(__file__).resolve().parents[1] / "assets" / "champions" / "two_wheeler.json"
+    record = json.loads(path.read_text())
+    expected = FgrnOptions(**record["fgrn"]) if "fgrn" in record else FIRST_RULES
+    source = replay_source(path)
+    assert source.options == expected and source.recorded_velocity == record["cpu_velocity"]
+    other = replay_source(path, options=lambda recorded: FgrnOptions(False, 0.2))
+    assert other.options == FgrnOptions(False, 0.2) and other.recorded_velocity is None  # not the recorded trial
+    bare = tmp_path / "g.json"
+    bare.write_text(json.dumps(record["genome"]))
+    assert replay_source(bare, robot="two_wheeler").options == FgrnOptions()  # a bare genome: the project's rules
 
 
 @pytest.mark.parametrize(

@@ -14,6 +14,7 @@ OUTPUT_SUFFIXES = {"gif": (".gif",), "mp4": (".mp4",), "usd": (".usd", ".usda", 
 
 
 def add_parser(subparsers) -> None:
+    from fgrn_warp.cli import add_fgrn_set
     from fgrn_warp.sim.cli import argparse_bool
 
     p = subparsers.add_parser("replay", help="replay one evaluation: animation, USD, gait diagram, FGRN picture")
@@ -36,6 +37,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--gait", metavar="FILE.png", help="write the gait diagram: commands, hinge angles, COM path")
     p.add_argument("--fgrn", metavar="FILE.png", help="write the FGRN picture: proteins, gene activity, concentrations")
     p.add_argument("--viewer", choices=("gl",), help="play the replay in Newton's interactive GL viewer (needs a display)")
+    add_fgrn_set(p, "the replay (default: the rules the run folder or champion evolved under)")
     p.set_defaults(run=cmd_replay)
 
 
@@ -78,8 +80,10 @@ def _replay(args) -> int:
         viewers.check_usd_support()
     if args.viewer == "gl":
         viewers.check_gl_support()
+    from fgrn_warp.cli import fgrn_options
+
     source = replay_source(args.source, robot=args.robot, run=args.run_number, seconds=args.seconds, failed=args.failed,
-                           tilt=args.tilt)
+                           tilt=args.tilt, options=lambda recorded: fgrn_options(args.fgrn_set, recorded))
     start = time.perf_counter()
     replay = record(source, device=args.device)
     _print_summary(replay, time.perf_counter() - start)

@@ -36,15 +36,16 @@ class CellTrace:
     command: np.ndarray  # int (T,)
 
 
-def trace_cell(genome: Genome, inputs, ticks: int, rasters=None) -> CellTrace:
-    """Tick a reference cell `ticks` times with constant `inputs`.
+def trace_cell(genome: Genome, inputs, ticks: int, rasters=None, options=None) -> CellTrace:
+    """Tick a reference cell `ticks` times with constant `inputs` under the FGRN rules
+    `options` (default: the project's).
 
     ReferenceCell does not report which genes bound, so activity is read off its state:
     a regulatory gene is active when its concentration rose above the decayed value
     (binding always adds a positive amount, docs/model.md §5); a behavioural gene is active when
     it bound, found by ticking a copy whose behavioural outputs start as NaN (a binding
     gene overwrites its own)."""
-    cell = ReferenceCell(genome, rasters=rasters)
+    cell = ReferenceCell(genome, rasters=rasters, options=options)
     types = genome.types
     regulatory = types == REGULATORY
     behavioural = types == BEHAVIOURAL
@@ -89,7 +90,8 @@ def write_fgrn_picture(replay: Replay, path: Path, width: int = WIDTH) -> Path:
     ticks = replay.commands.shape[0]
     names = replay.module_names
     m = len(names)
-    traces = [None if replay.failed[i] else trace_cell(genome, replay.inputs[i], ticks, rasters) for i in range(m)]
+    traces = [None if replay.failed[i] else trace_cell(genome, replay.inputs[i], ticks, rasters, replay.source.options)
+              for i in range(m)]
 
     gene_rows = -(-n_genes // GENES_PER_ROW)
     module_rows = -(-m // 2)

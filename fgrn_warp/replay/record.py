@@ -13,10 +13,12 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from fgrn_warp.fgrn.genome import Genome, load_genome
+from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 
 # Connector 0 of a north hemisphere in its own frame (docs/atron.md §1); the
 # south hemisphere's shape frame is flipped, so the same point is its connector 4.
@@ -41,6 +43,7 @@ class ReplaySource:
     tilt_input: bool = False
     failed_modules: tuple[str, ...] = ()
     recorded_velocity: float | None = None  # the velocity the run folder recorded, if any
+    options: FgrnOptions = field(default_factory=FgrnOptions)  # the FGRN rules the cells run under
 
 
 def run_folder_best(folder: Path, run: int | None = None) -> Path:
@@ -67,12 +70,15 @@ def _velocity(path: Path) -> float:
 
 
 def replay_source(path: str | Path, robot: str | None = None, run: int | None = None, seconds: float | None = None,
-                  failed: list[str] | None = None, tilt: bool | None = None) -> ReplaySource:
+                  failed: list[str] | None = None, tilt: bool | None = None,
+                  options: Callable[[FgrnOptions], FgrnOptions] | None = None) -> ReplaySource:
     """The genome and settings named by `path`: a run folder (its best run's best.json,
-    or run `run`'s, under the folder's config), a champion file (its robot, simulation
-    and trial) or a genome file (then `robot` is needed).
+    or run `run`'s, under the folder's config), a champion file (its robot, simulation,
+    trial and FGRN rules) or a genome file (then `robot` is needed; the project's rules).
 
-    `seconds`, `failed` and `tilt` override what the folder or file says."""
+    `seconds`, `failed` and `tilt` override what the folder or file says; `options`
+    maps the recorded FGRN rules to the ones to run (the command line's `--set fgrn.…`)."""
+    options = options or (lambda recorded: recorded)
     from fgrn_warp.evo.config import ConfigError
     from fgrn_warp.evo.run_folder import RunFolderError, read_config
     from fgrn_warp.sim.cli import default_tilt, trial_for
@@ -98,7 +104,9 @@ def replay_source(path: str | Path, robot: str | None = None, run: int | None = 
             sim=dict(config.simulation),
             tilt_input=config.genome.tilt_input if tilt is None else tilt,
             failed_modules=tuple(config.failed_modules if failed is None else failed),
-            recorded_velocity=None if seconds is not None or failed is not None else record.get("velocity"),
+            recorded_velocity=None if seconds is not None or failed is not None or options(config.fgrn) != config.fgrn
+            else record.get("velocity"),
+            options=options(config.fgrn),
         )
     if not path.exists():
         raise ReplayError(f"{path}: no such genome file or run folder")
@@ -119,6 +127,11 @@ def replay_source(path: str | Path, robot: str | None = None, run: int | None = 
     same = champion and seconds is None and tilt == bool(meta.get("tilt_input", tilt)) and list(failed or ()) == list(
         meta.get("failed_modules") or ())
     trial = meta.get("trial") if champion and seconds is None and isinstance(meta.get("trial"), dict) else None
+    try:  # a champion or best-of-run file carries the rules it evolved under (none: the first rules)
+        recorded = options_of_record(meta.get("fgrn")) if meta else FgrnOptions()
+    except FgrnOptionsError as exc:
+        raise ReplayError(f"{path}: {exc}") from None
+    same = same and options(recorded) == recorded
     return ReplaySource(
         genome=genome,
         robot=robot,
@@ -128,6 +141,7 @@ def replay_source(path: str | Path, robot: str | None = None, run: int | None = 
         tilt_input=tilt,
         failed_modules=tuple(failed or ()),
         recorded_velocity=meta.get("cpu_velocity") if same else None,
+        options=options(recorded),
     )
 
 
@@ -221,13 +235,14 @@ def record(source: ReplaySource, device: str | None = "cpu", max_frames: int = M
     if evaluator is None:
         try:
             evaluator = EpisodeEvaluator(source.robot, sim=source.sim, trial=source.trial, device=device,
-                                         tilt_input=source.tilt_input, failed_modules=list(source.failed_modules))
+                                         tilt_input=source.tilt_input, failed_modules=list(source.failed_modules),
+                                         options=source.options)
         except (RobotError, EpisodeError) as exc:
             raise ReplayError(str(exc)) from None
     morph, trial, sim = evaluator.morph, evaluator.trial, evaluator.sim
     total_s = trial.settle_s + trial.duration_s
     every = frame_every(total_s, sim.dt, max_frames, fps, (sim.settle_steps, sim.substeps, trial.last_period_steps(sim)))
-    result = evaluator.run([source.genome], frame_every=every)
+    result = evaluator.run([source.genome], frame_every=every, options=source.options)
     frames = result.frames
     keep = _thin(len(frames.body_q[0]), max_frames)
     settle_frames = int(np.searchsorted(keep, frames.settle_frames - 1)) + 1
