@@ -94,9 +94,12 @@ def test_robot_and_failed_modules_are_checked(tmp_path):
     assert load_experiment("crawler", ["failed_modules=[fl1]"]).failed_modules == ("fl1",)
 
 
-def test_the_simulation_section_is_passed_through(tmp_path):
-    path = write(tmp_path, lambda d: d.update(simulation={"substeps": 300, "solver": "cg", "anything": [1, 2]}))
-    assert load_config(path).simulation == {"substeps": 300, "solver": "cg", "anything": [1, 2]}
+def test_the_simulation_section_is_passed_through_and_checked_at_load(tmp_path):
+    path = write(tmp_path, lambda d: d.update(simulation={"substeps": 300, "solver": "cg"}))
+    assert load_config(path).simulation == {"substeps": 300, "solver": "cg"}
+    path = write(tmp_path, lambda d: d.update(simulation={"substeps": 300, "anything": [1, 2]}))
+    with pytest.raises(ConfigError, match=r"simulation: unknown field\(s\) \['anything'\]"):
+        load_config(path)
 
 
 def test_file_errors(tmp_path):

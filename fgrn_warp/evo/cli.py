@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from fgrn_warp.evo.config import ConfigError, experiment_path, load_config, read_config_mapping, with_trial_seconds
 from fgrn_warp.evo.evaluator import EvaluatorNotBuiltError
@@ -113,11 +114,21 @@ def _run(evolution, args) -> int:
     if evolution.complete:
         print(f"already complete; wrote {evolution.folder / 'summary.md'}")
         return 0
-    print(f"{config.name}: {config.runs} runs × {config.ga.generations} generations ({config.ga.evaluations} evaluations each) on {evolution.evaluator.device_name}")
+    evaluator = evolution.evaluator
+    backend = getattr(evaluator, "backend_name", None)
+    print(f"{config.name}: {config.runs} runs × {config.ga.generations} generations ({config.ga.evaluations} evaluations each) "
+          f"on {evaluator.device_name}" + (f" with {backend}" if backend else "") + f"; FGRN rules: {config.fgrn.describe()}")
     print(f"run folder: {evolution.folder}")
     try:
         with EvolutionProgress(evolution, enabled=not args.quiet) as progress:
-            evolution.run(stop_after=args.stop_after, on_generation=progress.update)
+            estimate = WallTimeEstimate(evolution, quick_look=_quick_look(args, evaluator))
+
+            def on_generation(e, stats):
+                progress.update(e, stats)
+                for line in estimate.update(e):
+                    progress.note(line)
+
+            evolution.run(stop_after=args.stop_after, on_generation=on_generation)
     except KeyboardInterrupt:
         # The checkpoint of the last finished generation is on disk, whole.
         print(f"interrupted; continue with: python -m fgrn_warp resume {evolution.folder}", file=sys.stderr)
@@ -130,6 +141,48 @@ def _run(evolution, args) -> int:
     else:
         print(f"stopped after generation {evolution.generation - 1}; continue with: python -m fgrn_warp resume {evolution.folder}")
     return 0
+
+
+class WallTimeEstimate:
+    """After the first generation of a sitting: the estimated wall time of the rest,
+    from that generation's timing (generation 0 evaluates P genomes per run, later
+    ones K); on a CPU, past `QUICK_LOOK_S`, also the command for a quick look."""
+
+    QUICK_LOOK_S = 30 * 60
+
+    def __init__(self, evolution, quick_look: str | None):
+        self.began, self.first = time.monotonic(), evolution.generation
+        self.quick_look = quick_look
+        self.done = False
+
+    def update(self, evolution) -> list[str]:
+        if self.done:
+            return []
+        self.done = True
+        ga = evolution.config.ga
+        took = time.monotonic() - self.began
+        per_generation = took * (ga.children / ga.population if self.first == 0 else 1.0)
+        left = per_generation * (ga.generations - evolution.generation)
+        lines = [f"estimated wall time: {_duration(took + left)} in all, {_duration(left)} left "
+                 f"(generation {self.first} took {took:.0f} s, compiling included)"]
+        if self.quick_look and took + left > self.QUICK_LOOK_S:
+            lines.append(f"that is long for a CPU: for a quick look, stop (Ctrl-C; resume later) and run {self.quick_look}")
+        return lines
+
+
+def _duration(seconds: float) -> str:
+    minutes = round(seconds / 60)
+    return f"{minutes} min" if minutes < 90 else f"{minutes // 60} h {minutes % 60:02d} min"
+
+
+def _quick_look(args, evaluator) -> str | None:
+    """The quick-look command on a CPU device (None on a GPU)."""
+    if "cuda" in str(getattr(evaluator, "device_name", "")):
+        return None
+    experiment = getattr(args, "experiment", None)
+    if experiment is None:
+        return "make evolve RUNS=2 GENERATIONS=10"
+    return f"make evolve ROBOT={experiment} RUNS=2 GENERATIONS=10"
 
 
 def main(argv: list[str] | None = None) -> int:

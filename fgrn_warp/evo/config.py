@@ -147,6 +147,7 @@ class ExperimentConfig:
             simulation = {}
         if not isinstance(simulation, dict):
             raise ConfigError(f"{source}: field 'simulation' must be a mapping (passed to fgrn_warp.sim.config), got {type(simulation).__name__}")
+        _check_simulation(simulation, source)
         ga = _section(GAParams, data.get("ga", {}), source, "ga")
         genome = _section(GenomeSettings, data.get("genome", {}), source, "genome")
         trial = _section(TrialSettings, data.get("trial", {}), source, "trial")
@@ -217,6 +218,18 @@ def _section(cls, data, source: str, name: str):
             value = float(value)
         values[f.name] = value
     return cls(**values)
+
+
+def _check_simulation(simulation: dict, source: str) -> None:
+    """The `simulation` section is the simulator's (fgrn_warp.sim.config, a plain
+    dataclass module): checked here too, so a bad value stops before anything is
+    written or built."""
+    from fgrn_warp.sim.config import SimConfig, SimConfigError
+
+    try:
+        SimConfig.from_dict(simulation, source="simulation")
+    except SimConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
 
 
 def _continue_from(data, source: str, runs: int) -> ContinueFrom | None:

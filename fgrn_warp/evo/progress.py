@@ -36,6 +36,13 @@ class EvolutionProgress:
     def __exit__(self, *exc):
         return self.progress.__exit__(*exc)
 
+    def note(self, text: str) -> None:
+        """A line above the progress bar (or a plain line where it is off)."""
+        if self.enabled:
+            self.progress.console.print(text, markup=False, highlight=False)
+        else:
+            print(text, flush=True)
+
     def update(self, evolution, stats) -> None:
         best = max(s.best for s in stats)
         mean = float(np.mean([s.mean for s in stats]))

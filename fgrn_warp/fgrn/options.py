@@ -43,23 +43,24 @@ class FgrnOptions:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data, source: str = "fgrn") -> "FgrnOptions":
-        """An `fgrn:` mapping; a missing key takes the project default. Errors name
-        `source` and the field."""
+    def from_dict(cls, data, source: str | None = None) -> "FgrnOptions":
+        """An `fgrn:` mapping; a missing key takes the project default. Errors name the
+        field, after `source` where given."""
+        where = f"{source}: " if source else ""
         if data is None:
             data = {}
         if not isinstance(data, dict):
-            raise FgrnOptionsError(f"{source}: field 'fgrn' must be a mapping, got {type(data).__name__}")
+            raise FgrnOptionsError(f"{where}field 'fgrn' must be a mapping, got {type(data).__name__}")
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(map(str, data)) - known)
         if unknown:
             raise FgrnOptionsError(
-                f"{source}: unknown field(s) {', '.join(repr('fgrn.' + k) for k in unknown)}; "
+                f"{where}unknown field(s) {', '.join(repr('fgrn.' + k) for k in unknown)}; "
                 f"allowed: {', '.join(sorted(known))}")
         try:
             return cls(**data)
         except FgrnOptionsError as exc:
-            raise FgrnOptionsError(f"{source}: {exc}") from None
+            raise FgrnOptionsError(f"{where}{exc}") from None
 
     def short(self) -> str:
         """A few characters for table cells: `gate off, θ 0.05`."""

@@ -463,6 +463,11 @@ class EpisodeEvaluator:
         self.device_name = device_description(self.device)
         self._episodes: dict[int, Episode] = {}
 
+    @property
+    def backend_name(self) -> str:
+        """The physics engine in words, for logs: MuJoCo-Warp or MuJoCo C."""
+        return "MuJoCo C" if self.sim.backend == "mujoco_cpu" else "MuJoCo-Warp"
+
     def episode(self, n_worlds: int) -> Episode:
         if n_worlds not in self._episodes:
             self._episodes[n_worlds] = Episode(
