@@ -24,7 +24,7 @@ def _wrong(value) -> str:
 
 def _fields():
     cases = [("seed", "abc"), ("runs", "abc"), ("device", "[1]"), ("failed_modules", "abc"), ("name", "[1]"),
-             ("robot", "[1]"), ("continue_from", "abc")]
+             ("robot", "[1]"), ("continue_from", "abc"), ("evaluation.workers", "abc")]
     for section, cls in (("ga", GAParams), ("genome", GenomeSettings), ("trial", TrialSettings),
                          ("fgrn", FgrnOptions), ("simulation", SimConfig)):
         for f in dataclasses.fields(cls):

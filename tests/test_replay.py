@@ -280,7 +280,7 @@ def test_champion_media_skip_other_evaluators_and_never_raise(tmp_path, genome_f
 
 
 def test_evolve_with_a_synthetic_evaluator_writes_no_media(tmp_path, monkeypatch):
-    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config: SyntheticEvaluator())
+    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
     assert main(["evolve", "crawler", "--runs", "1", "--pop", "3", "--generations", "2", "--out", str(tmp_path), "--quiet"]) == 0
     (folder,) = tmp_path.iterdir()
     assert (folder / "summary.md").is_file()

@@ -168,7 +168,7 @@ def parse(argv):
 
 
 def test_cli_evolve_stop_resume_report(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config: SyntheticEvaluator())
+    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
     out = tmp_path / "runs"
     args = parse(["evolve", "two_wheeler", "--seed", "7", "--runs", "2", "--pop", "10", "--generations", "4", "--trial-seconds", "6", "--set", "ga.mutation_rate=0.05", "--out", str(out), "--stop-after", "1", "--quiet"])
     assert args.run(args) == 0
@@ -207,7 +207,7 @@ def test_the_main_command_line_runs_these_commands(tmp_path, monkeypatch):
 
     if "fgrn_warp.evo.cli" not in main_cli._EXTENSIONS:
         monkeypatch.setattr(main_cli, "_EXTENSIONS", (*main_cli._EXTENSIONS, "fgrn_warp.evo.cli"))
-    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config: SyntheticEvaluator())
+    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
     argv = ["evolve", "quadruped", "--runs", "1", "--pop", "5", "--generations", "2", "--out", str(tmp_path), "--quiet"]
     assert main_cli.main(argv) == 0
     (folder,) = tmp_path.iterdir()

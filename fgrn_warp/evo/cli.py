@@ -17,6 +17,12 @@ from fgrn_warp.fgrn.genome import GenomeError
 USER_ERRORS = (ConfigError, RunFolderError, EvaluatorNotBuiltError, GenomeError)
 
 
+def _worker_error():
+    from fgrn_warp.evo.workers import WorkerError
+
+    return WorkerError
+
+
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("evolve", help="evolve controllers for a robot; writes a run folder under --out")
     p.add_argument("experiment", metavar="ROBOT_OR_CONFIG", help="an experiment of assets/experiments (two_wheeler, quadruped, crawler) or a config file")
@@ -47,7 +53,24 @@ def add_parser(subparsers) -> None:
 add_parsers = add_parser  # the name in the issue text
 
 
+def workers_arg(text: str):
+    """--workers: N, 'ray' or 'ray://HOST:PORT' (fgrn_warp.evo.workers)."""
+    from fgrn_warp.evo.workers import parse_workers
+
+    try:
+        return parse_workers(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_workers(p) -> None:
+    p.add_argument("--workers", type=workers_arg, metavar="N|ray|ray://HOST:PORT",
+                   help="evaluate each batch over N worker processes or a Ray cluster (default: the config's "
+                        "evaluation.workers, else one per core on a CPU, 1 on a GPU); results do not depend on it")
+
+
 def _run_options(p) -> None:
+    add_workers(p)
     p.add_argument("--stop-after", type=int, metavar="GEN", help="stop after generation GEN (resume continues)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
 
@@ -57,6 +80,8 @@ def config_from_args(args):
     path = experiment_path(args.experiment)
     flags = {"seed": args.seed, "runs": args.runs, "device": args.device, "ga.generations": args.generations, "ga.population": args.pop, "ga.children": args.children}
     values = {k: v for k, v in flags.items() if v is not None}
+    if getattr(args, "workers", None) is not None:
+        values["evaluation.workers"] = args.workers
     if args.pop is not None and args.children is None:
         # Keep the file's K/P ratio (16/20), so `make evolve POP=10` is a valid GA.
         ga = read_config_mapping(path).get("ga") or {}
@@ -84,7 +109,7 @@ def cmd_resume(args, evaluator=None) -> int:
     from fgrn_warp.evo.evolution import resume_evolution
 
     try:
-        evolution = resume_evolution(args.run_dir, evaluator, device=args.device, argv=sys.argv)
+        evolution = resume_evolution(args.run_dir, evaluator, device=args.device, argv=sys.argv, workers=args.workers)
     except USER_ERRORS as exc:
         return _fail(exc)
     return _run(evolution, args)
@@ -119,6 +144,7 @@ def _run(evolution, args) -> int:
     print(f"{config.name}: {config.runs} runs × {config.ga.generations} generations ({config.ga.evaluations} evaluations each) "
           f"on {evaluator.device_name}" + (f" with {backend}" if backend else "") + f"; FGRN rules: {config.fgrn.describe()}")
     print(f"run folder: {evolution.folder}")
+    worker_error = _worker_error()
     try:
         with EvolutionProgress(evolution, enabled=not args.quiet) as progress:
             estimate = WallTimeEstimate(evolution, quick_look=_quick_look(args, evaluator))
@@ -133,11 +159,18 @@ def _run(evolution, args) -> int:
         # The checkpoint of the last finished generation is on disk, whole.
         print(f"interrupted; continue with: python -m fgrn_warp resume {evolution.folder}", file=sys.stderr)
         return 130
+    except worker_error as exc:
+        print(f"error: {exc}; continue with: python -m fgrn_warp resume {evolution.folder}", file=sys.stderr)
+        return 1
+    finally:
+        close = getattr(evolution.evaluator, "close", None)
+        if close is not None:
+            close()
     if evolution.complete:
         print(f"done: {evolution.folder / 'summary.md'}")
         from fgrn_warp.replay.champion import write_champion_media  # skipped for non-physics evaluators; never raises
 
-        write_champion_media(evolution.folder, evolution.evaluator)
+        write_champion_media(evolution.folder, getattr(evolution.evaluator, "local", evolution.evaluator))
     else:
         print(f"stopped after generation {evolution.generation - 1}; continue with: python -m fgrn_warp resume {evolution.folder}")
     return 0

@@ -53,6 +53,13 @@ class GenomeSettings:
 
 
 @dataclass(frozen=True)
+class EvaluationSettings:
+    """How batches are evaluated; never what they give (results do not depend on it)."""
+
+    workers: int | str | None = None  # None: one per core on a CPU, 1 on a GPU; N; 'ray' or 'ray://HOST:PORT'
+
+
+@dataclass(frozen=True)
 class TrialSettings:
     """ATRON.md §4: settle, then `decisions` control periods over `duration_s`."""
 
@@ -95,6 +102,7 @@ class ExperimentConfig:
     fgrn: FgrnOptions = field(default_factory=FgrnOptions)  # the FGRN rules that are options
     trial: TrialSettings = field(default_factory=TrialSettings)
     simulation: dict = field(default_factory=dict)  # passed through to fgrn_warp.sim.config
+    evaluation: EvaluationSettings = field(default_factory=EvaluationSettings)
     continue_from: ContinueFrom | None = None  # None: generation 0 is random genomes
     source: str = field(default="<config>", compare=False)  # where it was read, for errors
 
@@ -113,6 +121,7 @@ class ExperimentConfig:
             "fgrn": self.fgrn.to_dict(),
             "trial": asdict(self.trial),
             "simulation": dict(self.simulation),
+            "evaluation": asdict(self.evaluation),
             "continue_from": None if self.continue_from is None else self.continue_from.to_dict(),
         }
 
@@ -122,7 +131,7 @@ class ExperimentConfig:
         if not isinstance(data, dict):
             raise ConfigError(f"{source}: expected a mapping of config fields, got {type(data).__name__}")
         top = {"format", "name", "robot", "seed", "runs", "device", "failed_modules", "ga", "genome", "fgrn", "trial",
-               "simulation", "continue_from"}
+               "simulation", "evaluation", "continue_from"}
         _no_unknown(data, top, source, "")
         if data.get("format") != FORMAT:
             raise ConfigError(f"{source}: field 'format' must be {FORMAT!r}, got {data.get('format')!r}")
@@ -160,10 +169,11 @@ class ExperimentConfig:
         except FgrnOptionsError as exc:
             raise ConfigError(f"{source}: {exc}") from None
         continue_from = _continue_from(data.get("continue_from"), source, runs)
+        evaluation = _evaluation(data.get("evaluation"), source)
         return cls(
             name=data["name"], robot=data["robot"], seed=seed, runs=runs, device=device,
             failed_modules=tuple(failed), ga=ga, genome=genome, fgrn=fgrn, trial=trial,
-            simulation=dict(simulation), continue_from=continue_from, source=source,
+            simulation=dict(simulation), evaluation=evaluation, continue_from=continue_from, source=source,
         )  # fmt: skip
 
 
@@ -218,6 +228,20 @@ def _section(cls, data, source: str, name: str):
             value = float(value)
         values[f.name] = value
     return cls(**values)
+
+
+def _evaluation(data, source: str) -> EvaluationSettings:
+    from fgrn_warp.evo.workers import parse_workers
+
+    if data is None:
+        return EvaluationSettings()
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: field 'evaluation' must be a mapping, got {type(data).__name__}")
+    _no_unknown(data, {"workers"}, source, "evaluation")
+    try:
+        return EvaluationSettings(workers=parse_workers(data.get("workers")))
+    except ValueError as exc:
+        raise ConfigError(f"{source}: field 'evaluation.workers' {exc}") from None
 
 
 def _check_simulation(simulation: dict, source: str) -> None:

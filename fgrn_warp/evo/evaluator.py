@@ -67,8 +67,11 @@ class Evaluator(Protocol):
     def evaluate(self, genomes: list[Genome]) -> EvaluationResult: ...
 
 
-def make_evaluator(config: "ExperimentConfig") -> Evaluator:
-    """The episode evaluator of `fgrn_warp.sim.episode` for this experiment."""
+def make_evaluator(config: "ExperimentConfig", workers=None) -> Evaluator:
+    """The episode evaluator of `fgrn_warp.sim.episode` for this experiment, over
+    `workers` processes (default: the config's `evaluation.workers`, else one per core
+    on a CPU and 1 on a GPU) or a Ray cluster (fgrn_warp.evo.workers). Its settings are
+    checked here, in this process, before any worker starts."""
     try:
         from fgrn_warp.sim.episode import EpisodeEvaluator
     except ImportError as exc:
@@ -76,7 +79,9 @@ def make_evaluator(config: "ExperimentConfig") -> Evaluator:
             f"{config.source}: robot {config.robot!r} needs fgrn_warp.sim.episode.EpisodeEvaluator, "
             f"which could not be imported ({exc}); is the project installed (make install)?"
         ) from None
-    return EpisodeEvaluator(
+    from fgrn_warp.evo import workers as W
+
+    local = EpisodeEvaluator(
         robot=config.robot,
         sim=dict(config.simulation),
         trial=config.trial.to_dict(),
@@ -85,6 +90,18 @@ def make_evaluator(config: "ExperimentConfig") -> Evaluator:
         failed_modules=list(config.failed_modules),
         options=config.fgrn,
     )
+    chosen = W.parse_workers(config.evaluation.workers if workers is None else workers)
+    if chosen is None:
+        chosen = W.default_workers(local.device)
+    if chosen == 1:
+        return local
+    spec = W.EvaluatorSpec(config.robot, dict(config.simulation), config.trial.to_dict(), local.device,
+                           config.genome.tilt_input, tuple(config.failed_modules), config.fgrn.to_dict())
+    if isinstance(chosen, str):
+        address = None if chosen == "ray" else chosen
+        return W.RayEvaluator(spec, address, device_name=local.device_name, backend_name=local.backend_name,
+                              local=local)
+    return W.PoolEvaluator(spec, chosen, device_name=local.device_name, backend_name=local.backend_name, local=local)
 
 
 def check_result(result: EvaluationResult, n: int, evaluator) -> EvaluationResult:

@@ -70,6 +70,7 @@ class Evolution:
         self.runs = runs
         self.generation = generation
         self.history = history  # generations.csv rows, in order
+        self.began = time.monotonic()  # this sitting's start (its wall time goes to the manifest)
 
     @property
     def complete(self) -> bool:
@@ -134,9 +135,11 @@ class Evolution:
     # ---- the run folder ------------------------------------------------------------------
 
     def save(self) -> None:
-        """Checkpoint first (the truth), then the files derived from it."""
+        """Checkpoint first (the truth), then the files derived from it, then this
+        sitting's wall time in the manifest."""
         rf.atomic_write_json(self.folder / rf.CHECKPOINT, self.checkpoint(), indent=None)
         self.write_derived()
+        rf.record_session_progress(self.folder, self.generation, time.monotonic() - self.began)
 
     def write_derived(self) -> None:
         rf.atomic_write_text(self.folder / rf.GENERATIONS, rf.generations_csv(self.history, GenerationStats.COLUMNS))
@@ -314,10 +317,12 @@ def _read_initial_populations(folder: Path, config: ExperimentConfig) -> list[li
     return populations
 
 
-def resume_evolution(folder: str | Path, evaluator: Evaluator | None = None, device: str | None = None, argv: list[str] | None = None) -> Evolution:
+def resume_evolution(folder: str | Path, evaluator: Evaluator | None = None, device: str | None = None,
+                     argv: list[str] | None = None, workers=None) -> Evolution:
     """The Evolution of an interrupted run folder, exactly where its checkpoint left it
-    (a complete one without its summary gets it, and no evaluator). `device` overrides the config's device for the rest of the run (recorded in the
-    manifest; the config stays as it was)."""
+    (a complete one without its summary gets it, and no evaluator). `device` and
+    `workers` override the config's for the rest of the run (recorded in the manifest;
+    the config stays as it was)."""
     evolution, manifest = load_evolution(folder)
     config = evolution.config
     if evolution.complete and not (evolution.folder / rf.SUMMARY).exists():
@@ -326,7 +331,7 @@ def resume_evolution(folder: str | Path, evaluator: Evaluator | None = None, dev
     if evolution.complete:
         raise rf.RunFolderError(f"{folder}: the run is complete ({evolution.generation} of {config.ga.generations} generations); nothing to resume")
     run_config = config if device is None else replace(config, device=device)
-    evolution.evaluator = make_evaluator(run_config) if evaluator is None else evaluator
+    evolution.evaluator = make_evaluator(run_config, workers) if evaluator is None else evaluator
     manifest.setdefault("sessions", []).append(rf.session_record(evolution.evaluator.device_name, evolution.generation, argv))
     rf.atomic_write_json(evolution.folder / rf.MANIFEST, manifest)
     if evolution.generation > 0:

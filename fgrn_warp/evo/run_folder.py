@@ -157,6 +157,21 @@ def new_manifest(config: ExperimentConfig, seeds: list[dict], session: dict) -> 
     }
 
 
+def record_session_progress(folder: Path, generation: int, wall_s: float) -> None:
+    """The manifest's last session: generations done and wall time so far (s)."""
+    path = folder / MANIFEST
+    try:
+        manifest = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return  # the manifest is written at the start; a folder without one is not ours to mend
+    session = (manifest.get("sessions") or [None])[-1]
+    if not isinstance(session, dict):
+        return
+    session["end_generation"] = generation
+    session["wall_s"] = round(wall_s, 3)
+    atomic_write_json(path, manifest)
+
+
 def read_json(path: Path, what: str) -> dict:
     if not path.is_file():
         raise RunFolderError(f"{path.parent}: incomplete run folder: {path.name} ({what}) is missing")

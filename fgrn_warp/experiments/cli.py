@@ -10,6 +10,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from fgrn_warp.cli import add_fgrn_set, fgrn_options
+from fgrn_warp.evo.cli import add_workers
 
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.config import ConfigError
@@ -26,6 +27,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--out", metavar="DIR", help="also write DIR/ablation.json")
     p.add_argument("--json", action="store_true", help="print the ablation as JSON instead of a table")
     add_fgrn_set(p, "every trial (default: the rules each folder evolved under)")
+    add_workers(p)
     p.set_defaults(run=cmd_ablate)
 
     p = subparsers.add_parser("failure", help="Experiment 2 (Table 3, Fig. 7): an arm fails; continue evolution and evolve from scratch")
@@ -38,11 +40,14 @@ def add_parser(subparsers) -> None:
     p.add_argument("--device", help="Warp device for every evaluation and child run")
     p.add_argument("--stop-after", type=int, metavar="GEN", help="stop each child run after generation GEN (the same command continues)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
+    add_workers(p)
     p.set_defaults(run=cmd_failure)
 
 
 def user_errors() -> tuple[type[Exception], ...]:
-    errors = (ExperimentError, ConfigError, rf.RunFolderError, EvaluatorNotBuiltError, GenomeError)
+    from fgrn_warp.evo.workers import WorkerError
+
+    errors = (ExperimentError, ConfigError, rf.RunFolderError, EvaluatorNotBuiltError, GenomeError, WorkerError)
     try:
         from fgrn_warp.sim.episode import EpisodeError
     except ImportError:
@@ -55,9 +60,19 @@ def _fail(exc: Exception) -> int:
     return 2
 
 
+def _with_workers(args, evaluator_for):
+    """`evaluator_for` (default: the episode evaluator of a config) over --workers."""
+    if evaluator_for is not None or getattr(args, "workers", None) is None:
+        return evaluator_for
+    from fgrn_warp.evo.evaluator import make_evaluator
+
+    return lambda config: make_evaluator(config, args.workers)
+
+
 def cmd_ablate(args, evaluator_for=None) -> int:
     from fgrn_warp.experiments.ablation import ablate, ablation_record, read_best_controllers
 
+    evaluator_for = _with_workers(args, evaluator_for)
     try:
         sources = [read_best_controllers(folder) for folder in args.run_dirs]
         for source in sources:  # --set fgrn.KEY=VALUE on each folder's own rules
@@ -101,6 +116,7 @@ def print_ablation(ablations) -> None:
 def cmd_failure(args, evaluator_for=None) -> int:
     from fgrn_warp.experiments.failure import format_table3, run_failure, settings_for
 
+    evaluator_for = _with_workers(args, evaluator_for)
     progress = None
     if not args.quiet:
         from fgrn_warp.evo.progress import EvolutionProgress

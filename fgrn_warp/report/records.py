@@ -76,7 +76,7 @@ def group_by_experiment(records: list[RunFolderRecord]) -> dict[str, list[RunFol
 
 
 def _settings_key(config: ExperimentConfig) -> str:
-    settings = {k: v for k, v in config.to_dict().items() if k not in ("seed", "runs", "device")}
+    settings = {k: v for k, v in config.to_dict().items() if k not in ("seed", "runs", "device", "evaluation")}
     return json.dumps(settings, sort_keys=True)
 
 

@@ -1,0 +1,239 @@
+"""Evaluation spread over worker processes (`--workers N`) or a Ray cluster
+(`--workers ray`, `ray://HOST:PORT`; the optional extra `fgrn_warp[ray]`).
+
+A batch is cut into contiguous slices, one per worker; each worker holds its own
+episode evaluator (built once from an `EvaluatorSpec`, kept for the process's life)
+and evaluates its slice; the slices' results are joined in order. With the default
+backend every robot is its own world, so a genome's result does not depend on the
+slice it lands in: a run gives the same numbers with any number of workers, bit for
+bit on the CPU (tests/test_workers.py). The process pool is the standard library's
+`concurrent.futures.ProcessPoolExecutor` with the `spawn` start method.
+
+A worker that dies or raises ends the batch with a `WorkerError`; nothing of that
+generation has been written, so the run folder resumes from its last checkpoint.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import asdict, dataclass, field
+from multiprocessing import get_context
+
+import numpy as np
+
+from fgrn_warp.evo.evaluator import EvaluationResult
+from fgrn_warp.fgrn.genome import Genome
+from fgrn_warp.fgrn.options import FgrnOptions
+
+
+class WorkerError(RuntimeError):
+    """A worker process died or raised while evaluating a batch."""
+
+
+@dataclass(frozen=True)
+class EvaluatorSpec:
+    """What a worker needs to build the episode evaluator (plain data, picklable)."""
+
+    robot: str
+    sim: dict = field(default_factory=dict)
+    trial: dict = field(default_factory=dict)
+    device: str | None = "cpu"
+    tilt_input: bool = False
+    failed_modules: tuple[str, ...] = ()
+    options: dict = field(default_factory=lambda: FgrnOptions().to_dict())
+
+    def build(self):
+        from fgrn_warp.sim.episode import EpisodeEvaluator
+
+        return EpisodeEvaluator(self.robot, sim=dict(self.sim), trial=dict(self.trial), device=self.device,
+                                tilt_input=self.tilt_input, failed_modules=list(self.failed_modules),
+                                options=FgrnOptions(**self.options))
+
+    def key(self) -> str:
+        import json
+
+        return json.dumps(asdict(self), sort_keys=True)
+
+
+def default_workers(device: str | None) -> int:
+    """The number of cores on a CPU device, 1 on a GPU."""
+    if device is not None and str(device).startswith("cuda"):
+        return 1
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def slices(n: int, parts: int) -> list[tuple[int, int]]:
+    """`parts` contiguous, nearly equal [start, stop) slices of range(n) (no empty one)."""
+    bounds = np.linspace(0, n, min(parts, n) + 1).round().astype(int)
+    return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+# ---- the worker side ---------------------------------------------------------------------
+
+_EVALUATORS: dict[str, object] = {}  # per worker process: spec key -> its evaluator
+
+
+def evaluate_slice(spec: EvaluatorSpec, genomes: list[dict], failed, options: list[dict] | None):
+    """Run in a worker: one slice of a batch. Returns plain arrays (velocity, valid,
+    reasons, commands, com) so that nothing but data crosses the process boundary."""
+    evaluator = _EVALUATORS.get(spec.key())
+    if evaluator is None:
+        from fgrn_warp.devices import init_warp
+
+        init_warp(spec.device)
+        evaluator = _EVALUATORS[spec.key()] = spec.build()
+    rules = None if options is None else [FgrnOptions(**o) for o in options]
+    result = evaluator.run([Genome.from_dict(g) for g in genomes], failed, options=rules)
+    return result.velocity, result.valid, list(result.reasons), result.commands, result.com
+
+
+# ---- the caller's side -------------------------------------------------------------------
+
+
+@dataclass
+class SliceResult:
+    """The joined results of a batch (the fields ablation and the GA read)."""
+
+    velocity: np.ndarray
+    valid: np.ndarray
+    reasons: list[str | None]
+    commands: np.ndarray
+    com: np.ndarray
+
+
+class PoolEvaluator:
+    """The episode evaluator's interface (`evaluate`, `run`), each batch split over
+    `workers` processes of the standard library's process pool (spawn)."""
+
+    def __init__(self, spec: EvaluatorSpec, workers: int, device_name: str = "cpu", backend_name: str | None = None,
+                 local=None):
+        if workers < 1:
+            raise ValueError(f"workers must be at least 1, got {workers}")
+        self.spec, self.workers = spec, int(workers)
+        self.local = local  # an evaluator of the same spec in this process (morph, trial, …; media)
+        self.device_name = f"{device_name}, {self.workers} worker processes"
+        self.backend_name = backend_name
+        self._executor: ProcessPoolExecutor | None = None
+
+    def __getattr__(self, name):
+        # Read-only settings (morph, trial, sim, options, failed, tilt_input) of the local twin.
+        local = self.__dict__.get("local")
+        if local is None or name.startswith("_"):
+            raise AttributeError(name)
+        return getattr(local, name)
+
+    def _pool(self) -> ProcessPoolExecutor:
+        if self._executor is None:
+            self._executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=get_context("spawn"))
+        return self._executor
+
+    def submit(self, genomes, failed, options):
+        return self._pool().submit(evaluate_slice, self.spec, genomes, failed, options)
+
+    def run(self, genomes: list[Genome], failed=None, options=None) -> SliceResult:
+        n = len(genomes)
+        if options is not None and not isinstance(options, FgrnOptions) and len(options) != n:
+            raise ValueError(f"{n} genomes need as many FGRN options, got {len(options)}")
+        dicts = [g.to_dict() for g in genomes]
+        mask = None if failed is None else np.asarray(failed)
+        futures = []
+        for start, stop in slices(n, self.workers):
+            part = None
+            if mask is not None:
+                part = mask[start:stop] if mask.ndim == 2 else mask
+            rules = None
+            if options is not None:
+                rules = [(options if isinstance(options, FgrnOptions) else options[i]).to_dict()
+                         for i in range(start, stop)]
+            futures.append(self.submit(dicts[start:stop], part, rules))
+        try:
+            parts = [f.result() for f in futures]
+        except BrokenProcessPool as exc:
+            self.close()
+            raise WorkerError(f"an evaluation worker process died ({exc or 'killed'}); nothing of this generation "
+                              "was written, so the run folder resumes from its last checkpoint") from None
+        except Exception as exc:  # noqa: BLE001 - any failure inside a worker ends the batch clearly
+            for f in futures:
+                f.cancel()
+            raise WorkerError(f"an evaluation worker raised {type(exc).__name__}: {exc}; nothing of this "
+                              "generation was written, so the run folder resumes from its last checkpoint") from exc
+        return SliceResult(np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+                           [r for p in parts for r in p[2]], np.concatenate([p[3] for p in parts]),
+                           np.concatenate([p[4] for p in parts]))
+
+    def evaluate(self, genomes: list[Genome], options=None) -> EvaluationResult:
+        result = self.run(genomes, options=options)
+        return EvaluationResult(result.velocity, result.valid, result.reasons)
+
+    def close(self) -> None:
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = None
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown
+            pass
+
+
+class RayEvaluator(PoolEvaluator):
+    """The same slices as Ray tasks on a cluster (`address`: "auto"/None for a local
+    instance, or ray://HOST:PORT); `workers` slices per batch (default: the cluster's CPUs)."""
+
+    def __init__(self, spec: EvaluatorSpec, address: str | None = None, workers: int | None = None,
+                 device_name: str = "cpu", backend_name: str | None = None, local=None):
+        try:
+            import ray
+        except ImportError:
+            raise WorkerError("--workers ray needs the optional extra: pip install 'fgrn_warp[ray]'") from None
+        if not ray.is_initialized():
+            ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+        self._ray = ray
+        self._task = ray.remote(evaluate_slice)
+        n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        super().__init__(spec, n, device_name=device_name, backend_name=backend_name, local=local)
+        self.device_name = f"{device_name}, Ray, {n} tasks a batch"
+
+    def submit(self, genomes, failed, options):
+        return _RayFuture(self._ray, self._task.remote(self.spec, genomes, failed, options))
+
+    def close(self) -> None:
+        pass
+
+
+class _RayFuture:
+    def __init__(self, ray, ref):
+        self._ray, self._ref = ray, ref
+
+    def result(self):
+        try:
+            return self._ray.get(self._ref)
+        except self._ray.exceptions.RayTaskError as exc:
+            raise RuntimeError(str(exc).splitlines()[-1] if str(exc) else type(exc).__name__) from None
+        except self._ray.exceptions.WorkerCrashedError as exc:
+            raise BrokenProcessPool(str(exc)) from None
+
+    def cancel(self):
+        self._ray.cancel(self._ref)
+
+
+def parse_workers(value) -> int | str | None:
+    """`--workers`/`evaluation.workers`: None (automatic), a positive integer, 'ray' or
+    'ray://HOST:PORT'; anything else is a ValueError naming what is expected."""
+    if value is None or value == "auto":
+        return None
+    if isinstance(value, str) and (value == "ray" or value.startswith("ray://")):
+        return value
+    try:
+        number = int(value)
+    except (TypeError, ValueError):
+        number = 0
+    if isinstance(value, bool) or number < 1 or (isinstance(value, float) and value != number):
+        raise ValueError(f"must be a positive integer, 'ray' or 'ray://HOST:PORT', got {value!r}")
+    return number

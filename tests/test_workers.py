@@ -1,0 +1,94 @@
+"""Evaluation over worker processes and Ray: the same numbers as one process, bit for
+bit on the CPU (every robot is its own world), resumable, and clear when a worker dies."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+import worker_faults
+from fgrn_warp.evo import workers as W
+from fgrn_warp.evo.config import load_experiment, with_trial_seconds
+from fgrn_warp.evo.evaluator import make_evaluator
+from fgrn_warp.evo.evolution import resume_evolution, start_evolution
+
+TINY = {"runs": 2, "seed": 3, "device": "cpu", "ga.population": 4, "ga.children": 2, "ga.generations": 3}
+
+
+def tiny(workers):
+    config = load_experiment("two_wheeler", values={**TINY, "evaluation.workers": workers})
+    return with_trial_seconds(config, 3.0)
+
+
+def rows(folder):
+    with open(folder / "generations.csv", newline="") as f:
+        return [{k: v for k, v in r.items() if k != "evaluations_per_s"} for r in csv.DictReader(f)]
+
+
+@pytest.fixture(scope="module")
+def one_worker(tmp_path_factory, warp_cpu):
+    return start_evolution(tiny(1), tmp_path_factory.mktemp("one"), None).run().folder
+
+
+def test_slices_cover_the_batch_in_order():
+    assert W.slices(5, 2) == [(0, 2), (2, 5)] or W.slices(5, 2) == [(0, 3), (3, 5)]
+    assert W.slices(3, 8) == [(0, 1), (1, 2), (2, 3)]
+    assert sum(b - a for a, b in W.slices(160, 7)) == 160
+    assert W.default_workers("cuda:0") == 1 and W.default_workers("cpu") >= 1
+    for bad in ("0", "-2", "x", "1.5", True):
+        with pytest.raises(ValueError, match="positive integer, 'ray'"):
+            W.parse_workers(bad)
+    assert W.parse_workers("ray://head:10001") == "ray://head:10001" and W.parse_workers(None) is None
+
+
+def test_two_workers_give_the_same_run_and_resume(one_worker, tmp_path):
+    evaluator = make_evaluator(tiny(2))
+    assert isinstance(evaluator, W.PoolEvaluator) and "2 worker processes" in evaluator.device_name
+    two = start_evolution(tiny(2), tmp_path / "two", evaluator).run().folder
+    assert rows(two) == rows(one_worker)
+    assert (two / "run-01" / "best.json").read_text() == (one_worker / "run-01" / "best.json").read_text()
+    cut = start_evolution(tiny(2), tmp_path / "cut", evaluator).run(stop_after=0).folder
+    resumed = resume_evolution(cut, workers=2)
+    resumed.run()
+    resumed.evaluator.close()
+    evaluator.close()
+    assert rows(cut) == rows(one_worker)
+
+
+@pytest.mark.parametrize("fault, message", [(worker_faults.die, "worker process died"),
+                                            (worker_faults.fail, "a worker's evaluation failed on purpose")])
+def test_a_failing_worker_is_a_clear_error_and_the_folder_resumes(one_worker, tmp_path, monkeypatch, fault, message):
+    evaluator = make_evaluator(tiny(2))
+    evolution = start_evolution(tiny(2), tmp_path, evaluator)
+    evolution.run(stop_after=0)
+    monkeypatch.setattr(W.PoolEvaluator, "submit", lambda self, g, f, o: self._pool().submit(fault, self.spec, g, f, o))
+    with pytest.raises(W.WorkerError, match=message) as info:
+        evolution.run()
+    assert "resumes from its last checkpoint" in str(info.value)
+    evaluator.close()
+    monkeypatch.undo()
+    resume_evolution(evolution.folder, workers=1).run()
+    assert rows(evolution.folder) == rows(one_worker)
+
+
+def test_a_bad_workers_value_is_a_usage_error(tmp_path, capsys):
+    from fgrn_warp.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["evolve", "two_wheeler", "--workers", "0", "--out", str(tmp_path)])
+    assert info.value.code == 2
+    assert "argument --workers: must be a positive integer, 'ray' or 'ray://HOST:PORT', got '0'" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def test_ray_gives_the_same_run(one_worker, tmp_path):
+    ray = pytest.importorskip("ray", reason="the optional extra fgrn_warp[ray] is not installed")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+    try:
+        evaluator = make_evaluator(tiny("ray"))
+        assert isinstance(evaluator, W.RayEvaluator) and "Ray" in evaluator.device_name
+        folder = start_evolution(tiny("ray"), tmp_path, evaluator).run().folder
+        assert rows(folder) == rows(one_worker)
+    finally:
+        ray.shutdown()

@@ -1,0 +1,11 @@
+"""Slice functions for the worker-failure tests (importable by spawned workers)."""
+
+import os
+
+
+def die(spec, genomes, failed, options):
+    os._exit(3)  # a worker killed mid-batch (out of memory, a segfault in a native library)
+
+
+def fail(spec, genomes, failed, options):
+    raise ValueError("a worker's evaluation failed on purpose")
