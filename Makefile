@@ -19,12 +19,15 @@ evolve_args = $(ROBOT) \
 	$(if $(GENERATIONS),--generations $(GENERATIONS)) $(if $(POP),--pop $(POP)) \
 	$(if $(DEVICE),--device $(DEVICE)) $(if $(OUT),--out $(OUT))
 
-.PHONY: install gl test evolve bench-kernels bench-episode report failure clean-venv
+.PHONY: install gl lint test evolve bench-kernels bench-episode report failure clean-venv
+
+# Optional extras to install beside the tests' (CI adds ray: EXTRAS=test,ray).
+EXTRAS ?= test
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e ".[test]"
+	$(PY) -m pip install -q -e ".[$(EXTRAS)]"
 	@$(MAKE) --no-print-directory gl
 	@touch $(STAMP)
 
@@ -44,7 +47,11 @@ gl:
 
 install: $(STAMP)
 
-test: $(STAMP)
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+test: $(STAMP) lint
 	$(PY) -m pytest -q tests
 
 evolve: $(STAMP)

@@ -23,7 +23,7 @@ import json
 import platform
 import sys
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -124,8 +124,12 @@ def main(argv=None) -> int:
     parser.add_argument("--worlds", help="comma-separated W (default: 1..256 on the CPU, 1..16384 on a GPU)")
     parser.add_argument("--decisions", type=int, default=4, help="decisions per timed trial (default 4)")
     parser.add_argument("--repeats", type=int, default=2, help="timed trials per point, best counts (default 2)")
-    parser.add_argument("--generation", action=argparse.BooleanOptionalAction, default=None,
-                        help="also time one full generation (default: on for the CPU)")
+    parser.add_argument(
+        "--generation",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="also time one full generation (default: on for the CPU)",
+    )
     parser.add_argument("--out", type=Path, default=RESULTS, help="folder for the JSON result")
     args = parser.parse_args(argv)
 
@@ -137,10 +141,12 @@ def main(argv=None) -> int:
         worlds = [1, 16, 256, 1024, 4096, 16384] if is_cuda else [1, 4, 16, 64, 256]
     card = device_description(device)
     print(f"device: {card}")
-    print(f"{'robot':<12} {'W':>6} {'backend':<11} {'world-steps/s':>14} {'robot-s/s':>10} {'evals/s':>9} "
-          f"{'FGRN off':>10} {'FGRN share':>10} {'ticks alone':>11}")
+    print(
+        f"{'robot':<12} {'W':>6} {'backend':<11} {'world-steps/s':>14} {'robot-s/s':>10} {'evals/s':>9} "
+        f"{'FGRN off':>10} {'FGRN share':>10} {'ticks alone':>11}"
+    )
     args.out.mkdir(parents=True, exist_ok=True)
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+    stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
     path = args.out / f"episode-{device.replace(':', '')}-{stamp}.json"
     record = {
         "benchmark": "episode",
@@ -157,14 +163,19 @@ def main(argv=None) -> int:
             r = bench_point(robot, w, device, args.decisions, args.repeats)
             record["points"].append(r)
             path.write_text(json.dumps(record, indent=1))  # after every point: a cut-off run keeps its figures
-            print(f"{robot:<12} {w:>6} {r['backend']:<11} {r['world_steps_per_s']:>14.4g} {r['robot_s_per_s']:>10.4g} "
-                  f"{r['evaluations_per_s']:>9.4g} {r['wall_fgrn_off_s']:>9.3f}s {r['fgrn_share']:>10.1%} "
-                  f"{r['fgrn_share_direct']:>11.2%}", flush=True)
+            print(
+                f"{robot:<12} {w:>6} {r['backend']:<11} {r['world_steps_per_s']:>14.4g} {r['robot_s_per_s']:>10.4g} "
+                f"{r['evaluations_per_s']:>9.4g} {r['wall_fgrn_off_s']:>9.3f}s {r['fgrn_share']:>10.1%} "
+                f"{r['fgrn_share_direct']:>11.2%}",
+                flush=True,
+            )
     if args.generation if args.generation is not None else not is_cuda:
         generation = record["generation"] = bench_generation(device)
         path.write_text(json.dumps(record, indent=1))
-        print(f"one generation (16 quadrupeds, 50 s trial): {generation['wall_s']:.1f} s "
-              f"(first, with compilation: {generation['first_s']:.1f} s)")
+        print(
+            f"one generation (16 quadrupeds, 50 s trial): {generation['wall_s']:.1f} s "
+            f"(first, with compilation: {generation['first_s']:.1f} s)"
+        )
     print(f"wrote {path}")
     return 0
 

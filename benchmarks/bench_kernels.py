@@ -14,7 +14,8 @@ import json
 import platform
 import sys
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -82,10 +83,10 @@ def bench_kernels(device: str, sizes: list[int]) -> list[dict]:
         genomes, owner, inputs = make_batch(n)
         batch = K.GenomeBatch.from_genomes(genomes, device=device)
         proteins = batch.n_genomes * batch.max_genes * 2
-        raster_s = timed(lambda: K.rasterise_genomes(batch), device, min_seconds=0.3)
+        raster_s = timed(partial(K.rasterise_genomes, batch), device, min_seconds=0.3)
         cells = K.CellState.create(batch, owner)
         x = wp.array(inputs, dtype=wp.float64, device=device)
-        tick_s = timed(graphed(lambda: K.tick(batch, cells, x), device), device, min_seconds=0.5)
+        tick_s = timed(graphed(partial(K.tick, batch, cells, x), device), device, min_seconds=0.5)
         rows.append(
             {
                 "device": device,
@@ -98,8 +99,10 @@ def bench_kernels(device: str, sizes: list[int]) -> list[dict]:
                 "bytes_per_cell_tick": K.bytes_per_cell_tick(batch, N_INPUTS, n / batch.n_genomes),
             }
         )
-        print(f"  {device:7s} {n:>8d} cells: {n / tick_s:12.4g} cell-ticks/s, {proteins / raster_s:10.4g} rasters/s",
-              flush=True)
+        print(
+            f"  {device:7s} {n:>8d} cells: {n / tick_s:12.4g} cell-ticks/s, {proteins / raster_s:10.4g} rasters/s",
+            flush=True,
+        )
     return rows
 
 
@@ -129,10 +132,21 @@ def bench_reference(sizes: list[int], measured_up_to: int, passes: int = 3) -> l
                 best = min(best, time.perf_counter() - t0)
             measured[m] = (m / best, raster_rate)
         rate, raster_rate = measured[m]
-        rows.append({"device": "numpy", "cells": n, "measured_cells": m, "cell_ticks_per_s": rate,
-                     "rasterisations_per_s": raster_rate, "extrapolated": m < n, "passes": passes})
-        print(f"  numpy   {n:>8d} cells: {rate:12.4g} cell-ticks/s{' (rate measured on %d cells)' % m if m < n else ''}",
-              flush=True)
+        rows.append(
+            {
+                "device": "numpy",
+                "cells": n,
+                "measured_cells": m,
+                "cell_ticks_per_s": rate,
+                "rasterisations_per_s": raster_rate,
+                "extrapolated": m < n,
+                "passes": passes,
+            }
+        )
+        print(
+            f"  numpy   {n:>8d} cells: {rate:12.4g} cell-ticks/s{f' (rate measured on {m} cells)' if m < n else ''}",
+            flush=True,
+        )
     return rows
 
 
@@ -140,15 +154,25 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--device", help="only this Warp device (default: cpu and cuda when present)")
     parser.add_argument("--max-cells", type=int, help="largest batch (default 1e5, 1e6 on a GPU)")
-    parser.add_argument("--reference-cells", type=int, default=10_000,
-                        help="largest batch the NumPy reference is timed on (default 1e4)")
+    parser.add_argument(
+        "--reference-cells",
+        type=int,
+        default=10_000,
+        help="largest batch the NumPy reference is timed on (default 1e4)",
+    )
     parser.add_argument("--out", type=Path, help="result JSON (default under benchmarks/results/)")
     args = parser.parse_args(argv)
 
     init_warp("cpu")
     devices = [init_warp(args.device)] if args.device else ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
-    results = {"host": platform.node(), "python": sys.version.split()[0], "warp": wp.__version__,
-               "when": datetime.now(timezone.utc).isoformat(timespec="seconds"), "devices": {}, "rows": []}
+    results = {
+        "host": platform.node(),
+        "python": sys.version.split()[0],
+        "warp": wp.__version__,
+        "when": datetime.now(UTC).isoformat(timespec="seconds"),
+        "devices": {},
+        "rows": [],
+    }
     for device in devices:
         top = args.max_cells or (10**6 if wp.get_device(device).is_cuda else 10**5)
         sizes = [10**k for k in range(2, 7) if 10**k <= top]
@@ -164,8 +188,7 @@ def main(argv=None) -> int:
     from rich.table import Table
 
     table = Table(title="FGRN kernels: cell-ticks/s (8 cells per genome, 19 genes, 9 inputs)")
-    for col in ("device", "cells", "cell-ticks/s", "rasters/s", "vs numpy", "bytes/cell-tick",
-                "of copy bandwidth"):
+    for col in ("device", "cells", "cell-ticks/s", "rasters/s", "vs numpy", "bytes/cell-tick", "of copy bandwidth"):
         table.add_column(col, justify="right")
     for r in results["rows"]:
         ref = reference[r["cells"]]
@@ -179,13 +202,25 @@ def main(argv=None) -> int:
             frac = " / ".join(f"{r['bandwidth_fraction'][k]:.1%}" for k in ("compulsory", "upper_bound"))
             speedup, nbytes = f"{r['speedup_vs_numpy']:.1f}x", f"{nb['compulsory']} / {nb['upper_bound']}"
         name = results["devices"].get(r["device"], {}).get("name", r["device"])
-        table.add_row(name, str(r["cells"]), f"{r['cell_ticks_per_s']:.3g}", f"{r['rasterisations_per_s']:.3g}",
-                      speedup, nbytes, frac)
+        table.add_row(
+            name,
+            str(r["cells"]),
+            f"{r['cell_ticks_per_s']:.3g}",
+            f"{r['rasterisations_per_s']:.3g}",
+            speedup,
+            nbytes,
+            frac,
+        )
     Console().print(table)
-    print("bytes/cell-tick: compulsory (the cell's state once, the genome tables once per genome) / upper bound\n"
-          "(every table read per cell, the cytoplasm reread per gene); 'of copy bandwidth' divides that traffic\n"
-          "by the device-to-device copy rate measured in this run.")
-    out = args.out or RESULTS / f"kernels-{'-'.join(d.replace(':', '') for d in devices)}-{datetime.now():%Y%m%d-%H%M%S}.json"
+    print(
+        "bytes/cell-tick: compulsory (the cell's state once, the genome tables once per genome) / upper bound\n"
+        "(every table read per cell, the cytoplasm reread per gene); 'of copy bandwidth' divides that traffic\n"
+        "by the device-to-device copy rate measured in this run."
+    )
+    out = (
+        args.out
+        or RESULTS / f"kernels-{'-'.join(d.replace(':', '') for d in devices)}-{datetime.now():%Y%m%d-%H%M%S}.json"
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=1) + "\n")
     print(f"wrote {out}")

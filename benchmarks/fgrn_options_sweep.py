@@ -73,8 +73,10 @@ def evolutions(robot: str, rules: dict[str, FgrnOptions], args, evaluator):
 
 
 def experiment_config(robot: str, options: FgrnOptions, args):
-    sets = [f"fgrn.behavioural_ct_check={str(options.behavioural_ct_check).lower()}",
-            f"fgrn.command_threshold={options.command_threshold!r}"] + list(args.set)
+    sets = [
+        f"fgrn.behavioural_ct_check={str(options.behavioural_ct_check).lower()}",
+        f"fgrn.command_threshold={options.command_threshold!r}",
+    ] + list(args.set)
     values = {"runs": args.runs, "seed": args.seed, "ga.generations": args.generations}
     if args.device:
         values["device"] = args.device
@@ -89,14 +91,20 @@ def evolve(robot: str, rules: dict[str, FgrnOptions], args) -> None:
     evaluator = make_evaluator(experiment_config(robot, FgrnOptions(), args))
     pairs = evolutions(robot, rules, args, evaluator)
     began = time.monotonic()
-    print(f"{robot}: {len(pairs)} settings x {args.runs} runs x {args.generations} generations on "
-          f"{evaluator.device_name}", flush=True)
+    print(
+        f"{robot}: {len(pairs)} settings x {args.runs} runs x {args.generations} generations on "
+        f"{evaluator.device_name}",
+        flush=True,
+    )
 
     def progress(evolution, stats):
         best = np.mean([s.best_ever for s in stats])
         label = evolution.folder.parent.name
-        print(f"  {robot} {label}: generation {evolution.generation}/{evolution.config.ga.generations}, mean best "
-              f"{best:.4f} m/s, {time.monotonic() - began:.0f} s", flush=True)
+        print(
+            f"  {robot} {label}: generation {evolution.generation}/{evolution.config.ga.generations}, mean best "
+            f"{best:.4f} m/s, {time.monotonic() - began:.0f} s",
+            flush=True,
+        )
 
     try:
         run_cohort([e for _, e in pairs], evaluator, on_generation=progress)
@@ -164,10 +172,17 @@ def summarise(robot: str, rules: dict[str, FgrnOptions], args, reevaluate: bool)
         reached = np.nonzero(mean_curve >= args.target)[0]
         final = best[:, -1]
         row = {
-            "robot": robot, "setting": label, "folder": str(folder), "fgrn": config.fgrn.to_dict(),
-            "runs": config.runs, "generations_done": generations, "generations": config.ga.generations,
-            "final_mean": float(np.mean(final)), "final_std": float(np.std(final, ddof=1)) if final.size > 1 else None,
-            "gen0_mean": float(mean_curve[0]), "mean_best_curve": mean_curve.tolist(),
+            "robot": robot,
+            "setting": label,
+            "folder": str(folder),
+            "fgrn": config.fgrn.to_dict(),
+            "runs": config.runs,
+            "generations_done": generations,
+            "generations": config.ga.generations,
+            "final_mean": float(np.mean(final)),
+            "final_std": float(np.std(final, ddof=1)) if final.size > 1 else None,
+            "gen0_mean": float(mean_curve[0]),
+            "mean_best_curve": mean_curve.tolist(),
             "first_generation_at_target": int(reached[0]) if reached.size else None,
             "runs_at_or_above_0.05": int(np.sum(final >= 0.05)),
             "device": [s.get("device") for s in json.loads((folder / rf.MANIFEST).read_text())["sessions"]],
@@ -180,33 +195,46 @@ def summarise(robot: str, rules: dict[str, FgrnOptions], args, reevaluate: bool)
 
 
 def markdown(rows: list[dict], target: float) -> str:
-    lines = ["| robot | setting | runs × generations | final best, mean ± std (m/s) | paper (Table 2) | "
-             f"gen-0 mean best | first generation ≥ {target:g} | straight drivers |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = [
+        "| robot | setting | runs × generations | final best, mean ± std (m/s) | paper (Table 2) | "
+        f"gen-0 mean best | first generation ≥ {target:g} | straight drivers |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for r in rows:
         paper = PAPER.get(r["robot"])
         std = "–" if r["final_std"] is None else f"{r['final_std']:.4f}"
         first = "–" if r["first_generation_at_target"] is None else str(r["first_generation_at_target"])
         straight = f"{r['straight_share']:.0%}" if "straight_share" in r else "–"
-        done = f"{r['runs']} × {r['generations_done']}" + ("" if r["generations_done"] >= r["generations"] else
-                                                           f" (of {r['generations']})")
-        lines.append(f"| {r['robot']} | {r['setting']} | {done} | {r['final_mean']:.4f} ± {std} | "
-                     f"{paper[0]:.4f} ± {paper[1]:.4f} | {r['gen0_mean']:.4f} | {first} | {straight} |")
+        done = f"{r['runs']} × {r['generations_done']}" + (
+            "" if r["generations_done"] >= r["generations"] else f" (of {r['generations']})"
+        )
+        lines.append(
+            f"| {r['robot']} | {r['setting']} | {done} | {r['final_mean']:.4f} ± {std} | "
+            f"{paper[0]:.4f} ± {paper[1]:.4f} | {r['gen0_mean']:.4f} | {first} | {straight} |"
+        )
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robots", default="two_wheeler,quadruped,crawler")
-    p.add_argument("--thetas", default="0,0.05,0.1,0.2,0.3333333333333333",
-                   help="θ values with the behavioural gate off (the first rules always run too)")
+    p.add_argument(
+        "--thetas",
+        default="0,0.05,0.1,0.2,0.3333333333333333",
+        help="θ values with the behavioural gate off (the first rules always run too)",
+    )
     p.add_argument("--runs", type=int, default=10)
     p.add_argument("--generations", type=int, default=20)
     p.add_argument("--seed", type=int, default=11)
     p.add_argument("--device", default=None)
     p.add_argument("--target", type=float, default=0.03, help="m/s the mean best must reach (default 0.03)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="another config override for every setting, e.g. simulation.backend=mujoco_cpu")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="another config override for every setting, e.g. simulation.backend=mujoco_cpu",
+    )
     p.add_argument("--trial-seconds", type=float, help="a shorter trial, for a quick check (default: the paper's 50 s)")
     p.add_argument("--out", default="runs/options-sweep")
     p.add_argument("--report-only", action="store_true", help="write sweep.json/md from the folders as they are")

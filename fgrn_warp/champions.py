@@ -39,8 +39,21 @@ MAX_HEADING_DEG = 30.0  # likewise for the heading
 VELOCITY_FLOORS = {"two_wheeler": 0.008, "quadruped": 0.032, "crawler": 0.040}
 
 RECORD_FIELDS = (
-    "format", "robot", "provenance", "source", "cpu_velocity", "cpu_displacement", "regression", "simulation",
-    "simulation_sha256", "trial", "tilt_input", "failed_modules", "packages", "created", "genome",
+    "format",
+    "robot",
+    "provenance",
+    "source",
+    "cpu_velocity",
+    "cpu_displacement",
+    "regression",
+    "simulation",
+    "simulation_sha256",
+    "trial",
+    "tilt_input",
+    "failed_modules",
+    "packages",
+    "created",
+    "genome",
 )
 
 
@@ -77,8 +90,10 @@ def check_simulation(record: dict, source: str = "champion") -> dict:
     current = dataclasses.asdict(SimConfig())
     gone = sorted(set(recorded) - set(current))
     if gone:
-        raise ChampionError(f"{source}: the simulation changed: SimConfig no longer has field(s) {gone}; "
-                            "re-make the champion (python -m fgrn_warp champion …)")
+        raise ChampionError(
+            f"{source}: the simulation changed: SimConfig no longer has field(s) {gone}; "
+            "re-make the champion (python -m fgrn_warp champion …)"
+        )
     merged = {**current, **recorded}
     try:
         SimConfig.from_dict(merged, source=f"{source}: simulation")
@@ -88,8 +103,10 @@ def check_simulation(record: dict, source: str = "champion") -> dict:
     if digest != record["simulation_sha256"]:
         new = sorted(set(current) - set(recorded))
         why = f"SimConfig has new field(s) {new}" if new else "the recorded simulation does not match its hash"
-        raise ChampionError(f"{source}: the simulation changed ({why}): sha256 {digest[:12]}… != recorded "
-                            f"{record['simulation_sha256'][:12]}…; re-make the champion if the change is intended")
+        raise ChampionError(
+            f"{source}: the simulation changed ({why}): sha256 {digest[:12]}… != recorded "
+            f"{record['simulation_sha256'][:12]}…; re-make the champion if the change is intended"
+        )
     return merged
 
 
@@ -137,9 +154,13 @@ def read_candidates(folders: list[str | Path]) -> list[Candidate]:
                 velocity = float(best["velocity"])
                 Genome.from_dict(best["genome"], source=str(path))
             except (OSError, ValueError, KeyError, TypeError, GenomeError) as exc:
-                raise ChampionError(f"{path}: not a readable best-of-run record ({type(exc).__name__}: {exc})") from None
+                raise ChampionError(
+                    f"{path}: not a readable best-of-run record ({type(exc).__name__}: {exc})"
+                ) from None
             if best.get("robot") != config.robot:
-                raise ChampionError(f"{path}: robot {best.get('robot')!r} differs from its folder's config ({config.robot!r})")
+                raise ChampionError(
+                    f"{path}: robot {best.get('robot')!r} differs from its folder's config ({config.robot!r})"
+                )
             candidates.append(Candidate(folder, run, velocity, best, config))
     robots = sorted(set(robot_of.values()))
     if len(robots) > 1:
@@ -170,20 +191,39 @@ def run_session(folder: Path, born: int) -> dict:
         raise ChampionError(f"{folder / MANIFEST}: no sessions recorded")
     earlier = [s for s in sessions if int(s.get("start_generation", 0)) <= born] or sessions[:1]
     session = earlier[-1]
-    return {"device": session.get("device"), "host": session.get("host"), "started": session.get("started"),
-            "git": manifest.get("git"), "packages": manifest.get("packages")}
+    return {
+        "device": session.get("device"),
+        "host": session.get("host"),
+        "started": session.get("started"),
+        "git": manifest.get("git"),
+        "packages": manifest.get("packages"),
+    }
 
 
 # ---- evaluation ------------------------------------------------------------------------------
 
 
-def make_evaluator(robot: str, simulation: dict, trial: dict, tilt_input: bool, failed_modules=(), device="cpu",
-                   options: FgrnOptions | None = None):
+def make_evaluator(
+    robot: str,
+    simulation: dict,
+    trial: dict,
+    tilt_input: bool,
+    failed_modules=(),
+    device="cpu",
+    options: FgrnOptions | None = None,
+):
     from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
 
     try:
-        return EpisodeEvaluator(robot, sim=simulation, trial=trial, device=device, tilt_input=tilt_input,
-                                failed_modules=list(failed_modules), options=options)
+        return EpisodeEvaluator(
+            robot,
+            sim=simulation,
+            trial=trial,
+            device=device,
+            tilt_input=tilt_input,
+            failed_modules=list(failed_modules),
+            options=options,
+        )
     except EpisodeError as exc:
         raise ChampionError(str(exc)) from None
 
@@ -200,8 +240,15 @@ def record_options(record: dict, source: str = "champion") -> FgrnOptions:
 def record_evaluator(record: dict, robot: str | None = None, device: str = "cpu"):
     """An evaluator with the champion's settings and FGRN rules, on the CPU unless
     `device` says otherwise (`robot` replaces its robot file, e.g. a modified YAML)."""
-    return make_evaluator(robot or record["robot"], record["simulation"], record["trial"], record["tilt_input"],
-                          record.get("failed_modules", ()), device=device, options=record_options(record))
+    return make_evaluator(
+        robot or record["robot"],
+        record["simulation"],
+        record["trial"],
+        record["tilt_input"],
+        record.get("failed_modules", ()),
+        device=device,
+        options=record_options(record),
+    )
 
 
 @dataclass(frozen=True)
@@ -244,9 +291,9 @@ def world_spread(reference: Measurement, worlds: list[Measurement]) -> dict:
         "tolerance": max(SPREAD_FACTOR * spread, MIN_TOLERANCE),
         "heading_tolerance_deg": max(SPREAD_FACTOR * heading, MIN_HEADING_DEG),
         "rule": f"tolerance = max({SPREAD_FACTOR:g} x spread, {MIN_TOLERANCE:g}), spread = max over world "
-                f"indices 0..{len(worlds) - 1} of |v_w - cpu_velocity| / cpu_velocity; heading_tolerance_deg = "
-                f"max({SPREAD_FACTOR:g} x heading_spread_deg, {MIN_HEADING_DEG:g}), heading_spread_deg = the "
-                f"largest angle between a world's displacement and cpu_displacement",
+        f"indices 0..{len(worlds) - 1} of |v_w - cpu_velocity| / cpu_velocity; heading_tolerance_deg = "
+        f"max({SPREAD_FACTOR:g} x heading_spread_deg, {MIN_HEADING_DEG:g}), heading_spread_deg = the "
+        f"largest angle between a world's displacement and cpu_displacement",
     }
 
 
@@ -272,8 +319,10 @@ class VelocityCheck:
         return (self.measured - self.recorded) / self.recorded
 
     def __str__(self) -> str:
-        head = (f"{self.robot}: measured {self.measured:.6f} m/s, recorded {self.recorded:.6f} m/s "
-                f"({100 * self.relative_error:+.3f} %, tolerance ±{100 * self.tolerance:.2f} %")
+        head = (
+            f"{self.robot}: measured {self.measured:.6f} m/s, recorded {self.recorded:.6f} m/s "
+            f"({100 * self.relative_error:+.3f} %, tolerance ±{100 * self.tolerance:.2f} %"
+        )
         if self.heading_deg is not None:
             head += f"; heading off by {self.heading_deg:.2f}°, tolerance {self.heading_tolerance_deg:.2f}°"
         head += f"; floor {self.floor:.4f} m/s)" if self.floor is not None else ")"
@@ -292,8 +341,10 @@ def compare_velocity(record: dict, measured: Measurement | float, floor: float |
         check.problems.append("the velocity is not finite")
         return check
     if tolerance > MAX_TOLERANCE:
-        check.problems.append(f"the recorded tolerance {tolerance:.3%} exceeds {MAX_TOLERANCE:.0%}: "
-                              "the champion is too chaotic to be a reference")
+        check.problems.append(
+            f"the recorded tolerance {tolerance:.3%} exceeds {MAX_TOLERANCE:.0%}: "
+            "the champion is too chaotic to be a reference"
+        )
     if abs(check.relative_error) > tolerance:
         check.problems.append(f"off by {check.relative_error:+.3%}, more than ±{tolerance:.3%}")
     if floor is not None and check.measured < floor:
@@ -302,11 +353,15 @@ def compare_velocity(record: dict, measured: Measurement | float, floor: float |
         check.heading_deg = measured.heading_from(tuple(record["cpu_displacement"]))
         check.heading_tolerance_deg = float(regression["heading_tolerance_deg"])
         if check.heading_tolerance_deg > MAX_HEADING_DEG:
-            check.problems.append(f"the recorded heading tolerance {check.heading_tolerance_deg:.1f}° exceeds "
-                                  f"{MAX_HEADING_DEG:g}°: the champion is too chaotic to be a reference")
+            check.problems.append(
+                f"the recorded heading tolerance {check.heading_tolerance_deg:.1f}° exceeds "
+                f"{MAX_HEADING_DEG:g}°: the champion is too chaotic to be a reference"
+            )
         if not check.heading_deg <= check.heading_tolerance_deg:
-            check.problems.append(f"heads {check.heading_deg:.1f}° away from the recorded direction, "
-                                  f"more than {check.heading_tolerance_deg:.2f}°")
+            check.problems.append(
+                f"heads {check.heading_deg:.1f}° away from the recorded direction, "
+                f"more than {check.heading_tolerance_deg:.2f}°"
+            )
     return check
 
 
@@ -324,8 +379,9 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def make_champion(folders: list[str | Path], provenance: str | None = None, log=print,
-                  options: FgrnOptions | None = None) -> dict:
+def make_champion(
+    folders: list[str | Path], provenance: str | None = None, log=print, options: FgrnOptions | None = None
+) -> dict:
     """The champion record of the best genome over all runs of `folders` (see module doc),
     evaluated under the rules its run evolved under, or `options` where given."""
     from fgrn_warp.evo.run_folder import package_versions
@@ -356,8 +412,10 @@ def make_champion(folders: list[str | Path], provenance: str | None = None, log=
             "packages": session["packages"],
         },
     }
-    log(f"champion: {best.folder.name} run {best.run}, {best.velocity:.6f} m/s on {session['device']}; "
-        f"re-evaluating on the CPU ({trial['duration_s']:g} s trial; FGRN rules: {options.describe()})")
+    log(
+        f"champion: {best.folder.name} run {best.run}, {best.velocity:.6f} m/s on {session['device']}; "
+        f"re-evaluating on the CPU ({trial['duration_s']:g} s trial; FGRN rules: {options.describe()})"
+    )
     evaluator = make_evaluator(config.robot, simulation, trial, tilt, failed, options=options)
     probe = {"robot": config.robot, "genome": best.best["genome"]}
     start = time.perf_counter()
@@ -365,27 +423,33 @@ def make_champion(folders: list[str | Path], provenance: str | None = None, log=
     log(f"  cpu velocity {reference.velocity:.6f} m/s (world 0 of 1, {time.perf_counter() - start:.1f} s)")
     start = time.perf_counter()
     spread = world_spread(reference, measure_champion(probe, evaluator, SPREAD_WORLDS))
-    log(f"  world spread {spread['spread']:.4%} and {spread['heading_spread_deg']:.4f}° over {SPREAD_WORLDS} worlds "
+    log(
+        f"  world spread {spread['spread']:.4%} and {spread['heading_spread_deg']:.4f}° over {SPREAD_WORLDS} worlds "
         f"-> tolerance {spread['tolerance']:.3%}, {spread['heading_tolerance_deg']:.2f}° "
-        f"({time.perf_counter() - start:.1f} s)")
+        f"({time.perf_counter() - start:.1f} s)"
+    )
     if spread["tolerance"] > MAX_TOLERANCE or spread["heading_tolerance_deg"] > MAX_HEADING_DEG:
-        log(f"  warning: tolerance above {MAX_TOLERANCE:.0%} or {MAX_HEADING_DEG:g}°: this genome is too chaotic "
-            "to be a reference (the regression test will fail); pick another")
+        log(
+            f"  warning: tolerance above {MAX_TOLERANCE:.0%} or {MAX_HEADING_DEG:g}°: this genome is too chaotic "
+            "to be a reference (the regression test will fail); pick another"
+        )
     spread["host_cpu"] = cpu_model()
-    record.update({
-        "cpu_velocity": reference.velocity,
-        "cpu_displacement": list(reference.displacement),
-        "regression": spread,
-        "simulation": simulation,
-        "simulation_sha256": simulation_hash(simulation),
-        "trial": trial,
-        "tilt_input": tilt,
-        "failed_modules": failed,
-        "fgrn": options.to_dict(),
-        "packages": package_versions(),
-        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
-        "genome": best.best["genome"],
-    })
+    record.update(
+        {
+            "cpu_velocity": reference.velocity,
+            "cpu_displacement": list(reference.displacement),
+            "regression": spread,
+            "simulation": simulation,
+            "simulation_sha256": simulation_hash(simulation),
+            "trial": trial,
+            "tilt_input": tilt,
+            "failed_modules": failed,
+            "fgrn": options.to_dict(),
+            "packages": package_versions(),
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
+            "genome": best.best["genome"],
+        }
+    )
     return record
 
 
@@ -416,8 +480,9 @@ def load_champion(path: str | Path) -> dict:
     """A champion record, checked: format, every field, the genome."""
     path = Path(path)
     if not path.is_file():
-        raise ChampionError(f"{path}: champion file missing; make it with python -m fgrn_warp champion RUN_DIR… "
-                            f"--out {path}")
+        raise ChampionError(
+            f"{path}: champion file missing; make it with python -m fgrn_warp champion RUN_DIR… --out {path}"
+        )
     try:
         record = json.loads(path.read_text())
     except (OSError, ValueError) as exc:

@@ -14,15 +14,25 @@ def add_parser(subparsers) -> None:
         "champion", help="the best genome of run folders, re-evaluated on the CPU, as a regression champion file"
     )
     p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+", help="run folders of one robot (all their runs compete)")
-    p.add_argument("--out", required=True, metavar="FILE.json", help="champion file to write, e.g. assets/champions/quadruped.json")
-    p.add_argument("--provenance", metavar="TEXT", help="where the champion comes from, in words (default: the folders)")
+    p.add_argument(
+        "--out", required=True, metavar="FILE.json", help="champion file to write, e.g. assets/champions/quadruped.json"
+    )
+    p.add_argument(
+        "--provenance", metavar="TEXT", help="where the champion comes from, in words (default: the folders)"
+    )
     add_fgrn_set(p, "the re-evaluation (default: the rules the run folder evolved under)")
     p.set_defaults(run=cmd_champion)
 
 
 def cmd_champion(args) -> int:
-    from fgrn_warp.champions import ChampionError, check_out_path, make_champion, read_candidates, pick_best
-    from fgrn_warp.champions import write_champion
+    from fgrn_warp.champions import (
+        ChampionError,
+        check_out_path,
+        make_champion,
+        pick_best,
+        read_candidates,
+        write_champion,
+    )
     from fgrn_warp.cli import fgrn_options
     from fgrn_warp.devices import init_warp
 
@@ -37,7 +47,9 @@ def cmd_champion(args) -> int:
     except ChampionError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(f"wrote {path}: {record['robot']}, cpu velocity {record['cpu_velocity']:.6f} m/s "
-          f"(run recorded {record['source']['velocity']:.6f} m/s on {record['source']['device']}), "
-          f"tolerance ±{100 * record['regression']['tolerance']:.2f} %")
+    print(
+        f"wrote {path}: {record['robot']}, cpu velocity {record['cpu_velocity']:.6f} m/s "
+        f"(run recorded {record['source']['velocity']:.6f} m/s on {record['source']['device']}), "
+        f"tolerance ±{100 * record['regression']['tolerance']:.2f} %"
+    )
     return 0

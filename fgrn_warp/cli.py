@@ -36,9 +36,15 @@ def _positive(text: str) -> int:
 
 def add_fgrn_set(p, what: str = "the cells") -> None:
     """`--set fgrn.KEY=VALUE` on a command that runs FGRN cells (docs/model.md, Options)."""
-    p.add_argument("--set", action="append", default=[], metavar="fgrn.KEY=VALUE", dest="fgrn_set",
-                   help=f"an FGRN rule for {what}: fgrn.behavioural_ct_check=true|false, fgrn.command_threshold=θ "
-                        "(repeatable; default: the rules the genome file was evolved under, else the project's)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="fgrn.KEY=VALUE",
+        dest="fgrn_set",
+        help=f"an FGRN rule for {what}: fgrn.behavioural_ct_check=true|false, fgrn.command_threshold=θ "
+        "(repeatable; default: the rules the genome file was evolved under, else the project's)",
+    )
 
 
 def fgrn_options(sets, base: FgrnOptions | None = None) -> FgrnOptions:
@@ -49,8 +55,10 @@ def fgrn_options(sets, base: FgrnOptions | None = None) -> FgrnOptions:
     data = {"fgrn": (base or FgrnOptions()).to_dict()}
     for item in sets:
         if not item.startswith("fgrn."):
-            raise UsageError(f"--set {item}: this command takes only FGRN rules, fgrn.KEY=VALUE "
-                             "(fgrn.behavioural_ct_check, fgrn.command_threshold)")
+            raise UsageError(
+                f"--set {item}: this command takes only FGRN rules, fgrn.KEY=VALUE "
+                "(fgrn.behavioural_ct_check, fgrn.command_threshold)"
+            )
         try:
             apply_override(data, item, "--set")
         except ConfigError as exc:
@@ -158,7 +166,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Commands of the other packages, each registering its own sub-parsers.
-_EXTENSIONS = ("fgrn_warp.robot.cli", "fgrn_warp.sim.cli", "fgrn_warp.evo.cli", "fgrn_warp.replay.cli", "fgrn_warp.experiments.cli", "fgrn_warp.champions_cli")
+_EXTENSIONS = (
+    "fgrn_warp.robot.cli",
+    "fgrn_warp.sim.cli",
+    "fgrn_warp.evo.cli",
+    "fgrn_warp.replay.cli",
+    "fgrn_warp.experiments.cli",
+    "fgrn_warp.champions_cli",
+)
 
 
 def main(argv=None) -> int:

@@ -11,14 +11,17 @@ def wild_genome(rng: np.random.Generator, length: int) -> G.Genome:
     """Any types in any order, windows anywhere (negative z too), some all-black
     promoters, affinities of both signs and all sizes."""
     types = rng.integers(0, 4, length)
+
     def windows():
-        w = np.column_stack([rng.uniform(-2.0, 0.8, length), rng.uniform(-1.2, 1.2, length),
-                             rng.uniform(-1.5, 1.5, length)])
+        w = np.column_stack(
+            [rng.uniform(-2.0, 0.8, length), rng.uniform(-1.2, 1.2, length), rng.uniform(-1.5, 1.5, length)]
+        )
         pre = rng.random(length) < 0.5
         w[pre] = G.PRE_EVOLVED_WINDOWS[rng.integers(0, 10, int(pre.sum()))]
         black = rng.random(length) < 0.05
         w[black] = ALL_BLACK
         return w
+
     affinity = np.where(rng.random(length) < 0.5, rng.uniform(-10000, 10000, length), rng.uniform(-3000, 3000, length))
     conc = np.where(rng.random(length) < 0.3, rng.uniform(0, 5, length), rng.uniform(0, 200, length))
     return G.Genome(types, windows(), windows(), affinity, conc)

@@ -4,17 +4,33 @@ import json
 
 import numpy as np
 import pytest
-
 from handmade import rotate_where
+
 from fgrn_warp.cli import main
 from fgrn_warp.evo.config import load_experiment
 from fgrn_warp.evo.evolution import start_evolution
 from fgrn_warp.evo.run_folder import best_path
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
-from fgrn_warp.experiments.ablation import MAINLY_ARMS, MAINLY_SHOULDERS, NEITHER, ablate, classify, module_roles, read_best_controllers
+from fgrn_warp.experiments.ablation import (
+    MAINLY_ARMS,
+    MAINLY_SHOULDERS,
+    NEITHER,
+    ablate,
+    classify,
+    module_roles,
+    read_best_controllers,
+)
 
 # tests/test_episode.py's SHORT trial; a one-generation GA only to make the run folder.
-SHORT = {"trial.decisions": 4, "trial.duration_s": 6.0, "ga.population": 2, "ga.children": 1, "ga.generations": 1, "device": "cpu"}
+SHORT = {
+    "trial.decisions": 4,
+    "trial.duration_s": 6.0,
+    "ga.population": 2,
+    "ga.children": 1,
+    "ga.generations": 1,
+    "device": "cpu",
+    "evaluation.workers": 1,
+}
 
 
 def run_folder_with(out, genomes, robot="crawler"):
@@ -44,7 +60,9 @@ def test_freezing_the_only_moving_module_kills_the_gait(crawler_folder):
     assert every.intact > 0.005 and not one.invalid and not every.invalid
     # The folder's own trials: the CLI gives the same numbers, as JSON and into --out.
     out = crawler_folder.parent / "ablation"
-    assert main(["ablate", str(crawler_folder), "--device", "cpu", "--json", "--out", str(out), "--modules", "fa1"]) == 0
+    assert (
+        main(["ablate", str(crawler_folder), "--device", "cpu", "--json", "--out", str(out), "--modules", "fa1"]) == 0
+    )
     record = json.loads((out / "ablation.json").read_text())
     assert record["format"] == "fgrn-ablation/1"
     first = record["runs"][0]
@@ -70,7 +88,9 @@ def test_masks_are_per_world(tmp_path):
         def run(self, genomes, failed):
             self.failed = np.asarray(failed)
             n = len(genomes)
-            return type("R", (), {"velocity": np.linspace(0.01, 0.02, n), "valid": np.ones(n, bool), "reasons": [None] * n})()
+            return type(
+                "R", (), {"velocity": np.linspace(0.01, 0.02, n), "valid": np.ones(n, bool), "reasons": [None] * n}
+            )()
 
     recorder = Recorder()
     config = load_experiment("crawler", values={**SHORT, "runs": 2})
@@ -96,24 +116,45 @@ def test_each_folder_is_ablated_under_its_own_fgrn_rules(tmp_path, monkeypatch):
             n = len(genomes)
             return type("R", (), {"velocity": np.full(n, 0.01), "valid": np.ones(n, bool), "reasons": [None] * n})()
 
-    folders = [start_evolution(load_experiment("crawler", [f"fgrn.command_threshold={t}"], {**SHORT, "runs": 1}),
-                               tmp_path / str(t), SyntheticEvaluator()).run().folder for t in (0.1, 0.2)]
+    folders = [
+        start_evolution(
+            load_experiment("crawler", [f"fgrn.command_threshold={t}"], {**SHORT, "runs": 1}),
+            tmp_path / str(t),
+            SyntheticEvaluator(),
+        )
+        .run()
+        .folder
+        for t in (0.1, 0.2)
+    ]
     ablate([read_best_controllers(f) for f in folders], evaluator_for=Recorder)
     assert seen == [FgrnOptions(command_threshold=0.1), FgrnOptions(command_threshold=0.2)]
     seen.clear()
     monkeypatch.setattr("fgrn_warp.experiments.ablation.evaluator_for_config", Recorder)
-    argv = ["ablate", *map(str, folders), "--json", "--set", "fgrn.behavioural_ct_check=true",
-            "--set", "fgrn.command_threshold=0.3333333333333333"]
+    argv = [
+        "ablate",
+        *map(str, folders),
+        "--json",
+        "--set",
+        "fgrn.behavioural_ct_check=true",
+        "--set",
+        "fgrn.command_threshold=0.3333333333333333",
+    ]
     assert main(argv) == 0
     assert seen == [FIRST_RULES]  # one rule set now: one evaluator
 
 
 @pytest.mark.parametrize("case", ["quadruped", "module", "missing", "incomplete-best"])
 def test_bad_input_is_a_clear_error_and_writes_nothing(tmp_path, capsys, case):
-    folder = run_folder_with(tmp_path / "runs", [rotate_where(0)], robot="quadruped" if case == "quadruped" else "crawler")
+    folder = run_folder_with(
+        tmp_path / "runs", [rotate_where(0)], robot="quadruped" if case == "quadruped" else "crawler"
+    )
     args = ["ablate", str(folder), "--out", str(tmp_path / "out"), "--device", "cpu"]
-    expected = {"quadruped": [str(folder), "no modules with role 'shoulder' and 'arm'"], "module": [str(folder), "no module 'arm9'", "fl1"],
-                "missing": ["nothing-here", "no such run folder"], "incomplete-best": ["run-00/best.json", "missing"]}[case]  # fmt: skip
+    expected = {
+        "quadruped": [str(folder), "no modules with role 'shoulder' and 'arm'"],
+        "module": [str(folder), "no module 'arm9'", "fl1"],
+        "missing": ["nothing-here", "no such run folder"],
+        "incomplete-best": ["run-00/best.json", "missing"],
+    }[case]
     if case == "module":
         args += ["--modules", "arm9"]
     if case == "missing":

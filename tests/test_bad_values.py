@@ -23,10 +23,23 @@ def _wrong(value) -> str:
 
 
 def _fields():
-    cases = [("seed", "abc"), ("runs", "abc"), ("device", "[1]"), ("failed_modules", "abc"), ("name", "[1]"),
-             ("robot", "[1]"), ("continue_from", "abc"), ("evaluation.workers", "abc")]
-    for section, cls in (("ga", GAParams), ("genome", GenomeSettings), ("trial", TrialSettings),
-                         ("fgrn", FgrnOptions), ("simulation", SimConfig)):
+    cases = [
+        ("seed", "abc"),
+        ("runs", "abc"),
+        ("device", "[1]"),
+        ("failed_modules", "abc"),
+        ("name", "[1]"),
+        ("robot", "[1]"),
+        ("continue_from", "abc"),
+        ("evaluation.workers", "abc"),
+    ]
+    for section, cls in (
+        ("ga", GAParams),
+        ("genome", GenomeSettings),
+        ("trial", TrialSettings),
+        ("fgrn", FgrnOptions),
+        ("simulation", SimConfig),
+    ):
         for f in dataclasses.fields(cls):
             cases.append((f"{section}.{f.name}", _wrong(getattr(cls(), f.name))))
     return cases
@@ -46,11 +59,14 @@ def test_a_wrong_typed_value_is_one_line_naming_the_key(tmp_path, capsys, key, v
     assert not out.exists() or not any(out.iterdir())
 
 
-@pytest.mark.parametrize("key, value, expected", [
-    ("simulation.tolerance", "1e-6", 1e-6),
-    ("ga.mutation_rate", "2e-2", 0.02),
-    ("fgrn.command_threshold", "5E-2", 0.05),
-])
+@pytest.mark.parametrize(
+    "key, value, expected",
+    [
+        ("simulation.tolerance", "1e-6", 1e-6),
+        ("ga.mutation_rate", "2e-2", 0.02),
+        ("fgrn.command_threshold", "5E-2", 0.05),
+    ],
+)
 def test_scientific_notation_is_a_number(key, value, expected):
     from fgrn_warp.evo.config import load_experiment
 

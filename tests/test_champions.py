@@ -9,9 +9,9 @@ from __future__ import annotations
 import json
 
 import pytest
+import regression_faults as faults
 import yaml
 
-import regression_faults as faults
 from fgrn_warp import champions as C
 from fgrn_warp.sim.episode import Trial
 
@@ -97,8 +97,12 @@ def test_simulation_change_is_reported():
 
 
 def test_comparison_tolerance_heading_and_floor():
-    record = {"robot": "r", "cpu_velocity": 0.010, "cpu_displacement": [0.3, 0.4],
-              "regression": {"tolerance": 0.005, "heading_tolerance_deg": 2.0}}
+    record = {
+        "robot": "r",
+        "cpu_velocity": 0.010,
+        "cpu_displacement": [0.3, 0.4],
+        "regression": {"tolerance": 0.005, "heading_tolerance_deg": 2.0},
+    }
     assert C.compare_velocity(record, 0.01004, 0.008).ok
     assert not C.compare_velocity(record, 0.01006, 0.008).ok
     assert not C.compare_velocity(record, 0.010, 0.011).ok
@@ -128,8 +132,14 @@ def _fake_run_folder(path, robot: str):
     path.mkdir()
     (path / "config.yaml").write_text(yaml.safe_dump({"format": "fgrn-experiment/1", "name": robot, "robot": robot}))
     (path / "run-00").mkdir()
-    best = {"run": 0, "robot": robot, "velocity": 0.01, "valid": True, "born": 0,
-            "genome": champion(FAULT_ROBOT)["genome"]}
+    best = {
+        "run": 0,
+        "robot": robot,
+        "velocity": 0.01,
+        "valid": True,
+        "born": 0,
+        "genome": champion(FAULT_ROBOT)["genome"],
+    }
     (path / "run-00" / "best.json").write_text(json.dumps(best))
     return path
 

@@ -5,7 +5,6 @@ import subprocess
 import sys
 
 import pytest
-
 from conftest import data_json
 
 RUN = [sys.executable, "-m", "fgrn_warp"]
@@ -20,8 +19,12 @@ def trace_vector(tmp_path):
 
 
 def _sets(options):
-    return ["--set", f"fgrn.behavioural_ct_check={str(options['behavioural_ct_check']).lower()}",
-            "--set", f"fgrn.command_threshold={options['command_threshold']!r}"]
+    return [
+        "--set",
+        f"fgrn.behavioural_ct_check={str(options['behavioural_ct_check']).lower()}",
+        "--set",
+        f"fgrn.command_threshold={options['command_threshold']!r}",
+    ]
 
 
 FIRST = {"behavioural_ct_check": True, "command_threshold": 1 / 3}
@@ -29,8 +32,12 @@ FIRST = {"behavioural_ct_check": True, "command_threshold": 1 / 3}
 
 def _trace(path, t, options, engine):
     inputs = ",".join(str(v) for v in t["inputs"])
-    out = subprocess.run(RUN + ["trace", str(path), "--inputs", inputs, "--ticks", "33", "--json"] + engine
-                         + _sets(options), capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        RUN + ["trace", str(path), "--inputs", inputs, "--ticks", "33", "--json"] + engine + _sets(options),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return json.loads(out.stdout)
 
 
@@ -68,29 +75,44 @@ def test_trace_takes_the_rules_a_champion_was_evolved_under(tmp_path):
     for record, expect in (({"fgrn": t["options"]}, t["options"]), ({}, FIRST)):
         path = tmp_path / "champion.json"
         path.write_text(json.dumps({"format": "fgrn-champion/1", **record, "genome": t["genome"]}))
-        out = subprocess.run(RUN + ["trace", str(path), "--inputs", inputs, "--ticks", "3", "--json", "--reference"],
-                             capture_output=True, text=True, check=True)
+        out = subprocess.run(
+            RUN + ["trace", str(path), "--inputs", inputs, "--ticks", "3", "--json", "--reference"],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         assert json.loads(out.stdout)["fgrn"] == expect
 
 
 def test_trace_rejects_bad_fgrn_settings(trace_vector):
     path, _ = trace_vector
-    for item, message in (("fgrn.command_threshold=1.5", "'fgrn.command_threshold' must be in [0, 1)"),
-                          ("fgrn.behavioural_ct_check=maybe", "'fgrn.behavioural_ct_check' must be true or false"),
-                          ("fgrn.theta=0.1", "unknown field(s) 'fgrn.theta'"),
-                          ("ga.population=3", "takes only FGRN rules")):
-        out = subprocess.run(RUN + ["trace", str(path), "--inputs", "1", "--reference", "--set", item],
-                             capture_output=True, text=True)
+    for item, message in (
+        ("fgrn.command_threshold=1.5", "'fgrn.command_threshold' must be in [0, 1)"),
+        ("fgrn.behavioural_ct_check=maybe", "'fgrn.behavioural_ct_check' must be true or false"),
+        ("fgrn.theta=0.1", "unknown field(s) 'fgrn.theta'"),
+        ("ga.population=3", "takes only FGRN rules"),
+    ):
+        out = subprocess.run(
+            RUN + ["trace", str(path), "--inputs", "1", "--reference", "--set", item], capture_output=True, text=True
+        )
         assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr, out.stderr
-    out = subprocess.run(RUN + ["trace", str(path), "--inputs", "1", "--reference", "--json", "--set",
-                                "fgrn.command_threshold=1e-3"], capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        RUN + ["trace", str(path), "--inputs", "1", "--reference", "--json", "--set", "fgrn.command_threshold=1e-3"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert json.loads(out.stdout)["fgrn"]["command_threshold"] == 0.001  # 1e-3 is a number
 
 
 def test_trace_table_and_errors(trace_vector, tmp_path):
     path, _ = trace_vector
-    out = subprocess.run(RUN + ["trace", str(path), "--inputs", "1,0,1", "--ticks", "2", "--reference"],
-                         capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        RUN + ["trace", str(path), "--inputs", "1,0,1", "--ticks", "2", "--reference"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert "tick" in out.stdout and "regulatory" in out.stdout
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"format": "fgrn-genome/1", "genes": [{"type": "x"}]}))
@@ -105,8 +127,9 @@ def test_trace_table_and_errors(trace_vector, tmp_path):
 def test_raster_prints_and_saves(tmp_path):
     from fgrn_warp.fgrn.reference import rasterise
 
-    out = subprocess.run(RUN + ["raster", "-0.738639485", "0.263344218", "0.950590533"],
-                         capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        RUN + ["raster", "-0.738639485", "0.263344218", "0.950590533"], capture_output=True, text=True, check=True
+    )
     rows = [list(map(int, r.split())) for r in out.stdout.strip().splitlines()]
     assert sum(rows, []) == rasterise((-0.738639485, 0.263344218, 0.950590533)).tolist()
     png = tmp_path / "p.png"
@@ -114,6 +137,7 @@ def test_raster_prints_and_saves(tmp_path):
     import matplotlib.image
 
     assert matplotlib.image.imread(png).shape[:2] == (15, 15)
-    out = subprocess.run(RUN + ["raster", "0", "0", "1", "--png", str(tmp_path / "no" / "p.png")],
-                         capture_output=True, text=True)
+    out = subprocess.run(
+        RUN + ["raster", "0", "0", "1", "--png", str(tmp_path / "no" / "p.png")], capture_output=True, text=True
+    )
     assert out.returncode == 2 and "cannot write" in out.stderr

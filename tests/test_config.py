@@ -4,7 +4,6 @@ overrides from the command line."""
 import pytest
 import yaml
 
-from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
 from fgrn_warp.evo.config import (
     EXPERIMENTS_DIR,
     ConfigError,
@@ -15,6 +14,7 @@ from fgrn_warp.evo.config import (
     load_experiment,
     with_trial_seconds,
 )
+from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
 
 
 def write(tmp_path, change=None, name="exp.yaml"):
@@ -34,7 +34,12 @@ def test_the_three_experiments_have_table1_settings():
         assert config.runs == 10 and config.ga == GAParams()
         assert (config.ga.population, config.ga.children, config.ga.generations) == (20, 16, 50)
         assert (config.ga.crossover_rate, config.ga.mutation_rate, config.ga.lifespan) == (0.4, 0.01, 10)
-        assert (config.trial.settle_s, config.trial.decisions, config.trial.control_period_s, config.trial.duration_s) == (1.0, 34, 1.5, 50.0)
+        assert (
+            config.trial.settle_s,
+            config.trial.decisions,
+            config.trial.control_period_s,
+            config.trial.duration_s,
+        ) == (1.0, 34, 1.5, 50.0)
         crawler = robot == "crawler"
         assert config.genome.environmental_genes == (10 if crawler else 9)
         assert config.genome.tilt_input is crawler
@@ -69,8 +74,14 @@ def test_resolved_config_round_trips():
         (lambda d: d.update(ga=[1]), "'ga' must be a mapping"),
         (lambda d: d.update(continue_from="runs/x"), "'continue_from' must be a mapping"),
         (lambda d: d.update(continue_from={"folder": "runs/x"}), "'continue_from.folder'"),
-        (lambda d: d.update(continue_from={"run_folder": "runs/x", "runs": [0, 1]}), "'continue_from.runs' lists 2 source runs but field 'runs' is 10"),
-        (lambda d: d.update(continue_from={"run_folder": "runs/x", "runs": "all"}), "'continue_from.runs' must be a list"),
+        (
+            lambda d: d.update(continue_from={"run_folder": "runs/x", "runs": [0, 1]}),
+            "'continue_from.runs' lists 2 source runs but field 'runs' is 10",
+        ),
+        (
+            lambda d: d.update(continue_from={"run_folder": "runs/x", "runs": "all"}),
+            "'continue_from.runs' must be a list",
+        ),
         (lambda d: d["fgrn"].update(command_threshold=1.0), "'fgrn.command_threshold' must be in \\[0, 1\\)"),
         (lambda d: d["fgrn"].update(command_threshold=-0.1), "'fgrn.command_threshold' must be in"),
         (lambda d: d["fgrn"].update(command_threshold="low"), "'fgrn.command_threshold' must be a number"),
@@ -115,7 +126,11 @@ def test_file_errors(tmp_path):
 
 
 def test_overrides():
-    config = load_experiment("quadruped", ["ga.mutation_rate=0.02", "simulation.substeps=300", "failed_modules=[y1]", "device=cuda:0"], {"seed": 5, "ga.population": 30})
+    config = load_experiment(
+        "quadruped",
+        ["ga.mutation_rate=0.02", "simulation.substeps=300", "failed_modules=[y1]", "device=cuda:0"],
+        {"seed": 5, "ga.population": 30},
+    )
     assert config.ga.mutation_rate == 0.02 and config.simulation == {"substeps": 300}
     assert config.failed_modules == ("y1",) and config.device == "cuda:0"
     assert config.seed == 5 and config.ga.population == 30

@@ -6,9 +6,9 @@ import sys
 
 import numpy as np
 import pytest
-
 from conftest import cuda_devices
 from handmade import rotate_where
+
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn.genome import save_genome
 from fgrn_warp.fgrn.trace import trace_reference
@@ -104,8 +104,9 @@ def test_mujoco_c_backend_is_independent_of_the_batch(warp_cpu):
 def test_solver_iteration_limit_is_not_an_overflow(warp_cpu):
     # MuJoCo-Warp flags a solver that stops at its iteration limit in the same
     # bitmask as a dropped contact; only the capacity bits make a robot invalid.
-    ev = EpisodeEvaluator("crawler", sim={"iterations": 1, "ls_iterations": 1}, trial=SHORT, device="cpu",
-                          tilt_input=True)
+    ev = EpisodeEvaluator(
+        "crawler", sim={"iterations": 1, "ls_iterations": 1}, trial=SHORT, device="cpu", tilt_input=True
+    )
     result = ev.run([rotate_where(1)])
     import mujoco_warp
 
@@ -140,30 +141,70 @@ RUN = [sys.executable, "-m", "fgrn_warp"]
 def test_evaluate_cli_json_and_table(tmp_path):
     path = tmp_path / "g.json"
     save_genome(rotate_where(1), path)
-    out = subprocess.run(RUN + ["evaluate", str(path), "--robot", "crawler", "--seconds", "3", "--device", "cpu",
-                                "--json", "--trace", str(tmp_path / "t.npz")], capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        RUN
+        + [
+            "evaluate",
+            str(path),
+            "--robot",
+            "crawler",
+            "--seconds",
+            "3",
+            "--device",
+            "cpu",
+            "--json",
+            "--trace",
+            str(tmp_path / "t.npz"),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     data = json.loads(out.stdout)
     assert set(data) == {"velocity", "valid", "commands", "fgrn"} and data["valid"]
     assert data["commands"]["fl2"] == [-1, -1] and data["commands"]["fa1"] == [0, 0]
     # The rules reach the episode: with θ = 0.999 the cell's output (-199) is a stop.
-    out = subprocess.run(RUN + ["evaluate", str(path), "--robot", "crawler", "--seconds", "3", "--device", "cpu",
-                                "--json", "--set", "fgrn.command_threshold=0.999"], capture_output=True, text=True,
-                         check=True)
+    out = subprocess.run(
+        RUN
+        + [
+            "evaluate",
+            str(path),
+            "--robot",
+            "crawler",
+            "--seconds",
+            "3",
+            "--device",
+            "cpu",
+            "--json",
+            "--set",
+            "fgrn.command_threshold=0.999",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     stopped = json.loads(out.stdout)
     assert stopped["commands"]["fl2"] == [0, 0] and stopped["fgrn"]["command_threshold"] == 0.999
     trace = np.load(tmp_path / "t.npz")
     assert trace["commands"].shape == (2, 5) and trace["hinge"].shape == (3, 5)
-    out = subprocess.run(RUN + ["evaluate", str(path), "--robot", "crawler", "--seconds", "1.5", "--device", "cpu"],
-                         capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        RUN + ["evaluate", str(path), "--robot", "crawler", "--seconds", "1.5", "--device", "cpu"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert "fl2  L" in out.stdout and "velocity:" in out.stdout
 
 
-@pytest.mark.parametrize("extra, message", [
-    (["--robot", "crawler", "--failed", "arm9"], "no module 'arm9'"),
-    (["--robot", "hexapod"], "hexapod"),
-    (["--robot", "crawler", "--seconds", "0"], "--seconds"),
-    (["--robot", "crawler", "--set", "fgrn.command_threshold=-1"], "'fgrn.command_threshold' must be in [0, 1)"),
-])
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--robot", "crawler", "--failed", "arm9"], "no module 'arm9'"),
+        (["--robot", "hexapod"], "hexapod"),
+        (["--robot", "crawler", "--seconds", "0"], "--seconds"),
+        (["--robot", "crawler", "--set", "fgrn.command_threshold=-1"], "'fgrn.command_threshold' must be in [0, 1)"),
+    ],
+)
 def test_evaluate_cli_errors(tmp_path, extra, message):
     path = tmp_path / "g.json"
     save_genome(rotate_where(1), path)

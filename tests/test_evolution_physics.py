@@ -10,7 +10,15 @@ import pytest
 from fgrn_warp.evo.config import load_experiment, with_trial_seconds
 from fgrn_warp.evo.evolution import resume_evolution, start_evolution
 
-TINY = {"runs": 1, "seed": 1, "device": "cpu", "ga.population": 6, "ga.children": 4, "ga.generations": 5}
+TINY = {
+    "runs": 1,
+    "seed": 1,
+    "device": "cpu",
+    "ga.population": 6,
+    "ga.children": 4,
+    "ga.generations": 5,
+    "evaluation.workers": 1,
+}  # one process: tests/test_workers.py covers the workers
 
 
 def tiny(**values):
@@ -18,7 +26,9 @@ def tiny(**values):
 
 
 def history(evolution, run=0):
-    return [{k: v for k, v in row.items() if k != "evaluations_per_s"} for row in evolution.history if row["run"] == run]
+    return [
+        {k: v for k, v in row.items() if k != "evaluations_per_s"} for row in evolution.history if row["run"] == run
+    ]
 
 
 def best(evolution, run=0):

@@ -16,7 +16,7 @@ from fgrn_warp.experiments.failure import FORMAT, run_failure, settings_for
 from fgrn_warp.report.run_report import write_report
 from fgrn_warp.robot.morphology import load_robot
 
-TINY = {"runs": 4, "ga.population": 6, "ga.children": 4, "ga.generations": 3}
+TINY = {"runs": 4, "ga.population": 6, "ga.children": 4, "ga.generations": 3, "evaluation.workers": 1}
 EQUAL_FILES = ("config.yaml", "initial_population.json", "summary.md", "run-00/best.json")
 
 
@@ -35,7 +35,9 @@ class MaskedSynthetic:
         return np.array([0.05, 0.1, 0.1, 0.2 + 0.5 * f, 0.7 - 0.5 * f])
 
     def run(self, genomes, failed=None):
-        failed = np.broadcast_to(self.default if failed is None else np.asarray(failed, bool), (len(genomes), len(self.names)))
+        failed = np.broadcast_to(
+            self.default if failed is None else np.asarray(failed, bool), (len(genomes), len(self.names))
+        )
         velocity = [landscape_velocity(g) * (1 - self.shares(g)[mask].sum()) for g, mask in zip(genomes, failed)]
         return EvaluationResult(velocity, np.ones(len(genomes), bool), [None] * len(genomes))
 
@@ -76,10 +78,14 @@ def test_the_steps_of_experiment2(whole, sources):
     average = np.mean([a["intact"] for a in ablation])
     assert state["average"] == pytest.approx(average)
     selected = {(s["folder"], s["run"]): s["arm"] for s in state["selected"]}
-    assert selected == {(a["folder"], a["run"]): a["classification"]["important_arm"] for a in ablation if a["intact"] > average}
+    assert selected == {
+        (a["folder"], a["run"]): a["classification"]["important_arm"] for a in ablation if a["intact"] > average
+    }
     continuations = [c for c in state["children"] if c["kind"] == "continuation"]
     # One child run folder per (source folder, arm), continuing exactly the selected runs.
-    assert sorted((c["source"], r, c["arm"]) for c in continuations for r in c["runs"]) == sorted((f, r, arm) for (f, r), arm in selected.items())
+    assert sorted((c["source"], r, c["arm"]) for c in continuations for r in c["runs"]) == sorted(
+        (f, r, arm) for (f, r), arm in selected.items()
+    )
     for child in state["children"]:
         config = load_experiment(whole / child["folder"] / "config.yaml")
         assert config.failed_modules == (child["arm"],)
@@ -96,7 +102,9 @@ def test_the_steps_of_experiment2(whole, sources):
     # Running the finished experiment again changes nothing and starts no new folder.
     before = sorted(p.name for p in whole.iterdir())
     text = (whole / failure.STATE).read_text()
-    run_failure(settings_for(sources, generations=4, runs=2), whole.parent, evaluator_for=MaskedSynthetic, log=lambda _: None)
+    run_failure(
+        settings_for(sources, generations=4, runs=2), whole.parent, evaluator_for=MaskedSynthetic, log=lambda _: None
+    )
     assert sorted(p.name for p in whole.iterdir()) == before and (whole / failure.STATE).read_text() == text
 
 
@@ -114,8 +122,13 @@ def test_an_interrupted_experiment_resumes_to_the_same_result(whole, sources, tm
     for a, b in zip(ours, theirs):
         for name in EQUAL_FILES:
             if (whole / b["folder"] / name).exists():
-                assert (cut / a["folder"] / name).read_text() == (whole / b["folder"] / name).read_text(), (b["folder"], name)
-        checkpoints = [json.loads((f / "checkpoint.json").read_text()) for f in (cut / a["folder"], whole / b["folder"])]
+                assert (cut / a["folder"] / name).read_text() == (whole / b["folder"] / name).read_text(), (
+                    b["folder"],
+                    name,
+                )
+        checkpoints = [
+            json.loads((f / "checkpoint.json").read_text()) for f in (cut / a["folder"], whole / b["folder"])
+        ]
         for data in checkpoints:
             for row in data["history"]:
                 del row["evaluations_per_s"]
@@ -128,7 +141,10 @@ def test_report_prints_table3_beside_the_paper_and_extends_fig7(whole, sources, 
         text = write_report(given, tmp_path / "report").read_text()
         assert "| velocity (m/s) | all runs | before failure (selected) | after failure (selected) |" in text
         assert "| paper | 0.0248 | 0.0262 | 0.0145 |" in text
-        assert "| velocity (m/s) | after 30 more generations, broken | same controllers, repaired | from scratch, broken (all runs) |" in text
+        assert (
+            "| velocity (m/s) | after 30 more generations, broken | same controllers, repaired | from scratch, "
+            "broken (all runs) |" in text
+        )
         assert "| paper | 0.0245 | 0.0235 | 0.0244 |" in text
         table = json.loads((whole / failure.STATE).read_text())["table3"]
         assert "| ours | " + " | ".join(f"{table[k]:.4f}" for k in failure.BEFORE_KEYS) + " |" in text

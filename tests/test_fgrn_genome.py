@@ -9,8 +9,13 @@ import pytest
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn.genome import Genome, GenomeError, load_genome, save_genome
 
-GENE = {"type": "regulatory", "promoter": [0.1, 0.2, 0.3], "coding": [0.4, 0.5, 0.6], "affinity": -4200.0,
-        "conc_threshold": 35.5}
+GENE = {
+    "type": "regulatory",
+    "promoter": [0.1, 0.2, 0.3],
+    "coding": [0.4, 0.5, 0.6],
+    "affinity": -4200.0,
+    "conc_threshold": 35.5,
+}
 
 
 def doc(*genes):
@@ -105,11 +110,15 @@ def test_mutation_rates_and_ranges():
         assert np.all(d <= 0.5)
         assert np.all(np.abs(child.affinity - parent.affinity) <= 16384)
         assert np.all(np.abs(child.conc_threshold - parent.conc_threshold) <= 100)
-        changed = (child.types != parent.types)
+        changed = child.types != parent.types
         assert np.all(child.types[changed] != parent.types[changed])
-        changed_fields += int((d > 0).sum() + (child.coding != parent.coding).sum() + changed.sum()
-                              + (child.affinity != parent.affinity).sum()
-                              + (child.conc_threshold != parent.conc_threshold).sum())
+        changed_fields += int(
+            (d > 0).sum()
+            + (child.coding != parent.coding).sum()
+            + changed.sum()
+            + (child.affinity != parent.affinity).sum()
+            + (child.conc_threshold != parent.conc_threshold).sum()
+        )
     fields = len(parent) * (3 + 3 + 1 + 1 + 1)
     rate = changed_fields / (fields * (trials - size_changes))
     assert 0.006 < rate < 0.014

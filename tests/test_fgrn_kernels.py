@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 import warp as wp
-
 from conftest import cuda_devices, data_json
 from fgrn_cases import ALL_BLACK, edge_genomes, wild_genome
+
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn import kernels as K
 from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
@@ -14,8 +14,12 @@ from fgrn_warp.fgrn.trace import trace_cells, trace_reference
 
 
 def _windows(genomes):
-    return [(k, l, which, w) for k, g in enumerate(genomes) for l in range(len(g))
-            for which, w in ((0, g.promoter[l]), (1, g.coding[l]))]
+    return [
+        (k, l, which, w)
+        for k, g in enumerate(genomes)
+        for l in range(len(g))
+        for which, w in ((0, g.promoter[l]), (1, g.coding[l]))
+    ]
 
 
 def test_reference_rasters_match_vectors():
@@ -29,8 +33,13 @@ def test_reference_rasters_match_vectors():
 @pytest.mark.parametrize("device", ["cpu"] + cuda_devices())
 def test_kernel_rasters_match_vectors(device):
     vectors = data_json("fgrn/rasters.json")
-    genome = G.Genome([0] * len(vectors), [v["window"] for v in vectors], [v["window"] for v in vectors][::-1],
-                      np.zeros(len(vectors)), np.zeros(len(vectors)))
+    genome = G.Genome(
+        [0] * len(vectors),
+        [v["window"] for v in vectors],
+        [v["window"] for v in vectors][::-1],
+        np.zeros(len(vectors)),
+        np.zeros(len(vectors)),
+    )
     rasters = K.GenomeBatch.from_genomes([genome], device=device).rasters.numpy()
     for l, v in enumerate(vectors):
         assert rasters[0, l, 0].tolist() == v["pixels"]
@@ -80,8 +89,9 @@ def test_option_vectors_differ_from_the_first_rules():
     for t in data_json("fgrn/traces_options.json"):
         genome = G.Genome.from_dict(t["genome"])
         first = trace_reference(genome, t["inputs"], len(t["expect"]), FIRST_RULES)
-        differ += any(a["command"] != e["command"] or abs(a["output"] - e["output"]) > 1e-9
-                      for a, e in zip(first, t["expect"]))
+        differ += any(
+            a["command"] != e["command"] or abs(a["output"] - e["output"]) > 1e-9 for a, e in zip(first, t["expect"])
+        )
     assert differ >= 8
 
 
@@ -102,8 +112,10 @@ def _random_batch(seed, n_genomes, n_cells, ticks_inputs=10):
     rng = np.random.default_rng(seed)
     genomes = edge_genomes(rng)
     lengths = rng.integers(1, 48, n_genomes - len(genomes))
-    genomes += [wild_genome(rng, int(n)) if k % 2 else G.random_genome(rng, int(rng.integers(0, 12)))
-                for k, n in enumerate(lengths)]
+    genomes += [
+        wild_genome(rng, int(n)) if k % 2 else G.random_genome(rng, int(rng.integers(0, 12)))
+        for k, n in enumerate(lengths)
+    ]
     owner = np.concatenate([np.arange(n_genomes), rng.integers(0, n_genomes, n_cells - n_genomes)])
     inputs = rng.choice([0.0, 1.0, 0.5, rng.uniform()], size=(n_cells, ticks_inputs))
     inputs[rng.random(n_cells) < 0.1] = 0.0  # no environmental protein present at all
@@ -121,8 +133,12 @@ def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500, per_bl
         k, l, which, w = windows[n]
         assert np.array_equal(rasters[k, l, which], rasterise(w)), (k, l, which)
     cells = K.CellState.create(batch, owner)
-    refs = [ReferenceCell(genomes[g], rasters=(rasters[g, : len(genomes[g]), 0], rasters[g, : len(genomes[g]), 1]),
-                          options=options) for g in owner]
+    refs = [
+        ReferenceCell(
+            genomes[g], rasters=(rasters[g, : len(genomes[g]), 0], rasters[g, : len(genomes[g]), 1]), options=options
+        )
+        for g in owner
+    ]
     cell_inputs = wp.array(inputs, dtype=wp.float64, device=device)
     commands_seen = set()
     for t in range(ticks):
@@ -155,8 +171,14 @@ def _history(genomes, owner, inputs, ticks=6, device="cpu", options=None, **layo
     history = []
     for _ in range(ticks):
         K.tick(batch, cells, x, **layout)
-        history.append((cells.output.numpy().copy(), cells.conc.numpy().copy(), cells.behaviour.numpy().copy(),
-                        cells.command.numpy().copy()))
+        history.append(
+            (
+                cells.output.numpy().copy(),
+                cells.conc.numpy().copy(),
+                cells.behaviour.numpy().copy(),
+                cells.command.numpy().copy(),
+            )
+        )
     return history
 
 
@@ -171,8 +193,9 @@ def test_both_layouts_agree_bit_for_bit(warp_cpu, options):
     # The per-thread (CPU) and per-block (CUDA) layouts sum exactly (integers and
     # multiples of QUANTUM), so their order does not matter.
     genomes, owner, inputs = _random_batch(3, 120, 300)
-    _assert_same_bits([_history(genomes, owner, inputs, options=options, per_block=per_block)
-                       for per_block in (False, True)])
+    _assert_same_bits(
+        [_history(genomes, owner, inputs, options=options, per_block=per_block) for per_block in (False, True)]
+    )
 
 
 def test_options_per_genome_equal_each_genome_alone(warp_cpu):
@@ -195,8 +218,10 @@ def test_options_change_the_commands(warp_cpu):
     # The gate and θ reach the kernels: over random genomes the three rule sets give
     # different commands, and θ = 0 stops only where the output is exactly 0.
     genomes, owner, inputs = _random_batch(3, 120, 300)
-    last = {o: _history(genomes, owner, inputs, options=o)[-1] for o in (FgrnOptions(False, 1 / 3), FIRST_RULES,
-                                                                        FgrnOptions(False, 0.0))}
+    last = {
+        o: _history(genomes, owner, inputs, options=o)[-1]
+        for o in (FgrnOptions(False, 1 / 3), FIRST_RULES, FgrnOptions(False, 0.0))
+    }
     commands = [h[3] for h in last.values()]
     assert not np.array_equal(commands[0], commands[1]) and not np.array_equal(commands[0], commands[2])
     output, command = last[FgrnOptions(False, 0.0)][0], commands[2]
@@ -211,8 +236,12 @@ def test_block_layout_with_many_threads_per_cell_agrees_bit_for_bit(warp_cpu, mo
     # 64 (several per thread) and 256 (one each, some threads without a pixel).
     monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
     genomes, owner, inputs = _random_batch(5, 40, 60)
-    _assert_same_bits([_history(genomes, owner, inputs, ticks=4, per_block=False),
-                       _history(genomes, owner, inputs, ticks=4, per_block=True, block_dim=block_dim)])
+    _assert_same_bits(
+        [
+            _history(genomes, owner, inputs, ticks=4, per_block=False),
+            _history(genomes, owner, inputs, ticks=4, per_block=True, block_dim=block_dim),
+        ]
+    )
 
 
 def test_genome_too_long_for_the_merge_keys_is_an_error(warp_cpu):
@@ -246,9 +275,13 @@ def test_cuda_is_deterministic_at_any_block_size_and_agrees_with_the_cpu(device)
 def test_all_black_promoter_never_binds_on_affinity_alone(warp_cpu):
     # D = 0 and C̄ = 0 for an empty M: binds for AT < 0; with CT = 0 its output is 0
     # whether or not the behavioural gate is on.
-    g = G.Genome([G.BEHAVIOURAL, G.RECEPTOR, G.ENVIRONMENTAL], [ALL_BLACK, ALL_BLACK, ALL_BLACK],
-                 [G.PRE_EVOLVED_WINDOWS[1], G.PRE_EVOLVED_WINDOWS[1], G.PRE_EVOLVED_WINDOWS[1]],
-                 [-5.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    g = G.Genome(
+        [G.BEHAVIOURAL, G.RECEPTOR, G.ENVIRONMENTAL],
+        [ALL_BLACK, ALL_BLACK, ALL_BLACK],
+        [G.PRE_EVOLVED_WINDOWS[1], G.PRE_EVOLVED_WINDOWS[1], G.PRE_EVOLVED_WINDOWS[1]],
+        [-5.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0],
+    )
     out = trace_cells([g], [[1.0]], 2, "cpu")[0]
     assert out[0]["output"] == 0.0 and out[0]["command"] == 0
 

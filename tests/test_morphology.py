@@ -6,8 +6,6 @@ and rigid groups of the reference analysis tests/data/atron/robots.json.
 
 from __future__ import annotations
 
-import copy
-import json
 import sys
 from pathlib import Path
 

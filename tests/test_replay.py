@@ -4,29 +4,29 @@ champion's media at the end of `evolve`, and clear errors that write nothing."""
 import contextlib
 import io
 import json
-from pathlib import Path
 import re
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from handmade import rotate_where
 from PIL import Image
 
 from fgrn_warp.cli import main
 from fgrn_warp.evo import evolution as evolution_module
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
 from fgrn_warp.fgrn.genome import save_genome
+from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
 from fgrn_warp.fgrn.reference import ReferenceCell
 from fgrn_warp.replay import animation, scene3d
 from fgrn_warp.replay.animation import FLAT_HEIGHT, FLAT_WIDTH, HEIGHT, WIDTH
 from fgrn_warp.replay.champion import CHAMPION_FILES, write_champion_media
-from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
 from fgrn_warp.replay.fgrn_picture import trace_cell
 from fgrn_warp.replay.gait import GAIT_SIZE
 from fgrn_warp.replay.record import MAX_FRAMES, frame_every
 from fgrn_warp.replay.viewers import USD_MISSING, usd_available
-from handmade import rotate_where
 
 SECONDS = "3"  # two decisions: every test trial stays short
 
@@ -99,6 +99,7 @@ def test_3d_animation_shows_the_robot_moving(replayed):
     saturated = (still.max(axis=2) - still.min(axis=2)) > 60  # module colours (floor and sky are near grey)
     assert saturated.mean() > 0.003, saturated.mean()
     np.testing.assert_array_less(np.abs(frames[-1] - still).mean(), 3)  # the still is the last frame
+
     # fl2 turns 90 degrees a period: the picture changes from decision to decision.
     def changed(a, b):  # share of the pixels that changed clearly
         return float((np.abs(a - b).max(axis=2) > 40).mean())
@@ -166,7 +167,9 @@ def test_reference_cell_trace_matches_the_genome_design(options):
     # still binds and outputs -(0 - 1) = 1, below θ: a stop.
     assert off.active[:, behavioural].any() == (not options.behavioural_ct_check)
     cell = ReferenceCell(genome, options=options)
-    assert [cell.tick([1, 1, 0, 0, 0, 0, 0, 0, 0])[1] for _ in range(3)] == on.command.tolist()  # the probe changes nothing
+    assert [
+        cell.tick([1, 1, 0, 0, 0, 0, 0, 0, 0])[1] for _ in range(3)
+    ] == on.command.tolist()  # the probe changes nothing
 
 
 def test_a_champion_replays_under_its_recorded_rules(tmp_path):
@@ -249,12 +252,16 @@ def _run_folder(tmp_path, genome_file, velocities=(0.01, 0.02)):
 
     folder = tmp_path / "crawler-run"
     folder.mkdir()
-    config = with_trial_seconds(load_experiment("crawler", values={"runs": len(velocities)}), float(SECONDS))
+    config = with_trial_seconds(
+        load_experiment("crawler", values={"runs": len(velocities), "evaluation.workers": 1}), float(SECONDS)
+    )
     write_config(folder, config)
     genome = json.loads(genome_file.read_text())
     for run, velocity in enumerate(velocities):
         (folder / f"run-{run:02d}").mkdir()
-        (folder / f"run-{run:02d}" / "best.json").write_text(json.dumps({"run": run, "velocity": velocity, "genome": genome}))
+        (folder / f"run-{run:02d}" / "best.json").write_text(
+            json.dumps({"run": run, "velocity": velocity, "genome": genome})
+        )
     return folder
 
 
@@ -281,7 +288,12 @@ def test_champion_media_skip_other_evaluators_and_never_raise(tmp_path, genome_f
 
 def test_evolve_with_a_synthetic_evaluator_writes_no_media(tmp_path, monkeypatch):
     monkeypatch.setattr(evolution_module, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
-    assert main(["evolve", "crawler", "--runs", "1", "--pop", "3", "--generations", "2", "--out", str(tmp_path), "--quiet"]) == 0
+    assert (
+        main(
+            ["evolve", "crawler", "--runs", "1", "--pop", "3", "--generations", "2", "--out", str(tmp_path), "--quiet"]
+        )
+        == 0
+    )
     (folder,) = tmp_path.iterdir()
     assert (folder / "summary.md").is_file()
     assert not any((folder / name).exists() for name in CHAMPION_FILES)
@@ -300,8 +312,25 @@ def test_replay_of_a_run_folder_uses_its_settings(tmp_path, genome_file, capsys)
 
 
 def test_evolve_with_physics_leaves_the_champion_media(tmp_path, capsys):
-    argv = ["evolve", "crawler", "--runs", "1", "--pop", "2", "--children", "1", "--generations", "1",
-            "--trial-seconds", SECONDS, "--device", "cpu", "--out", str(tmp_path), "--quiet"]
+    argv = [
+        "evolve",
+        "crawler",
+        "--runs",
+        "1",
+        "--pop",
+        "2",
+        "--children",
+        "1",
+        "--generations",
+        "1",
+        "--trial-seconds",
+        SECONDS,
+        "--device",
+        "cpu",
+        "--out",
+        str(tmp_path),
+        "--quiet",
+    ]
     assert main(argv) == 0
     (folder,) = tmp_path.iterdir()
     assert (folder / "summary.md").is_file() and (folder / "run-00" / "best.json").is_file()
@@ -317,7 +346,9 @@ def test_recorded_poses_are_each_frames_own(genome_file):
     from fgrn_warp.replay.record import ReplaySource, hemisphere_positions, quat_rotate, record
     from fgrn_warp.sim.cli import trial_for
 
-    replay = record(ReplaySource(load_genome(genome_file), "crawler", "spin", trial_for(float(SECONDS)), tilt_input=True))
+    replay = record(
+        ReplaySource(load_genome(genome_file), "crawler", "spin", trial_for(float(SECONDS)), tilt_input=True)
+    )
     mass = replay.model.body_mass.numpy()[: replay.body_q.shape[1]]
     local = replay.model.body_com.numpy()[: replay.body_q.shape[1]]
     q = replay.body_q

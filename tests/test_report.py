@@ -21,16 +21,27 @@ def tiny_run(out, robot, stop_after=None, **values):
 
 
 def test_report_table2_and_fig7(tmp_path):
-    folders = [tiny_run(tmp_path / "runs", "two_wheeler"), tiny_run(tmp_path / "runs", "quadruped"), tiny_run(tmp_path / "runs", "quadruped", seed=2)]
+    folders = [
+        tiny_run(tmp_path / "runs", "two_wheeler"),
+        tiny_run(tmp_path / "runs", "quadruped"),
+        tiny_run(tmp_path / "runs", "quadruped", seed=2),
+    ]
     path = write_report(folders, tmp_path / "report")
     text = path.read_text()
     assert (tmp_path / "report" / "fig7.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    header = "| robot | learning, mean (paper) | FGRN, mean (paper) | FGRN, std (paper) | FGRN, mean (ours) | FGRN, std (ours) | runs | generations | FGRN rules (ours) |"
+    header = (
+        "| robot | learning, mean (paper) | FGRN, mean (paper) | FGRN, std (paper) | FGRN, mean (ours) "
+        "| FGRN, std (ours) | runs | generations | FGRN rules (ours) |"
+    )
     assert header in text
     rows = [line for line in text.splitlines() if line.startswith("| quadruped") or line.startswith("| two-wheeler")]
     # The paper's row order; the two quadruped folders pool their runs.
-    assert rows[0].startswith("| quadruped | 0.0208 | 0.0260 | 0.0011 |") and rows[0].endswith("| 4 | 3 | gate off, θ 0.05 |")
-    assert rows[1].startswith("| two-wheeler | 0.0383 | 0.0586 | 0.0007 |") and rows[1].endswith("| 2 | 3 | gate off, θ 0.05 |")
+    assert rows[0].startswith("| quadruped | 0.0208 | 0.0260 | 0.0011 |") and rows[0].endswith(
+        "| 4 | 3 | gate off, θ 0.05 |"
+    )
+    assert rows[1].startswith("| two-wheeler | 0.0383 | 0.0586 | 0.0007 |") and rows[1].endswith(
+        "| 2 | 3 | gate off, θ 0.05 |"
+    )
     records = [load_run_folder(f) for f in folders]
     best = [json.loads((f / "run-00" / "best.json").read_text())["velocity"] for f in folders[1:]]
     best += [json.loads((f / "run-01" / "best.json").read_text())["velocity"] for f in folders[1:]]
@@ -54,7 +65,11 @@ def test_experiments_outside_table2_and_clashing_names(tmp_path):
     text = write_report([failed, other, plain], tmp_path / "report").read_text()
     rows = [line for line in text.splitlines() if line.startswith("| crawler [")]
     assert len(rows) == 3  # one name, three settings: each labelled by its first folder
-    assert [row.count("| 0.0210 | 0.0248 | 0.0038 |") for row in rows] == [0, 1, 1]  # no paper numbers with a failed module
+    assert [row.count("| 0.0210 | 0.0248 | 0.0038 |") for row in rows] == [
+        0,
+        1,
+        1,
+    ]  # no paper numbers with a failed module
     assert rows[0].startswith(f"| crawler [{failed.name}] | – | – | – |")
 
 
@@ -80,8 +95,11 @@ def test_folders_of_other_fgrn_rules_are_reported_apart(tmp_path):
     # The same experiment under the first rules is another row, its rules shown.
     new = tiny_run(tmp_path, "two_wheeler")
     first = tiny_run(tmp_path, "two_wheeler", **{"fgrn.behavioural_ct_check": True, "fgrn.command_threshold": 1 / 3})
-    rows = [line for line in write_report([new, first], tmp_path / "report").read_text().splitlines()
-            if line.startswith("| two_wheeler [")]
+    rows = [
+        line
+        for line in write_report([new, first], tmp_path / "report").read_text().splitlines()
+        if line.startswith("| two_wheeler [")
+    ]
     assert len(rows) == 2
     assert rows[0].endswith("| gate off, θ 0.05 |") and rows[1].endswith("| gate on, θ 0.333 |")
     assert "FGRN rules: behavioural C̄ ≥ CT gate on, command threshold 0.333333" in (first / "summary.md").read_text()

@@ -52,7 +52,16 @@ def uninterrupted(tmp_path):
 def test_run_folder_contents(uninterrupted):
     folder = uninterrupted
     assert folder.name.startswith("crawler-") and folder.name.endswith("-s1")
-    for name in ("config.yaml", "manifest.json", "checkpoint.json", "generations.csv", "fig7.png", "summary.md", "run-00/best.json", "run-01/best.json"):
+    for name in (
+        "config.yaml",
+        "manifest.json",
+        "checkpoint.json",
+        "generations.csv",
+        "fig7.png",
+        "summary.md",
+        "run-00/best.json",
+        "run-01/best.json",
+    ):
         assert (folder / name).is_file(), name
     assert not list(folder.rglob(".*.tmp"))
     manifest = json.loads((folder / "manifest.json").read_text())
@@ -110,14 +119,35 @@ def edit_json(path, change):
 @pytest.mark.parametrize(
     "damage, message",
     [
-        (lambda f: (f / "checkpoint.json").write_text('{"format": "fgrn-run/1", "gen'), "corrupt checkpoint, not valid JSON"),
+        (
+            lambda f: (f / "checkpoint.json").write_text('{"format": "fgrn-run/1", "gen'),
+            "corrupt checkpoint, not valid JSON",
+        ),
         (lambda f: edit_json(f / "checkpoint.json", lambda d: d.update(format="fgrn-run/0")), "another version"),
         (lambda f: edit_json(f / "manifest.json", lambda d: d.update(format="fgrn-run/2")), "another version"),
         (lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"].pop()), "corrupt checkpoint"),
-        (lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1]["population"][0]["genome"].update(genes=[])), "run 1 individual 0"),
-        (lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0].update(rng={"bit_generator": "MT19937"})), "run 0"),
-        (lambda f: (f / "config.yaml").write_text((f / "config.yaml").read_text().replace("lifespan: 10", "lifespan: 9")), "was config.yaml edited"),
-        (lambda f: (f / "config.yaml").write_text((f / "config.yaml").read_text().replace("lifespan: 10", "lifespan: 10\n  elitism: 2")), "ga.elitism"),
+        (
+            lambda f: edit_json(
+                f / "checkpoint.json", lambda d: d["runs"][1]["population"][0]["genome"].update(genes=[])
+            ),
+            "run 1 individual 0",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0].update(rng={"bit_generator": "MT19937"})),
+            "run 0",
+        ),
+        (
+            lambda f: (f / "config.yaml").write_text(
+                (f / "config.yaml").read_text().replace("lifespan: 10", "lifespan: 9")
+            ),
+            "was config.yaml edited",
+        ),
+        (
+            lambda f: (f / "config.yaml").write_text(
+                (f / "config.yaml").read_text().replace("lifespan: 10", "lifespan: 10\n  elitism: 2")
+            ),
+            "ga.elitism",
+        ),
         (lambda f: (f / "config.yaml").unlink(), "config.yaml is missing"),
         (lambda f: (f / "manifest.json").unlink(), "manifest.json"),
     ],
@@ -170,7 +200,29 @@ def parse(argv):
 def test_cli_evolve_stop_resume_report(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(evolution_module, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
     out = tmp_path / "runs"
-    args = parse(["evolve", "two_wheeler", "--seed", "7", "--runs", "2", "--pop", "10", "--generations", "4", "--trial-seconds", "6", "--set", "ga.mutation_rate=0.05", "--out", str(out), "--stop-after", "1", "--quiet"])
+    args = parse(
+        [
+            "evolve",
+            "two_wheeler",
+            "--seed",
+            "7",
+            "--runs",
+            "2",
+            "--pop",
+            "10",
+            "--generations",
+            "4",
+            "--trial-seconds",
+            "6",
+            "--set",
+            "ga.mutation_rate=0.05",
+            "--out",
+            str(out),
+            "--stop-after",
+            "1",
+            "--quiet",
+        ]
+    )
     assert args.run(args) == 0
     (folder,) = out.iterdir()
     assert folder.name.endswith("-s7")
@@ -194,7 +246,11 @@ def test_non_finite_velocities_are_invalid():
 
     from fgrn_warp.evo.evaluator import EvaluationResult
 
-    result = EvaluationResult([0.01, float("nan"), float("inf"), 0.02], [True, True, False, False], [None, None, "launched", "contact overflow"])
+    result = EvaluationResult(
+        [0.01, float("nan"), float("inf"), 0.02],
+        [True, True, False, False],
+        [None, None, "launched", "contact overflow"],
+    )
     assert result.velocity.tolist() == [0.01, 0.0, 0.0, 0.0]
     assert result.valid.tolist() == [True, False, False, False]
     assert result.reasons == [None, "non-finite velocity", "launched", "contact overflow"]
@@ -226,7 +282,11 @@ class RecordingEvaluator(SyntheticEvaluator):
 
 
 def continuing(source, tmp_path, **values):
-    return load_experiment("crawler", [f"continue_from.run_folder={source}"], {**SMALL, "runs": 1, "failed_modules": ["fl1"], "continue_from.runs": [1], **values})
+    return load_experiment(
+        "crawler",
+        [f"continue_from.run_folder={source}"],
+        {**SMALL, "runs": 1, "failed_modules": ["fl1"], "continue_from.runs": [1], **values},
+    )
 
 
 def test_continue_from_another_run_folder(tmp_path, uninterrupted):
@@ -253,9 +313,13 @@ def test_continue_from_errors(tmp_path, uninterrupted, stopped):
     with pytest.raises(RunFolderError, match="resume it first"):
         start_evolution(continuing(stopped, tmp_path), tmp_path / "x", SyntheticEvaluator())
     with pytest.raises(RunFolderError, match=r"names run\(s\) \[5\]"):
-        start_evolution(continuing(uninterrupted, tmp_path, **{"continue_from.runs": [5]}), tmp_path / "x", SyntheticEvaluator())
+        start_evolution(
+            continuing(uninterrupted, tmp_path, **{"continue_from.runs": [5]}), tmp_path / "x", SyntheticEvaluator()
+        )
     with pytest.raises(RunFolderError, match="'ga.population' is 9"):
-        start_evolution(continuing(uninterrupted, tmp_path, **{"ga.population": 9}), tmp_path / "x", SyntheticEvaluator())
+        start_evolution(
+            continuing(uninterrupted, tmp_path, **{"ga.population": 9}), tmp_path / "x", SyntheticEvaluator()
+        )
     with pytest.raises(RunFolderError, match="'continue_from.run_folder'.*no such run folder"):
         start_evolution(continuing(tmp_path / "nowhere", tmp_path), tmp_path / "x", SyntheticEvaluator())
     assert not (tmp_path / "x").exists()

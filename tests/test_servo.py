@@ -86,13 +86,17 @@ def test_reference_speed_limit_and_windup():
     # Blocked module (measured stays 0): the reference stops at the windup limit.
     goal, ref, hold, wf = np.array([[math.pi]]), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1))
     for _ in range(1000):
-        goal, ref, hold, wf = servo.servo_step_reference(goal, ref, hold, wf, np.zeros((1, 1)), [[0]], 0.01, math.pi / 4)
+        goal, ref, hold, wf = servo.servo_step_reference(
+            goal, ref, hold, wf, np.zeros((1, 1)), [[0]], 0.01, math.pi / 4
+        )
     assert ref[0, 0] == pytest.approx(math.pi / 4)
     # Free module (measured = reference): pi/2 takes 1.5 s at 1.047 rad/s.
     goal, ref = np.array([[math.pi / 2]]), np.zeros((1, 1))
     steps = 0
     while ref[0, 0] < math.pi / 2 - 1e-9:
-        goal, ref, hold, wf = servo.servo_step_reference(goal, ref, hold, wf, ref.copy(), [[0]], 1.047 * 0.01, math.pi / 4)
+        goal, ref, hold, wf = servo.servo_step_reference(
+            goal, ref, hold, wf, ref.copy(), [[0]], 1.047 * 0.01, math.pi / 4
+        )
         steps += 1
     assert steps == math.ceil((math.pi / 2) / (1.047 * 0.01))
 

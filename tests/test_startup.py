@@ -12,11 +12,14 @@ RUN = [sys.executable, "-m", "fgrn_warp"]
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-@pytest.mark.parametrize("command", [
-    ["raster", "0", "0", "1"],
-    ["trace", "assets/champions/two_wheeler.json", "--inputs", "1,0,1", "--ticks", "2", "--device", "cpu"],
-    ["robot", "show", "two_wheeler"],
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["raster", "0", "0", "1"],
+        ["trace", "assets/champions/two_wheeler.json", "--inputs", "1,0,1", "--ticks", "2", "--device", "cpu"],
+        ["robot", "show", "two_wheeler"],
+    ],
+)
 def test_commands_say_nothing_about_cuda(command):
     out = subprocess.run(RUN + command, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 0, out.stderr

@@ -6,8 +6,8 @@ from __future__ import annotations
 import csv
 
 import pytest
-
 import worker_faults
+
 from fgrn_warp.evo import workers as W
 from fgrn_warp.evo.config import load_experiment, with_trial_seconds
 from fgrn_warp.evo.evaluator import make_evaluator
@@ -56,8 +56,10 @@ def test_two_workers_give_the_same_run_and_resume(one_worker, tmp_path):
     assert rows(cut) == rows(one_worker)
 
 
-@pytest.mark.parametrize("fault, message", [(worker_faults.die, "worker process died"),
-                                            (worker_faults.fail, "a worker's evaluation failed on purpose")])
+@pytest.mark.parametrize(
+    "fault, message",
+    [(worker_faults.die, "worker process died"), (worker_faults.fail, "a worker's evaluation failed on purpose")],
+)
 def test_a_failing_worker_is_a_clear_error_and_the_folder_resumes(one_worker, tmp_path, monkeypatch, fault, message):
     evaluator = make_evaluator(tiny(2))
     evolution = start_evolution(tiny(2), tmp_path, evaluator)
@@ -78,7 +80,9 @@ def test_a_bad_workers_value_is_a_usage_error(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         main(["evolve", "two_wheeler", "--workers", "0", "--out", str(tmp_path)])
     assert info.value.code == 2
-    assert "argument --workers: must be a positive integer, 'ray' or 'ray://HOST:PORT', got '0'" in capsys.readouterr().err
+    assert (
+        "argument --workers: must be a positive integer, 'ray' or 'ray://HOST:PORT', got '0'" in capsys.readouterr().err
+    )
     assert not any(tmp_path.iterdir())
 
 

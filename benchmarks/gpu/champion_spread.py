@@ -4,6 +4,7 @@ CPU velocity (assets/champions/<robot>.json).
 
     python benchmarks/gpu/champion_spread.py [--device cuda:0] [--worlds 8] [--out FILE]
 """
+
 import argparse
 import json
 from pathlib import Path
@@ -36,16 +37,29 @@ def main(argv=None):
             valid += [bool(v) for v in result.valid]
         v = np.array(velocities)
         ref = record["cpu_velocity"]
-        row = {"robot": robot, "cpu_velocity": ref, "velocities": velocities, "valid": valid,
-               "mean": float(v.mean()), "std": float(v.std()), "min": float(v.min()), "max": float(v.max()),
-               "mean_vs_cpu": float(v.mean() / ref - 1), "max_deviation_vs_cpu": float(np.abs(v / ref - 1).max())}
+        row = {
+            "robot": robot,
+            "cpu_velocity": ref,
+            "velocities": velocities,
+            "valid": valid,
+            "mean": float(v.mean()),
+            "std": float(v.std()),
+            "min": float(v.min()),
+            "max": float(v.max()),
+            "mean_vs_cpu": float(v.mean() / ref - 1),
+            "max_deviation_vs_cpu": float(np.abs(v / ref - 1).max()),
+        }
         rows.append(row)
-        print(f"{robot:12s} cpu {ref:.6f}  here: mean {v.mean():.6f} (std {v.std() / v.mean():6.2%}, "
-              f"min {v.min():.6f}, max {v.max():.6f}; mean vs cpu {row['mean_vs_cpu']:+.2%}, "
-              f"worst {row['max_deviation_vs_cpu']:.2%}); {sum(valid)}/{len(valid)} valid", flush=True)
+        print(
+            f"{robot:12s} cpu {ref:.6f}  here: mean {v.mean():.6f} (std {v.std() / v.mean():6.2%}, "
+            f"min {v.min():.6f}, max {v.max():.6f}; mean vs cpu {row['mean_vs_cpu']:+.2%}, "
+            f"worst {row['max_deviation_vs_cpu']:.2%}); {sum(valid)}/{len(valid)} valid",
+            flush=True,
+        )
     if args.out:
-        args.out.write_text(json.dumps({"device": device_description(device), "worlds": args.worlds, "rows": rows},
-                                       indent=1))
+        args.out.write_text(
+            json.dumps({"device": device_description(device), "worlds": args.worlds, "rows": rows}, indent=1)
+        )
 
 
 if __name__ == "__main__":

@@ -4,9 +4,11 @@ kernel benchmark): the per-thread layout (the CPU's default) and the per-block l
 
     python benchmarks/gpu/layouts.py [DEVICE] [CELLS,CELLS,...] [--out FILE]
 """
+
 import argparse
 import json
 import sys
+from functools import partial
 from pathlib import Path
 
 import warp as wp
@@ -37,12 +39,13 @@ def main(argv=None):
         layouts += [(f"per block {b}", {"per_block": True, "block_dim": b}) for b in BLOCK_DIMS]
         for name, layout in layouts:
             cells = K.CellState.create(batch, owner)
-            seconds = timed(graphed(lambda: K.tick(batch, cells, x, **layout), device), device)
+            seconds = timed(graphed(partial(K.tick, batch, cells, x, **layout), device), device)
             rows.append({"cells": n, "layout": name, "cell_ticks_per_s": n / seconds, "tick_seconds": seconds})
-            print(f"{n:>8d} cells  {name:14s} {n / seconds:10.3g} cell-ticks/s  {seconds * 1e3:8.3f} ms/tick",
-                  flush=True)
+            print(
+                f"{n:>8d} cells  {name:14s} {n / seconds:10.3g} cell-ticks/s  {seconds * 1e3:8.3f} ms/tick", flush=True
+            )
         cells = K.CellState.create(batch, owner)
-        seconds = timed(graphed(lambda: K.sources(batch, cells, x), device), device)
+        seconds = timed(graphed(partial(K.sources, batch, cells, x), device), device)
         rows.append({"cells": n, "layout": "_sources only", "tick_seconds": seconds})
         print(f"{n:>8d} cells  {'_sources only':14s} {'':10s}               {seconds * 1e3:8.3f} ms", flush=True)
     if args.out:

@@ -25,7 +25,11 @@ def _worker_error():
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("evolve", help="evolve controllers for a robot; writes a run folder under --out")
-    p.add_argument("experiment", metavar="ROBOT_OR_CONFIG", help="an experiment of assets/experiments (two_wheeler, quadruped, crawler) or a config file")
+    p.add_argument(
+        "experiment",
+        metavar="ROBOT_OR_CONFIG",
+        help="an experiment of assets/experiments (two_wheeler, quadruped, crawler) or a config file",
+    )
     p.add_argument("--seed", type=int, help="base seed; run i uses SeedSequence(seed, spawn_key=(i,))")
     p.add_argument("--runs", type=int, help="independent runs, evaluated together")
     p.add_argument("--generations", type=int, help="generations including the initial population (paper: 50)")
@@ -34,11 +38,19 @@ def add_parser(subparsers) -> None:
     p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0")
     p.add_argument("--out", default="runs", help="folder that receives the run folder (default: runs)")
     p.add_argument("--trial-seconds", type=float, help="trial length in seconds (decisions follow)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override any config field, e.g. --set ga.mutation_rate=0.02 (repeatable)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override any config field, e.g. --set ga.mutation_rate=0.02 (repeatable)",
+    )
     _run_options(p)
     p.set_defaults(run=cmd_evolve)
 
-    p = subparsers.add_parser("resume", help="continue an interrupted run folder to the result an uninterrupted run gives")
+    p = subparsers.add_parser(
+        "resume", help="continue an interrupted run folder to the result an uninterrupted run gives"
+    )
     p.add_argument("run_dir", metavar="RUN_DIR")
     p.add_argument("--device", help="Warp device for the rest of the run")
     _run_options(p)
@@ -64,9 +76,13 @@ def workers_arg(text: str):
 
 
 def add_workers(p) -> None:
-    p.add_argument("--workers", type=workers_arg, metavar="N|ray|ray://HOST:PORT",
-                   help="evaluate each batch over N worker processes or a Ray cluster (default: the config's "
-                        "evaluation.workers, else one per core on a CPU, 1 on a GPU); results do not depend on it")
+    p.add_argument(
+        "--workers",
+        type=workers_arg,
+        metavar="N|ray|ray://HOST:PORT",
+        help="evaluate each batch over N worker processes or a Ray cluster (default: the config's "
+        "evaluation.workers, else one per core on a CPU, 1 on a GPU); results do not depend on it",
+    )
 
 
 def _run_options(p) -> None:
@@ -78,7 +94,14 @@ def _run_options(p) -> None:
 def config_from_args(args):
     """The experiment config with the command line's overrides applied."""
     path = experiment_path(args.experiment)
-    flags = {"seed": args.seed, "runs": args.runs, "device": args.device, "ga.generations": args.generations, "ga.population": args.pop, "ga.children": args.children}
+    flags = {
+        "seed": args.seed,
+        "runs": args.runs,
+        "device": args.device,
+        "ga.generations": args.generations,
+        "ga.population": args.pop,
+        "ga.children": args.children,
+    }
     values = {k: v for k, v in flags.items() if v is not None}
     if getattr(args, "workers", None) is not None:
         values["evaluation.workers"] = args.workers
@@ -119,7 +142,9 @@ def cmd_report(args) -> int:
     from fgrn_warp.report.run_report import write_report
 
     try:
-        path = write_report(args.run_dirs, args.out, skip_unreadable=lambda exc: print(f"warning: skipped: {exc}", file=sys.stderr))
+        path = write_report(
+            args.run_dirs, args.out, skip_unreadable=lambda exc: print(f"warning: skipped: {exc}", file=sys.stderr)
+        )
     except USER_ERRORS as exc:
         return _fail(exc)
     print(path.read_text())
@@ -141,8 +166,13 @@ def _run(evolution, args) -> int:
         return 0
     evaluator = evolution.evaluator
     backend = getattr(evaluator, "backend_name", None)
-    print(f"{config.name}: {config.runs} runs × {config.ga.generations} generations ({config.ga.evaluations} evaluations each) "
-          f"on {evaluator.device_name}" + (f" with {backend}" if backend else "") + f"; FGRN rules: {config.fgrn.describe()}")
+    print(
+        f"{config.name}: {config.runs} runs × {config.ga.generations} generations ({config.ga.evaluations} "
+        "evaluations each) "
+        f"on {evaluator.device_name}"
+        + (f" with {backend}" if backend else "")
+        + f"; FGRN rules: {config.fgrn.describe()}"
+    )
     print(f"run folder: {evolution.folder}")
     worker_error = _worker_error()
     try:
@@ -172,7 +202,10 @@ def _run(evolution, args) -> int:
 
         write_champion_media(evolution.folder, getattr(evolution.evaluator, "local", evolution.evaluator))
     else:
-        print(f"stopped after generation {evolution.generation - 1}; continue with: python -m fgrn_warp resume {evolution.folder}")
+        print(
+            f"stopped after generation {evolution.generation - 1}; continue with: python -m fgrn_warp resume "
+            f"{evolution.folder}"
+        )
     return 0
 
 
@@ -196,10 +229,14 @@ class WallTimeEstimate:
         took = time.monotonic() - self.began
         per_generation = took * (ga.children / ga.population if self.first == 0 else 1.0)
         left = per_generation * (ga.generations - evolution.generation)
-        lines = [f"estimated wall time: {_duration(took + left)} in all, {_duration(left)} left "
-                 f"(generation {self.first} took {took:.0f} s, compiling included)"]
+        lines = [
+            f"estimated wall time: {_duration(took + left)} in all, {_duration(left)} left "
+            f"(generation {self.first} took {took:.0f} s, compiling included)"
+        ]
         if self.quick_look and took + left > self.QUICK_LOOK_S:
-            lines.append(f"that is long for a CPU: for a quick look, stop (Ctrl-C; resume later) and run {self.quick_look}")
+            lines.append(
+                f"that is long for a CPU: for a quick look, stop (Ctrl-C; resume later) and run {self.quick_look}"
+            )
         return lines
 
 

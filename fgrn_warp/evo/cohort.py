@@ -12,8 +12,8 @@ result does not depend on the rest of the batch: bit for bit on the CPU).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import replace
-from typing import Callable
 
 from fgrn_warp.evo.evaluator import EvaluationResult, check_result
 from fgrn_warp.evo.evolution import Evolution
@@ -36,12 +36,18 @@ def check_cohort(evolutions: list[Evolution]) -> None:
         other = e.config.to_dict()
         differ = [k for k in SHARED_FIELDS if other[k] != first[k]]
         if differ:
-            raise CohortError(f"{e.folder}: differs from {evolutions[0].folder} in {', '.join(differ)}; "
-                              "a cohort's evolutions share one robot, trial and simulation")
+            raise CohortError(
+                f"{e.folder}: differs from {evolutions[0].folder} in {', '.join(differ)}; "
+                "a cohort's evolutions share one robot, trial and simulation"
+            )
 
 
-def run_cohort(evolutions: list[Evolution], evaluator, stop_after: int | None = None,
-               on_generation: Callable[[Evolution, list], None] | None = None) -> list[Evolution]:
+def run_cohort(
+    evolutions: list[Evolution],
+    evaluator,
+    stop_after: int | None = None,
+    on_generation: Callable[[Evolution, list], None] | None = None,
+) -> list[Evolution]:
     """Step every unfinished evolution one generation at a time, all of a generation's
     genomes in one `evaluator.evaluate(genomes, options=…)` call; checkpoint each
     after every generation, and finish each when its last generation is done."""
@@ -74,8 +80,9 @@ def run_cohort(evolutions: list[Evolution], evaluator, stop_after: int | None = 
 
 
 def _slice(result: EvaluationResult, start: int, stop: int) -> EvaluationResult:
-    return replace(result, velocity=result.velocity[start:stop], valid=result.valid[start:stop],
-                   reasons=result.reasons[start:stop])
+    return replace(
+        result, velocity=result.velocity[start:stop], valid=result.valid[start:stop], reasons=result.reasons[start:stop]
+    )
 
 
 __all__ = ["CohortError", "check_cohort", "run_cohort"]

@@ -126,12 +126,26 @@ class ExperimentConfig:
         }
 
     @classmethod
-    def from_dict(cls, data, source: str = "<config>") -> "ExperimentConfig":
+    def from_dict(cls, data, source: str = "<config>") -> ExperimentConfig:
         """Validate a `fgrn-experiment/1` mapping; errors name `source` and the field."""
         if not isinstance(data, dict):
             raise ConfigError(f"{source}: expected a mapping of config fields, got {type(data).__name__}")
-        top = {"format", "name", "robot", "seed", "runs", "device", "failed_modules", "ga", "genome", "fgrn", "trial",
-               "simulation", "evaluation", "continue_from"}
+        top = {
+            "format",
+            "name",
+            "robot",
+            "seed",
+            "runs",
+            "device",
+            "failed_modules",
+            "ga",
+            "genome",
+            "fgrn",
+            "trial",
+            "simulation",
+            "evaluation",
+            "continue_from",
+        }
         _no_unknown(data, top, source, "")
         if data.get("format") != FORMAT:
             raise ConfigError(f"{source}: field 'format' must be {FORMAT!r}, got {data.get('format')!r}")
@@ -142,7 +156,10 @@ class ExperimentConfig:
             if not data[key]:
                 raise ConfigError(f"{source}: field {key!r} is empty")
         if not all(c.isalnum() or c in "_-" for c in data["name"]):
-            raise ConfigError(f"{source}: field 'name' may hold only letters, digits, '_' and '-' (it names run folders), got {data['name']!r}")
+            raise ConfigError(
+                f"{source}: field 'name' may hold only letters, digits, '_' and '-' (it names run folders), got "
+                f"{data['name']!r}"
+            )
         seed = _int(data.get("seed", 1), source, "seed", minimum=0)
         runs = _int(data.get("runs", 10), source, "runs", minimum=1)
         device = data.get("device")
@@ -155,14 +172,19 @@ class ExperimentConfig:
         if simulation is None:
             simulation = {}
         if not isinstance(simulation, dict):
-            raise ConfigError(f"{source}: field 'simulation' must be a mapping (passed to fgrn_warp.sim.config), got {type(simulation).__name__}")
+            raise ConfigError(
+                f"{source}: field 'simulation' must be a mapping (passed to fgrn_warp.sim.config), got "
+                f"{type(simulation).__name__}"
+            )
         _check_simulation(simulation, source)
         ga = _section(GAParams, data.get("ga", {}), source, "ga")
         genome = _section(GenomeSettings, data.get("genome", {}), source, "genome")
         trial = _section(TrialSettings, data.get("trial", {}), source, "trial")
         _check_ga(ga, source)
         if genome.environmental_genes < 0:
-            raise ConfigError(f"{source}: field 'genome.environmental_genes' must be ≥ 0, got {genome.environmental_genes}")
+            raise ConfigError(
+                f"{source}: field 'genome.environmental_genes' must be ≥ 0, got {genome.environmental_genes}"
+            )
         _check_trial(trial, source)
         try:  # no section (or null): the first rules, as in a config from before the options existed
             fgrn = options_of_record(data.get("fgrn"))
@@ -171,10 +193,21 @@ class ExperimentConfig:
         continue_from = _continue_from(data.get("continue_from"), source, runs)
         evaluation = _evaluation(data.get("evaluation"), source)
         return cls(
-            name=data["name"], robot=data["robot"], seed=seed, runs=runs, device=device,
-            failed_modules=tuple(failed), ga=ga, genome=genome, fgrn=fgrn, trial=trial,
-            simulation=dict(simulation), evaluation=evaluation, continue_from=continue_from, source=source,
-        )  # fmt: skip
+            name=data["name"],
+            robot=data["robot"],
+            seed=seed,
+            runs=runs,
+            device=device,
+            failed_modules=tuple(failed),
+            ga=ga,
+            genome=genome,
+            fgrn=fgrn,
+            trial=trial,
+            simulation=dict(simulation),
+            evaluation=evaluation,
+            continue_from=continue_from,
+            source=source,
+        )
 
 
 def _no_unknown(data: dict, allowed: set[str], source: str, prefix: str) -> None:
@@ -264,13 +297,22 @@ def _continue_from(data, source: str, runs: int) -> ContinueFrom | None:
     _no_unknown(data, {"run_folder", "runs"}, source, "continue_from")
     folder = data.get("run_folder")
     if not isinstance(folder, str) or not folder:
-        raise ConfigError(f"{source}: field 'continue_from.run_folder' must be the path of a run folder, got {folder!r}")
+        raise ConfigError(
+            f"{source}: field 'continue_from.run_folder' must be the path of a run folder, got {folder!r}"
+        )
     chosen = data.get("runs")
     if chosen is not None:
-        if not isinstance(chosen, list) or not all(isinstance(r, int) and not isinstance(r, bool) and r >= 0 for r in chosen):
-            raise ConfigError(f"{source}: field 'continue_from.runs' must be a list of run indices (0, 1, …) or null, got {chosen!r}")
+        if not isinstance(chosen, list) or not all(
+            isinstance(r, int) and not isinstance(r, bool) and r >= 0 for r in chosen
+        ):
+            raise ConfigError(
+                f"{source}: field 'continue_from.runs' must be a list of run indices (0, 1, …) or null, got {chosen!r}"
+            )
         if len(chosen) != runs:
-            raise ConfigError(f"{source}: field 'continue_from.runs' lists {len(chosen)} source runs but field 'runs' is {runs}; one new run continues each")
+            raise ConfigError(
+                f"{source}: field 'continue_from.runs' lists {len(chosen)} source runs but field 'runs' is {runs}; "
+                "one new run continues each"
+            )
         chosen = tuple(chosen)
     return ContinueFrom(folder, chosen)
 
@@ -304,7 +346,8 @@ def _check_trial(trial: TrialSettings, source: str) -> None:
     if trial.decisions != expected:
         raise ConfigError(
             f"{source}: field 'trial.decisions' is {trial.decisions}, but a {trial.duration_s:g} s trial with "
-            f"control period {trial.control_period_s:g} s has {expected} decisions (t = 0, {trial.control_period_s:g}, …); "
+            f"control period {trial.control_period_s:g} s has {expected} decisions (t = 0, "
+            f"{trial.control_period_s:g}, …); "
             f"set trial.decisions to {expected}"
         )
 
@@ -372,10 +415,15 @@ def check_robot(config: ExperimentConfig) -> None:
     names = [m.name for m in robot.modules]
     unknown = [m for m in config.failed_modules if m not in names]
     if unknown:
-        raise ConfigError(f"{config.source}: field 'failed_modules' names {unknown}, not modules of {config.robot!r}; its modules: {', '.join(names)}")
+        raise ConfigError(
+            f"{config.source}: field 'failed_modules' names {unknown}, not modules of {config.robot!r}; its modules: "
+            f"{', '.join(names)}"
+        )
 
 
-def load_experiment(robot_or_config: str | Path, overrides: list[str] = (), values: dict | None = None) -> ExperimentConfig:
+def load_experiment(
+    robot_or_config: str | Path, overrides: list[str] = (), values: dict | None = None
+) -> ExperimentConfig:
     return load_config(experiment_path(robot_or_config), overrides, values)
 
 
@@ -420,5 +468,7 @@ def set_field(data: dict, key: str, value, source: str) -> None:
 
 def with_trial_seconds(config: ExperimentConfig, seconds: float) -> ExperimentConfig:
     """The same experiment with a shorter or longer trial (decisions follow)."""
-    trial = replace(config.trial, duration_s=float(seconds), decisions=decisions_for(seconds, config.trial.control_period_s))
+    trial = replace(
+        config.trial, duration_s=float(seconds), decisions=decisions_for(seconds, config.trial.control_period_s)
+    )
     return ExperimentConfig.from_dict({**config.to_dict(), "trial": asdict(trial)}, source=config.source)

@@ -48,7 +48,9 @@ class EvaluationResult:
             )
         # A non-finite velocity is no fitness either; an invalid individual scores 0 (ATRON.md §4).
         finite = np.isfinite(self.velocity)
-        self.reasons = [r if ok or not v else "non-finite velocity" for r, ok, v in zip(self.reasons, finite, self.valid)]
+        self.reasons = [
+            r if ok or not v else "non-finite velocity" for r, ok, v in zip(self.reasons, finite, self.valid)
+        ]
         self.valid = self.valid & finite
         self.velocity = np.where(self.valid, self.velocity, 0.0)
 
@@ -67,7 +69,7 @@ class Evaluator(Protocol):
     def evaluate(self, genomes: list[Genome]) -> EvaluationResult: ...
 
 
-def make_evaluator(config: "ExperimentConfig", workers=None) -> Evaluator:
+def make_evaluator(config: ExperimentConfig, workers=None) -> Evaluator:
     """The episode evaluator of `fgrn_warp.sim.episode` for this experiment, over
     `workers` processes (default: the config's `evaluation.workers`, else one per core
     on a CPU and 1 on a GPU) or a Ray cluster (fgrn_warp.evo.workers). Its settings are
@@ -95,19 +97,31 @@ def make_evaluator(config: "ExperimentConfig", workers=None) -> Evaluator:
         chosen = W.default_workers(local.device)
     if chosen == 1:
         return local
-    spec = W.EvaluatorSpec(config.robot, dict(config.simulation), config.trial.to_dict(), local.device,
-                           config.genome.tilt_input, tuple(config.failed_modules), config.fgrn.to_dict())
+    spec = W.EvaluatorSpec(
+        config.robot,
+        dict(config.simulation),
+        config.trial.to_dict(),
+        local.device,
+        config.genome.tilt_input,
+        tuple(config.failed_modules),
+        config.fgrn.to_dict(),
+    )
     if isinstance(chosen, str):
         address = None if chosen == "ray" else chosen
-        return W.RayEvaluator(spec, address, device_name=local.device_name, backend_name=local.backend_name,
-                              local=local)
+        return W.RayEvaluator(
+            spec, address, device_name=local.device_name, backend_name=local.backend_name, local=local
+        )
     return W.PoolEvaluator(spec, chosen, device_name=local.device_name, backend_name=local.backend_name, local=local)
 
 
 def check_result(result: EvaluationResult, n: int, evaluator) -> EvaluationResult:
     """The result of a batch of `n` genomes, or an error naming the evaluator."""
     if not isinstance(result, EvaluationResult):
-        raise TypeError(f"{type(evaluator).__name__}.evaluate returned {type(result).__name__}, expected EvaluationResult")
+        raise TypeError(
+            f"{type(evaluator).__name__}.evaluate returned {type(result).__name__}, expected EvaluationResult"
+        )
     if result.velocity.shape[0] != n:
-        raise ValueError(f"{type(evaluator).__name__}.evaluate returned {result.velocity.shape[0]} velocities for {n} genomes")
+        raise ValueError(
+            f"{type(evaluator).__name__}.evaluate returned {result.velocity.shape[0]} velocities for {n} genomes"
+        )
     return result

@@ -11,9 +11,9 @@ depends neither on how many runs share the batch nor on where it was interrupted
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -76,7 +76,11 @@ class Evolution:
     def complete(self) -> bool:
         return self.generation >= self.config.ga.generations
 
-    def run(self, stop_after: int | None = None, on_generation: Callable[["Evolution", list[GenerationStats]], None] | None = None) -> "Evolution":
+    def run(
+        self,
+        stop_after: int | None = None,
+        on_generation: Callable[[Evolution, list[GenerationStats]], None] | None = None,
+    ) -> Evolution:
         """Evolve up to the configured number of generations (or through generation
         `stop_after`), checkpointing after each; at the end write fig7.png and summary.md."""
         last = self.config.ga.generations - 1 if stop_after is None else min(stop_after, self.config.ga.generations - 1)
@@ -115,7 +119,13 @@ class Evolution:
         stats, offset = [], 0
         for run, batch in zip(self.runs, batches):
             born = [
-                Individual(genome, float(result.velocity[offset + i]), bool(result.valid[offset + i]), result.reasons[offset + i], born=g)
+                Individual(
+                    genome,
+                    float(result.velocity[offset + i]),
+                    bool(result.valid[offset + i]),
+                    result.reasons[offset + i],
+                    born=g,
+                )
                 for i, genome in enumerate(batch)
             ]
             offset += len(batch)
@@ -127,7 +137,11 @@ class Evolution:
             run.evaluations += len(born)
             run.invalid += invalid
             best, mean, std = population_stats(run.population)
-            stats.append(GenerationStats(g, run.index, best, mean, std, run.best.velocity, len(born), invalid, reasons, run.evaluations, rate))
+            stats.append(
+                GenerationStats(
+                    g, run.index, best, mean, std, run.best.velocity, len(born), invalid, reasons, run.evaluations, rate
+                )
+            )
         self.history.extend(s.to_row() for s in stats)
         self.generation += 1
         return stats
@@ -200,13 +214,22 @@ class Evolution:
 
 
 def _individual_to_dict(ind: Individual) -> dict:
-    return {"velocity": ind.velocity, "valid": ind.valid, "reason": ind.reason, "born": ind.born, "age": ind.age, "genome": ind.genome.to_dict()}
+    return {
+        "velocity": ind.velocity,
+        "valid": ind.valid,
+        "reason": ind.reason,
+        "born": ind.born,
+        "age": ind.age,
+        "genome": ind.genome.to_dict(),
+    }
 
 
 def _individual_from_dict(data, where: str) -> Individual:
     try:
         genome = Genome.from_dict(data["genome"], source=where)
-        return Individual(genome, float(data["velocity"]), bool(data["valid"]), data["reason"], int(data["born"]), int(data["age"]))
+        return Individual(
+            genome, float(data["velocity"]), bool(data["valid"]), data["reason"], int(data["born"]), int(data["age"])
+        )
     except (KeyError, TypeError, ValueError, GenomeError) as exc:
         raise rf.RunFolderError(f"{where}: corrupt individual: {exc}") from None
 
@@ -219,7 +242,12 @@ def seed_records(config: ExperimentConfig) -> list[dict]:
     return [{"run": i, "entropy": config.seed, "spawn_key": [i]} for i in range(config.runs)]
 
 
-def start_evolution(config: ExperimentConfig, out: str | Path = "runs", evaluator: Evaluator | None = None, argv: list[str] | None = None) -> Evolution:
+def start_evolution(
+    config: ExperimentConfig,
+    out: str | Path = "runs",
+    evaluator: Evaluator | None = None,
+    argv: list[str] | None = None,
+) -> Evolution:
     """A new run folder under `out` for `config`, ready to `run()`. The evaluator is
     built, and a `continue_from` folder read, before anything is written."""
     initial = None if config.continue_from is None else source_populations(config)
@@ -228,7 +256,12 @@ def start_evolution(config: ExperimentConfig, out: str | Path = "runs", evaluato
     rf.write_config(folder, config)
     if initial is not None:
         # A copy, so that resuming never depends on the source folder again.
-        record = {"format": rf.RUN_FORMAT, "kind": "initial-population", "source": str(Path(config.continue_from.run_folder).resolve()), "runs": [[g.to_dict() for g in population] for population in initial]}
+        record = {
+            "format": rf.RUN_FORMAT,
+            "kind": "initial-population",
+            "source": str(Path(config.continue_from.run_folder).resolve()),
+            "runs": [[g.to_dict() for g in population] for population in initial],
+        }
         rf.atomic_write_json(folder / rf.INITIAL_POPULATION, record, indent=None)
     session = rf.session_record(evaluator.device_name, 0, argv)
     rf.atomic_write_json(folder / rf.MANIFEST, rf.new_manifest(config, seed_records(config), session))
@@ -244,16 +277,28 @@ def source_populations(config: ExperimentConfig) -> list[list[Genome]]:
     except rf.RunFolderError as exc:
         raise rf.RunFolderError(f"{where}: {exc}") from None
     if not done.complete:
-        raise rf.RunFolderError(f"{where}: {source.run_folder} stopped at generation {done.generation} of {done.config.ga.generations}; resume it first")
+        raise rf.RunFolderError(
+            f"{where}: {source.run_folder} stopped at generation {done.generation} of {done.config.ga.generations}; "
+            "resume it first"
+        )
     chosen = list(range(done.config.runs)) if source.runs is None else list(source.runs)
     missing = [r for r in chosen if r >= done.config.runs]
     if missing:
-        raise rf.RunFolderError(f"{config.source}: field 'continue_from.runs' names run(s) {missing}, but {source.run_folder} has runs 0..{done.config.runs - 1}")
+        raise rf.RunFolderError(
+            f"{config.source}: field 'continue_from.runs' names run(s) {missing}, but {source.run_folder} has runs "
+            f"0..{done.config.runs - 1}"
+        )
     if len(chosen) != config.runs:
-        raise rf.RunFolderError(f"{config.source}: field 'runs' is {config.runs} but {source.run_folder} has {len(chosen)} runs to continue; set runs or continue_from.runs")
+        raise rf.RunFolderError(
+            f"{config.source}: field 'runs' is {config.runs} but {source.run_folder} has {len(chosen)} runs to "
+            "continue; set runs or continue_from.runs"
+        )
     populations = [[ind.genome for ind in done.runs[r].population] for r in chosen]
     if any(len(p) != config.ga.population for p in populations):
-        raise rf.RunFolderError(f"{config.source}: field 'ga.population' is {config.ga.population}, but the populations of {source.run_folder} hold {len(populations[0])}")
+        raise rf.RunFolderError(
+            f"{config.source}: field 'ga.population' is {config.ga.population}, but the populations of "
+            f"{source.run_folder} hold {len(populations[0])}"
+        )
     return populations
 
 
@@ -266,7 +311,10 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
     config = rf.read_config(folder)
     manifest = rf.read_json(folder / rf.MANIFEST, "manifest")
     if manifest.get("seed") != config.seed or len(manifest.get("runs", [])) != config.runs:
-        raise rf.RunFolderError(f"{folder}: {rf.MANIFEST} (seed {manifest.get('seed')}) does not match {rf.CONFIG} (seed {config.seed}, {config.runs} runs)")
+        raise rf.RunFolderError(
+            f"{folder}: {rf.MANIFEST} (seed {manifest.get('seed')}) does not match {rf.CONFIG} (seed {config.seed}, "
+            f"{config.runs} runs)"
+        )
     initial = None if config.continue_from is None else _read_initial_populations(folder, config)
     if not (folder / rf.CHECKPOINT).exists():
         # Interrupted before generation 0 was done: the seed alone determines the state.
@@ -280,7 +328,10 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
     except ConfigError as exc:
         raise rf.RunFolderError(f"{path}: corrupt checkpoint: {exc}") from None
     if saved != config:
-        raise rf.RunFolderError(f"{path}: the checkpoint's config differs from {folder / rf.CONFIG}; was config.yaml edited after the run started?")
+        raise rf.RunFolderError(
+            f"{path}: the checkpoint's config differs from {folder / rf.CONFIG}; was config.yaml edited after the "
+            "run started?"
+        )
     try:
         generation = int(data["generation"])
         history = list(data["history"])
@@ -288,16 +339,24 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
     except (KeyError, TypeError, ValueError) as exc:
         raise rf.RunFolderError(f"{path}: corrupt checkpoint: missing or bad field {exc}") from None
     if len(entries) != config.runs or not 1 <= generation <= config.ga.generations:
-        raise rf.RunFolderError(f"{path}: corrupt checkpoint: {len(entries)} runs at generation {generation}, config says {config.runs} runs of {config.ga.generations} generations")
+        raise rf.RunFolderError(
+            f"{path}: corrupt checkpoint: {len(entries)} runs at generation {generation}, config says {config.runs} "
+            f"runs of {config.ga.generations} generations"
+        )
     if len(history) != generation * config.runs:
-        raise rf.RunFolderError(f"{path}: corrupt checkpoint: {len(history)} history rows for {generation} generations of {config.runs} runs")
+        raise rf.RunFolderError(
+            f"{path}: corrupt checkpoint: {len(history)} history rows for {generation} generations of {config.runs} "
+            "runs"
+        )
     runs = []
     for i, entry in enumerate(entries):
         where = f"{path}: run {i}"
         rng = np.random.default_rng(run_seed_sequence(config.seed, i))
         try:
             rng.bit_generator.state = entry["rng"]
-            population = [_individual_from_dict(d, f"{where} individual {k}") for k, d in enumerate(entry["population"])]
+            population = [
+                _individual_from_dict(d, f"{where} individual {k}") for k, d in enumerate(entry["population"])
+            ]
             best = _individual_from_dict(entry["best"], f"{where} best")
             runs.append(RunState(i, rng, population, best, int(entry["evaluations"]), int(entry["invalid"])))
         except (KeyError, TypeError, ValueError) as exc:
@@ -309,16 +368,26 @@ def _read_initial_populations(folder: Path, config: ExperimentConfig) -> list[li
     path = folder / rf.INITIAL_POPULATION
     data = rf.read_json(path, "initial population")
     try:
-        populations = [[Genome.from_dict(g, source=f"{path}: run {i} genome {k}") for k, g in enumerate(run)] for i, run in enumerate(data["runs"])]
+        populations = [
+            [Genome.from_dict(g, source=f"{path}: run {i} genome {k}") for k, g in enumerate(run)]
+            for i, run in enumerate(data["runs"])
+        ]
     except (KeyError, TypeError, GenomeError) as exc:
         raise rf.RunFolderError(f"{path}: corrupt initial population: {exc}") from None
     if len(populations) != config.runs or any(len(p) != config.ga.population for p in populations):
-        raise rf.RunFolderError(f"{path}: corrupt initial population: expected {config.runs} runs of {config.ga.population} genomes")
+        raise rf.RunFolderError(
+            f"{path}: corrupt initial population: expected {config.runs} runs of {config.ga.population} genomes"
+        )
     return populations
 
 
-def resume_evolution(folder: str | Path, evaluator: Evaluator | None = None, device: str | None = None,
-                     argv: list[str] | None = None, workers=None) -> Evolution:
+def resume_evolution(
+    folder: str | Path,
+    evaluator: Evaluator | None = None,
+    device: str | None = None,
+    argv: list[str] | None = None,
+    workers=None,
+) -> Evolution:
     """The Evolution of an interrupted run folder, exactly where its checkpoint left it
     (a complete one without its summary gets it, and no evaluator). `device` and
     `workers` override the config's for the rest of the run (recorded in the manifest;
@@ -329,10 +398,15 @@ def resume_evolution(folder: str | Path, evaluator: Evaluator | None = None, dev
         evolution.finish()  # interrupted while writing the figure or the summary
         return evolution
     if evolution.complete:
-        raise rf.RunFolderError(f"{folder}: the run is complete ({evolution.generation} of {config.ga.generations} generations); nothing to resume")
+        raise rf.RunFolderError(
+            f"{folder}: the run is complete ({evolution.generation} of {config.ga.generations} generations); nothing "
+            "to resume"
+        )
     run_config = config if device is None else replace(config, device=device)
     evolution.evaluator = make_evaluator(run_config, workers) if evaluator is None else evaluator
-    manifest.setdefault("sessions", []).append(rf.session_record(evolution.evaluator.device_name, evolution.generation, argv))
+    manifest.setdefault("sessions", []).append(
+        rf.session_record(evolution.evaluator.device_name, evolution.generation, argv)
+    )
     rf.atomic_write_json(evolution.folder / rf.MANIFEST, manifest)
     if evolution.generation > 0:
         evolution.write_derived()  # repairs a crash between the checkpoint and the CSV

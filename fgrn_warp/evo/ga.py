@@ -93,7 +93,19 @@ class GenerationStats:
     evaluations: int  # evaluations so far in the run
     evaluations_per_s: float  # of the whole batch (all runs), wall clock
 
-    COLUMNS = ("generation", "run", "best", "mean", "std", "best_ever", "evaluated", "invalid", "invalid_reasons", "evaluations", "evaluations_per_s")
+    COLUMNS = (
+        "generation",
+        "run",
+        "best",
+        "mean",
+        "std",
+        "best_ever",
+        "evaluated",
+        "invalid",
+        "invalid_reasons",
+        "evaluations",
+        "evaluations_per_s",
+    )
 
     def to_row(self) -> dict:
         return {c: getattr(self, c) for c in self.COLUMNS}

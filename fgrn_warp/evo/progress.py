@@ -49,8 +49,11 @@ class EvolutionProgress:
         rate = stats[0].evaluations_per_s
         if self.enabled and not self.progress.console.is_terminal:
             # A log file, not a terminal: one plain line per generation.
-            print(f"generation {evolution.generation}/{self.total}: best {best:.4f} m/s, mean {mean:.4f} m/s, "
-                  f"{rate:,.1f} eval/s, {time.monotonic() - self.began:,.0f} s", flush=True)
+            print(
+                f"generation {evolution.generation}/{self.total}: best {best:.4f} m/s, mean {mean:.4f} m/s, "
+                f"{rate:,.1f} eval/s, {time.monotonic() - self.began:,.0f} s",
+                flush=True,
+            )
         self.progress.update(
             self.task,
             completed=evolution.generation,

@@ -47,9 +47,15 @@ class EvaluatorSpec:
     def build(self):
         from fgrn_warp.sim.episode import EpisodeEvaluator
 
-        return EpisodeEvaluator(self.robot, sim=dict(self.sim), trial=dict(self.trial), device=self.device,
-                                tilt_input=self.tilt_input, failed_modules=list(self.failed_modules),
-                                options=FgrnOptions(**self.options))
+        return EpisodeEvaluator(
+            self.robot,
+            sim=dict(self.sim),
+            trial=dict(self.trial),
+            device=self.device,
+            tilt_input=self.tilt_input,
+            failed_modules=list(self.failed_modules),
+            options=FgrnOptions(**self.options),
+        )
 
     def key(self) -> str:
         import json
@@ -110,8 +116,9 @@ class PoolEvaluator:
     """The episode evaluator's interface (`evaluate`, `run`), each batch split over
     `workers` processes of the standard library's process pool (spawn)."""
 
-    def __init__(self, spec: EvaluatorSpec, workers: int, device_name: str = "cpu", backend_name: str | None = None,
-                 local=None):
+    def __init__(
+        self, spec: EvaluatorSpec, workers: int, device_name: str = "cpu", backend_name: str | None = None, local=None
+    ):
         if workers < 1:
             raise ValueError(f"workers must be at least 1, got {workers}")
         self.spec, self.workers = spec, int(workers)
@@ -148,23 +155,32 @@ class PoolEvaluator:
                 part = mask[start:stop] if mask.ndim == 2 else mask
             rules = None
             if options is not None:
-                rules = [(options if isinstance(options, FgrnOptions) else options[i]).to_dict()
-                         for i in range(start, stop)]
+                rules = [
+                    (options if isinstance(options, FgrnOptions) else options[i]).to_dict() for i in range(start, stop)
+                ]
             futures.append(self.submit(dicts[start:stop], part, rules))
         try:
             parts = [f.result() for f in futures]
         except BrokenProcessPool as exc:
             self.close()
-            raise WorkerError(f"an evaluation worker process died ({exc or 'killed'}); nothing of this generation "
-                              "was written, so the run folder resumes from its last checkpoint") from None
+            raise WorkerError(
+                f"an evaluation worker process died ({exc or 'killed'}); nothing of this generation "
+                "was written, so the run folder resumes from its last checkpoint"
+            ) from None
         except Exception as exc:  # noqa: BLE001 - any failure inside a worker ends the batch clearly
             for f in futures:
                 f.cancel()
-            raise WorkerError(f"an evaluation worker raised {type(exc).__name__}: {exc}; nothing of this "
-                              "generation was written, so the run folder resumes from its last checkpoint") from exc
-        return SliceResult(np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
-                           [r for p in parts for r in p[2]], np.concatenate([p[3] for p in parts]),
-                           np.concatenate([p[4] for p in parts]))
+            raise WorkerError(
+                f"an evaluation worker raised {type(exc).__name__}: {exc}; nothing of this "
+                "generation was written, so the run folder resumes from its last checkpoint"
+            ) from exc
+        return SliceResult(
+            np.concatenate([p[0] for p in parts]),
+            np.concatenate([p[1] for p in parts]),
+            [r for p in parts for r in p[2]],
+            np.concatenate([p[3] for p in parts]),
+            np.concatenate([p[4] for p in parts]),
+        )
 
     def evaluate(self, genomes: list[Genome], options=None) -> EvaluationResult:
         result = self.run(genomes, options=options)
@@ -186,8 +202,15 @@ class RayEvaluator(PoolEvaluator):
     """The same slices as Ray tasks on a cluster (`address`: "auto"/None for a local
     instance, or ray://HOST:PORT); `workers` slices per batch (default: the cluster's CPUs)."""
 
-    def __init__(self, spec: EvaluatorSpec, address: str | None = None, workers: int | None = None,
-                 device_name: str = "cpu", backend_name: str | None = None, local=None):
+    def __init__(
+        self,
+        spec: EvaluatorSpec,
+        address: str | None = None,
+        workers: int | None = None,
+        device_name: str = "cpu",
+        backend_name: str | None = None,
+        local=None,
+    ):
         try:
             import ray
         except ImportError:

@@ -17,9 +17,9 @@ with the larger loss (the first in the robot file on a tie).
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -46,12 +46,16 @@ class ModuleRoles:
 
     def check_module(self, name: str, where: str) -> None:
         if name not in self.names:
-            raise ExperimentError(f"{where}: robot {self.robot!r} has no module {name!r}; its modules: {', '.join(self.names)}")
+            raise ExperimentError(
+                f"{where}: robot {self.robot!r} has no module {name!r}; its modules: {', '.join(self.names)}"
+            )
 
     def check_arm(self, name: str, where: str) -> None:
         self.check_module(name, where)
         if name not in self.arms:
-            raise ExperimentError(f"{where}: module {name!r} of robot {self.robot!r} is not an arm; its arms: {', '.join(self.arms)}")
+            raise ExperimentError(
+                f"{where}: module {name!r} of robot {self.robot!r} is not an arm; its arms: {', '.join(self.arms)}"
+            )
 
 
 def module_roles(robot: str, where: str) -> ModuleRoles:
@@ -105,7 +109,10 @@ def read_best_controllers(folder: str | Path) -> BestControllers:
             genomes.append(Genome.from_dict(data["genome"], source=str(path)))
             recorded.append(float(data["velocity"]))
         except FileNotFoundError:
-            raise ExperimentError(f"{path}: missing; the run folder has {config.runs} runs but run {run} has no best controller yet (resume it)") from None
+            raise ExperimentError(
+                f"{path}: missing; the run folder has {config.runs} runs but run {run} has no best controller yet "
+                "(resume it)"
+            ) from None
         except (OSError, ValueError, KeyError, TypeError, GenomeError) as exc:
             raise ExperimentError(f"{path}: corrupt best-of-run file: {exc}") from None
     return BestControllers(folder, config, roles, recorded, genomes)
@@ -147,7 +154,7 @@ class RunAblation:
         return data
 
     @classmethod
-    def from_dict(cls, data: dict) -> "RunAblation":
+    def from_dict(cls, data: dict) -> RunAblation:
         return cls(**{**data, "classification": Classification(**data["classification"])})
 
 
@@ -160,8 +167,17 @@ def evaluator_for_config(config: ExperimentConfig):
 
 def _settings_key(config: ExperimentConfig) -> str:
     """Folders whose trials one evaluator can run (failed modules go in the mask)."""
-    return json.dumps([config.robot, config.simulation, config.trial.to_dict(), config.genome.tilt_input, config.device,
-                       config.fgrn.to_dict()], sort_keys=True)
+    return json.dumps(
+        [
+            config.robot,
+            config.simulation,
+            config.trial.to_dict(),
+            config.genome.tilt_input,
+            config.device,
+            config.fgrn.to_dict(),
+        ],
+        sort_keys=True,
+    )
 
 
 def masked_batch(items: list[tuple[BestControllers, int, tuple[str, ...]]], evaluator) -> list:
@@ -175,7 +191,10 @@ def masked_batch(items: list[tuple[BestControllers, int, tuple[str, ...]]], eval
         masks.append([name in failed for name in names])
     result = evaluator.run(genomes, failed=np.array(masks, dtype=bool))
     velocity = np.where(np.asarray(result.valid, bool), np.asarray(result.velocity, np.float64), 0.0)
-    return [(float(v), None if ok else (reason or "invalid")) for v, ok, reason in zip(velocity, result.valid, result.reasons)]
+    return [
+        (float(v), None if ok else (reason or "invalid"))
+        for v, ok, reason in zip(velocity, result.valid, result.reasons)
+    ]
 
 
 def ablate(
@@ -202,7 +221,12 @@ def ablate(
     for group in groups.values():
         config = group[0].config if device is None else replace(group[0].config, device=device)
         evaluator = evaluator_for(replace(config, failed_modules=()))
-        items = [(s, run, frozen) for s in group for run in range(s.config.runs) for frozen in [()] + [(n,) for n in chosen[id(s)]]]
+        items = [
+            (s, run, frozen)
+            for s in group
+            for run in range(s.config.runs)
+            for frozen in [()] + [(n,) for n in chosen[id(s)]]
+        ]
         outcomes = iter(masked_batch(items, evaluator))
         for s in group:
             for run in range(s.config.runs):
@@ -213,7 +237,9 @@ def ablate(
                     frozen[name], why = next(outcomes)
                     if why:
                         invalid[name] = why
-                results[id(s), run] = RunAblation(str(s.folder), run, s.recorded[run], intact, frozen, invalid, classify(intact, frozen, s.roles))
+                results[id(s), run] = RunAblation(
+                    str(s.folder), run, s.recorded[run], intact, frozen, invalid, classify(intact, frozen, s.roles)
+                )
     return [results[id(s), run] for s in sources for run in range(s.config.runs)]
 
 

@@ -10,9 +10,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from fgrn_warp.cli import add_fgrn_set, fgrn_options
-from fgrn_warp.evo.cli import add_workers
-
 from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.evo.cli import add_workers
 from fgrn_warp.evo.config import ConfigError
 from fgrn_warp.evo.evaluator import EvaluatorNotBuiltError
 from fgrn_warp.experiments.ablation import ExperimentError
@@ -20,9 +19,13 @@ from fgrn_warp.fgrn.genome import GenomeError
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("ablate", help="velocity of each run's best crawler with each module frozen in turn; shoulders or arms")
+    p = subparsers.add_parser(
+        "ablate", help="velocity of each run's best crawler with each module frozen in turn; shoulders or arms"
+    )
     p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+", help="crawler run folders")
-    p.add_argument("--modules", nargs="+", metavar="MODULE", help="modules to freeze (default: all; shoulders and arms always)")
+    p.add_argument(
+        "--modules", nargs="+", metavar="MODULE", help="modules to freeze (default: all; shoulders and arms always)"
+    )
     p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0 (default: each folder's config)")
     p.add_argument("--out", metavar="DIR", help="also write DIR/ablation.json")
     p.add_argument("--json", action="store_true", help="print the ablation as JSON instead of a table")
@@ -30,15 +33,31 @@ def add_parser(subparsers) -> None:
     add_workers(p)
     p.set_defaults(run=cmd_ablate)
 
-    p = subparsers.add_parser("failure", help="Experiment 2 (Table 3, Fig. 7): an arm fails; continue evolution and evolve from scratch")
-    p.add_argument("run_dirs", metavar="CRAWLER_RUN_DIR", nargs="+", help="the finished crawler run folders of Experiment 1")
+    p = subparsers.add_parser(
+        "failure", help="Experiment 2 (Table 3, Fig. 7): an arm fails; continue evolution and evolve from scratch"
+    )
+    p.add_argument(
+        "run_dirs", metavar="CRAWLER_RUN_DIR", nargs="+", help="the finished crawler run folders of Experiment 1"
+    )
     p.add_argument("--out", default="runs", help="folder that receives experiment2-<digest>/ (default: runs)")
-    p.add_argument("--generations", type=int, default=31, help="generations of the continuation, generation 0 included (default 31 = 30 more)")
+    p.add_argument(
+        "--generations",
+        type=int,
+        default=31,
+        help="generations of the continuation, generation 0 included (default 31 = 30 more)",
+    )
     p.add_argument("--runs", type=int, default=10, help="runs evolved from scratch with the arm failed (default 10)")
     p.add_argument("--seed", type=int, help="seed of the runs from scratch (default: the first folder's seed + 1)")
-    p.add_argument("--arm", metavar="MODULE", help="fail this arm everywhere (default: each selected run's more important arm)")
+    p.add_argument(
+        "--arm", metavar="MODULE", help="fail this arm everywhere (default: each selected run's more important arm)"
+    )
     p.add_argument("--device", help="Warp device for every evaluation and child run")
-    p.add_argument("--stop-after", type=int, metavar="GEN", help="stop each child run after generation GEN (the same command continues)")
+    p.add_argument(
+        "--stop-after",
+        type=int,
+        metavar="GEN",
+        help="stop each child run after generation GEN (the same command continues)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress display")
     add_workers(p)
     p.set_defaults(run=cmd_failure)
@@ -102,15 +121,37 @@ def print_ablation(ablations) -> None:
 
     modules = list(dict.fromkeys(name for a in ablations for name in a.frozen))
     table = Table(title="velocity (m/s) with each module frozen in turn")
-    for column in ["folder", "run", "best.json", "intact", *modules, "shoulder loss", "arm loss", "classification", "more important arm"]:
+    for column in [
+        "folder",
+        "run",
+        "best.json",
+        "intact",
+        *modules,
+        "shoulder loss",
+        "arm loss",
+        "classification",
+        "more important arm",
+    ]:
         table.add_column(column, justify="left" if column in ("folder", "classification") else "right", overflow="fold")
     for a in ablations:
         c = a.classification
         frozen = [f"{a.frozen[n]:.4f}" + ("*" if n in a.invalid else "") if n in a.frozen else "–" for n in modules]
-        table.add_row(Path(a.folder).name, str(a.run), f"{a.recorded:.4f}", f"{a.intact:.4f}", *frozen,
-                      f"{c.shoulder_loss:.4f}", f"{c.arm_loss:.4f}", c.label, c.important_arm)  # fmt: skip
+        table.add_row(
+            Path(a.folder).name,
+            str(a.run),
+            f"{a.recorded:.4f}",
+            f"{a.intact:.4f}",
+            *frozen,
+            f"{c.shoulder_loss:.4f}",
+            f"{c.arm_loss:.4f}",
+            c.label,
+            c.important_arm,
+        )
     Console(width=max(160, Console().width)).print(table)
-    print("loss = max(0, intact − frozen); classification by the mean loss of the shoulders vs the arms (* = invalid trial, velocity 0)")
+    print(
+        "loss = max(0, intact − frozen); classification by the mean loss of the shoulders vs the arms (* = invalid "
+        "trial, velocity 0)"
+    )
 
 
 def cmd_failure(args, evaluator_for=None) -> int:
@@ -124,7 +165,9 @@ def cmd_failure(args, evaluator_for=None) -> int:
         progress = EvolutionProgress
     try:
         settings = settings_for(args.run_dirs, args.generations, args.runs, args.seed, args.arm)
-        folder = run_failure(settings, args.out, args.device, args.stop_after, evaluator_for, progress=progress, argv=sys.argv)
+        folder = run_failure(
+            settings, args.out, args.device, args.stop_after, evaluator_for, progress=progress, argv=sys.argv
+        )
     except user_errors() as exc:
         return _fail(exc)
     except KeyboardInterrupt:

@@ -24,9 +24,9 @@ from __future__ import annotations
 import hashlib
 import json
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -34,6 +34,7 @@ from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.config import ConfigError, ExperimentConfig, check_robot
 from fgrn_warp.experiments.ablation import (
     MAINLY_ARMS,
+    RULE,
     BestControllers,
     ExperimentError,
     RunAblation,
@@ -41,7 +42,6 @@ from fgrn_warp.experiments.ablation import (
     evaluator_for_config,
     masked_batch,
     read_best_controllers,
-    RULE,
 )
 
 FORMAT = "fgrn-experiment2/1"
@@ -61,13 +61,21 @@ class FailureSettings:
     arm: str | None = None  # None: each selected run's more important arm
 
     def to_dict(self) -> dict:
-        return {"sources": list(self.sources), "generations": self.generations, "runs": self.runs, "seed": self.seed, "arm": self.arm}
+        return {
+            "sources": list(self.sources),
+            "generations": self.generations,
+            "runs": self.runs,
+            "seed": self.seed,
+            "arm": self.arm,
+        }
 
     def digest(self) -> str:
         return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:10]
 
 
-def settings_for(folders: list[str | Path], generations: int = 31, runs: int = 10, seed: int | None = None, arm: str | None = None) -> FailureSettings:
+def settings_for(
+    folders: list[str | Path], generations: int = 31, runs: int = 10, seed: int | None = None, arm: str | None = None
+) -> FailureSettings:
     if not folders:
         raise ExperimentError("failure: give the crawler run folders of Experiment 1 (e.g. runs/crawler-*)")
     for name, value, least in (("--generations", generations, 1), ("--runs", runs, 1), ("--seed", seed, 0)):
@@ -92,17 +100,26 @@ def check_sources(settings: FailureSettings) -> list[BestControllers]:
     for folder in settings.sources:
         controllers = read_best_controllers(folder)
         if controllers.config.failed_modules:
-            raise ExperimentError(f"{folder}: its runs had modules {list(controllers.config.failed_modules)} failed; experiment 2 starts from Experiment 1 folders (no failed modules)")
+            raise ExperimentError(
+                f"{folder}: its runs had modules {list(controllers.config.failed_modules)} failed; experiment 2 "
+                "starts from Experiment 1 folders (no failed modules)"
+            )
         try:
             done, _ = load_evolution(folder)
         except rf.RunFolderError as exc:
             raise ExperimentError(str(exc)) from None
         if not done.complete:
-            raise ExperimentError(f"{folder}: stopped at generation {done.generation} of {done.config.ga.generations}; finish it first (python -m fgrn_warp resume {folder})")
+            raise ExperimentError(
+                f"{folder}: stopped at generation {done.generation} of {done.config.ga.generations}; finish it first "
+                f"(python -m fgrn_warp resume {folder})"
+            )
         sources.append(controllers)
     robots = {s.config.robot for s in sources}
     if len(robots) > 1:
-        raise ExperimentError(f"failure: the run folders are of different robots ({', '.join(sorted(robots))}); give the folders of one crawler experiment")
+        raise ExperimentError(
+            f"failure: the run folders are of different robots ({', '.join(sorted(robots))}); give the folders of "
+            "one crawler experiment"
+        )
     if settings.arm is not None:
         sources[0].roles.check_arm(settings.arm, "failure --arm")
     return sources
@@ -111,7 +128,9 @@ def check_sources(settings: FailureSettings) -> list[BestControllers]:
 # ---- step 2: selection ---------------------------------------------------------------------
 
 
-def select_runs(ablations: list[RunAblation], arm: str | None = None) -> tuple[float, list[RunAblation], dict[str, str]]:
+def select_runs(
+    ablations: list[RunAblation], arm: str | None = None
+) -> tuple[float, list[RunAblation], dict[str, str]]:
     """The average intact velocity of all runs, the "mainly arms" runs above it, and
     each one's arm to disable (keyed by "folder#run")."""
     average = float(np.mean([a.intact for a in ablations]))
@@ -120,7 +139,9 @@ def select_runs(ablations: list[RunAblation], arm: str | None = None) -> tuple[f
     return average, selected, arms
 
 
-def scratch_arm(ablations: list[RunAblation], arms: dict[str, str], robot_arms: tuple[str, ...], forced: str | None) -> str:
+def scratch_arm(
+    ablations: list[RunAblation], arms: dict[str, str], robot_arms: tuple[str, ...], forced: str | None
+) -> str:
     """The arm chosen most often; ties (or none chosen): larger summed loss over all runs, then file order."""
     if forced is not None:
         return forced
@@ -136,10 +157,15 @@ def run_key(a: RunAblation) -> str:
 # ---- the child run folders -----------------------------------------------------------------
 
 
-def continuation_config(source: BestControllers, arm: str, runs: list[int], generations: int, device: str | None) -> ExperimentConfig:
+def continuation_config(
+    source: BestControllers, arm: str, runs: list[int], generations: int, device: str | None
+) -> ExperimentConfig:
     data = source.config.to_dict()
     data.update(
-        name=f"{source.config.name}_{arm}_continued", failed_modules=[arm], runs=len(runs), device=device if device is not None else data["device"],
+        name=f"{source.config.name}_{arm}_continued",
+        failed_modules=[arm],
+        runs=len(runs),
+        device=device if device is not None else data["device"],
         continue_from={"run_folder": str(source.folder), "runs": list(runs)},
     )
     data["ga"]["generations"] = generations
@@ -148,7 +174,14 @@ def continuation_config(source: BestControllers, arm: str, runs: list[int], gene
 
 def scratch_config(source: BestControllers, arm: str, runs: int, seed: int, device: str | None) -> ExperimentConfig:
     data = source.config.to_dict()
-    data.update(name=f"{source.config.name}_{arm}_scratch", failed_modules=[arm], runs=runs, seed=seed, continue_from=None, device=device if device is not None else data["device"])
+    data.update(
+        name=f"{source.config.name}_{arm}_scratch",
+        failed_modules=[arm],
+        runs=runs,
+        seed=seed,
+        continue_from=None,
+        device=device if device is not None else data["device"],
+    )
     return _config(data, f"experiment 2: {runs} runs from scratch with {arm} failed")
 
 
@@ -161,20 +194,39 @@ def _config(data: dict, source: str) -> ExperimentConfig:
     return config
 
 
-def plan_children(sources: list[BestControllers], selected: list[RunAblation], arms: dict[str, str], scratch: str, settings: FailureSettings) -> list[dict]:
+def plan_children(
+    sources: list[BestControllers],
+    selected: list[RunAblation],
+    arms: dict[str, str],
+    scratch: str,
+    settings: FailureSettings,
+) -> list[dict]:
     """One continuation per (source folder, arm), in folder then robot order, then the scratch runs."""
     children = []
     for s in sources:
         for arm in s.roles.arms:
             runs = [a.run for a in selected if a.folder == str(s.folder) and arms[run_key(a)] == arm]
             if runs:
-                children.append({"kind": "continuation", "source": str(s.folder), "arm": arm, "runs": runs, "folder": None})
+                children.append(
+                    {"kind": "continuation", "source": str(s.folder), "arm": arm, "runs": runs, "folder": None}
+                )
     seed = settings.seed if settings.seed is not None else sources[0].config.seed + 1
-    children.append({"kind": "scratch", "source": str(sources[0].folder), "arm": scratch, "runs": settings.runs, "seed": seed, "folder": None})
+    children.append(
+        {
+            "kind": "scratch",
+            "source": str(sources[0].folder),
+            "arm": scratch,
+            "runs": settings.runs,
+            "seed": seed,
+            "folder": None,
+        }
+    )
     return children
 
 
-def child_config(child: dict, by_folder: dict[str, BestControllers], settings: FailureSettings, device: str | None) -> ExperimentConfig:
+def child_config(
+    child: dict, by_folder: dict[str, BestControllers], settings: FailureSettings, device: str | None
+) -> ExperimentConfig:
     source = by_folder[child["source"]]
     if child["kind"] == "continuation":
         return continuation_config(source, child["arm"], child["runs"], settings.generations, device)
@@ -193,7 +245,10 @@ def read_state(folder: Path) -> dict | None:
     except (OSError, ValueError) as exc:
         raise ExperimentError(f"{path}: corrupt experiment record: {exc}") from None
     if not isinstance(state, dict) or state.get("format") != FORMAT:
-        raise ExperimentError(f"{path}: format {state.get('format') if isinstance(state, dict) else None!r}, this fgrn_warp reads {FORMAT!r}")
+        raise ExperimentError(
+            f"{path}: format {state.get('format') if isinstance(state, dict) else None!r}, this fgrn_warp reads "
+            f"{FORMAT!r}"
+        )
     return state
 
 
@@ -244,7 +299,10 @@ def run_failure(
         folder.mkdir(parents=True, exist_ok=True)
         rf.atomic_write_json(path, state)
         log(f"experiment 2 folder: {folder}")
-        log(f"{len(selected)} of {len(ablations)} runs selected (mainly arms, above the average {average:.4f} m/s); from scratch with {scratch} failed")
+        log(
+            f"{len(selected)} of {len(ablations)} runs selected (mainly arms, above the average {average:.4f} m/s); "
+            f"from scratch with {scratch} failed"
+        )
     else:
         log(f"experiment 2 folder: {folder} (continuing)")
         configs = [child_config(c, by_folder, settings, device) for c in state["children"]]
@@ -288,7 +346,9 @@ def run_failure(
     return folder
 
 
-def final_results(state: dict, folder: Path, by_folder: dict[str, BestControllers], device: str | None, evaluator_for) -> dict:
+def final_results(
+    state: dict, folder: Path, by_folder: dict[str, BestControllers], device: str | None, evaluator_for
+) -> dict:
     """Each continuation run's new best controller broken and repaired (one batch per
     simulator settings), and the scratch runs' best velocities (evaluated broken)."""
     groups: dict[str, list] = {}
@@ -297,7 +357,10 @@ def final_results(state: dict, folder: Path, by_folder: dict[str, BestController
             continue
         best = read_best_controllers(folder / child["folder"])
         config = best.config if device is None else replace(best.config, device=device)
-        key = json.dumps([config.robot, config.simulation, config.trial.to_dict(), config.genome.tilt_input, config.device], sort_keys=True)
+        key = json.dumps(
+            [config.robot, config.simulation, config.trial.to_dict(), config.genome.tilt_input, config.device],
+            sort_keys=True,
+        )
         groups.setdefault(key, []).append((child, best, config))
     continued = []
     for group in groups.values():
@@ -310,15 +373,28 @@ def final_results(state: dict, folder: Path, by_folder: dict[str, BestController
         k = 0
         for child, best, _ in group:
             for run in range(best.config.runs):
-                continued.append({
-                    "folder": child["folder"], "source": child["source"], "source_run": child["runs"][run], "run": run, "arm": child["arm"],
-                    "recorded": best.recorded[run], "broken": outcomes[k][0], "repaired": outcomes[half + k][0],
-                    "invalid": {n: why for n, (_, why) in (("broken", outcomes[k]), ("repaired", outcomes[half + k])) if why},
-                })  # fmt: skip
+                continued.append(
+                    {
+                        "folder": child["folder"],
+                        "source": child["source"],
+                        "source_run": child["runs"][run],
+                        "run": run,
+                        "arm": child["arm"],
+                        "recorded": best.recorded[run],
+                        "broken": outcomes[k][0],
+                        "repaired": outcomes[half + k][0],
+                        "invalid": {
+                            n: why for n, (_, why) in (("broken", outcomes[k]), ("repaired", outcomes[half + k])) if why
+                        },
+                    }
+                )
                 k += 1
     scratch = [c for c in state["children"] if c["kind"] == "scratch"][0]
     best = read_best_controllers(folder / scratch["folder"])
-    return {"continued": continued, "scratch": {"folder": scratch["folder"], "arm": scratch["arm"], "best": best.recorded}}
+    return {
+        "continued": continued,
+        "scratch": {"folder": scratch["folder"], "arm": scratch["arm"], "best": best.recorded},
+    }
 
 
 def _mean(values) -> float | None:
@@ -350,9 +426,20 @@ def format_table3(numbers: dict) -> str:
     for keys, ref in ((BEFORE_KEYS, paper.TABLE3_BEFORE), (AFTER_KEYS, paper.TABLE3_AFTER)):
         lines += ["| velocity (m/s) | " + " | ".join(keys) + " |", "| --- |" + " --- |" * len(keys)]
         lines.append("| paper | " + " | ".join(f"{ref[k]:.4f}" for k in keys) + " |")
-        lines.append("| ours | " + " | ".join("–" if numbers.get(k) is None else f"{numbers[k]:.4f}" for k in keys) + " |")
+        lines.append(
+            "| ours | " + " | ".join("–" if numbers.get(k) is None else f"{numbers[k]:.4f}" for k in keys) + " |"
+        )
         lines.append("")
     return "\n".join(lines)
 
 
-__all__ = ["FailureSettings", "settings_for", "run_failure", "experiment_folder", "read_state", "table3_numbers", "format_table3", "STATE"]
+__all__ = [
+    "FailureSettings",
+    "settings_for",
+    "run_failure",
+    "experiment_folder",
+    "read_state",
+    "table3_numbers",
+    "format_table3",
+    "STATE",
+]

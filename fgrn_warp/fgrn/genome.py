@@ -73,7 +73,7 @@ class Genome:
     def count(self, gene_type: int) -> int:
         return int(np.count_nonzero(self.types == gene_type))
 
-    def copy(self) -> "Genome":
+    def copy(self) -> Genome:
         return Genome(
             self.types.copy(),
             self.promoter.copy(),
@@ -109,7 +109,7 @@ class Genome:
         return {"format": FORMAT, "genes": genes}
 
     @classmethod
-    def from_dict(cls, data, source: str = "genome") -> "Genome":
+    def from_dict(cls, data, source: str = "genome") -> Genome:
         """Validate a `fgrn-genome/1` mapping; errors name the source, gene and field."""
         if not isinstance(data, dict):
             raise GenomeError(f"{source}: expected a mapping with 'format' and 'genes', got {type(data).__name__}")

@@ -59,8 +59,10 @@ def padded_pixels(side: int) -> int:
 def chunks(rows: wp.array) -> wp.array:
     """A zero-copy view of an int32 or float64 (..., K) array as (..., K / CHUNK) vectors."""
     dtype = key_chunk if rows.dtype == wp.int32 else conc_chunk
-    return wp.array(ptr=rows.ptr, dtype=dtype, shape=(*rows.shape[:-1], rows.shape[-1] // CHUNK),
-                    device=rows.device, copy=False)
+    return wp.array(
+        ptr=rows.ptr, dtype=dtype, shape=(*rows.shape[:-1], rows.shape[-1] // CHUNK), device=rows.device, copy=False
+    )
+
 
 # Forward-only kernels; O3 lets the CPU compiler vectorise the pixel loops.
 wp.set_module_options({"enable_backward": False, "optimization_level": 3})
@@ -97,7 +99,7 @@ class GenomeBatch:
         iterations: int = ITERATIONS,
         max_genes: int | None = None,
         options: FgrnOptions | list[FgrnOptions] | None = None,
-    ) -> "GenomeBatch":
+    ) -> GenomeBatch:
         """Pack genomes into padded arrays on `device` and rasterise every protein once.
 
         `max_genes` pads every genome to at least that many gene slots (padding is
@@ -143,10 +145,12 @@ class GenomeBatch:
             receptor_mask=wp.zeros((g_count, side * side), dtype=wp.uint8, device=device),
             coding_key=wp.zeros((g_count, length, padded_pixels(side)), dtype=wp.int32, device=device),
             promoter_row=wp.zeros((g_count, length, padded_pixels(side)), dtype=wp.int32, device=device),
-            behavioural_gate=wp.array(np.array([int(o.behavioural_ct_check) for o in options], np.int32),
-                                      dtype=wp.int32, device=device),
-            command_threshold=wp.array(np.array([o.command_threshold for o in options], np.float64),
-                                       dtype=wp.float64, device=device),
+            behavioural_gate=wp.array(
+                np.array([int(o.behavioural_ct_check) for o in options], np.int32), dtype=wp.int32, device=device
+            ),
+            command_threshold=wp.array(
+                np.array([o.command_threshold for o in options], np.float64), dtype=wp.float64, device=device
+            ),
         )
         rasterise_genomes(batch)
         return batch
@@ -156,11 +160,23 @@ class GenomeBatch:
         return self.gene_type.device
 
     def arrays(self) -> tuple[wp.array, ...]:
-        return (self.gene_count, self.gene_type, self.env_rank, self.affinity, self.conc_threshold,
-                self.windows, self.rasters, self.promoter_size, self.receptor_mask, self.coding_key,
-                self.promoter_row, self.behavioural_gate, self.command_threshold)
+        return (
+            self.gene_count,
+            self.gene_type,
+            self.env_rank,
+            self.affinity,
+            self.conc_threshold,
+            self.windows,
+            self.rasters,
+            self.promoter_size,
+            self.receptor_mask,
+            self.coding_key,
+            self.promoter_row,
+            self.behavioural_gate,
+            self.command_threshold,
+        )
 
-    def assign(self, other: "GenomeBatch") -> None:
+    def assign(self, other: GenomeBatch) -> None:
         """Copy `other` (same shapes) into this batch's arrays, so that work captured on
         them (a CUDA graph) runs the new genomes."""
         if (other.n_genomes, other.max_genes, other.side) != (self.n_genomes, self.max_genes, self.side):
@@ -186,13 +202,13 @@ class CellState:
     cyto_key: wp.array  # int32 (C, padded_pixels): scratch of the per-cell layout: merge keys
 
     @classmethod
-    def create(cls, genomes: GenomeBatch, cell_genome) -> "CellState":
+    def create(cls, genomes: GenomeBatch, cell_genome) -> CellState:
         """Cells at birth (all concentrations and outputs 0) for the given genome indices."""
         device = genomes.device
         cell_genome = np.asarray(cell_genome, np.int32).reshape(-1)
         if cell_genome.size and (cell_genome.min() < 0 or cell_genome.max() >= genomes.n_genomes):
             raise ValueError(f"cell_genome indices must lie in [0, {genomes.n_genomes})")
-        n, length, pixels = cell_genome.shape[0], genomes.max_genes, genomes.side * genomes.side
+        n, length = cell_genome.shape[0], genomes.max_genes
         return cls(
             n_cells=n,
             cell_genome=wp.array(cell_genome, dtype=wp.int32, device=device),
@@ -548,8 +564,20 @@ def _cell_block(
                     total += cyto_conc[c, p]
             sums = wp.tile_sum(wp.tile(wp.vec2d(wp.float64(distance), total), preserve_type=True))[0]
             if lane == 0:
-                _express(c, l, g, t, int(sums[0]), sums[1], affinity, conc_threshold, promoter_size,
-                         behavioural_gate, conc, behaviour)
+                _express(
+                    c,
+                    l,
+                    g,
+                    t,
+                    int(sums[0]),
+                    sums[1],
+                    affinity,
+                    conc_threshold,
+                    promoter_size,
+                    behavioural_gate,
+                    conc,
+                    behaviour,
+                )
     if lane == 0:
         _output_and_command(c, g, gene_count, gene_type, behaviour, threshold, ticks, output, command)
 
@@ -585,8 +613,20 @@ def _promoter_match_chunks(
         mask = wp.min(pv, one)  # 1 on M (non-black promoter pixels), else 0
         distance += wp.dot(wp.abs(cyto_value[c, q] - pv), mask)
         lanes += wp.cw_mul(cyto_conc[c, q], conc_chunk(mask))
-    _express(c, l, g, t, distance, _lane_sum(lanes), affinity, conc_threshold, promoter_size, behavioural_gate, conc,
-             behaviour)
+    _express(
+        c,
+        l,
+        g,
+        t,
+        distance,
+        _lane_sum(lanes),
+        affinity,
+        conc_threshold,
+        promoter_size,
+        behavioural_gate,
+        conc,
+        behaviour,
+    )
 
 
 @wp.kernel
@@ -645,8 +685,9 @@ def sources(genomes: GenomeBatch, cells: CellState, inputs: wp.array):
     )
 
 
-def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bool | None = None,
-         block_dim: int = BLOCK_DIM):
+def tick(
+    genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bool | None = None, block_dim: int = BLOCK_DIM
+):
     """One developmental cycle of every cell (FGRN.md §5), all on the device.
 
     `inputs` is a float64 array (C, n_inputs) with values in [0, 1]; each cell runs
@@ -666,11 +707,28 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bo
         wp.launch_tiled(
             _cell_block,
             dim=n,
-            inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, genomes.affinity,
-                    genomes.conc_threshold, genomes.coding_key, genomes.promoter_row, genomes.promoter_size,
-                    cells.source, gate, threshold],
-            outputs=[cells.cyto_value, cells.cyto_conc, cells.conc, cells.behaviour, cells.ticks, cells.output,
-                     cells.command],
+            inputs=[
+                cells.cell_genome,
+                genomes.gene_count,
+                genomes.gene_type,
+                genomes.affinity,
+                genomes.conc_threshold,
+                genomes.coding_key,
+                genomes.promoter_row,
+                genomes.promoter_size,
+                cells.source,
+                gate,
+                threshold,
+            ],
+            outputs=[
+                cells.cyto_value,
+                cells.cyto_conc,
+                cells.conc,
+                cells.behaviour,
+                cells.ticks,
+                cells.output,
+                cells.command,
+            ],
             block_dim=block_dim,
             device=device,
         )
@@ -685,9 +743,18 @@ def tick(genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bo
     wp.launch(
         _promoter_match_chunks,
         dim=(n, length),
-        inputs=[cells.cell_genome, genomes.gene_count, genomes.gene_type, genomes.affinity, genomes.conc_threshold,
-                chunks(genomes.promoter_row), genomes.promoter_size, chunks(cells.cyto_value),
-                chunks(cells.cyto_conc), gate],
+        inputs=[
+            cells.cell_genome,
+            genomes.gene_count,
+            genomes.gene_type,
+            genomes.affinity,
+            genomes.conc_threshold,
+            chunks(genomes.promoter_row),
+            genomes.promoter_size,
+            chunks(cells.cyto_value),
+            chunks(cells.cyto_conc),
+            gate,
+        ],
         outputs=[cells.conc, cells.behaviour],
         device=device,
     )

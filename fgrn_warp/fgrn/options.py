@@ -31,7 +31,8 @@ class FgrnOptions:
     def __post_init__(self):
         if not isinstance(self.behavioural_ct_check, bool):
             raise FgrnOptionsError(
-                f"field 'fgrn.behavioural_ct_check' must be true or false, got {self.behavioural_ct_check!r}")
+                f"field 'fgrn.behavioural_ct_check' must be true or false, got {self.behavioural_ct_check!r}"
+            )
         theta = self.command_threshold
         if isinstance(theta, bool) or not isinstance(theta, (int, float)) or not math.isfinite(theta):
             raise FgrnOptionsError(f"field 'fgrn.command_threshold' must be a number in [0, 1), got {theta!r}")
@@ -43,7 +44,7 @@ class FgrnOptions:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data, source: str | None = None) -> "FgrnOptions":
+    def from_dict(cls, data, source: str | None = None) -> FgrnOptions:
         """An `fgrn:` mapping; a missing key takes the project default. Errors name the
         field, after `source` where given."""
         where = f"{source}: " if source else ""
@@ -56,7 +57,8 @@ class FgrnOptions:
         if unknown:
             raise FgrnOptionsError(
                 f"{where}unknown field(s) {', '.join(repr('fgrn.' + k) for k in unknown)}; "
-                f"allowed: {', '.join(sorted(known))}")
+                f"allowed: {', '.join(sorted(known))}"
+            )
         try:
             return cls(**data)
         except FgrnOptionsError as exc:

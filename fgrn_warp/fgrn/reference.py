@@ -53,17 +53,27 @@ def merge(values: list[np.ndarray], concs: list[np.ndarray]):
 class ReferenceCell:
     """One FGRN cell of a genome, stepped one developmental cycle at a time."""
 
-    def __init__(self, genome: Genome, side: int = SIDE, iterations: int = ITERATIONS, rasters=None,
-                 options: FgrnOptions | None = None):
+    def __init__(
+        self,
+        genome: Genome,
+        side: int = SIDE,
+        iterations: int = ITERATIONS,
+        rasters=None,
+        options: FgrnOptions | None = None,
+    ):
         """`rasters`, when given, is (promoter, coding) pixels per gene, already checked;
         `options` are the rules that are options (default: the project's)."""
         self.genome = genome
         self.options = FgrnOptions() if options is None else options
         if rasters is None:
-            rasters = [[rasterise(w, side, iterations) for w in genome.promoter],
-                       [rasterise(w, side, iterations) for w in genome.coding]]
-        self.promoter, self.coding = [np.asarray(r, np.int32) for r in rasters[0]], [
-            np.asarray(r, np.int32) for r in rasters[1]]
+            rasters = [
+                [rasterise(w, side, iterations) for w in genome.promoter],
+                [rasterise(w, side, iterations) for w in genome.coding],
+            ]
+        self.promoter, self.coding = (
+            [np.asarray(r, np.int32) for r in rasters[0]],
+            [np.asarray(r, np.int32) for r in rasters[1]],
+        )
         n = len(genome)
         self.conc = np.zeros(n)  # c_g of regulatory genes (others unused)
         self.behaviour = np.zeros(n)  # o_b of behavioural genes

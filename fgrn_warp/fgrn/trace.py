@@ -10,8 +10,14 @@ from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.fgrn.reference import ReferenceCell
 
 
-def trace_cells(genomes: list[Genome], inputs: np.ndarray, ticks: int, device: str = "cpu",
-                options: FgrnOptions | None = None, per_block: bool | None = None) -> list[list[dict]]:
+def trace_cells(
+    genomes: list[Genome],
+    inputs: np.ndarray,
+    ticks: int,
+    device: str = "cpu",
+    options: FgrnOptions | None = None,
+    per_block: bool | None = None,
+) -> list[list[dict]]:
     """One cell per genome, each with its row of `inputs`, through the Warp kernels,
     under `options` (default: the project's) and the layout `per_block` (default: the
     device's).

@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.replay.record import Replay, ReplayError, hemisphere_positions, temporary_beside
-
 from fgrn_warp.replay.scene3d import HEIGHT, WIDTH  # noqa: F401  (px of every 3-D frame)
 
 FLAT_WIDTH, FLAT_HEIGHT = 480, 240  # px of every frame of the flat (2-D) fallback
@@ -42,8 +41,10 @@ def ffmpeg_path() -> str | None:
 
 def check_mp4_support() -> None:
     if ffmpeg_path() is None:
-        raise ReplayError("--mp4 needs ffmpeg on PATH (e.g. apt-get install ffmpeg, or conda install ffmpeg); "
-                          "--gif writes an animation without it")
+        raise ReplayError(
+            "--mp4 needs ffmpeg on PATH (e.g. apt-get install ffmpeg, or conda install ffmpeg); "
+            "--gif writes an animation without it"
+        )
 
 
 def _travel_axis(com: np.ndarray) -> np.ndarray:
@@ -56,7 +57,11 @@ def _travel_axis(com: np.ndarray) -> np.ndarray:
 def frame_title(replay: Replay, f: int) -> str:
     """The caption of frame f: source, time since the first decision, phase."""
     t = replay.frame_times[f]
-    phase = "settling" if t < 0 else f"decision {min(int(t // replay.trial.control_period_s), replay.commands.shape[0] - 1)}"
+    phase = (
+        "settling"
+        if t < 0
+        else f"decision {min(int(t // replay.trial.control_period_s), replay.commands.shape[0] - 1)}"
+    )
     return f"{replay.source.label}   t = {t:5.1f} s   {phase}"
 
 
@@ -65,15 +70,17 @@ def flat_frames(replay: Replay, width: int = FLAT_WIDTH, height: int = FLAT_HEIG
     import matplotlib
 
     matplotlib.use("Agg")
-    from matplotlib.collections import EllipseCollection
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.collections import EllipseCollection
     from matplotlib.figure import Figure
 
     h = replay.hemispheres
     balls = hemisphere_positions(replay)  # (F, H, 3)
     dots = hemisphere_positions(replay, markers=True)
     # Dots sit on the hull surface: push them out a little so they sort over their own ball.
-    dots = balls + (dots - balls) * (0.8 * h.radius / np.maximum(np.linalg.norm(dots - balls, axis=-1, keepdims=True), 1e-9))
+    dots = balls + (dots - balls) * (
+        0.8 * h.radius / np.maximum(np.linalg.norm(dots - balls, axis=-1, keepdims=True), 1e-9)
+    )
     pos = np.concatenate([balls, dots], axis=1)
     n_balls = balls.shape[1]
     base = module_colours(replay.morph.n_modules, replay.failed)[h.module]
@@ -104,12 +111,19 @@ def flat_frames(replay: Replay, width: int = FLAT_WIDTH, height: int = FLAT_HEIG
     ax_side.axhline(0.0, color="0.3", lw=1.0)
     ax_side.set_facecolor((0.93, 0.93, 0.9))
     ax_top.set_facecolor((0.93, 0.93, 0.9))
-    path, = ax_top.plot([], [], color="k", lw=0.8, alpha=0.6)
+    (path,) = ax_top.plot([], [], color="k", lw=0.8, alpha=0.6)
     views = {}
     for name, ax in (("top", ax_top), ("side", ax_side)):
-        coll = EllipseCollection(diameter, diameter, np.zeros_like(diameter), units="xy",
-                                 offsets=np.zeros((len(diameter), 2)), offset_transform=ax.transData,
-                                 edgecolors="k", linewidths=0.4)
+        coll = EllipseCollection(
+            diameter,
+            diameter,
+            np.zeros_like(diameter),
+            units="xy",
+            offsets=np.zeros((len(diameter), 2)),
+            offset_transform=ax.transData,
+            edgecolors="k",
+            linewidths=0.4,
+        )
         ax.add_collection(coll)
         views[name] = coll
     title = fig.suptitle("", fontsize=8, y=0.98)
@@ -147,13 +161,21 @@ def view_frames(replay: Replay, view: str = "3d", quiet: bool = False):
         if backend is not None:
             return scene3d.frames(replay, backend), f"3-D, MuJoCo renderer on {backend}"
         if not quiet:
-            print(f"note: no OpenGL for the 3-D replay ({why}); drawing the flat views instead; {scene3d.GL_HELP}",
-                  file=sys.stderr)
+            print(
+                f"note: no OpenGL for the 3-D replay ({why}); drawing the flat views instead; {scene3d.GL_HELP}",
+                file=sys.stderr,
+            )
     return flat_frames(replay), "flat views"
 
 
-def write_animation(replay: Replay, gif: Path | None = None, mp4: Path | None = None, still: Path | None = None,
-                    fps: float = 10.0, view: str = "3d") -> tuple[int, str]:
+def write_animation(
+    replay: Replay,
+    gif: Path | None = None,
+    mp4: Path | None = None,
+    still: Path | None = None,
+    fps: float = 10.0,
+    view: str = "3d",
+) -> tuple[int, str]:
     """Render the replay once into a GIF and/or an MP4 and, with `still`, a PNG of the
     last frame; returns the number of frames and what they show ("3-D, …" or "flat
     views", see `view_frames`).
@@ -182,13 +204,23 @@ def write_animation(replay: Replay, gif: Path | None = None, mp4: Path | None = 
         if encoder is not None:
             encoder.stdin.close()
             if encoder.wait() != 0:
-                raise ReplayError(f"--mp4 {mp4}: ffmpeg failed: {encoder.stderr.read().decode(errors='replace').strip()}")
+                raise ReplayError(
+                    f"--mp4 {mp4}: ffmpeg failed: {encoder.stderr.read().decode(errors='replace').strip()}"
+                )
             os.replace(tmp_mp4, mp4)
         if gif is not None:
             tmp = temporary_beside(gif)
             # disposal 1 and no optimisation: every frame stays a whole frame of its own.
-            images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps),
-                           loop=0, optimize=False, disposal=1)
+            images[0].save(
+                tmp,
+                format="GIF",
+                save_all=True,
+                append_images=images[1:],
+                duration=round(1000 / fps),
+                loop=0,
+                optimize=False,
+                disposal=1,
+            )
             os.replace(tmp, gif)
         if still is not None and rgb is not None:
             tmp = temporary_beside(still)
@@ -203,6 +235,28 @@ def write_animation(replay: Replay, gif: Path | None = None, mp4: Path | None = 
 
 
 def _ffmpeg(path: Path, width: int, height: int, fps: float):
-    cmd = [ffmpeg_path(), "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}",
-           "-r", f"{fps:g}", "-i", "-", "-an", "-vcodec", "libx264", "-pix_fmt", "yuv420p", "-f", "mp4", str(path)]
+    cmd = [
+        ffmpeg_path(),
+        "-y",
+        "-loglevel",
+        "error",
+        "-f",
+        "rawvideo",
+        "-pix_fmt",
+        "rgb24",
+        "-s",
+        f"{width}x{height}",
+        "-r",
+        f"{fps:g}",
+        "-i",
+        "-",
+        "-an",
+        "-vcodec",
+        "libx264",
+        "-pix_fmt",
+        "yuv420p",
+        "-f",
+        "mp4",
+        str(path),
+    ]
     return subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)

@@ -44,6 +44,8 @@ def write_champion_media(folder: str | Path, evaluator=None, device: str = "cpu"
         print(f"warning: champion media for {folder} not written ({type(exc).__name__}: {exc})", file=sys.stderr)
         return written
     if not quiet:
-        print(f"champion ({replay.source.label}, {replay.velocity:.4f} m/s replayed on {replay.device}): "
-              f"{', '.join(p.name for p in written)} in {time.perf_counter() - start:.1f} s")
+        print(
+            f"champion ({replay.source.label}, {replay.velocity:.4f} m/s replayed on {replay.device}): "
+            f"{', '.join(p.name for p in written)} in {time.perf_counter() - start:.1f} s"
+        )
     return written

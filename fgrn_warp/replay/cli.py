@@ -9,8 +9,13 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-OUTPUT_SUFFIXES = {"gif": (".gif",), "mp4": (".mp4",), "usd": (".usd", ".usda", ".usdc"),
-                      "gait": (".png",), "fgrn": (".png",)}
+OUTPUT_SUFFIXES = {
+    "gif": (".gif",),
+    "mp4": (".mp4",),
+    "usd": (".usd", ".usda", ".usdc"),
+    "gait": (".png",),
+    "fgrn": (".png",),
+}
 
 
 def add_parser(subparsers) -> None:
@@ -18,25 +23,53 @@ def add_parser(subparsers) -> None:
     from fgrn_warp.sim.cli import argparse_bool
 
     p = subparsers.add_parser("replay", help="replay one evaluation: animation, USD, gait diagram, FGRN picture")
-    p.add_argument("source", metavar="GENOME_OR_RUN_DIR",
-                   help="a run folder (its best run's best.json under its config) or a genome file (needs --robot)")
+    p.add_argument(
+        "source",
+        metavar="GENOME_OR_RUN_DIR",
+        help="a run folder (its best run's best.json under its config) or a genome file (needs --robot)",
+    )
     p.add_argument("--robot", help="robot name in assets/robots or a robot YAML (genome files only)")
-    p.add_argument("--run", dest="run_number", type=int, metavar="N", help="replay run N's best.json of a run folder (default: the best run)")
+    p.add_argument(
+        "--run",
+        dest="run_number",
+        type=int,
+        metavar="N",
+        help="replay run N's best.json of a run folder (default: the best run)",
+    )
     p.add_argument("--failed", nargs="+", metavar="MODULE", help="modules that fail (default: the run folder's)")
     p.add_argument("--seconds", type=float, help="trial length (default: the run folder's trial, else 50)")
-    p.add_argument("--tilt", action=argparse_bool(), default=None,
-                   help="give the cells the tilt input (default: the run folder's / best.json's setting, on for crawlers)")
+    p.add_argument(
+        "--tilt",
+        action=argparse_bool(),
+        default=None,
+        help="give the cells the tilt input (default: the run folder's / best.json's setting, on for crawlers)",
+    )
     p.add_argument("--device", default="cpu", help="Warp device (default cpu: MuJoCo C, fastest for one robot)")
-    p.add_argument("--gif", metavar="FILE.gif", nargs="?", const="",
-                   help="write the 3-D animation (default name: the source's, .gif) and a PNG of its last frame")
-    p.add_argument("--mp4", metavar="FILE.mp4", nargs="?", const="",
-                   help="write the animation as MP4 (needs ffmpeg on PATH; default name: the source's, .mp4)")
-    p.add_argument("--flat", action="store_true",
-                   help="animate the flat top and side views instead of 3-D (the fallback where no OpenGL works)")
+    p.add_argument(
+        "--gif",
+        metavar="FILE.gif",
+        nargs="?",
+        const="",
+        help="write the 3-D animation (default name: the source's, .gif) and a PNG of its last frame",
+    )
+    p.add_argument(
+        "--mp4",
+        metavar="FILE.mp4",
+        nargs="?",
+        const="",
+        help="write the animation as MP4 (needs ffmpeg on PATH; default name: the source's, .mp4)",
+    )
+    p.add_argument(
+        "--flat",
+        action="store_true",
+        help="animate the flat top and side views instead of 3-D (the fallback where no OpenGL works)",
+    )
     p.add_argument("--usd", metavar="FILE.usd", help="write a USD stage through Newton's ViewerUSD (needs usd-core)")
     p.add_argument("--gait", metavar="FILE.png", help="write the gait diagram: commands, hinge angles, COM path")
     p.add_argument("--fgrn", metavar="FILE.png", help="write the FGRN picture: proteins, gene activity, concentrations")
-    p.add_argument("--viewer", choices=("gl",), help="play the replay in Newton's interactive GL viewer (needs a display)")
+    p.add_argument(
+        "--viewer", choices=("gl",), help="play the replay in Newton's interactive GL viewer (needs a display)"
+    )
     add_fgrn_set(p, "the replay (default: the rules the run folder or champion evolved under)")
     p.set_defaults(run=cmd_replay)
 
@@ -72,8 +105,9 @@ def _replay(args) -> int:
     if len(set(paths)) != len(paths):
         from fgrn_warp.replay.record import ReplayError
 
-        raise ReplayError("two outputs name the same file (the animation's still is FILE.png beside FILE.gif/.mp4); "
-                          "give each its own")
+        raise ReplayError(
+            "two outputs name the same file (the animation's still is FILE.png beside FILE.gif/.mp4); give each its own"
+        )
     if outputs["mp4"]:
         animation.check_mp4_support()
     if outputs["usd"]:
@@ -82,20 +116,30 @@ def _replay(args) -> int:
         viewers.check_gl_support()
     from fgrn_warp.cli import fgrn_options
 
-    source = replay_source(args.source, robot=args.robot, run=args.run_number, seconds=args.seconds, failed=args.failed,
-                           tilt=args.tilt, options=lambda recorded: fgrn_options(args.fgrn_set, recorded))
+    source = replay_source(
+        args.source,
+        robot=args.robot,
+        run=args.run_number,
+        seconds=args.seconds,
+        failed=args.failed,
+        tilt=args.tilt,
+        options=lambda recorded: fgrn_options(args.fgrn_set, recorded),
+    )
     start = time.perf_counter()
     replay = record(source, device=args.device)
     _print_summary(replay, time.perf_counter() - start)
 
     if outputs["gif"] or outputs["mp4"]:
         start = time.perf_counter()
-        n, shown = animation.write_animation(replay, gif=outputs["gif"], mp4=outputs["mp4"], still=outputs["still"],
-                                             view="flat" if args.flat else "3d")
+        n, shown = animation.write_animation(
+            replay, gif=outputs["gif"], mp4=outputs["mp4"], still=outputs["still"], view="flat" if args.flat else "3d"
+        )
         for key in ("gif", "mp4"):
             if outputs[key]:
-                print(f"wrote {outputs[key]} ({n} frames, {shown}, {replay.frame_dt:g} s of the trial each, "
-                      f"{time.perf_counter() - start:.1f} s)")
+                print(
+                    f"wrote {outputs[key]} ({n} frames, {shown}, {replay.frame_dt:g} s of the trial each, "
+                    f"{time.perf_counter() - start:.1f} s)"
+                )
         print(f"wrote {outputs['still']} (the last frame)")
     if outputs["usd"]:
         viewers.write_usd(replay, outputs["usd"])
@@ -120,8 +164,10 @@ def _print_summary(replay, seconds: float) -> None:
 
     src = replay.source
     failed = [n for n, f in zip(replay.module_names, replay.failed) if f]
-    print(f"{src.label}: robot {replay.morph.spec.name}, {len(src.genome)} genes, {replay.trial.decisions} decisions, "
-          f"device {replay.device}" + (f", failed: {', '.join(failed)}" if failed else "") + f" ({seconds:.1f} s)")
+    print(
+        f"{src.label}: robot {replay.morph.spec.name}, {len(src.genome)} genes, {replay.trial.decisions} decisions, "
+        f"device {replay.device}" + (f", failed: {', '.join(failed)}" if failed else "") + f" ({seconds:.1f} s)"
+    )
     width = max(len(n) for n in replay.module_names)
     for m, name in enumerate(replay.module_names):
         print(f"{name:>{width}}  " + "".join(COMMAND_NAMES[int(c)] for c in replay.commands[:, m]))

@@ -90,8 +90,10 @@ def write_fgrn_picture(replay: Replay, path: Path, width: int = WIDTH) -> Path:
     ticks = replay.commands.shape[0]
     names = replay.module_names
     m = len(names)
-    traces = [None if replay.failed[i] else trace_cell(genome, replay.inputs[i], ticks, rasters, replay.source.options)
-              for i in range(m)]
+    traces = [
+        None if replay.failed[i] else trace_cell(genome, replay.inputs[i], ticks, rasters, replay.source.options)
+        for i in range(m)
+    ]
 
     gene_rows = -(-n_genes // GENES_PER_ROW)
     module_rows = -(-m // 2)
@@ -99,20 +101,37 @@ def write_fgrn_picture(replay: Replay, path: Path, width: int = WIDTH) -> Path:
     height_in = 0.5 + gene_rows * protein_h + module_rows * module_h + 0.4
     fig = Figure(figsize=(width / DPI, height_in), dpi=DPI)
     FigureCanvasAgg(fig)
-    fig.suptitle(f"{replay.source.label}: {n_genes} genes "
-                 + ", ".join(f"{genome.count(t)} {TYPE_NAMES[t]}" for t in range(4))
-                 + f" - proteins (top) and each module's cell over {ticks} decisions", fontsize=10)
+    fig.suptitle(
+        f"{replay.source.label}: {n_genes} genes "
+        + ", ".join(f"{genome.count(t)} {TYPE_NAMES[t]}" for t in range(4))
+        + f" - proteins (top) and each module's cell over {ticks} decisions",
+        fontsize=10,
+    )
     top = 1 - 0.5 / height_in
     split = top - gene_rows * protein_h / height_in
-    outer_p = fig.add_gridspec(2 * gene_rows, GENES_PER_ROW, left=0.05, right=0.99, top=top - 0.02,
-                               bottom=split + 0.01, hspace=0.45, wspace=0.15)
+    outer_p = fig.add_gridspec(
+        2 * gene_rows,
+        GENES_PER_ROW,
+        left=0.05,
+        right=0.99,
+        top=top - 0.02,
+        bottom=split + 0.01,
+        hspace=0.45,
+        wspace=0.15,
+    )
     for g in range(n_genes):
         row, col = divmod(g, GENES_PER_ROW)
         colour = TYPE_COLOURS[int(genome.types[g])]
         for k, (raster, what) in enumerate(((rasters[0][g], "promoter"), (rasters[1][g], "coding"))):
             ax = fig.add_subplot(outer_p[2 * row + k, col])
-            ax.imshow(np.asarray(raster).reshape(SIDE, SIDE), cmap="gray", vmin=0, vmax=ITERATIONS,
-                      origin="lower", interpolation="nearest")
+            ax.imshow(
+                np.asarray(raster).reshape(SIDE, SIDE),
+                cmap="gray",
+                vmin=0,
+                vmax=ITERATIONS,
+                origin="lower",
+                interpolation="nearest",
+            )
             ax.set_xticks([])
             ax.set_yticks([])
             for spine in ax.spines.values():
@@ -126,8 +145,17 @@ def write_fgrn_picture(replay: Replay, path: Path, width: int = WIDTH) -> Path:
     # Per module: gene activity (regulatory and behavioural genes) and concentrations.
     shown = np.flatnonzero((genome.types == REGULATORY) | (genome.types == BEHAVIOURAL))
     reg = np.flatnonzero(genome.types == REGULATORY)
-    outer_m = fig.add_gridspec(module_rows, 4, left=0.06, right=0.99, top=split - 0.035, bottom=0.4 / height_in,
-                               hspace=0.75, wspace=0.3, width_ratios=(1.0, 1.0, 1.0, 1.0))
+    outer_m = fig.add_gridspec(
+        module_rows,
+        4,
+        left=0.06,
+        right=0.99,
+        top=split - 0.035,
+        bottom=0.4 / height_in,
+        hspace=0.75,
+        wspace=0.3,
+        width_ratios=(1.0, 1.0, 1.0, 1.0),
+    )
     on = ListedColormap([(0.95, 0.95, 0.95), (0.1, 0.1, 0.1)])
     times = np.arange(ticks) * replay.trial.control_period_s
     cmd_names = {1: "R", -1: "L", 0: "."}
@@ -141,20 +169,42 @@ def write_fgrn_picture(replay: Replay, path: Path, width: int = WIDTH) -> Path:
                 ax.set_facecolor((0.8, 0.8, 0.8))
                 ax.set_xticks([])
                 ax.set_yticks([])
-                ax.text(0.5, 0.5, "FAILED\n(its cell has no influence)", ha="center", va="center",
-                        transform=ax.transAxes, fontsize=8, color="0.2")
+                ax.text(
+                    0.5,
+                    0.5,
+                    "FAILED\n(its cell has no influence)",
+                    ha="center",
+                    va="center",
+                    transform=ax.transAxes,
+                    fontsize=8,
+                    color="0.2",
+                )
             ax_a.set_title(f"{name}: failed", fontsize=8, loc="left", color="0.3")
             continue
         tr = traces[i]
         agrees = np.array_equal(tr.command, replay.commands[:, i])
         commands = "".join(cmd_names[int(c)] for c in tr.command[:40])
-        ax_a.imshow(tr.active[:, shown].T, aspect="auto", cmap=on, vmin=0, vmax=1, interpolation="nearest",
-                    extent=(-0.5 * replay.trial.control_period_s, times[-1] + 0.5 * replay.trial.control_period_s,
-                            len(shown) - 0.5, -0.5))
+        ax_a.imshow(
+            tr.active[:, shown].T,
+            aspect="auto",
+            cmap=on,
+            vmin=0,
+            vmax=1,
+            interpolation="nearest",
+            extent=(
+                -0.5 * replay.trial.control_period_s,
+                times[-1] + 0.5 * replay.trial.control_period_s,
+                len(shown) - 0.5,
+                -0.5,
+            ),
+        )
         ax_a.set_yticks(range(len(shown)), [_gene_label(genome, g) for g in shown], fontsize=6)
         ax_a.tick_params(axis="x", labelsize=6)
-        ax_a.set_title(f"{name}  inputs {inputs}  {commands}" + ("" if agrees else "  (reference != episode!)"),
-                       fontsize=7, loc="left")
+        ax_a.set_title(
+            f"{name}  inputs {inputs}  {commands}" + ("" if agrees else "  (reference != episode!)"),
+            fontsize=7,
+            loc="left",
+        )
         for k, g in enumerate(reg):
             ax_c.plot(times, tr.regulatory[:, k], lw=1.0, label=f"g{g}")
         if not len(reg):

@@ -34,39 +34,61 @@ def write_gait(replay: Replay, path: Path, size: tuple[int, int] = GAIT_SIZE) ->
 
     fig = Figure(figsize=(size[0] / DPI, size[1] / DPI), dpi=DPI)
     FigureCanvasAgg(fig)
-    grid = fig.add_gridspec(2, 2, width_ratios=(2.2, 1.0), height_ratios=(1.0, 1.2), left=0.08, right=0.97,
-                            bottom=0.09, top=0.9, wspace=0.22, hspace=0.35)
+    grid = fig.add_gridspec(
+        2,
+        2,
+        width_ratios=(2.2, 1.0),
+        height_ratios=(1.0, 1.2),
+        left=0.08,
+        right=0.97,
+        bottom=0.09,
+        top=0.9,
+        wspace=0.22,
+        hspace=0.35,
+    )
     ax_cmd = fig.add_subplot(grid[0, 0])
     ax_hinge = fig.add_subplot(grid[1, 0], sharex=ax_cmd)
     ax_com = fig.add_subplot(grid[:, 1])
     status = "valid" if replay.valid else f"invalid: {replay.reason}"
-    fig.suptitle(f"{replay.source.label} on {replay.morph.spec.name}: {replay.velocity:.4f} m/s over "
-                 f"{replay.trial.duration_s:g} s ({status})", fontsize=10)
+    fig.suptitle(
+        f"{replay.source.label} on {replay.morph.spec.name}: {replay.velocity:.4f} m/s over "
+        f"{replay.trial.duration_s:g} s ({status})",
+        fontsize=10,
+    )
 
     # Commands: one coloured cell per module and decision, failed modules dark.
     rgb = np.array([[COMMAND_COLOURS[int(c)] for c in row] for row in replay.commands.T])
     rgb[replay.failed] = FAILED_COLOUR
-    ax_cmd.imshow(rgb, aspect="auto", interpolation="nearest", origin="upper",
-                  extent=(0.0, d * period, m - 0.5, -0.5))
-    ax_cmd.set_yticks(range(m), [n + (" (failed)" if replay.failed[i] else "") for i, n in enumerate(names)],
-                      fontsize=8)
+    ax_cmd.imshow(rgb, aspect="auto", interpolation="nearest", origin="upper", extent=(0.0, d * period, m - 0.5, -0.5))
+    ax_cmd.set_yticks(
+        range(m), [n + (" (failed)" if replay.failed[i] else "") for i, n in enumerate(names)], fontsize=8
+    )
     for i in range(m):
         ax_cmd.get_yticklabels()[i].set_color(colours[i])
     ax_cmd.set_title("command at each decision", fontsize=9, loc="left")
-    ax_cmd.legend(handles=[Patch(color=COMMAND_COLOURS[1], label="R (right)"),
-                           Patch(color=COMMAND_COLOURS[-1], label="L (left)"),
-                           Patch(color=COMMAND_COLOURS[0], label="stop"),
-                           Patch(color=FAILED_COLOUR, label="failed")],
-                  fontsize=7, ncol=4, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False,
-                  borderaxespad=0.2)
+    ax_cmd.legend(
+        handles=[
+            Patch(color=COMMAND_COLOURS[1], label="R (right)"),
+            Patch(color=COMMAND_COLOURS[-1], label="L (left)"),
+            Patch(color=COMMAND_COLOURS[0], label="stop"),
+            Patch(color=FAILED_COLOUR, label="failed"),
+        ],
+        fontsize=7,
+        ncol=4,
+        loc="lower right",
+        bbox_to_anchor=(1.0, 1.0),
+        frameon=False,
+        borderaxespad=0.2,
+    )
     ax_cmd.tick_params(labelbottom=False)
 
     # Hinge angles, unwrapped so continuous rotation reads as a ramp.
     times = replay.frame_times
     angles = np.degrees(np.unwrap(replay.frame_hinge.astype(np.float64), axis=0))
     for i in range(m):
-        ax_hinge.plot(times, angles[:, i], color=colours[i], lw=1.0, ls="--" if replay.failed[i] else "-",
-                      label=names[i])
+        ax_hinge.plot(
+            times, angles[:, i], color=colours[i], lw=1.0, ls="--" if replay.failed[i] else "-", label=names[i]
+        )
     ax_hinge.axvspan(times[0], 0.0, color="0.9", lw=0) if times[0] < 0 else None
     ax_hinge.set_xlim(min(times[0], 0.0), d * period + 0.5 * period)
     ax_hinge.set_xlabel("time since the first decision (s); grey: settling", fontsize=8)

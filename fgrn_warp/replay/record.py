@@ -11,9 +11,9 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -53,8 +53,10 @@ def run_folder_best(folder: Path, run: int | None = None) -> Path:
     if run is not None:
         path = best_path(folder, run)
         if not path.is_file():
-            raise ReplayError(f"{folder}: run {run} has no best.json ({path} is missing); runs with one: "
-                              f"{', '.join(str(n) for n, _ in best_paths(folder)) or 'none'}")
+            raise ReplayError(
+                f"{folder}: run {run} has no best.json ({path} is missing); runs with one: "
+                f"{', '.join(str(n) for n, _ in best_paths(folder)) or 'none'}"
+            )
         return path
     bests = best_paths(folder)
     if not bests:
@@ -69,9 +71,15 @@ def _velocity(path: Path) -> float:
         return -math.inf
 
 
-def replay_source(path: str | Path, robot: str | None = None, run: int | None = None, seconds: float | None = None,
-                  failed: list[str] | None = None, tilt: bool | None = None,
-                  options: Callable[[FgrnOptions], FgrnOptions] | None = None) -> ReplaySource:
+def replay_source(
+    path: str | Path,
+    robot: str | None = None,
+    run: int | None = None,
+    seconds: float | None = None,
+    failed: list[str] | None = None,
+    tilt: bool | None = None,
+    options: Callable[[FgrnOptions], FgrnOptions] | None = None,
+) -> ReplaySource:
     """The genome and settings named by `path`: a run folder (its best run's best.json,
     or run `run`'s, under the folder's config), a champion file (its robot, simulation,
     trial and FGRN rules) or a genome file (then `robot` is needed; the project's rules).
@@ -90,8 +98,10 @@ def replay_source(path: str | Path, robot: str | None = None, run: int | None = 
         except (RunFolderError, ConfigError) as exc:
             raise ReplayError(str(exc)) from None
         if robot is not None and Path(robot).stem != Path(config.robot).stem:
-            raise ReplayError(f"--robot {robot}: the run folder {path} evolved robot {config.robot!r}; "
-                              "leave --robot out for a run folder")
+            raise ReplayError(
+                f"--robot {robot}: the run folder {path} evolved robot {config.robot!r}; "
+                "leave --robot out for a run folder"
+            )
         best = run_folder_best(path, run)
         genome = load_genome(best)
         record = json.loads(best.read_text())
@@ -99,12 +109,16 @@ def replay_source(path: str | Path, robot: str | None = None, run: int | None = 
             genome=genome,
             robot=config.robot,
             label=f"{path.name} run {int(record.get('run', 0))}",
-            trial=(config.trial.to_dict() if seconds is None
-                   else trial_for(seconds, config.trial.control_period_s, config.trial.settle_s)),
+            trial=(
+                config.trial.to_dict()
+                if seconds is None
+                else trial_for(seconds, config.trial.control_period_s, config.trial.settle_s)
+            ),
             sim=dict(config.simulation),
             tilt_input=config.genome.tilt_input if tilt is None else tilt,
             failed_modules=tuple(config.failed_modules if failed is None else failed),
-            recorded_velocity=None if seconds is not None or failed is not None or options(config.fgrn) != config.fgrn
+            recorded_velocity=None
+            if seconds is not None or failed is not None or options(config.fgrn) != config.fgrn
             else record.get("velocity"),
             options=options(config.fgrn),
         )
@@ -124,8 +138,12 @@ def replay_source(path: str | Path, robot: str | None = None, run: int | None = 
         tilt = bool(meta["tilt_input"]) if "tilt_input" in meta else default_tilt(robot)
     if failed is None and champion:
         failed = list(meta.get("failed_modules") or ())
-    same = champion and seconds is None and tilt == bool(meta.get("tilt_input", tilt)) and list(failed or ()) == list(
-        meta.get("failed_modules") or ())
+    same = (
+        champion
+        and seconds is None
+        and tilt == bool(meta.get("tilt_input", tilt))
+        and list(failed or ()) == list(meta.get("failed_modules") or ())
+    )
     trial = meta.get("trial") if champion and seconds is None and isinstance(meta.get("trial"), dict) else None
     try:  # a champion or best-of-run file carries the rules it evolved under (none: the first rules)
         recorded = options_of_record(meta.get("fgrn")) if meta else FgrnOptions()
@@ -220,8 +238,9 @@ def frame_every(total_s: float, dt: float, max_frames: int = MAX_FRAMES, fps: fl
     return fitting[0] if fitting else need
 
 
-def record(source: ReplaySource, device: str | None = "cpu", max_frames: int = MAX_FRAMES, fps: float = FPS,
-           evaluator=None) -> Replay:
+def record(
+    source: ReplaySource, device: str | None = "cpu", max_frames: int = MAX_FRAMES, fps: float = FPS, evaluator=None
+) -> Replay:
     """Run the source's trial once with pose frames (at most `max_frames`).
 
     Bad settings (robot, trial, failed module names) raise ReplayError before any
@@ -234,14 +253,22 @@ def record(source: ReplaySource, device: str | None = "cpu", max_frames: int = M
     warnings.filterwarnings("ignore", module="newton")  # solver set-up notes, not errors
     if evaluator is None:
         try:
-            evaluator = EpisodeEvaluator(source.robot, sim=source.sim, trial=source.trial, device=device,
-                                         tilt_input=source.tilt_input, failed_modules=list(source.failed_modules),
-                                         options=source.options)
+            evaluator = EpisodeEvaluator(
+                source.robot,
+                sim=source.sim,
+                trial=source.trial,
+                device=device,
+                tilt_input=source.tilt_input,
+                failed_modules=list(source.failed_modules),
+                options=source.options,
+            )
         except (RobotError, EpisodeError) as exc:
             raise ReplayError(str(exc)) from None
     morph, trial, sim = evaluator.morph, evaluator.trial, evaluator.sim
     total_s = trial.settle_s + trial.duration_s
-    every = frame_every(total_s, sim.dt, max_frames, fps, (sim.settle_steps, sim.substeps, trial.last_period_steps(sim)))
+    every = frame_every(
+        total_s, sim.dt, max_frames, fps, (sim.settle_steps, sim.substeps, trial.last_period_steps(sim))
+    )
     result = evaluator.run([source.genome], frame_every=every, options=source.options)
     frames = result.frames
     keep = _thin(len(frames.body_q[0]), max_frames)

@@ -27,8 +27,10 @@ from fgrn_warp.replay.record import Replay
 
 WIDTH, HEIGHT = 640, 480  # px of every 3-D frame
 BACKENDS = ("egl", "osmesa")  # tried in this order unless MUJOCO_GL names one
-GL_HELP = ("for the 3-D view install EGL or OSMesa (Debian/Ubuntu: apt-get install libegl1 libosmesa6) "
-           "or set MUJOCO_GL=egl|osmesa|glfw")
+GL_HELP = (
+    "for the 3-D view install EGL or OSMesa (Debian/Ubuntu: apt-get install libegl1 libosmesa6) "
+    "or set MUJOCO_GL=egl|osmesa|glfw"
+)
 FLOOR_SQUARE = 0.1  # m, side of one floor square
 _PROBE = """
 import mujoco
@@ -114,8 +116,15 @@ def _shapes(replay: Replay) -> list[dict]:
         if bodies[s] < 0 or side not in ("N", "S") or name not in names or (name, side) in seen:
             continue  # the ground, or a copy in another world
         seen.add((name, side))
-        shapes.append({"body": int(bodies[s]), "pos": xforms[s, :3], "quat_xyzw": xforms[s, 3:7],
-                       "module": names[name], "north": side == "N"})
+        shapes.append(
+            {
+                "body": int(bodies[s]),
+                "pos": xforms[s, :3],
+                "quat_xyzw": xforms[s, 3:7],
+                "module": names[name],
+                "north": side == "N",
+            }
+        )
     return shapes
 
 
@@ -150,7 +159,7 @@ def scene_xml(replay: Replay) -> str:
         # Two shades: north the module's colour darkened, south paled toward white.
         shade = colours[i] * 0.62 if north else 0.55 * colours[i] + 0.45
         g = geoms[sh["body"]]
-        g.append(f'<frame {frame}>')
+        g.append(f"<frame {frame}>")
         g.append(f'<geom type="mesh" mesh="hemisphere" rgba="{_vec(shade)} 1" material="shell"/>')
         if north:  # the seam between the hemispheres, where they turn
             g.append(f'<geom type="cylinder" size="{radius * 1.004:.5f} 0.0012" rgba="0.1 0.1 0.1 1"/>')
@@ -162,11 +171,15 @@ def scene_xml(replay: Replay) -> str:
             out = p / np.linalg.norm(p)
             q = _quat_between(np.array([0.0, 0.0, 1.0]), out)
             if k % 2 == 0:  # male: a stud standing out of the shell
-                g.append(f'<geom type="cylinder" size="0.0065 0.004" pos="{_vec(out * radius)}" quat="{_vec(q)}" '
-                         'rgba="0.15 0.15 0.17 1"/>')
+                g.append(
+                    f'<geom type="cylinder" size="0.0065 0.004" pos="{_vec(out * radius)}" quat="{_vec(q)}" '
+                    'rgba="0.15 0.15 0.17 1"/>'
+                )
             else:  # female: a pale disc flush with it
-                g.append(f'<geom type="cylinder" size="0.009 0.0012" pos="{_vec(out * (radius - 0.0005))}" '
-                         f'quat="{_vec(q)}" rgba="0.93 0.93 0.9 1"/>')
+                g.append(
+                    f'<geom type="cylinder" size="0.009 0.0012" pos="{_vec(out * (radius - 0.0005))}" '
+                    f'quat="{_vec(q)}" rgba="0.93 0.93 0.9 1"/>'
+                )
         g.append("</frame>")
     bodies = "\n".join(f'<body name="b{b}" mocap="true">{"".join(g)}</body>' for b, g in enumerate(geoms))
     return f"""<mujoco model="{morph.spec.name}">
@@ -179,12 +192,14 @@ def scene_xml(replay: Replay) -> str:
   </visual>
   <default><geom contype="0" conaffinity="0" group="1"/></default>
   <asset>
-    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.78 0.84 0.92" rgb2="0.96 0.97 0.98" width="256" height="256"/>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.90 0.90 0.88" rgb2="0.84 0.84 0.82" width="256" height="256"
-             mark="edge" markrgb="0.68 0.68 0.66"/>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.78 0.84 0.92" rgb2="0.96 0.97 0.98"
+             width="256" height="256"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.90 0.90 0.88" rgb2="0.84 0.84 0.82"
+             width="256" height="256" mark="edge" markrgb="0.68 0.68 0.66"/>
     <material name="floor" texture="grid" texrepeat="{1 / FLOOR_SQUARE:g} {1 / FLOOR_SQUARE:g}" texuniform="true"/>
     <material name="shell" specular="0.35" shininess="0.6" reflectance="0"/>
-    <mesh name="hemisphere" vertex="{_vec(verts.reshape(-1))}" face="{' '.join(str(int(v)) for v in faces.reshape(-1))}"/>
+    <mesh name="hemisphere" vertex="{_vec(verts.reshape(-1))}"
+          face="{" ".join(str(int(v)) for v in faces.reshape(-1))}"/>
   </asset>
   <worldbody>
     <light directional="true" pos="0 0 5" dir="-0.3 -0.4 -1" diffuse="0.55 0.55 0.55" castshadow="true"/>

@@ -31,8 +31,10 @@ def check_usd_support() -> None:
 def check_gl_support() -> None:
     """A clear error where no window can open (before anything runs)."""
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise ReplayError("--viewer gl needs a display (DISPLAY or WAYLAND_DISPLAY is not set); "
-                          "write --usd, --gif or --mp4 instead on a headless machine")
+        raise ReplayError(
+            "--viewer gl needs a display (DISPLAY or WAYLAND_DISPLAY is not set); "
+            "write --usd, --gif or --mp4 instead on a headless machine"
+        )
 
 
 def _play(viewer, replay: Replay) -> None:

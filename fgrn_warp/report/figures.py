@@ -26,7 +26,9 @@ def plot_fig7(records: list[RunFolderRecord], path: str | Path, failures: list[F
 
     records = list(records) + _missing_sources(records, failures)
     groups = group_by_experiment(records)
-    attached = {label: [f for f in failures if f.continuations and _holds_sources(group, f)] for label, group in groups.items()}
+    attached = {
+        label: [f for f in failures if f.continuations and _holds_sources(group, f)] for label, group in groups.items()
+    }
     alone = [f for f in failures if f.continuations and not any(f in fs for fs in attached.values())]
     panels = len(groups) + len(alone)
     fig, axes = plt.subplots(1, max(1, panels), figsize=(4.2 * max(1, panels), 3.4), squeeze=False, sharey=False)
@@ -44,7 +46,7 @@ def plot_fig7(records: list[RunFolderRecord], path: str | Path, failures: list[F
             _failure_curves(ax, failure, done)
         runs = sum(r.config.runs for r in group)
         _labels(ax, f"{label} ({runs} run{'s' if runs != 1 else ''})")
-    for ax, failure in zip(axes[len(groups):], alone):
+    for ax, failure in zip(axes[len(groups) :], alone):
         _failure_curves(ax, failure, _source_generations(failure))
         _labels(ax, f"{failure.folder.name} (arm failed)")
     axes[0].legend(loc="lower right" if not failures else "best", fontsize="small")

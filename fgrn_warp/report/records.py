@@ -48,7 +48,9 @@ def load_run_folder(folder: str | Path) -> RunFolderRecord:
     rows = rf.read_generations(folder)
     done = 1 + max((r["generation"] for r in rows), default=-1)
     if len(rows) != done * config.runs:
-        raise rf.RunFolderError(f"{folder / rf.GENERATIONS}: {len(rows)} rows for {done} generations of {config.runs} runs")
+        raise rf.RunFolderError(
+            f"{folder / rf.GENERATIONS}: {len(rows)} rows for {done} generations of {config.runs} runs"
+        )
     best = []
     for run in range(config.runs):
         path = rf.best_path(folder, run)

@@ -6,14 +6,19 @@ from __future__ import annotations
 
 import warnings
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
-
 
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.report import paper
 from fgrn_warp.report.figures import plot_fig7
-from fgrn_warp.report.records import FailureRecord, RunFolderRecord, failure_folder_of, load_failure_record, load_run_folder
+from fgrn_warp.report.records import (
+    FailureRecord,
+    RunFolderRecord,
+    failure_folder_of,
+    load_failure_record,
+    load_run_folder,
+)
 from fgrn_warp.report.tables import REPORT_TABLES, mean_std, velocity
 
 
@@ -33,11 +38,13 @@ def summary_markdown(record: RunFolderRecord) -> str:
         "",
         f"- robot `{config.robot}`, {record.generations_done} of {config.ga.generations} generations"
         f" (P = {config.ga.population}, K = {config.ga.children}), {evaluations} evaluations, {invalid} invalid{why}",
-        f"- trial: {config.trial.duration_s:g} s, {config.trial.decisions} decisions every {config.trial.control_period_s:g} s"
+        f"- trial: {config.trial.duration_s:g} s, {config.trial.decisions} decisions every "
+        f"{config.trial.control_period_s:g} s"
         f" after {config.trial.settle_s:g} s settling; tilt input {'on' if config.genome.tilt_input else 'off'}"
         + (f"; failed modules: {', '.join(config.failed_modules)}" if config.failed_modules else ""),
         f"- FGRN rules: {config.fgrn.describe()} (`fgrn.behavioural_ct_check: "
-        f"{str(config.fgrn.behavioural_ct_check).lower()}`, `fgrn.command_threshold: {config.fgrn.command_threshold:g}`)",
+        f"{str(config.fgrn.behavioural_ct_check).lower()}`, `fgrn.command_threshold: "
+        f"{config.fgrn.command_threshold:g}`)",
         f"- final best velocity: mean {velocity(mean)} m/s, std {velocity(std)} m/s over runs" + _paper_note(config),
         "",
         "| run | best velocity (m/s) | born in generation | best file |",
@@ -79,17 +86,27 @@ def report_markdown(records: list[RunFolderRecord], figure_name: str, failures: 
     parts.append(f"![Fig. 7: velocity over generations]({figure_name})\n")
     caption = "Fig. 7: best and population-average velocity per generation, mean over runs, band ± 1 std."
     if failures:
-        caption += " After the last generation of Experiment 1 an arm fails: the continuation runs' curves follow (dotted line)."
+        caption += (
+            " After the last generation of Experiment 1 an arm fails: the continuation runs' curves follow "
+            "(dotted line)."
+        )
     parts.append(caption + "\n")
     parts.append("Run folders:\n")
     parts += [f"- `{r.folder}` ({r.config.name}, seed {r.config.seed}, {r.config.runs} runs)" for r in records]
     for f in failures:
-        children = ", ".join(f"`{c['folder']}` ({c['kind']}, {c['arm']} failed)" for c in f.state["children"] if c.get("folder"))
-        parts.append(f"- `{f.folder}` (Experiment 2{'' if f.complete else ', incomplete'}): {children or 'no child run folder yet'}")
+        children = ", ".join(
+            f"`{c['folder']}` ({c['kind']}, {c['arm']} failed)" for c in f.state["children"] if c.get("folder")
+        )
+        parts.append(
+            f"- `{f.folder}` (Experiment 2{'' if f.complete else ', incomplete'}): "
+            f"{children or 'no child run folder yet'}"
+        )
     return "\n".join(parts) + "\n"
 
 
-def write_report(run_dirs: list[str | Path], out: str | Path = "reports", skip_unreadable: Callable[[Exception], None] | None = None) -> Path:
+def write_report(
+    run_dirs: list[str | Path], out: str | Path = "reports", skip_unreadable: Callable[[Exception], None] | None = None
+) -> Path:
     """report.md and fig7.png under `out` for the given run folders; returns report.md.
     A folder that cannot be read is an error, or, with `skip_unreadable`, is passed
     over after calling it with the error (`make report` on a runs/ with a stray folder)."""

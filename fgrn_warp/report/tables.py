@@ -23,7 +23,12 @@ class Table:
     notes: list[str]
 
     def to_markdown(self) -> str:
-        lines = [f"### {self.title}", "", "| " + " | ".join(self.columns) + " |", "| " + " | ".join("---" for _ in self.columns) + " |"]
+        lines = [
+            f"### {self.title}",
+            "",
+            "| " + " | ".join(self.columns) + " |",
+            "| " + " | ".join("---" for _ in self.columns) + " |",
+        ]
         lines += ["| " + " | ".join(row) + " |" for row in self.rows]
         lines += [""] + [f"- {note}" for note in self.notes]
         return "\n".join(lines).rstrip() + "\n"
@@ -48,7 +53,17 @@ def table2(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -
     groups = group_by_experiment(records)
     if not groups:
         return None
-    columns = ["robot", "learning, mean (paper)", "FGRN, mean (paper)", "FGRN, std (paper)", "FGRN, mean (ours)", "FGRN, std (ours)", "runs", "generations", "FGRN rules (ours)"]
+    columns = [
+        "robot",
+        "learning, mean (paper)",
+        "FGRN, mean (paper)",
+        "FGRN, std (paper)",
+        "FGRN, mean (ours)",
+        "FGRN, std (ours)",
+        "runs",
+        "generations",
+        "FGRN rules (ours)",
+    ]
     rows, notes = [], []
     order = {robot: i for i, robot in enumerate(paper.TABLE2)}
     # The paper's row order; otherwise the order the folders were given in (a stable sort).
@@ -58,18 +73,30 @@ def table2(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -
         mean, std = mean_std(final_best(group))
         done = min(r.generations_done for r in group)
         generations = f"{done}" if done >= config.ga.generations else f"{done} of {config.ga.generations} (incomplete)"
-        rows.append([
-            ref.label if ref and label == config.robot else label,
-            velocity(ref.learning_mean if ref else None), velocity(ref.fgrn_mean if ref else None), velocity(ref.fgrn_std if ref else None),
-            velocity(mean), velocity(std), str(final_best(group).size), generations, config.fgrn.short(),
-        ])  # fmt: skip
-    notes.append("Velocities in m/s. Ours: the best velocity each run ever evaluated, mean and sample std (ddof 1) over runs.")
+        rows.append(
+            [
+                ref.label if ref and label == config.robot else label,
+                velocity(ref.learning_mean if ref else None),
+                velocity(ref.fgrn_mean if ref else None),
+                velocity(ref.fgrn_std if ref else None),
+                velocity(mean),
+                velocity(std),
+                str(final_best(group).size),
+                generations,
+                config.fgrn.short(),
+            ]
+        )
+    notes.append(
+        "Velocities in m/s. Ours: the best velocity each run ever evaluated, mean and sample std (ddof 1) over runs."
+    )
     notes.append("FGRN rules: the behavioural C̄ ≥ CT gate and the command threshold θ (docs/model.md, Options).")
     notes.append("Paper: Zahadat et al. 2010, Table 2; learning = Christensen et al. (DARS 2008).")
     return Table("Table 2: final best velocity", columns, rows, notes)
 
 
-def _table3(failures: list[FailureRecord], keys: tuple[str, ...], ref: dict, title: str, notes: list[str]) -> Table | None:
+def _table3(
+    failures: list[FailureRecord], keys: tuple[str, ...], ref: dict, title: str, notes: list[str]
+) -> Table | None:
     """One of Table 3's two small tables: the paper's row, then one row per Experiment 2 folder."""
     if not failures:
         return None
@@ -86,12 +113,22 @@ def table3_before(records: list[RunFolderRecord], failures: list[FailureRecord] 
         state = f.state
         arms = sorted({s["arm"] for s in state["selected"]})
         notes.append(
-            f"`{f.folder.name}`: {len(state['selected'])} of {len(state['ablation'])} runs selected (mainly arms, intact velocity "
+            f"`{f.folder.name}`: {len(state['selected'])} of {len(state['ablation'])} runs selected (mainly arms, "
+            "intact velocity "
             f"above the average {velocity(state['average'])} m/s); arm disabled: {', '.join(arms) or '–'}."
         )
-    notes.append("Velocities in m/s, mean over runs of each run's best controller re-evaluated intact / with its more important arm frozen.")
+    notes.append(
+        "Velocities in m/s, mean over runs of each run's best controller re-evaluated intact / with its more "
+        "important arm frozen."
+    )
     notes.append("Paper: Zahadat et al. 2010, Table 3.")
-    return _table3(failures, paper_keys(paper.TABLE3_BEFORE), paper.TABLE3_BEFORE, "Table 3 (a): crawler, before and after an arm fails", notes)
+    return _table3(
+        failures,
+        paper_keys(paper.TABLE3_BEFORE),
+        paper.TABLE3_BEFORE,
+        "Table 3 (a): crawler, before and after an arm fails",
+        notes,
+    )
 
 
 def table3_after(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -> Table | None:
@@ -100,10 +137,18 @@ def table3_after(records: list[RunFolderRecord], failures: list[FailureRecord] =
         scratch = [c for c in f.state["children"] if c["kind"] == "scratch"]
         generations = f.state["settings"]["generations"]
         notes.append(
-            f"`{f.folder.name}`: {generations - 1} more generations from each selected run's final population with its arm failed; "
-            f"from scratch: {scratch[0]['runs']} runs with {scratch[0]['arm']} failed (best velocity ever, evaluated broken)."
+            f"`{f.folder.name}`: {generations - 1} more generations from each selected run's final population with "
+            "its arm failed; "
+            f"from scratch: {scratch[0]['runs']} runs with {scratch[0]['arm']} failed (best velocity ever, evaluated "
+            "broken)."
         )
-    return _table3(failures, paper_keys(paper.TABLE3_AFTER), paper.TABLE3_AFTER, "Table 3 (b): after evolution with the arm failed", notes)
+    return _table3(
+        failures,
+        paper_keys(paper.TABLE3_AFTER),
+        paper.TABLE3_AFTER,
+        "Table 3 (b): after evolution with the arm failed",
+        notes,
+    )
 
 
 def paper_keys(table: dict) -> tuple[str, ...]:

@@ -136,8 +136,10 @@ def cmd_drive(args) -> int:
     names = {1: "right", -1: "left", 0: "stop"}
     print(f"robot {morph.spec.name} on {device} ({rw.backend}), dt {cfg.dt * 1000:g} ms")
     print("commands: " + ", ".join(f"{n}={names[c]}" for n, c in zip(morph.module_names, commands)))
-    print(f"drove {drive_time:g} s after settling {cfg.settle_time:g} s; COM moved "
-          f"({end[0] - start[0]:+.4f}, {end[1] - start[1]:+.4f}) m")
+    print(
+        f"drove {drive_time:g} s after settling {cfg.settle_time:g} s; COM moved "
+        f"({end[0] - start[0]:+.4f}, {end[1] - start[1]:+.4f}) m"
+    )
     hinge = rw.hinge_angles.numpy()[0]
     print("hinge angles (deg): " + ", ".join(f"{n}={math.degrees(a):.0f}" for n, a in zip(morph.module_names, hinge)))
     reason = int(rw.invalid.numpy()[0])

@@ -11,7 +11,7 @@ Bad input raises `RobotError` at load time, naming the file, the module and the 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -250,7 +250,9 @@ def robot_from_dict(data, source: str = "<dict>") -> RobotSpec:
                 raise _err(source, where, f"missing field '{req}'")
         mname = m["name"]
         if not isinstance(mname, str) or not mname or any(c.isspace() for c in mname) or "=" in mname or "," in mname:
-            raise _err(source, where, f"field 'name' must be a non-empty string without spaces, '=' or ',', got {mname!r}")
+            raise _err(
+                source, where, f"field 'name' must be a non-empty string without spaces, '=' or ',', got {mname!r}"
+            )
         if mname in seen:
             raise _err(source, where, "field 'name': duplicate module name")
         seen.add(mname)
@@ -286,7 +288,9 @@ def resolve_robot_path(name_or_path: str | Path) -> Path:
     if candidate.exists():
         return candidate
     known = sorted(q.stem for q in ROBOTS_DIR.glob("*.yaml"))
-    raise RobotError(f"{name_or_path}: no such robot; known robots: {', '.join(known)} (or give a path to a .yaml file)")
+    raise RobotError(
+        f"{name_or_path}: no such robot; known robots: {', '.join(known)} (or give a path to a .yaml file)"
+    )
 
 
 def available_robots() -> list[str]:
@@ -422,7 +426,11 @@ def analyse(spec: RobotSpec) -> Morphology:
 
     for i in range(n):
         if n > 1 and not mated[i].any():
-            raise _err(src, f"module '{names[i]}'", "is connected to nothing (the robot is in pieces); check 'lattice' and 'orientation'")
+            raise _err(
+                src,
+                f"module '{names[i]}'",
+                "is connected to nothing (the robot is in pieces); check 'lattice' and 'orientation'",
+            )
         if hemisphere_group[2 * i] == hemisphere_group[2 * i + 1]:
             raise _err(
                 src,

@@ -19,8 +19,12 @@ def add_parser(subparsers) -> None:
     p.add_argument("--failed", nargs="+", default=[], metavar="MODULE", help="modules that fail (ATRON.md §6)")
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
     p.add_argument("--seconds", type=float, default=50.0, help="trial length after settling (default 50)")
-    p.add_argument("--tilt", action=argparse_bool(), default=None,
-                   help="give the cells the tilt input (default: on for crawlers, as in the experiments)")
+    p.add_argument(
+        "--tilt",
+        action=argparse_bool(),
+        default=None,
+        help="give the cells the tilt input (default: on for crawlers, as in the experiments)",
+    )
     p.add_argument("--trace", metavar="FILE.npz", help="save commands, outputs, COM and hinge angles per decision")
     p.add_argument("--json", action="store_true", help="print {velocity, valid, commands} as JSON")
     add_fgrn_set(p)
@@ -61,24 +65,47 @@ def cmd_evaluate(args) -> int:
         raise UsageError(f"--trace {trace}: folder {trace.parent} does not exist")
     tilt = default_tilt(args.robot) if args.tilt is None else args.tilt
     try:
-        evaluator = EpisodeEvaluator(args.robot, trial=trial_for(args.seconds), device=args.device,
-                                     tilt_input=tilt, failed_modules=args.failed, options=options)
+        evaluator = EpisodeEvaluator(
+            args.robot,
+            trial=trial_for(args.seconds),
+            device=args.device,
+            tilt_input=tilt,
+            failed_modules=args.failed,
+            options=options,
+        )
     except (RobotError, EpisodeError) as exc:
         raise UsageError(str(exc)) from None
     result = evaluator.run([genome])
     names = evaluator.morph.module_names
     commands = {name: result.commands[0, :, m].tolist() for m, name in enumerate(names)}
     if trace:
-        np.savez_compressed(trace, modules=np.array(names), commands=result.commands[0], outputs=result.outputs[0],
-                            com=result.com[0], hinge=result.hinge[0], velocity=result.velocity[0],
-                            valid=result.valid[0], control_period=evaluator.trial.control_period_s)
+        np.savez_compressed(
+            trace,
+            modules=np.array(names),
+            commands=result.commands[0],
+            outputs=result.outputs[0],
+            com=result.com[0],
+            hinge=result.hinge[0],
+            velocity=result.velocity[0],
+            valid=result.valid[0],
+            control_period=evaluator.trial.control_period_s,
+        )
     if args.json:
-        print(json.dumps({"velocity": float(result.velocity[0]), "valid": bool(result.valid[0]), "commands": commands,
-                          "fgrn": options.to_dict()}))
+        print(
+            json.dumps(
+                {
+                    "velocity": float(result.velocity[0]),
+                    "valid": bool(result.valid[0]),
+                    "commands": commands,
+                    "fgrn": options.to_dict(),
+                }
+            )
+        )
         return 0
-    print(f"robot {evaluator.morph.spec.name}, {len(genome)} genes, device {evaluator.device_name}, "
-          f"FGRN rules: {options.describe()}"
-          + (f", failed: {', '.join(args.failed)}" if args.failed else ""))
+    print(
+        f"robot {evaluator.morph.spec.name}, {len(genome)} genes, device {evaluator.device_name}, "
+        f"FGRN rules: {options.describe()}" + (f", failed: {', '.join(args.failed)}" if args.failed else "")
+    )
     width = max(len(n) for n in names)
     print(f"{'decision':>{width}}  " + "".join(str(d % 10) for d in range(result.commands.shape[1])))
     for name, row in commands.items():

@@ -43,7 +43,7 @@ class Trial:
     duration_s: float = 50.0
 
     @classmethod
-    def from_dict(cls, data: dict | None, source: str = "trial") -> "Trial":
+    def from_dict(cls, data: dict | None, source: str = "trial") -> Trial:
         data = dict(data or {})
         known = set(cls.__dataclass_fields__)
         unknown = set(data) - known
@@ -77,7 +77,7 @@ class EpisodeResult:
     outputs: np.ndarray  # float64 (W, D, M): the cells' outputs
     com: np.ndarray  # float32 (W, D + 1, 3): centre of mass at each decision and at the end
     hinge: np.ndarray  # float32 (W, D + 1, M): hinge angles at the same instants
-    frames: "Frames | None" = None  # poses over time, when asked for (Episode.run(frame_every=…))
+    frames: Frames | None = None  # poses over time, when asked for (Episode.run(frame_every=…))
 
 
 # ---- kernels -----------------------------------------------------------------------------
@@ -225,8 +225,13 @@ class Episode:
         if self.fgrn_enabled:
             tick(genomes, cells, self.inputs)
         else:
-            wp.launch(_replay_commands, dim=(self.n_worlds, self.n_modules),
-                      inputs=[self.command_log, self.decision], outputs=[cells.command], device=self.device)
+            wp.launch(
+                _replay_commands,
+                dim=(self.n_worlds, self.n_modules),
+                inputs=[self.command_log, self.decision],
+                outputs=[cells.command],
+                device=self.device,
+            )
         wp.launch(
             _issue_commands,
             dim=(self.n_worlds, self.n_modules),
@@ -252,11 +257,20 @@ class Episode:
     def _finish(self):
         """Log the end state and compute every world's velocity."""
         worlds = self.worlds
-        wp.launch(_record_end, dim=(self.n_worlds, self.n_modules),
-                  inputs=[worlds.com(), worlds.hinge_angles, self.decision],
-                  outputs=[self.com_log, self.hinge_log], device=self.device)
-        wp.launch(_velocity, dim=self.n_worlds, inputs=[self.com_log, worlds.invalid, float(self.trial.duration_s)],
-                  outputs=[self.velocity], device=self.device)
+        wp.launch(
+            _record_end,
+            dim=(self.n_worlds, self.n_modules),
+            inputs=[worlds.com(), worlds.hinge_angles, self.decision],
+            outputs=[self.com_log, self.hinge_log],
+            device=self.device,
+        )
+        wp.launch(
+            _velocity,
+            dim=self.n_worlds,
+            inputs=[self.com_log, worlds.invalid, float(self.trial.duration_s)],
+            outputs=[self.velocity],
+            device=self.device,
+        )
 
     def fgrn_tick(self) -> None:
         """One FGRN tick of every cell of the batch the last `run` loaded, nothing else
@@ -297,13 +311,19 @@ class Episode:
             self._cells = CellState.create(self._batch, self._cell_genome)
             self._graphs.clear()
         else:
-            self._batch.assign(GenomeBatch.from_genomes(genomes, device=self.device, max_genes=self._batch.max_genes,
-                                                        options=options))
+            self._batch.assign(
+                GenomeBatch.from_genomes(genomes, device=self.device, max_genes=self._batch.max_genes, options=options)
+            )
             self._cells.reset()
         return self._batch, self._cells
 
-    def run(self, genomes: list[Genome], failed: np.ndarray | None = None, frame_every: int | None = None,
-            options: FgrnOptions | list[FgrnOptions] | None = None) -> EpisodeResult:
+    def run(
+        self,
+        genomes: list[Genome],
+        failed: np.ndarray | None = None,
+        frame_every: int | None = None,
+        options: FgrnOptions | list[FgrnOptions] | None = None,
+    ) -> EpisodeResult:
         """One trial: world w runs `genomes[w]` (fewer genomes than worlds: the rest idle
         on copies of the first, and are dropped from the result).
 
@@ -471,13 +491,23 @@ class EpisodeEvaluator:
     def episode(self, n_worlds: int) -> Episode:
         if n_worlds not in self._episodes:
             self._episodes[n_worlds] = Episode(
-                self.morph, n_worlds, self.sim, self.trial, self.device, tilt_input=self.tilt_input,
+                self.morph,
+                n_worlds,
+                self.sim,
+                self.trial,
+                self.device,
+                tilt_input=self.tilt_input,
                 options=self.options,
             )
         return self._episodes[n_worlds]
 
-    def run(self, genomes: list[Genome], failed: np.ndarray | None = None, frame_every: int | None = None,
-            options: FgrnOptions | list[FgrnOptions] | None = None) -> EpisodeResult:
+    def run(
+        self,
+        genomes: list[Genome],
+        failed: np.ndarray | None = None,
+        frame_every: int | None = None,
+        options: FgrnOptions | list[FgrnOptions] | None = None,
+    ) -> EpisodeResult:
         """The whole record of one batch; `failed` (M,) or (N, M) overrides the default
         mask; `frame_every` records poses and `options` sets the FGRN rules, one for all
         or one per genome (see `Episode.run`)."""

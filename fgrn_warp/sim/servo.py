@@ -118,7 +118,9 @@ def _reset_servo(
 
 def apply_commands(servo: ServoState, commands: wp.array, failed: wp.array) -> None:
     """Add one command per (world, module) to the goals; failed modules ignore theirs."""
-    wp.launch(_apply_commands, dim=commands.shape, inputs=[commands, failed], outputs=[servo.goal], device=commands.device)
+    wp.launch(
+        _apply_commands, dim=commands.shape, inputs=[commands, failed], outputs=[servo.goal], device=commands.device
+    )
 
 
 def servo_step(
