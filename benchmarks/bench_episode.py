@@ -12,7 +12,10 @@ directly: decisions x the time of one tick of all cells, over the coupled trial.
 The trial is shortened (`--decisions`, default 4: 6.5 s simulated with settling);
 evaluations/s are given for the paper's 51 s trial (settle + 50 s) at the measured
 rate. `--generation` (default on for the CPU) also times one real generation: 16
-quadrupeds, the full 50 s trial. The result goes to
+quadrupeds, the full 50 s trial. `--workers 1,2` times one generation of 16 and of 160
+quadrupeds (one run's children, ten runs' children) with each number of worker
+processes (fgrn_warp.evo.workers) and gives the speed-up over one, all in one run
+(`--worker-trial-s` shortens that trial; the ratio is what counts). The result goes to
 benchmarks/results/episode-<device>-<time>.json and a table is printed.
 """
 
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -117,6 +121,43 @@ def bench_generation(device: str) -> dict:
     return {"robot": "quadruped", "worlds": 16, "trial_s": 50.0, "first_s": first, "wall_s": time.perf_counter() - t0}
 
 
+def bench_workers(device: str, counts: list[int], sizes: list[int], trial_s: float) -> list[dict]:
+    """Wall seconds of one generation of each size with each worker count (after a
+    warm-up batch that starts the workers and compiles), and the speed-up over one."""
+    from fgrn_warp.evo.config import load_experiment, with_trial_seconds
+    from fgrn_warp.evo.evaluator import make_evaluator
+
+    config = with_trial_seconds(load_experiment("quadruped", values={"device": device}), trial_s)
+    rows, single = [], {}
+    for count in counts:
+        evaluator = make_evaluator(config, count)
+        for n in sizes:
+            genomes = genomes_for("quadruped", n, seed=2)
+            evaluator.evaluate(genomes)  # warm-up: workers start, kernels load, graphs are captured
+            t0 = time.perf_counter()
+            result = evaluator.evaluate(genomes)
+            wall = time.perf_counter() - t0
+            single.setdefault(n, (wall, result.velocity))
+            same = bool(np.array_equal(result.velocity, single[n][1]))
+            rows.append(
+                {
+                    "workers": count,
+                    "quadrupeds": n,
+                    "trial_s": trial_s,
+                    "wall_s": wall,
+                    "speedup": single[n][0] / wall,
+                    "same_velocities_as_one_worker": same,
+                }
+            )
+            print(
+                f"  workers {count}: {n:>4d} quadrupeds, {trial_s:g} s trial: {wall:7.2f} s, "
+                f"speed-up {single[n][0] / wall:.2f}x, velocities {'equal' if same else 'DIFFER'}",
+                flush=True,
+            )
+        getattr(evaluator, "close", lambda: None)()
+    return rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--device", default=None, help="Warp device (default: cuda if present, else cpu)")
@@ -130,6 +171,9 @@ def main(argv=None) -> int:
         default=None,
         help="also time one full generation (default: on for the CPU)",
     )
+    parser.add_argument("--workers", help="comma-separated worker counts for the generation speed-up, e.g. 1,2")
+    parser.add_argument("--worker-sizes", default="16,160", help="generation sizes for --workers (default 16,160)")
+    parser.add_argument("--worker-trial-s", type=float, default=50.0, help="trial of the --workers timing (default 50)")
     parser.add_argument("--out", type=Path, default=RESULTS, help="folder for the JSON result")
     args = parser.parse_args(argv)
 
@@ -157,8 +201,19 @@ def main(argv=None) -> int:
         "decisions": args.decisions,
         "points": [],
         "generation": None,
+        "workers": None,
+        "cpu": _cpu_model(),
     }
-    for robot in args.robots.split(","):
+    if args.workers:
+        counts = [int(c) for c in args.workers.split(",")]
+        sizes = [int(n) for n in args.worker_sizes.split(",")]
+        print(f"one generation with worker processes ({_cpu_model()}, {len(os.sched_getaffinity(0))} cores):")
+        record["workers"] = bench_workers(device, counts, sizes, args.worker_trial_s)
+        path.write_text(json.dumps(record, indent=1))
+        if not args.robots:
+            print(f"wrote {path}")
+            return 0
+    for robot in filter(None, args.robots.split(",")):
         for w in worlds:
             r = bench_point(robot, w, device, args.decisions, args.repeats)
             record["points"].append(r)
@@ -178,6 +233,16 @@ def main(argv=None) -> int:
         )
     print(f"wrote {path}")
     return 0
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 if __name__ == "__main__":
