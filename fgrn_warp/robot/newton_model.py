@@ -110,8 +110,23 @@ def build_robot(morph: Morphology, cfg: SimConfig) -> tuple[newton.ModelBuilder,
         # hemisphere within 10 cm as a (inactive) contact, which costs time.
         gap=cfg.contact_gap,
     )
+    # Hard plastic shells and rubber tyres (docs/robots.md, "Contact model").
+    tyre_cfg = newton.ModelBuilder.ShapeConfig(
+        mu=cfg.tyre_friction, density=0.0, mu_torsional=0.0, mu_rolling=0.0, gap=cfg.contact_gap
+    )
     verts, tris = hemisphere_hull(spec.radius, cfg.hull_rings, cfg.hull_segments)
     mesh = newton.Mesh(verts.astype(np.float32), tris, compute_inertia=False)
+    ring = cfg.tyre == "ring"
+    tyre_radius = spec.tyre_scale * spec.radius
+    # The ring: a cylinder about the hinge axis on the north side of the equator plane
+    # (module frame z in [-tyre_width, 0]); its rim is the tyre the wheel rolls on.
+    phi = np.linspace(0.0, 2 * np.pi, 96, endpoint=False)
+    ring_points = np.concatenate(
+        [
+            np.stack([tyre_radius * np.cos(phi), tyre_radius * np.sin(phi), np.full_like(phi, z)], axis=1)
+            for z in (0.0, -cfg.tyre_width)
+        ]
+    )
 
     n_mod = morph.n_modules
     rots = np.array([quat_to_matrix(q) for q in morph.quats])
@@ -123,14 +138,20 @@ def build_robot(morph: Morphology, cfg: SimConfig) -> tuple[newton.ModelBuilder,
         r = rots[h // 2]
         return r if h % 2 == NORTH else r @ flip
 
-    def hemi_scale(h: int) -> float:
-        return spec.tyre_scale if (h % 2 == NORTH and morph.wheel[h // 2]) else 1.0
+    def has_tyre(h: int) -> bool:
+        return h % 2 == NORTH and bool(morph.wheel[h // 2])
 
-    # Lowest hull point of the assembled robot -> lift so it sits just above z = 0.
+    def hemi_scale(h: int) -> float:
+        return spec.tyre_scale if (has_tyre(h) and not ring) else 1.0
+
+    # Lowest hull (and tyre ring) point of the assembled robot -> lift so it sits just above z = 0.
     min_z = min(
         float(np.min((hemi_rot(h) @ (verts.T * hemi_scale(h)))[2] + morph.centres[h // 2][2]))
         for h in range(2 * n_mod)
     )
+    for h in range(2 * n_mod):
+        if has_tyre(h) and ring:
+            min_z = min(min_z, float(np.min((rots[h // 2] @ ring_points.T)[2] + morph.centres[h // 2][2])))
     lift = np.array([0.0, 0.0, PLACEMENT_CLEARANCE - min_z])
 
     hemi_mass = spec.mass / 2.0
@@ -179,9 +200,19 @@ def build_robot(morph: Morphology, cfg: SimConfig) -> tuple[newton.ModelBuilder,
                 xform=wp.transform(wp.vec3(*(morph.centres[i] + lift - origins[g])), wp.quat(*q)),
                 mesh=mesh,
                 scale=wp.vec3(s, s, s),
-                cfg=shape_cfg,
+                cfg=tyre_cfg if (has_tyre(h) and not ring) else shape_cfg,
                 label=f"{morph.module_names[i]}_{'NS'[h % 2]}",
             )
+            if has_tyre(h) and ring:
+                centre = morph.centres[i] + lift + rots[i] @ np.array([0.0, 0.0, -0.5 * cfg.tyre_width])
+                b.add_shape_cylinder(
+                    body,
+                    xform=wp.transform(wp.vec3(*(centre - origins[g])), wp.quat(*_quat_xyzw_from_matrix(rots[i]))),
+                    radius=tyre_radius,
+                    half_height=0.5 * cfg.tyre_width,
+                    cfg=tyre_cfg,
+                    label=f"{morph.module_names[i]}_tyre",
+                )
 
     joints = [b.add_joint_free(child=int(body_of_group[morph.root_group]), label="root_free")]
     module_joint = np.zeros(n_mod, dtype=np.int64)
@@ -259,8 +290,12 @@ def build_model(
     else:
         xforms = [wp.transform(wp.vec3(*o), wp.quat_identity()) for o in robot_offsets(n_robots)]
         scene.replicate(robot, n_robots, separate_worlds=False, xforms=xforms)
+    # MuJoCo takes the larger friction of a contact's two geoms: the floor gets the
+    # smaller material value, so shell-floor contacts get `friction` and tyre-floor
+    # contacts `tyre_friction` (docs/robots.md, "Contact model").
+    floor_mu = min(cfg.friction, cfg.tyre_friction)
     scene.add_ground_plane(
-        cfg=newton.ModelBuilder.ShapeConfig(mu=cfg.friction, mu_torsional=0.0, mu_rolling=0.0, gap=cfg.contact_gap)
+        cfg=newton.ModelBuilder.ShapeConfig(mu=floor_mu, mu_torsional=0.0, mu_rolling=0.0, gap=cfg.contact_gap)
     )
     model = scene.finalize(device=device)
     return model, layout

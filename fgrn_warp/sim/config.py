@@ -29,17 +29,24 @@ class SimConfig:
     control_period: float = 1.5  # s, one 90 deg turn at full speed (ATRON.md §4)
     substeps: int = 300  # physics steps per control period -> dt = 5 ms (chosen by benchmarks/physics_check.py)
     settle_time: float = 1.0  # s, motors holding before the trial (ATRON.md §4)
-    # MuJoCo(-Warp) solver options.
+    # MuJoCo(-Warp) solver options. The contact values below are chosen against
+    # soft-contact creep, measured with benchmarks/rolling.py (docs/robots.md,
+    # "Contact model"): with a pyramidal cone and impratio 1 a driven tyre creeps 16 %
+    # under the axle skid's drag; an elliptic cone with impratio 10 (MuJoCo's own
+    # remedy for slip) leaves ~1 %.
     solver: str = "newton"  # "newton" or "cg"
     integrator: str = "implicitfast"  # "euler", "implicitfast", "implicit"
-    cone: str = "pyramidal"  # "pyramidal" or "elliptic"
+    cone: str = "elliptic"  # "pyramidal" or "elliptic"
     iterations: int = 10
-    ls_iterations: int = 5
+    # MuJoCo C ends the whole constraint solve when a line search runs out of
+    # iterations without improvement; with an elliptic cone 5 is too few and the
+    # unconverged contact force launches the robot. 20 converges on both backends.
+    ls_iterations: int = 20
     tolerance: float = 1e-6
-    # MuJoCo's noslip post-pass removes most soft-contact creep under steady
-    # traction (the two-wheeler's tyres creep ~18 % without it).
-    noslip_iterations: int = 5
-    impratio: float = 1.0  # frictional-to-normal impedance ratio; > 1 reduces soft-contact creep
+    # MuJoCo's noslip post-pass; with the elliptic cone it changes the two-wheeler by
+    # < 1 % (measured), so it is off (it costs a dual solve per step).
+    noslip_iterations: int = 0
+    impratio: float = 10.0  # frictional-to-normal impedance ratio; > 1 makes friction stiffer (less creep)
     njmax: int = 0  # constraint rows per world; 0 = sized from the robot
     nconmax: int = 0  # contacts per world; 0 = sized from the robot
     # "mujoco_warp" (the default on every device; "auto" means it too): MuJoCo-Warp, one
@@ -51,8 +58,19 @@ class SimConfig:
     # but a robot's float32 state round trip happens at its own offset, so its result
     # depends on its world index at the level of rounding (chaotic gaits: up to a few %).
     backend: str = "mujoco_warp"
-    # Contact (ATRON.md §4: friction 1.0 with the ground and between modules).
-    friction: float = 1.0
+    # Contact materials (ATRON.md §4 lets shells and tyres differ; docs/robots.md,
+    # "Contact model"). MuJoCo gives a contact the larger friction of its two geoms, so
+    # the floor gets the smaller of the two values and each pair takes its module
+    # material's value. Measured with benchmarks/rolling.py: with shells at 1.0 the
+    # two-wheeler driven backwards pushes its skid, which sticks and slips, and the
+    # tyres slip 21 % (0.037 m/s); with plastic shells at 0.5 it rolls at 99.7 %.
+    friction: float = 0.5  # hard plastic shell, on the floor and on a module (plastic on hard surfaces: 0.3-0.5)
+    tyre_friction: float = 1.0  # rubber tyre ring (rubber on hard, dry surfaces: ~1; the first version's value)
+    # Tyre of a wheel module: "ring" (a rubber band of radius tyre_scale x radius on the
+    # north hemisphere's rim, a cylinder tyre_width wide; the north hull keeps the
+    # module radius) or "hull" (the first version: the whole north hull scaled).
+    tyre: str = "ring"
+    tyre_width: float = 0.006  # m, ring width along the hinge axis (choice)
     contact_gap: float = 0.0  # m, contacts reported before touching (Newton's default 0.1 m is costly)
     # Position servo: PD gains on the hinge, torque clipped by the module's torque limit.
     servo_kp: float = 30.0  # N m / rad
@@ -152,6 +170,9 @@ class SimConfig:
         need(self.njmax >= 0, "njmax", "must be non-negative (0 = automatic)")
         need(self.nconmax >= 0, "nconmax", "must be non-negative (0 = automatic)")
         need(self.friction >= 0, "friction", "must be non-negative")
+        need(self.tyre_friction >= 0, "tyre_friction", "must be non-negative")
+        need(self.tyre in ("ring", "hull"), "tyre", "must be 'ring' or 'hull'")
+        need(0 < self.tyre_width <= 0.05, "tyre_width", "must be in (0, 0.05] m")
         need(self.contact_gap >= 0, "contact_gap", "must be non-negative")
         need(self.servo_kp > 0, "servo_kp", "must be positive")
         need(self.servo_kd >= 0, "servo_kd", "must be non-negative")

@@ -225,10 +225,11 @@ class RobotWorlds:
     def _auto_nconmax(self) -> int:
         # Resting contacts: a few per hemisphere touching the ground plus
         # module-module touches; 4 per hull pair-contact is MuJoCo's upper bound.
-        return 4 * (2 * self.n_modules) + 16
+        # A tyre ring (a cylinder) adds its own contacts.
+        return 4 * (2 * self.n_modules + int(np.sum(self.morph.wheel))) + 16
 
     def _auto_njmax(self) -> int:
-        # Pyramidal cone: 2*(condim-1) = 4 rows per contact; plus joint rows.
+        # Pyramidal cone: 2*(condim-1) = 4 rows per contact (elliptic: condim = 3); plus joint rows.
         return 4 * self._auto_nconmax() + 2 * self.n_modules + 8
 
     def overflow_bits(self) -> np.ndarray:
