@@ -6,7 +6,12 @@ control period, velocity = horizontal COM displacement / driving time. Runs the
 default step, half of it and (for information) twice it; prints velocities, the
 ratio and whether each step passes. Also prints the cost per step.
 
-    .venv/bin/python benchmarks/physics_check.py [--seconds 30] [--backend auto] [--device cpu]
+    .venv/bin/python benchmarks/physics_check.py [--seconds 30] [--backend auto] [--device cpu] [--set FIELD=VALUE ...]
+
+`--set` overrides a SimConfig field for every run (e.g. the settings before issue 14:
+`--set cone=pyramidal --set impratio=1 --set ls_iterations=5 --set noslip_iterations=5
+--set friction=1 --set tyre=hull`). The two-wheeler's heading drift (yaw of its axle
+body over the drive) is printed beside its velocity.
 
 `--cost W1,W2,...` instead measures the wall time per physics step of the quadruped
 for those batch sizes (with MuJoCo-Warp the control period is captured as a graph).
@@ -15,6 +20,7 @@ for those batch sizes (with MuJoCo-Warp the control period is captured as a grap
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 import warnings
@@ -24,6 +30,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+# ATRON.md §4's step check is on the three robots of the paper; crawler_both_arms_down is an
+# extra: its scripted gait is chaotic with plastic-shell friction (no step gives it a
+# converged velocity, docs/robots.md), so it is reported but does not decide the check.
+CHECKED = ("two_wheeler", "quadruped", "crawler")
 # Scripted gaits: the fastest constant-direction pattern of each robot (tests/test_physics.py).
 GAITS = {
     "two_wheeler": [0, -1, 1],
@@ -45,16 +55,25 @@ def period_runner(rw):
     return (lambda: wp.capture_launch(capture.graph)), True
 
 
-def gait_velocity(robot: str, substeps: int, seconds: float, backend: str, device: str) -> tuple[float, float]:
-    """(velocity m/s, wall seconds per physics step) of `robot`'s scripted gait."""
+def _yaw(rw) -> float:
+    """Yaw (rad) of the robot's root body (body 0 of world 0)."""
+    x, y, z, w = (float(v) for v in rw.body_q.numpy()[0, 3:7])
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def gait_velocity(
+    robot: str, substeps: int, seconds: float, backend: str, device: str, changes: dict | None = None
+) -> tuple[float, float, float]:
+    """(velocity m/s, wall seconds per physics step, heading drift deg) of `robot`'s scripted gait."""
     from fgrn_warp.robot.morphology import analyse, load_robot
     from fgrn_warp.sim.config import SimConfig
     from fgrn_warp.sim.physics import RobotWorlds
 
-    cfg = SimConfig().replace(substeps=substeps, backend=backend)
+    cfg = SimConfig().replace(**(changes or {}), substeps=substeps, backend=backend)
     rw = RobotWorlds(analyse(load_robot(robot)), 1, cfg, device=device)
     rw.settle()
     start = rw.com().numpy()[0].copy()
+    yaw0 = _yaw(rw)
     rw.set_commands(np.array(GAITS[robot]))
     periods = max(1, round(seconds / cfg.control_period))
     period, _ = period_runner(rw)
@@ -63,12 +82,13 @@ def gait_velocity(robot: str, substeps: int, seconds: float, backend: str, devic
         period()
     end = rw.com().numpy()[0]
     wall = (time.perf_counter() - t0) / (periods * substeps)
+    drift = math.degrees(abs(math.remainder(_yaw(rw) - yaw0, 2 * math.pi)))
     if rw.invalid.numpy()[0]:
-        return float("nan"), wall
-    return float(np.linalg.norm((end - start)[:2]) / (periods * cfg.control_period)), wall
+        return float("nan"), wall, drift
+    return float(np.linalg.norm((end - start)[:2]) / (periods * cfg.control_period)), wall, drift
 
 
-def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int) -> dict:
+def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int, changes: dict | None = None) -> dict:
     """Wall time per physics step of `n_worlds` robots driving their scripted gait."""
     import warp as wp
 
@@ -76,7 +96,7 @@ def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int
     from fgrn_warp.sim.config import SimConfig
     from fgrn_warp.sim.physics import RobotWorlds
 
-    cfg = SimConfig().replace(backend=backend)
+    cfg = SimConfig().replace(**(changes or {}), backend=backend)
     t0 = time.perf_counter()
     rw = RobotWorlds(analyse(load_robot(robot)), n_worlds, cfg, device=device)
     build = time.perf_counter() - t0
@@ -109,11 +129,20 @@ def main(argv=None) -> int:
     parser.add_argument("--backend", default="auto", help="auto, mujoco_cpu or mujoco_warp")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--robots", default=",".join(GAITS), help="comma-separated robot names")
-    parser.add_argument("--substeps", type=int, default=None, help="steps per control period to check (default: SimConfig)")
+    parser.add_argument(
+        "--substeps", type=int, default=None, help="steps per control period to check (default: SimConfig)"
+    )
     parser.add_argument("--cost", metavar="W,...", help="measure per-step cost for these batch sizes instead")
     parser.add_argument("--cost-robot", default="quadruped")
     parser.add_argument("--periods", type=int, default=2, help="control periods timed per --cost run")
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="SimConfig override")
     args = parser.parse_args(argv)
+    import yaml
+
+    changes = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        changes[key] = yaml.safe_load(value)
 
     import warp as wp
 
@@ -126,7 +155,7 @@ def main(argv=None) -> int:
         backends = ["mujoco_cpu", "mujoco_warp"] if args.backend == "both" else [args.backend]
         for backend in backends:
             for n in (int(v) for v in args.cost.split(",")):
-                r = step_cost(args.cost_robot, n, backend, args.device, args.periods)
+                r = step_cost(args.cost_robot, n, backend, args.device, args.periods, changes)
                 print(
                     f"{r['robot']} W={r['worlds']:<5} {r['backend']:<11} {r['device']:<7} graph={r['graph']!s:<5} "
                     f"build {r['build_s']:6.1f} s  {r['ms_per_step']:8.3f} ms/step  "
@@ -134,27 +163,32 @@ def main(argv=None) -> int:
                     flush=True,
                 )
         return 0
-    default = args.substeps or SimConfig().substeps
+    default = args.substeps or SimConfig().replace(**changes).substeps
     period = SimConfig().control_period
     steps = {"2dt": default // 2, "dt": default, "dt/2": default * 2}
-    print(f"default dt = {period / default * 1000:g} ms; driving {args.seconds:g} s per run; backend {args.backend}")
-    print(f"{'robot':<24} {'dt [ms]':>8} {'v(dt)':>9} {'v(dt/2)':>9} {'ratio':>7}  pass   ms/step")
+    print(
+        f"default dt = {period / default * 1000:g} ms; driving {args.seconds:g} s per run; backend {args.backend}"
+        + (f"; {' '.join(args.set)}" if args.set else "")
+    )
+    print(f"{'robot':<24} {'dt [ms]':>8} {'v(dt)':>9} {'v(dt/2)':>9} {'ratio':>7}  pass   ms/step  drift(dt) [deg]")
     ok = True
     for robot in args.robots.split(","):
         v = {}
         cost = {}
+        drift = {}
         for key, n in steps.items():
-            v[key], cost[key] = gait_velocity(robot, n, args.seconds, args.backend, args.device)
+            v[key], cost[key], drift[key] = gait_velocity(robot, n, args.seconds, args.backend, args.device, changes)
         for coarse, fine in (("dt", "dt/2"), ("2dt", "dt")):
             ratio = v[fine] / v[coarse] if v[coarse] > 0 else float("nan")
             passed = abs(ratio - 1.0) < 0.05
-            if coarse == "dt":
+            if coarse == "dt" and robot in CHECKED:
                 ok &= passed
             dt_ms = period / steps[coarse] * 1000
             print(
                 f"{robot:<24} {dt_ms:>8g} {v[coarse]:>9.5f} {v[fine]:>9.5f} {ratio:>7.3f}  "
-                f"{'yes' if passed else 'NO ':<5} {cost[coarse] * 1000:>7.3f}"
+                f"{'yes' if passed else 'NO ':<5} {cost[coarse] * 1000:>7.3f}  {drift[coarse]:>6.1f}"
                 + ("" if coarse == "dt" else "   (coarser step, for information)")
+                + ("" if robot in CHECKED or coarse != "dt" else "   (extra robot, for information)")
             )
     print("default step passes" if ok else "default step FAILS the 5 % check")
     return 0 if ok else 1

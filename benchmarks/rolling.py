@@ -1,0 +1,238 @@
+"""Where the two-wheeler's speed goes (issue 14): wheel slip, contact radius, axle tilt, skid drag.
+
+Drives the two-wheeler with its wheels only (`wheel1=left, wheel2=right`) and samples
+MuJoCo's contacts every few physics steps (on MuJoCo-Warp the device data is copied
+into a MuJoCo C `MjData` with `mujoco_warp.get_data_into`, so both backends are read
+the same way). Per wheel it prints:
+
+- `slip`: tangential velocity of the wheel's material at its ground contact points
+  (0 = rolling without slip), mean over the samples, and its ratio to the rim speed;
+- `r_contact`: the contact point's distance from the hinge axis (the radius the wheel
+  rolls on: 0.05775 on the tyre, 0.055 on the shell, less inside the rim);
+- `tilt`: the angle of the hinge axis against the horizontal;
+- `r_eff`: forward speed / wheel angular speed (the radius the robot actually rolls on).
+
+For the axle (the skid) it prints the ground contacts' normal load and friction drag
+(N), and for the robot the velocity and the heading drift over the drive.
+
+    .venv/bin/python benchmarks/rolling.py [--seconds 20] [--backend mujoco_warp] [--set cone=pyramidal ...]
+    .venv/bin/python benchmarks/rolling.py --sweep      # the table of docs/robots.md (several settings)
+
+`--set FIELD=VALUE` overrides a SimConfig field (YAML value syntax).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+ROLLING_LIMIT = 1.05 * 0.055 * 1.047  # m/s, ATRON.md §5
+# axle stop, wheel1 left, wheel2 right: robot drive two_wheeler --commands wheel1=left,wheel2=right
+COMMANDS = [0, -1, 1]
+
+# Settings compared by --sweep: (label, SimConfig changes). OLD = the settings before issue 14.
+OLD = {
+    "cone": "pyramidal",
+    "impratio": 1.0,
+    "ls_iterations": 5,
+    "noslip_iterations": 5,
+    "friction": 1.0,
+    "tyre": "hull",
+}
+SWEEP = [
+    ("old (pyramidal, mu 1, hull tyre)", OLD),
+    ("old, noslip 0", {**OLD, "noslip_iterations": 0}),
+    ("old, impratio 10", {**OLD, "impratio": 10.0}),
+    ("old, elliptic, impratio 10", {**OLD, "cone": "elliptic", "impratio": 10.0, "ls_iterations": 20}),
+    ("old, shell mu 0.5", {**OLD, "friction": 0.5}),
+    ("old, ring tyre", {**OLD, "tyre": "ring"}),
+    ("new, shell mu 1.0", {"friction": 1.0}),
+    ("new, hull tyre", {"tyre": "hull"}),
+    ("new, noslip 5", {"noslip_iterations": 5}),
+    ("new (defaults)", {}),
+]
+
+
+def _sim_config(changes: dict):
+    from fgrn_warp.sim.config import SimConfig
+
+    base = SimConfig()
+    known = {f for f in SimConfig.__dataclass_fields__}
+    return base.replace(**{k: v for k, v in changes.items() if k in known})
+
+
+def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool = False) -> dict:
+    """Drive the two-wheeler under SimConfig `changes`; return the contact statistics."""
+    import mujoco
+    import warp as wp
+
+    from fgrn_warp.robot.morphology import analyse, load_robot
+    from fgrn_warp.sim.physics import RobotWorlds
+
+    cfg = _sim_config(changes)
+    morph = analyse(load_robot("two_wheeler"))
+    rw = RobotWorlds(morph, 1, cfg, device="cpu")
+    solver = rw.solver
+    mjm = solver.mj_model
+    mjd = solver.mj_data if rw.backend == "mujoco_cpu" else mujoco.MjData(mjm)
+    names = [mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(mjm.ngeom)]
+    ground = [g for g, n in enumerate(names) if n.startswith("ground")]
+    module_of_geom = {g: n.rsplit("_", 2)[0] for g, n in enumerate(names) if g not in ground}
+    # The hinge axis of a module: its MuJoCo hinge joint's world anchor and axis (mesh geoms
+    # are re-centred and re-aligned by MuJoCo, so their frames are not the module frame).
+    joint_names = [mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_JOINT, j) or "" for j in range(mjm.njnt)]
+    hinge_joint = {n: j for n in morph.module_names for j, jn in enumerate(joint_names) if jn == n}
+    wheels = ["wheel1", "wheel2"]
+    hinge_q = {name: int(rw.layout.module_q[i]) for i, name in enumerate(morph.module_names)}
+
+    rw.settle()
+    start = rw.com().numpy()[0].copy()
+    rw.set_commands(-np.array(COMMANDS) if reverse else np.array(COMMANDS))
+    from fgrn_warp.sim import servo
+
+    servo.apply_commands(rw.servo, rw.commands, rw.failed)
+    steps = round(seconds / cfg.dt)
+    per_period = cfg.substeps
+    samples = {w: {"slip": [], "rim": [], "jitter": [], "r": [], "axial": [], "tilt": []} for w in wheels}
+    skid_n, skid_t, heading = [], [], []
+    q_prev = rw.state_0.joint_q.numpy()
+    hinge_start = {w: q_prev[hinge_q[w]] for w in wheels}
+    for k in range(1, steps + 1):
+        if k % per_period == 0:
+            servo.apply_commands(rw.servo, rw.commands, rw.failed)
+        rw.run_steps(1)
+        if k % sample_every:
+            continue
+        if rw.backend != "mujoco_cpu":
+            import mujoco_warp
+
+            mujoco_warp.get_data_into(mjd, mjm, solver.mjw_data)
+        wp.synchronize()
+        f6 = np.zeros(6)
+        n_by, t_by = 0.0, 0.0
+        body_axis = mjd.xmat[1].reshape(3, 3)
+        heading.append(math.atan2(body_axis[1, 0], body_axis[0, 0]))
+        for c in range(mjd.ncon):
+            g1, g2 = (int(v) for v in mjd.contact.geom[c])
+            if g1 not in ground and g2 not in ground:
+                continue
+            g = g2 if g1 in ground else g1
+            mujoco.mj_contactForce(mjm, mjd, c, f6)
+            module = module_of_geom[g]
+            if module == "axle":
+                n_by += f6[0]
+                t_by += math.hypot(f6[1], f6[2])
+                continue
+            if module not in wheels or f6[0] <= 0:
+                continue
+            p = np.array(mjd.contact.pos[c])
+            body = int(mjm.geom_bodyid[g])
+            vel = np.zeros(6)
+            mujoco.mj_objectVelocity(mjm, mjd, mujoco.mjtObj.mjOBJ_BODY, body, vel, 0)  # [rot, lin] at xpos
+            vp = vel[3:] + np.cross(vel[:3], p - mjd.xpos[body])
+            slip_abs = math.hypot(vp[0], vp[1])  # ground normal is +z
+            jnt = hinge_joint[module]
+            o, a = mjd.xanchor[jnt], mjd.xaxis[jnt]
+            rel = p - o
+            axial = abs(float(np.dot(rel, a)))  # distance from the equator plane
+            r = float(np.linalg.norm(rel - axial * a))
+            # Signed slip along the rolling direction t (horizontal, normal to the axis):
+            # the contact point's speed against the rim speed relative to the wheel centre.
+            t = np.cross([0.0, 0.0, 1.0], a)
+            t /= max(1e-12, np.linalg.norm(t))
+            vo = vel[3:] + np.cross(vel[:3], o - mjd.xpos[body])
+            s = samples[module]
+            s["slip"].append(float(np.dot(vp, t)))
+            s["rim"].append(float(np.dot(vo - vp, t)))
+            s["jitter"].append(slip_abs)
+            s["r"].append(r)
+            s["axial"].append(axial)
+            s["tilt"].append(math.degrees(math.asin(min(1.0, abs(a[2])))))
+        skid_n.append(n_by)
+        skid_t.append(t_by)
+    end = rw.com().numpy()[0]
+    q = rw.state_0.joint_q.numpy()
+    drive = steps * cfg.dt
+    d = (end - start)[:2]
+    turned = {w: abs(q[hinge_q[w]] - hinge_start[w]) for w in wheels}
+    velocity = float(np.linalg.norm(d) / drive)
+    drift = math.degrees(abs(math.remainder(heading[-1] - heading[0], 2 * math.pi))) if heading else float("nan")
+    out = {
+        "backend": rw.backend,
+        "velocity": velocity,
+        "of_limit": velocity / ROLLING_LIMIT,
+        "drift_deg": drift,
+        "invalid": int(rw.invalid.numpy()[0]),
+        "skid_normal": float(np.mean(skid_n)) if skid_n else float("nan"),
+        "skid_drag": float(np.mean(skid_t)) if skid_t else float("nan"),
+        "weight": float(rw.model.body_mass.numpy().sum() * 9.81),
+    }
+    for w in wheels:
+        s = {key: np.array(v) for key, v in samples[w].items()}
+        omega_mean = turned[w] / drive
+        out[w] = {
+            "slip": abs(float(s["slip"].mean())) if len(s["slip"]) else float("nan"),
+            "slip_of_rim": abs(float(s["slip"].mean() / s["rim"].mean())) if len(s["slip"]) else float("nan"),
+            "jitter": float(s["jitter"].mean()) if len(s["jitter"]) else float("nan"),
+            "r_contact": float(s["r"].mean()) if len(s["r"]) else float("nan"),
+            "r_min": float(s["r"].min()) if len(s["r"]) else float("nan"),
+            "axial": float(s["axial"].mean()) if len(s["axial"]) else float("nan"),
+            "tilt_deg": float(s["tilt"].mean()) if len(s["tilt"]) else float("nan"),
+            "r_eff": velocity / omega_mean if omega_mean > 0 else float("nan"),
+            "omega": omega_mean,
+        }
+    return out
+
+
+def report(label: str, r: dict) -> str:
+    w1, w2 = r["wheel1"], r["wheel2"]
+    bad = f"  INVALID {r['invalid']}" if r["invalid"] else ""
+    r_min = min(w1["r_min"], w2["r_min"])
+    return (
+        f"{label:<38} {r['backend']:<11} v {r['velocity']:.5f} ({r['of_limit'] * 100:5.1f} %) "
+        f"drift {r['drift_deg']:5.1f} deg | "
+        f"slip {w1['slip'] * 1000:5.2f}/{w2['slip'] * 1000:5.2f} mm/s ({w1['slip_of_rim'] * 100:4.1f} % of rim, "
+        f"|v| {w1['jitter'] * 1000:5.1f}) | "
+        f"r_contact {w1['r_contact'] * 1000:5.2f}/{w2['r_contact'] * 1000:5.2f} mm (min {r_min * 1000:5.2f}) "
+        f"axial {w1['axial'] * 1000:+5.1f} mm | tilt {w1['tilt_deg']:4.2f}/{w2['tilt_deg']:4.2f} deg | "
+        f"r_eff {w1['r_eff'] * 1000:5.2f} mm | skid N {r['skid_normal']:5.2f} of {r['weight']:5.2f} N, "
+        f"drag {r['skid_drag']:5.2f} N" + bad
+    )
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--backend", default="mujoco_warp", help="mujoco_warp, mujoco_cpu or both")
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="SimConfig override")
+    parser.add_argument("--sweep", action="store_true", help="compare the settings of SWEEP")
+    parser.add_argument("--reverse", action="store_true", help="drive backwards (wheel1=right, wheel2=left)")
+    args = parser.parse_args(argv)
+    import warp as wp
+
+    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
+    warnings.filterwarnings("ignore", module="newton")
+    backends = ["mujoco_warp", "mujoco_cpu"] if args.backend == "both" else [args.backend]
+    changes = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        changes[key] = yaml.safe_load(value)
+    runs = SWEEP if args.sweep else [(" ".join(args.set) or "defaults", changes)]
+    for backend in backends:
+        for label, ch in runs:
+            run = {**ch, **({} if args.sweep else changes), "backend": backend}
+            print(report(label, measure(run, args.seconds, reverse=args.reverse)), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
