@@ -1,7 +1,7 @@
 """ATRON robots in Newton (ATRON.md §3-4, §6): rest, servo timing, driving, batching, validity.
 
-Short CPU runs on the default backend (MuJoCo C on CPU); one test checks that the
-MuJoCo-Warp backend (the GPU path, here on the Warp CPU device) gives the same motion.
+Short CPU runs on the default backend (MuJoCo-Warp on the Warp CPU device); one test
+checks that MuJoCo C (`backend: mujoco_cpu`) gives the same motion.
 Built worlds are shared per module; each test resets them.
 """
 
@@ -107,18 +107,58 @@ def test_lone_module_turn_takes_one_period():
 
 def test_two_wheeler_drives_near_rolling_limit(worlds):
     rw = worlds["two_wheeler"]
-    coms = _drive(rw, GAITS["two_wheeler"], periods=6)  # 9 s of driving
-    per_period = np.linalg.norm(np.diff(coms, axis=0), axis=-1) / rw.cfg.control_period  # (6, W)
-    best = per_period.max(axis=0)
-    assert np.all(best <= ROLLING_LIMIT * 1.01), f"faster than the rolling limit: {best}"
-    # ATRON.md asks for >= 90 %; MuJoCo's soft friction lets the tyres creep under the
-    # skid's drag and the model reaches ~85 % (docs/robots.md). Guard that level.
-    assert np.all(best >= 0.80 * ROLLING_LIMIT), f"two-wheeler too slow: {best} m/s (limit {ROLLING_LIMIT:.4f})"
+    coms = _drive(rw, GAITS["two_wheeler"], periods=4)  # 6 s of driving
+    per_period = np.linalg.norm(np.diff(coms, axis=0), axis=-1) / rw.cfg.control_period  # (4, W)
+    assert np.all(per_period.max(axis=0) <= ROLLING_LIMIT * 1.01), f"faster than the rolling limit: {per_period}"
+    # Issue 14: the tyre rings roll without creep (elliptic cone, impratio 10): >= 95 % of
+    # the rolling limit over the whole drive (the old contact model made 84 %).
+    mean = np.linalg.norm(coms[-1] - coms[0], axis=-1) / (4 * rw.cfg.control_period)
+    assert np.all(mean >= 0.95 * ROLLING_LIMIT), f"two-wheeler too slow: {mean} m/s (limit {ROLLING_LIMIT:.4f})"
     # Driven straight: sideways drift small against the distance covered.
     d = coms[-1, 0] - coms[0, 0]
     dirn = d / np.linalg.norm(d)
     lateral = abs(dirn[0] * (coms[-1, 0, 1] - coms[0, 0, 1]) - dirn[1] * (coms[-1, 0, 0] - coms[0, 0, 0]))
-    assert lateral < 0.05 * np.linalg.norm(d)
+    assert lateral < 0.02 * np.linalg.norm(d)
+
+
+def test_contact_settings_reach_both_backends():
+    """Shell and tyre frictions and the solver's contact options are in both compiled
+    MuJoCo models; on MuJoCo C the elliptic cone does not launch the robot (issue 14:
+    5 line-search iterations ended MuJoCo C's solve unconverged)."""
+    import mujoco
+
+    cfg = {"friction": 0.6, "tyre_friction": 1.2}
+    for backend in ("mujoco_cpu", "mujoco_warp"):
+        rw = _worlds("two_wheeler", 1, backend=backend, **cfg)
+        m = rw.solver.mj_model
+        opt = rw.solver.mj_model.opt if backend == "mujoco_cpu" else rw.solver.mjw_model.opt
+        assert int(opt.cone) == int(mujoco.mjtCone.mjCONE_ELLIPTIC)
+        assert int(opt.ls_iterations) == rw.cfg.ls_iterations and int(opt.noslip_iterations) == rw.cfg.noslip_iterations
+        tyres = m.geom_type == int(mujoco.mjtGeom.mjGEOM_CYLINDER)
+        shells = m.geom_type == int(mujoco.mjtGeom.mjGEOM_MESH)
+        assert tyres.sum() == 2 and shells.sum() == 6
+        np.testing.assert_allclose(m.geom_friction[tyres, 0], 1.2)
+        np.testing.assert_allclose(m.geom_friction[shells, 0], 0.6)
+        ground = m.geom_type == int(mujoco.mjtGeom.mjGEOM_PLANE)
+        np.testing.assert_allclose(m.geom_friction[ground, 0], 0.6)  # the smaller: pairs take the module's value
+        coms = _drive(rw, GAITS["two_wheeler"], periods=1)
+        assert rw.invalid.numpy()[0] == VALID, f"{backend}: invalid {rw.invalid.numpy()[0]}"
+        assert np.linalg.norm(coms[-1, 0] - coms[0, 0]) > 0.08, f"{backend}: did not roll"
+
+
+def test_tyre_ring_touches_the_ground():
+    """The wheels rest on their tyre rings (radius 1.05 x 0.055 m), not on the shells."""
+    import mujoco
+
+    rw = _worlds("two_wheeler", 1, backend="mujoco_cpu")
+    rw.settle()
+    m, d = rw.solver.mj_model, rw.solver.mj_data
+    touching = {int(g) for pair in d.contact.geom[: d.ncon] for g in pair}
+    kinds = {int(m.geom_type[g]) for g in touching}
+    assert int(mujoco.mjtGeom.mjGEOM_CYLINDER) in kinds
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(m.ngeom)]
+    wheel_shells = [g for g, n in enumerate(names) if n.startswith(("wheel1_N", "wheel2_N"))]
+    assert not touching & set(wheel_shells), "a wheel's shell touches something"
 
 
 @pytest.mark.parametrize("robot", ["quadruped", "crawler"])

@@ -51,12 +51,14 @@ def test_parse_commands():
         cli.parse_commands("wheel1", names)
 
 
-def test_drive_prints_velocity(capsys):
-    assert _run(["robot", "drive", "two_wheeler", "--commands", "wheel1=left,wheel2=right", "--seconds", "3", "--device", "cpu"]) == 0
+@pytest.mark.parametrize("commands", ["wheel1=left,wheel2=right", "wheel1=right,wheel2=left"])
+def test_drive_prints_velocity(capsys, commands):
+    assert _run(["robot", "drive", "two_wheeler", "--commands", commands, "--seconds", "3", "--device", "cpu"]) == 0
     out = capsys.readouterr().out
     m = re.search(r"^velocity: ([0-9.]+) m/s$", out, re.M)
     assert m, out
-    assert 0.03 < float(m.group(1)) < 0.0605
+    # Issue 14: forwards and backwards the tyres roll at >= 95 % of the rolling limit.
+    assert 0.0575 <= float(m.group(1)) < 0.0605
 
 
 @pytest.mark.skipif(importlib.util.find_spec("pxr") is not None, reason="usd-core installed")
