@@ -12,7 +12,6 @@ import warnings
 
 import numpy as np
 import pytest
-import warp as wp
 
 from fgrn_warp.robot.morphology import analyse, load_robot, robot_from_dict
 from fgrn_warp.sim.config import SimConfig, SimConfigError

@@ -11,11 +11,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import newton
 import numpy as np
 import warp as wp
 
-import newton
-from fgrn_warp.robot.morphology import NORTH, SOUTH, Morphology, quat_to_matrix
+from fgrn_warp.robot.morphology import NORTH, Morphology, quat_to_matrix
 from fgrn_warp.sim.config import SimConfig
 
 PLACEMENT_CLEARANCE = 1e-3  # m, lowest hull point above the ground at assembly
@@ -38,7 +38,13 @@ def hemisphere_hull(radius: float, rings: int, segments: int) -> tuple[np.ndarra
         ring_sizes.append(n)
         for j in range(n):
             phi = 2 * math.pi * j / n
-            verts.append((radius * math.cos(lat) * math.cos(phi), radius * math.cos(lat) * math.sin(phi), -radius * math.sin(lat)))
+            verts.append(
+                (
+                    radius * math.cos(lat) * math.cos(phi),
+                    radius * math.cos(lat) * math.sin(phi),
+                    -radius * math.sin(lat),
+                )
+            )
     pole = len(verts)
     verts.append((0.0, 0.0, -radius))
     v = np.array(verts, dtype=np.float64)
@@ -146,8 +152,7 @@ def build_robot(morph: Morphology, cfg: SimConfig) -> tuple[newton.ModelBuilder,
 
     # Lowest hull (and tyre ring) point of the assembled robot -> lift so it sits just above z = 0.
     min_z = min(
-        float(np.min((hemi_rot(h) @ (verts.T * hemi_scale(h)))[2] + morph.centres[h // 2][2]))
-        for h in range(2 * n_mod)
+        float(np.min((hemi_rot(h) @ (verts.T * hemi_scale(h)))[2] + morph.centres[h // 2][2])) for h in range(2 * n_mod)
     )
     for h in range(2 * n_mod):
         if has_tyre(h) and ring:

@@ -160,7 +160,11 @@ class SimConfig:
         need(self.settle_time >= 0, "settle_time", "must be non-negative")
         need(self.solver in ("newton", "cg"), "solver", "must be 'newton' or 'cg'")
         need(self.backend in ("auto", "mujoco_warp", "mujoco_cpu"), "backend", "must be auto/mujoco_warp/mujoco_cpu")
-        need(self.integrator in ("euler", "implicitfast", "implicit"), "integrator", "must be euler/implicitfast/implicit")
+        need(
+            self.integrator in ("euler", "implicitfast", "implicit"),
+            "integrator",
+            "must be euler/implicitfast/implicit",
+        )
         need(self.cone in ("pyramidal", "elliptic"), "cone", "must be 'pyramidal' or 'elliptic'")
         need(self.iterations >= 1, "iterations", "must be at least 1")
         need(self.ls_iterations >= 1, "ls_iterations", "must be at least 1")

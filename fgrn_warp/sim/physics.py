@@ -8,10 +8,10 @@ launches only device work (no host sync), so on CUDA it can be captured once wit
 
 from __future__ import annotations
 
+import newton
 import numpy as np
 import warp as wp
 
-import newton
 from fgrn_warp.robot.morphology import Morphology
 from fgrn_warp.robot.newton_model import RobotLayout, build_model, robot_offsets
 from fgrn_warp.sim import servo as servo_mod
@@ -153,7 +153,9 @@ class RobotWorlds:
         self.backend = backend
         separate = backend == "mujoco_warp"
         with wp.ScopedDevice(self.device):
-            self.model, self.layout = build_model(morph, self.n_worlds, cfg, device=self.device, separate_worlds=separate)
+            self.model, self.layout = build_model(
+                morph, self.n_worlds, cfg, device=self.device, separate_worlds=separate
+            )
             lay: RobotLayout = self.layout
             self.bodies_per_world = lay.n_bodies
             offsets = np.zeros((self.n_worlds, 3)) if separate else robot_offsets(self.n_worlds)
@@ -334,7 +336,13 @@ class RobotWorlds:
         wp.launch(
             _world_com,
             dim=self.n_worlds,
-            inputs=[self.state_0.body_q, self.model.body_com, self.model.body_mass, self._offset, self.bodies_per_world],
+            inputs=[
+                self.state_0.body_q,
+                self.model.body_com,
+                self.model.body_mass,
+                self._offset,
+                self.bodies_per_world,
+            ],
             outputs=[self._com],
             device=self.device,
         )
