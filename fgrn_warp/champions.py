@@ -35,8 +35,8 @@ MAX_TOLERANCE = 0.05  # a champion more chaotic than this is no use as a referen
 MAX_HEADING_DEG = 30.0  # likewise for the heading
 
 # Absolute floors (m/s) of the CPU velocity, ~80 % of the shipped champions
-# (docs/champions.md); raise them when paper-settings GPU champions replace these.
-VELOCITY_FLOORS = {"two_wheeler": 0.008, "quadruped": 0.032, "crawler": 0.040}
+# (docs/champions.md); raise them when champions evolved under today's rules replace these.
+VELOCITY_FLOORS = {"two_wheeler": 0.0098, "quadruped": 0.031, "crawler": 0.0236}
 
 RECORD_FIELDS = (
     "format",

@@ -16,9 +16,10 @@ from fgrn_warp import champions as C
 from fgrn_warp.sim.episode import Trial
 
 FAULT_ROBOT = "two_wheeler"  # the cheapest trial; every fault below moves it by >= 4x the tolerance
-# Swapping every command's sign nearly mirrors the quadruped's gait: the same speed
-# (-0.13 %, inside the tolerance), walking the other way. Only the heading catches it.
-SIGN_ROBOT = "quadruped"
+# Swapping every command's sign: the crawler's champion then heads 90° away and loses
+# 22 % (the quadruped's, under the contact model of issue 14, walks within 1.2° of its
+# own heading at the same speed: too close to the tolerance to be a fair test).
+SIGN_ROBOT = "crawler"
 
 
 @pytest.fixture(scope="module")
