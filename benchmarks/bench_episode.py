@@ -4,7 +4,7 @@ same physics with the FGRN step switched off, measured in one run.
 
     make bench-episode            # or: python benchmarks/bench_episode.py [--device cuda] [--worlds 1,16,256]
 
-Each point runs one trial of W robots with random genomes (FGRN.md §7, the robot's
+Each point runs one trial of W robots with random genomes (docs/model.md §7, the robot's
 experiment settings); "FGRN off" replays the commands the coupled trial logged, so both
 runs simulate the same motion and the FGRN's share of the time is a measured ratio
 (1 - t_off / t_on, noisy on a shared CPU); "ticks alone" is the share measured

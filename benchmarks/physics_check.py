@@ -1,4 +1,4 @@
-"""Physics-step check (ATRON.md §4): halving the step must change each robot's
+"""Physics-step check (docs/atron.md §4): halving the step must change each robot's
 scripted-gait velocity by less than 5 %.
 
 For each robot: settle 1 s, drive with a fixed command per module re-issued every
@@ -30,7 +30,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-# ATRON.md §4's step check is on the three robots of the paper; crawler_both_arms_down is an
+# docs/atron.md §4's step check is on the three robots of the paper; crawler_both_arms_down is an
 # extra: its scripted gait is chaotic with plastic-shell friction (no step gives it a
 # converged velocity, docs/robots.md), so it is reported but does not decide the check.
 CHECKED = ("two_wheeler", "quadruped", "crawler")

@@ -34,7 +34,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-ROLLING_LIMIT = 1.05 * 0.055 * 1.047  # m/s, ATRON.md §5
+ROLLING_LIMIT = 1.05 * 0.055 * 1.047  # m/s, docs/atron.md §5
 # axle stop, wheel1 left, wheel2 right: robot drive two_wheeler --commands wheel1=left,wheel2=right
 COMMANDS = [0, -1, 1]
 

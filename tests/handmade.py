@@ -1,4 +1,4 @@
-"""Hand-made genomes whose gaits follow from FGRN.md §5, for episode tests."""
+"""Hand-made genomes whose gaits follow from docs/model.md §5, for episode tests."""
 
 from fgrn_warp.fgrn import genome as G
 

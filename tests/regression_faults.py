@@ -57,7 +57,7 @@ def _cytoplasm_ties_to_later(
 ):
     # kernels._cytoplasm_per_cell (same signature) written as the plain merge loop, with
     # one bug: `v >= best` instead of `v > best`, so a tie goes to the later protein
-    # instead of "strictly paler wins, ties to the earlier" (FGRN.md §5.3).
+    # instead of "strictly paler wins, ties to the earlier" (docs/model.md §5.3).
     c = wp.tid()
     g = cell_genome[c]
     for q in range(cyto_value.shape[1]):

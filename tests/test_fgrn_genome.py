@@ -1,4 +1,4 @@
-"""The fgrn-genome/1 format, its errors, and the variation operators (FGRN.md §3, §7)."""
+"""The fgrn-genome/1 format, its errors, and the variation operators (docs/model.md §3, §7)."""
 
 import copy
 import json

@@ -1,4 +1,4 @@
-"""The GA of EXPERIMENTS.md on a synthetic fitness landscape: reproducible from its
+"""The GA of docs/experiments.md on a synthetic fitness landscape: reproducible from its
 seed, independent of the batch it shares, and climbing."""
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Morphology analysis and robot-file validation (ATRON.md §1-2, FGRN.md §6).
+"""Morphology analysis and robot-file validation (docs/atron.md §1-2, docs/model.md §6).
 
 No simulator is imported: the geometry alone must give the reference connections
 and rigid groups of the reference analysis tests/data/atron/robots.json.

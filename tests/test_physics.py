@@ -1,4 +1,4 @@
-"""ATRON robots in Newton (ATRON.md §3-4, §6): rest, servo timing, driving, batching, validity.
+"""ATRON robots in Newton (docs/atron.md §3-4, §6): rest, servo timing, driving, batching, validity.
 
 Short CPU runs on the default backend (MuJoCo-Warp on the Warp CPU device); one test
 checks that MuJoCo C (`backend: mujoco_cpu`) gives the same motion.
@@ -17,7 +17,7 @@ from fgrn_warp.robot.morphology import analyse, load_robot, robot_from_dict
 from fgrn_warp.sim.config import SimConfig, SimConfigError
 from fgrn_warp.sim.physics import INVALID_NON_FINITE, INVALID_TOO_FAST, VALID, RobotWorlds
 
-ROLLING_LIMIT = 1.05 * 0.055 * 1.047  # m/s, ATRON.md §5
+ROLLING_LIMIT = 1.05 * 0.055 * 1.047  # m/s, docs/atron.md §5
 # Scripted gaits (one command per module, re-issued every period); the fastest
 # constant-direction patterns found by enumerating all sign patterns.
 GAITS = {

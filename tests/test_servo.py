@@ -1,4 +1,4 @@
-"""Servo kernels (ATRON.md §3, §6) against their NumPy twins, no physics."""
+"""Servo kernels (docs/atron.md §3, §6) against their NumPy twins, no physics."""
 
 from __future__ import annotations
 

@@ -1,13 +1,13 @@
-# Experiment 1 of Zahadat et al. (SAB 2010) for the two_wheeler (EXPERIMENTS.md, Table 1).
+# Experiment 1 of Zahadat et al. (SAB 2010) for the two_wheeler (docs/experiments.md, Table 1).
 # Run it with: make evolve ROBOT=two_wheeler   (or: python -m fgrn_warp evolve two_wheeler)
 format: fgrn-experiment/1
 name: two_wheeler
-robot: two_wheeler            # a robot of data/atron/robots.json (ATRON.md §5)
+robot: two_wheeler            # a robot of data/atron/robots.json (docs/atron.md §5)
 seed: 1              # run i draws from SeedSequence(seed, spawn_key=(i,))
 runs: 10             # independent runs, evaluated together in one batch
 device: null         # Warp device (cpu, cuda:0); null = Warp's default
-failed_modules: []   # modules disabled for the whole run (ATRON.md §6)
-ga:                  # EXPERIMENTS.md: steady-state GA with lifespan limits
+failed_modules: []   # modules disabled for the whole run (docs/atron.md §6)
+ga:                  # docs/experiments.md: steady-state GA with lifespan limits
   population: 20     # P
   children: 16       # K per generation
   generations: 50    # generation 0 is the initial population: 20 + 49 x 16 = 804 evaluations
@@ -18,11 +18,11 @@ ga:                  # EXPERIMENTS.md: steady-state GA with lifespan limits
   lifespan: 10
 genome:
   environmental_genes: 9   # at birth (Table 1)
-  tilt_input: false        # FGRN.md §6 input 9
+  tilt_input: false        # docs/model.md §6 input 9
 fgrn:                # the FGRN rules that are options (docs/model.md; chosen in docs/options.md)
   behavioural_ct_check: false   # a behavioural gene is active whenever it binds (first rules: true)
   command_threshold: 0.05       # θ: |o|/200 above it turns the module (first rules: 1/3)
-trial:               # ATRON.md §4
+trial:               # docs/atron.md §4
   settle_s: 1.0
   control_period_s: 1.5
   decisions: 34      # at t = 0, 1.5, ..., 49.5 s

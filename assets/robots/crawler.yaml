@@ -1,4 +1,4 @@
-# ATRON robot 'crawler' (format: docs/robots.md). Reference: shared/data/atron/robots.json.
+# ATRON robot 'crawler' (format: docs/robots.md). Reference: tests/data/atron/robots.json.
 # lattice: integer point, centre = lattice * 0.08 m, z-up; orientation: named lattice orientation.
 name: crawler
 description: "Five modules: a spine, two shoulders fa1 fa2, arm fl1 pointing down and arm fl2 pointing up."

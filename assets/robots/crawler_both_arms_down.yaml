@@ -1,4 +1,4 @@
-# ATRON robot 'crawler_both_arms_down' (format: docs/robots.md). Reference: shared/data/atron/robots.json.
+# ATRON robot 'crawler_both_arms_down' (format: docs/robots.md). Reference: tests/data/atron/robots.json.
 # lattice: integer point, centre = lattice * 0.08 m, z-up; orientation: named lattice orientation.
 name: crawler_both_arms_down
 description: "USSR's other five-module crawler: like crawler, with both arms pointing down."

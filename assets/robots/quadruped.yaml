@@ -1,4 +1,4 @@
-# ATRON robot 'quadruped' (format: docs/robots.md). Reference: shared/data/atron/robots.json.
+# ATRON robot 'quadruped' (format: docs/robots.md). Reference: tests/data/atron/robots.json.
 # lattice: integer point, centre = lattice * 0.08 m, z-up; orientation: named lattice orientation.
 name: quadruped
 description: "Eight modules: four hips x1..x4 on a rigid ring and four vertical legs y1..y4."

@@ -1,4 +1,4 @@
-# ATRON robot 'two_wheeler' (format: docs/robots.md). Reference: shared/data/atron/robots.json.
+# ATRON robot 'two_wheeler' (format: docs/robots.md). Reference: tests/data/atron/robots.json.
 # lattice: integer point, centre = lattice * 0.08 m, z-up; orientation: named lattice orientation.
 name: two_wheeler
 description: "Three modules: an axle (skid) and two wheels with tyres; drives like a car when the wheels turn in opposite local senses."

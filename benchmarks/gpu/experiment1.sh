@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# On the GPU machine (after ../shared/GPU.md's unstage): Experiment 1, the three robots'
+# On the GPU machine (with Warp, Newton and MuJoCo-Warp importable from /tmp/site, as docs/benchmarks.md says): Experiment 1, the three robots'
 # paper-settings runs side by side on the one GPU, each stopped cleanly (SIGINT: the
 # last finished generation stays checkpointed) after LIMIT seconds. Run folders go to
 # runs/gpu/ and come back as $OUT/runs-gpu.tgz; a later call carrying runs/gpu resumes

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # GPU calls that do what matters most first, each part under its own time limit,
-# results under $OUT as they come (after ../shared/GPU.md's unstage).
+# results under $OUT as they come (with Warp, Newton and MuJoCo-Warp importable from /tmp/site, as docs/benchmarks.md says).
 #   PART=1: CUDA tests, layouts of the FGRN tick, kernel benchmark, champions' spread
 #   PART=2: the episode benchmark (W from 1 to 16384)
 # Usage: PART=1 bash benchmarks/gpu/session.sh   (env: BUDGET seconds for the call, default 540)

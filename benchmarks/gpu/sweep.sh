@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# On the GPU machine (after the staging of docs/benchmarks.md, "GPU"): the FGRN options
+# On the GPU machine (with Warp, Newton and MuJoCo-Warp importable from /tmp/site, as docs/benchmarks.md says): the FGRN options
 # sweep (benchmarks/fgrn_options_sweep.py), one process per robot side by side on the
 # one GPU (under MPS where it starts, so their kernels overlap), each stopped cleanly
 # (SIGINT: the last finished generation stays checkpointed) after LIMIT seconds. The

@@ -1,6 +1,6 @@
 """Experiment configs (`assets/experiments/*.yaml`, format `fgrn-experiment/1`).
 
-A config says everything a run needs: robot, seeds, the GA of EXPERIMENTS.md, the
+A config says everything a run needs: robot, seeds, the GA of docs/experiments.md, the
 genome composition, the FGRN rules that are options (`fgrn:`, docs/model.md), the
 trial and a `simulation` mapping handed unchanged to the simulator (whose own config,
 `fgrn_warp.sim.config`, validates it). A config without an `fgrn:` section was written
@@ -29,7 +29,7 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class GAParams:
-    """The steady-state GA with lifespan limits (EXPERIMENTS.md, Table 1)."""
+    """The steady-state GA with lifespan limits (docs/experiments.md, Table 1)."""
 
     population: int = 20  # P
     children: int = 16  # K, made and evaluated each generation
@@ -49,7 +49,7 @@ class GAParams:
 @dataclass(frozen=True)
 class GenomeSettings:
     environmental_genes: int = 9  # at birth (Table 1: 10 for the crawler)
-    tilt_input: bool = False  # FGRN.md §6 input 9 (the crawler enables it)
+    tilt_input: bool = False  # docs/model.md §6 input 9 (the crawler enables it)
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ class EvaluationSettings:
 
 @dataclass(frozen=True)
 class TrialSettings:
-    """ATRON.md §4: settle, then `decisions` control periods over `duration_s`."""
+    """docs/atron.md §4: settle, then `decisions` control periods over `duration_s`."""
 
     settle_s: float = 1.0
     control_period_s: float = 1.5
@@ -75,7 +75,7 @@ class TrialSettings:
 @dataclass(frozen=True)
 class ContinueFrom:
     """Generation 0 is another run folder's final populations, re-evaluated here
-    (e.g. with a module failed: EXPERIMENTS.md, experiment 2, step 3)."""
+    (e.g. with a module failed: docs/experiments.md, experiment 2, step 3)."""
 
     run_folder: str
     runs: tuple[int, ...] | None = None  # the source runs to continue, one new run each; None = all
@@ -96,7 +96,7 @@ class ExperimentConfig:
     seed: int = 1
     runs: int = 10  # independent runs, evaluated together
     device: str | None = None  # Warp device; None = the default device
-    failed_modules: tuple[str, ...] = ()  # modules disabled for the whole run (ATRON.md §6)
+    failed_modules: tuple[str, ...] = ()  # modules disabled for the whole run (docs/atron.md §6)
     ga: GAParams = field(default_factory=GAParams)
     genome: GenomeSettings = field(default_factory=GenomeSettings)
     fgrn: FgrnOptions = field(default_factory=FgrnOptions)  # the FGRN rules that are options

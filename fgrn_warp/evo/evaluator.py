@@ -28,7 +28,7 @@ class EvaluationResult:
     """Velocities of one batch of genomes, in the order they were given.
 
     `velocity[i]` is the fitness in m/s; an invalid individual (non-finite simulation,
-    contact overflow, launched body: ATRON.md §4) has `valid[i] = False`, velocity 0
+    contact overflow, launched body: docs/atron.md §4) has `valid[i] = False`, velocity 0
     and a one-line `reasons[i]`; valid individuals have `reasons[i] = None`.
     """
 
@@ -46,7 +46,7 @@ class EvaluationResult:
                 f"EvaluationResult: velocity has {n} entries, valid {self.valid.shape[0]}, "
                 f"reasons {len(self.reasons)}; all three must have one entry per genome"
             )
-        # A non-finite velocity is no fitness either; an invalid individual scores 0 (ATRON.md §4).
+        # A non-finite velocity is no fitness either; an invalid individual scores 0 (docs/atron.md §4).
         finite = np.isfinite(self.velocity)
         self.reasons = [
             r if ok or not v else "non-finite velocity" for r, ok, v in zip(self.reasons, finite, self.valid)

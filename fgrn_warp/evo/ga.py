@@ -1,4 +1,4 @@
-"""The steady-state GA with lifespan limits (EXPERIMENTS.md), for one run.
+"""The steady-state GA with lifespan limits (docs/experiments.md), for one run.
 
 Pure functions over a ranked population; every random draw comes from the run's own
 `numpy.random.Generator`, so a run depends only on its seed and on the velocities it
@@ -29,7 +29,7 @@ class Individual:
 
 
 def initial_genomes(rng: np.random.Generator, ga: GAParams, n_environmental: int) -> list[Genome]:
-    """The P genomes of generation 0 (FGRN.md §7)."""
+    """The P genomes of generation 0 (docs/model.md §7)."""
     return [random_genome(rng, n_environmental) for _ in range(ga.population)]
 
 
@@ -52,7 +52,7 @@ def select_parent(population: list[Individual], rng: np.random.Generator, ga: GA
 
 
 def make_children(population: list[Individual], rng: np.random.Generator, ga: GAParams) -> list[Genome]:
-    """The K children of a generation from a ranked population (FGRN.md §7):
+    """The K children of a generation from a ranked population (docs/model.md §7):
     crossover with probability 40 % else a copy of parent 1, then mutation."""
     children = []
     for _ in range(ga.children):
@@ -69,7 +69,7 @@ def make_children(population: list[Individual], rng: np.random.Generator, ga: GA
 def next_population(population: list[Individual], children: list[Individual], ga: GAParams) -> list[Individual]:
     """Every parent ages by one and dies at the lifespan; the best P − K survivors and
     the K children form the next ranked population. Survivors keep their velocity
-    (EXPERIMENTS.md: the simulation is deterministic; bit for bit on the CPU, while on a
+    (docs/experiments.md: the simulation is deterministic; bit for bit on the CPU, while on a
     GPU MuJoCo-Warp is not, see docs/champions.md), so nothing is re-evaluated."""
     for parent in population:
         parent.age += 1

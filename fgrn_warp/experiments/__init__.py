@@ -1,2 +1,2 @@
 """The paper's experiments built on run folders: module ablation (`ablation`) and the
-crawler's module-failure experiment, Experiment 2 of EXPERIMENTS.md (`failure`)."""
+crawler's module-failure experiment, Experiment 2 of docs/experiments.md (`failure`)."""

@@ -1,8 +1,8 @@
-"""Module ablation: which modules an evolved crawler gait needs (EXPERIMENTS.md,
+"""Module ablation: which modules an evolved crawler gait needs (docs/experiments.md,
 Experiment 2, step 1).
 
 For each run's best controller (`run-NN/best.json`), the velocity intact and with each
-module frozen in turn (ATRON.md §6: it holds its hinge, its cell has no influence).
+module frozen in turn (docs/atron.md §6: it holds its hinge, its cell has no influence).
 All (controller × frozen module) trials of a group of run folders with the same
 simulator settings go to the evaluator as one batch with a per-world failure mask.
 

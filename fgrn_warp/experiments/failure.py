@@ -1,4 +1,4 @@
-"""Experiment 2 of EXPERIMENTS.md (Fig. 7, Table 3): the crawler with a failed arm.
+"""Experiment 2 of docs/experiments.md (Fig. 7, Table 3): the crawler with a failed arm.
 
 From the crawler run folders of Experiment 1:
 1. ablate every run's best controller (`ablation`) and classify it;

@@ -1,4 +1,4 @@
-"""The FGRN genome (FGRN.md §3, §7): the `fgrn-genome/1` file format, validation,
+"""The FGRN genome (docs/model.md §3, §7): the `fgrn-genome/1` file format, validation,
 random genomes and the variation operators.
 
 A genome is an ordered list of genes held as parallel NumPy arrays. Everything
@@ -25,7 +25,7 @@ ENVIRONMENTAL = 3
 TYPE_NAMES = ("regulatory", "behavioural", "receptor", "environmental")
 TYPE_CODES = {name: code for code, name in enumerate(TYPE_NAMES)}
 
-# The ten "pre-evolved" protein windows of FGRN.md §7.
+# The ten "pre-evolved" protein windows of docs/model.md §7.
 PRE_EVOLVED_WINDOWS = np.array(
     [
         (-0.738639485, 0.263344218, 0.950590533),
@@ -197,7 +197,7 @@ def save_genome(genome: Genome, path: str | Path) -> None:
         path.write_text(json.dumps(data, indent=1) + "\n")
 
 
-# ---- initial genomes and variation (FGRN.md §7) -----------------------------------------
+# ---- initial genomes and variation (docs/model.md §7) -----------------------------------------
 
 
 def composition(n_environmental: int) -> dict[int, int]:

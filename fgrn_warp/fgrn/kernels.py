@@ -1,4 +1,4 @@
-"""The FGRN model (FGRN.md §1–§5) as Warp kernels over a batch of cells.
+"""The FGRN model (docs/model.md §1–§5) as Warp kernels over a batch of cells.
 
 Cells belong to a batch of genomes of different lengths, held padded (structure of
 arrays with a per-genome gene count). Two containers, in the style of mujoco_warp:
@@ -13,7 +13,7 @@ runs one developmental cycle of every cell. Every kernel writes only its own ele
 and sums in a fixed order: no atomics, so results are deterministic by construction.
 Protein pixels use float64 arithmetic so CPU and CUDA rasters are identical.
 
-The merge (FGRN.md §5.3) is one integer max per pixel and protein: every coding pixel
+The merge (docs/model.md §5.3) is one integer max per pixel and protein: every coding pixel
 of a regulatory or environmental gene is precomputed per genome as a *merge key*
 `value · 2^16 + priority`, so the paler protein wins and, at equal value, the
 priority decides: regulatory genes before environmental ones (the masked `E` comes
@@ -285,7 +285,7 @@ def _genome_tables(
     promoter_size: wp.array2d(dtype=wp.int32),
     receptor_mask: wp.array2d(dtype=wp.uint8),
 ):
-    # One thread per genome: the receptor mask (FGRN.md §5.3) and the promoter sizes |M|.
+    # One thread per genome: the receptor mask (docs/model.md §5.3) and the promoter sizes |M|.
     g = wp.tid()
     pixels = rasters.shape[3]
     for p in range(pixels):
@@ -358,7 +358,7 @@ def _sources(
     conc: wp.array2d(dtype=wp.float64),
     source: wp.array2d(dtype=wp.float64),
 ):
-    # Decay (FGRN.md §5.1) and this tick's protein concentrations (§5.2): c_g for a
+    # Decay (docs/model.md §5.1) and this tick's protein concentrations (§5.2): c_g for a
     # regulatory gene, c_e for an environmental one, rounded down to QUANTUM; 0 for an
     # absent protein and for the other types (never merged).
     c, l = wp.tid()
@@ -428,7 +428,7 @@ def _express(
     conc: wp.array2d(dtype=wp.float64),
     behaviour: wp.array2d(dtype=wp.float64),
 ):
-    # Activation and production of gene l of cell c (FGRN.md §5.5–7) from D and Σ c.
+    # Activation and production of gene l of cell c (docs/model.md §5.5–7) from D and Σ c.
     # A regulatory gene is active when it binds and C̄ ≥ CT; a behavioural gene when it
     # binds, and also needs C̄ ≥ CT only where genome g's `behavioural_gate` (option
     # behavioural_ct_check) is set.
@@ -486,7 +486,7 @@ def _output_and_command(
     output: wp.array(dtype=wp.float64),
     command: wp.array(dtype=wp.int32),
 ):
-    # The cell's output and command (FGRN.md §5.8–9), once its genes are expressed;
+    # The cell's output and command (docs/model.md §5.8–9), once its genes are expressed;
     # `threshold[g]` is genome g's option command_threshold θ.
     total = wp.float64(0.0)
     for l in range(gene_count[g]):
@@ -505,7 +505,7 @@ def _output_and_command(
     ticks[c] = ticks[c] + 1
 
 
-# The matching (FGRN.md §5.4–7) of every regulatory and behavioural gene against the
+# The matching (docs/model.md §5.4–7) of every regulatory and behavioural gene against the
 # cytoplasm built from the concentrations before production, so the update is
 # synchronous. D is an integer sum and the concentrations are multiples of QUANTUM, so
 # both sums are exact in any order and the two layouts agree bit for bit.
@@ -688,7 +688,7 @@ def sources(genomes: GenomeBatch, cells: CellState, inputs: wp.array):
 def tick(
     genomes: GenomeBatch, cells: CellState, inputs: wp.array, per_block: bool | None = None, block_dim: int = BLOCK_DIM
 ):
-    """One developmental cycle of every cell (FGRN.md §5), all on the device.
+    """One developmental cycle of every cell (docs/model.md §5), all on the device.
 
     `inputs` is a float64 array (C, n_inputs) with values in [0, 1]; each cell runs
     under its genome's options (`GenomeBatch.from_genomes(options=…)`). Afterwards

@@ -1,4 +1,4 @@
-"""NumPy reference of the FGRN model (FGRN.md §1–§5), one cell at a time.
+"""NumPy reference of the FGRN model (docs/model.md §1–§5), one cell at a time.
 
 Short and obviously right: it is the oracle the Warp kernels are tested against and
 the baseline the kernel benchmark compares with. Speed is not a goal here.
@@ -20,7 +20,7 @@ MAX_CONC = 200.0
 def rasterise(window, side: int = SIDE, iterations: int = ITERATIONS) -> np.ndarray:
     """The protein's `side × side` pixels, row-major (row = imaginary axis), as int32.
 
-    FGRN.md §1 vectorised over the pixels: the same float64 operations in the same
+    docs/model.md §1 vectorised over the pixels: the same float64 operations in the same
     order as the scalar loop, so every pixel is bit-identical to it."""
     x, y, z = (float(v) for v in window)
     j, i = np.divmod(np.arange(side * side), side)
@@ -136,6 +136,6 @@ class ReferenceCell:
 
 
 def command_of(output: float, threshold: float) -> int:
-    """+1 rotate right, -1 rotate left, 0 stop: `u = output / 200` against ±θ (FGRN.md §5.9)."""
+    """+1 rotate right, -1 rotate left, 0 stop: `u = output / 200` against ±θ (docs/model.md §5.9)."""
     u = output / MAX_CONC
     return 1 if u > threshold else (-1 if u < -threshold else 0)

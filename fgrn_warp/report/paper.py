@@ -1,4 +1,4 @@
-"""The paper's numbers (EXPERIMENTS.md; Zahadat et al., SAB 2010), velocities in m/s."""
+"""The paper's numbers (docs/experiments.md; Zahadat et al., SAB 2010), velocities in m/s."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ class Table2Row:
     fgrn_std: float
 
 
-# Keyed by this project's robot names (ATRON.md §5), in the paper's row order.
+# Keyed by this project's robot names (docs/atron.md §5), in the paper's row order.
 TABLE2 = {
     "quadruped": Table2Row("quadruped", 0.0208, 0.0260, 0.0011),
     "crawler": Table2Row("crawler", 0.0210, 0.0248, 0.0038),

@@ -1,4 +1,4 @@
-"""ATRON robot descriptions: loading, validation and morphology analysis (ATRON.md §1–2).
+"""ATRON robot descriptions: loading, validation and morphology analysis (docs/atron.md §1–2).
 
 No simulator is imported here. A robot file (format in `docs/robots.md`) lists
 modules with a lattice position and an orientation; everything else — which
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-# --- ATRON constants (ATRON.md §1, §2) -------------------------------------------
+# --- ATRON constants (docs/atron.md §1, §2) -------------------------------------------
 LATTICE_PITCH = 0.08  # m, module centre = integer lattice point * pitch
 MODULE_RADIUS = 0.055  # m
 MODULE_MASS = 0.850  # kg, split evenly between the two hemispheres
@@ -500,7 +500,7 @@ def analyse(spec: RobotSpec) -> Morphology:
 
 
 def module_inputs(morph: Morphology, tilt: bool) -> np.ndarray:
-    """FGRN inputs per module (FGRN.md §6): float32 (M, 9), or (M, 10) with tilt.
+    """FGRN inputs per module (docs/model.md §6): float32 (M, 9), or (M, 10) with tilt.
 
     input 0 = 1; inputs 1..8 = connector 0..7 mated; input 9 = (1 - a_z)/2 with a_z the
     world-z component of the module axis (north -> south) at assembly.

@@ -1,4 +1,4 @@
-"""Newton assembly of an analysed ATRON robot (ATRON.md §1, §2, §4).
+"""Newton assembly of an analysed ATRON robot (docs/atron.md §1, §2, §4).
 
 One rigid body per rigid group with convex faceted-hemisphere hulls, mass and
 inertia of solid hemispheres, one revolute joint per module, the root body on a free
@@ -79,7 +79,7 @@ def hemisphere_hull(radius: float, rings: int, segments: int) -> tuple[np.ndarra
 def hemisphere_inertia(mass: float, radius: float) -> tuple[float, np.ndarray]:
     """(COM offset from the flat face along the dome, inertia about the COM in the hemisphere frame).
 
-    Solid hemisphere (ATRON.md §1 choice): COM 3R/8 from the equator plane,
+    Solid hemisphere (docs/atron.md §1 choice): COM 3R/8 from the equator plane,
     I_axis = 2/5 m R^2, I_transverse = 83/320 m R^2.
     """
     i_axis = 0.4 * mass * radius**2
@@ -109,7 +109,7 @@ def build_robot(morph: Morphology, cfg: SimConfig) -> tuple[newton.ModelBuilder,
     b = newton.ModelBuilder()
     shape_cfg = newton.ModelBuilder.ShapeConfig(
         mu=cfg.friction,
-        density=0.0,  # mass and inertia are set per body from ATRON.md §1
+        density=0.0,  # mass and inertia are set per body from docs/atron.md §1
         mu_torsional=0.0,
         mu_rolling=0.0,
         # No speculative gap: Newton's default 0.1 m makes MuJoCo report every
@@ -238,12 +238,12 @@ def build_robot(morph: Morphology, cfg: SimConfig) -> tuple[newton.ModelBuilder,
             armature=cfg.armature,
             effort_limit=spec.torque,
             actuator_mode=newton.JointTargetMode.POSITION,
-            collision_filter_parent=True,  # ATRON.md §4: bodies sharing a joint don't collide
+            collision_filter_parent=True,  # docs/atron.md §4: bodies sharing a joint don't collide
             label=morph.module_names[i],
         )
         module_joint[i] = j
         # Joint angle = child relative to parent about the module's +z; the hinge
-        # angle is north relative to south (ATRON.md §3), so flip when the child is south.
+        # angle is north relative to south (docs/atron.md §3), so flip when the child is south.
         sign[i] = -1.0 if morph.joint_child_is_south[i] else 1.0
         joints.append(j)
     b.add_articulation(joints, label=spec.name)

@@ -16,7 +16,7 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser("evaluate", help="run one trial of a genome on a robot; print velocity and gait")
     p.add_argument("genome", help="genome file (fgrn-genome/1, or a best.json / champion file)")
     p.add_argument("--robot", required=True, help="robot name in assets/robots or a robot YAML file")
-    p.add_argument("--failed", nargs="+", default=[], metavar="MODULE", help="modules that fail (ATRON.md §6)")
+    p.add_argument("--failed", nargs="+", default=[], metavar="MODULE", help="modules that fail (docs/atron.md §6)")
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
     p.add_argument("--seconds", type=float, default=50.0, help="trial length after settling (default 50)")
     p.add_argument(
@@ -38,7 +38,7 @@ def argparse_bool():
 
 
 def default_tilt(robot: str) -> bool:
-    """The experiments give crawlers the tilt input (FGRN.md §6, Table 1: 10 environmental genes)."""
+    """The experiments give crawlers the tilt input (docs/model.md §6, Table 1: 10 environmental genes)."""
     return Path(robot).stem.startswith("crawler")
 
 

@@ -20,15 +20,15 @@ class SimConfigError(ValueError):
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Physics and servo settings for `RobotWorlds` (ATRON.md §3-4).
+    """Physics and servo settings for `RobotWorlds` (docs/atron.md §3-4).
 
     `dt` is the physics step; one control period (1.5 s) is `substeps` steps, so
     `substeps * dt == control_period` always holds (dt is derived from substeps).
     """
 
-    control_period: float = 1.5  # s, one 90 deg turn at full speed (ATRON.md §4)
+    control_period: float = 1.5  # s, one 90 deg turn at full speed (docs/atron.md §4)
     substeps: int = 300  # physics steps per control period -> dt = 5 ms (chosen by benchmarks/physics_check.py)
-    settle_time: float = 1.0  # s, motors holding before the trial (ATRON.md §4)
+    settle_time: float = 1.0  # s, motors holding before the trial (docs/atron.md §4)
     # MuJoCo(-Warp) solver options. The contact values below are chosen against
     # soft-contact creep, measured with benchmarks/rolling.py (docs/robots.md,
     # "Contact model"): with a pyramidal cone and impratio 1 a driven tyre creeps 16 %
@@ -58,7 +58,7 @@ class SimConfig:
     # but a robot's float32 state round trip happens at its own offset, so its result
     # depends on its world index at the level of rounding (chaotic gaits: up to a few %).
     backend: str = "mujoco_warp"
-    # Contact materials (ATRON.md §4 lets shells and tyres differ; docs/robots.md,
+    # Contact materials (docs/atron.md §4 lets shells and tyres differ; docs/robots.md,
     # "Contact model"). MuJoCo gives a contact the larger friction of its two geoms, so
     # the floor gets the smaller of the two values and each pair takes its module
     # material's value. Measured with benchmarks/rolling.py: with shells at 1.0 the
@@ -79,7 +79,7 @@ class SimConfig:
     windup_limit: float = math.pi / 4  # rad, reference never leads the measured angle by more
     hull_rings: int = 1  # latitude rings between equator and pole of the faceted hemisphere
     hull_segments: int = 32  # equator vertices; 32 and 1 ring give a 56-vertex hull (smooth rolling)
-    # Validity (ATRON.md §4: a launched body makes the individual invalid).
+    # Validity (docs/atron.md §4: a launched body makes the individual invalid).
     max_com_height: float = 1.0  # m
     max_body_speed: float = 5.0  # m/s
 

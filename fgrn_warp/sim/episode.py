@@ -1,4 +1,4 @@
-"""The coupled episode (ATRON.md §3–§6, FGRN.md §6): FGRN cells and Newton physics in
+"""The coupled episode (docs/atron.md §3–§6, docs/model.md §6): FGRN cells and Newton physics in
 one loop, W worlds, one robot and one genome each.
 
 Per trial: settle 1 s with motors holding, then `decisions` control decisions one
@@ -34,7 +34,7 @@ class EpisodeError(ValueError):
 
 @dataclass(frozen=True)
 class Trial:
-    """ATRON.md §4: settle, then `decisions` decisions at t = 0, period, …; the velocity
+    """docs/atron.md §4: settle, then `decisions` decisions at t = 0, period, …; the velocity
     is the horizontal centre-of-mass distance over `duration_s`, divided by it."""
 
     settle_s: float = 1.0
@@ -98,7 +98,7 @@ def _issue_commands(
     hinge_log: wp.array3d(dtype=wp.float32),
 ):
     # Cell c = w * M + m drives module m of world w; a failed module's cell has no
-    # influence (ATRON.md §6), so its command is 0 and the servo holds it anyway.
+    # influence (docs/atron.md §6), so its command is 0 and the servo holds it anyway.
     w, m = wp.tid()
     n_modules = commands.shape[1]
     c = w * n_modules + m

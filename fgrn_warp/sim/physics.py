@@ -1,4 +1,4 @@
-"""Batched ATRON robot worlds: Newton model + MuJoCo solver + servo (ATRON.md §3-4, §6).
+"""Batched ATRON robot worlds: Newton model + MuJoCo solver + servo (docs/atron.md §3-4, §6).
 
 `RobotWorlds` owns everything that changes while stepping. The episode loop writes
 int32 commands into `commands` (W, M), then calls `step_control_period()`, which

@@ -1,4 +1,4 @@
-"""ATRON servo (ATRON.md §3, §6) as Warp kernels over (world, module).
+"""ATRON servo (docs/atron.md §3, §6) as Warp kernels over (world, module).
 
 Commands: +1 = rotate right (goal -= pi/2), -1 = rotate left (goal += pi/2), 0 = stop.
 Goals accumulate. Each physics step the reference moves toward the goal at no more
@@ -54,7 +54,7 @@ def _apply_commands(
     if failed[w, m] != 0:
         return
     c = wp.clamp(commands[w, m], -1, 1)
-    # Right (+1) turns clockwise: the hinge angle decreases (ATRON.md §3 sign choice).
+    # Right (+1) turns clockwise: the hinge angle decreases (docs/atron.md §3 sign choice).
     goal[w, m] = goal[w, m] - float(c) * 1.5707963267948966
 
 
