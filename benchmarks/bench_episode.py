@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from fgrn_warp.devices import device_description, init_warp
+from fgrn_warp.devices import cpu_model, device_description, init_warp
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.sim.episode import EpisodeEvaluator
 
@@ -202,12 +202,12 @@ def main(argv=None) -> int:
         "points": [],
         "generation": None,
         "workers": None,
-        "cpu": _cpu_model(),
+        "cpu": cpu_model(),
     }
     if args.workers:
         counts = [int(c) for c in args.workers.split(",")]
         sizes = [int(n) for n in args.worker_sizes.split(",")]
-        print(f"one generation with worker processes ({_cpu_model()}, {len(os.sched_getaffinity(0))} cores):")
+        print(f"one generation with worker processes ({cpu_model()}, {len(os.sched_getaffinity(0))} cores):")
         record["workers"] = bench_workers(device, counts, sizes, args.worker_trial_s)
         path.write_text(json.dumps(record, indent=1))
         if not args.robots:
@@ -233,16 +233,6 @@ def main(argv=None) -> int:
         )
     print(f"wrote {path}")
     return 0
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import platform
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -368,17 +367,6 @@ def compare_velocity(record: dict, measured: Measurement | float, floor: float |
 # ---- the record -------------------------------------------------------------------------------
 
 
-def cpu_model() -> str:
-    """The host CPU's name (Warp compiles its CPU kernels for it)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def make_champion(
     folders: list[str | Path], provenance: str | None = None, log=print, options: FgrnOptions | None = None
 ) -> dict:
@@ -433,6 +421,8 @@ def make_champion(
             f"  warning: tolerance above {MAX_TOLERANCE:.0%} or {MAX_HEADING_DEG:g}°: this genome is too chaotic "
             "to be a reference (the regression test will fail); pick another"
         )
+    from fgrn_warp.devices import cpu_model
+
     spread["host_cpu"] = cpu_model()
     record.update(
         {

@@ -60,3 +60,18 @@ def device_description(device: str) -> str:
     """The device and, on CUDA, the card's name (for tables and manifests)."""
     d = wp.get_device(device)
     return f"{d.alias} ({d.name})" if d.is_cuda else "cpu"
+
+
+def cpu_model() -> str:
+    """The host CPU's name (Warp compiles its CPU kernels for it; benchmarks and
+    champion files record it)."""
+    import platform
+    from pathlib import Path
+
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()

@@ -138,61 +138,25 @@ def test_bad_settings_are_errors_before_any_simulation(warp_cpu):
 RUN = [sys.executable, "-m", "fgrn_warp"]
 
 
+def _evaluate(path, *extra, check=True):
+    command = [*RUN, "evaluate", str(path), "--robot", "crawler", "--device", "cpu", *extra]
+    return subprocess.run(command, capture_output=True, text=True, check=check)
+
+
 def test_evaluate_cli_json_and_table(tmp_path):
     path = tmp_path / "g.json"
     save_genome(rotate_where(1), path)
-    out = subprocess.run(
-        RUN
-        + [
-            "evaluate",
-            str(path),
-            "--robot",
-            "crawler",
-            "--seconds",
-            "3",
-            "--device",
-            "cpu",
-            "--json",
-            "--trace",
-            str(tmp_path / "t.npz"),
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
+    out = _evaluate(path, "--seconds", "3", "--json", "--trace", str(tmp_path / "t.npz"))
     data = json.loads(out.stdout)
     assert set(data) == {"velocity", "valid", "commands", "fgrn"} and data["valid"]
     assert data["commands"]["fl2"] == [-1, -1] and data["commands"]["fa1"] == [0, 0]
     # The rules reach the episode: with θ = 0.999 the cell's output (-199) is a stop.
-    out = subprocess.run(
-        RUN
-        + [
-            "evaluate",
-            str(path),
-            "--robot",
-            "crawler",
-            "--seconds",
-            "3",
-            "--device",
-            "cpu",
-            "--json",
-            "--set",
-            "fgrn.command_threshold=0.999",
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
+    out = _evaluate(path, "--seconds", "3", "--json", "--set", "fgrn.command_threshold=0.999")
     stopped = json.loads(out.stdout)
     assert stopped["commands"]["fl2"] == [0, 0] and stopped["fgrn"]["command_threshold"] == 0.999
     trace = np.load(tmp_path / "t.npz")
     assert trace["commands"].shape == (2, 5) and trace["hinge"].shape == (3, 5)
-    out = subprocess.run(
-        RUN + ["evaluate", str(path), "--robot", "crawler", "--seconds", "1.5", "--device", "cpu"],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
+    out = _evaluate(path, "--seconds", "1.5")
     assert "fl2  L" in out.stdout and "velocity:" in out.stdout
 
 
