@@ -373,3 +373,25 @@ def test_a_cohort_equals_its_evolutions_run_alone(tmp_path):
     other = start_evolution(load_experiment("quadruped", values=SMALL), tmp_path / "other", evaluator)
     with pytest.raises(CohortError, match="robot"):
         run_cohort([together[0], other], evaluator)
+
+
+def test_the_wall_time_estimate_and_the_quick_look(tmp_path, monkeypatch):
+    # After the first generation: the rest estimated from its timing (generation 0 has
+    # P genomes per run, later ones K); past 30 min on a CPU, the quick-look command.
+    from fgrn_warp.evo.cli import WallTimeEstimate, _quick_look
+
+    evolution = start_evolution(small_config(), tmp_path, SyntheticEvaluator())
+    look = _quick_look(argparse.Namespace(experiment="crawler"), evolution.evaluator)
+    estimate = WallTimeEstimate(evolution, quick_look=look)
+    evolution.run(stop_after=0)
+    monkeypatch.setattr(cli.time, "monotonic", lambda: estimate.began + 240.0)
+    lines = estimate.update(evolution)
+    # 240 s for generation 0 (8 genomes a run), so 240 * 6/8 = 180 s for each of the 5 left.
+    assert lines[0].startswith("estimated wall time: 19 min in all, 15 min left (generation 0 took 240 s")
+    assert estimate.update(evolution) == []  # once
+    long = WallTimeEstimate(evolution, quick_look="make evolve ROBOT=crawler RUNS=2 GENERATIONS=10")
+    long.began, long.first = estimate.began, 1  # generation 1 took 240 s: 5 more of them, 24 min in all
+    long.QUICK_LOOK_S = 10 * 60
+    lines = long.update(evolution)
+    assert "for a quick look" in lines[-1] and "RUNS=2 GENERATIONS=10" in lines[-1]
+    assert _quick_look(argparse.Namespace(experiment="x"), type("E", (), {"device_name": "cuda:0 (H100)"})()) is None
