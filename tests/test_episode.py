@@ -95,7 +95,8 @@ def test_mujoco_c_backend_is_independent_of_the_batch(warp_cpu):
     ev = EpisodeEvaluator("two_wheeler", sim={"backend": "mujoco_cpu"}, trial=SHORT, device="cpu")
     genomes = [rotate_where(0), rotate_where(2, +1), rotate_where(1)]
     first = ev.run(genomes)
-    assert not ev.episode(3).captures and first.velocity.min() > 0
+    # Some genomes leave the robot standing exactly still (0.0) since issue 14's contacts.
+    assert not ev.episode(3).captures and first.velocity.max() > 0 and first.velocity.min() >= 0
     assert np.array_equal(ev.run(genomes).velocity, first.velocity)
     assert ev.run(genomes[:1]).velocity[0] == first.velocity[0]
     assert np.array_equal(ev.run(genomes[:2] + [rotate_where(3, +1)]).velocity[:2], first.velocity[:2])
