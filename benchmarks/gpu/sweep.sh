@@ -6,14 +6,16 @@
 # run folders live in runs/sweep/ (ignored by git, kept while the machine is warm) and
 # come back as $OUT/sweep.tgz; the same command continues them on a warm machine, or
 # on a fresh one after `tar xzf sweep.tgz` from a carried copy.
+#   SWEEP_OUT: where the run folders live (default runs/sweep; a committed sweep under
+#   docs/results/ travels with the tree and continues there).
 #   THETAS_<robot>: the θ values of that robot (default: THETAS); GENERATIONS, RUNS.
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
-OUT=${OUT:-/tmp/out}; mkdir -p "$OUT" runs/sweep
+OUT=${OUT:-/tmp/out}; SWEEP_OUT=${SWEEP_OUT:-runs/sweep}; mkdir -p "$OUT" "$SWEEP_OUT"
 LIMIT=${LIMIT:-540}
 ROBOTS=${ROBOTS:-two_wheeler quadruped crawler}
 THETAS=${THETAS:-0,0.05,0.1,0.2,0.3333333333333333}
-if [ -n "${SWEEP_TGZ:-}" ] && [ -f "$SWEEP_TGZ" ] && [ ! -d runs/sweep/two_wheeler ]; then tar xzf "$SWEEP_TGZ"; fi
+if [ -n "${SWEEP_TGZ:-}" ] && [ -f "$SWEEP_TGZ" ] && [ ! -d "$SWEEP_OUT/two_wheeler" ]; then tar xzf "$SWEEP_TGZ"; fi
 if [ "${MPS:-1}" = 1 ] && command -v nvidia-cuda-mps-control >/dev/null; then
   nvidia-cuda-mps-control -d 2>/dev/null && echo "MPS started" || echo "MPS not started"
 fi
@@ -21,10 +23,10 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 for robot in $ROBOTS; do
   var="THETAS_$robot"; thetas=${!var:-$THETAS}
   timeout -s INT "$LIMIT" python3 benchmarks/fgrn_options_sweep.py --robots "$robot" --thetas "$thetas" \
-    --runs "${RUNS:-10}" --generations "${GENERATIONS:-20}" --device cuda:0 --out runs/sweep \
+    --runs "${RUNS:-10}" --generations "${GENERATIONS:-20}" --device cuda:0 --out "$SWEEP_OUT" \
     > "$OUT/sweep-$robot.log" 2>&1 &
 done
 wait
 for robot in $ROBOTS; do echo "== $robot"; grep -v "^Module\|^Warp\|^  " "$OUT/sweep-$robot.log" | tail -n 12; grep "^  " "$OUT/sweep-$robot.log" | tail -n 6; done
-tar czf "$OUT/sweep.tgz" runs/sweep
+tar czf "$OUT/sweep.tgz" "$SWEEP_OUT"
 echo quit | nvidia-cuda-mps-control 2>/dev/null || true
