@@ -14,7 +14,7 @@ evaluations/s are given for the paper's 51 s trial (settle + 50 s) at the measur
 rate. `--generation` (default on for the CPU) also times one real generation: 16
 quadrupeds, the full 50 s trial. `--workers 1,2` times one generation of 16 and of 160
 quadrupeds (one run's children, ten runs' children) with each number of worker
-processes (fgrn_warp.evo.workers) and gives the speed-up over one, all in one run
+processes (fgrn_warp.workers) and gives the speed-up over one, all in one run
 (`--worker-trial-s` shortens that trial; the ratio is what counts). The result goes to
 benchmarks/results/episode-<device>-<time>.json and a table is printed.
 """
@@ -124,8 +124,8 @@ def bench_generation(device: str) -> dict:
 def bench_workers(device: str, counts: list[int], sizes: list[int], trial_s: float) -> list[dict]:
     """Wall seconds of one generation of each size with each worker count (after a
     warm-up batch that starts the workers and compiles), and the speed-up over one."""
-    from fgrn_warp.evo.config import load_experiment, with_trial_seconds
-    from fgrn_warp.evo.evaluator import make_evaluator
+    from fgrn_warp.config import load_experiment, with_trial_seconds
+    from fgrn_warp.evaluators import make_evaluator
 
     config = with_trial_seconds(load_experiment("quadruped", values={"device": device}), trial_s)
     rows, single = [], {}

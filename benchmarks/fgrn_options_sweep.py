@@ -35,8 +35,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from fgrn_warp.config import load_experiment, with_trial_seconds  # noqa: E402
 from fgrn_warp.evo import run_folder as rf  # noqa: E402
-from fgrn_warp.evo.config import load_experiment, with_trial_seconds  # noqa: E402
 from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions  # noqa: E402
 
 PAPER = {"two_wheeler": (0.0586, 0.0007), "quadruped": (0.0260, 0.0011), "crawler": (0.0248, 0.0038)}
@@ -57,14 +57,17 @@ def folder_for(parent: Path) -> Path | None:
 
 
 def evolutions(robot: str, rules: dict[str, FgrnOptions], args, evaluator):
-    from fgrn_warp.evo.evolution import resume_evolution, start_evolution
+    from fgrn_warp.evo.evolution import load_evolution, resume_evolution, start_evolution
 
     out = []
     for label, options in rules.items():
         parent = Path(args.out) / robot / label
         existing = folder_for(parent)
+        if existing is not None and (existing / rf.SUMMARY).exists():
+            out.append((label, load_evolution(existing)[0]))  # finished: nothing to do
+            continue
         if existing is not None:
-            out.append((label, resume_evolution(existing, evaluator, device=args.device, argv=sys.argv)))
+            out.append((label, resume_evolution(existing, lambda config: evaluator, device=args.device, argv=sys.argv)))
             continue
         config = experiment_config(robot, options, args)
         parent.mkdir(parents=True, exist_ok=True)
@@ -85,10 +88,17 @@ def experiment_config(robot: str, options: FgrnOptions, args):
 
 
 def evolve(robot: str, rules: dict[str, FgrnOptions], args) -> None:
+    from fgrn_warp.evaluators import make_evaluator
     from fgrn_warp.evo.cohort import run_cohort
-    from fgrn_warp.evo.evaluator import make_evaluator
+    from fgrn_warp.evo.listeners import Checkpointer, Listener
+    from fgrn_warp.report.run_report import RunReport
 
-    evaluator = make_evaluator(experiment_config(robot, FgrnOptions(), args))
+    # The episode the settings share: an existing folder's (they were started alike; the
+    # cohort checks it), else a new config's.
+    existing = [folder_for(Path(args.out) / robot / label) for label in rules]
+    existing = [f for f in existing if f is not None]
+    shared = rf.read_config(existing[0]) if existing else experiment_config(robot, FgrnOptions(), args)
+    evaluator = make_evaluator(shared, args.workers, device=args.device)
     pairs = evolutions(robot, rules, args, evaluator)
     began = time.monotonic()
     print(
@@ -97,17 +107,18 @@ def evolve(robot: str, rules: dict[str, FgrnOptions], args) -> None:
         flush=True,
     )
 
-    def progress(evolution, stats):
-        best = np.mean([s.best_ever for s in stats])
-        label = evolution.folder.parent.name
-        print(
-            f"  {robot} {label}: generation {evolution.generation}/{evolution.config.ga.generations}, mean best "
-            f"{best:.4f} m/s, {time.monotonic() - began:.0f} s",
-            flush=True,
-        )
+    class Progress(Listener):
+        def generation(self, evolution, stats):
+            best = np.mean([s.best_ever for s in stats])
+            label = evolution.folder.parent.name
+            print(
+                f"  {robot} {label}: generation {evolution.generation}/{evolution.config.ga.generations}, mean best "
+                f"{best:.4f} m/s, {time.monotonic() - began:.0f} s",
+                flush=True,
+            )
 
     try:
-        run_cohort([e for _, e in pairs], evaluator, on_generation=progress)
+        run_cohort([e for _, e in pairs], evaluator, [Checkpointer(), Progress(), RunReport()])
     except KeyboardInterrupt:
         print(f"{robot}: interrupted; run the same command to continue", flush=True)
         raise
@@ -134,7 +145,6 @@ def straightness(result, morph, robot: str) -> list[dict]:
 
 
 def summarise(robot: str, rules: dict[str, FgrnOptions], args, reevaluate: bool) -> list[dict]:
-    from fgrn_warp.fgrn.genome import Genome
 
     rows, folders = [], []
     for label in rules:
@@ -145,17 +155,17 @@ def summarise(robot: str, rules: dict[str, FgrnOptions], args, reevaluate: bool)
         return rows
     bests_of = {}
     for label, folder in folders:
-        bests_of[label] = [json.loads(p.read_text()) for _, p in rf.best_paths(folder)]
+        bests_of[label] = [best for _, best in rf.read_bests(folder)]
     drive = {}
     if reevaluate:
-        from fgrn_warp.evo.evaluator import make_evaluator
+        from fgrn_warp.evaluators import make_evaluator
 
         evaluator = make_evaluator(rf.read_config(folders[0][1]))
         genomes, options, owners = [], [], []
         for label, folder in folders:
             config = rf.read_config(folder)
             for best in bests_of[label]:
-                genomes.append(Genome.from_dict(best["genome"]))
+                genomes.append(best.genome)
                 options.append(config.fgrn)
                 owners.append(label)
         result = evaluator.run(genomes, options=options)
@@ -227,6 +237,7 @@ def main(argv=None) -> int:
     p.add_argument("--generations", type=int, default=20)
     p.add_argument("--seed", type=int, default=11)
     p.add_argument("--device", default=None)
+    p.add_argument("--workers", default=None, help="evaluation workers (default: the config's evaluation.workers)")
     p.add_argument("--target", type=float, default=0.03, help="m/s the mean best must reach (default 0.03)")
     p.add_argument(
         "--set",

@@ -19,7 +19,20 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fgrn_warp.fgrn.genome import Genome, GenomeError
+from fgrn_warp.devices import cpu_model
+from fgrn_warp.errors import FgrnError
+from fgrn_warp.evaluation import EvaluatorSpec
+from fgrn_warp.evaluators import make_evaluator
+from fgrn_warp.evo.run_folder import (
+    MANIFEST,
+    BestOfRun,
+    atomic_write_json,
+    best_paths,
+    package_versions,
+    read_config,
+    read_json,
+)
+from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 
 FORMAT = "fgrn-champion/1"
@@ -56,7 +69,7 @@ RECORD_FIELDS = (
 )
 
 
-class ChampionError(ValueError):
+class ChampionError(FgrnError):
     """A champion asked for from bad input, or a champion file that cannot be used."""
 
 
@@ -117,18 +130,21 @@ class Candidate:
     """The best individual of one run of a run folder."""
 
     folder: Path
-    run: int
-    velocity: float
-    best: dict  # the run-NN/best.json record
-    config: object  # fgrn_warp.evo.config.ExperimentConfig of the folder
+    best: BestOfRun  # its run-NN/best.json
+    config: object  # fgrn_warp.config.ExperimentConfig of the folder
+
+    @property
+    def run(self) -> int:
+        return self.best.run
+
+    @property
+    def velocity(self) -> float:
+        return self.best.velocity
 
 
 def read_candidates(folders: list[str | Path]) -> list[Candidate]:
     """Every run's best.json of the given run folders, all checked before any evaluation:
     each must be a run folder with at least one best.json, all of one robot."""
-    from fgrn_warp.evo.config import ConfigError
-    from fgrn_warp.evo.run_folder import RunFolderError, best_paths, read_config
-
     if not folders:
         raise ChampionError("no run folder given")
     candidates: list[Candidate] = []
@@ -138,29 +154,16 @@ def read_candidates(folders: list[str | Path]) -> list[Candidate]:
         if not folder.is_dir():
             what = "a file, not a directory" if folder.exists() else "no such directory"
             raise ChampionError(f"{folder}: not a run folder ({what})")
-        try:
-            config = read_config(folder)
-        except (RunFolderError, ConfigError) as exc:
-            raise ChampionError(str(exc)) from None
+        config = read_config(folder)
         robot_of[str(folder)] = config.robot
-        bests = best_paths(folder)
-        if not bests:
+        paths = best_paths(folder)
+        if not paths:
             raise ChampionError(f"{folder}: no run-NN/best.json (the run folder has not finished generation 0)")
-        for _, path in bests:
-            try:
-                best = json.loads(path.read_text())
-                run = int(best["run"])
-                velocity = float(best["velocity"])
-                Genome.from_dict(best["genome"], source=str(path))
-            except (OSError, ValueError, KeyError, TypeError, GenomeError) as exc:
-                raise ChampionError(
-                    f"{path}: not a readable best-of-run record ({type(exc).__name__}: {exc})"
-                ) from None
-            if best.get("robot") != config.robot:
-                raise ChampionError(
-                    f"{path}: robot {best.get('robot')!r} differs from its folder's config ({config.robot!r})"
-                )
-            candidates.append(Candidate(folder, run, velocity, best, config))
+        for _, path in paths:
+            best = BestOfRun.read(path)
+            if best.robot != config.robot:
+                raise ChampionError(f"{path}: robot {best.robot!r} differs from its folder's config ({config.robot!r})")
+            candidates.append(Candidate(folder, best, config))
     robots = sorted(set(robot_of.values()))
     if len(robots) > 1:
         listing = "; ".join(f"{f}: {r}" for f, r in robot_of.items())
@@ -170,7 +173,7 @@ def read_candidates(folders: list[str | Path]) -> list[Candidate]:
 
 def pick_best(candidates: list[Candidate]) -> Candidate:
     """Highest recorded velocity; ties go to the earlier folder, then the lower run."""
-    valid = [c for c in candidates if c.best.get("valid", True) and math.isfinite(c.velocity)]
+    valid = [c for c in candidates if c.best.valid and math.isfinite(c.velocity)]
     if not valid:
         raise ChampionError(f"{candidates[0].folder}: no run has a valid best individual")
     return max(valid, key=lambda c: c.velocity)  # max keeps the first of equals
@@ -179,12 +182,7 @@ def pick_best(candidates: list[Candidate]) -> Candidate:
 def run_session(folder: Path, born: int) -> dict:
     """The manifest session (device, card, host) that ran generation `born`: the last
     session that started at or before it."""
-    from fgrn_warp.evo.run_folder import MANIFEST, RunFolderError, read_json
-
-    try:
-        manifest = read_json(folder / MANIFEST, "manifest")
-    except RunFolderError as exc:
-        raise ChampionError(str(exc)) from None
+    manifest = read_json(folder / MANIFEST, "manifest")
     sessions = manifest.get("sessions") or []
     if not sessions:
         raise ChampionError(f"{folder / MANIFEST}: no sessions recorded")
@@ -202,7 +200,7 @@ def run_session(folder: Path, born: int) -> dict:
 # ---- evaluation ------------------------------------------------------------------------------
 
 
-def make_evaluator(
+def champion_evaluator(
     robot: str,
     simulation: dict,
     trial: dict,
@@ -211,20 +209,17 @@ def make_evaluator(
     device="cpu",
     options: FgrnOptions | None = None,
 ):
-    from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
-
-    try:
-        return EpisodeEvaluator(
-            robot,
-            sim=simulation,
-            trial=trial,
-            device=device,
-            tilt_input=tilt_input,
-            failed_modules=list(failed_modules),
-            options=options,
-        )
-    except EpisodeError as exc:
-        raise ChampionError(str(exc)) from None
+    """The episode evaluator of a champion's settings, in this process."""
+    spec = EvaluatorSpec(
+        robot,
+        sim=dict(simulation),
+        trial=dict(trial),
+        device=device,
+        tilt_input=bool(tilt_input),
+        failed_modules=tuple(failed_modules),
+        options=None if options is None else options.to_dict(),
+    )
+    return make_evaluator(spec, workers=1)
 
 
 def record_options(record: dict, source: str = "champion") -> FgrnOptions:
@@ -239,7 +234,7 @@ def record_options(record: dict, source: str = "champion") -> FgrnOptions:
 def record_evaluator(record: dict, robot: str | None = None, device: str = "cpu"):
     """An evaluator with the champion's settings and FGRN rules, on the CPU unless
     `device` says otherwise (`robot` replaces its robot file, e.g. a modified YAML)."""
-    return make_evaluator(
+    return champion_evaluator(
         robot or record["robot"],
         record["simulation"],
         record["trial"],
@@ -372,15 +367,13 @@ def make_champion(
 ) -> dict:
     """The champion record of the best genome over all runs of `folders` (see module doc),
     evaluated under the rules its run evolved under, or `options` where given."""
-    from fgrn_warp.evo.run_folder import package_versions
-
     best = pick_best(read_candidates(folders))
     config = best.config
     options = config.fgrn if options is None else options
     trial = config.trial.to_dict()
     simulation = resolved_simulation(dict(config.simulation), trial)
     tilt, failed = bool(config.genome.tilt_input), list(config.failed_modules)
-    born = int(best.best.get("born", 0))
+    born = best.best.born
     session = run_session(best.folder, born)
     record = {
         "format": FORMAT,
@@ -392,7 +385,7 @@ def make_champion(
             "experiment": config.name,
             "seed": config.seed,
             "born": born,
-            "generations_done": best.best.get("generations_done"),
+            "generations_done": best.best.generations_done,
             "velocity": best.velocity,  # as the run recorded it, on its own device
             "device": session["device"],
             "host": session["host"],
@@ -404,8 +397,8 @@ def make_champion(
         f"champion: {best.folder.name} run {best.run}, {best.velocity:.6f} m/s on {session['device']}; "
         f"re-evaluating on the CPU ({trial['duration_s']:g} s trial; FGRN rules: {options.describe()})"
     )
-    evaluator = make_evaluator(config.robot, simulation, trial, tilt, failed, options=options)
-    probe = {"robot": config.robot, "genome": best.best["genome"]}
+    evaluator = champion_evaluator(config.robot, simulation, trial, tilt, failed, options=options)
+    probe = {"robot": config.robot, "genome": best.best.genome.to_dict()}
     start = time.perf_counter()
     reference = measure_champion(probe, evaluator, 1)[0]
     log(f"  cpu velocity {reference.velocity:.6f} m/s (world 0 of 1, {time.perf_counter() - start:.1f} s)")
@@ -421,8 +414,6 @@ def make_champion(
             f"  warning: tolerance above {MAX_TOLERANCE:.0%} or {MAX_HEADING_DEG:g}°: this genome is too chaotic "
             "to be a reference (the regression test will fail); pick another"
         )
-    from fgrn_warp.devices import cpu_model
-
     spread["host_cpu"] = cpu_model()
     record.update(
         {
@@ -437,7 +428,7 @@ def make_champion(
             "fgrn": options.to_dict(),
             "packages": package_versions(),
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
-            "genome": best.best["genome"],
+            "genome": best.best.genome.to_dict(),
         }
     )
     return record
@@ -454,8 +445,6 @@ def check_out_path(out: str | Path) -> Path:
 
 
 def write_champion(record: dict, out: str | Path) -> Path:
-    from fgrn_warp.evo.run_folder import atomic_write_json
-
     out = check_out_path(out)
     atomic_write_json(out, record)
     return out
@@ -483,8 +472,5 @@ def load_champion(path: str | Path) -> dict:
     missing = [k for k in RECORD_FIELDS if k not in record]
     if missing:
         raise ChampionError(f"{path}: missing field(s) {missing}")
-    try:
-        Genome.from_dict(record["genome"], source=f"{path}: genome")
-    except GenomeError as exc:
-        raise ChampionError(str(exc)) from None
+    Genome.from_dict(record["genome"], source=f"{path}: genome")
     return record

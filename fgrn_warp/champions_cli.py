@@ -4,8 +4,6 @@ the best genome of the run folders, re-evaluated on the CPU, as a champion file
 
 from __future__ import annotations
 
-import sys
-
 from fgrn_warp.cli import add_fgrn_set
 
 
@@ -26,7 +24,6 @@ def add_parser(subparsers) -> None:
 
 def cmd_champion(args) -> int:
     from fgrn_warp.champions import (
-        ChampionError,
         check_out_path,
         make_champion,
         pick_best,
@@ -36,17 +33,13 @@ def cmd_champion(args) -> int:
     from fgrn_warp.cli import fgrn_options
     from fgrn_warp.devices import init_warp
 
-    try:
-        check_out_path(args.out)
-        options = None
-        if args.fgrn_set:  # on the rules of the run folder the champion comes from
-            options = fgrn_options(args.fgrn_set, pick_best(read_candidates(args.run_dirs)).config.fgrn)
-        init_warp("cpu")
-        record = make_champion(args.run_dirs, provenance=args.provenance, options=options)
-        path = write_champion(record, args.out)
-    except ChampionError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    check_out_path(args.out)
+    options = None
+    if args.fgrn_set:  # on the rules of the run folder the champion comes from
+        options = fgrn_options(args.fgrn_set, pick_best(read_candidates(args.run_dirs)).config.fgrn)
+    init_warp("cpu")
+    record = make_champion(args.run_dirs, provenance=args.provenance, options=options)
+    path = write_champion(record, args.out)
     print(
         f"wrote {path}: {record['robot']}, cpu velocity {record['cpu_velocity']:.6f} m/s "
         f"(run recorded {record['source']['velocity']:.6f} m/s on {record['source']['device']}), "

@@ -6,11 +6,12 @@ import argparse
 import json
 import sys
 
-from fgrn_warp.fgrn.genome import GenomeError, load_genome_record
+from fgrn_warp.errors import FgrnError
+from fgrn_warp.fgrn.genome import load_genome_record
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 
 
-class UsageError(Exception):
+class UsageError(FgrnError):
     """Bad command-line input, reported as `error: …` with exit status 2."""
 
 
@@ -50,7 +51,7 @@ def add_fgrn_set(p, what: str = "the cells") -> None:
 def fgrn_options(sets, base: FgrnOptions | None = None) -> FgrnOptions:
     """`base` (default: the project's rules) with `--set fgrn.KEY=VALUE` applied; a key
     outside `fgrn.` or a bad value is a UsageError naming it."""
-    from fgrn_warp.evo.config import ConfigError, apply_override
+    from fgrn_warp.config import apply_override
 
     data = {"fgrn": (base or FgrnOptions()).to_dict()}
     for item in sets:
@@ -59,14 +60,8 @@ def fgrn_options(sets, base: FgrnOptions | None = None) -> FgrnOptions:
                 f"--set {item}: this command takes only FGRN rules, fgrn.KEY=VALUE "
                 "(fgrn.behavioural_ct_check, fgrn.command_threshold)"
             )
-        try:
-            apply_override(data, item, "--set")
-        except ConfigError as exc:
-            raise UsageError(str(exc)) from None
-    try:
-        return FgrnOptions.from_dict(data["fgrn"], source=f"--set {' '.join(sets)}" if sets else "fgrn")
-    except FgrnOptionsError as exc:
-        raise UsageError(str(exc)) from None
+        apply_override(data, item, "--set")
+    return FgrnOptions.from_dict(data["fgrn"], source=f"--set {' '.join(sets)}" if sets else "fgrn")
 
 
 def recorded_options(record: dict | None) -> FgrnOptions | None:
@@ -179,10 +174,13 @@ _EXTENSIONS = (
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from fgrn_warp.devices import DeviceError
+    from fgrn_warp.workers import WorkerError
 
     try:
         return args.run(args)
-    except (GenomeError, UsageError, DeviceError) as exc:
+    except FgrnError as exc:  # the one place a user error becomes exit status 2
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except WorkerError as exc:  # a worker process died or raised: not the input's fault
+        print(f"error: {exc}", file=sys.stderr)
+        return 1

@@ -4,22 +4,16 @@ import json
 
 import numpy as np
 import pytest
+from evolving import run_to_end
 from handmade import rotate_where
 
 from fgrn_warp.cli import main
-from fgrn_warp.evo.config import load_experiment
+from fgrn_warp.config import load_experiment
 from fgrn_warp.evo.evolution import start_evolution
 from fgrn_warp.evo.run_folder import best_path
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
-from fgrn_warp.experiments.ablation import (
-    MAINLY_ARMS,
-    MAINLY_SHOULDERS,
-    NEITHER,
-    ablate,
-    classify,
-    module_roles,
-    read_best_controllers,
-)
+from fgrn_warp.experiments.ablation import ablate, classify, module_roles, read_best_controllers
+from fgrn_warp.experiments.record import MAINLY_ARMS, MAINLY_SHOULDERS, NEITHER
 
 # tests/test_episode.py's SHORT trial; a one-generation GA only to make the run folder.
 SHORT = {
@@ -36,7 +30,7 @@ SHORT = {
 def run_folder_with(out, genomes, robot="crawler"):
     """A finished run folder whose run-NN/best.json holds genomes[NN]."""
     config = load_experiment(robot, values={**SHORT, "runs": len(genomes)})
-    folder = start_evolution(config, out, SyntheticEvaluator()).run().folder
+    folder = run_to_end(start_evolution(config, out, SyntheticEvaluator())).folder
     for run, genome in enumerate(genomes):
         path = best_path(folder, run)
         path.write_text(json.dumps({**json.loads(path.read_text()), "genome": genome.to_dict()}))
@@ -85,7 +79,7 @@ def test_classification_rule():
 def test_masks_are_per_world(tmp_path):
     # A stand-in evaluator records the batch: one world per (run, frozen module) plus the intact one.
     class Recorder:
-        def run(self, genomes, failed):
+        def evaluate(self, genomes, failed=None, options=None):
             self.failed = np.asarray(failed)
             n = len(genomes)
             return type(
@@ -94,7 +88,7 @@ def test_masks_are_per_world(tmp_path):
 
     recorder = Recorder()
     config = load_experiment("crawler", values={**SHORT, "runs": 2})
-    folders = [start_evolution(config, tmp_path / str(k), SyntheticEvaluator()).run().folder for k in range(2)]
+    folders = [run_to_end(start_evolution(config, tmp_path / str(k), SyntheticEvaluator())).folder for k in range(2)]
     sources = [read_best_controllers(f) for f in folders]
     ablations = ablate(sources, evaluator_for=lambda config: recorder)
     assert recorder.failed.shape == (2 * 2 * 6, 5)  # one batch: 2 folders × 2 runs × (intact + 5 modules)
@@ -112,24 +106,24 @@ def test_each_folder_is_ablated_under_its_own_fgrn_rules(tmp_path, monkeypatch):
         def __init__(self, config):
             seen.append(config.fgrn)
 
-        def run(self, genomes, failed):
+        def evaluate(self, genomes, failed=None, options=None):
             n = len(genomes)
             return type("R", (), {"velocity": np.full(n, 0.01), "valid": np.ones(n, bool), "reasons": [None] * n})()
 
     folders = [
-        start_evolution(
-            load_experiment("crawler", [f"fgrn.command_threshold={t}"], {**SHORT, "runs": 1}),
-            tmp_path / str(t),
-            SyntheticEvaluator(),
-        )
-        .run()
-        .folder
+        run_to_end(
+            start_evolution(
+                load_experiment("crawler", [f"fgrn.command_threshold={t}"], {**SHORT, "runs": 1}),
+                tmp_path / str(t),
+                SyntheticEvaluator(),
+            )
+        ).folder
         for t in (0.1, 0.2)
     ]
     ablate([read_best_controllers(f) for f in folders], evaluator_for=Recorder)
     assert seen == [FgrnOptions(command_threshold=0.1), FgrnOptions(command_threshold=0.2)]
     seen.clear()
-    monkeypatch.setattr("fgrn_warp.experiments.ablation.evaluator_for_config", Recorder)
+    monkeypatch.setattr("fgrn_warp.experiments.ablation.make_evaluator", Recorder)
     argv = [
         "ablate",
         *map(str, folders),

@@ -8,7 +8,7 @@ import dataclasses
 import pytest
 
 from fgrn_warp.cli import main
-from fgrn_warp.evo.config import GAParams, GenomeSettings, TrialSettings
+from fgrn_warp.config import GAParams, GenomeSettings, TrialSettings
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.sim.config import SimConfig
 
@@ -68,7 +68,7 @@ def test_a_wrong_typed_value_is_one_line_naming_the_key(tmp_path, capsys, key, v
     ],
 )
 def test_scientific_notation_is_a_number(key, value, expected):
-    from fgrn_warp.evo.config import load_experiment
+    from fgrn_warp.config import load_experiment
 
     config = load_experiment("two_wheeler", [f"{key}={value}"])
     section, leaf = key.split(".")

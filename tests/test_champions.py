@@ -139,6 +139,7 @@ def _fake_run_folder(path, robot: str):
         "velocity": 0.01,
         "valid": True,
         "born": 0,
+        "seed": 1,
         "genome": champion(FAULT_ROBOT)["genome"],
     }
     (path / "run-00" / "best.json").write_text(json.dumps(best))

@@ -4,7 +4,7 @@ overrides from the command line."""
 import pytest
 import yaml
 
-from fgrn_warp.evo.config import (
+from fgrn_warp.config import (
     EXPERIMENTS_DIR,
     ConfigError,
     ExperimentConfig,

@@ -6,9 +6,11 @@ to the uninterrupted result."""
 import json
 
 import pytest
+from evolving import physics, run_to_end
 
-from fgrn_warp.evo.config import load_experiment, with_trial_seconds
-from fgrn_warp.evo.evolution import resume_evolution, start_evolution
+from fgrn_warp.config import load_experiment, with_trial_seconds
+from fgrn_warp.evaluators import make_evaluator
+from fgrn_warp.evo.evolution import resume_evolution
 
 TINY = {
     "runs": 1,
@@ -37,11 +39,11 @@ def best(evolution, run=0):
 
 @pytest.fixture(scope="module")
 def whole(tmp_path_factory, warp_cpu):
-    return start_evolution(tiny(), tmp_path_factory.mktemp("whole"), None).run()
+    return run_to_end(physics(tiny(), tmp_path_factory.mktemp("whole")))
 
 
 def test_reproducible_from_its_seed_and_better_than_generation_0(whole, tmp_path):
-    again = start_evolution(tiny(), tmp_path, None).run()
+    again = run_to_end(physics(tiny(), tmp_path))
     assert history(again) == history(whole)
     assert best(again) == best(whole)
     rows = history(whole)
@@ -51,14 +53,14 @@ def test_reproducible_from_its_seed_and_better_than_generation_0(whole, tmp_path
 
 
 def test_run_0_does_not_depend_on_a_second_run_in_its_batch(whole, tmp_path):
-    two = start_evolution(tiny(runs=2), tmp_path, None).run()
+    two = run_to_end(physics(tiny(runs=2), tmp_path))
     assert history(two, 0) == history(whole)
     assert best(two, 0) == best(whole)
 
 
 def test_interrupted_and_resumed_equals_uninterrupted(whole, tmp_path):
-    stopped = start_evolution(tiny(), tmp_path, None).run(stop_after=2)
+    stopped = run_to_end(physics(tiny(), tmp_path), stop_after=2)
     assert not stopped.complete
-    resumed = resume_evolution(stopped.folder).run()
+    resumed = run_to_end(resume_evolution(stopped.folder, make_evaluator))
     assert history(resumed) == history(whole)
     assert best(resumed) == best(whole)

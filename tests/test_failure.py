@@ -5,18 +5,22 @@ import json
 
 import numpy as np
 import pytest
+from evolving import run_to_end
 
 from fgrn_warp.cli import main
-from fgrn_warp.evo.config import load_experiment
-from fgrn_warp.evo.evaluator import EvaluationResult
+from fgrn_warp.config import load_experiment
+from fgrn_warp.evaluation import EvaluationResult
 from fgrn_warp.evo.evolution import start_evolution
+from fgrn_warp.evo.listeners import Checkpointer
 from fgrn_warp.evo.synthetic import SyntheticEvaluator, landscape_velocity
-from fgrn_warp.experiments import failure
-from fgrn_warp.experiments.failure import FORMAT, run_failure, settings_for
-from fgrn_warp.report.run_report import write_report
+from fgrn_warp.experiments import record
+from fgrn_warp.experiments.failure import run_failure, settings_for
+from fgrn_warp.experiments.record import FORMAT
+from fgrn_warp.report.run_report import RunReport, write_report
 from fgrn_warp.robot.morphology import load_robot
 
 TINY = {"runs": 4, "ga.population": 6, "ga.children": 4, "ga.generations": 3, "evaluation.workers": 1}
+LISTENERS = [Checkpointer(), RunReport()]  # what the failure command runs the child evolutions with
 EQUAL_FILES = ("config.yaml", "initial_population.json", "summary.md", "run-00/best.json")
 
 
@@ -46,7 +50,7 @@ class MaskedSynthetic:
 
 def experiment1(out, **values):
     config = load_experiment("crawler", values={**TINY, **values})
-    return start_evolution(config, out, SyntheticEvaluator()).run().folder
+    return run_to_end(start_evolution(config, out, SyntheticEvaluator())).folder
 
 
 @pytest.fixture(scope="module")
@@ -58,12 +62,18 @@ def sources(tmp_path_factory):
 @pytest.fixture(scope="module")
 def whole(sources, tmp_path_factory):
     settings = settings_for(sources, generations=4, runs=2)
-    return run_failure(settings, tmp_path_factory.mktemp("whole"), evaluator_for=MaskedSynthetic, log=lambda _: None)
+    return run_failure(
+        settings,
+        tmp_path_factory.mktemp("whole"),
+        evaluator_for=MaskedSynthetic,
+        log=lambda _: None,
+        listeners=LISTENERS,
+    )
 
 
 def normalised_state(folder):
     """experiment2.json with the child folder names (they hold the time) replaced by what they are."""
-    state = json.loads((folder / failure.STATE).read_text())
+    state = json.loads((folder / record.STATE).read_text())
     names = {c["folder"]: f"{c['kind']} {c['arm']} of {c['source']}" for c in state["children"]}
     for item in state["children"] + state["results"]["continued"] + [state["results"]["scratch"]]:
         item["folder"] = names[item["folder"]]
@@ -71,7 +81,7 @@ def normalised_state(folder):
 
 
 def test_the_steps_of_experiment2(whole, sources):
-    state = json.loads((whole / failure.STATE).read_text())
+    state = json.loads((whole / record.STATE).read_text())
     assert state["format"] == FORMAT and state["complete"]
     ablation = state["ablation"]
     assert len(ablation) == 8 and all(a["classification"]["label"] == "mainly arms" for a in ablation)
@@ -101,23 +111,34 @@ def test_the_steps_of_experiment2(whole, sources):
     assert table["same controllers, repaired"] == pytest.approx(np.mean([c["repaired"] for c in continued]))
     # Running the finished experiment again changes nothing and starts no new folder.
     before = sorted(p.name for p in whole.iterdir())
-    text = (whole / failure.STATE).read_text()
+    text = (whole / record.STATE).read_text()
     run_failure(
-        settings_for(sources, generations=4, runs=2), whole.parent, evaluator_for=MaskedSynthetic, log=lambda _: None
+        settings_for(sources, generations=4, runs=2),
+        whole.parent,
+        evaluator_for=MaskedSynthetic,
+        log=lambda _: None,
+        listeners=LISTENERS,
     )
-    assert sorted(p.name for p in whole.iterdir()) == before and (whole / failure.STATE).read_text() == text
+    assert sorted(p.name for p in whole.iterdir()) == before and (whole / record.STATE).read_text() == text
 
 
 @pytest.mark.parametrize("stop_after", [0, 2])
 def test_an_interrupted_experiment_resumes_to_the_same_result(whole, sources, tmp_path, stop_after):
     settings = settings_for(sources, generations=4, runs=2)
-    cut = run_failure(settings, tmp_path, stop_after=stop_after, evaluator_for=MaskedSynthetic, log=lambda _: None)
-    state = json.loads((cut / failure.STATE).read_text())
+    cut = run_failure(
+        settings,
+        tmp_path,
+        stop_after=stop_after,
+        evaluator_for=MaskedSynthetic,
+        log=lambda _: None,
+        listeners=LISTENERS,
+    )
+    state = json.loads((cut / record.STATE).read_text())
     assert not state["complete"] and state["table3"] is None and all(c["folder"] for c in state["children"])
-    run_failure(settings, tmp_path, evaluator_for=MaskedSynthetic, log=lambda _: None)
+    run_failure(settings, tmp_path, evaluator_for=MaskedSynthetic, log=lambda _: None, listeners=LISTENERS)
     assert normalised_state(cut) == normalised_state(whole)
-    ours = json.loads((cut / failure.STATE).read_text())["children"]
-    theirs = json.loads((whole / failure.STATE).read_text())["children"]
+    ours = json.loads((cut / record.STATE).read_text())["children"]
+    theirs = json.loads((whole / record.STATE).read_text())["children"]
     assert len(list(cut.iterdir())) == len(ours) + 1  # the children recorded, reused: no new folders
     for a, b in zip(ours, theirs):
         for name in EQUAL_FILES:
@@ -136,7 +157,7 @@ def test_an_interrupted_experiment_resumes_to_the_same_result(whole, sources, tm
 
 
 def test_report_prints_table3_beside_the_paper_and_extends_fig7(whole, sources, tmp_path):
-    children = json.loads((whole / failure.STATE).read_text())["children"]
+    children = json.loads((whole / record.STATE).read_text())["children"]
     for given in ([whole, *sources], [whole / children[0]["folder"]]):
         text = write_report(given, tmp_path / "report").read_text()
         assert "| velocity (m/s) | all runs | before failure (selected) | after failure (selected) |" in text
@@ -146,9 +167,9 @@ def test_report_prints_table3_beside_the_paper_and_extends_fig7(whole, sources, 
             "broken (all runs) |" in text
         )
         assert "| paper | 0.0245 | 0.0235 | 0.0244 |" in text
-        table = json.loads((whole / failure.STATE).read_text())["table3"]
-        assert "| ours | " + " | ".join(f"{table[k]:.4f}" for k in failure.BEFORE_KEYS) + " |" in text
-        assert "| ours | " + " | ".join(f"{table[k]:.4f}" for k in failure.AFTER_KEYS) + " |" in text
+        table = json.loads((whole / record.STATE).read_text())["table3"]
+        assert "| ours | " + " | ".join(f"{table[k]:.4f}" for k in record.BEFORE_KEYS) + " |" in text
+        assert "| ours | " + " | ".join(f"{table[k]:.4f}" for k in record.AFTER_KEYS) + " |" in text
         assert (tmp_path / "report" / "fig7.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| crawler | 0.0210 | 0.0248 | 0.0038 |" not in text  # Table 2 only for the folders given
 
@@ -166,7 +187,7 @@ def test_bad_input_names_the_folder_or_module_and_writes_nothing(sources, tmp_pa
         extra, expected = ["--arm", "fa1"], ["'fa1'", "not an arm", "fl1, fl2"]
     elif case == "incomplete":
         config = load_experiment("crawler", values=TINY)
-        folder = start_evolution(config, tmp_path / "cut", SyntheticEvaluator()).run(stop_after=0).folder
+        folder = run_to_end(start_evolution(config, tmp_path / "cut", SyntheticEvaluator()), stop_after=0).folder
         given.append(str(folder))
         expected = [str(folder), "stopped at generation 1 of 3", "resume"]
     else:
@@ -184,4 +205,4 @@ def test_bad_input_names_the_folder_or_module_and_writes_nothing(sources, tmp_pa
 
 def _quadruped(tmp_path):
     config = load_experiment("quadruped", values=TINY)
-    return start_evolution(config, tmp_path / "q", SyntheticEvaluator()).run().folder
+    return run_to_end(start_evolution(config, tmp_path / "q", SyntheticEvaluator())).folder

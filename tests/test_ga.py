@@ -3,8 +3,9 @@ seed, independent of the batch it shares, and climbing."""
 
 import numpy as np
 import pytest
+from evolving import run_to_end
 
-from fgrn_warp.evo.config import GAParams, load_experiment
+from fgrn_warp.config import GAParams, load_experiment
 from fgrn_warp.evo.evolution import run_seed_sequence, start_evolution
 from fgrn_warp.evo.ga import Individual, make_children, next_population, parent_pool_size, rank, select_parent
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
@@ -33,18 +34,18 @@ def test_table1_run_is_804_evaluations():
 
 
 def test_evolution_is_reproducible_from_its_seed(tmp_path):
-    a = start_evolution(small_config(), tmp_path / "a", SyntheticEvaluator()).run()
-    b = start_evolution(small_config(), tmp_path / "b", SyntheticEvaluator()).run()
+    a = run_to_end(start_evolution(small_config(), tmp_path / "a", SyntheticEvaluator()))
+    b = run_to_end(start_evolution(small_config(), tmp_path / "b", SyntheticEvaluator()))
     assert deterministic(a.history) == deterministic(b.history)
     for ra, rb in zip(a.runs, b.runs):
         assert ra.best.genome == rb.best.genome and ra.best.velocity == rb.best.velocity
         assert [i.genome for i in ra.population] == [i.genome for i in rb.population]
-    other = start_evolution(small_config(seed=2), tmp_path / "c", SyntheticEvaluator()).run()
+    other = run_to_end(start_evolution(small_config(seed=2), tmp_path / "c", SyntheticEvaluator()))
     assert deterministic(other.history) != deterministic(a.history)
 
 
 def test_evolution_improves_on_its_first_generation(tmp_path):
-    evolution = start_evolution(small_config(), tmp_path, SyntheticEvaluator()).run()
+    evolution = run_to_end(start_evolution(small_config(), tmp_path, SyntheticEvaluator()))
     rows = evolution.history
     for run in range(2):
         first = next(r for r in rows if r["run"] == run and r["generation"] == 0)
@@ -55,14 +56,14 @@ def test_evolution_improves_on_its_first_generation(tmp_path):
 
 def test_all_children_of_all_runs_go_in_one_batch(tmp_path):
     evaluator = SyntheticEvaluator()
-    evolution = start_evolution(small_config(), tmp_path, evaluator).run()
+    evolution = run_to_end(start_evolution(small_config(), tmp_path, evaluator))
     assert evaluator.batch_sizes == [2 * 10] + [2 * 8] * 7
     assert all(r.evaluations == 10 + 7 * 8 for r in evolution.runs)
 
 
 def test_a_run_does_not_depend_on_the_runs_beside_it(tmp_path):
-    alone = start_evolution(small_config(runs=1), tmp_path / "1", SyntheticEvaluator()).run()
-    among = start_evolution(small_config(runs=3), tmp_path / "3", SyntheticEvaluator()).run()
+    alone = run_to_end(start_evolution(small_config(runs=1), tmp_path / "1", SyntheticEvaluator()))
+    among = run_to_end(start_evolution(small_config(runs=3), tmp_path / "3", SyntheticEvaluator()))
     assert deterministic(alone.history) == deterministic([r for r in among.history if r["run"] == 0])
     assert alone.runs[0].best.genome == among.runs[0].best.genome
     # Run i's stream is SeedSequence(seed).spawn(n)[i] for any n.
@@ -112,7 +113,7 @@ def test_invalid_individuals_score_zero_and_are_counted(tmp_path):
     # A genome without a behavioural gene is invalid on the synthetic landscape;
     # crossover makes some when types are swapped between parents.
     config = small_config(**{"ga.crossover_rate": 1.0, "ga.mutation_rate": 0.2, "ga.generations": 6})
-    evolution = start_evolution(config, tmp_path, SyntheticEvaluator()).run()
+    evolution = run_to_end(start_evolution(config, tmp_path, SyntheticEvaluator()))
     invalid = sum(r["invalid"] for r in evolution.history)
     assert invalid > 0
     assert sum(r.invalid for r in evolution.runs) == invalid
@@ -127,14 +128,14 @@ def test_invalid_individuals_score_zero_and_are_counted(tmp_path):
 
 
 def test_one_generation_is_the_initial_population(tmp_path):
-    evolution = start_evolution(small_config(**{"ga.generations": 1}), tmp_path, SyntheticEvaluator()).run()
+    evolution = run_to_end(start_evolution(small_config(**{"ga.generations": 1}), tmp_path, SyntheticEvaluator()))
     assert [r["generation"] for r in evolution.history] == [0, 0]
     assert evolution.complete and (evolution.folder / "summary.md").is_file()
 
 
 @pytest.mark.parametrize("bad", [{"ga.children": 11}, {"ga.population": 1}])
 def test_ga_sizes_are_checked(bad):
-    from fgrn_warp.evo.config import ConfigError
+    from fgrn_warp.config import ConfigError
 
     with pytest.raises(ConfigError, match="ga\\."):
         small_config(**bad)

@@ -14,18 +14,19 @@ import yaml
 from handmade import rotate_where
 from PIL import Image
 
+from fgrn_warp import evaluators
 from fgrn_warp.cli import main
-from fgrn_warp.evo import evolution as evolution_module
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
 from fgrn_warp.fgrn.genome import save_genome
 from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
 from fgrn_warp.fgrn.reference import ReferenceCell
 from fgrn_warp.replay import animation, scene3d
-from fgrn_warp.replay.animation import FLAT_HEIGHT, FLAT_WIDTH, HEIGHT, WIDTH
+from fgrn_warp.replay.animation import FLAT_HEIGHT, FLAT_WIDTH
 from fgrn_warp.replay.champion import CHAMPION_FILES, write_champion_media
 from fgrn_warp.replay.fgrn_picture import trace_cell
 from fgrn_warp.replay.gait import GAIT_SIZE
 from fgrn_warp.replay.record import MAX_FRAMES, frame_every
+from fgrn_warp.replay.scene3d import HEIGHT, WIDTH
 from fgrn_warp.replay.viewers import USD_MISSING, usd_available
 
 SECONDS = "3"  # two decisions: every test trial stays short
@@ -247,7 +248,7 @@ def test_unwritable_folder_is_a_clear_error(tmp_path, genome_file, capsys):
 
 def _run_folder(tmp_path, genome_file, velocities=(0.01, 0.02)):
     """A minimal finished run folder: config.yaml and run-NN/best.json."""
-    from fgrn_warp.evo.config import load_experiment, with_trial_seconds
+    from fgrn_warp.config import load_experiment, with_trial_seconds
     from fgrn_warp.evo.run_folder import write_config
 
     folder = tmp_path / "crawler-run"
@@ -287,7 +288,7 @@ def test_champion_media_skip_other_evaluators_and_never_raise(tmp_path, genome_f
 
 
 def test_evolve_with_a_synthetic_evaluator_writes_no_media(tmp_path, monkeypatch):
-    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
+    monkeypatch.setattr(evaluators, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
     assert (
         main(
             ["evolve", "crawler", "--runs", "1", "--pop", "3", "--generations", "2", "--out", str(tmp_path), "--quiet"]

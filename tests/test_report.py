@@ -3,8 +3,9 @@
 import json
 
 import pytest
+from evolving import run_to_end
 
-from fgrn_warp.evo.config import load_experiment
+from fgrn_warp.config import load_experiment
 from fgrn_warp.evo.evolution import start_evolution
 from fgrn_warp.evo.run_folder import RunFolderError
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
@@ -17,7 +18,7 @@ TINY = {"runs": 2, "ga.population": 6, "ga.children": 4, "ga.generations": 3}
 
 def tiny_run(out, robot, stop_after=None, **values):
     config = load_experiment(robot, values={**TINY, **values})
-    return start_evolution(config, out, SyntheticEvaluator()).run(stop_after=stop_after).folder
+    return run_to_end(start_evolution(config, out, SyntheticEvaluator()), stop_after=stop_after).folder
 
 
 def test_report_table2_and_fig7(tmp_path):

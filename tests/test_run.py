@@ -3,14 +3,14 @@
 import argparse
 import csv
 import json
-import sys
 
 import pytest
+from evolving import run_to_end
 
+from fgrn_warp import evaluators
+from fgrn_warp.config import load_experiment
+from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo import cli
-from fgrn_warp.evo import evolution as evolution_module
-from fgrn_warp.evo.config import load_experiment
-from fgrn_warp.evo.evaluator import EvaluatorNotBuiltError, make_evaluator
 from fgrn_warp.evo.evolution import resume_evolution, start_evolution
 from fgrn_warp.evo.run_folder import RunFolderError
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
@@ -46,7 +46,7 @@ def assert_same_run(a, b):
 
 @pytest.fixture
 def uninterrupted(tmp_path):
-    return start_evolution(small_config(), tmp_path / "whole", SyntheticEvaluator()).run().folder
+    return run_to_end(start_evolution(small_config(), tmp_path / "whole", SyntheticEvaluator())).folder
 
 
 def test_run_folder_contents(uninterrupted):
@@ -84,9 +84,9 @@ def test_run_folder_contents(uninterrupted):
 def test_resume_after_a_crash_equals_an_uninterrupted_run(tmp_path, uninterrupted, batches):
     evolution = start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator(fail_after=batches))
     with pytest.raises(RuntimeError, match="interrupted"):
-        evolution.run()
+        run_to_end(evolution)
     assert not (evolution.folder / "summary.md").exists()
-    resumed = resume_evolution(evolution.folder, SyntheticEvaluator()).run()
+    resumed = run_to_end(resume_evolution(evolution.folder, lambda config: SyntheticEvaluator()))
     assert resumed.complete
     assert_same_run(resumed.folder, uninterrupted)
     sessions = json.loads((resumed.folder / "manifest.json").read_text())["sessions"]
@@ -94,10 +94,10 @@ def test_resume_after_a_crash_equals_an_uninterrupted_run(tmp_path, uninterrupte
 
 
 def test_stop_and_resume_twice(tmp_path, uninterrupted):
-    folder = start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()).run(stop_after=1).folder
+    folder = run_to_end(start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()), stop_after=1).folder
     assert checkpoint_without_timing(folder)["generation"] == 2
-    resume_evolution(folder, SyntheticEvaluator()).run(stop_after=3)
-    resume_evolution(folder, SyntheticEvaluator()).run()
+    run_to_end(resume_evolution(folder, lambda config: SyntheticEvaluator()), stop_after=3)
+    run_to_end(resume_evolution(folder, lambda config: SyntheticEvaluator()))
     assert_same_run(folder, uninterrupted)
 
 
@@ -107,7 +107,7 @@ def snapshot(folder):
 
 @pytest.fixture
 def stopped(tmp_path):
-    return start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()).run(stop_after=2).folder
+    return run_to_end(start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()), stop_after=2).folder
 
 
 def edit_json(path, change):
@@ -156,14 +156,14 @@ def test_a_damaged_folder_is_refused_and_left_alone(stopped, damage, message):
     damage(stopped)
     before = snapshot(stopped)
     with pytest.raises(RunFolderError, match=message):
-        resume_evolution(stopped, SyntheticEvaluator())
+        resume_evolution(stopped, lambda config: SyntheticEvaluator())
     assert snapshot(stopped) == before
 
 
 def test_a_complete_folder_is_not_resumed(uninterrupted):
     before = snapshot(uninterrupted)
     with pytest.raises(RunFolderError, match="complete"):
-        resume_evolution(uninterrupted, SyntheticEvaluator())
+        resume_evolution(uninterrupted, lambda config: SyntheticEvaluator())
     assert snapshot(uninterrupted) == before
 
 
@@ -179,16 +179,8 @@ def test_resume_finishes_a_complete_folder_without_its_summary(uninterrupted, ca
 def test_resume_repairs_files_derived_from_the_checkpoint(tmp_path, stopped, uninterrupted):
     (stopped / "generations.csv").write_text("generation,run\n")  # as if killed between the two writes
     (stopped / "run-00" / "best.json").unlink()
-    resume_evolution(stopped, SyntheticEvaluator()).run()
+    run_to_end(resume_evolution(stopped, lambda config: SyntheticEvaluator()))
     assert_same_run(stopped, uninterrupted)
-
-
-def test_without_the_episode_evaluator_evolve_stops_clearly(tmp_path, monkeypatch):
-    monkeypatch.setitem(sys.modules, "fgrn_warp.sim.episode", None)  # as if not built
-    with pytest.raises(EvaluatorNotBuiltError, match="could not be imported"):
-        make_evaluator(small_config())
-    assert cli.main(["evolve", "crawler", "--out", str(tmp_path)]) == 2
-    assert not any(tmp_path.iterdir())  # no run folder started
 
 
 def parse(argv):
@@ -198,7 +190,7 @@ def parse(argv):
 
 
 def test_cli_evolve_stop_resume_report(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
+    monkeypatch.setattr(evaluators, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
     out = tmp_path / "runs"
     args = parse(
         [
@@ -237,14 +229,14 @@ def test_cli_evolve_stop_resume_report(tmp_path, monkeypatch, capsys):
     assert args.run(args) == 0
     assert "two-wheeler" in (tmp_path / "report" / "report.md").read_text()
     args = parse(["resume", str(folder)])
-    assert args.run(args) == 2
-    assert "complete" in capsys.readouterr().err
+    with pytest.raises(RunFolderError, match="complete"):
+        args.run(args)
 
 
 def test_non_finite_velocities_are_invalid():
     import numpy as np
 
-    from fgrn_warp.evo.evaluator import EvaluationResult
+    from fgrn_warp.evaluation import EvaluationResult
 
     result = EvaluationResult(
         [0.01, float("nan"), float("inf"), 0.02],
@@ -263,7 +255,7 @@ def test_the_main_command_line_runs_these_commands(tmp_path, monkeypatch):
 
     if "fgrn_warp.evo.cli" not in main_cli._EXTENSIONS:
         monkeypatch.setattr(main_cli, "_EXTENSIONS", (*main_cli._EXTENSIONS, "fgrn_warp.evo.cli"))
-    monkeypatch.setattr(evolution_module, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
+    monkeypatch.setattr(evaluators, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
     argv = ["evolve", "quadruped", "--runs", "1", "--pop", "5", "--generations", "2", "--out", str(tmp_path), "--quiet"]
     assert main_cli.main(argv) == 0
     (folder,) = tmp_path.iterdir()
@@ -296,14 +288,14 @@ def test_continue_from_another_run_folder(tmp_path, uninterrupted):
     shutil.copytree(uninterrupted, source)
     final = json.loads((source / "checkpoint.json").read_text())["runs"][1]["population"]
     evaluator = RecordingEvaluator()
-    whole = start_evolution(continuing(source, tmp_path), tmp_path / "whole2", evaluator).run().folder
+    whole = run_to_end(start_evolution(continuing(source, tmp_path), tmp_path / "whole2", evaluator)).folder
     assert [g.to_dict() for g in evaluator.batches_seen[0]] == [ind["genome"] for ind in final]
     assert (whole / "initial_population.json").is_file()
     cut = start_evolution(continuing(source, tmp_path), tmp_path / "cut", SyntheticEvaluator(fail_after=2))
     with pytest.raises(RuntimeError):
-        cut.run()
+        run_to_end(cut)
     shutil.rmtree(source)  # resuming needs only the folder itself
-    resume_evolution(cut.folder, SyntheticEvaluator()).run()
+    run_to_end(resume_evolution(cut.folder, lambda config: SyntheticEvaluator()))
     for name in ("config.yaml", "run-00/best.json", "summary.md", "initial_population.json"):
         assert (cut.folder / name).read_text() == (whole / name).read_text(), name
     assert csv_without_timing(cut.folder) == csv_without_timing(whole)
@@ -344,13 +336,13 @@ def test_a_folder_from_before_the_fgrn_options_resumes_under_the_first_rules(tmp
     from fgrn_warp.fgrn.options import FIRST_RULES
 
     first = small_config(**{"fgrn.behavioural_ct_check": True, "fgrn.command_threshold": 1 / 3})
-    whole = start_evolution(first, tmp_path / "whole", SyntheticEvaluator()).run().folder
-    old = start_evolution(first, tmp_path / "old", SyntheticEvaluator()).run(stop_after=2).folder
+    whole = run_to_end(start_evolution(first, tmp_path / "whole", SyntheticEvaluator())).folder
+    old = run_to_end(start_evolution(first, tmp_path / "old", SyntheticEvaluator()), stop_after=2).folder
     _as_before_the_options(old)
-    resumed = resume_evolution(old, SyntheticEvaluator())
+    resumed = resume_evolution(old, lambda config: SyntheticEvaluator())
     assert resumed.config.fgrn == FIRST_RULES
     assert make_evaluator(resumed.config).options == FIRST_RULES  # the rules reach the episode
-    resumed.run()
+    run_to_end(resumed)
     assert csv_without_timing(resumed.folder) == csv_without_timing(whole)
     assert "gate on, command threshold 0.333333" in (resumed.folder / "summary.md").read_text()
     assert "\nfgrn:" not in (old / "config.yaml").read_text()  # what was written stays as it was
@@ -360,14 +352,19 @@ def test_a_cohort_equals_its_evolutions_run_alone(tmp_path):
     # Several experiments in one batch per generation (an options sweep): each run
     # folder ends as it would alone, and the batches hold every experiment's children.
     from fgrn_warp.evo.cohort import CohortError, run_cohort
+    from fgrn_warp.evo.listeners import Checkpointer
+    from fgrn_warp.report.run_report import RunReport
 
     rules = [{"fgrn.command_threshold": 0.1}, {"fgrn.behavioural_ct_check": True, "seed": 3}]
-    alone = [start_evolution(small_config(**r), tmp_path / "alone", SyntheticEvaluator()).run().folder for r in rules]
+    alone = [
+        run_to_end(start_evolution(small_config(**r), tmp_path / "alone", SyntheticEvaluator())).folder for r in rules
+    ]
     evaluator = SyntheticEvaluator()
     together = [start_evolution(small_config(**r), tmp_path / "together", evaluator) for r in rules]
-    run_cohort(together, evaluator, stop_after=2)
+    listeners = [Checkpointer(), RunReport()]
+    run_cohort(together, evaluator, listeners, stop_after=2)
     assert evaluator.batch_sizes[:2] == [2 * 2 * 8, 2 * 2 * 6]
-    run_cohort([resume_evolution(e.folder, evaluator) for e in together], evaluator)
+    run_cohort([resume_evolution(e.folder, lambda config: evaluator) for e in together], evaluator, listeners)
     for a, t in zip(alone, together):
         assert_same_run(t.folder, a)
     other = start_evolution(load_experiment("quadruped", values=SMALL), tmp_path / "other", evaluator)
@@ -383,7 +380,7 @@ def test_the_wall_time_estimate_and_the_quick_look(tmp_path, monkeypatch):
     evolution = start_evolution(small_config(), tmp_path, SyntheticEvaluator())
     look = _quick_look(argparse.Namespace(experiment="crawler"), evolution.evaluator)
     estimate = WallTimeEstimate(evolution, quick_look=look)
-    evolution.run(stop_after=0)
+    run_to_end(evolution, stop_after=0)
     monkeypatch.setattr(cli.time, "monotonic", lambda: estimate.began + 240.0)
     lines = estimate.update(evolution)
     # 240 s for generation 0 (8 genomes a run), so 240 * 6/8 = 180 s for each of the 5 left.

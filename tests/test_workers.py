@@ -7,10 +7,12 @@ import csv
 
 import pytest
 import worker_faults
+from evolving import physics, run_to_end
 
-from fgrn_warp.evo import workers as W
-from fgrn_warp.evo.config import load_experiment, with_trial_seconds
-from fgrn_warp.evo.evaluator import make_evaluator
+from fgrn_warp import evaluation as E
+from fgrn_warp import workers as W
+from fgrn_warp.config import load_experiment, with_trial_seconds
+from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo.evolution import resume_evolution, start_evolution
 
 TINY = {"runs": 2, "seed": 3, "device": "cpu", "ga.population": 4, "ga.children": 2, "ga.generations": 3}
@@ -28,29 +30,29 @@ def rows(folder):
 
 @pytest.fixture(scope="module")
 def one_worker(tmp_path_factory, warp_cpu):
-    return start_evolution(tiny(1), tmp_path_factory.mktemp("one"), None).run().folder
+    return run_to_end(physics(tiny(1), tmp_path_factory.mktemp("one"))).folder
 
 
 def test_slices_cover_the_batch_in_order():
     assert W.slices(5, 2) == [(0, 2), (2, 5)] or W.slices(5, 2) == [(0, 3), (3, 5)]
     assert W.slices(3, 8) == [(0, 1), (1, 2), (2, 3)]
     assert sum(b - a for a, b in W.slices(160, 7)) == 160
-    assert W.default_workers("cuda:0") == 1 and W.default_workers("cpu") >= 1
+    assert E.default_workers("cuda:0") == 1 and E.default_workers("cpu") >= 1
     for bad in ("0", "-2", "x", "1.5", True):
         with pytest.raises(ValueError, match="positive integer, 'ray'"):
-            W.parse_workers(bad)
-    assert W.parse_workers("ray://head:10001") == "ray://head:10001" and W.parse_workers(None) is None
+            E.parse_workers(bad)
+    assert E.parse_workers("ray://head:10001") == "ray://head:10001" and E.parse_workers(None) is None
 
 
 def test_two_workers_give_the_same_run_and_resume(one_worker, tmp_path):
     evaluator = make_evaluator(tiny(2))
     assert isinstance(evaluator, W.PoolEvaluator) and "2 worker processes" in evaluator.device_name
-    two = start_evolution(tiny(2), tmp_path / "two", evaluator).run().folder
+    two = run_to_end(start_evolution(tiny(2), tmp_path / "two", evaluator)).folder
     assert rows(two) == rows(one_worker)
     assert (two / "run-01" / "best.json").read_text() == (one_worker / "run-01" / "best.json").read_text()
-    cut = start_evolution(tiny(2), tmp_path / "cut", evaluator).run(stop_after=0).folder
-    resumed = resume_evolution(cut, workers=2)
-    resumed.run()
+    cut = run_to_end(start_evolution(tiny(2), tmp_path / "cut", evaluator), stop_after=0).folder
+    resumed = resume_evolution(cut, lambda config: make_evaluator(config, 2))
+    run_to_end(resumed)
     resumed.evaluator.close()
     evaluator.close()
     assert rows(cut) == rows(one_worker)
@@ -63,14 +65,14 @@ def test_two_workers_give_the_same_run_and_resume(one_worker, tmp_path):
 def test_a_failing_worker_is_a_clear_error_and_the_folder_resumes(one_worker, tmp_path, monkeypatch, fault, message):
     evaluator = make_evaluator(tiny(2))
     evolution = start_evolution(tiny(2), tmp_path, evaluator)
-    evolution.run(stop_after=0)
+    run_to_end(evolution, stop_after=0)
     monkeypatch.setattr(W.PoolEvaluator, "submit", lambda self, g, f, o: self._pool().submit(fault, self.spec, g, f, o))
     with pytest.raises(W.WorkerError, match=message) as info:
-        evolution.run()
+        run_to_end(evolution)
     assert "resumes from its last checkpoint" in str(info.value)
     evaluator.close()
     monkeypatch.undo()
-    resume_evolution(evolution.folder, workers=1).run()
+    run_to_end(resume_evolution(evolution.folder, lambda config: make_evaluator(config, 1)))
     assert rows(evolution.folder) == rows(one_worker)
 
 
@@ -92,7 +94,7 @@ def test_ray_gives_the_same_run(one_worker, tmp_path):
     try:
         evaluator = make_evaluator(tiny("ray"))
         assert isinstance(evaluator, W.RayEvaluator) and "Ray" in evaluator.device_name
-        folder = start_evolution(tiny("ray"), tmp_path, evaluator).run().folder
+        folder = run_to_end(start_evolution(tiny("ray"), tmp_path, evaluator)).folder
         assert rows(folder) == rows(one_worker)
     finally:
         ray.shutdown()

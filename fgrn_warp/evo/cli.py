@@ -1,7 +1,11 @@
 """The `evolve`, `resume` and `report` commands. `add_parser(subparsers)` registers
 them on the main parser (`fgrn_warp.cli` lists this module in `_EXTENSIONS`); each
-sets `run`, a handler taking the parsed arguments and returning the exit status
-(2 for bad input, with a one-line `error: …` message)."""
+sets `run`, a handler taking the parsed arguments and returning the exit status (bad
+input rises as an `FgrnError`, which `fgrn_warp.cli.main` reports with exit status 2).
+
+This is where an evolution is composed: the evaluator (`fgrn_warp.evaluators`) and
+the listeners (`fgrn_warp.evo.listeners`: the checkpoint, the progress display, the
+report and the champion's media)."""
 
 from __future__ import annotations
 
@@ -9,18 +13,9 @@ import argparse
 import sys
 import time
 
-from fgrn_warp.evo.config import ConfigError, experiment_path, load_config, read_config_mapping, with_trial_seconds
-from fgrn_warp.evo.evaluator import EvaluatorNotBuiltError
-from fgrn_warp.evo.run_folder import RunFolderError
-from fgrn_warp.fgrn.genome import GenomeError
-
-USER_ERRORS = (ConfigError, RunFolderError, EvaluatorNotBuiltError, GenomeError)
-
-
-def _worker_error():
-    from fgrn_warp.evo.workers import WorkerError
-
-    return WorkerError
+from fgrn_warp.config import experiment_path, load_config, read_config_mapping, with_trial_seconds
+from fgrn_warp.evaluation import parse_workers
+from fgrn_warp.evo.listeners import Checkpointer, Listener, drive
 
 
 def add_parser(subparsers) -> None:
@@ -62,13 +57,8 @@ def add_parser(subparsers) -> None:
     p.set_defaults(run=cmd_report)
 
 
-add_parsers = add_parser  # the name in the issue text
-
-
 def workers_arg(text: str):
-    """--workers: N, 'ray' or 'ray://HOST:PORT' (fgrn_warp.evo.workers)."""
-    from fgrn_warp.evo.workers import parse_workers
-
+    """--workers: N, 'ray' or 'ray://HOST:PORT' (fgrn_warp.workers)."""
     try:
         return parse_workers(text)
     except ValueError as exc:
@@ -118,50 +108,61 @@ def config_from_args(args):
 
 
 def cmd_evolve(args, evaluator=None) -> int:
+    """`evaluator` replaces the episode evaluator (tests: a synthetic landscape)."""
     from fgrn_warp.evo.evolution import start_evolution
 
-    try:
-        config = config_from_args(args)
-        evolution = start_evolution(config, args.out, evaluator, argv=sys.argv)
-    except USER_ERRORS as exc:
-        return _fail(exc)
-    return _run(evolution, args)
+    config = config_from_args(args)
+    if evaluator is None:
+        from fgrn_warp.evaluators import make_evaluator
+
+        evaluator = make_evaluator(config)
+    return _run(start_evolution(config, args.out, evaluator, argv=sys.argv), args)
 
 
 def cmd_resume(args, evaluator=None) -> int:
     from fgrn_warp.evo.evolution import resume_evolution
 
-    try:
-        evolution = resume_evolution(args.run_dir, evaluator, device=args.device, argv=sys.argv, workers=args.workers)
-    except USER_ERRORS as exc:
-        return _fail(exc)
-    return _run(evolution, args)
+    if evaluator is None:
+        from fgrn_warp.evaluators import make_evaluator
+
+        def build(config):
+            return make_evaluator(config, args.workers)
+    else:
+
+        def build(config):
+            return evaluator
+
+    return _run(resume_evolution(args.run_dir, build, device=args.device, argv=sys.argv), args)
 
 
 def cmd_report(args) -> int:
     from fgrn_warp.report.run_report import write_report
 
-    try:
-        path = write_report(
-            args.run_dirs, args.out, skip_unreadable=lambda exc: print(f"warning: skipped: {exc}", file=sys.stderr)
-        )
-    except USER_ERRORS as exc:
-        return _fail(exc)
+    path = write_report(
+        args.run_dirs, args.out, skip_unreadable=lambda exc: print(f"warning: skipped: {exc}", file=sys.stderr)
+    )
     print(path.read_text())
     print(f"wrote {path} and {path.with_name('fig7.png')}")
     return 0
 
 
-def _fail(exc: Exception) -> int:
-    print(f"error: {exc}", file=sys.stderr)
-    return 2
+def run_listeners(progress=None) -> list[Listener]:
+    """What an `evolve` or `resume` does around the evolution: the checkpoint after each
+    generation, the progress display (if any), and at the end the run's report and the
+    champion's media."""
+    from fgrn_warp.replay.champion import ChampionMedia
+    from fgrn_warp.report.run_report import RunReport
+
+    return [Checkpointer(), *([progress] if progress is not None else []), RunReport(), ChampionMedia()]
 
 
 def _run(evolution, args) -> int:
     from fgrn_warp.evo.progress import EvolutionProgress
+    from fgrn_warp.workers import WorkerError
 
     config = evolution.config
-    if evolution.complete:
+    if evolution.complete:  # resumed after its last generation, without its report
+        drive(evolution, run_listeners())
         print(f"already complete; wrote {evolution.folder / 'summary.md'}")
         return 0
     evaluator = evolution.evaluator
@@ -174,22 +175,15 @@ def _run(evolution, args) -> int:
         + f"; FGRN rules: {config.fgrn.describe()}"
     )
     print(f"run folder: {evolution.folder}")
-    worker_error = _worker_error()
     try:
         with EvolutionProgress(evolution, enabled=not args.quiet) as progress:
-            estimate = WallTimeEstimate(evolution, quick_look=_quick_look(args, evaluator))
-
-            def on_generation(e, stats):
-                progress.update(e, stats)
-                for line in estimate.update(e):
-                    progress.note(line)
-
-            evolution.run(stop_after=args.stop_after, on_generation=on_generation)
+            progress.estimate = WallTimeEstimate(evolution, quick_look=_quick_look(args, evaluator))
+            drive(evolution, run_listeners(progress), stop_after=args.stop_after)
     except KeyboardInterrupt:
         # The checkpoint of the last finished generation is on disk, whole.
         print(f"interrupted; continue with: python -m fgrn_warp resume {evolution.folder}", file=sys.stderr)
         return 130
-    except worker_error as exc:
+    except WorkerError as exc:
         print(f"error: {exc}; continue with: python -m fgrn_warp resume {evolution.folder}", file=sys.stderr)
         return 1
     finally:
@@ -198,9 +192,6 @@ def _run(evolution, args) -> int:
             close()
     if evolution.complete:
         print(f"done: {evolution.folder / 'summary.md'}")
-        from fgrn_warp.replay.champion import write_champion_media  # skipped for non-physics evaluators; never raises
-
-        write_champion_media(evolution.folder, getattr(evolution.evaluator, "local", evolution.evaluator))
     else:
         print(
             f"stopped after generation {evolution.generation - 1}; continue with: python -m fgrn_warp resume "
@@ -253,15 +244,3 @@ def _quick_look(args, evaluator) -> str | None:
     if experiment is None:
         return "make evolve RUNS=2 GENERATIONS=10"
     return f"make evolve ROBOT={experiment} RUNS=2 GENERATIONS=10"
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry for these commands (the project's main is fgrn_warp.cli)."""
-    parser = argparse.ArgumentParser(prog="fgrn_warp")
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return args.run(args)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

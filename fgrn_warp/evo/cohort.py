@@ -12,17 +12,19 @@ result does not depend on the rest of the batch: bit for bit on the CPU).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Iterable
 from dataclasses import replace
 
-from fgrn_warp.evo.evaluator import EvaluationResult, check_result
+from fgrn_warp.errors import FgrnError
+from fgrn_warp.evaluation import EvaluationResult, check_result
 from fgrn_warp.evo.evolution import Evolution
+from fgrn_warp.evo.listeners import Listener, notify_finished, notify_generation
 
 # What must agree for evolutions to share one episode (the robot and its trial).
 SHARED_FIELDS = ("robot", "device", "failed_modules", "trial", "simulation", "genome")
 
 
-class CohortError(ValueError):
+class CohortError(FgrnError):
     """Evolutions that cannot share a batch (named in the message)."""
 
 
@@ -45,13 +47,15 @@ def check_cohort(evolutions: list[Evolution]) -> None:
 def run_cohort(
     evolutions: list[Evolution],
     evaluator,
+    listeners: Iterable[Listener] = (),
     stop_after: int | None = None,
-    on_generation: Callable[[Evolution, list], None] | None = None,
 ) -> list[Evolution]:
     """Step every unfinished evolution one generation at a time, all of a generation's
-    genomes in one `evaluator.evaluate(genomes, options=…)` call; checkpoint each
-    after every generation, and finish each when its last generation is done."""
+    genomes in one `evaluator.evaluate(genomes, options=…)` call, telling the
+    listeners (`fgrn_warp.evo.listeners`; a `Checkpointer` saves each folder) of each
+    evolution's generation, and of its end when its last generation is done."""
     check_cohort(evolutions)
+    listeners = list(listeners)
     while True:
         active = [e for e in evolutions if not e.complete and (stop_after is None or e.generation <= stop_after)]
         if not active:
@@ -70,12 +74,9 @@ def run_cohort(
             n = sum(len(b) for b in batches)
             part = _slice(result, offset, offset + n)
             offset += n
-            stats = e.accept(batches, part, elapsed * n / len(genomes))
-            e.save()
-            if on_generation is not None:
-                on_generation(e, stats)
+            notify_generation(listeners, e, e.accept(batches, part, elapsed * n / len(genomes)))
             if e.complete:
-                e.finish()
+                notify_finished(listeners, e)
     return evolutions
 
 

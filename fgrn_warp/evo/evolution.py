@@ -11,15 +11,15 @@ depends neither on how many runs share the batch nor on where it was interrupted
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.config import ConfigError, ExperimentConfig
+from fgrn_warp.evaluation import Evaluator, check_result
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.evo.config import ConfigError, ExperimentConfig
-from fgrn_warp.evo.evaluator import Evaluator, check_result, make_evaluator
 from fgrn_warp.evo.ga import (
     GenerationStats,
     Individual,
@@ -76,22 +76,14 @@ class Evolution:
     def complete(self) -> bool:
         return self.generation >= self.config.ga.generations
 
-    def run(
-        self,
-        stop_after: int | None = None,
-        on_generation: Callable[[Evolution, list[GenerationStats]], None] | None = None,
-    ) -> Evolution:
+    def run(self, stop_after: int | None = None) -> Iterator[list[GenerationStats]]:
         """Evolve up to the configured number of generations (or through generation
-        `stop_after`), checkpointing after each; at the end write fig7.png and summary.md."""
+        `stop_after`), yielding each generation's stats as it is done. It writes
+        nothing: whoever drives it decides what to do after each generation (the
+        listeners of `fgrn_warp.evo.listeners`: checkpoint, progress, report, media)."""
         last = self.config.ga.generations - 1 if stop_after is None else min(stop_after, self.config.ga.generations - 1)
         while self.generation <= last:
-            stats = self.step()
-            self.save()
-            if on_generation is not None:
-                on_generation(self, stats)
-        if self.complete:
-            self.finish()
-        return self
+            yield self.step()
 
     def step(self) -> list[GenerationStats]:
         """Make, evaluate (one batch for all runs) and select one generation."""
@@ -132,7 +124,7 @@ class Evolution:
             run.population = rank(born) if g == 0 else next_population(run.population, born, ga)
             for ind in born:
                 if run.best is None or ind.velocity > run.best.velocity:
-                    run.best = replace(ind)  # a snapshot: the population's copy ages
+                    run.best = replace(ind)  # its own copy, whatever becomes of the population
             invalid, reasons = invalid_summary(born)
             run.evaluations += len(born)
             run.invalid += invalid
@@ -146,45 +138,27 @@ class Evolution:
         self.generation += 1
         return stats
 
-    # ---- the run folder ------------------------------------------------------------------
+    # ---- what the run folder records ----------------------------------------------------
 
-    def save(self) -> None:
-        """Checkpoint first (the truth), then the files derived from it, then this
-        sitting's wall time in the manifest."""
-        rf.atomic_write_json(self.folder / rf.CHECKPOINT, self.checkpoint(), indent=None)
-        self.write_derived()
-        rf.record_session_progress(self.folder, self.generation, time.monotonic() - self.began)
-
-    def write_derived(self) -> None:
-        rf.atomic_write_text(self.folder / rf.GENERATIONS, rf.generations_csv(self.history, GenerationStats.COLUMNS))
-        for run in self.runs:
-            if run.best is not None:
-                path = rf.best_path(self.folder, run.index)
-                path.parent.mkdir(exist_ok=True)
-                rf.atomic_write_json(path, self.best_record(run))
-
-    def best_record(self, run: RunState) -> dict:
-        """run-NN/best.json: metadata, then the genome; `load_genome` reads it."""
+    def best_of_run(self, run: RunState) -> rf.BestOfRun:
+        """What run-NN/best.json records of `run` (its best individual so far)."""
         best = run.best
-        return {
-            "kind": "best-of-run",
-            "run_format": rf.RUN_FORMAT,
-            "experiment": self.config.name,
-            "robot": self.config.robot,
-            "run": run.index,
-            "seed": self.config.seed,
-            "spawn_key": [run.index],
-            "velocity": best.velocity,
-            "valid": best.valid,
-            "born": best.born,
-            "generations_done": self.generation,
-            "generations": self.config.ga.generations,
-            "trial": self.config.trial.to_dict(),
-            "tilt_input": self.config.genome.tilt_input,
-            "failed_modules": list(self.config.failed_modules),
-            "fgrn": self.config.fgrn.to_dict(),
-            "genome": best.genome.to_dict(),
-        }
+        return rf.BestOfRun(
+            experiment=self.config.name,
+            robot=self.config.robot,
+            run=run.index,
+            seed=self.config.seed,
+            velocity=best.velocity,
+            valid=best.valid,
+            born=best.born,
+            generations_done=self.generation,
+            generations=self.config.ga.generations,
+            trial=self.config.trial.to_dict(),
+            tilt_input=self.config.genome.tilt_input,
+            failed_modules=tuple(self.config.failed_modules),
+            fgrn=self.config.fgrn,
+            genome=best.genome,
+        )
 
     def checkpoint(self) -> dict:
         return {
@@ -206,11 +180,6 @@ class Evolution:
             ],
             "history": self.history,
         }
-
-    def finish(self) -> None:
-        from fgrn_warp.report.run_report import write_run_report
-
-        write_run_report(self.folder)
 
 
 def _individual_to_dict(ind: Individual) -> dict:
@@ -244,14 +213,14 @@ def seed_records(config: ExperimentConfig) -> list[dict]:
 
 def start_evolution(
     config: ExperimentConfig,
-    out: str | Path = "runs",
-    evaluator: Evaluator | None = None,
+    out: str | Path,
+    evaluator: Evaluator,
     argv: list[str] | None = None,
 ) -> Evolution:
-    """A new run folder under `out` for `config`, ready to `run()`. The evaluator is
-    built, and a `continue_from` folder read, before anything is written."""
+    """A new run folder under `out` for `config`, ready to `run()` with `evaluator`
+    (built by the caller, so that its errors come before anything is written; a
+    `continue_from` folder is read here, also before)."""
     initial = None if config.continue_from is None else source_populations(config)
-    evaluator = make_evaluator(config) if evaluator is None else evaluator
     folder = rf.new_run_folder(out, config)
     rf.write_config(folder, config)
     if initial is not None:
@@ -383,31 +352,48 @@ def _read_initial_populations(folder: Path, config: ExperimentConfig) -> list[li
 
 def resume_evolution(
     folder: str | Path,
-    evaluator: Evaluator | None = None,
+    make_evaluator: Callable[[ExperimentConfig], Evaluator],
     device: str | None = None,
     argv: list[str] | None = None,
-    workers=None,
 ) -> Evolution:
-    """The Evolution of an interrupted run folder, exactly where its checkpoint left it
-    (a complete one without its summary gets it, and no evaluator). `device` and
-    `workers` override the config's for the rest of the run (recorded in the manifest;
-    the config stays as it was)."""
+    """The Evolution of an interrupted run folder, exactly where its checkpoint left it,
+    with the evaluator `make_evaluator` builds for its config (`device` overrides the
+    config's for the rest of the run; recorded in the manifest, the config stays as it
+    was). A complete folder whose summary is missing (interrupted while writing its
+    report) comes back complete and without an evaluator: its listeners' `finished`
+    writes the rest (`fgrn_warp.evo.listeners.drive`)."""
     evolution, manifest = load_evolution(folder)
     config = evolution.config
     if evolution.complete and not (evolution.folder / rf.SUMMARY).exists():
-        evolution.finish()  # interrupted while writing the figure or the summary
         return evolution
     if evolution.complete:
         raise rf.RunFolderError(
             f"{folder}: the run is complete ({evolution.generation} of {config.ga.generations} generations); nothing "
             "to resume"
         )
-    run_config = config if device is None else replace(config, device=device)
-    evolution.evaluator = make_evaluator(run_config, workers) if evaluator is None else evaluator
+    evolution.evaluator = make_evaluator(config if device is None else replace(config, device=device))
     manifest.setdefault("sessions", []).append(
         rf.session_record(evolution.evaluator.device_name, evolution.generation, argv)
     )
     rf.atomic_write_json(evolution.folder / rf.MANIFEST, manifest)
     if evolution.generation > 0:
-        evolution.write_derived()  # repairs a crash between the checkpoint and the CSV
+        write_derived(evolution)  # repairs a crash between the checkpoint and the CSV
     return evolution
+
+
+def save(evolution: Evolution) -> None:
+    """Checkpoint first (the truth), then the files derived from it, then this
+    sitting's wall time in the manifest."""
+    rf.atomic_write_json(evolution.folder / rf.CHECKPOINT, evolution.checkpoint(), indent=None)
+    write_derived(evolution)
+    rf.record_session_progress(evolution.folder, evolution.generation, time.monotonic() - evolution.began)
+
+
+def write_derived(evolution: Evolution) -> None:
+    """generations.csv and every run's best.json, from the state in memory."""
+    rf.atomic_write_text(
+        evolution.folder / rf.GENERATIONS, rf.generations_csv(evolution.history, GenerationStats.COLUMNS)
+    )
+    for run in evolution.runs:
+        if run.best is not None:
+            evolution.best_of_run(run).write(rf.best_path(evolution.folder, run.index))

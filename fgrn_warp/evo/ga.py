@@ -1,6 +1,7 @@
 """The steady-state GA with lifespan limits (docs/experiments.md), for one run.
 
-Pure functions over a ranked population; every random draw comes from the run's own
+Functions over a ranked population that change none of their arguments (a new
+population is a new list of new individuals); every random draw comes from the run's own
 `numpy.random.Generator`, so a run depends only on its seed and on the velocities it
 is given. Ties are broken by position (stable sorts): among equal velocities a
 surviving parent ranks before a child, and an earlier child before a later one.
@@ -10,11 +11,11 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from fgrn_warp.evo.config import GAParams
+from fgrn_warp.config import GAParams
 from fgrn_warp.fgrn.genome import Genome, crossover, mutate, random_genome
 
 
@@ -71,9 +72,8 @@ def next_population(population: list[Individual], children: list[Individual], ga
     the K children form the next ranked population. Survivors keep their velocity
     (docs/experiments.md: the simulation is deterministic; bit for bit on the CPU, while on a
     GPU MuJoCo-Warp is not, see docs/champions.md), so nothing is re-evaluated."""
-    for parent in population:
-        parent.age += 1
-    survivors = [p for p in population if p.age < ga.lifespan][: ga.population - ga.children]
+    aged = [replace(parent, age=parent.age + 1) for parent in population]
+    survivors = [p for p in aged if p.age < ga.lifespan][: ga.population - ga.children]
     return rank(survivors + children)
 
 

@@ -1,5 +1,6 @@
 """The `rich` progress display of an evolution: generation, best and mean velocity,
-evaluations per second, ETA."""
+evaluations per second, ETA. A listener (`fgrn_warp.evo.listeners`); `estimate`, if
+given, adds its lines (e.g. the estimated wall time) above the bar."""
 
 from __future__ import annotations
 
@@ -8,10 +9,13 @@ import time
 import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from fgrn_warp.evo.listeners import Listener
 
-class EvolutionProgress:
-    def __init__(self, evolution, enabled: bool = True):
+
+class EvolutionProgress(Listener):
+    def __init__(self, evolution, enabled: bool = True, estimate=None):
         self.enabled = enabled
+        self.estimate = estimate  # .update(evolution) -> lines to print, or None
         self.total = evolution.config.ga.generations
         self.start = evolution.generation
         self.began = time.monotonic()
@@ -42,6 +46,11 @@ class EvolutionProgress:
             self.progress.console.print(text, markup=False, highlight=False)
         else:
             print(text, flush=True)
+
+    def generation(self, evolution, stats) -> None:
+        self.update(evolution, stats)
+        for line in self.estimate.update(evolution) if self.estimate is not None else ():
+            self.note(line)
 
     def update(self, evolution, stats) -> None:
         best = max(s.best for s in stats)

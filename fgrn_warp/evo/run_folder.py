@@ -24,12 +24,16 @@ import platform
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
 import yaml
 
-from fgrn_warp.evo.config import ConfigError, ExperimentConfig, read_config_mapping
+from fgrn_warp.config import ConfigError, ExperimentConfig, read_config_mapping
+from fgrn_warp.errors import FgrnError
+from fgrn_warp.fgrn.genome import Genome
+from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 
 RUN_FORMAT = "fgrn-run/1"
 CONFIG = "config.yaml"
@@ -42,7 +46,7 @@ INITIAL_POPULATION = "initial_population.json"  # only when continuing another r
 PACKAGES = ("fgrn_warp", "numpy", "warp-lang", "newton", "mujoco", "mujoco-warp", "pyyaml", "matplotlib", "rich")
 
 
-class RunFolderError(ValueError):
+class RunFolderError(FgrnError):
     """A run folder that is missing, incomplete, corrupt or from another version."""
 
 
@@ -73,6 +77,108 @@ def best_paths(folder: Path) -> list[tuple[int, Path]]:
         except ValueError:
             continue
     return sorted(out)
+
+
+@dataclass(frozen=True)
+class BestOfRun:
+    """run-NN/best.json: the best individual one run has evaluated so far, and what it
+    was evolved and evaluated under. The one reader and writer of that file.
+
+    A file written before the FGRN options existed has no `fgrn`: the first rules."""
+
+    experiment: str
+    robot: str
+    run: int
+    seed: int
+    velocity: float
+    valid: bool
+    born: int
+    generations_done: int
+    generations: int
+    trial: dict
+    tilt_input: bool
+    failed_modules: tuple[str, ...]
+    fgrn: FgrnOptions
+    genome: Genome
+
+    KIND = "best-of-run"
+    REQUIRED = ("robot", "run", "seed", "velocity", "born", "genome")
+    FIELDS = (  # (key, type, default where an older file lacks it)
+        ("experiment", str, ""),
+        ("robot", str, None),
+        ("run", int, None),
+        ("seed", int, None),
+        ("velocity", float, None),
+        ("valid", bool, True),
+        ("born", int, None),
+        ("generations_done", int, 0),
+        ("generations", int, 0),
+        ("trial", dict, {}),
+        ("tilt_input", bool, False),
+        ("failed_modules", tuple, ()),
+    )
+
+    def to_dict(self) -> dict:
+        """Metadata first, then the genome (`fgrn_warp.fgrn.genome.load_genome` reads it)."""
+        return {
+            "kind": self.KIND,
+            "run_format": RUN_FORMAT,
+            "experiment": self.experiment,
+            "robot": self.robot,
+            "run": self.run,
+            "seed": self.seed,
+            "spawn_key": [self.run],
+            "velocity": self.velocity,
+            "valid": self.valid,
+            "born": self.born,
+            "generations_done": self.generations_done,
+            "generations": self.generations,
+            "trial": dict(self.trial),
+            "tilt_input": self.tilt_input,
+            "failed_modules": list(self.failed_modules),
+            "fgrn": self.fgrn.to_dict(),
+            "genome": self.genome.to_dict(),
+        }
+
+    def write(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(path, self.to_dict())
+
+    @classmethod
+    def read(cls, path: str | Path) -> BestOfRun:
+        """The record of `path`; a missing, unreadable or corrupt file is a RunFolderError
+        naming it and the field."""
+        path = Path(path)
+        if not path.is_file():
+            raise RunFolderError(f"{path}: missing best-of-run file")
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise RunFolderError(f"{path}: unreadable best-of-run file: {exc}") from None
+        if not isinstance(data, dict):
+            raise RunFolderError(f"{path}: corrupt best-of-run file: expected a JSON object")
+        missing = [key for key in cls.REQUIRED if key not in data]
+        if missing:
+            raise RunFolderError(f"{path}: corrupt best-of-run file: field(s) {missing} missing")
+        genome = Genome.from_dict(data["genome"], source=f"{path}: genome")
+        try:
+            fgrn = options_of_record(data.get("fgrn"))
+        except FgrnOptionsError as exc:
+            raise RunFolderError(f"{path}: {exc}") from None
+        values = {}
+        for key, kind, default in cls.FIELDS:
+            try:
+                values[key] = kind(data[key]) if key in data else default
+            except (TypeError, ValueError):
+                raise RunFolderError(
+                    f"{path}: corrupt best-of-run file: field {key!r} must be {kind.__name__}, got {data[key]!r}"
+                ) from None
+        return cls(**values, fgrn=fgrn, genome=genome)
+
+
+def read_bests(folder: Path) -> list[tuple[int, BestOfRun]]:
+    """(run, record) of every run-NN/best.json present in `folder`, by run."""
+    return [(run, BestOfRun.read(path)) for run, path in best_paths(folder)]
 
 
 def new_run_folder(parent: str | Path, config: ExperimentConfig) -> Path:

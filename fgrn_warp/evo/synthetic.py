@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fgrn_warp.evo.evaluator import EvaluationResult
+from fgrn_warp.evaluation import EvaluationResult
 from fgrn_warp.fgrn.genome import BEHAVIOURAL, Genome
 
 TARGET_CODING = np.array([0.3, 0.5, 0.8])
@@ -34,8 +34,8 @@ class SyntheticEvaluator:
         self.batches = 0
         self.batch_sizes: list[int] = []
 
-    def evaluate(self, genomes: list[Genome], options=None) -> EvaluationResult:
-        """`options` (the FGRN rules per genome) do not change this landscape."""
+    def evaluate(self, genomes: list[Genome], failed=None, options=None) -> EvaluationResult:
+        """`failed` modules and `options` (the FGRN rules) do not change this landscape."""
         if self.fail_after is not None and self.batches >= self.fail_after:
             raise RuntimeError(f"synthetic evaluator: interrupted after {self.batches} batches")
         self.batches += 1

@@ -18,21 +18,27 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.config import ExperimentConfig
+from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.evo.config import ExperimentConfig
-from fgrn_warp.fgrn.genome import Genome, GenomeError
+from fgrn_warp.experiments.record import (
+    MAINLY_ARMS,
+    MAINLY_SHOULDERS,
+    NEITHER,
+    RULE,
+    Classification,
+    ExperimentError,
+    RunAblation,
+)
+from fgrn_warp.fgrn.genome import Genome
+from fgrn_warp.robot.morphology import RobotError, load_robot
 
 FORMAT = "fgrn-ablation/1"
-MAINLY_SHOULDERS, MAINLY_ARMS, NEITHER = "mainly shoulders", "mainly arms", "neither"
-
-
-class ExperimentError(ValueError):
-    """Bad input for an experiment (folder, robot, module); the message names it."""
 
 
 @dataclass(frozen=True)
@@ -61,8 +67,6 @@ class ModuleRoles:
 def module_roles(robot: str, where: str) -> ModuleRoles:
     """Shoulders and arms by the first word of each module's role in the robot file;
     a robot without both is an error naming `where` (a run folder)."""
-    from fgrn_warp.robot.morphology import RobotError, load_robot
-
     try:
         spec = load_robot(robot)
     except RobotError as exc:
@@ -96,34 +100,20 @@ def read_best_controllers(folder: str | Path) -> BestControllers:
     folder = Path(folder)
     if not folder.is_dir():
         raise ExperimentError(f"{folder}: no such run folder")
-    try:
-        config = rf.read_config(folder)
-    except rf.RunFolderError as exc:
-        raise ExperimentError(str(exc)) from None
+    config = rf.read_config(folder)
     roles = module_roles(config.robot, f"{folder} (robot {config.robot!r})")
     recorded, genomes = [], []
     for run in range(config.runs):
         path = rf.best_path(folder, run)
-        try:
-            data = json.loads(path.read_text())
-            genomes.append(Genome.from_dict(data["genome"], source=str(path)))
-            recorded.append(float(data["velocity"]))
-        except FileNotFoundError:
+        if not path.exists():
             raise ExperimentError(
                 f"{path}: missing; the run folder has {config.runs} runs but run {run} has no best controller yet "
                 "(resume it)"
-            ) from None
-        except (OSError, ValueError, KeyError, TypeError, GenomeError) as exc:
-            raise ExperimentError(f"{path}: corrupt best-of-run file: {exc}") from None
+            )
+        best = rf.BestOfRun.read(path)
+        genomes.append(best.genome)
+        recorded.append(best.velocity)
     return BestControllers(folder, config, roles, recorded, genomes)
-
-
-@dataclass(frozen=True)
-class Classification:
-    label: str  # MAINLY_SHOULDERS, MAINLY_ARMS or NEITHER
-    shoulder_loss: float  # mean velocity lost freezing one shoulder (m/s)
-    arm_loss: float  # the same for the arms
-    important_arm: str  # the arm whose freezing loses more
 
 
 def classify(intact: float, frozen: dict[str, float], roles: ModuleRoles) -> Classification:
@@ -134,35 +124,6 @@ def classify(intact: float, frozen: dict[str, float], roles: ModuleRoles) -> Cla
     label = MAINLY_ARMS if arm > shoulder else MAINLY_SHOULDERS if shoulder > arm else NEITHER
     important = max(roles.arms, key=lambda n: (loss[n], -roles.arms.index(n)))
     return Classification(label, shoulder, arm, important)
-
-
-@dataclass
-class RunAblation:
-    """One run's best controller, intact and with each module frozen in turn."""
-
-    folder: str
-    run: int
-    recorded: float  # best.json
-    intact: float  # re-evaluated here, with the folder's own failed modules (if any)
-    frozen: dict[str, float]  # module -> velocity with it frozen
-    invalid: dict[str, str]  # "intact" or module -> why that trial was invalid (velocity 0)
-    classification: Classification
-
-    def to_dict(self) -> dict:
-        data = asdict(self)
-        data["classification"] = asdict(self.classification)
-        return data
-
-    @classmethod
-    def from_dict(cls, data: dict) -> RunAblation:
-        return cls(**{**data, "classification": Classification(**data["classification"])})
-
-
-def evaluator_for_config(config: ExperimentConfig):
-    """The episode evaluator of a run folder's config (robot, simulation, trial, tilt)."""
-    from fgrn_warp.evo.evaluator import make_evaluator
-
-    return make_evaluator(config)
 
 
 def _settings_key(config: ExperimentConfig) -> str:
@@ -189,7 +150,7 @@ def masked_batch(items: list[tuple[BestControllers, int, tuple[str, ...]]], eval
         failed = set(controllers.config.failed_modules) | set(frozen)
         genomes.append(controllers.genomes[run])
         masks.append([name in failed for name in names])
-    result = evaluator.run(genomes, failed=np.array(masks, dtype=bool))
+    result = evaluator.evaluate(genomes, failed=np.array(masks, dtype=bool))
     velocity = np.where(np.asarray(result.valid, bool), np.asarray(result.velocity, np.float64), 0.0)
     return [
         (float(v), None if ok else (reason or "invalid"))
@@ -206,7 +167,7 @@ def ablate(
     """Every run of every source, intact and with each of `modules` (default: all, and
     always every shoulder and arm, which the classification needs) frozen in turn.
     One batch per group of folders with the same simulator settings."""
-    evaluator_for = evaluator_for or evaluator_for_config
+    evaluator_for = evaluator_for or make_evaluator
     chosen = {}
     for s in sources:
         for name in modules or ():
@@ -245,10 +206,3 @@ def ablate(
 
 def ablation_record(ablations: list[RunAblation], device: str | None) -> dict:
     return {"format": FORMAT, "device": device, "rule": RULE, "runs": [a.to_dict() for a in ablations]}
-
-
-RULE = (
-    "loss(m) = max(0, v_intact - v_frozen(m)); shoulder/arm loss = mean loss of the modules of that role; "
-    "mainly arms if arm loss > shoulder loss, mainly shoulders if shoulder loss > arm loss, else neither; "
-    "more important arm = the arm with the larger loss"
-)

@@ -1,6 +1,6 @@
 """The `ablate` and `failure` commands (docs/experiments.md). `add_parser(subparsers)`
-registers them (`fgrn_warp.cli` lists this module in `_EXTENSIONS`); bad input is a
-one-line `error: …` naming the folder, module or option, exit status 2."""
+registers them (`fgrn_warp.cli` lists this module in `_EXTENSIONS`); bad input rises
+as an `FgrnError` naming the folder, module or option (`fgrn_warp.cli.main`: exit 2)."""
 
 from __future__ import annotations
 
@@ -12,10 +12,7 @@ from pathlib import Path
 from fgrn_warp.cli import add_fgrn_set, fgrn_options
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.cli import add_workers
-from fgrn_warp.evo.config import ConfigError
-from fgrn_warp.evo.evaluator import EvaluatorNotBuiltError
-from fgrn_warp.experiments.ablation import ExperimentError
-from fgrn_warp.fgrn.genome import GenomeError
+from fgrn_warp.experiments.record import ExperimentError
 
 
 def add_parser(subparsers) -> None:
@@ -63,27 +60,11 @@ def add_parser(subparsers) -> None:
     p.set_defaults(run=cmd_failure)
 
 
-def user_errors() -> tuple[type[Exception], ...]:
-    from fgrn_warp.evo.workers import WorkerError
-
-    errors = (ExperimentError, ConfigError, rf.RunFolderError, EvaluatorNotBuiltError, GenomeError, WorkerError)
-    try:
-        from fgrn_warp.sim.episode import EpisodeError
-    except ImportError:
-        return errors
-    return errors + (EpisodeError,)
-
-
-def _fail(exc: Exception) -> int:
-    print(f"error: {exc}", file=sys.stderr)
-    return 2
-
-
 def _with_workers(args, evaluator_for):
     """`evaluator_for` (default: the episode evaluator of a config) over --workers."""
     if evaluator_for is not None or getattr(args, "workers", None) is None:
         return evaluator_for
-    from fgrn_warp.evo.evaluator import make_evaluator
+    from fgrn_warp.evaluators import make_evaluator
 
     return lambda config: make_evaluator(config, args.workers)
 
@@ -92,16 +73,13 @@ def cmd_ablate(args, evaluator_for=None) -> int:
     from fgrn_warp.experiments.ablation import ablate, ablation_record, read_best_controllers
 
     evaluator_for = _with_workers(args, evaluator_for)
-    try:
-        sources = [read_best_controllers(folder) for folder in args.run_dirs]
-        for source in sources:  # --set fgrn.KEY=VALUE on each folder's own rules
-            source.config = replace(source.config, fgrn=fgrn_options(args.fgrn_set, source.config.fgrn))
-        out = None if args.out is None else Path(args.out)
-        if out is not None and out.exists() and not out.is_dir():
-            raise ExperimentError(f"--out {out}: exists and is not a folder")
-        ablations = ablate(sources, args.modules, args.device, evaluator_for)
-    except user_errors() as exc:
-        return _fail(exc)
+    sources = [read_best_controllers(folder) for folder in args.run_dirs]
+    for source in sources:  # --set fgrn.KEY=VALUE on each folder's own rules
+        source.config = replace(source.config, fgrn=fgrn_options(args.fgrn_set, source.config.fgrn))
+    out = None if args.out is None else Path(args.out)
+    if out is not None and out.exists() and not out.is_dir():
+        raise ExperimentError(f"--out {out}: exists and is not a folder")
+    ablations = ablate(sources, args.modules, args.device, evaluator_for)
     record = ablation_record(ablations, args.device)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -155,7 +133,11 @@ def print_ablation(ablations) -> None:
 
 
 def cmd_failure(args, evaluator_for=None) -> int:
-    from fgrn_warp.experiments.failure import format_table3, run_failure, settings_for
+    from fgrn_warp.evo.listeners import Checkpointer
+    from fgrn_warp.experiments.failure import run_failure, settings_for
+    from fgrn_warp.experiments.record import read_state
+    from fgrn_warp.report.run_report import RunReport
+    from fgrn_warp.report.tables import format_table3
 
     evaluator_for = _with_workers(args, evaluator_for)
     progress = None
@@ -163,18 +145,21 @@ def cmd_failure(args, evaluator_for=None) -> int:
         from fgrn_warp.evo.progress import EvolutionProgress
 
         progress = EvolutionProgress
+    settings = settings_for(args.run_dirs, args.generations, args.runs, args.seed, args.arm)
     try:
-        settings = settings_for(args.run_dirs, args.generations, args.runs, args.seed, args.arm)
         folder = run_failure(
-            settings, args.out, args.device, args.stop_after, evaluator_for, progress=progress, argv=sys.argv
+            settings,
+            args.out,
+            args.device,
+            args.stop_after,
+            evaluator_for,
+            progress=progress,
+            argv=sys.argv,
+            listeners=[Checkpointer(), RunReport()],
         )
-    except user_errors() as exc:
-        return _fail(exc)
     except KeyboardInterrupt:
         print("interrupted; run the same command again to continue", file=sys.stderr)
         return 130
-    from fgrn_warp.experiments.failure import read_state
-
     state = read_state(folder)
     if state["complete"]:
         print(format_table3(state["table3"]))

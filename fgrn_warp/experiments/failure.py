@@ -24,30 +24,29 @@ from __future__ import annotations
 import hashlib
 import json
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.config import ExperimentConfig, check_robot
+from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.evo.config import ConfigError, ExperimentConfig, check_robot
-from fgrn_warp.experiments.ablation import (
+from fgrn_warp.evo.evolution import load_evolution, resume_evolution, start_evolution
+from fgrn_warp.evo.listeners import Checkpointer, Listener, drive
+from fgrn_warp.experiments.ablation import BestControllers, ablate, masked_batch, read_best_controllers
+from fgrn_warp.experiments.record import (
+    FORMAT,
     MAINLY_ARMS,
     RULE,
-    BestControllers,
+    STATE,
     ExperimentError,
     RunAblation,
-    ablate,
-    evaluator_for_config,
-    masked_batch,
-    read_best_controllers,
+    read_state,
+    table3_numbers,
 )
-
-FORMAT = "fgrn-experiment2/1"
-STATE = "experiment2.json"
-BEFORE_KEYS = ("all runs", "before failure (selected)", "after failure (selected)")
-AFTER_KEYS = ("after 30 more generations, broken", "same controllers, repaired", "from scratch, broken (all runs)")
 
 
 @dataclass(frozen=True)
@@ -94,8 +93,6 @@ def experiment_folder(out: str | Path, settings: FailureSettings) -> Path:
 
 def check_sources(settings: FailureSettings) -> list[BestControllers]:
     """Experiment 1 folders: finished crawler runs without failed modules, one robot."""
-    from fgrn_warp.evo.evolution import load_evolution
-
     sources = []
     for folder in settings.sources:
         controllers = read_best_controllers(folder)
@@ -104,10 +101,7 @@ def check_sources(settings: FailureSettings) -> list[BestControllers]:
                 f"{folder}: its runs had modules {list(controllers.config.failed_modules)} failed; experiment 2 "
                 "starts from Experiment 1 folders (no failed modules)"
             )
-        try:
-            done, _ = load_evolution(folder)
-        except rf.RunFolderError as exc:
-            raise ExperimentError(str(exc)) from None
+        done, _ = load_evolution(folder)
         if not done.complete:
             raise ExperimentError(
                 f"{folder}: stopped at generation {done.generation} of {done.config.ga.generations}; finish it first "
@@ -186,11 +180,8 @@ def scratch_config(source: BestControllers, arm: str, runs: int, seed: int, devi
 
 
 def _config(data: dict, source: str) -> ExperimentConfig:
-    try:
-        config = ExperimentConfig.from_dict(data, source=source)
-        check_robot(config)
-    except ConfigError as exc:
-        raise ExperimentError(str(exc)) from None
+    config = ExperimentConfig.from_dict(data, source=source)
+    check_robot(config)
     return config
 
 
@@ -236,22 +227,6 @@ def child_config(
 # ---- the whole experiment ------------------------------------------------------------------
 
 
-def read_state(folder: Path) -> dict | None:
-    path = folder / STATE
-    if not path.exists():
-        return None
-    try:
-        state = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise ExperimentError(f"{path}: corrupt experiment record: {exc}") from None
-    if not isinstance(state, dict) or state.get("format") != FORMAT:
-        raise ExperimentError(
-            f"{path}: format {state.get('format') if isinstance(state, dict) else None!r}, this fgrn_warp reads "
-            f"{FORMAT!r}"
-        )
-    return state
-
-
 def run_failure(
     settings: FailureSettings,
     out: str | Path = "runs",
@@ -261,15 +236,16 @@ def run_failure(
     log: Callable[[str], None] = print,
     progress: Callable | None = None,
     argv: list[str] | None = None,
+    listeners: Sequence[Listener] = (Checkpointer(),),
 ) -> Path:
     """Do (or continue) the whole experiment; returns the experiment folder. Every check
     comes before the first write; `stop_after` stops each child run folder after that
     generation (running the same call again continues). `evaluator_for(config)` builds
-    the evaluator of a config (default: the episode evaluator); `progress(evolution)`
-    returns a context manager with `update` (the `evolve` command's display)."""
-    from fgrn_warp.evo.evolution import load_evolution, resume_evolution, start_evolution
-
-    evaluator_for = evaluator_for or evaluator_for_config
+    the evaluator of a config (default: the episode evaluator). Each child evolution
+    runs with `listeners` (fgrn_warp.evo.listeners; the command line adds the run
+    report), and with `progress(evolution)`, a context manager that is a listener too
+    (the `evolve` command's display), where given."""
+    evaluator_for = evaluator_for or make_evaluator
     sources = check_sources(settings)
     by_folder = {str(s.folder): s for s in sources}
     folder = experiment_folder(out, settings)
@@ -321,18 +297,13 @@ def run_failure(
                 if done.complete and (child_folder / rf.SUMMARY).exists():
                     log(f"{label}: {child_folder} complete")
                     continue
-                evaluator = evaluator_for(done.config if device is None else replace(done.config, device=device))
-                evolution = resume_evolution(child_folder, evaluator, device=device, argv=argv)
+                evolution = resume_evolution(child_folder, evaluator_for, device=device, argv=argv)
             except rf.RunFolderError as exc:
                 raise ExperimentError(f"{path}: child run folder {child['folder']}: {exc}") from None
-            if evolution.complete:
-                continue
-        log(f"{label}: {evolution.folder}, generation {evolution.generation} of {evolution.config.ga.generations}")
-        if progress is None:
-            evolution.run(stop_after=stop_after)
-        else:
-            with progress(evolution) as display:
-                evolution.run(stop_after=stop_after, on_generation=display.update)
+        if not evolution.complete:
+            log(f"{label}: {evolution.folder}, generation {evolution.generation} of {evolution.config.ga.generations}")
+        with nullcontext() if progress is None or evolution.complete else progress(evolution) as display:
+            drive(evolution, [*listeners, *([display] if display is not None else [])], stop_after)
         complete = complete and evolution.complete
 
     if not complete:
@@ -397,49 +368,4 @@ def final_results(
     }
 
 
-def _mean(values) -> float | None:
-    values = list(values)
-    return float(np.mean(values)) if values else None
-
-
-def table3_numbers(state: dict) -> dict:
-    """Every number of Table 3 (None where no run contributes), keyed as the paper's."""
-    ablation = [RunAblation.from_dict(a) for a in state["ablation"]]
-    chosen = {(s["folder"], s["run"]): s["arm"] for s in state["selected"]}
-    selected = [a for a in ablation if (a.folder, a.run) in chosen]
-    results = state.get("results") or {}
-    continued = results.get("continued", [])
-    return {
-        "all runs": _mean(a.intact for a in ablation),
-        "before failure (selected)": _mean(a.intact for a in selected),
-        "after failure (selected)": _mean(a.frozen[chosen[a.folder, a.run]] for a in selected),
-        "after 30 more generations, broken": _mean(c["broken"] for c in continued),
-        "same controllers, repaired": _mean(c["repaired"] for c in continued),
-        "from scratch, broken (all runs)": _mean(results["scratch"]["best"]) if results.get("scratch") else None,
-    }
-
-
-def format_table3(numbers: dict) -> str:
-    from fgrn_warp.report import paper
-
-    lines = []
-    for keys, ref in ((BEFORE_KEYS, paper.TABLE3_BEFORE), (AFTER_KEYS, paper.TABLE3_AFTER)):
-        lines += ["| velocity (m/s) | " + " | ".join(keys) + " |", "| --- |" + " --- |" * len(keys)]
-        lines.append("| paper | " + " | ".join(f"{ref[k]:.4f}" for k in keys) + " |")
-        lines.append(
-            "| ours | " + " | ".join("–" if numbers.get(k) is None else f"{numbers[k]:.4f}" for k in keys) + " |"
-        )
-        lines.append("")
-    return "\n".join(lines)
-
-
-__all__ = [
-    "FailureSettings",
-    "settings_for",
-    "run_failure",
-    "experiment_folder",
-    "read_state",
-    "table3_numbers",
-    "format_table3",
-    "STATE",
-]
+__all__ = ["FailureSettings", "settings_for", "run_failure", "experiment_folder"]

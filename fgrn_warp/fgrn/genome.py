@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from fgrn_warp.errors import FgrnError
+
 FORMAT = "fgrn-genome/1"
 
 # Gene type codes, shared with the kernels.
@@ -45,7 +47,7 @@ PRE_EVOLVED_WINDOWS = np.array(
 GENE_FIELDS = ("type", "promoter", "coding", "affinity", "conc_threshold")
 
 
-class GenomeError(ValueError):
+class GenomeError(FgrnError):
     """A genome file or mapping that does not follow `fgrn-genome/1`."""
 
 

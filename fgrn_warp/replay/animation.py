@@ -17,22 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.replay.frames import frame_title, module_colours, travel_axis
 from fgrn_warp.replay.record import Replay, ReplayError, hemisphere_positions, temporary_beside
-from fgrn_warp.replay.scene3d import HEIGHT, WIDTH  # noqa: F401  (px of every 3-D frame)
 
 FLAT_WIDTH, FLAT_HEIGHT = 480, 240  # px of every frame of the flat (2-D) fallback
 DPI = 100
-
-
-def module_colours(n_modules: int, failed: np.ndarray | None = None) -> np.ndarray:
-    """RGB (M, 3), one distinct colour per module; failed modules grey."""
-    import matplotlib
-
-    cmap = matplotlib.colormaps["tab10" if n_modules <= 10 else "tab20"]
-    colours = np.array([cmap(i % cmap.N)[:3] for i in range(n_modules)])
-    if failed is not None:
-        colours[np.asarray(failed, bool)] = (0.6, 0.6, 0.6)
-    return colours
 
 
 def ffmpeg_path() -> str | None:
@@ -45,24 +34,6 @@ def check_mp4_support() -> None:
             "--mp4 needs ffmpeg on PATH (e.g. apt-get install ffmpeg, or conda install ffmpeg); "
             "--gif writes an animation without it"
         )
-
-
-def _travel_axis(com: np.ndarray) -> np.ndarray:
-    """Unit horizontal direction of the trial's net travel (x when it barely moved)."""
-    d = com[-1, :2] - com[0, :2]
-    n = float(np.hypot(*d))
-    return d / n if n > 0.02 else np.array([1.0, 0.0])
-
-
-def frame_title(replay: Replay, f: int) -> str:
-    """The caption of frame f: source, time since the first decision, phase."""
-    t = replay.frame_times[f]
-    phase = (
-        "settling"
-        if t < 0
-        else f"decision {min(int(t // replay.trial.control_period_s), replay.commands.shape[0] - 1)}"
-    )
-    return f"{replay.source.label}   t = {t:5.1f} s   {phase}"
 
 
 def flat_frames(replay: Replay, width: int = FLAT_WIDTH, height: int = FLAT_HEIGHT):
@@ -86,7 +57,7 @@ def flat_frames(replay: Replay, width: int = FLAT_WIDTH, height: int = FLAT_HEIG
     base = module_colours(replay.morph.n_modules, replay.failed)[h.module]
     colours = np.concatenate([np.where(h.north[:, None], base * 0.65, base), np.full_like(base, 0.97)])
     com = replay.frame_com
-    axis = _travel_axis(com)
+    axis = travel_axis(com)
     across = np.array([-axis[1], axis[0]])
     along = pos[..., :2] @ axis  # (F, H) side view: horizontal coordinate along the travel
     depth = pos[..., :2] @ across

@@ -8,7 +8,18 @@ import sys
 import time
 from pathlib import Path
 
+from fgrn_warp.evo.listeners import Listener
+
 CHAMPION_FILES = ("champion-gait.png", "champion-fgrn.png", "champion.gif")
+
+
+class ChampionMedia(Listener):
+    """Listener (fgrn_warp.evo.listeners): the champion's media once the run is done."""
+
+    def finished(self, evolution) -> None:
+        evaluator = evolution.evaluator
+        if evaluator is not None:
+            write_champion_media(evolution.folder, getattr(evaluator, "local", evaluator))
 
 
 def write_champion_media(folder: str | Path, evaluator=None, device: str = "cpu", quiet: bool = False) -> list[Path]:

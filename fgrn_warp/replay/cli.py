@@ -74,16 +74,6 @@ def add_parser(subparsers) -> None:
     p.set_defaults(run=cmd_replay)
 
 
-def cmd_replay(args) -> int:
-    from fgrn_warp.cli import UsageError
-    from fgrn_warp.replay.record import ReplayError
-
-    try:
-        return _replay(args)
-    except ReplayError as exc:
-        raise UsageError(str(exc)) from None
-
-
 def _default_names(args) -> None:
     """`--gif` / `--mp4` without a name: the source's name in the current folder."""
     stem = Path(args.source).resolve().name if Path(args.source).is_dir() else Path(args.source).stem
@@ -92,7 +82,7 @@ def _default_names(args) -> None:
             setattr(args, key, f"{stem}.{key}")
 
 
-def _replay(args) -> int:
+def cmd_replay(args) -> int:
     from fgrn_warp.replay import animation, viewers
     from fgrn_warp.replay.record import check_output, record, replay_source
 

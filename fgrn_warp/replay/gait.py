@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.replay.animation import module_colours
+from fgrn_warp.replay.frames import module_colours
 from fgrn_warp.replay.record import Replay, temporary_beside
 
 GAIT_SIZE = (1000, 600)  # px

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.errors import FgrnError
 from fgrn_warp.fgrn.genome import Genome, load_genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 
@@ -27,7 +28,7 @@ MAX_FRAMES = 200  # animation frames at most (GIFs stay small)
 FPS = 10  # animation frames per second of playback
 
 
-class ReplayError(ValueError):
+class ReplayError(FgrnError):
     """A replay asked for with a bad source or bad settings (named in the message)."""
 
 
@@ -87,7 +88,7 @@ def replay_source(
     `seconds`, `failed` and `tilt` override what the folder or file says; `options`
     maps the recorded FGRN rules to the ones to run (the command line's `--set fgrn.…`)."""
     options = options or (lambda recorded: recorded)
-    from fgrn_warp.evo.config import ConfigError
+    from fgrn_warp.config import ConfigError
     from fgrn_warp.evo.run_folder import RunFolderError, read_config
     from fgrn_warp.sim.cli import default_tilt, trial_for
 

@@ -141,7 +141,7 @@ def _quat_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def scene_xml(replay: Replay) -> str:
     """MJCF of the replay's robot: one mocap body per Newton body (same order)."""
-    from fgrn_warp.replay.animation import module_colours
+    from fgrn_warp.replay.frames import module_colours
     from fgrn_warp.robot.morphology import CONNECTORS_MODULE_FRAME
 
     morph = replay.morph
@@ -217,7 +217,7 @@ def frames(replay: Replay, backend: str, width: int = WIDTH, height: int = HEIGH
     import mujoco
     from PIL import Image, ImageDraw
 
-    from fgrn_warp.replay.animation import _travel_axis, frame_title
+    from fgrn_warp.replay.frames import frame_title, travel_axis
     from fgrn_warp.replay.record import hemisphere_positions
 
     model = mujoco.MjModel.from_xml_string(scene_xml(replay))
@@ -227,7 +227,7 @@ def frames(replay: Replay, backend: str, width: int = WIDTH, height: int = HEIGH
         com = replay.frame_com
         balls = hemisphere_positions(replay)
         reach = float(np.max(np.linalg.norm(balls[..., :2] - com[:, None, :2], axis=-1))) + replay.hemispheres.radius
-        travel = _travel_axis(com)
+        travel = travel_axis(com)
         camera = mujoco.MjvCamera()
         camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         # Looking across the travel from its right, a little behind: the gait's motion reads left to right.

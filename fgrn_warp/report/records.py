@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.config import ExperimentConfig
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.evo.config import ExperimentConfig
+from fgrn_warp.experiments.record import STATE, read_state, table3_numbers
 
 
 @dataclass
@@ -17,13 +18,13 @@ class RunFolderRecord:
     folder: Path
     config: ExperimentConfig
     rows: list[dict]  # generations.csv
-    best: list[dict]  # run-NN/best.json, per run
+    best: list[rf.BestOfRun]  # run-NN/best.json, per run
     generations_done: int
 
     @property
     def best_velocity(self) -> np.ndarray:
         """(runs,) the best velocity each run ever evaluated."""
-        return np.array([b["velocity"] for b in self.best], dtype=np.float64)
+        return np.array([b.velocity for b in self.best], dtype=np.float64)
 
     @property
     def complete(self) -> bool:
@@ -51,14 +52,7 @@ def load_run_folder(folder: str | Path) -> RunFolderRecord:
         raise rf.RunFolderError(
             f"{folder / rf.GENERATIONS}: {len(rows)} rows for {done} generations of {config.runs} runs"
         )
-    best = []
-    for run in range(config.runs):
-        path = rf.best_path(folder, run)
-        try:
-            record = json.loads(path.read_text())
-            best.append({**record, "velocity": float(record["velocity"]), "born": int(record["born"])})
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise rf.RunFolderError(f"{path}: missing or corrupt best-of-run file: {exc}") from None
+    best = [rf.BestOfRun.read(rf.best_path(folder, run)) for run in range(config.runs)]
     return RunFolderRecord(folder, config, rows, best, done)
 
 
@@ -110,15 +104,11 @@ class FailureRecord:
     @property
     def table3(self) -> dict:
         """Table 3's numbers: the final ones, or those known so far (the ablation's)."""
-        from fgrn_warp.experiments.failure import table3_numbers
-
         return self.state["table3"] if self.state.get("table3") else table3_numbers(self.state)
 
 
 def failure_folder_of(folder: str | Path) -> Path | None:
     """The Experiment 2 folder that `folder` is, or is a child run folder of; else None."""
-    from fgrn_warp.experiments.failure import STATE
-
     folder = Path(folder)
     for candidate in (folder, folder.parent):
         if (candidate / STATE).is_file():
@@ -127,14 +117,8 @@ def failure_folder_of(folder: str | Path) -> Path | None:
 
 
 def load_failure_record(folder: str | Path) -> FailureRecord:
-    from fgrn_warp.experiments.ablation import ExperimentError
-    from fgrn_warp.experiments.failure import read_state
-
     folder = Path(folder)
-    try:
-        state = read_state(folder)
-    except ExperimentError as exc:
-        raise rf.RunFolderError(str(exc)) from None
+    state = read_state(folder)
     if state is None:
         raise rf.RunFolderError(f"{folder}: not an Experiment 2 folder (no experiment2.json)")
     continuations, scratch = [], None

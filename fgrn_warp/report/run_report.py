@@ -9,7 +9,9 @@ from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 
+from fgrn_warp.errors import FgrnError
 from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.evo.listeners import Listener
 from fgrn_warp.report import paper
 from fgrn_warp.report.figures import plot_fig7
 from fgrn_warp.report.records import (
@@ -52,7 +54,7 @@ def summary_markdown(record: RunFolderRecord) -> str:
     ]
     for run in range(config.runs):
         path = rf.best_path(record.folder, run).relative_to(record.folder)
-        lines.append(f"| {run} | {velocity(record.best[run]['velocity'])} | {record.best[run]['born']} | `{path}` |")
+        lines.append(f"| {run} | {velocity(record.best[run].velocity)} | {record.best[run].born} | `{path}` |")
     lines += ["", f"Per generation: `{rf.GENERATIONS}`; figure: `{rf.FIGURE}`."]
     return "\n".join(lines) + "\n"
 
@@ -62,6 +64,13 @@ def _paper_note(config) -> str:
     if ref is None or config.failed_modules:
         return ""
     return f" (paper, Table 2: {velocity(ref.fgrn_mean)} ± {velocity(ref.fgrn_std)} m/s)"
+
+
+class RunReport(Listener):
+    """Listener (fgrn_warp.evo.listeners): fig7.png and summary.md once the run is done."""
+
+    def finished(self, evolution) -> None:
+        write_run_report(evolution.folder)
 
 
 def write_run_report(folder: str | Path) -> None:
@@ -120,7 +129,7 @@ def write_report(
             elif experiment.resolve() not in seen:
                 seen.add(experiment.resolve())
                 failures.append(load_failure_record(experiment))
-        except rf.RunFolderError as exc:
+        except FgrnError as exc:  # a run folder or an experiment record that cannot be read
             if skip_unreadable is None:
                 raise
             skip_unreadable(exc)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fgrn_warp.experiments.record import AFTER_KEYS, BEFORE_KEYS
 from fgrn_warp.report import paper
 from fgrn_warp.report.records import FailureRecord, RunFolderRecord, group_by_experiment
 
@@ -156,3 +157,15 @@ def paper_keys(table: dict) -> tuple[str, ...]:
 
 
 REPORT_TABLES = (table2, table3_before, table3_after)
+
+
+def format_table3(numbers: dict) -> str:
+    lines = []
+    for keys, ref in ((BEFORE_KEYS, paper.TABLE3_BEFORE), (AFTER_KEYS, paper.TABLE3_AFTER)):
+        lines += ["| velocity (m/s) | " + " | ".join(keys) + " |", "| --- |" + " --- |" * len(keys)]
+        lines.append("| paper | " + " | ".join(f"{ref[k]:.4f}" for k in keys) + " |")
+        lines.append(
+            "| ours | " + " | ".join("–" if numbers.get(k) is None else f"{numbers[k]:.4f}" for k in keys) + " |"
+        )
+        lines.append("")
+    return "\n".join(lines)

@@ -13,8 +13,10 @@ from pathlib import Path
 
 import yaml
 
+from fgrn_warp.errors import FgrnError
 
-class SimConfigError(ValueError):
+
+class SimConfigError(FgrnError):
     """A simulation config with an unknown field or a value out of range."""
 
 

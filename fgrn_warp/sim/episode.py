@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from fgrn_warp.errors import FgrnError
+from fgrn_warp.evaluation import EvaluationResult, EvaluatorSpec
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.kernels import CellState, GenomeBatch, tick
 from fgrn_warp.fgrn.options import FgrnOptions
@@ -28,7 +30,7 @@ from fgrn_warp.sim.config import SimConfig, SimConfigError
 from fgrn_warp.sim.physics import INVALID_REASONS, RobotWorlds
 
 
-class EpisodeError(ValueError):
+class EpisodeError(FgrnError):
     """An episode asked for with inconsistent settings (named in the message)."""
 
 
@@ -456,7 +458,7 @@ def sim_config(sim: dict | None, trial: Trial, source: str = "simulation") -> Si
 
 
 class EpisodeEvaluator:
-    """The GA's `Evaluator` (fgrn_warp.evo.evaluator) backed by `Episode`.
+    """The `Evaluator` (fgrn_warp.evaluation) backed by `Episode`.
 
     Episodes are built lazily per batch size and kept (a GA uses two sizes: the
     initial population and the children of a generation)."""
@@ -514,8 +516,19 @@ class EpisodeEvaluator:
         mask = self.failed if failed is None else failed
         return self.episode(len(genomes)).run(genomes, mask, frame_every=frame_every, options=options)
 
-    def evaluate(self, genomes: list[Genome], options: list[FgrnOptions] | None = None):
-        from fgrn_warp.evo.evaluator import EvaluationResult
+    @classmethod
+    def from_spec(cls, spec: EvaluatorSpec) -> EpisodeEvaluator:
+        return cls(
+            spec.robot,
+            sim=dict(spec.sim),
+            trial=dict(spec.trial),
+            device=spec.device,
+            tilt_input=spec.tilt_input,
+            failed_modules=list(spec.failed_modules),
+            options=None if spec.options is None else FgrnOptions(**spec.options),
+        )
 
-        result = self.run(genomes, options=options)
+    def evaluate(self, genomes: list[Genome], failed=None, options=None) -> EvaluationResult:
+        """The `Evaluator` protocol (fgrn_warp.evaluation)."""
+        result = self.run(genomes, failed, options=options)
         return EvaluationResult(result.velocity, result.valid, result.reasons)

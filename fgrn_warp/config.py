@@ -17,13 +17,17 @@ from pathlib import Path
 
 import yaml
 
+from fgrn_warp.errors import FgrnError
+from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.robot.morphology import RobotError, load_robot
+from fgrn_warp.sim.config import SimConfig, SimConfigError
 
 FORMAT = "fgrn-experiment/1"
-EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "assets" / "experiments"
+EXPERIMENTS_DIR = Path(__file__).resolve().parents[1] / "assets" / "experiments"
 
 
-class ConfigError(ValueError):
+class ConfigError(FgrnError):
     """An experiment config (file, override or run folder) that cannot be used."""
 
 
@@ -264,8 +268,6 @@ def _section(cls, data, source: str, name: str):
 
 
 def _evaluation(data, source: str) -> EvaluationSettings:
-    from fgrn_warp.evo.workers import parse_workers
-
     if data is None:
         return EvaluationSettings()
     if not isinstance(data, dict):
@@ -281,8 +283,6 @@ def _check_simulation(simulation: dict, source: str) -> None:
     """The `simulation` section is the simulator's (fgrn_warp.sim.config, a plain
     dataclass module): checked here too, so a bad value stops before anything is
     written or built."""
-    from fgrn_warp.sim.config import SimConfig, SimConfigError
-
     try:
         SimConfig.from_dict(simulation, source="simulation")
     except SimConfigError as exc:
@@ -406,8 +406,6 @@ def load_config(path: str | Path, overrides: list[str] = (), values: dict | None
 
 def check_robot(config: ExperimentConfig) -> None:
     """The robot exists and every failed module is one of its modules."""
-    from fgrn_warp.robot.morphology import RobotError, load_robot
-
     try:
         robot = load_robot(config.robot)
     except RobotError as exc:

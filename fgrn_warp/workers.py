@@ -15,62 +15,20 @@ generation has been written, so the run folder resumes from its last checkpoint.
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from multiprocessing import get_context
 
 import numpy as np
 
-from fgrn_warp.evo.evaluator import EvaluationResult
+from fgrn_warp.evaluation import EvaluationResult, EvaluatorSpec
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions
 
 
 class WorkerError(RuntimeError):
     """A worker process died or raised while evaluating a batch."""
-
-
-@dataclass(frozen=True)
-class EvaluatorSpec:
-    """What a worker needs to build the episode evaluator (plain data, picklable)."""
-
-    robot: str
-    sim: dict = field(default_factory=dict)
-    trial: dict = field(default_factory=dict)
-    device: str | None = "cpu"
-    tilt_input: bool = False
-    failed_modules: tuple[str, ...] = ()
-    options: dict = field(default_factory=lambda: FgrnOptions().to_dict())
-
-    def build(self):
-        from fgrn_warp.sim.episode import EpisodeEvaluator
-
-        return EpisodeEvaluator(
-            self.robot,
-            sim=dict(self.sim),
-            trial=dict(self.trial),
-            device=self.device,
-            tilt_input=self.tilt_input,
-            failed_modules=list(self.failed_modules),
-            options=FgrnOptions(**self.options),
-        )
-
-    def key(self) -> str:
-        import json
-
-        return json.dumps(asdict(self), sort_keys=True)
-
-
-def default_workers(device: str | None) -> int:
-    """The number of cores on a CPU device, 1 on a GPU."""
-    if device is not None and str(device).startswith("cuda"):
-        return 1
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def slices(n: int, parts: int) -> list[tuple[int, int]]:
@@ -92,7 +50,9 @@ def evaluate_slice(spec: EvaluatorSpec, genomes: list[dict], failed, options: li
         from fgrn_warp.devices import init_warp
 
         init_warp(spec.device)
-        evaluator = _EVALUATORS[spec.key()] = spec.build()
+        from fgrn_warp.sim.episode import EpisodeEvaluator
+
+        evaluator = _EVALUATORS[spec.key()] = EpisodeEvaluator.from_spec(spec)
     rules = None if options is None else [FgrnOptions(**o) for o in options]
     result = evaluator.run([Genome.from_dict(g) for g in genomes], failed, options=rules)
     return result.velocity, result.valid, list(result.reasons), result.commands, result.com
@@ -182,8 +142,8 @@ class PoolEvaluator:
             np.concatenate([p[4] for p in parts]),
         )
 
-    def evaluate(self, genomes: list[Genome], options=None) -> EvaluationResult:
-        result = self.run(genomes, options=options)
+    def evaluate(self, genomes: list[Genome], failed=None, options=None) -> EvaluationResult:
+        result = self.run(genomes, failed, options=options)
         return EvaluationResult(result.velocity, result.valid, result.reasons)
 
     def close(self) -> None:
@@ -244,19 +204,3 @@ class _RayFuture:
 
     def cancel(self):
         self._ray.cancel(self._ref)
-
-
-def parse_workers(value) -> int | str | None:
-    """`--workers`/`evaluation.workers`: None (automatic), a positive integer, 'ray' or
-    'ray://HOST:PORT'; anything else is a ValueError naming what is expected."""
-    if value is None or value == "auto":
-        return None
-    if isinstance(value, str) and (value == "ray" or value.startswith("ray://")):
-        return value
-    try:
-        number = int(value)
-    except (TypeError, ValueError):
-        number = 0
-    if isinstance(value, bool) or number < 1 or (isinstance(value, float) and value != number):
-        raise ValueError(f"must be a positive integer, 'ray' or 'ray://HOST:PORT', got {value!r}")
-    return number

@@ -1,0 +1,41 @@
+"""The one place an evaluator is built: `make_evaluator(spec or config, workers)`.
+
+evolve, resume, ablate, failure, champion and replay all call it. It builds the
+episode evaluator of `fgrn_warp.sim.episode` in this process (so a bad robot, trial
+or simulation setting is reported here, before any worker starts or anything is
+written), and, for more than one worker, wraps it in a process pool or a Ray cluster
+(`fgrn_warp.workers`).
+"""
+
+from __future__ import annotations
+
+from fgrn_warp.evaluation import EvaluatorSpec, default_workers, parse_workers
+
+
+def make_evaluator(source, workers=None, device: str | None = None):
+    """An `Evaluator` (fgrn_warp.evaluation) for `source`: an `EvaluatorSpec` or an
+    experiment config (`fgrn_warp.config.ExperimentConfig`), over `workers`
+    processes (default: the config's `evaluation.workers`; else one per core on a CPU
+    and 1 on a GPU), or 'ray' / 'ray://HOST:PORT'. `device` overrides the source's."""
+    from fgrn_warp import workers as W
+    from fgrn_warp.sim.episode import EpisodeEvaluator
+
+    if isinstance(source, EvaluatorSpec):
+        spec = source if device is None else EvaluatorSpec(**{**source.__dict__, "device": device})
+    else:
+        spec = EvaluatorSpec.of_config(source, device=device)
+        if workers is None:
+            workers = source.evaluation.workers
+    local = EpisodeEvaluator.from_spec(spec)
+    chosen = parse_workers(workers)
+    if chosen is None:
+        chosen = default_workers(local.device)
+    if chosen == 1:
+        return local
+    spec = EvaluatorSpec(**{**spec.__dict__, "device": local.device})
+    if isinstance(chosen, str):
+        address = None if chosen == "ray" else chosen
+        return W.RayEvaluator(
+            spec, address, device_name=local.device_name, backend_name=local.backend_name, local=local
+        )
+    return W.PoolEvaluator(spec, chosen, device_name=local.device_name, backend_name=local.backend_name, local=local)

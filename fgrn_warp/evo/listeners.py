@@ -1,0 +1,59 @@
+"""What happens around an evolution, composed by whoever runs it (as neat-python
+composes its reporters).
+
+`Evolution.run()` only evolves: it yields each generation's stats and writes nothing.
+`drive(evolution, listeners)` runs it and tells each listener of every generation
+(`generation`) and of the end (`finished`, once the last generation is done). The
+command line composes the listeners: `Checkpointer` (the run folder: checkpoint,
+generations.csv, best files, manifest), a progress display (`fgrn_warp.evo.progress`),
+the run's report (`fgrn_warp.report.run_report.RunReport`) and the champion's media
+(`fgrn_warp.replay.champion.ChampionMedia`). Without a `Checkpointer` nothing is saved.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from fgrn_warp.evo.evolution import Evolution, save
+from fgrn_warp.evo.ga import GenerationStats
+
+
+class Listener:
+    """A listener's hooks; each does nothing unless overridden."""
+
+    def generation(self, evolution: Evolution, stats: list[GenerationStats]) -> None:
+        """After each generation (every run's stats, in run order)."""
+
+    def finished(self, evolution: Evolution) -> None:
+        """Once the evolution's last generation is done."""
+
+
+class Checkpointer(Listener):
+    """The run folder after each generation: checkpoint first, then the files derived
+    from it (generations.csv, run-NN/best.json) and the manifest's wall time."""
+
+    def generation(self, evolution: Evolution, stats: list[GenerationStats]) -> None:
+        save(evolution)
+
+
+def notify_generation(listeners: Iterable[Listener], evolution: Evolution, stats: list[GenerationStats]) -> None:
+    for listener in listeners:
+        listener.generation(evolution, stats)
+
+
+def notify_finished(listeners: Iterable[Listener], evolution: Evolution) -> None:
+    for listener in listeners:
+        listener.finished(evolution)
+
+
+def drive(evolution: Evolution, listeners: Iterable[Listener], stop_after: int | None = None) -> Evolution:
+    """Run `evolution` (through generation `stop_after`, else to the end), telling the
+    listeners of each generation, and of the end if it is reached here or was reached
+    before (a folder resumed after its last generation, without its report)."""
+    listeners = list(listeners)
+    if not evolution.complete:
+        for stats in evolution.run(stop_after):
+            notify_generation(listeners, evolution, stats)
+    if evolution.complete:
+        notify_finished(listeners, evolution)
+    return evolution
