@@ -9,6 +9,8 @@
 #   SWEEP_OUT: where the run folders live (default runs/sweep; a committed sweep under
 #   docs/results/ travels with the tree and continues there).
 #   THETAS_<robot>: the θ values of that robot (default: THETAS); GENERATIONS, RUNS.
+#   DEVICE_<robot> (default cuda:0) and WORKERS_<robot>: e.g. a folder begun with
+#   simulation.backend=mujoco_cpu continues on the machine's cores (DEVICE_x=cpu WORKERS_x=12).
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}; SWEEP_OUT=${SWEEP_OUT:-runs/sweep}; mkdir -p "$OUT" "$SWEEP_OUT"
@@ -22,8 +24,10 @@ fi
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 for robot in $ROBOTS; do
   var="THETAS_$robot"; thetas=${!var:-$THETAS}
+  var="DEVICE_$robot"; device=${!var:-cuda:0}
+  var="WORKERS_$robot"; workers=${!var:+--workers ${!var}}
   timeout -s INT "$LIMIT" python3 benchmarks/fgrn_options_sweep.py --robots "$robot" --thetas "$thetas" \
-    --runs "${RUNS:-10}" --generations "${GENERATIONS:-20}" --device cuda:0 --out "$SWEEP_OUT" \
+    --runs "${RUNS:-10}" --generations "${GENERATIONS:-20}" --device "$device" $workers --out "$SWEEP_OUT" \
     > "$OUT/sweep-$robot.log" 2>&1 &
 done
 wait
