@@ -8,13 +8,15 @@ import tempfile
 
 import warp as wp
 
+from fgrn_warp.errors import FgrnError
+
 # What Warp's native library prints on a machine without the NVIDIA driver. It is a plain
 # fprintf to stderr inside `wp.init()`, which no Warp setting (`wp.config.log_level`,
 # `verbose`) reaches, so `init_warp` drops this one line and passes everything else on.
 NO_DRIVER_WARNING = "Warp CUDA warning: Could not find or load the NVIDIA CUDA driver"
 
 
-class DeviceError(RuntimeError):
+class DeviceError(FgrnError):
     """A device that was asked for and is not there."""
 
 

@@ -7,6 +7,7 @@ random takes an explicit `numpy.random.Generator`; nothing here touches a global
 
 from __future__ import annotations
 
+import enum
 import json
 import math
 from dataclasses import dataclass
@@ -15,15 +16,31 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from fgrn_warp.errors import FgrnError
+
 FORMAT = "fgrn-genome/1"
 
-# Gene type codes, shared with the kernels.
-REGULATORY = 0
-BEHAVIOURAL = 1
-RECEPTOR = 2
-ENVIRONMENTAL = 3
-TYPE_NAMES = ("regulatory", "behavioural", "receptor", "environmental")
-TYPE_CODES = {name: code for code, name in enumerate(TYPE_NAMES)}
+
+class GeneType(enum.IntEnum):
+    """A gene's type: its code in `Genome.types` and the kernels' tables; its `label`
+    is the `type` of a gene in a genome file."""
+
+    REGULATORY = 0
+    BEHAVIOURAL = 1
+    RECEPTOR = 2
+    ENVIRONMENTAL = 3
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()
+
+
+# The members under their own names (`genome.REGULATORY`, …), and the labels by code.
+REGULATORY = GeneType.REGULATORY
+BEHAVIOURAL = GeneType.BEHAVIOURAL
+RECEPTOR = GeneType.RECEPTOR
+ENVIRONMENTAL = GeneType.ENVIRONMENTAL
+TYPE_NAMES = tuple(t.label for t in GeneType)
 
 # The ten "pre-evolved" protein windows of docs/model.md §7.
 PRE_EVOLVED_WINDOWS = np.array(
@@ -45,7 +62,7 @@ PRE_EVOLVED_WINDOWS = np.array(
 GENE_FIELDS = ("type", "promoter", "coding", "affinity", "conc_threshold")
 
 
-class GenomeError(ValueError):
+class GenomeError(FgrnError):
     """A genome file or mapping that does not follow `fgrn-genome/1`."""
 
 
@@ -53,7 +70,7 @@ class GenomeError(ValueError):
 class Genome:
     """An ordered list of genes as parallel arrays (length L = number of genes)."""
 
-    types: np.ndarray  # int8 (L,), codes REGULATORY..ENVIRONMENTAL
+    types: np.ndarray  # int8 (L,), GeneType codes
     promoter: np.ndarray  # float64 (L, 3), window (x, y, z)
     coding: np.ndarray  # float64 (L, 3)
     affinity: np.ndarray  # float64 (L,), AT
@@ -70,7 +87,7 @@ class Genome:
     def __len__(self) -> int:
         return int(self.types.shape[0])
 
-    def count(self, gene_type: int) -> int:
+    def count(self, gene_type: GeneType) -> int:
         return int(np.count_nonzero(self.types == gene_type))
 
     def copy(self) -> Genome:
@@ -140,9 +157,9 @@ class Genome:
             if missing:
                 raise GenomeError(f"{where}: missing field(s) {missing}")
             t = gene["type"]
-            if t not in TYPE_CODES:
+            if t not in TYPE_NAMES:
                 raise GenomeError(f"{where}: field 'type' is {t!r}; expected one of {', '.join(TYPE_NAMES)}")
-            types[i] = TYPE_CODES[t]
+            types[i] = TYPE_NAMES.index(t)
             promoter[i] = _triple(gene["promoter"], f"{where}: field 'promoter'")
             coding[i] = _triple(gene["coding"], f"{where}: field 'coding'")
             affinity[i] = _real(gene["affinity"], f"{where}: field 'affinity'")
@@ -200,12 +217,14 @@ def save_genome(genome: Genome, path: str | Path) -> None:
 # ---- initial genomes and variation (docs/model.md §7) -----------------------------------------
 
 
-def composition(n_environmental: int) -> dict[int, int]:
+def composition(n_environmental: int) -> dict[GeneType, int]:
     """Gene counts at birth (Table 1): 1 behavioural, 4 regulatory, 5 receptor, n environmental."""
     return {BEHAVIOURAL: 1, REGULATORY: 4, RECEPTOR: 5, ENVIRONMENTAL: n_environmental}
 
 
-def random_genome(rng: np.random.Generator, n_environmental: int = 9, counts: dict[int, int] | None = None) -> Genome:
+def random_genome(
+    rng: np.random.Generator, n_environmental: int = 9, counts: dict[GeneType, int] | None = None
+) -> Genome:
     """A genome at birth: the Table 1 composition in shuffled order, pre-evolved windows,
     AT ~ U(-10000, 10000), CT ~ U(0, 200)."""
     counts = composition(n_environmental) if counts is None else counts
@@ -234,8 +253,8 @@ def mutate(genome: Genome, rng: np.random.Generator, rate: float) -> Genome:
     g.conc_threshold += np.where(hit, rng.uniform(-100.0, 100.0, n), 0.0)
     hit = rng.random(n) < rate
     # A different type, uniformly: shift the code by 1..3 modulo 4.
-    shift = rng.integers(1, len(TYPE_NAMES), n)
-    g.types = np.where(hit, (g.types + shift) % len(TYPE_NAMES), g.types).astype(np.int8)
+    shift = rng.integers(1, len(GeneType), n)
+    g.types = np.where(hit, (g.types + shift) % len(GeneType), g.types).astype(np.int8)
     if rng.random() < rate:
         src = int(rng.integers(0, len(g)))
         g = _take(g, np.append(np.arange(len(g)), src))

@@ -36,10 +36,15 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from fgrn_warp.fgrn.genome import BEHAVIOURAL, ENVIRONMENTAL, RECEPTOR, REGULATORY, Genome
+from fgrn_warp.fgrn.genome import GeneType, Genome
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.fgrn.reference import ITERATIONS, MAX_CONC, PRESENT, SIDE
 
+# The gene types as the kernels read them (a Warp kernel cannot read an enum member).
+REGULATORY = wp.constant(int(GeneType.REGULATORY))
+BEHAVIOURAL = wp.constant(int(GeneType.BEHAVIOURAL))
+RECEPTOR = wp.constant(int(GeneType.RECEPTOR))
+ENVIRONMENTAL = wp.constant(int(GeneType.ENVIRONMENTAL))
 PADDING = -1  # gene type of the unused slots of a padded genome
 KEY_SHIFT = 65536  # merge key = value * KEY_SHIFT + priority (see the module docstring)
 ENV_PRIORITY = 32767  # environmental gene l has priority 32767 - l, regulatory 65535 - l

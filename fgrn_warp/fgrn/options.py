@@ -18,8 +18,10 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
+from fgrn_warp.errors import FgrnError
 
-class FgrnOptionsError(ValueError):
+
+class FgrnOptionsError(FgrnError):
     """An `fgrn:` section with an unknown field or a value out of range."""
 
 

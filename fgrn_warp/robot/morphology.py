@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from fgrn_warp.errors import FgrnError
+
 # --- ATRON constants (docs/atron.md §1, §2) -------------------------------------------
 LATTICE_PITCH = 0.08  # m, module centre = integer lattice point * pitch
 MODULE_RADIUS = 0.055  # m
@@ -57,7 +59,7 @@ MODULE_REQUIRED = ("name", "lattice", "orientation")
 OVERRIDE_FIELDS = {"mass", "radius", "torque", "speed", "tyre_scale"}
 
 
-class RobotError(ValueError):
+class RobotError(FgrnError):
     """A robot description that cannot be assembled; the message names file, module, field."""
 
 
