@@ -22,6 +22,7 @@ benchmarks/results/episode-<device>-<time>.json and a table is printed.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -35,6 +36,7 @@ import warp as wp
 
 from fgrn_warp.devices import cpu_model, device_description, init_warp
 from fgrn_warp.fgrn import genome as G
+from fgrn_warp.sim import testing
 from fgrn_warp.sim.episode import EpisodeEvaluator
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -52,28 +54,26 @@ def timed_run(evaluator: EpisodeEvaluator, genomes, fgrn: bool, repeats: int) ->
     """Best wall seconds of `repeats` trials (the first one, which compiles and
     captures, is not counted)."""
     episode = evaluator.episode(len(genomes))
-    episode.fgrn_enabled = True
     evaluator.run(genomes)  # warm-up; also logs the commands that "FGRN off" replays
-    episode.fgrn_enabled = fgrn
-    if not fgrn:
-        evaluator.run(genomes)  # capture the replaying graphs
-    best = float("inf")
-    for _ in range(repeats):
-        wp.synchronize_device(episode.device)
-        t0 = time.perf_counter()
-        evaluator.run(genomes)  # returns host arrays: synchronised
-        best = min(best, time.perf_counter() - t0)
-    episode.fgrn_enabled = True
+    with contextlib.nullcontext() if fgrn else testing.fgrn_off(episode):
+        if not fgrn:
+            evaluator.run(genomes)  # capture the replaying graphs
+        best = float("inf")
+        for _ in range(repeats):
+            wp.synchronize_device(episode.device)
+            t0 = time.perf_counter()
+            evaluator.run(genomes)  # returns host arrays: synchronised
+            best = min(best, time.perf_counter() - t0)
     return best
 
 
 def time_ticks(episode, reps: int = 20) -> float:
     """Seconds of one FGRN tick of all the episode's cells (its last batch), alone."""
-    episode.fgrn_tick()
+    testing.fgrn_tick(episode)
     wp.synchronize_device(episode.device)
     t0 = time.perf_counter()
     for _ in range(reps):
-        episode.fgrn_tick()
+        testing.fgrn_tick(episode)
     wp.synchronize_device(episode.device)
     return (time.perf_counter() - t0) / reps
 
@@ -93,7 +93,7 @@ def bench_point(robot: str, n_worlds: int, device: str, decisions: int, repeats:
     return {
         "robot": robot,
         "worlds": n_worlds,
-        "backend": ev.episode(n_worlds).worlds.backend,
+        "backend": str(ev.episode(n_worlds).worlds.backend),
         "graphs": ev.episode(n_worlds).captures,
         "build_s": build,
         "trial_sim_s": sim_seconds,

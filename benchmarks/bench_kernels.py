@@ -25,6 +25,7 @@ from fgrn_warp.devices import device_description, init_warp
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn import kernels as K
 from fgrn_warp.fgrn.reference import ReferenceCell, rasterise
+from fgrn_warp.sim.testing import bytes_per_cell_tick
 
 CELLS_PER_GENOME = 8
 N_INPUTS = 9
@@ -96,7 +97,7 @@ def bench_kernels(device: str, sizes: list[int]) -> list[dict]:
                 "cell_ticks_per_s": n / tick_s,
                 "tick_seconds": tick_s,
                 "graph": wp.get_device(device).is_cuda,
-                "bytes_per_cell_tick": K.bytes_per_cell_tick(batch, N_INPUTS, n / batch.n_genomes),
+                "bytes_per_cell_tick": bytes_per_cell_tick(batch, N_INPUTS, n / batch.n_genomes),
             }
         )
         print(

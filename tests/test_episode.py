@@ -13,6 +13,7 @@ from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn.genome import save_genome
 from fgrn_warp.fgrn.trace import trace_reference
 from fgrn_warp.robot.morphology import module_inputs
+from fgrn_warp.sim import testing
 from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator, Trial
 
 SHORT = {"settle_s": 1.0, "control_period_s": 1.5, "decisions": 4, "duration_s": 6.0}
@@ -195,13 +196,12 @@ def test_fgrn_off_replays_the_logged_commands(crawler):
     genomes = [rotate_where(1), rotate_where(0, +1)]
     coupled = crawler.run(genomes)
     episode = crawler.episode(2)
-    episode.fgrn_enabled = False
-    try:
+    with testing.fgrn_off(episode):
         replayed = crawler.run(genomes)
-    finally:
-        episode.fgrn_enabled = True
+        testing.fgrn_tick(episode)  # the cells of the batch still tick on their own
     assert np.array_equal(replayed.commands, coupled.commands)
     assert np.array_equal(replayed.velocity, coupled.velocity)
+    assert np.array_equal(crawler.run(genomes).velocity, coupled.velocity)  # and the FGRN is back
 
 
 @pytest.mark.parametrize("device", cuda_devices())

@@ -308,7 +308,9 @@ def test_bad_cell_owner_is_rejected(warp_cpu):
 
 def test_bytes_per_cell_tick_counts_shared_tables_once_per_genome(warp_cpu):
     batch = K.GenomeBatch.from_genomes([G.random_genome(np.random.default_rng(1))], device="cpu")
-    alone, shared = K.bytes_per_cell_tick(batch, 9, 1.0), K.bytes_per_cell_tick(batch, 9, 8.0)
+    from fgrn_warp.sim.testing import bytes_per_cell_tick
+
+    alone, shared = bytes_per_cell_tick(batch, 9, 1.0), bytes_per_cell_tick(batch, 9, 8.0)
     assert alone["upper_bound"] == shared["upper_bound"] > alone["compulsory"] > shared["compulsory"]
     # At least the cell's own cytoplasm (int32 value + float64 concentration per pixel),
     # written and read once, and its gene state.

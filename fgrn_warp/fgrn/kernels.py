@@ -770,22 +770,3 @@ def tick(
         outputs=[cells.ticks, cells.output, cells.command],
         device=device,
     )
-
-
-def bytes_per_cell_tick(genomes: GenomeBatch, n_inputs: int, cells_per_genome: float = 1.0) -> dict[str, int]:
-    """Global-memory bytes of one cell-tick, two ways.
-
-    - `compulsory`: what must move at least: the cell's own state read and written
-      once per tick, and the genome tables read once per genome (shared by
-      `cells_per_genome` cells);
-    - `upper_bound`: every genome table read once per cell, every coding key read as
-      if every protein were present, and the cytoplasm (key + winner's
-      concentration) reread by every gene's promoter matching."""
-    length, pixels = genomes.max_genes, genomes.side * genomes.side
-    cell = 4 * 2 + n_inputs * 8  # ticks, inputs
-    cell += length * 8 * 2 + length * 8 * 2 + length * 8 * 2  # conc r/w, source w/r, behaviour r/w
-    cell += pixels * (4 + 8) * 2 + 8 + 4  # cytoplasm value + concentration w/r, output, command
-    tables = length * (4 + 4 + 8 + 8 + 4) + 4  # type, env rank, AT, CT, |M|, count
-    tables += length * pixels * (4 + 4)  # coding keys, promoters
-    upper = cell + tables + length * pixels * (4 + 8)
-    return {"compulsory": int(cell + tables / cells_per_genome), "upper_bound": int(upper)}

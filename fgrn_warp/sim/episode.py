@@ -115,17 +115,6 @@ def _issue_commands(
 
 
 @wp.kernel
-def _replay_commands(
-    command_log: wp.array3d(dtype=wp.int32),
-    decision: wp.array(dtype=wp.int32),
-    cell_command: wp.array(dtype=wp.int32),
-):
-    # FGRN switched off (benchmark): the cells "decide" what the last coupled trial logged.
-    w, m = wp.tid()
-    cell_command[w * command_log.shape[2] + m] = command_log[w, decision[0], m]
-
-
-@wp.kernel
 def _next_decision(decision: wp.array(dtype=wp.int32)):
     decision[0] = decision[0] + 1
 
@@ -205,33 +194,16 @@ class Episode:
         self._batch: GenomeBatch | None = None
         self._cells: CellState | None = None
         self._graphs: dict[str, object] = {}
-        # The benchmark switches the FGRN off to time the physics alone: each decision
-        # then replays the commands the previous trial logged (same physics, no ticks).
-        self._fgrn_enabled = True
 
-    @property
-    def fgrn_enabled(self) -> bool:
-        return self._fgrn_enabled
-
-    @fgrn_enabled.setter
-    def fgrn_enabled(self, on: bool) -> None:
-        if bool(on) != self._fgrn_enabled:
-            self._graphs.clear()  # captured with the other kind of decision
-        self._fgrn_enabled = bool(on)
+    def _tick(self, genomes: GenomeBatch, cells: CellState) -> None:
+        """The cells' step of a decision: one FGRN tick (fgrn_warp.sim.testing swaps it
+        for a replay of logged commands to time the physics alone)."""
+        tick(genomes, cells, self.inputs)
 
     def _decide(self, genomes: GenomeBatch, cells: CellState):
         """One decision: FGRN tick of every cell, commands to the servo, log."""
         worlds = self.worlds
-        if self.fgrn_enabled:
-            tick(genomes, cells, self.inputs)
-        else:
-            wp.launch(
-                _replay_commands,
-                dim=(self.n_worlds, self.n_modules),
-                inputs=[self.command_log, self.decision],
-                outputs=[cells.command],
-                device=self.device,
-            )
+        self._tick(genomes, cells)
         wp.launch(
             _issue_commands,
             dim=(self.n_worlds, self.n_modules),
@@ -271,13 +243,6 @@ class Episode:
             outputs=[self.velocity],
             device=self.device,
         )
-
-    def fgrn_tick(self) -> None:
-        """One FGRN tick of every cell of the batch the last `run` loaded, nothing else
-        (it advances those cells; the benchmark times the FGRN alone with it)."""
-        if self._batch is None:
-            raise EpisodeError("fgrn_tick needs a batch: call run() first")
-        tick(self._batch, self._cells, self.inputs)
 
     @property
     def captures(self) -> bool:
