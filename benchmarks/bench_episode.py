@@ -87,9 +87,9 @@ def bench_point(robot: str, n_worlds: int, device: str, decisions: int, repeats:
     on = timed_run(ev, genomes, True, repeats)
     off = timed_run(ev, genomes, False, repeats)
     tick_s = time_ticks(ev.episode(n_worlds))
-    sim = ev.sim
-    steps = sim.settle_steps + (decisions - 1) * sim.substeps + ev.trial.last_period_steps(sim)
-    sim_seconds = steps * sim.dt
+    trial_steps = ev.episode(n_worlds).steps
+    steps = trial_steps.total
+    sim_seconds = steps * trial_steps.dt
     return {
         "robot": robot,
         "worlds": n_worlds,

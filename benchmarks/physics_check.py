@@ -71,11 +71,12 @@ def gait_velocity(
 
     cfg = SimConfig().replace(**(changes or {}), substeps=substeps, backend=backend)
     rw = RobotWorlds(analyse(load_robot(robot)), 1, cfg, device=device)
+    period_s = rw.trial.control_period_s
     rw.settle()
     start = rw.com().numpy()[0].copy()
     yaw0 = _yaw(rw)
     rw.set_commands(np.array(GAITS[robot]))
-    periods = max(1, round(seconds / cfg.control_period))
+    periods = max(1, round(seconds / period_s))
     period, _ = period_runner(rw)
     t0 = time.perf_counter()
     for _ in range(periods):
@@ -85,7 +86,7 @@ def gait_velocity(
     drift = math.degrees(abs(math.remainder(_yaw(rw) - yaw0, 2 * math.pi)))
     if rw.invalid.numpy()[0]:
         return float("nan"), wall, drift
-    return float(np.linalg.norm((end - start)[:2]) / (periods * cfg.control_period)), wall, drift
+    return float(np.linalg.norm((end - start)[:2]) / (periods * period_s)), wall, drift
 
 
 def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int, changes: dict | None = None) -> dict:
@@ -109,16 +110,16 @@ def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int
         period()
     wp.synchronize_device(rw.device)
     wall = time.perf_counter() - t0
-    steps = periods * cfg.substeps
+    steps = periods * rw.steps.period
     return {
         "robot": robot,
         "worlds": n_worlds,
-        "backend": rw.backend,
+        "backend": str(rw.backend),
         "device": str(rw.device),
         "graph": captured,
         "build_s": build,
         "ms_per_step": wall / steps * 1000,
-        "robot_s_per_s": n_worlds * steps * cfg.dt / wall,
+        "robot_s_per_s": n_worlds * steps * rw.dt / wall,
         "invalid": int((rw.invalid.numpy() != 0).sum()),
     }
 
@@ -147,6 +148,7 @@ def main(argv=None) -> int:
     import warp as wp
 
     from fgrn_warp.sim.config import SimConfig
+    from fgrn_warp.sim.trial import Trial
 
     wp.config.log_level = wp.LOG_WARNING
     wp.config.quiet = True
@@ -164,7 +166,7 @@ def main(argv=None) -> int:
                 )
         return 0
     default = args.substeps or SimConfig().replace(**changes).substeps
-    period = SimConfig().control_period
+    period = Trial().control_period_s
     steps = {"2dt": default // 2, "dt": default, "dt/2": default * 2}
     print(
         f"default dt = {period / default * 1000:g} ms; driving {args.seconds:g} s per run; backend {args.backend}"

@@ -99,8 +99,8 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
     from fgrn_warp.sim import servo
 
     servo.apply_commands(rw.servo, rw.commands, rw.failed)
-    steps = round(seconds / cfg.dt)
-    per_period = cfg.substeps
+    steps = round(seconds / rw.dt)
+    per_period = rw.steps.period
     samples = {w: {"slip": [], "rim": [], "jitter": [], "r": [], "axial": [], "tilt": []} for w in wheels}
     skid_n, skid_t, heading = [], [], []
     q_prev = rw.state_0.joint_q.numpy()
@@ -160,13 +160,13 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
         skid_t.append(t_by)
     end = rw.com().numpy()[0]
     q = rw.state_0.joint_q.numpy()
-    drive = steps * cfg.dt
+    drive = steps * rw.dt
     d = (end - start)[:2]
     turned = {w: abs(q[hinge_q[w]] - hinge_start[w]) for w in wheels}
     velocity = float(np.linalg.norm(d) / drive)
     drift = math.degrees(abs(math.remainder(heading[-1] - heading[0], 2 * math.pi))) if heading else float("nan")
     out = {
-        "backend": rw.backend,
+        "backend": str(rw.backend),
         "velocity": velocity,
         "of_limit": velocity / ROLLING_LIMIT,
         "drift_deg": drift,

@@ -14,7 +14,9 @@ from fgrn_warp.fgrn.genome import save_genome
 from fgrn_warp.fgrn.trace import trace_reference
 from fgrn_warp.robot.morphology import module_inputs
 from fgrn_warp.sim import testing
-from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator, Trial
+from fgrn_warp.sim.config import SimConfigError
+from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
+from fgrn_warp.sim.trial import Trial, TrialError
 
 SHORT = {"settle_s": 1.0, "control_period_s": 1.5, "decisions": 4, "duration_s": 6.0}
 SHORT_LAST_STEPS = 300  # 6.0 - 3 x 1.5 = 1.5 s at 5 ms
@@ -129,12 +131,14 @@ def test_launched_robot_is_invalid_with_a_reason(warp_cpu):
 def test_bad_settings_are_errors_before_any_simulation(warp_cpu):
     with pytest.raises(EpisodeError, match="no module 'arm9'.*fl1"):
         EpisodeEvaluator("crawler", trial=SHORT, device="cpu", failed_modules=["arm9"])
-    with pytest.raises(EpisodeError, match="control_period"):
+    with pytest.raises(SimConfigError, match="'control_period' = 2 disagrees with the trial's control_period_s"):
         EpisodeEvaluator("crawler", sim={"control_period": 2.0}, trial=SHORT, device="cpu")
-    with pytest.raises(EpisodeError, match="unknown field"):
+    with pytest.raises(TrialError, match=r"unknown field\(s\) \['trial.length'\]"):
         Trial.from_dict({"decisions": 3, "length": 4})
-    with pytest.raises(EpisodeError, match="does not fit"):
+    with pytest.raises(TrialError, match="'trial.decisions' is 3, but a 50 s trial .* set trial.decisions to 34"):
         Trial.from_dict({"decisions": 3, "duration_s": 50.0})
+    with pytest.raises(TrialError, match="'trial.control_period_s' must be > 0, got 0"):
+        Trial.from_dict({"control_period_s": 0})
 
 
 RUN = [sys.executable, "-m", "fgrn_warp"]
@@ -184,11 +188,13 @@ def test_recorded_frames_follow_the_same_trial(crawler):
     recorded = crawler.run([genome], frame_every=30)
     assert recorded.velocity[0] == plain.velocity[0]
     frames = recorded.frames
-    steps = crawler.sim.settle_steps + 3 * crawler.sim.substeps + SHORT_LAST_STEPS
-    assert frames.body_q.shape[:2] == (1, 1 + -(-steps // 30)) and frames.body_q.shape[3] == 7
+    steps = crawler.episode(1).steps
+    assert (steps.settle, steps.period, steps.last) == (200, 300, SHORT_LAST_STEPS)
+    assert frames.body_q.shape[:2] == (1, 1 + -(-steps.total // 30)) and frames.body_q.shape[3] == 7
+    assert frames.settle_frames == 1 + -(-steps.settle // 30)
     assert frames.hinge.shape == (1, frames.body_q.shape[1], crawler.morph.n_modules)
     np.testing.assert_allclose(frames.com[0, -1], recorded.com[0, -1], atol=1e-6)
-    assert frames.dt == pytest.approx(30 * crawler.sim.dt)
+    assert frames.dt == pytest.approx(30 * steps.dt)
 
 
 def test_fgrn_off_replays_the_logged_commands(crawler):

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from fgrn_warp.robot.morphology import analyse, load_robot, robot_from_dict
-from fgrn_warp.sim.config import SimConfig, SimConfigError
+from fgrn_warp.sim.config import Backend, SimConfig, SimConfigError, simulation_record
 from fgrn_warp.sim.physics import INVALID_NON_FINITE, INVALID_TOO_FAST, VALID, RobotWorlds
+from fgrn_warp.sim.trial import Trial
 
 ROLLING_LIMIT = 1.05 * 0.055 * 1.047  # m/s, docs/atron.md §5
 # Scripted gaits (one command per module, re-issued every period); the fastest
@@ -86,14 +87,14 @@ def test_com_kernel_matches_numpy(worlds):
 
 def test_lone_module_turn_takes_one_period():
     spec = robot_from_dict({"name": "lone", "modules": [{"name": "m", "lattice": [0, 0, 0], "orientation": "+z/0"}]})
-    rw = RobotWorlds(analyse(spec), 1, SimConfig(), device="cpu")
+    rw = RobotWorlds(analyse(spec), 1, device="cpu")
     rw.settle()
     rw.set_commands(np.array([-1]))  # rotate left: +pi/2
     from fgrn_warp.sim import servo
 
     servo.apply_commands(rw.servo, rw.commands, rw.failed)
     t_reach = None
-    for k in range(1, 3 * rw.cfg.substeps):
+    for k in range(1, 3 * rw.steps.period):
         rw.run_steps(1)
         if abs(rw.hinge_angles.numpy()[0, 0] - math.pi / 2) < 0.01:
             t_reach = k * rw.dt
@@ -107,11 +108,11 @@ def test_lone_module_turn_takes_one_period():
 def test_two_wheeler_drives_near_rolling_limit(worlds):
     rw = worlds["two_wheeler"]
     coms = _drive(rw, GAITS["two_wheeler"], periods=4)  # 6 s of driving
-    per_period = np.linalg.norm(np.diff(coms, axis=0), axis=-1) / rw.cfg.control_period  # (4, W)
+    per_period = np.linalg.norm(np.diff(coms, axis=0), axis=-1) / rw.trial.control_period_s  # (4, W)
     assert np.all(per_period.max(axis=0) <= ROLLING_LIMIT * 1.01), f"faster than the rolling limit: {per_period}"
     # Issue 14: the tyre rings roll without creep (elliptic cone, impratio 10): >= 95 % of
     # the rolling limit over the whole drive (the old contact model made 84 %).
-    mean = np.linalg.norm(coms[-1] - coms[0], axis=-1) / (4 * rw.cfg.control_period)
+    mean = np.linalg.norm(coms[-1] - coms[0], axis=-1) / (4 * rw.trial.control_period_s)
     assert np.all(mean >= 0.95 * ROLLING_LIMIT), f"two-wheeler too slow: {mean} m/s (limit {ROLLING_LIMIT:.4f})"
     # Driven straight: sideways drift small against the distance covered.
     d = coms[-1, 0] - coms[0, 0]
@@ -244,21 +245,51 @@ def test_mujoco_warp_backend_agrees():
     np.testing.assert_allclose(c_mjw[:, 1], c_mjw[:, 0], atol=1e-6)  # worlds identical
 
 
+def test_the_trial_times_the_physics():
+    spec = robot_from_dict({"name": "lone", "modules": [{"name": "m", "lattice": [0, 0, 0], "orientation": "+z/0"}]})
+    trial = Trial.from_dict({"settle_s": 0.5, "control_period_s": 1.0, "decisions": 3, "duration_s": 2.25})
+    rw = RobotWorlds(analyse(spec), 1, SimConfig(substeps=200), trial, device="cpu")
+    assert rw.dt == 0.005 and rw.steps == trial.steps(200)
+    assert (rw.steps.settle, rw.steps.period, rw.steps.last, rw.steps.total) == (100, 200, 50, 550)
+
+
 def test_sim_config_validation(tmp_path):
-    assert SimConfig().dt == pytest.approx(0.005)
+    assert Trial().steps(SimConfig().substeps).dt == pytest.approx(0.005)
     assert SimConfig.from_dict({"dt": 0.005}).substeps == 300
     with pytest.raises(SimConfigError, match="unknown field"):
         SimConfig.from_dict({"dtt": 0.01})
     with pytest.raises(SimConfigError, match="does not divide"):
         SimConfig.from_dict({"dt": 0.007})
-    with pytest.raises(SimConfigError, match="'cone'"):
+    with pytest.raises(SimConfigError, match="'cone' must be one of 'pyramidal', 'elliptic', got 'round'"):
         SimConfig.from_dict({"cone": "round"})
-    with pytest.raises(SimConfigError, match="'iterations'"):
+    with pytest.raises(SimConfigError, match="'iterations' must be an integer"):
         SimConfig.from_dict({"iterations": 2.5})
+    with pytest.raises(SimConfigError, match=r"'tyre_width' must be in \(0, 0.05\], got 0.1"):
+        SimConfig.from_dict({"tyre_width": 0.1})
     p = tmp_path / "sim.yaml"
     p.write_text("substeps: 75\nbackend: mujoco_warp\n")
     cfg = SimConfig.from_yaml(p)
-    assert cfg.dt == pytest.approx(0.02) and cfg.backend == "mujoco_warp"
+    assert Trial().steps(cfg.substeps).dt == pytest.approx(0.02) and cfg.backend is Backend.MUJOCO_WARP
     p.write_text("backend: gpu\n")
     with pytest.raises(SimConfigError, match=str(p)):
         SimConfig.from_yaml(p)
+    assert SimConfig().replace(backend="mujoco_cpu").backend is Backend.MUJOCO_CPU
+    assert SimConfig().to_dict()["backend"] == "mujoco_warp" and type(SimConfig().to_dict()["backend"]) is str
+
+
+def test_the_trial_timing_a_simulation_section_states_must_agree_with_the_trial():
+    # Older configs and every champion record state it under the old field names.
+    slow = Trial.lasting(6.0, control_period_s=2.0)
+    stated = {"control_period": 2.0, "settle_time": 1.0, "dt": 0.01}
+    assert SimConfig.from_dict(stated, trial=slow).substeps == 200
+    assert SimConfig.from_dict({"dt": 0.01}, trial=slow).substeps == 200  # dt divides the trial's period
+    assert SimConfig.from_dict(stated).substeps == 200  # no trial: the stated period
+    with pytest.raises(SimConfigError, match="'control_period' = 2 disagrees with the trial's control_period_s = 1.5"):
+        SimConfig.from_dict(stated, source="simulation", trial=Trial())
+    with pytest.raises(SimConfigError, match="'settle_time' must be ≥ 0"):
+        SimConfig.from_dict({"settle_time": -1})
+    with pytest.raises(SimConfigError, match="unknown field"):  # a SimConfig has no timing of its own
+        SimConfig().replace(control_period=2.0)
+    record = simulation_record(SimConfig(), Trial())
+    assert list(record)[:3] == ["control_period", "substeps", "settle_time"]
+    assert SimConfig.from_dict(record, trial=Trial()) == SimConfig()

@@ -264,11 +264,10 @@ def record(
             )
         except (RobotError, EpisodeError) as exc:
             raise ReplayError(str(exc)) from None
-    morph, trial, sim = evaluator.morph, evaluator.trial, evaluator.sim
+    morph, trial = evaluator.morph, evaluator.trial
+    steps = trial.steps(evaluator.sim.substeps)
     total_s = trial.settle_s + trial.duration_s
-    every = frame_every(
-        total_s, sim.dt, max_frames, fps, (sim.settle_steps, sim.substeps, trial.last_period_steps(sim))
-    )
+    every = frame_every(total_s, steps.dt, max_frames, fps, (steps.settle, steps.period, steps.last))
     result = evaluator.run([source.genome], frame_every=every, options=source.options)
     frames = result.frames
     keep = _thin(len(frames.body_q[0]), max_frames)

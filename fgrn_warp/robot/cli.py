@@ -74,23 +74,29 @@ def cmd_drive(args) -> int:
 
     import numpy as np
 
-    from fgrn_warp.devices import DeviceError, init_warp
-    from fgrn_warp.sim.config import SimConfig, SimConfigError
+    from fgrn_warp.devices import init_warp
+    from fgrn_warp.errors import FgrnError
+    from fgrn_warp.sim.config import SimConfig, read_yaml, stated_timing
     from fgrn_warp.sim.physics import INVALID_REASONS, RobotWorlds
+    from fgrn_warp.sim.trial import Trial
 
     try:
         device = init_warp(args.device)
-        cfg = SimConfig.from_yaml(args.sim_config) if args.sim_config else SimConfig()
-    except (DeviceError, SimConfigError) as exc:
+        data = read_yaml(args.sim_config) if args.sim_config else {}
+        cfg = SimConfig.from_dict(data, source=str(args.sim_config))
+        # The settling and the period a --sim-config states (old names), else the paper's.
+        trial = Trial.lasting(args.seconds, **stated_timing(data))
+    except FgrnError as exc:  # no device, a bad --sim-config
         print(f"error: {exc}", file=sys.stderr)
         return 2
     import warnings
 
     warnings.filterwarnings("ignore", module="newton")  # solver set-up notes, not errors
-    rw = RobotWorlds(morph, 1, cfg, device=device)
+    rw = RobotWorlds(morph, 1, cfg, trial, device=device)
+    dt = rw.dt
 
     sim_time = 0.0
-    frame_steps = max(1, round(1.0 / 30 / cfg.dt))
+    frame_steps = max(1, round(1.0 / 30 / dt))
 
     def run(n_steps: int, first_apply: bool):
         """Run n_steps (applying the commands first when a period starts), logging frames."""
@@ -100,7 +106,7 @@ def cmd_drive(args) -> int:
                 rw.step_control_period(n_steps)
             else:
                 rw.run_steps(n_steps)
-            sim_time += n_steps * cfg.dt
+            sim_time += n_steps * dt
             return
         done = 0
         while done < n_steps:
@@ -110,7 +116,7 @@ def cmd_drive(args) -> int:
             else:
                 rw.run_steps(k)
             done += k
-            sim_time += k * cfg.dt
+            sim_time += k * dt
             viewer.begin_frame(sim_time)
             viewer.log_state(rw.state_0)
             viewer.end_frame()
@@ -120,24 +126,24 @@ def cmd_drive(args) -> int:
         viewer.begin_frame(0.0)
         viewer.log_state(rw.state_0)
         viewer.end_frame()
-    run(cfg.settle_steps, first_apply=False)
+    run(rw.steps.settle, first_apply=False)
     start = rw.com().numpy()[0].copy()
     rw.set_commands(np.array(commands))
-    total = max(1, round(args.seconds / cfg.dt))
+    total = max(1, round(args.seconds / dt))
     steps_left = total
     while steps_left > 0:
-        n = min(cfg.substeps, steps_left)
+        n = min(rw.steps.period, steps_left)
         run(n, first_apply=True)
         steps_left -= n
     end = rw.com().numpy()[0]
-    drive_time = total * cfg.dt
+    drive_time = total * dt
     if viewer is not None:
         viewer.close()
     names = {1: "right", -1: "left", 0: "stop"}
-    print(f"robot {morph.spec.name} on {device} ({rw.backend}), dt {cfg.dt * 1000:g} ms")
+    print(f"robot {morph.spec.name} on {device} ({rw.backend}), dt {dt * 1000:g} ms")
     print("commands: " + ", ".join(f"{n}={names[c]}" for n, c in zip(morph.module_names, commands)))
     print(
-        f"drove {drive_time:g} s after settling {cfg.settle_time:g} s; COM moved "
+        f"drove {drive_time:g} s after settling {trial.settle_s:g} s; COM moved "
         f"({end[0] - start[0]:+.4f}, {end[1] - start[1]:+.4f}) m"
     )
     hinge = rw.hinge_angles.numpy()[0]

@@ -43,13 +43,14 @@ def default_tilt(robot: str) -> bool:
 
 
 def trial_for(seconds: float, period: float = 1.5, settle: float = 1.0) -> dict:
-    """The trial of `seconds` with decisions every `period` strictly before its end."""
+    """The `trial:` section of a trial of `seconds` with decisions every `period`
+    strictly before its end (`Trial.lasting`)."""
     from fgrn_warp.cli import UsageError
+    from fgrn_warp.sim.trial import Trial
 
     if not seconds > 0:
         raise UsageError(f"--seconds must be positive, got {seconds}")
-    decisions = max(1, int(np.ceil(seconds / period - 1e-9)))
-    return {"settle_s": settle, "control_period_s": period, "decisions": decisions, "duration_s": float(seconds)}
+    return Trial.lasting(float(seconds), period, settle).to_dict()
 
 
 def cmd_evaluate(args) -> int:

@@ -13,57 +13,24 @@ control period is captured once per batch as a graph and replayed.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
 
+from fgrn_warp.errors import FgrnError
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.kernels import CellState, GenomeBatch, tick
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.robot.morphology import Morphology, analyse, load_robot, module_inputs
 from fgrn_warp.sim import servo
-from fgrn_warp.sim.config import SimConfig, SimConfigError
+from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.physics import INVALID_REASONS, RobotWorlds
+from fgrn_warp.sim.trial import Trial, TrialSteps
 
 
-class EpisodeError(ValueError):
+class EpisodeError(FgrnError):
     """An episode asked for with inconsistent settings (named in the message)."""
-
-
-@dataclass(frozen=True)
-class Trial:
-    """docs/atron.md §4: settle, then `decisions` decisions at t = 0, period, …; the velocity
-    is the horizontal centre-of-mass distance over `duration_s`, divided by it."""
-
-    settle_s: float = 1.0
-    control_period_s: float = 1.5
-    decisions: int = 34
-    duration_s: float = 50.0
-
-    @classmethod
-    def from_dict(cls, data: dict | None, source: str = "trial") -> Trial:
-        data = dict(data or {})
-        known = set(cls.__dataclass_fields__)
-        unknown = set(data) - known
-        if unknown:
-            raise EpisodeError(f"{source}: unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
-        trial = cls(**data)
-        if trial.decisions < 1 or trial.control_period_s <= 0 or trial.settle_s < 0:
-            raise EpisodeError(f"{source}: needs decisions >= 1, control_period_s > 0, settle_s >= 0; got {trial}")
-        last = trial.duration_s - (trial.decisions - 1) * trial.control_period_s
-        if not 0 < last <= trial.control_period_s + 1e-9:
-            raise EpisodeError(
-                f"{source}: duration_s = {trial.duration_s} does not fit {trial.decisions} decisions "
-                f"{trial.control_period_s} s apart (the last decision must fall inside the trial)"
-            )
-        return trial
-
-    def last_period_steps(self, sim: SimConfig) -> int:
-        """Physics steps after the last decision (0.5 s of the paper's 50 s trial)."""
-        last = self.duration_s - (self.decisions - 1) * self.control_period_s
-        return max(1, round(last / sim.dt))
 
 
 @dataclass
@@ -174,12 +141,12 @@ class Episode:
         self.morph = morph
         self.options = FgrnOptions() if options is None else options  # the default rules of `run`
         self.trial = trial or Trial()
-        sim = sim or SimConfig()
-        self.sim = sim.replace(control_period=self.trial.control_period_s, settle_time=self.trial.settle_s)
+        self.sim = sim or SimConfig()
         self.n_worlds = int(n_worlds)
         self.n_modules = morph.n_modules
         self.device = wp.get_device(device)
-        self.worlds = RobotWorlds(morph, self.n_worlds, self.sim, device=self.device)
+        self.worlds = RobotWorlds(morph, self.n_worlds, self.sim, self.trial, device=self.device)
+        self.steps: TrialSteps = self.worlds.steps
         w, m, d = self.n_worlds, self.n_modules, self.trial.decisions
         inputs = np.tile(module_inputs(morph, tilt_input).astype(np.float64), (w, 1))
         with wp.ScopedDevice(self.device):
@@ -220,10 +187,8 @@ class Episode:
     def _last_period(self, genomes: GenomeBatch, cells: CellState):
         """The last decision runs only to the end of the trial (0.5 s of the paper's 50 s),
         then the end state is logged and the velocity computed."""
-        worlds = self.worlds
         self._decide(genomes, cells)
-        servo.apply_commands(worlds.servo, worlds.commands, worlds.failed)
-        worlds.run_steps(self.trial.last_period_steps(self.sim))
+        self.worlds.step_control_period(self.steps.last)
         self._finish()
 
     def _finish(self):
@@ -375,18 +340,18 @@ class _FrameRecorder:
         ep = self.episode
         worlds, trial = ep.worlds, ep.trial
         self._grab()
-        self._steps(ep.sim.settle_steps)
+        self._steps(ep.steps.settle)
         self.settle_frames = len(self.body_q)
         for d in range(trial.decisions):
             ep._decide(batch, cells)
             servo.apply_commands(worlds.servo, worlds.commands, worlds.failed)
             last = d == trial.decisions - 1
-            self._steps(trial.last_period_steps(ep.sim) if last else ep.sim.substeps)
+            self._steps(ep.steps.last if last else ep.steps.period)
         ep._finish()
 
     def result(self, n: int) -> Frames:
         return Frames(
-            dt=self.every * self.episode.sim.dt,
+            dt=self.every * self.episode.steps.dt,
             settle_frames=self.settle_frames,
             body_q=np.stack(self.body_q, axis=1)[:n],
             hinge=np.stack(self.hinge, axis=1)[:n],
@@ -408,16 +373,9 @@ def failure_mask(morph: Morphology, failed_modules, source: str = "failed module
 
 
 def sim_config(sim: dict | None, trial: Trial, source: str = "simulation") -> SimConfig:
-    """The simulation section with the trial's timing; a clash between them is an error."""
-    sim = dict(sim or {})
-    for key, value in (("control_period", trial.control_period_s), ("settle_time", trial.settle_s)):
-        if key in sim and not math.isclose(float(sim[key]), value):
-            raise EpisodeError(f"{source}: field {key!r} = {sim[key]} disagrees with the trial's {value}")
-        sim[key] = value
-    try:
-        return SimConfig.from_dict(sim, source=source)
-    except SimConfigError as exc:
-        raise EpisodeError(str(exc)) from None
+    """The simulation section of a config read against its trial: the timing it may
+    state under its old names must agree with the trial's (`SimConfig.from_dict`)."""
+    return SimConfig.from_dict(sim, source=source, trial=trial)
 
 
 class EpisodeEvaluator:
@@ -451,7 +409,7 @@ class EpisodeEvaluator:
     @property
     def backend_name(self) -> str:
         """The physics engine in words, for logs: MuJoCo-Warp or MuJoCo C."""
-        return "MuJoCo C" if self.sim.backend == "mujoco_cpu" else "MuJoCo-Warp"
+        return self.sim.backend.label
 
     def episode(self, n_worlds: int) -> Episode:
         if n_worlds not in self._episodes:

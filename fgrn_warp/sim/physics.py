@@ -15,7 +15,8 @@ import warp as wp
 from fgrn_warp.robot.morphology import Morphology
 from fgrn_warp.robot.newton_model import RobotLayout, build_model, robot_offsets
 from fgrn_warp.sim import servo as servo_mod
-from fgrn_warp.sim.config import SimConfig
+from fgrn_warp.sim.config import Backend, SimConfig
+from fgrn_warp.sim.trial import Trial
 
 # Validity reason codes of `RobotWorlds.invalid` (0 = valid). The first reason sticks.
 VALID = 0
@@ -138,20 +139,28 @@ class RobotWorlds:
       until `reset()`; an invalid robot is frozen at its assembled pose from then on);
     - `hinge_angles`: float32 (W, M), measured hinge angles after the latest step;
     - `com()`: float32 vec3 (W,), mass-weighted centre of mass per world.
+
+    The physics step and the phases' lengths are `trial.steps(sim.substeps)` (`steps`).
     """
 
-    def __init__(self, morph: Morphology, n_worlds: int, sim_config: SimConfig | None = None, device=None):
+    def __init__(
+        self,
+        morph: Morphology,
+        n_worlds: int,
+        sim_config: SimConfig | None = None,
+        trial: Trial | None = None,
+        device=None,
+    ):
         self.morph = morph
         self.cfg = sim_config or SimConfig()
+        self.trial = trial or Trial()
+        self.steps = self.trial.steps(self.cfg.substeps)
         self.n_worlds = int(n_worlds)
         self.n_modules = morph.n_modules
         self.device = wp.get_device(device)
         cfg = self.cfg
-        backend = cfg.backend
-        if backend == "auto":
-            backend = "mujoco_warp"  # see SimConfig.backend
-        self.backend = backend
-        separate = backend == "mujoco_warp"
+        self.backend = cfg.backend.resolved  # see SimConfig.backend
+        separate = self.backend == Backend.MUJOCO_WARP
         with wp.ScopedDevice(self.device):
             self.model, self.layout = build_model(
                 morph, self.n_worlds, cfg, device=self.device, separate_worlds=separate
@@ -242,7 +251,7 @@ class RobotWorlds:
     @property
     def dt(self) -> float:
         """Physics step in seconds."""
-        return self.cfg.dt
+        return self.steps.dt
 
     # --- stages -----------------------------------------------------------------------
     def reset(self) -> None:
@@ -277,7 +286,7 @@ class RobotWorlds:
             self.failed,
             self.morph.spec.speed,
             cfg.windup_limit,
-            cfg.dt,
+            self.steps.dt,
             self.control.joint_target_q,
         )
         lay = self.layout
@@ -289,7 +298,7 @@ class RobotWorlds:
             device=self.device,
         )
         self.state_0.clear_forces()
-        self.solver.step(self.state_0, self.state_1, self.control, None, cfg.dt, observables=self._observables)
+        self.solver.step(self.state_0, self.state_1, self.control, None, self.steps.dt, observables=self._observables)
         self.state_0, self.state_1 = self.state_1, self.state_0
         self._update_com()
         wp.launch(
@@ -320,17 +329,17 @@ class RobotWorlds:
             self.state_0, self.state_1 = self.state_1, self.state_0
 
     def settle(self) -> None:
-        """`settle_time` (1 s) with all motors holding their current goals."""
-        self.run_steps(self.cfg.settle_steps)
+        """The trial's settling (1 s) with all motors holding their current goals."""
+        self.run_steps(self.steps.settle)
 
     def step_control_period(self, n_steps: int | None = None) -> None:
         """Apply `commands` once as new goals, then run all physics steps of one control period.
 
         Device work only (capturable as a CUDA graph); `commands` is read at launch time.
-        `n_steps` (default: `substeps`) shortens the period, e.g. for a trial's last part.
+        `n_steps` (default: the trial's period) shortens it, e.g. for a trial's last part.
         """
         servo_mod.apply_commands(self.servo, self.commands, self.failed)
-        self.run_steps(self.cfg.substeps if n_steps is None else n_steps)
+        self.run_steps(self.steps.period if n_steps is None else n_steps)
 
     def _update_com(self) -> None:
         wp.launch(

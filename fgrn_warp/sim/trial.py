@@ -1,0 +1,103 @@
+"""The trial (docs/atron.md §4): its timing, and the same timing in physics steps.
+
+`Trial` is the one holder of the trial's timing: the experiment configs' `trial:`
+section, best.json and champion records store its `to_dict()`. The physics step is
+the simulation's (`SimConfig.substeps` steps per control period), so
+`Trial.steps(substeps)` is the one place where seconds become physics steps. A plain
+module: no Warp, nothing of `evo`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from fgrn_warp.errors import FgrnError
+from fgrn_warp.fields import check_fields
+
+
+class TrialError(FgrnError):
+    """A trial section with an unknown field, a bad value or timing that does not fit together."""
+
+
+def decisions_for(duration_s: float, control_period_s: float) -> int:
+    """Decisions at t = 0, period, … strictly before the end of the trial."""
+    return max(1, math.ceil(duration_s / control_period_s - 1e-9))
+
+
+@dataclass(frozen=True)
+class Trial:
+    """Settle `settle_s` with the motors holding, then `decisions` decisions at t = 0,
+    period, …; the velocity is the horizontal centre-of-mass distance over `duration_s`,
+    divided by it."""
+
+    settle_s: float = field(default=1.0, metadata={"ge": 0})
+    control_period_s: float = field(default=1.5, metadata={"gt": 0})  # one 90° turn at full speed (docs/atron.md §4)
+    decisions: int = field(default=34, metadata={"ge": 1})  # at t = 0, 1.5, …, 49.5 s
+    duration_s: float = field(default=50.0, metadata={"gt": 0})  # velocity = distance / duration_s
+
+    @property
+    def last_period_s(self) -> float:
+        """Seconds from the last decision to the end (0.5 s of the paper's 50 s trial)."""
+        return self.duration_s - (self.decisions - 1) * self.control_period_s
+
+    def steps(self, substeps: int) -> TrialSteps:
+        """This trial in physics steps of `control_period_s / substeps` seconds."""
+        dt = self.control_period_s / substeps
+        return TrialSteps(
+            dt=dt,
+            settle=max(1, round(self.settle_s / dt)),
+            period=substeps,
+            decisions=self.decisions,
+            last=max(1, round(self.last_period_s / dt)),
+        )
+
+    def to_dict(self) -> dict:
+        """The `trial:` section of a config file, best.json or champion record."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping | None, source: str = "trial") -> Trial:
+        """A `trial:` mapping (missing keys take the paper's values); errors name `source`
+        and the field (`trial.decisions`)."""
+        trial = cls(**check_fields(cls, data, source, section="trial", error=TrialError))
+        expected = decisions_for(trial.duration_s, trial.control_period_s)
+        if trial.decisions != expected:
+            raise TrialError(
+                f"{source}: field 'trial.decisions' is {trial.decisions}, but a {trial.duration_s:g} s trial with "
+                f"control period {trial.control_period_s:g} s has {expected} decisions (t = 0, "
+                f"{trial.control_period_s:g}, …); set trial.decisions to {expected}"
+            )
+        return trial
+
+    @classmethod
+    def lasting(cls, duration_s: float, control_period_s: float = 1.5, settle_s: float = 1.0) -> Trial:
+        """The trial of `duration_s` with decisions every `control_period_s` strictly before its end."""
+        return cls.from_dict(
+            {
+                "settle_s": settle_s,
+                "control_period_s": control_period_s,
+                "decisions": decisions_for(duration_s, control_period_s),
+                "duration_s": duration_s,
+            },
+            source="trial",
+        )
+
+
+@dataclass(frozen=True)
+class TrialSteps:
+    """A trial in physics steps: `settle` steps, then `decisions` periods of `period`
+    steps each, the last one `last` steps long."""
+
+    dt: float  # s, one physics step
+    settle: int
+    period: int
+    decisions: int
+    last: int
+
+    @property
+    def total(self) -> int:
+        """Physics steps of the whole trial, settling included."""
+        return self.settle + (self.decisions - 1) * self.period + self.last

@@ -1,0 +1,79 @@
+"""The trial (fgrn_warp/sim/trial.py) and the one validator of settings dataclasses
+(fgrn_warp/fields.py); no physics."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import pytest
+
+from fgrn_warp.errors import FgrnError
+from fgrn_warp.fields import FieldError, check_fields
+from fgrn_warp.sim.trial import Trial, TrialError, TrialSteps, decisions_for
+
+
+class Colour(enum.StrEnum):
+    RED = "red"
+    BLUE = "blue"
+
+
+@dataclass(frozen=True)
+class Settings:
+    count: int = field(default=1, metadata={"ge": 1, "le": 6})
+    rate: float = field(default=0.5, metadata={"gt": 0, "lt": 1})
+    on: bool = False
+    mode: str = field(default="a", metadata={"choices": ("a", "b")})
+    colour: Colour = Colour.RED
+    limit: float | None = None
+
+
+def test_check_fields_converts_and_keeps_only_what_was_given():
+    values = check_fields(Settings, {"count": 2, "rate": 1 / 4, "colour": "blue", "limit": 3}, "f.yaml")
+    assert values == {"count": 2, "rate": 0.25, "colour": Colour.BLUE, "limit": 3.0}
+    assert type(values["limit"]) is float and values["colour"] is Colour.BLUE
+    assert check_fields(Settings, None, "f.yaml") == {}
+    assert check_fields(Settings, {"limit": None}, "f.yaml")["limit"] is None
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ({"cont": 2}, r"f.yaml: unknown field\(s\) \['s.cont'\] in section 's'; allowed: colour, count, limit"),
+        ({"count": 2.0}, "f.yaml: field 's.count' must be an integer, got 2.0"),
+        ({"count": True}, "field 's.count' must be an integer, got True"),
+        ({"count": 7}, "field 's.count' must be in \\[1, 6\\], got 7"),
+        ({"rate": 1}, "field 's.rate' must be in \\(0, 1\\), got 1.0"),
+        ({"rate": float("nan")}, "field 's.rate' must be a finite number"),
+        ({"on": "yes"}, "field 's.on' must be true or false, got 'yes'"),
+        ({"mode": "c"}, "field 's.mode' must be one of 'a', 'b', got 'c'"),
+        ({"colour": "green"}, "field 's.colour' must be one of 'red', 'blue', got 'green'"),
+        ({"limit": "x"}, "field 's.limit' must be a finite number"),
+        ([1], "f.yaml: field 's' must be a mapping, got list"),
+    ],
+)
+def test_check_fields_names_the_file_the_field_and_what_it_expects(data, message):
+    with pytest.raises(FieldError, match=message) as err:
+        check_fields(Settings, data, "f.yaml", section="s")
+    assert isinstance(err.value, FgrnError)
+
+
+def test_check_fields_raises_the_callers_error():
+    with pytest.raises(TrialError, match=r"^f: unknown field\(s\) \['x'\]; allowed"):
+        check_fields(Settings, {"x": 1}, "f", error=TrialError)
+
+
+def test_the_papers_trial_in_seconds_and_in_steps():
+    trial = Trial.from_dict(None)
+    assert trial == Trial() and trial.to_dict() == {
+        "settle_s": 1.0,
+        "control_period_s": 1.5,
+        "decisions": 34,
+        "duration_s": 50.0,
+    }
+    assert trial.last_period_s == pytest.approx(0.5) and decisions_for(50.0, 1.5) == 34
+    steps = trial.steps(300)
+    assert steps == TrialSteps(dt=0.005, settle=200, period=300, decisions=34, last=100)
+    assert steps.total == 200 + 33 * 300 + 100
+    assert Trial.lasting(3.0) == Trial(decisions=2, duration_s=3.0)
+    assert Trial.from_dict({"control_period_s": 2, "decisions": 25}).control_period_s == 2.0
