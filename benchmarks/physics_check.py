@@ -48,7 +48,7 @@ def period_runner(rw):
     period is captured once (not run while capturing) and replayed, as the episode does."""
     import warp as wp
 
-    if rw.backend != "mujoco_warp":
+    if not rw.captures:
         return rw.step_control_period, False
     with wp.ScopedCapture(device=rw.device) as capture:
         rw.step_control_period()
@@ -67,10 +67,10 @@ def gait_velocity(
     """(velocity m/s, wall seconds per physics step, heading drift deg) of `robot`'s scripted gait."""
     from fgrn_warp.robot.morphology import analyse, load_robot
     from fgrn_warp.sim.config import SimConfig
-    from fgrn_warp.sim.physics import RobotWorlds
+    from fgrn_warp.sim.physics import robot_worlds
 
     cfg = SimConfig().replace(**(changes or {}), substeps=substeps, backend=backend)
-    rw = RobotWorlds(analyse(load_robot(robot)), 1, cfg, device=device)
+    rw = robot_worlds(analyse(load_robot(robot)), 1, cfg, device=device)
     period_s = rw.trial.control_period_s
     rw.settle()
     start = rw.com().numpy()[0].copy()
@@ -95,11 +95,11 @@ def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int
 
     from fgrn_warp.robot.morphology import analyse, load_robot
     from fgrn_warp.sim.config import SimConfig
-    from fgrn_warp.sim.physics import RobotWorlds
+    from fgrn_warp.sim.physics import robot_worlds
 
     cfg = SimConfig().replace(**(changes or {}), backend=backend)
     t0 = time.perf_counter()
-    rw = RobotWorlds(analyse(load_robot(robot)), n_worlds, cfg, device=device)
+    rw = robot_worlds(analyse(load_robot(robot)), n_worlds, cfg, device=device)
     build = time.perf_counter() - t0
     rw.set_commands(np.array(GAITS[robot]))
     rw.step_control_period()  # warm-up: compiles kernels

@@ -75,11 +75,11 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
     import warp as wp
 
     from fgrn_warp.robot.morphology import analyse, load_robot
-    from fgrn_warp.sim.physics import RobotWorlds
+    from fgrn_warp.sim.physics import robot_worlds
 
     cfg = _sim_config(changes)
     morph = analyse(load_robot("two_wheeler"))
-    rw = RobotWorlds(morph, 1, cfg, device="cpu")
+    rw = robot_worlds(morph, 1, cfg, device="cpu")
     solver = rw.solver
     mjm = solver.mj_model
     mjd = solver.mj_data if rw.backend == "mujoco_cpu" else mujoco.MjData(mjm)
@@ -96,9 +96,7 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
     rw.settle()
     start = rw.com().numpy()[0].copy()
     rw.set_commands(-np.array(COMMANDS) if reverse else np.array(COMMANDS))
-    from fgrn_warp.sim import servo
-
-    servo.apply_commands(rw.servo, rw.commands, rw.failed)
+    rw.apply_commands()
     steps = round(seconds / rw.dt)
     per_period = rw.steps.period
     samples = {w: {"slip": [], "rim": [], "jitter": [], "r": [], "axial": [], "tilt": []} for w in wheels}
@@ -107,7 +105,7 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
     hinge_start = {w: q_prev[hinge_q[w]] for w in wheels}
     for k in range(1, steps + 1):
         if k % per_period == 0:
-            servo.apply_commands(rw.servo, rw.commands, rw.failed)
+            rw.apply_commands()
         rw.run_steps(1)
         if k % sample_every:
             continue

@@ -15,7 +15,7 @@ import pytest
 
 from fgrn_warp.robot.morphology import analyse, load_robot, robot_from_dict
 from fgrn_warp.sim.config import Backend, SimConfig, SimConfigError, simulation_record
-from fgrn_warp.sim.physics import INVALID_NON_FINITE, INVALID_TOO_FAST, VALID, RobotWorlds
+from fgrn_warp.sim.physics import InvalidReason, MujocoCWorlds, MujocoWarpWorlds, RobotWorlds, robot_worlds
 from fgrn_warp.sim.trial import Trial
 
 ROLLING_LIMIT = 1.05 * 0.055 * 1.047  # m/s, docs/atron.md §5
@@ -32,7 +32,7 @@ warnings.filterwarnings("ignore", module="newton")
 
 
 def _worlds(robot: str, n_worlds: int, **cfg) -> RobotWorlds:
-    return RobotWorlds(analyse(load_robot(robot)), n_worlds, SimConfig().replace(**cfg), device="cpu")
+    return robot_worlds(analyse(load_robot(robot)), n_worlds, SimConfig().replace(**cfg), device="cpu")
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +61,7 @@ def test_settles_and_rests(worlds, robot):
     rw.settle()
     speeds = np.linalg.norm(rw.body_qd.numpy()[:, :3], axis=1)
     assert speeds.max() < 1e-3, f"{robot}: a body still moves at {speeds.max():.2e} m/s after settling"
-    assert np.all(rw.invalid.numpy() == VALID)
+    assert np.all(rw.invalid.numpy() == InvalidReason.VALID)
     # Placement is on the ground: nothing falls from height (the crawlers may tip over
     # from their assembled pose, which drops the COM by less than a module diameter).
     assert np.all(z0 - rw.com().numpy()[:, 2] < 0.11)
@@ -87,7 +87,7 @@ def test_com_kernel_matches_numpy(worlds):
 
 def test_lone_module_turn_takes_one_period():
     spec = robot_from_dict({"name": "lone", "modules": [{"name": "m", "lattice": [0, 0, 0], "orientation": "+z/0"}]})
-    rw = RobotWorlds(analyse(spec), 1, device="cpu")
+    rw = robot_worlds(analyse(spec), 1, device="cpu")
     rw.settle()
     rw.set_commands(np.array([-1]))  # rotate left: +pi/2
     from fgrn_warp.sim import servo
@@ -142,7 +142,7 @@ def test_contact_settings_reach_both_backends():
         ground = m.geom_type == int(mujoco.mjtGeom.mjGEOM_PLANE)
         np.testing.assert_allclose(m.geom_friction[ground, 0], 0.6)  # the smaller: pairs take the module's value
         coms = _drive(rw, GAITS["two_wheeler"], periods=1)
-        assert rw.invalid.numpy()[0] == VALID, f"{backend}: invalid {rw.invalid.numpy()[0]}"
+        assert rw.invalid.numpy()[0] == InvalidReason.VALID, f"{backend}: invalid {rw.invalid.numpy()[0]}"
         assert np.linalg.norm(coms[-1, 0] - coms[0, 0]) > 0.08, f"{backend}: did not roll"
 
 
@@ -167,7 +167,7 @@ def test_walkers_move_when_all_modules_rotate(worlds, robot):
     coms = _drive(rw, GAITS[robot], periods=4)
     dist = np.linalg.norm(coms[-1] - coms[0], axis=-1)
     assert np.all(dist > 0.1), f"{robot} moved only {dist} m in 6 s"
-    assert np.all(rw.invalid.numpy() == VALID)
+    assert np.all(rw.invalid.numpy() == InvalidReason.VALID)
 
 
 def test_world_results_do_not_depend_on_batch():
@@ -208,8 +208,8 @@ def test_validity_flags(worlds):
     qd[0:3] = [20.0, 0.0, 0.0]  # world 0's root flies off at 20 m/s
     rw.state_0.joint_qd.assign(qd)
     rw.run_steps(20)
-    assert rw.invalid.numpy()[0] == INVALID_TOO_FAST
-    assert rw.invalid.numpy()[1] == VALID
+    assert rw.invalid.numpy()[0] == InvalidReason.TOO_FAST
+    assert rw.invalid.numpy()[1] == InvalidReason.VALID
     # The invalid robot is frozen at its assembled pose, its neighbour untouched.
     assert np.abs(rw.body_qd.numpy()).max() < 0.1
     rw.reset()
@@ -217,20 +217,20 @@ def test_validity_flags(worlds):
     q = rw.state_0.joint_q.numpy()
     q[rw.layout.coords_per_world + 0] = np.nan  # world 1's root position
     rw.state_0.joint_q.assign(q)
-    rw.invalid.assign(np.array([0, INVALID_NON_FINITE], dtype=np.int32))
+    rw.invalid.assign(np.array([0, InvalidReason.NON_FINITE], dtype=np.int32))
     rw.run_steps(2)
     assert np.all(np.isfinite(rw.body_q.numpy())), "a NaN robot spoiled its neighbour"
-    assert rw.invalid.numpy()[0] == VALID
+    assert rw.invalid.numpy()[0] == InvalidReason.VALID
     rw.reset()
     # A NaN that nobody flagged yet is detected after the step.
     q = rw.state_0.joint_q.numpy()
     q[rw.layout.coords_per_world + 0] = np.nan
     rw.state_0.joint_q.assign(q)
     rw.run_steps(1)
-    assert rw.invalid.numpy()[1] == INVALID_NON_FINITE
+    assert rw.invalid.numpy()[1] == InvalidReason.NON_FINITE
     rw.reset()
     rw.run_steps(3)
-    assert np.all(rw.invalid.numpy() == VALID), "reset() must recover from a NaN"
+    assert np.all(rw.invalid.numpy() == InvalidReason.VALID), "reset() must recover from a NaN"
     assert np.all(np.isfinite(rw.body_q.numpy()))
 
 
@@ -238,7 +238,9 @@ def test_mujoco_warp_backend_agrees():
     """The GPU path (MuJoCo-Warp, one Newton world per robot) on the Warp CPU device."""
     cpu = _worlds("two_wheeler", 1, backend="mujoco_cpu")
     mjw = _worlds("two_wheeler", 2, backend="mujoco_warp")
-    assert mjw.backend == "mujoco_warp" and cpu.backend == "mujoco_cpu"
+    assert isinstance(mjw, MujocoWarpWorlds) and mjw.backend == "mujoco_warp" and mjw.captures
+    assert isinstance(cpu, MujocoCWorlds) and cpu.backend == "mujoco_cpu" and not cpu.captures
+    assert isinstance(_worlds("two_wheeler", 1, backend="auto"), MujocoWarpWorlds)
     c_cpu = _drive(cpu, GAITS["two_wheeler"], periods=1)
     c_mjw = _drive(mjw, GAITS["two_wheeler"], periods=1)
     np.testing.assert_allclose(c_mjw[:, 0], c_cpu[:, 0], atol=2e-3)
@@ -248,7 +250,7 @@ def test_mujoco_warp_backend_agrees():
 def test_the_trial_times_the_physics():
     spec = robot_from_dict({"name": "lone", "modules": [{"name": "m", "lattice": [0, 0, 0], "orientation": "+z/0"}]})
     trial = Trial.from_dict({"settle_s": 0.5, "control_period_s": 1.0, "decisions": 3, "duration_s": 2.25})
-    rw = RobotWorlds(analyse(spec), 1, SimConfig(substeps=200), trial, device="cpu")
+    rw = robot_worlds(analyse(spec), 1, SimConfig(substeps=200), trial, device="cpu")
     assert rw.dt == 0.005 and rw.steps == trial.steps(200)
     assert (rw.steps.settle, rw.steps.period, rw.steps.last, rw.steps.total) == (100, 200, 50, 550)
 

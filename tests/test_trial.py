@@ -10,7 +10,7 @@ import pytest
 
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.fields import FieldError, check_fields
-from fgrn_warp.sim.trial import Trial, TrialError, TrialSteps, decisions_for
+from fgrn_warp.sim.trial import Trial, TrialError, TrialSteps, decisions_for, run_trial
 
 
 class Colour(enum.StrEnum):
@@ -77,3 +77,40 @@ def test_the_papers_trial_in_seconds_and_in_steps():
     assert steps.total == 200 + 33 * 300 + 100
     assert Trial.lasting(3.0) == Trial(decisions=2, duration_s=3.0)
     assert Trial.from_dict({"control_period_s": 2, "decisions": 25}).control_period_s == 2.0
+
+
+class _Worlds:
+    """What run_trial sees of RobotWorlds, logging the calls."""
+
+    def __init__(self):
+        self.log = []
+
+    def apply_commands(self):
+        self.log.append("apply")
+
+    def run_steps(self, n):
+        self.log.append(n)
+
+
+def test_run_trial_settles_then_decides_commands_and_steps_each_period():
+    worlds, stages = _Worlds(), []
+    steps = TrialSteps(dt=0.01, settle=5, period=10, decisions=3, last=4)
+
+    def stage(name, fn):
+        stages.append(name)
+        fn()
+
+    run_trial(
+        worlds,
+        steps,
+        decide=lambda: worlds.log.append("decide"),
+        finish=lambda: worlds.log.append("finish"),
+        on_period=lambda d: worlds.log.append(f"d{d}"),
+        stage=stage,
+    )
+    assert stages == ["settle", "period", "period", "last"]
+    period = ["decide", "apply"]
+    assert worlds.log == [5, "d0", *period, 10, "d1", *period, 10, "d2", *period, 4, "finish"]
+    worlds.log.clear()
+    run_trial(worlds, steps, run_steps=lambda n: worlds.log.append(-n))  # a recorder's own stepping
+    assert worlds.log == [-5, "apply", -10, "apply", -10, "apply", -4]

@@ -7,10 +7,12 @@ ROBOT is a name in assets/robots or a path to a robot YAML file (docs/robots.md)
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 
 from fgrn_warp.robot.morphology import RobotError, analyse, describe, load_robot
+from fgrn_warp.sim.trial import TrialSteps
 
 COMMAND_WORDS = {"right": 1, "left": -1, "stop": 0, "+1": 1, "1": 1, "-1": -1, "0": 0}
 
@@ -77,8 +79,8 @@ def cmd_drive(args) -> int:
     from fgrn_warp.devices import init_warp
     from fgrn_warp.errors import FgrnError
     from fgrn_warp.sim.config import SimConfig, read_yaml, stated_timing
-    from fgrn_warp.sim.physics import INVALID_REASONS, RobotWorlds
-    from fgrn_warp.sim.trial import Trial
+    from fgrn_warp.sim.physics import InvalidReason, robot_worlds
+    from fgrn_warp.sim.trial import Trial, run_trial
 
     try:
         device = init_warp(args.device)
@@ -92,31 +94,28 @@ def cmd_drive(args) -> int:
     import warnings
 
     warnings.filterwarnings("ignore", module="newton")  # solver set-up notes, not errors
-    rw = RobotWorlds(morph, 1, cfg, trial, device=device)
-    dt = rw.dt
-
+    rw = robot_worlds(morph, 1, cfg, trial, device=device)
+    steps = drive_steps(rw.steps, args.seconds)
+    frame_steps = max(1, round(1.0 / 30 / steps.dt))
     sim_time = 0.0
-    frame_steps = max(1, round(1.0 / 30 / dt))
+    start = None
 
-    def run(n_steps: int, first_apply: bool):
-        """Run n_steps (applying the commands first when a period starts), logging frames."""
+    def on_period(d: int):
+        """After settling: the start position, and the commands of every period."""
+        nonlocal start
+        if d == 0:
+            start = rw.com().numpy()[0].copy()
+            rw.set_commands(np.array(commands))
+
+    def logged_steps(n: int):
+        """n physics steps, a USD frame every 1/30 s."""
         nonlocal sim_time
-        if viewer is None:
-            if first_apply:
-                rw.step_control_period(n_steps)
-            else:
-                rw.run_steps(n_steps)
-            sim_time += n_steps * dt
-            return
         done = 0
-        while done < n_steps:
-            k = min(frame_steps, n_steps - done)
-            if first_apply and done == 0:
-                rw.step_control_period(k)
-            else:
-                rw.run_steps(k)
+        while done < n:
+            k = min(frame_steps, n - done)
+            rw.run_steps(k)
             done += k
-            sim_time += k * dt
+            sim_time += k * steps.dt
             viewer.begin_frame(sim_time)
             viewer.log_state(rw.state_0)
             viewer.end_frame()
@@ -126,21 +125,13 @@ def cmd_drive(args) -> int:
         viewer.begin_frame(0.0)
         viewer.log_state(rw.state_0)
         viewer.end_frame()
-    run(rw.steps.settle, first_apply=False)
-    start = rw.com().numpy()[0].copy()
-    rw.set_commands(np.array(commands))
-    total = max(1, round(args.seconds / dt))
-    steps_left = total
-    while steps_left > 0:
-        n = min(rw.steps.period, steps_left)
-        run(n, first_apply=True)
-        steps_left -= n
+    run_trial(rw, steps, on_period=on_period, run_steps=None if viewer is None else logged_steps)
     end = rw.com().numpy()[0]
-    drive_time = total * dt
+    drive_time = (steps.total - steps.settle) * steps.dt
     if viewer is not None:
         viewer.close()
     names = {1: "right", -1: "left", 0: "stop"}
-    print(f"robot {morph.spec.name} on {device} ({rw.backend}), dt {dt * 1000:g} ms")
+    print(f"robot {morph.spec.name} on {device} ({rw.backend}), dt {steps.dt * 1000:g} ms")
     print("commands: " + ", ".join(f"{n}={names[c]}" for n, c in zip(morph.module_names, commands)))
     print(
         f"drove {drive_time:g} s after settling {trial.settle_s:g} s; COM moved "
@@ -150,12 +141,20 @@ def cmd_drive(args) -> int:
     print("hinge angles (deg): " + ", ".join(f"{n}={math.degrees(a):.0f}" for n, a in zip(morph.module_names, hinge)))
     reason = int(rw.invalid.numpy()[0])
     if reason:
-        print(f"invalid: {INVALID_REASONS[reason]}")
+        print(f"invalid: {InvalidReason(reason).description}")
     if viewer is not None:
         print(f"usd: {args.usd}")
     velocity = float(np.linalg.norm((end - start)[:2]) / drive_time)
     print(f"velocity: {velocity:.5f} m/s")
     return 0 if reason == 0 else 1
+
+
+def drive_steps(trial_steps: TrialSteps, seconds: float) -> TrialSteps:
+    """The drive's steps: the trial's settling and period, then `seconds` of driving
+    rounded to whole physics steps, the last period what is left of them."""
+    total = max(1, round(seconds / trial_steps.dt))
+    decisions = -(-total // trial_steps.period)
+    return dataclasses.replace(trial_steps, decisions=decisions, last=total - (decisions - 1) * trial_steps.period)
 
 
 def add_parser(subparsers) -> None:

@@ -1,11 +1,12 @@
 """The coupled episode (docs/atron.md §3–§6, docs/model.md §6): FGRN cells and Newton physics in
 one loop, W worlds, one robot and one genome each.
 
-Per trial: settle 1 s with motors holding, then `decisions` control decisions one
-control period apart. At each decision every cell of every world runs one FGRN tick,
-its command goes to the servo, then the physics substeps of the period run. All of it
-is device work: no host sync and no Python loop over worlds or modules. On CUDA one
-control period is captured once per batch as a graph and replayed.
+Per trial (`fgrn_warp.sim.trial.run_trial`): settle 1 s with motors holding, then
+`decisions` control decisions one control period apart. At each decision every cell of
+every world runs one FGRN tick, its command goes to the servo, then the physics
+substeps of the period run. All of it is device work: no host sync and no Python loop
+over worlds or modules. With MuJoCo-Warp each stage of the trial is captured once per
+batch as a graph and replayed.
 
 `Episode` owns the coupling and nothing else; `EpisodeEvaluator` adapts it to the GA's
 `Evaluator` interface (robot name, config dicts in, velocities out).
@@ -23,10 +24,9 @@ from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.kernels import CellState, GenomeBatch, tick
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.robot.morphology import Morphology, analyse, load_robot, module_inputs
-from fgrn_warp.sim import servo
 from fgrn_warp.sim.config import SimConfig
-from fgrn_warp.sim.physics import INVALID_REASONS, RobotWorlds
-from fgrn_warp.sim.trial import Trial, TrialSteps
+from fgrn_warp.sim.physics import InvalidReason, RobotWorlds, robot_worlds
+from fgrn_warp.sim.trial import Trial, TrialSteps, run_trial
 
 
 class EpisodeError(FgrnError):
@@ -145,7 +145,7 @@ class Episode:
         self.n_worlds = int(n_worlds)
         self.n_modules = morph.n_modules
         self.device = wp.get_device(device)
-        self.worlds = RobotWorlds(morph, self.n_worlds, self.sim, self.trial, device=self.device)
+        self.worlds = robot_worlds(morph, self.n_worlds, self.sim, self.trial, device=self.device)
         self.steps: TrialSteps = self.worlds.steps
         w, m, d = self.n_worlds, self.n_modules, self.trial.decisions
         inputs = np.tile(module_inputs(morph, tilt_input).astype(np.float64), (w, 1))
@@ -168,7 +168,7 @@ class Episode:
         tick(genomes, cells, self.inputs)
 
     def _decide(self, genomes: GenomeBatch, cells: CellState):
-        """One decision: FGRN tick of every cell, commands to the servo, log."""
+        """One decision: FGRN tick of every cell, commands for the servo, log."""
         worlds = self.worlds
         self._tick(genomes, cells)
         wp.launch(
@@ -179,17 +179,6 @@ class Episode:
             device=self.device,
         )
         wp.launch(_next_decision, dim=1, inputs=[self.decision], device=self.device)
-
-    def _control_period(self, genomes: GenomeBatch, cells: CellState):
-        self._decide(genomes, cells)
-        self.worlds.step_control_period()
-
-    def _last_period(self, genomes: GenomeBatch, cells: CellState):
-        """The last decision runs only to the end of the trial (0.5 s of the paper's 50 s),
-        then the end state is logged and the velocity computed."""
-        self._decide(genomes, cells)
-        self.worlds.step_control_period(self.steps.last)
-        self._finish()
 
     def _finish(self):
         """Log the end state and compute every world's velocity."""
@@ -214,20 +203,21 @@ class Episode:
         """Whether the trial's stages run as captured graphs: with MuJoCo-Warp, a CUDA
         graph on a GPU, Warp's CPU graph (its launches replayed in C++) on the CPU. The
         MuJoCo C backend steps in Python and is not captured."""
-        return self.worlds.backend == "mujoco_warp"
+        return self.worlds.captures
 
-    def _stage(self, name: str, fn, *args):
-        """Run one stage of the trial; on CUDA capture it once and replay the graph.
+    def _stage(self, name: str, fn) -> None:
+        """Run one stage of the trial; where the backend captures, capture it once and
+        replay the graph.
 
         The graphs hold the addresses of this episode's arrays, so `run` copies each
         new batch of genomes into the same arrays instead of allocating new ones."""
         if not self.captures:
-            fn(*args)
+            fn()
             return
         graph = self._graphs.get(name)
         if graph is None:
             with wp.ScopedCapture(device=self.device) as capture:
-                fn(*args)
+                fn()
             graph = self._graphs[name] = capture.graph
         wp.capture_launch(graph)
 
@@ -268,36 +258,34 @@ class Episode:
             options = [options or self.options] * n
         if len(options) != n:
             raise EpisodeError(f"{n} genomes need as many FGRN options, got {len(options)}")
+        recorder = None if frame_every is None else _FrameRecorder(self.worlds, int(frame_every))
         padded = list(genomes) + [genomes[0]] * (self.n_worlds - n)
         padded_options = list(options) + [options[0]] * (self.n_worlds - n)
         mask = np.zeros((self.n_worlds, self.n_modules), np.int32)
         if failed is not None:
             mask[:n] = np.broadcast_to(np.asarray(failed, dtype=bool), (n, self.n_modules))
-        worlds, trial = self.worlds, self.trial
+        worlds = self.worlds
         batch, cells = self._load(padded, padded_options)
 
         worlds.set_failed(mask)
         worlds.reset()
         self.decision.zero_()
-        frames = None if frame_every is None else _FrameRecorder(self, int(frame_every))
-        if frames is None:
-            self._stage("settle", worlds.settle)
-            for _ in range(trial.decisions - 1):
-                self._stage("period", self._control_period, batch, cells)
-            self._stage("last", self._last_period, batch, cells)
+        decide = lambda: self._decide(batch, cells)
+        if recorder is None:
+            run_trial(worlds, self.steps, decide, self._finish, stage=self._stage)
         else:
-            frames.run(batch, cells)
+            recorder.record(self.steps, decide, self._finish)
 
         invalid = worlds.invalid.numpy()[:n]
         return EpisodeResult(
             velocity=self.velocity.numpy()[:n].copy(),
             valid=invalid == 0,
-            reasons=[None if code == 0 else INVALID_REASONS.get(int(code), f"invalid ({code})") for code in invalid],
+            reasons=[None if code == 0 else InvalidReason(int(code)).description for code in invalid],
             commands=self.command_log.numpy()[:n].copy(),
             outputs=self.output_log.numpy()[:n].copy(),
             com=self.com_log.numpy()[:n].copy(),
             hinge=self.hinge_log.numpy()[:n].copy(),
-            frames=None if frames is None else frames.result(n),
+            frames=None if recorder is None else recorder.result(n),
         )
 
 
@@ -313,45 +301,42 @@ class Frames:
 
 
 class _FrameRecorder:
-    """Steps one trial eagerly, `every` physics steps at a time, copying poses to the host."""
+    """Steps one trial eagerly, `every` physics steps at a time (afresh in each phase),
+    copying poses to the host after each piece."""
 
-    def __init__(self, episode: Episode, every: int):
+    def __init__(self, worlds: RobotWorlds, every: int):
         if every < 1:
             raise EpisodeError(f"frame_every must be at least 1 physics step, got {every}")
-        self.episode, self.every = episode, every
+        self.worlds, self.every = worlds, every
         self.body_q, self.hinge, self.com = [], [], []
+        self.settle_frames = 0
 
     def _grab(self):
-        worlds = self.episode.worlds
+        worlds = self.worlds
         # .numpy() of a CPU array is a view of the live state: copy each frame.
         self.body_q.append(worlds.body_q.numpy().reshape(worlds.n_worlds, worlds.bodies_per_world, 7).copy())
         self.hinge.append(worlds.hinge_angles.numpy().copy())
         self.com.append(worlds.com().numpy().copy())
 
-    def _steps(self, n: int):
-        worlds = self.episode.worlds
+    def _run_steps(self, n: int):
         while n > 0:
             k = min(self.every, n)
-            worlds.run_steps(k)
+            self.worlds.run_steps(k)
             n -= k
             self._grab()
 
-    def run(self, batch: GenomeBatch, cells: CellState):
-        ep = self.episode
-        worlds, trial = ep.worlds, ep.trial
+    def _on_period(self, d: int):
+        if d == 0:
+            self.settle_frames = len(self.body_q)
+
+    def record(self, steps: TrialSteps, decide, finish):
+        """The trial (`run_trial`) with frames: the start, then every piece of steps."""
         self._grab()
-        self._steps(ep.steps.settle)
-        self.settle_frames = len(self.body_q)
-        for d in range(trial.decisions):
-            ep._decide(batch, cells)
-            servo.apply_commands(worlds.servo, worlds.commands, worlds.failed)
-            last = d == trial.decisions - 1
-            self._steps(ep.steps.last if last else ep.steps.period)
-        ep._finish()
+        run_trial(self.worlds, steps, decide, finish, on_period=self._on_period, run_steps=self._run_steps)
 
     def result(self, n: int) -> Frames:
         return Frames(
-            dt=self.every * self.episode.steps.dt,
+            dt=self.every * self.worlds.dt,
             settle_frames=self.settle_frames,
             body_q=np.stack(self.body_q, axis=1)[:n],
             hinge=np.stack(self.hinge, axis=1)[:n],

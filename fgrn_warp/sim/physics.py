@@ -1,12 +1,20 @@
 """Batched ATRON robot worlds: Newton model + MuJoCo solver + servo (docs/atron.md §3-4, §6).
 
-`RobotWorlds` owns everything that changes while stepping. The episode loop writes
-int32 commands into `commands` (W, M), then calls `step_control_period()`, which
-launches only device work (no host sync), so on CUDA it can be captured once with
-`wp.ScopedCapture` and replayed with `wp.capture_launch`.
+`RobotWorlds` owns everything that changes while stepping. The trial loop
+(`fgrn_warp.sim.trial.run_trial`) writes int32 commands into `commands` (W, M), then
+calls `apply_commands()` and `run_steps(n)`, which launch only device work (no host
+sync), so on CUDA a control period can be captured once with `wp.ScopedCapture` and
+replayed with `wp.capture_launch`.
+
+Two backends behind the one interface, built by `robot_worlds` from `SimConfig.backend`:
+`MujocoWarpWorlds` (MuJoCo-Warp, one Newton world per robot) and `MujocoCWorlds`
+(MuJoCo C, all robots in one world at grid offsets).
 """
 
 from __future__ import annotations
+
+import enum
+from abc import ABC, abstractmethod
 
 import newton
 import numpy as np
@@ -18,19 +26,29 @@ from fgrn_warp.sim import servo as servo_mod
 from fgrn_warp.sim.config import Backend, SimConfig
 from fgrn_warp.sim.trial import Trial
 
-# Validity reason codes of `RobotWorlds.invalid` (0 = valid). The first reason sticks.
-VALID = 0
-INVALID_NON_FINITE = 1
-INVALID_LAUNCHED_HIGH = 2
-INVALID_TOO_FAST = 3
-INVALID_OVERFLOW = 4
-INVALID_REASONS = {
-    VALID: "valid",
-    INVALID_NON_FINITE: "non-finite state",
-    INVALID_LAUNCHED_HIGH: "body launched (COM too high)",
-    INVALID_TOO_FAST: "body launched (too fast)",
-    INVALID_OVERFLOW: "contact/constraint buffer overflow",
-}
+
+class InvalidReason(enum.IntEnum):
+    """Why a robot is invalid: the codes of `RobotWorlds.invalid` (0 = valid). The first
+    reason a robot gets sticks until `reset()`."""
+
+    VALID = 0, "valid"
+    NON_FINITE = 1, "non-finite state"
+    LAUNCHED_HIGH = 2, "body launched (COM too high)"
+    TOO_FAST = 3, "body launched (too fast)"
+    OVERFLOW = 4, "contact/constraint buffer overflow"
+
+    def __new__(cls, code: int, description: str):
+        reason = int.__new__(cls, code)
+        reason._value_ = code
+        reason.description = description
+        return reason
+
+
+# The codes as the validity kernel writes them (a Warp kernel cannot read an enum member).
+_NON_FINITE = wp.constant(int(InvalidReason.NON_FINITE))
+_LAUNCHED_HIGH = wp.constant(int(InvalidReason.LAUNCHED_HIGH))
+_TOO_FAST = wp.constant(int(InvalidReason.TOO_FAST))
+_OVERFLOW = wp.constant(int(InvalidReason.OVERFLOW))
 
 
 @wp.kernel
@@ -80,16 +98,16 @@ def _check_validity(
         omega = wp.spatial_bottom(body_qd[b])
         s = p[0] + p[1] + p[2] + q[0] + q[1] + q[2] + q[3] + v[0] + v[1] + v[2] + omega[0] + omega[1] + omega[2]
         if not wp.isfinite(s):
-            reason = 1
+            reason = _NON_FINITE
         elif reason == 0 and wp.length(v) > max_speed:
-            reason = 3
+            reason = _TOO_FAST
     c = com[w]
     if reason == 0 and not wp.isfinite(c[0] + c[1] + c[2]):
-        reason = 1
+        reason = _NON_FINITE
     if reason == 0 and c[2] > max_com_height:
-        reason = 2
+        reason = _LAUNCHED_HIGH
     if reason == 0 and (overflow[w] & overflow_mask) != 0:
-        reason = 4
+        reason = _OVERFLOW
     invalid[w] = reason
 
 
@@ -129,19 +147,24 @@ def capacity_overflow_bits() -> int:
     return bits
 
 
-class RobotWorlds:
-    """`n_worlds` copies of one robot, each in its own Newton world, stepped together.
+class RobotWorlds(ABC):
+    """`n_worlds` copies of one robot stepped together, on one backend (`robot_worlds`
+    builds the one `SimConfig.backend` names).
 
-    Device arrays for the episode loop (all on `device`):
+    Device arrays for the trial loop (all on `device`):
     - `commands`: int32 (W, M), read once per control period (+1 right, -1 left, 0 stop);
     - `failed`: int32 (W, M), nonzero = module failed (holds its angle, ignores commands);
-    - `invalid`: int32 (W,), 0 valid, else a reason code of `INVALID_REASONS` (sticky
-      until `reset()`; an invalid robot is frozen at its assembled pose from then on);
+    - `invalid`: int32 (W,), 0 valid, else an `InvalidReason` (sticky until `reset()`;
+      an invalid robot is frozen at its assembled pose from then on);
     - `hinge_angles`: float32 (W, M), measured hinge angles after the latest step;
     - `com()`: float32 vec3 (W,), mass-weighted centre of mass per world.
 
     The physics step and the phases' lengths are `trial.steps(sim.substeps)` (`steps`).
     """
+
+    backend: Backend
+    captures: bool  # whether its stages can be captured as graphs and replayed
+    separate_worlds: bool  # one Newton world per robot (else all in one, at grid offsets)
 
     def __init__(
         self,
@@ -158,52 +181,14 @@ class RobotWorlds:
         self.n_worlds = int(n_worlds)
         self.n_modules = morph.n_modules
         self.device = wp.get_device(device)
-        cfg = self.cfg
-        self.backend = cfg.backend.resolved  # see SimConfig.backend
-        separate = self.backend == Backend.MUJOCO_WARP
         with wp.ScopedDevice(self.device):
             self.model, self.layout = build_model(
-                morph, self.n_worlds, cfg, device=self.device, separate_worlds=separate
+                morph, self.n_worlds, self.cfg, device=self.device, separate_worlds=self.separate_worlds
             )
             lay: RobotLayout = self.layout
             self.bodies_per_world = lay.n_bodies
-            offsets = np.zeros((self.n_worlds, 3)) if separate else robot_offsets(self.n_worlds)
-            self._offset = wp.array(offsets.astype(np.float32), dtype=wp.vec3)
-            self.solver = newton.solvers.SolverMuJoCo(
-                self.model,
-                separate_worlds=separate,
-                solver=cfg.solver,
-                integrator=cfg.integrator,
-                cone=cfg.cone,
-                iterations=cfg.iterations,
-                ls_iterations=cfg.ls_iterations,
-                tolerance=cfg.tolerance,
-                impratio=cfg.impratio,
-                njmax=(cfg.njmax or self._auto_njmax()) * (1 if separate else self.n_worlds),
-                nconmax=(cfg.nconmax or self._auto_nconmax()) * (1 if separate else self.n_worlds),
-                use_mujoco_cpu=not separate,
-            )
-            if not separate:
-                import mujoco
-
-                # MuJoCo C resets the whole (shared) world on a NaN; keep the NaN so
-                # the validity kernel flags only the robot that blew up.
-                self.solver.mj_model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
-            if separate:
-                import mujoco_warp
-
-                # A solver or line search that stops at its iteration limit is expected
-                # with our few iterations (MuJoCo C stops there silently too); keep the
-                # buffer overflow warnings, drop these, which would flood every log.
-                opt = self.solver.mjw_model.opt
-                benign = mujoco_warp.OverflowType.ITERATIONS | mujoco_warp.OverflowType.LS_ITERATIONS
-                opt.warn_overflow = int(opt.warn_overflow) & ~int(benign)
-            if cfg.noslip_iterations:
-                # Not a SolverMuJoCo argument; set it on the compiled MuJoCo model.
-                if separate:
-                    self.solver.mjw_model.opt.noslip_iterations = cfg.noslip_iterations
-                else:
-                    self.solver.mj_model.opt.noslip_iterations = cfg.noslip_iterations
+            self._offset = wp.array(self._offsets().astype(np.float32), dtype=wp.vec3)
+            self.solver = self._solver()
             self.state_0 = self.model.state()
             self.state_1 = self.model.state()
             self.control = self.model.control()
@@ -227,10 +212,33 @@ class RobotWorlds:
             self._overflow_seen = wp.zeros(w, dtype=wp.int32)
             self.servo = servo_mod.ServoState.zeros(w, m, self.device)
             self._com = wp.zeros(w, dtype=wp.vec3)
-            self._zero_commands = wp.zeros((w, m), dtype=wp.int32)
             self._initial_joint_q = wp.clone(self.model.joint_q)
             self._initial_joint_qd = wp.clone(self.model.joint_qd)
         self.reset()
+
+    # --- the backend ------------------------------------------------------------------
+    @abstractmethod
+    def _offsets(self) -> np.ndarray:
+        """(W, 3) where each robot sits in the Newton model."""
+
+    @abstractmethod
+    def _solver(self) -> newton.solvers.SolverMuJoCo:
+        """The MuJoCo solver of this backend, its options set."""
+
+    def _solver_options(self) -> dict:
+        """The SolverMuJoCo arguments both backends share (njmax and nconmax per world)."""
+        cfg = self.cfg
+        return dict(
+            solver=cfg.solver,
+            integrator=cfg.integrator,
+            cone=cfg.cone,
+            iterations=cfg.iterations,
+            ls_iterations=cfg.ls_iterations,
+            tolerance=cfg.tolerance,
+            impratio=cfg.impratio,
+            njmax=cfg.njmax or self._auto_njmax(),
+            nconmax=cfg.nconmax or self._auto_nconmax(),
+        )
 
     # --- sizing ---------------------------------------------------------------------
     def _auto_nconmax(self) -> int:
@@ -332,13 +340,15 @@ class RobotWorlds:
         """The trial's settling (1 s) with all motors holding their current goals."""
         self.run_steps(self.steps.settle)
 
-    def step_control_period(self, n_steps: int | None = None) -> None:
-        """Apply `commands` once as new goals, then run all physics steps of one control period.
-
-        Device work only (capturable as a CUDA graph); `commands` is read at launch time.
-        `n_steps` (default: the trial's period) shortens it, e.g. for a trial's last part.
-        """
+    def apply_commands(self) -> None:
+        """`commands` once as new servo goals (failed modules ignore theirs); device work,
+        `commands` read at launch time."""
         servo_mod.apply_commands(self.servo, self.commands, self.failed)
+
+    def step_control_period(self, n_steps: int | None = None) -> None:
+        """Apply `commands`, then run all physics steps of one control period (`n_steps`,
+        default the trial's period, shortens it). Device work only (capturable)."""
+        self.apply_commands()
         self.run_steps(self.steps.period if n_steps is None else n_steps)
 
     def _update_com(self) -> None:
@@ -385,3 +395,68 @@ class RobotWorlds:
         """Host convenience: copy a bool/int (W, M) or (M,) mask into `failed`."""
         f = np.broadcast_to(np.asarray(failed, dtype=np.int32), (self.n_worlds, self.n_modules))
         self.failed.assign(np.ascontiguousarray(f))
+
+
+class MujocoWarpWorlds(RobotWorlds):
+    """MuJoCo-Warp: one Newton world per robot, all at the origin, so a robot's result
+    does not depend on its world index or the batch; its stages can be captured."""
+
+    backend = Backend.MUJOCO_WARP
+    captures = True
+    separate_worlds = True
+
+    def _offsets(self) -> np.ndarray:
+        return np.zeros((self.n_worlds, 3))
+
+    def _solver(self) -> newton.solvers.SolverMuJoCo:
+        import mujoco_warp
+
+        solver = newton.solvers.SolverMuJoCo(
+            self.model, separate_worlds=True, use_mujoco_cpu=False, **self._solver_options()
+        )
+        # A solver or line search that stops at its iteration limit is expected with our
+        # few iterations (MuJoCo C stops there silently too); keep the buffer overflow
+        # warnings, drop these, which would flood every log.
+        opt = solver.mjw_model.opt
+        benign = mujoco_warp.OverflowType.ITERATIONS | mujoco_warp.OverflowType.LS_ITERATIONS
+        opt.warn_overflow = int(opt.warn_overflow) & ~int(benign)
+        if self.cfg.noslip_iterations:  # not a SolverMuJoCo argument: set on the compiled model
+            opt.noslip_iterations = self.cfg.noslip_iterations
+        return solver
+
+
+class MujocoCWorlds(RobotWorlds):
+    """MuJoCo C: all robots in one MuJoCo world at grid offsets, each its own constraint
+    island; stepped from Python, so its stages are not captured."""
+
+    backend = Backend.MUJOCO_CPU
+    captures = False
+    separate_worlds = False
+
+    def _offsets(self) -> np.ndarray:
+        return robot_offsets(self.n_worlds)
+
+    def _solver(self) -> newton.solvers.SolverMuJoCo:
+        import mujoco
+
+        options = self._solver_options()
+        options["njmax"] *= self.n_worlds  # one world holds every robot's rows and contacts
+        options["nconmax"] *= self.n_worlds
+        solver = newton.solvers.SolverMuJoCo(self.model, separate_worlds=False, use_mujoco_cpu=True, **options)
+        # MuJoCo C resets the whole (shared) world on a NaN; keep the NaN so the validity
+        # kernel flags only the robot that blew up.
+        solver.mj_model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+        if self.cfg.noslip_iterations:  # not a SolverMuJoCo argument: set on the compiled model
+            solver.mj_model.opt.noslip_iterations = self.cfg.noslip_iterations
+        return solver
+
+
+WORLDS = {Backend.MUJOCO_WARP: MujocoWarpWorlds, Backend.MUJOCO_CPU: MujocoCWorlds}
+
+
+def robot_worlds(
+    morph: Morphology, n_worlds: int, sim: SimConfig | None = None, trial: Trial | None = None, device=None
+) -> RobotWorlds:
+    """`n_worlds` copies of `morph` on the backend `sim.backend` names, stepping as `trial` times it."""
+    sim = sim or SimConfig()
+    return WORLDS[sim.backend.resolved](morph, n_worlds, sim, trial, device=device)

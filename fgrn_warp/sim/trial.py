@@ -1,21 +1,28 @@
-"""The trial (docs/atron.md §4): its timing, and the same timing in physics steps.
+"""The trial (docs/atron.md §4): its timing, the same timing in physics steps, and the
+loop that runs it.
 
 `Trial` is the one holder of the trial's timing: the experiment configs' `trial:`
 section, best.json and champion records store its `to_dict()`. The physics step is
 the simulation's (`SimConfig.substeps` steps per control period), so
-`Trial.steps(substeps)` is the one place where seconds become physics steps. A plain
-module: no Warp, nothing of `evo`.
+`Trial.steps(substeps)` is the one place where seconds become physics steps, and
+`run_trial` the one loop over them: settle, then per decision the cells' tick, the
+commands to the servo and the period's physics steps. A plain module: no Warp, nothing
+of `evo`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.fields import check_fields
+
+if TYPE_CHECKING:
+    from fgrn_warp.sim.physics import RobotWorlds
 
 
 class TrialError(FgrnError):
@@ -101,3 +108,46 @@ class TrialSteps:
     def total(self) -> int:
         """Physics steps of the whole trial, settling included."""
         return self.settle + (self.decisions - 1) * self.period + self.last
+
+
+def run_trial(
+    worlds: RobotWorlds,
+    steps: TrialSteps,
+    decide: Callable[[], None] | None = None,
+    finish: Callable[[], None] | None = None,
+    on_period: Callable[[int], None] | None = None,
+    run_steps: Callable[[int], None] | None = None,
+    stage: Callable[[str, Callable[[], None]], None] | None = None,
+) -> None:
+    """Settle, then per decision: `decide` (device work that writes `worlds.commands`,
+    e.g. the FGRN tick), the commands to the servo, the period's physics steps; after
+    the last period, `finish`.
+
+    `on_period(d)` runs on the host before decision d (d = 0 right after settling);
+    `run_steps(n)` runs n physics steps (default `worlds.run_steps`; a recorder steps in
+    pieces and reads the state between them); `stage(name, fn)` runs each stage, named
+    "settle", "period" (every one but the last, all the same work) and "last" (the last
+    period and `finish`), so that an episode can capture each as a graph once and
+    replay it."""
+    run_steps = run_steps or worlds.run_steps
+    stage = stage or (lambda name, fn: fn())
+
+    def period(n: int) -> None:
+        if decide is not None:
+            decide()
+        worlds.apply_commands()
+        run_steps(n)
+
+    def last() -> None:
+        period(steps.last)
+        if finish is not None:
+            finish()
+
+    stage("settle", lambda: run_steps(steps.settle))
+    for d in range(steps.decisions):
+        if on_period is not None:
+            on_period(d)
+        if d < steps.decisions - 1:
+            stage("period", lambda: period(steps.period))
+        else:
+            stage("last", last)
