@@ -75,11 +75,11 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
     import warp as wp
 
     from fgrn_warp.robot.morphology import analyse, load_robot
-    from fgrn_warp.sim.physics import RobotWorlds
+    from fgrn_warp.sim.physics import robot_worlds
 
     cfg = _sim_config(changes)
     morph = analyse(load_robot("two_wheeler"))
-    rw = RobotWorlds(morph, 1, cfg, device="cpu")
+    rw = robot_worlds(morph, 1, cfg, device="cpu")
     solver = rw.solver
     mjm = solver.mj_model
     mjd = solver.mj_data if rw.backend == "mujoco_cpu" else mujoco.MjData(mjm)
@@ -96,18 +96,16 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
     rw.settle()
     start = rw.com().numpy()[0].copy()
     rw.set_commands(-np.array(COMMANDS) if reverse else np.array(COMMANDS))
-    from fgrn_warp.sim import servo
-
-    servo.apply_commands(rw.servo, rw.commands, rw.failed)
-    steps = round(seconds / cfg.dt)
-    per_period = cfg.substeps
+    rw.apply_commands()
+    steps = round(seconds / rw.dt)
+    per_period = rw.steps.period
     samples = {w: {"slip": [], "rim": [], "jitter": [], "r": [], "axial": [], "tilt": []} for w in wheels}
     skid_n, skid_t, heading = [], [], []
     q_prev = rw.state_0.joint_q.numpy()
     hinge_start = {w: q_prev[hinge_q[w]] for w in wheels}
     for k in range(1, steps + 1):
         if k % per_period == 0:
-            servo.apply_commands(rw.servo, rw.commands, rw.failed)
+            rw.apply_commands()
         rw.run_steps(1)
         if k % sample_every:
             continue
@@ -160,13 +158,13 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
         skid_t.append(t_by)
     end = rw.com().numpy()[0]
     q = rw.state_0.joint_q.numpy()
-    drive = steps * cfg.dt
+    drive = steps * rw.dt
     d = (end - start)[:2]
     turned = {w: abs(q[hinge_q[w]] - hinge_start[w]) for w in wheels}
     velocity = float(np.linalg.norm(d) / drive)
     drift = math.degrees(abs(math.remainder(heading[-1] - heading[0], 2 * math.pi))) if heading else float("nan")
     out = {
-        "backend": rw.backend,
+        "backend": str(rw.backend),
         "velocity": velocity,
         "of_limit": velocity / ROLLING_LIMIT,
         "drift_deg": drift,

@@ -11,7 +11,6 @@ index alone: the chaos level of this genome, which sets the regression tolerance
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import math
@@ -34,6 +33,8 @@ from fgrn_warp.evo.run_folder import (
 )
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.sim.config import SimConfig, SimConfigError, simulation_record
+from fgrn_warp.sim.trial import Trial
 
 FORMAT = "fgrn-champion/1"
 CHAMPIONS_DIR = Path(__file__).resolve().parents[1] / "assets" / "champions"
@@ -83,23 +84,19 @@ def simulation_hash(sim: dict) -> str:
 
 
 def resolved_simulation(simulation: dict, trial: dict) -> dict:
-    """The full SimConfig (every field) an episode of this config runs with."""
-    from fgrn_warp.sim.episode import EpisodeError, Trial, sim_config
-
-    try:
-        return dataclasses.asdict(sim_config(simulation, Trial.from_dict(trial)))
-    except EpisodeError as exc:
-        raise ChampionError(str(exc)) from None
+    """The full SimConfig (every field, and the trial's timing under its old names) an
+    episode of this config runs with."""
+    t = Trial.from_dict(trial)
+    return simulation_record(SimConfig.from_dict(simulation, source="simulation", trial=t), t)
 
 
 def check_simulation(record: dict, source: str = "champion") -> dict:
     """The recorded simulation dict merged onto the current SimConfig defaults; its hash
     must equal the recorded one, else the simulation changed (a field added, removed or
     renamed) and the recorded velocity no longer applies."""
-    from fgrn_warp.sim.config import SimConfig, SimConfigError
-
     recorded = record["simulation"]
-    current = dataclasses.asdict(SimConfig())
+    trial = Trial.from_dict(record["trial"], source=f"{source}: trial")
+    current = simulation_record(SimConfig(), trial)
     gone = sorted(set(recorded) - set(current))
     if gone:
         raise ChampionError(
@@ -108,7 +105,7 @@ def check_simulation(record: dict, source: str = "champion") -> dict:
         )
     merged = {**current, **recorded}
     try:
-        SimConfig.from_dict(merged, source=f"{source}: simulation")
+        SimConfig.from_dict(merged, source=f"{source}: simulation", trial=trial)
     except SimConfigError as exc:
         raise ChampionError(f"{source}: the simulation changed: {exc}") from None
     digest = simulation_hash(merged)

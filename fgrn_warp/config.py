@@ -12,7 +12,7 @@ GA owns is validated strictly at load time; errors name the file and the field.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import yaml
@@ -20,8 +20,10 @@ import yaml
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.fields import check_fields
 from fgrn_warp.robot.morphology import RobotError, load_robot
 from fgrn_warp.sim.config import SimConfig, SimConfigError
+from fgrn_warp.sim.trial import Trial, TrialError, decisions_for
 
 FORMAT = "fgrn-experiment/1"
 EXPERIMENTS_DIR = Path(__file__).resolve().parents[1] / "assets" / "experiments"
@@ -31,18 +33,22 @@ class ConfigError(FgrnError):
     """An experiment config (file, override or run folder) that cannot be used."""
 
 
+PROBABILITY = {"ge": 0.0, "le": 1.0}
+
+
 @dataclass(frozen=True)
 class GAParams:
     """The steady-state GA with lifespan limits (docs/experiments.md, Table 1)."""
 
-    population: int = 20  # P
-    children: int = 16  # K, made and evaluated each generation
-    generations: int = 50  # the initial population counts as generation 0
-    crossover_rate: float = 0.4
-    mutation_rate: float = 0.01
-    parent_fraction: float = 0.4  # parents come from this best fraction of the population ...
-    parent_from_all_rate: float = 0.01  # ... except with this probability, from all of it
-    lifespan: int = 10  # a parent of this age dies
+    population: int = field(default=20, metadata={"ge": 2})  # P
+    children: int = field(default=16, metadata={"ge": 1})  # K ≤ P, made and evaluated each generation
+    generations: int = field(default=50, metadata={"ge": 1})  # the initial population counts as generation 0
+    crossover_rate: float = field(default=0.4, metadata=PROBABILITY)
+    mutation_rate: float = field(default=0.01, metadata=PROBABILITY)
+    # parents come from this best fraction of the population ...
+    parent_fraction: float = field(default=0.4, metadata={"gt": 0.0, "le": 1.0})
+    parent_from_all_rate: float = field(default=0.01, metadata=PROBABILITY)  # ... except with this probability
+    lifespan: int = field(default=10, metadata={"ge": 1})  # a parent of this age dies
 
     @property
     def evaluations(self) -> int:
@@ -52,7 +58,7 @@ class GAParams:
 
 @dataclass(frozen=True)
 class GenomeSettings:
-    environmental_genes: int = 9  # at birth (Table 1: 10 for the crawler)
+    environmental_genes: int = field(default=9, metadata={"ge": 0})  # at birth (Table 1: 10 for the crawler)
     tilt_input: bool = False  # docs/model.md §6 input 9 (the crawler enables it)
 
 
@@ -61,19 +67,6 @@ class EvaluationSettings:
     """How batches are evaluated; never what they give (results do not depend on it)."""
 
     workers: int | str | None = None  # None: one per core on a CPU, 1 on a GPU; N; 'ray' or 'ray://HOST:PORT'
-
-
-@dataclass(frozen=True)
-class TrialSettings:
-    """docs/atron.md §4: settle, then `decisions` control periods over `duration_s`."""
-
-    settle_s: float = 1.0
-    control_period_s: float = 1.5
-    decisions: int = 34  # at t = 0, 1.5, …, 49.5 s
-    duration_s: float = 50.0  # velocity = distance / duration_s
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -88,11 +81,6 @@ class ContinueFrom:
         return {"run_folder": self.run_folder, "runs": None if self.runs is None else list(self.runs)}
 
 
-def decisions_for(duration_s: float, control_period_s: float) -> int:
-    """Decisions at t = 0, period, … strictly before the end of the trial."""
-    return max(1, math.ceil(duration_s / control_period_s - 1e-9))
-
-
 @dataclass(frozen=True)
 class ExperimentConfig:
     name: str  # names the run folders: runs/<name>-<time>-s<seed>/
@@ -104,7 +92,7 @@ class ExperimentConfig:
     ga: GAParams = field(default_factory=GAParams)
     genome: GenomeSettings = field(default_factory=GenomeSettings)
     fgrn: FgrnOptions = field(default_factory=FgrnOptions)  # the FGRN rules that are options
-    trial: TrialSettings = field(default_factory=TrialSettings)
+    trial: Trial = field(default_factory=Trial)
     simulation: dict = field(default_factory=dict)  # passed through to fgrn_warp.sim.config
     evaluation: EvaluationSettings = field(default_factory=EvaluationSettings)
     continue_from: ContinueFrom | None = None  # None: generation 0 is random genomes
@@ -123,7 +111,7 @@ class ExperimentConfig:
             "ga": asdict(self.ga),
             "genome": asdict(self.genome),
             "fgrn": self.fgrn.to_dict(),
-            "trial": asdict(self.trial),
+            "trial": self.trial.to_dict(),
             "simulation": dict(self.simulation),
             "evaluation": asdict(self.evaluation),
             "continue_from": None if self.continue_from is None else self.continue_from.to_dict(),
@@ -180,16 +168,14 @@ class ExperimentConfig:
                 f"{source}: field 'simulation' must be a mapping (passed to fgrn_warp.sim.config), got "
                 f"{type(simulation).__name__}"
             )
-        _check_simulation(simulation, source)
+        try:  # every section's error is the config's (ConfigError), naming the file and the field
+            trial = Trial.from_dict(data.get("trial"), source)
+        except TrialError as exc:
+            raise ConfigError(str(exc)) from None
+        _check_simulation(simulation, trial, source)
         ga = _section(GAParams, data.get("ga", {}), source, "ga")
         genome = _section(GenomeSettings, data.get("genome", {}), source, "genome")
-        trial = _section(TrialSettings, data.get("trial", {}), source, "trial")
         _check_ga(ga, source)
-        if genome.environmental_genes < 0:
-            raise ConfigError(
-                f"{source}: field 'genome.environmental_genes' must be ≥ 0, got {genome.environmental_genes}"
-            )
-        _check_trial(trial, source)
         try:  # no section (or null): the first rules, as in a config from before the options existed
             fgrn = options_of_record(data.get("fgrn"))
         except FgrnOptionsError as exc:
@@ -242,29 +228,8 @@ def _int(value, source: str, key: str, minimum: int | None = None) -> int:
 
 
 def _section(cls, data, source: str, name: str):
-    """A frozen dataclass from a mapping: known keys only, each of its field's type."""
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: field '{name}' must be a mapping, got {type(data).__name__}")
-    _no_unknown(data, {f.name for f in fields(cls)}, source, name)
-    values = {}
-    for f in fields(cls):
-        if f.name not in data:
-            continue
-        value, key = data[f.name], f"{name}.{f.name}"
-        kind = type(f.default)
-        if kind is bool:
-            if not isinstance(value, bool):
-                raise ConfigError(f"{source}: field '{key}' must be true or false, got {value!r}")
-        elif kind is int:
-            value = _int(value, source, key)
-        elif kind is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(f"{source}: field '{key}' must be a finite number, got {value!r}")
-            value = float(value)
-        values[f.name] = value
-    return cls(**values)
+    """A frozen dataclass from a mapping, checked by its fields (fgrn_warp.fields)."""
+    return cls(**check_fields(cls, data, source, section=name, error=ConfigError))
 
 
 def _evaluation(data, source: str) -> EvaluationSettings:
@@ -279,12 +244,12 @@ def _evaluation(data, source: str) -> EvaluationSettings:
         raise ConfigError(f"{source}: field 'evaluation.workers' {exc}") from None
 
 
-def _check_simulation(simulation: dict, source: str) -> None:
+def _check_simulation(simulation: dict, trial: Trial, source: str) -> None:
     """The `simulation` section is the simulator's (fgrn_warp.sim.config, a plain
     dataclass module): checked here too, so a bad value stops before anything is
     written or built."""
     try:
-        SimConfig.from_dict(simulation, source="simulation")
+        SimConfig.from_dict(simulation, source="simulation", trial=trial)
     except SimConfigError as exc:
         raise ConfigError(f"{source}: {exc}") from None
 
@@ -321,35 +286,9 @@ def _check_ga(ga: GAParams, source: str) -> None:
     def bad(key, why, value):
         raise ConfigError(f"{source}: field 'ga.{key}' {why}, got {value}")
 
-    if ga.population < 2:
-        bad("population", "must be ≥ 2", ga.population)
-    if not 1 <= ga.children <= ga.population:
+    """What the fields alone cannot say (each field's bounds are in its metadata)."""
+    if ga.children > ga.population:
         bad("children", f"must be between 1 and ga.population ({ga.population})", ga.children)
-    if ga.generations < 1:
-        bad("generations", "must be ≥ 1 (generation 0 is the initial population)", ga.generations)
-    if ga.lifespan < 1:
-        bad("lifespan", "must be ≥ 1", ga.lifespan)
-    for key in ("crossover_rate", "mutation_rate", "parent_from_all_rate"):
-        if not 0.0 <= getattr(ga, key) <= 1.0:
-            bad(key, "must be a probability in [0, 1]", getattr(ga, key))
-    if not 0.0 < ga.parent_fraction <= 1.0:
-        bad("parent_fraction", "must be in (0, 1]", ga.parent_fraction)
-
-
-def _check_trial(trial: TrialSettings, source: str) -> None:
-    for key in ("control_period_s", "duration_s"):
-        if getattr(trial, key) <= 0:
-            raise ConfigError(f"{source}: field 'trial.{key}' must be > 0, got {getattr(trial, key)}")
-    if trial.settle_s < 0:
-        raise ConfigError(f"{source}: field 'trial.settle_s' must be ≥ 0, got {trial.settle_s}")
-    expected = decisions_for(trial.duration_s, trial.control_period_s)
-    if trial.decisions != expected:
-        raise ConfigError(
-            f"{source}: field 'trial.decisions' is {trial.decisions}, but a {trial.duration_s:g} s trial with "
-            f"control period {trial.control_period_s:g} s has {expected} decisions (t = 0, "
-            f"{trial.control_period_s:g}, …); "
-            f"set trial.decisions to {expected}"
-        )
 
 
 # ---- finding, loading and overriding -----------------------------------------------------
@@ -469,4 +408,4 @@ def with_trial_seconds(config: ExperimentConfig, seconds: float) -> ExperimentCo
     trial = replace(
         config.trial, duration_s=float(seconds), decisions=decisions_for(seconds, config.trial.control_period_s)
     )
-    return ExperimentConfig.from_dict({**config.to_dict(), "trial": asdict(trial)}, source=config.source)
+    return ExperimentConfig.from_dict({**config.to_dict(), "trial": trial.to_dict()}, source=config.source)

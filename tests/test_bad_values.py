@@ -8,9 +8,10 @@ import dataclasses
 import pytest
 
 from fgrn_warp.cli import main
-from fgrn_warp.config import GAParams, GenomeSettings, TrialSettings
+from fgrn_warp.config import GAParams, GenomeSettings
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.sim.config import SimConfig
+from fgrn_warp.sim.trial import Trial
 
 
 def _wrong(value) -> str:
@@ -36,7 +37,7 @@ def _fields():
     for section, cls in (
         ("ga", GAParams),
         ("genome", GenomeSettings),
-        ("trial", TrialSettings),
+        ("trial", Trial),
         ("fgrn", FgrnOptions),
         ("simulation", SimConfig),
     ):

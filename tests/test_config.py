@@ -60,7 +60,7 @@ def test_resolved_config_round_trips():
         (lambda d: d["trial"].update(seconds=3), "'trial.seconds'"),
         (lambda d: d["genome"].update(regulatory_genes=3), "'genome.regulatory_genes'"),
         (lambda d: d["ga"].update(population="twenty"), "'ga.population' must be an integer"),
-        (lambda d: d["ga"].update(mutation_rate=1.5), "'ga.mutation_rate' must be a probability"),
+        (lambda d: d["ga"].update(mutation_rate=1.5), r"'ga.mutation_rate' must be in \[0, 1\]"),
         (lambda d: d["ga"].update(children=21), "'ga.children'"),
         (lambda d: d["genome"].update(tilt_input="yes"), "'genome.tilt_input' must be true or false"),
         (lambda d: d.update(runs=0), "'runs' must be ≥ 1"),

@@ -101,12 +101,14 @@ def test_survivors_lifespan_and_ties():
     children = individuals([0.9, 0.2, 0.8, 0.9], born=1, rng=np.random.default_rng(9))
     nxt = next_population(parents, children, ga)
     assert len(nxt) == 6
-    # The best P − K = 2 survivors (ties in rank order), then the children, ranked stably:
-    # at equal velocity, survivors before children and earlier children first.
-    assert nxt[0] is tie_first and nxt[1] is tie_second
+    # The best P − K = 2 survivors (ties in rank order), a year older, then the children,
+    # ranked stably: at equal velocity, survivors before children and earlier children first.
+    assert nxt[0].genome is tie_first.genome and nxt[1].genome is tie_second.genome
+    assert nxt[0].age == nxt[1].age == 1
     assert nxt[2] is children[0] and nxt[3] is children[3]
     assert [p.velocity for p in nxt] == [0.9, 0.9, 0.9, 0.9, 0.8, 0.2]
-    assert tie_first.age == 1 and children[0].age == 0
+    # Nothing given is changed: the old population keeps its ages.
+    assert tie_first.age == 0 and parents[2].age == 2 and children[0].age == 0
 
 
 def test_invalid_individuals_score_zero_and_are_counted(tmp_path):

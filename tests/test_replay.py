@@ -261,7 +261,7 @@ def _run_folder(tmp_path, genome_file, velocities=(0.01, 0.02)):
     for run, velocity in enumerate(velocities):
         (folder / f"run-{run:02d}").mkdir()
         (folder / f"run-{run:02d}" / "best.json").write_text(
-            json.dumps({"run": run, "velocity": velocity, "genome": genome})
+            json.dumps({"robot": "crawler", "run": run, "seed": 1, "born": 0, "velocity": velocity, "genome": genome})
         )
     return folder
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import re
 
@@ -13,10 +12,9 @@ from fgrn_warp.robot.morphology import RobotError
 
 
 def _run(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser()
-    cli.add_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return args.run(args)
+    from fgrn_warp.cli import main
+
+    return main(argv)
 
 
 def test_show_lists_modules_groups_and_features(capsys):

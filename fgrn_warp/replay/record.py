@@ -18,8 +18,13 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.errors import FgrnError
+from fgrn_warp.evaluation import EvaluatorSpec
+from fgrn_warp.evaluators import make_evaluator
+from fgrn_warp.evo.run_folder import BestOfRun, best_path, best_paths, read_bests, read_config
 from fgrn_warp.fgrn.genome import Genome, load_genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.robot.morphology import default_tilt_input
+from fgrn_warp.sim.trial import Trial
 
 # Connector 0 of a north hemisphere in its own frame (docs/atron.md §1); the
 # south hemisphere's shape frame is flipped, so the same point is its connector 4.
@@ -39,7 +44,7 @@ class ReplaySource:
     genome: Genome
     robot: str
     label: str  # where the genome came from, for titles and messages
-    trial: dict  # fgrn_warp.sim.episode.Trial fields
+    trial: dict  # fgrn_warp.sim.trial.Trial fields
     sim: dict = field(default_factory=dict)  # the simulation section of a config
     tilt_input: bool = False
     failed_modules: tuple[str, ...] = ()
@@ -47,10 +52,8 @@ class ReplaySource:
     options: FgrnOptions = field(default_factory=FgrnOptions)  # the FGRN rules the cells run under
 
 
-def run_folder_best(folder: Path, run: int | None = None) -> Path:
+def run_folder_best(folder: Path, run: int | None = None) -> BestOfRun:
     """run-NN/best.json of `run`, or of the run with the best recorded velocity."""
-    from fgrn_warp.evo.run_folder import best_path, best_paths
-
     if run is not None:
         path = best_path(folder, run)
         if not path.is_file():
@@ -58,18 +61,18 @@ def run_folder_best(folder: Path, run: int | None = None) -> Path:
                 f"{folder}: run {run} has no best.json ({path} is missing); runs with one: "
                 f"{', '.join(str(n) for n, _ in best_paths(folder)) or 'none'}"
             )
-        return path
-    bests = best_paths(folder)
+        return BestOfRun.read(path)
+    bests = read_bests(folder)
     if not bests:
         raise ReplayError(f"{folder}: no run-NN/best.json yet (the run folder has not finished generation 0)")
-    return max(bests, key=lambda item: _velocity(item[1]))[1]
+    return max((best for _, best in bests), key=lambda best: best.velocity)
 
 
-def _velocity(path: Path) -> float:
-    try:
-        return float(json.loads(path.read_text()).get("velocity", -math.inf))
-    except (OSError, ValueError, AttributeError):
-        return -math.inf
+def trial_of(seconds: float, period: float = 1.5, settle: float = 1.0) -> dict:
+    """The `trial:` section of a replay of `seconds` (`--seconds`)."""
+    if not seconds > 0:
+        raise ReplayError(f"--seconds must be positive, got {seconds}")
+    return Trial.lasting(float(seconds), period, settle).to_dict()
 
 
 def replay_source(
@@ -88,39 +91,30 @@ def replay_source(
     `seconds`, `failed` and `tilt` override what the folder or file says; `options`
     maps the recorded FGRN rules to the ones to run (the command line's `--set fgrn.…`)."""
     options = options or (lambda recorded: recorded)
-    from fgrn_warp.config import ConfigError
-    from fgrn_warp.evo.run_folder import RunFolderError, read_config
-    from fgrn_warp.sim.cli import default_tilt, trial_for
-
     path = Path(path)
     if path.is_dir():
-        try:
-            config = read_config(path)
-        except (RunFolderError, ConfigError) as exc:
-            raise ReplayError(str(exc)) from None
+        config = read_config(path)
         if robot is not None and Path(robot).stem != Path(config.robot).stem:
             raise ReplayError(
                 f"--robot {robot}: the run folder {path} evolved robot {config.robot!r}; "
                 "leave --robot out for a run folder"
             )
         best = run_folder_best(path, run)
-        genome = load_genome(best)
-        record = json.loads(best.read_text())
         return ReplaySource(
-            genome=genome,
+            genome=best.genome,
             robot=config.robot,
-            label=f"{path.name} run {int(record.get('run', 0))}",
+            label=f"{path.name} run {best.run}",
             trial=(
                 config.trial.to_dict()
                 if seconds is None
-                else trial_for(seconds, config.trial.control_period_s, config.trial.settle_s)
+                else trial_of(seconds, config.trial.control_period_s, config.trial.settle_s)
             ),
             sim=dict(config.simulation),
             tilt_input=config.genome.tilt_input if tilt is None else tilt,
             failed_modules=tuple(config.failed_modules if failed is None else failed),
             recorded_velocity=None
             if seconds is not None or failed is not None or options(config.fgrn) != config.fgrn
-            else record.get("velocity"),
+            else best.velocity,
             options=options(config.fgrn),
         )
     if not path.exists():
@@ -136,7 +130,7 @@ def replay_source(
     if robot is None:
         raise ReplayError(f"{path}: a genome file needs --robot ROBOT (a name in assets/robots or a robot YAML)")
     if tilt is None:
-        tilt = bool(meta["tilt_input"]) if "tilt_input" in meta else default_tilt(robot)
+        tilt = bool(meta["tilt_input"]) if "tilt_input" in meta else default_tilt_input(robot)
     if failed is None and champion:
         failed = list(meta.get("failed_modules") or ())
     same = (
@@ -149,13 +143,13 @@ def replay_source(
     try:  # a champion or best-of-run file carries the rules it evolved under (none: the first rules)
         recorded = options_of_record(meta.get("fgrn")) if meta else FgrnOptions()
     except FgrnOptionsError as exc:
-        raise ReplayError(f"{path}: {exc}") from None
+        raise ReplayError(f"{path}: {exc}") from None  # names the file, which the options cannot
     same = same and options(recorded) == recorded
     return ReplaySource(
         genome=genome,
         robot=robot,
         label=path.name,
-        trial=trial or trial_for(50.0 if seconds is None else seconds),
+        trial=trial or trial_of(50.0 if seconds is None else seconds),
         sim=dict(meta["simulation"]) if champion and isinstance(meta.get("simulation"), dict) else {},
         tilt_input=tilt,
         failed_modules=tuple(failed or ()),
@@ -198,7 +192,7 @@ class Replay:
 
     source: ReplaySource
     morph: object  # fgrn_warp.robot.morphology.Morphology
-    trial: object  # fgrn_warp.sim.episode.Trial
+    trial: object  # fgrn_warp.sim.trial.Trial
     failed: np.ndarray  # bool (M,)
     inputs: np.ndarray  # float (M, 9 or 10): each module's FGRN inputs
     velocity: float
@@ -248,28 +242,26 @@ def record(
     simulation; `evaluator` reuses an EpisodeEvaluator built for the same settings."""
     import warnings
 
-    from fgrn_warp.robot.morphology import RobotError, module_inputs
-    from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
+    from fgrn_warp.robot.morphology import module_inputs
 
     warnings.filterwarnings("ignore", module="newton")  # solver set-up notes, not errors
     if evaluator is None:
-        try:
-            evaluator = EpisodeEvaluator(
+        evaluator = make_evaluator(
+            EvaluatorSpec(
                 source.robot,
-                sim=source.sim,
-                trial=source.trial,
+                sim=dict(source.sim),
+                trial=dict(source.trial),
                 device=device,
                 tilt_input=source.tilt_input,
-                failed_modules=list(source.failed_modules),
-                options=source.options,
-            )
-        except (RobotError, EpisodeError) as exc:
-            raise ReplayError(str(exc)) from None
-    morph, trial, sim = evaluator.morph, evaluator.trial, evaluator.sim
+                failed_modules=tuple(source.failed_modules),
+                options=source.options.to_dict(),
+            ),
+            workers=1,
+        )
+    morph, trial = evaluator.morph, evaluator.trial
+    steps = trial.steps(evaluator.sim.substeps)
     total_s = trial.settle_s + trial.duration_s
-    every = frame_every(
-        total_s, sim.dt, max_frames, fps, (sim.settle_steps, sim.substeps, trial.last_period_steps(sim))
-    )
+    every = frame_every(total_s, steps.dt, max_frames, fps, (steps.settle, steps.period, steps.last))
     result = evaluator.run([source.genome], frame_every=every, options=source.options)
     frames = result.frames
     keep = _thin(len(frames.body_q[0]), max_frames)

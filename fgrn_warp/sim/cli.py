@@ -37,44 +37,37 @@ def argparse_bool():
     return argparse.BooleanOptionalAction
 
 
-def default_tilt(robot: str) -> bool:
-    """The experiments give crawlers the tilt input (docs/model.md §6, Table 1: 10 environmental genes)."""
-    return Path(robot).stem.startswith("crawler")
-
-
 def trial_for(seconds: float, period: float = 1.5, settle: float = 1.0) -> dict:
-    """The trial of `seconds` with decisions every `period` strictly before its end."""
+    """The `trial:` section of a trial of `seconds` with decisions every `period`
+    strictly before its end (`Trial.lasting`)."""
     from fgrn_warp.cli import UsageError
+    from fgrn_warp.sim.trial import Trial
 
     if not seconds > 0:
         raise UsageError(f"--seconds must be positive, got {seconds}")
-    decisions = max(1, int(np.ceil(seconds / period - 1e-9)))
-    return {"settle_s": settle, "control_period_s": period, "decisions": decisions, "duration_s": float(seconds)}
+    return Trial.lasting(float(seconds), period, settle).to_dict()
 
 
 def cmd_evaluate(args) -> int:
     from fgrn_warp.cli import UsageError, fgrn_options, recorded_options
     from fgrn_warp.fgrn.genome import load_genome_record
-    from fgrn_warp.robot.morphology import RobotError
-    from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
+    from fgrn_warp.robot.morphology import default_tilt_input
+    from fgrn_warp.sim.episode import EpisodeEvaluator
 
     genome, record = load_genome_record(args.genome)
     options = fgrn_options(args.fgrn_set, recorded_options(record))
     trace = Path(args.trace) if args.trace else None
     if trace and not trace.parent.is_dir():
         raise UsageError(f"--trace {trace}: folder {trace.parent} does not exist")
-    tilt = default_tilt(args.robot) if args.tilt is None else args.tilt
-    try:
-        evaluator = EpisodeEvaluator(
-            args.robot,
-            trial=trial_for(args.seconds),
-            device=args.device,
-            tilt_input=tilt,
-            failed_modules=args.failed,
-            options=options,
-        )
-    except (RobotError, EpisodeError) as exc:
-        raise UsageError(str(exc)) from None
+    tilt = default_tilt_input(args.robot) if args.tilt is None else args.tilt
+    evaluator = EpisodeEvaluator(
+        args.robot,
+        trial=trial_for(args.seconds),
+        device=args.device,
+        tilt_input=tilt,
+        failed_modules=args.failed,
+        options=options,
+    )
     result = evaluator.run([genome])
     names = evaluator.morph.module_names
     commands = {name: result.commands[0, :, m].tolist() for m, name in enumerate(names)}

@@ -1,11 +1,12 @@
 """The coupled episode (docs/atron.md §3–§6, docs/model.md §6): FGRN cells and Newton physics in
 one loop, W worlds, one robot and one genome each.
 
-Per trial: settle 1 s with motors holding, then `decisions` control decisions one
-control period apart. At each decision every cell of every world runs one FGRN tick,
-its command goes to the servo, then the physics substeps of the period run. All of it
-is device work: no host sync and no Python loop over worlds or modules. On CUDA one
-control period is captured once per batch as a graph and replayed.
+Per trial (`fgrn_warp.sim.trial.run_trial`): settle 1 s with motors holding, then
+`decisions` control decisions one control period apart. At each decision every cell of
+every world runs one FGRN tick, its command goes to the servo, then the physics
+substeps of the period run. All of it is device work: no host sync and no Python loop
+over worlds or modules. With MuJoCo-Warp each stage of the trial is captured once per
+batch as a graph and replayed.
 
 `Episode` owns the coupling and nothing else; `EpisodeEvaluator` adapts it to the GA's
 `Evaluator` interface (robot name, config dicts in, velocities out).
@@ -13,7 +14,6 @@ control period is captured once per batch as a graph and replayed.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,47 +25,13 @@ from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.kernels import CellState, GenomeBatch, tick
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.robot.morphology import Morphology, analyse, load_robot, module_inputs
-from fgrn_warp.sim import servo
-from fgrn_warp.sim.config import SimConfig, SimConfigError
-from fgrn_warp.sim.physics import INVALID_REASONS, RobotWorlds
+from fgrn_warp.sim.config import SimConfig
+from fgrn_warp.sim.physics import InvalidReason, RobotWorlds, robot_worlds
+from fgrn_warp.sim.trial import Trial, TrialSteps, run_trial
 
 
 class EpisodeError(FgrnError):
     """An episode asked for with inconsistent settings (named in the message)."""
-
-
-@dataclass(frozen=True)
-class Trial:
-    """docs/atron.md §4: settle, then `decisions` decisions at t = 0, period, …; the velocity
-    is the horizontal centre-of-mass distance over `duration_s`, divided by it."""
-
-    settle_s: float = 1.0
-    control_period_s: float = 1.5
-    decisions: int = 34
-    duration_s: float = 50.0
-
-    @classmethod
-    def from_dict(cls, data: dict | None, source: str = "trial") -> Trial:
-        data = dict(data or {})
-        known = set(cls.__dataclass_fields__)
-        unknown = set(data) - known
-        if unknown:
-            raise EpisodeError(f"{source}: unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
-        trial = cls(**data)
-        if trial.decisions < 1 or trial.control_period_s <= 0 or trial.settle_s < 0:
-            raise EpisodeError(f"{source}: needs decisions >= 1, control_period_s > 0, settle_s >= 0; got {trial}")
-        last = trial.duration_s - (trial.decisions - 1) * trial.control_period_s
-        if not 0 < last <= trial.control_period_s + 1e-9:
-            raise EpisodeError(
-                f"{source}: duration_s = {trial.duration_s} does not fit {trial.decisions} decisions "
-                f"{trial.control_period_s} s apart (the last decision must fall inside the trial)"
-            )
-        return trial
-
-    def last_period_steps(self, sim: SimConfig) -> int:
-        """Physics steps after the last decision (0.5 s of the paper's 50 s trial)."""
-        last = self.duration_s - (self.decisions - 1) * self.control_period_s
-        return max(1, round(last / sim.dt))
 
 
 @dataclass
@@ -114,17 +80,6 @@ def _issue_commands(
     hinge_log[w, d, m] = hinge[w, m]
     if m == 0:
         com_log[w, d] = com[w]
-
-
-@wp.kernel
-def _replay_commands(
-    command_log: wp.array3d(dtype=wp.int32),
-    decision: wp.array(dtype=wp.int32),
-    cell_command: wp.array(dtype=wp.int32),
-):
-    # FGRN switched off (benchmark): the cells "decide" what the last coupled trial logged.
-    w, m = wp.tid()
-    cell_command[w * command_log.shape[2] + m] = command_log[w, decision[0], m]
 
 
 @wp.kernel
@@ -187,12 +142,12 @@ class Episode:
         self.morph = morph
         self.options = FgrnOptions() if options is None else options  # the default rules of `run`
         self.trial = trial or Trial()
-        sim = sim or SimConfig()
-        self.sim = sim.replace(control_period=self.trial.control_period_s, settle_time=self.trial.settle_s)
+        self.sim = sim or SimConfig()
         self.n_worlds = int(n_worlds)
         self.n_modules = morph.n_modules
         self.device = wp.get_device(device)
-        self.worlds = RobotWorlds(morph, self.n_worlds, self.sim, device=self.device)
+        self.worlds = robot_worlds(morph, self.n_worlds, self.sim, self.trial, device=self.device)
+        self.steps: TrialSteps = self.worlds.steps
         w, m, d = self.n_worlds, self.n_modules, self.trial.decisions
         inputs = np.tile(module_inputs(morph, tilt_input).astype(np.float64), (w, 1))
         with wp.ScopedDevice(self.device):
@@ -207,33 +162,16 @@ class Episode:
         self._batch: GenomeBatch | None = None
         self._cells: CellState | None = None
         self._graphs: dict[str, object] = {}
-        # The benchmark switches the FGRN off to time the physics alone: each decision
-        # then replays the commands the previous trial logged (same physics, no ticks).
-        self._fgrn_enabled = True
 
-    @property
-    def fgrn_enabled(self) -> bool:
-        return self._fgrn_enabled
-
-    @fgrn_enabled.setter
-    def fgrn_enabled(self, on: bool) -> None:
-        if bool(on) != self._fgrn_enabled:
-            self._graphs.clear()  # captured with the other kind of decision
-        self._fgrn_enabled = bool(on)
+    def _tick(self, genomes: GenomeBatch, cells: CellState) -> None:
+        """The cells' step of a decision: one FGRN tick (fgrn_warp.sim.testing swaps it
+        for a replay of logged commands to time the physics alone)."""
+        tick(genomes, cells, self.inputs)
 
     def _decide(self, genomes: GenomeBatch, cells: CellState):
-        """One decision: FGRN tick of every cell, commands to the servo, log."""
+        """One decision: FGRN tick of every cell, commands for the servo, log."""
         worlds = self.worlds
-        if self.fgrn_enabled:
-            tick(genomes, cells, self.inputs)
-        else:
-            wp.launch(
-                _replay_commands,
-                dim=(self.n_worlds, self.n_modules),
-                inputs=[self.command_log, self.decision],
-                outputs=[cells.command],
-                device=self.device,
-            )
+        self._tick(genomes, cells)
         wp.launch(
             _issue_commands,
             dim=(self.n_worlds, self.n_modules),
@@ -242,19 +180,6 @@ class Episode:
             device=self.device,
         )
         wp.launch(_next_decision, dim=1, inputs=[self.decision], device=self.device)
-
-    def _control_period(self, genomes: GenomeBatch, cells: CellState):
-        self._decide(genomes, cells)
-        self.worlds.step_control_period()
-
-    def _last_period(self, genomes: GenomeBatch, cells: CellState):
-        """The last decision runs only to the end of the trial (0.5 s of the paper's 50 s),
-        then the end state is logged and the velocity computed."""
-        worlds = self.worlds
-        self._decide(genomes, cells)
-        servo.apply_commands(worlds.servo, worlds.commands, worlds.failed)
-        worlds.run_steps(self.trial.last_period_steps(self.sim))
-        self._finish()
 
     def _finish(self):
         """Log the end state and compute every world's velocity."""
@@ -274,32 +199,26 @@ class Episode:
             device=self.device,
         )
 
-    def fgrn_tick(self) -> None:
-        """One FGRN tick of every cell of the batch the last `run` loaded, nothing else
-        (it advances those cells; the benchmark times the FGRN alone with it)."""
-        if self._batch is None:
-            raise EpisodeError("fgrn_tick needs a batch: call run() first")
-        tick(self._batch, self._cells, self.inputs)
-
     @property
     def captures(self) -> bool:
         """Whether the trial's stages run as captured graphs: with MuJoCo-Warp, a CUDA
         graph on a GPU, Warp's CPU graph (its launches replayed in C++) on the CPU. The
         MuJoCo C backend steps in Python and is not captured."""
-        return self.worlds.backend == "mujoco_warp"
+        return self.worlds.captures
 
-    def _stage(self, name: str, fn, *args):
-        """Run one stage of the trial; on CUDA capture it once and replay the graph.
+    def _stage(self, name: str, fn) -> None:
+        """Run one stage of the trial; where the backend captures, capture it once and
+        replay the graph.
 
         The graphs hold the addresses of this episode's arrays, so `run` copies each
         new batch of genomes into the same arrays instead of allocating new ones."""
         if not self.captures:
-            fn(*args)
+            fn()
             return
         graph = self._graphs.get(name)
         if graph is None:
             with wp.ScopedCapture(device=self.device) as capture:
-                fn(*args)
+                fn()
             graph = self._graphs[name] = capture.graph
         wp.capture_launch(graph)
 
@@ -340,36 +259,34 @@ class Episode:
             options = [options or self.options] * n
         if len(options) != n:
             raise EpisodeError(f"{n} genomes need as many FGRN options, got {len(options)}")
+        recorder = None if frame_every is None else _FrameRecorder(self.worlds, int(frame_every))
         padded = list(genomes) + [genomes[0]] * (self.n_worlds - n)
         padded_options = list(options) + [options[0]] * (self.n_worlds - n)
         mask = np.zeros((self.n_worlds, self.n_modules), np.int32)
         if failed is not None:
             mask[:n] = np.broadcast_to(np.asarray(failed, dtype=bool), (n, self.n_modules))
-        worlds, trial = self.worlds, self.trial
+        worlds = self.worlds
         batch, cells = self._load(padded, padded_options)
 
         worlds.set_failed(mask)
         worlds.reset()
         self.decision.zero_()
-        frames = None if frame_every is None else _FrameRecorder(self, int(frame_every))
-        if frames is None:
-            self._stage("settle", worlds.settle)
-            for _ in range(trial.decisions - 1):
-                self._stage("period", self._control_period, batch, cells)
-            self._stage("last", self._last_period, batch, cells)
+        decide = lambda: self._decide(batch, cells)
+        if recorder is None:
+            run_trial(worlds, self.steps, decide, self._finish, stage=self._stage)
         else:
-            frames.run(batch, cells)
+            recorder.record(self.steps, decide, self._finish)
 
         invalid = worlds.invalid.numpy()[:n]
         return EpisodeResult(
             velocity=self.velocity.numpy()[:n].copy(),
             valid=invalid == 0,
-            reasons=[None if code == 0 else INVALID_REASONS.get(int(code), f"invalid ({code})") for code in invalid],
+            reasons=[None if code == 0 else InvalidReason(int(code)).description for code in invalid],
             commands=self.command_log.numpy()[:n].copy(),
             outputs=self.output_log.numpy()[:n].copy(),
             com=self.com_log.numpy()[:n].copy(),
             hinge=self.hinge_log.numpy()[:n].copy(),
-            frames=None if frames is None else frames.result(n),
+            frames=None if recorder is None else recorder.result(n),
         )
 
 
@@ -385,45 +302,42 @@ class Frames:
 
 
 class _FrameRecorder:
-    """Steps one trial eagerly, `every` physics steps at a time, copying poses to the host."""
+    """Steps one trial eagerly, `every` physics steps at a time (afresh in each phase),
+    copying poses to the host after each piece."""
 
-    def __init__(self, episode: Episode, every: int):
+    def __init__(self, worlds: RobotWorlds, every: int):
         if every < 1:
             raise EpisodeError(f"frame_every must be at least 1 physics step, got {every}")
-        self.episode, self.every = episode, every
+        self.worlds, self.every = worlds, every
         self.body_q, self.hinge, self.com = [], [], []
+        self.settle_frames = 0
 
     def _grab(self):
-        worlds = self.episode.worlds
+        worlds = self.worlds
         # .numpy() of a CPU array is a view of the live state: copy each frame.
         self.body_q.append(worlds.body_q.numpy().reshape(worlds.n_worlds, worlds.bodies_per_world, 7).copy())
         self.hinge.append(worlds.hinge_angles.numpy().copy())
         self.com.append(worlds.com().numpy().copy())
 
-    def _steps(self, n: int):
-        worlds = self.episode.worlds
+    def _run_steps(self, n: int):
         while n > 0:
             k = min(self.every, n)
-            worlds.run_steps(k)
+            self.worlds.run_steps(k)
             n -= k
             self._grab()
 
-    def run(self, batch: GenomeBatch, cells: CellState):
-        ep = self.episode
-        worlds, trial = ep.worlds, ep.trial
+    def _on_period(self, d: int):
+        if d == 0:
+            self.settle_frames = len(self.body_q)
+
+    def record(self, steps: TrialSteps, decide, finish):
+        """The trial (`run_trial`) with frames: the start, then every piece of steps."""
         self._grab()
-        self._steps(ep.sim.settle_steps)
-        self.settle_frames = len(self.body_q)
-        for d in range(trial.decisions):
-            ep._decide(batch, cells)
-            servo.apply_commands(worlds.servo, worlds.commands, worlds.failed)
-            last = d == trial.decisions - 1
-            self._steps(trial.last_period_steps(ep.sim) if last else ep.sim.substeps)
-        ep._finish()
+        run_trial(self.worlds, steps, decide, finish, on_period=self._on_period, run_steps=self._run_steps)
 
     def result(self, n: int) -> Frames:
         return Frames(
-            dt=self.every * self.episode.sim.dt,
+            dt=self.every * self.worlds.dt,
             settle_frames=self.settle_frames,
             body_q=np.stack(self.body_q, axis=1)[:n],
             hinge=np.stack(self.hinge, axis=1)[:n],
@@ -445,16 +359,9 @@ def failure_mask(morph: Morphology, failed_modules, source: str = "failed module
 
 
 def sim_config(sim: dict | None, trial: Trial, source: str = "simulation") -> SimConfig:
-    """The simulation section with the trial's timing; a clash between them is an error."""
-    sim = dict(sim or {})
-    for key, value in (("control_period", trial.control_period_s), ("settle_time", trial.settle_s)):
-        if key in sim and not math.isclose(float(sim[key]), value):
-            raise EpisodeError(f"{source}: field {key!r} = {sim[key]} disagrees with the trial's {value}")
-        sim[key] = value
-    try:
-        return SimConfig.from_dict(sim, source=source)
-    except SimConfigError as exc:
-        raise EpisodeError(str(exc)) from None
+    """The simulation section of a config read against its trial: the timing it may
+    state under its old names must agree with the trial's (`SimConfig.from_dict`)."""
+    return SimConfig.from_dict(sim, source=source, trial=trial)
 
 
 class EpisodeEvaluator:
@@ -488,7 +395,7 @@ class EpisodeEvaluator:
     @property
     def backend_name(self) -> str:
         """The physics engine in words, for logs: MuJoCo-Warp or MuJoCo C."""
-        return "MuJoCo C" if self.sim.backend == "mujoco_cpu" else "MuJoCo-Warp"
+        return self.sim.backend.label
 
     def episode(self, n_worlds: int) -> Episode:
         if n_worlds not in self._episodes:
