@@ -49,7 +49,7 @@ MAX_HEADING_DEG = 30.0  # likewise for the heading
 
 # Absolute floors (m/s) of the CPU velocity, ~80 % of the shipped champions
 # (docs/champions.md); raise them when champions evolved under today's rules replace these.
-VELOCITY_FLOORS = {"two_wheeler": 0.0098, "quadruped": 0.031, "crawler": 0.0236}
+VELOCITY_FLOORS = {"two_wheeler": 0.048, "quadruped": 0.031, "crawler": 0.0236}
 
 RECORD_FIELDS = (
     "format",

@@ -7,6 +7,7 @@ each make the comparison fail."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 import regression_faults as faults
@@ -15,7 +16,10 @@ import yaml
 from fgrn_warp import champions as C
 from fgrn_warp.sim.episode import Trial
 
-FAULT_ROBOT = "two_wheeler"  # the cheapest trial; every fault below moves it by >= 4x the tolerance
+FAULT_ROBOT = "two_wheeler"  # the cheapest trial; the servo faults below move it by >= 4x the tolerance
+# A broken merge changes a trial only where two proteins tie; of the genomes at hand only
+# the first-rules two-wheeler champion (0.01225 m/s, replaced by the θ = 0 one) has ties.
+MERGE_PROBE = Path(__file__).parent / "data" / "merge_probe_two_wheeler.json"
 # Swapping every command's sign: the crawler's champion then heads 90° away and loses
 # 22 % (the quadruped's, under the contact model of issue 14, walks within 1.2° of its
 # own heading at the same speed: too close to the tolerance to be a fair test).
@@ -75,7 +79,8 @@ def test_swapped_command_sign_is_caught(monkeypatch, warp_cpu):
 
 
 def test_broken_merge_rule_is_caught(monkeypatch, warp_cpu):
-    record = champion(FAULT_ROBOT)
+    record = C.load_champion(MERGE_PROBE)
+    assert C.measure_champion(record)[0].velocity == record["cpu_velocity"]  # unbroken, it reproduces
     faults.broken_merge_rule(monkeypatch)
     _assert_caught(record, C.measure_champion(record, C.record_evaluator(record))[0], "merge ties to the later protein")
 

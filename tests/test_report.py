@@ -38,10 +38,10 @@ def test_report_table2_and_fig7(tmp_path):
     rows = [line for line in text.splitlines() if line.startswith("| quadruped") or line.startswith("| two-wheeler")]
     # The paper's row order; the two quadruped folders pool their runs.
     assert rows[0].startswith("| quadruped | 0.0208 | 0.0260 | 0.0011 |") and rows[0].endswith(
-        "| 4 | 3 | gate off, θ 0.05 |"
+        "| 4 | 3 | gate off, θ 0 |"
     )
     assert rows[1].startswith("| two-wheeler | 0.0383 | 0.0586 | 0.0007 |") and rows[1].endswith(
-        "| 2 | 3 | gate off, θ 0.05 |"
+        "| 2 | 3 | gate off, θ 0 |"
     )
     records = [load_run_folder(f) for f in folders]
     best = [json.loads((f / "run-00" / "best.json").read_text())["velocity"] for f in folders[1:]]
@@ -102,5 +102,5 @@ def test_folders_of_other_fgrn_rules_are_reported_apart(tmp_path):
         if line.startswith("| two_wheeler [")
     ]
     assert len(rows) == 2
-    assert rows[0].endswith("| gate off, θ 0.05 |") and rows[1].endswith("| gate on, θ 0.333 |")
+    assert rows[0].endswith("| gate off, θ 0 |") and rows[1].endswith("| gate on, θ 0.333 |")
     assert "FGRN rules: behavioural C̄ ≥ CT gate on, command threshold 0.333333" in (first / "summary.md").read_text()

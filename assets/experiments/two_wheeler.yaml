@@ -21,7 +21,7 @@ genome:
   tilt_input: false        # docs/model.md §6 input 9
 fgrn:                # the FGRN rules that are options (docs/model.md; chosen in docs/options.md)
   behavioural_ct_check: false   # a behavioural gene is active whenever it binds (first rules: true)
-  command_threshold: 0.05       # θ: |o|/200 above it turns the module (first rules: 1/3)
+  command_threshold: 0          # θ: |o|/200 above it turns the module (first rules: 1/3; docs/options.md)
 trial:               # docs/atron.md §4
   settle_s: 1.0
   control_period_s: 1.5

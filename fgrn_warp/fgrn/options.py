@@ -28,7 +28,7 @@ class FgrnOptionsError(FgrnError):
 @dataclass(frozen=True)
 class FgrnOptions:
     behavioural_ct_check: bool = False
-    command_threshold: float = 0.05
+    command_threshold: float = 0.0
 
     def __post_init__(self):
         if not isinstance(self.behavioural_ct_check, bool):
