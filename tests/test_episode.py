@@ -156,12 +156,14 @@ def test_evaluate_cli_json_and_table(tmp_path):
     data = json.loads(out.stdout)
     assert set(data) == {"velocity", "valid", "commands", "fgrn"} and data["valid"]
     assert data["commands"]["fl2"] == [-1, -1] and data["commands"]["fa1"] == [0, 0]
-    # The rules reach the episode: with θ = 0.999 the cell's output (-199) is a stop.
+    # The rules reach the episode: with CT = 1 the cell's output is -199 (u = -0.995), a stop at θ = 0.999.
+    save_genome(rotate_where(1, ct=1.0), path)
     out = _evaluate(path, "--seconds", "3", "--json", "--set", "fgrn.command_threshold=0.999")
     stopped = json.loads(out.stdout)
     assert stopped["commands"]["fl2"] == [0, 0] and stopped["fgrn"]["command_threshold"] == 0.999
     trace = np.load(tmp_path / "t.npz")
     assert trace["commands"].shape == (2, 5) and trace["hinge"].shape == (3, 5)
+    save_genome(rotate_where(1), path)
     out = _evaluate(path, "--seconds", "1.5")
     assert "fl2  L" in out.stdout and "velocity:" in out.stdout
 

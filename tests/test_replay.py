@@ -164,9 +164,10 @@ def test_reference_cell_trace_matches_the_genome_design(options):
     behavioural = len(genome) - 1
     assert on.command.tolist() == [-1, -1, -1] and on.active[:, behavioural].all()
     assert off.command.tolist() == [0, 0, 0]
-    # Without the signal C̄ = 0 < CT = 1: inactive with the gate on; with it off the gene
-    # still binds and outputs -(0 - 1) = 1, below θ: a stop.
-    assert off.active[:, behavioural].any() == (not options.behavioural_ct_check)
+    # Without the signal C̄ = 0 = CT: the gene binds and is active under either gate
+    # (C̄ ≥ CT holds), and its output -(0 - 0) = 0 is a stop at any θ.
+    assert off.active[:, behavioural].all()
+    assert np.all(off.output == 0)
     cell = ReferenceCell(genome, options=options)
     assert [
         cell.tick([1, 1, 0, 0, 0, 0, 0, 0, 0])[1] for _ in range(3)

@@ -6,7 +6,6 @@ ROBOT is a name in assets/robots or a path to a robot YAML file (docs/robots.md)
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 
@@ -165,15 +164,3 @@ def add_parser(subparsers) -> None:
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
     p.add_argument("--sim-config", metavar="YAML", help="simulation settings (fields of SimConfig)")
     p.set_defaults(run=cmd_drive)
-
-
-def main(argv=None) -> int:
-    """Stand-alone entry for testing: `python -m fgrn_warp.robot.cli robot show quadruped`."""
-    parser = argparse.ArgumentParser(prog="python -m fgrn_warp.robot.cli")
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return args.run(args)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
