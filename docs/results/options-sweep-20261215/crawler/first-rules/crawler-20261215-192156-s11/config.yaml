@@ -1,0 +1,33 @@
+# Resolved from /work/main/assets/experiments/crawler.yaml (with overrides runs=10, seed=11, ga.generations=20, fgrn.behavioural_ct_check=true, fgrn.command_threshold=0.3333333333333333, simulation.backend=mujoco_cpu, evaluation.workers=2); this file is what the run used.
+format: fgrn-experiment/1
+name: crawler
+robot: crawler
+seed: 11
+runs: 10
+device: null
+failed_modules: []
+ga:
+  population: 20
+  children: 16
+  generations: 20
+  crossover_rate: 0.4
+  mutation_rate: 0.01
+  parent_fraction: 0.4
+  parent_from_all_rate: 0.01
+  lifespan: 10
+genome:
+  environmental_genes: 10
+  tilt_input: true
+fgrn:
+  behavioural_ct_check: true
+  command_threshold: 0.3333333333333333
+trial:
+  settle_s: 1.0
+  control_period_s: 1.5
+  decisions: 34
+  duration_s: 50.0
+simulation:
+  backend: mujoco_cpu
+evaluation:
+  workers: 2
+continue_from: null
