@@ -9,6 +9,8 @@ written), and, for more than one worker, wraps it in a process pool or a Ray clu
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from fgrn_warp.evaluation import EvaluatorSpec, default_workers, parse_workers
 
 
@@ -21,7 +23,7 @@ def make_evaluator(source, workers=None, device: str | None = None):
     from fgrn_warp.sim.episode import EpisodeEvaluator
 
     if isinstance(source, EvaluatorSpec):
-        spec = source if device is None else EvaluatorSpec(**{**source.__dict__, "device": device})
+        spec = source if device is None else replace(source, device=device)
     else:
         spec = EvaluatorSpec.of_config(source, device=device)
         if workers is None:
@@ -32,7 +34,7 @@ def make_evaluator(source, workers=None, device: str | None = None):
         chosen = default_workers(local.device)
     if chosen == 1:
         return local
-    spec = EvaluatorSpec(**{**spec.__dict__, "device": local.device})
+    spec = replace(spec, device=local.device)
     if isinstance(chosen, str):
         address = None if chosen == "ray" else chosen
         return W.RayEvaluator(

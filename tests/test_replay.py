@@ -346,10 +346,10 @@ def test_recorded_poses_are_each_frames_own(genome_file):
     from it is the one the episode recorded then, and fl2's rotation shows."""
     from fgrn_warp.fgrn.genome import load_genome
     from fgrn_warp.replay.record import ReplaySource, hemisphere_positions, quat_rotate, record
-    from fgrn_warp.sim.cli import trial_for
+    from fgrn_warp.sim.trial import lasting_section
 
     replay = record(
-        ReplaySource(load_genome(genome_file), "crawler", "spin", trial_for(float(SECONDS)), tilt_input=True)
+        ReplaySource(load_genome(genome_file), "crawler", "spin", lasting_section(float(SECONDS)), tilt_input=True)
     )
     mass = replay.model.body_mass.numpy()[: replay.body_q.shape[1]]
     local = replay.model.body_com.numpy()[: replay.body_q.shape[1]]

@@ -24,7 +24,7 @@ from fgrn_warp.evo.run_folder import BestOfRun, best_path, best_paths, read_best
 from fgrn_warp.fgrn.genome import Genome, load_genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 from fgrn_warp.robot.morphology import default_tilt_input
-from fgrn_warp.sim.trial import Trial
+from fgrn_warp.sim.trial import lasting_section
 
 # Connector 0 of a north hemisphere in its own frame (docs/atron.md §1); the
 # south hemisphere's shape frame is flipped, so the same point is its connector 4.
@@ -68,13 +68,6 @@ def run_folder_best(folder: Path, run: int | None = None) -> BestOfRun:
     return max((best for _, best in bests), key=lambda best: best.velocity)
 
 
-def trial_of(seconds: float, period: float = 1.5, settle: float = 1.0) -> dict:
-    """The `trial:` section of a replay of `seconds` (`--seconds`)."""
-    if not seconds > 0:
-        raise ReplayError(f"--seconds must be positive, got {seconds}")
-    return Trial.lasting(float(seconds), period, settle).to_dict()
-
-
 def replay_source(
     path: str | Path,
     robot: str | None = None,
@@ -107,7 +100,7 @@ def replay_source(
             trial=(
                 config.trial.to_dict()
                 if seconds is None
-                else trial_of(seconds, config.trial.control_period_s, config.trial.settle_s)
+                else lasting_section(seconds, config.trial.control_period_s, config.trial.settle_s)
             ),
             sim=dict(config.simulation),
             tilt_input=config.genome.tilt_input if tilt is None else tilt,
@@ -149,7 +142,7 @@ def replay_source(
         genome=genome,
         robot=robot,
         label=path.name,
-        trial=trial or trial_of(50.0 if seconds is None else seconds),
+        trial=trial or lasting_section(50.0 if seconds is None else seconds),
         sim=dict(meta["simulation"]) if champion and isinstance(meta.get("simulation"), dict) else {},
         tilt_input=tilt,
         failed_modules=tuple(failed or ()),

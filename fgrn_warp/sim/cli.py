@@ -37,22 +37,12 @@ def argparse_bool():
     return argparse.BooleanOptionalAction
 
 
-def trial_for(seconds: float, period: float = 1.5, settle: float = 1.0) -> dict:
-    """The `trial:` section of a trial of `seconds` with decisions every `period`
-    strictly before its end (`Trial.lasting`)."""
-    from fgrn_warp.cli import UsageError
-    from fgrn_warp.sim.trial import Trial
-
-    if not seconds > 0:
-        raise UsageError(f"--seconds must be positive, got {seconds}")
-    return Trial.lasting(float(seconds), period, settle).to_dict()
-
-
 def cmd_evaluate(args) -> int:
     from fgrn_warp.cli import UsageError, fgrn_options, recorded_options
     from fgrn_warp.fgrn.genome import load_genome_record
     from fgrn_warp.robot.morphology import default_tilt_input
     from fgrn_warp.sim.episode import EpisodeEvaluator
+    from fgrn_warp.sim.trial import lasting_section
 
     genome, record = load_genome_record(args.genome)
     options = fgrn_options(args.fgrn_set, recorded_options(record))
@@ -62,7 +52,7 @@ def cmd_evaluate(args) -> int:
     tilt = default_tilt_input(args.robot) if args.tilt is None else args.tilt
     evaluator = EpisodeEvaluator(
         args.robot,
-        trial=trial_for(args.seconds),
+        trial=lasting_section(args.seconds),
         device=args.device,
         tilt_input=tilt,
         failed_modules=args.failed,

@@ -93,6 +93,14 @@ class Trial:
         )
 
 
+def lasting_section(seconds: float, period: float = 1.5, settle: float = 1.0) -> dict:
+    """The `trial:` section of a trial of `seconds` (a command's `--seconds`) with
+    decisions every `period` strictly before its end (`Trial.lasting`)."""
+    if not seconds > 0:
+        raise TrialError(f"--seconds must be positive, got {seconds}")
+    return Trial.lasting(float(seconds), period, settle).to_dict()
+
+
 @dataclass(frozen=True)
 class TrialSteps:
     """A trial in physics steps: `settle` steps, then `decisions` periods of `period`
