@@ -4,6 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
+# ROBOT: two_wheeler, quadruped, crawler, several ("two_wheeler crawler") or all: side by side in one process.
 ROBOT ?= quadruped
 DEVICE ?=
 SEED ?=

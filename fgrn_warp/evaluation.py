@@ -75,6 +75,37 @@ class Evaluator(Protocol):
     ) -> EvaluationResult: ...
 
 
+class PendingEvaluation(Protocol):
+    """A batch given to an evaluator whose result is read later (`start_evaluation`)."""
+
+    def result(self) -> EvaluationResult: ...
+
+
+@dataclass
+class Evaluated:
+    """A pending evaluation that is already done: what `start_evaluation` gives for an
+    evaluator that cannot overlap its batches with the caller's other work."""
+
+    value: EvaluationResult
+
+    def result(self) -> EvaluationResult:
+        return self.value
+
+
+def start_evaluation(
+    evaluator, genomes: list[Genome], failed: np.ndarray | None = None, options=None
+) -> PendingEvaluation:
+    """Give `evaluator` a batch and return at once where it can run in the background,
+    so that several evaluators' batches overlap (the robots of Experiment 1 side by
+    side, `fgrn_warp.evo.cohort.run_side_by_side`): an episode evaluator on a GPU
+    launches its trial on its own CUDA stream, a worker pool sends out its slices. An
+    evaluator without `start` evaluates here. `.result()` gives what `evaluate` gives."""
+    start = getattr(evaluator, "start", None)
+    if start is None:
+        return Evaluated(evaluator.evaluate(genomes, failed, options))
+    return start(genomes, failed, options)
+
+
 def check_result(result: EvaluationResult, n: int, evaluator) -> EvaluationResult:
     """The result of a batch of `n` genomes, or an error naming the evaluator."""
     if not isinstance(result, EvaluationResult):

@@ -103,6 +103,10 @@ class PoolEvaluator:
         return self._pool().submit(evaluate_slice, self.spec, genomes, failed, options)
 
     def run(self, genomes: list[Genome], failed=None, options=None) -> SliceResult:
+        return self.start_run(genomes, failed, options).result()
+
+    def start_run(self, genomes: list[Genome], failed=None, options=None) -> _PendingSlices:
+        """Send the batch's slices to the workers; `.result()` joins them in order."""
         n = len(genomes)
         if options is not None and not isinstance(options, FgrnOptions) and len(options) != n:
             raise ValueError(f"{n} genomes need as many FGRN options, got {len(options)}")
@@ -119,32 +123,15 @@ class PoolEvaluator:
                     (options if isinstance(options, FgrnOptions) else options[i]).to_dict() for i in range(start, stop)
                 ]
             futures.append(self.submit(dicts[start:stop], part, rules))
-        try:
-            parts = [f.result() for f in futures]
-        except BrokenProcessPool as exc:
-            self.close()
-            raise WorkerError(
-                f"an evaluation worker process died ({exc or 'killed'}); nothing of this generation "
-                "was written, so the run folder resumes from its last checkpoint"
-            ) from None
-        except Exception as exc:  # noqa: BLE001 - any failure inside a worker ends the batch clearly
-            for f in futures:
-                f.cancel()
-            raise WorkerError(
-                f"an evaluation worker raised {type(exc).__name__}: {exc}; nothing of this "
-                "generation was written, so the run folder resumes from its last checkpoint"
-            ) from exc
-        return SliceResult(
-            np.concatenate([p[0] for p in parts]),
-            np.concatenate([p[1] for p in parts]),
-            [r for p in parts for r in p[2]],
-            np.concatenate([p[3] for p in parts]),
-            np.concatenate([p[4] for p in parts]),
-        )
+        return _PendingSlices(self, futures)
 
     def evaluate(self, genomes: list[Genome], failed=None, options=None) -> EvaluationResult:
-        result = self.run(genomes, failed, options=options)
-        return EvaluationResult(result.velocity, result.valid, result.reasons)
+        return self.start(genomes, failed, options).result()
+
+    def start(self, genomes: list[Genome], failed=None, options=None) -> _PendingSlices:
+        """`evaluate` whose slices run while the caller goes on
+        (`fgrn_warp.evaluation.start_evaluation`); `.result()` is an EvaluationResult."""
+        return _PendingSlices(self, self.start_run(genomes, failed, options).futures, joined=False)
 
     def close(self) -> None:
         if self._executor is not None:
@@ -156,6 +143,39 @@ class PoolEvaluator:
             self.close()
         except Exception:  # noqa: BLE001 - interpreter shutdown
             pass
+
+
+class _PendingSlices:
+    """A batch's slices in flight; `result()` joins them (a SliceResult, or with
+    `joined=False` an EvaluationResult), or ends the batch with a WorkerError."""
+
+    def __init__(self, pool: PoolEvaluator, futures: list, joined: bool = True):
+        self.pool, self.futures, self.joined = pool, futures, joined
+
+    def result(self):
+        try:
+            parts = [f.result() for f in self.futures]
+        except BrokenProcessPool as exc:
+            self.pool.close()
+            raise WorkerError(
+                f"an evaluation worker process died ({exc or 'killed'}); nothing of this generation "
+                "was written, so the run folder resumes from its last checkpoint"
+            ) from None
+        except Exception as exc:  # noqa: BLE001 - any failure inside a worker ends the batch clearly
+            for f in self.futures:
+                f.cancel()
+            raise WorkerError(
+                f"an evaluation worker raised {type(exc).__name__}: {exc}; nothing of this "
+                "generation was written, so the run folder resumes from its last checkpoint"
+            ) from exc
+        velocity = np.concatenate([p[0] for p in parts])
+        valid = np.concatenate([p[1] for p in parts])
+        reasons = [r for p in parts for r in p[2]]
+        if not self.joined:
+            return EvaluationResult(velocity, valid, reasons)
+        return SliceResult(
+            velocity, valid, reasons, np.concatenate([p[3] for p in parts]), np.concatenate([p[4] for p in parts])
+        )
 
 
 class RayEvaluator(PoolEvaluator):

@@ -14,16 +14,23 @@ import sys
 import time
 
 from fgrn_warp.config import experiment_path, load_config, read_config_mapping, with_trial_seconds
+from fgrn_warp.errors import FgrnError
 from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.evo.listeners import Checkpointer, Listener, drive
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("evolve", help="evolve controllers for a robot; writes a run folder under --out")
+    p = subparsers.add_parser(
+        "evolve",
+        help="evolve controllers for a robot (or several side by side); writes a run folder each under --out",
+    )
     p.add_argument(
-        "experiment",
+        "experiments",
         metavar="ROBOT_OR_CONFIG",
-        help="an experiment of assets/experiments (two_wheeler, quadruped, crawler) or a config file",
+        nargs="+",
+        help="an experiment of assets/experiments (two_wheeler, quadruped, crawler), 'all' for the three, or a "
+        "config file; several run side by side in one process (on a GPU their batches overlap, each on its "
+        "own CUDA stream), each in its own run folder with the result it gives alone",
     )
     p.add_argument("--seed", type=int, help="base seed; run i uses SeedSequence(seed, spawn_key=(i,))")
     p.add_argument("--runs", type=int, help="independent runs, evaluated together")
@@ -46,7 +53,9 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "resume", help="continue an interrupted run folder to the result an uninterrupted run gives"
     )
-    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument(
+        "run_dirs", metavar="RUN_DIR", nargs="+", help="run folders; several resume side by side, as evolve runs them"
+    )
     p.add_argument("--device", help="Warp device for the rest of the run")
     _run_options(p)
     p.set_defaults(run=cmd_resume)
@@ -81,9 +90,26 @@ def _run_options(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress display")
 
 
-def config_from_args(args):
+# What `evolve all` (and `make evolve ROBOT=all`) runs: Experiment 1's three robots.
+ALL_ROBOTS = ("two_wheeler", "quadruped", "crawler")
+
+
+def experiment_names(names: list[str]) -> list[str]:
+    """The experiments of `evolve`'s arguments, 'all' expanded; one given twice is an error."""
+    expanded = [n for name in names for n in (ALL_ROBOTS if name == "all" else (name,))]
+    twice = sorted({n for n in expanded if expanded.count(n) > 1})
+    if twice:
+        raise EvolveError(f"evolve: experiment {twice[0]!r} given twice; each experiment runs once per command")
+    return expanded
+
+
+class EvolveError(FgrnError):
+    """Bad `evolve` arguments (named in the message)."""
+
+
+def config_from_args(args, experiment: str):
     """The experiment config with the command line's overrides applied."""
-    path = experiment_path(args.experiment)
+    path = experiment_path(experiment)
     flags = {
         "seed": args.seed,
         "runs": args.runs,
@@ -108,19 +134,28 @@ def config_from_args(args):
 
 
 def cmd_evolve(args, evaluator=None) -> int:
-    """`evaluator` replaces the episode evaluator (tests: a synthetic landscape)."""
+    """`evaluator` replaces the episode evaluator (tests: a synthetic landscape; a
+    function of the config where several experiments run)."""
     from fgrn_warp.evo.evolution import start_evolution
 
-    config = config_from_args(args)
+    names = experiment_names(args.experiments)
+    # Every config and evaluator is checked and built before any run folder is written.
+    configs = [config_from_args(args, name) for name in names]
     if evaluator is None:
         from fgrn_warp.evaluators import make_evaluator
 
-        evaluator = make_evaluator(config)
-    return _run(start_evolution(config, args.out, evaluator, argv=sys.argv), args)
+        evaluators = [make_evaluator(config) for config in configs]
+    else:
+        evaluators = [evaluator(config) if callable(evaluator) else evaluator for config in configs]
+    evolutions = [start_evolution(config, args.out, ev, argv=sys.argv) for config, ev in zip(configs, evaluators)]
+    if len(evolutions) == 1:
+        args.experiment = names[0]
+        return _run(evolutions[0], args)
+    return _run_side_by_side(evolutions, args)
 
 
 def cmd_resume(args, evaluator=None) -> int:
-    from fgrn_warp.evo.evolution import resume_evolution
+    from fgrn_warp.evo.evolution import check_resumable, load_evolution, resume_evolution
 
     if evaluator is None:
         from fgrn_warp.evaluators import make_evaluator
@@ -132,7 +167,16 @@ def cmd_resume(args, evaluator=None) -> int:
         def build(config):
             return evaluator
 
-    return _run(resume_evolution(args.run_dir, build, device=args.device, argv=sys.argv), args)
+    # Every folder is read and its evaluator built before any manifest is touched.
+    loaded = [load_evolution(folder)[0] for folder in args.run_dirs]
+    if len({e.folder.resolve() for e in loaded}) != len(loaded):
+        raise EvolveError("resume: a run folder was given twice")
+    for evolution in loaded:
+        check_resumable(evolution)
+    evolutions = [resume_evolution(folder, build, device=args.device, argv=sys.argv) for folder in args.run_dirs]
+    if len(evolutions) == 1:
+        return _run(evolutions[0], args)
+    return _run_side_by_side(evolutions, args)
 
 
 def cmd_report(args) -> int:
@@ -198,6 +242,53 @@ def _run(evolution, args) -> int:
             f"{evolution.folder}"
         )
     return 0
+
+
+def _run_side_by_side(evolutions, args) -> int:
+    """Several experiments in one process (`fgrn_warp.evo.cohort.run_side_by_side`)."""
+    from fgrn_warp.evo.cohort import run_side_by_side
+    from fgrn_warp.evo.progress import EvolutionProgress
+    from fgrn_warp.workers import WorkerError
+
+    for e in evolutions:
+        print(_describe(e) if not e.complete else f"{e.config.name}: complete; writing its report ({e.folder})")
+    try:
+        with EvolutionProgress(evolutions, enabled=not args.quiet) as progress:
+            estimates = {e.folder: WallTimeEstimate(e, quick_look=None) for e in evolutions}
+            progress.estimate = lambda e: estimates[e.folder]
+            run_side_by_side(evolutions, run_listeners(progress), stop_after=args.stop_after)
+    except KeyboardInterrupt:
+        folders = " ".join(str(e.folder) for e in evolutions if not e.complete)
+        print(f"interrupted; continue each with: python -m fgrn_warp resume FOLDER ({folders})", file=sys.stderr)
+        return 130
+    except WorkerError as exc:
+        print(f"error: {exc}; continue each unfinished run folder with: python -m fgrn_warp resume", file=sys.stderr)
+        return 1
+    finally:
+        for e in evolutions:
+            close = getattr(e.evaluator, "close", None)
+            if close is not None:
+                close()
+    for e in evolutions:
+        if e.complete:
+            print(f"done: {e.folder / 'summary.md'}")
+        else:
+            print(
+                f"{e.config.name}: stopped after generation {e.generation - 1}; continue with: python -m fgrn_warp "
+                f"resume {e.folder}"
+            )
+    return 0
+
+
+def _describe(evolution) -> str:
+    config, evaluator = evolution.config, evolution.evaluator
+    backend = getattr(evaluator, "backend_name", None)
+    return (
+        f"{config.name}: {config.runs} runs × {config.ga.generations} generations ({config.ga.evaluations} "
+        f"evaluations each) on {evaluator.device_name}"
+        + (f" with {backend}" if backend else "")
+        + f"; FGRN rules: {config.fgrn.describe()}; run folder: {evolution.folder}"
+    )
 
 
 class WallTimeEstimate:

@@ -1,6 +1,15 @@
-"""Several evolutions of one robot that differ only in their FGRN rules (a sweep of
-`fgrn:` options), stepped together: each generation, every evolution's genomes go to
-the simulator in one batch, each genome under its own evolution's rules.
+"""Several evolutions stepped together, one generation at a time.
+
+`run_cohort`: evolutions of one robot that differ only in their FGRN rules (a sweep of
+`fgrn:` options); each generation, every evolution's genomes go to the simulator in one
+batch, each genome under its own evolution's rules.
+
+`run_side_by_side`: evolutions of any robots (Experiment 1's three), each with its own
+evaluator; each generation every evaluator is given its batch before any result is
+read (`fgrn_warp.evaluation.start_evaluation`), so on a GPU the robots' trials run at
+once, each on its evaluator's CUDA stream, and over worker pools their slices share
+the cores. Each evolution asks its evaluator exactly what it asks alone, so its
+result is the one it gives alone.
 
 On a GPU one batch of N experiments costs little more than one (the batch of 160
 quadrupeds leaves most of the card idle), so a sweep takes about the time of a run.
@@ -16,7 +25,7 @@ from collections.abc import Iterable
 from dataclasses import replace
 
 from fgrn_warp.errors import FgrnError
-from fgrn_warp.evaluation import EvaluationResult, check_result
+from fgrn_warp.evaluation import EvaluationResult, check_result, start_evaluation
 from fgrn_warp.evo.evolution import Evolution
 from fgrn_warp.evo.listeners import Listener, notify_finished, notify_generation
 
@@ -80,10 +89,47 @@ def run_cohort(
     return evolutions
 
 
+def run_side_by_side(
+    evolutions: list[Evolution],
+    listeners: Iterable[Listener] = (),
+    stop_after: int | None = None,
+) -> list[Evolution]:
+    """Step every unfinished evolution one generation at a time, each with its own
+    `evolution.evaluator`: all batches started, then each result read and accepted in
+    order, the listeners told of each evolution's generation and of its end. An
+    evolution's `evaluations_per_s` is its batch over the whole generation's wall time
+    (the batches share the device)."""
+    if not evolutions:
+        raise CohortError("side by side needs at least one evolution")
+    folders = [e.folder for e in evolutions]
+    if len(set(folders)) != len(folders):
+        raise CohortError("an evolution was given twice; each needs its own run folder")
+    listeners = list(listeners)
+    for e in evolutions:
+        if e.complete:  # resumed after its last generation, without its report
+            notify_finished(listeners, e)
+    while True:
+        active = [e for e in evolutions if not e.complete and (stop_after is None or e.generation <= stop_after)]
+        if not active:
+            break
+        started = time.perf_counter()
+        pending = []
+        for e in active:
+            batches = e.propose()
+            genomes = [g for batch in batches for g in batch]
+            pending.append((e, batches, len(genomes), start_evaluation(e.evaluator, genomes)))
+        for e, batches, n, job in pending:
+            result = check_result(job.result(), n, e.evaluator)
+            notify_generation(listeners, e, e.accept(batches, result, time.perf_counter() - started))
+            if e.complete:
+                notify_finished(listeners, e)
+    return evolutions
+
+
 def _slice(result: EvaluationResult, start: int, stop: int) -> EvaluationResult:
     return replace(
         result, velocity=result.velocity[start:stop], valid=result.valid[start:stop], reasons=result.reasons[start:stop]
     )
 
 
-__all__ = ["CohortError", "check_cohort", "run_cohort"]
+__all__ = ["CohortError", "check_cohort", "run_cohort", "run_side_by_side"]

@@ -364,13 +364,9 @@ def resume_evolution(
     writes the rest (`fgrn_warp.evo.listeners.drive`)."""
     evolution, manifest = load_evolution(folder)
     config = evolution.config
-    if evolution.complete and not (evolution.folder / rf.SUMMARY).exists():
-        return evolution
+    check_resumable(evolution)
     if evolution.complete:
-        raise rf.RunFolderError(
-            f"{folder}: the run is complete ({evolution.generation} of {config.ga.generations} generations); nothing "
-            "to resume"
-        )
+        return evolution
     evolution.evaluator = make_evaluator(config if device is None else replace(config, device=device))
     manifest.setdefault("sessions", []).append(
         rf.session_record(evolution.evaluator.device_name, evolution.generation, argv)
@@ -379,6 +375,15 @@ def resume_evolution(
     if evolution.generation > 0:
         write_derived(evolution)  # repairs a crash between the checkpoint and the CSV
     return evolution
+
+
+def check_resumable(evolution: Evolution) -> None:
+    """A folder is resumable unless it is complete with its report written."""
+    if evolution.complete and (evolution.folder / rf.SUMMARY).exists():
+        raise rf.RunFolderError(
+            f"{evolution.folder}: the run is complete ({evolution.generation} of {evolution.config.ga.generations} "
+            "generations); nothing to resume"
+        )
 
 
 def save(evolution: Evolution) -> None:

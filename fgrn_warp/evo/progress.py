@@ -1,6 +1,7 @@
-"""The `rich` progress display of an evolution: generation, best and mean velocity,
-evaluations per second, ETA. A listener (`fgrn_warp.evo.listeners`); `estimate`, if
-given, adds its lines (e.g. the estimated wall time) above the bar."""
+"""The `rich` progress display of one evolution or of several side by side (one bar
+each): generation, best and mean velocity, evaluations per second, ETA. A listener
+(`fgrn_warp.evo.listeners`); `estimate`, if given, adds its lines (e.g. the estimated
+wall time) above the bars: one object, or a factory called once per evolution."""
 
 from __future__ import annotations
 
@@ -13,14 +14,16 @@ from fgrn_warp.evo.listeners import Listener
 
 
 class EvolutionProgress(Listener):
-    def __init__(self, evolution, enabled: bool = True, estimate=None):
+    def __init__(self, evolutions, enabled: bool = True, estimate=None):
+        self.evolutions = list(evolutions) if isinstance(evolutions, list | tuple) else [evolutions]
         self.enabled = enabled
-        self.estimate = estimate  # .update(evolution) -> lines to print, or None
-        self.total = evolution.config.ga.generations
-        self.start = evolution.generation
+        self.estimate = estimate  # .update(evolution) -> lines to print, or a factory of such (several)
         self.began = time.monotonic()
+        self._estimates: dict[int, object] = {}
+        self._tasks: dict[int, int] = {}
+        several = len(self.evolutions) > 1
         self.progress = Progress(
-            TextColumn("[bold]generation"),
+            TextColumn("[bold]{task.description}" if several else "[bold]generation"),
             MofNCompleteColumn(),
             BarColumn(),
             TextColumn("{task.fields[velocity]}"),
@@ -34,37 +37,54 @@ class EvolutionProgress(Listener):
 
     def __enter__(self):
         self.progress.__enter__()
-        self.task = self.progress.add_task("evolve", total=self.total, completed=self.start, velocity="", rate="")
+        for e in self.evolutions:
+            self._tasks[id(e)] = self.progress.add_task(
+                e.config.name, total=e.config.ga.generations, completed=e.generation, velocity="", rate=""
+            )
         return self
 
     def __exit__(self, *exc):
         return self.progress.__exit__(*exc)
 
     def note(self, text: str) -> None:
-        """A line above the progress bar (or a plain line where it is off)."""
+        """A line above the progress bars (or a plain line where they are off)."""
         if self.enabled:
             self.progress.console.print(text, markup=False, highlight=False)
         else:
             print(text, flush=True)
 
+    def _estimate_of(self, evolution):
+        if self.estimate is None or len(self.evolutions) == 1:
+            return self.estimate
+        if id(evolution) not in self._estimates:
+            self._estimates[id(evolution)] = self.estimate(evolution)
+        return self._estimates[id(evolution)]
+
     def generation(self, evolution, stats) -> None:
         self.update(evolution, stats)
-        for line in self.estimate.update(evolution) if self.estimate is not None else ():
-            self.note(line)
+        estimate = self._estimate_of(evolution)
+        prefix = f"{evolution.config.name}: " if len(self.evolutions) > 1 else ""
+        for line in estimate.update(evolution) if estimate is not None else ():
+            self.note(prefix + line)
 
     def update(self, evolution, stats) -> None:
         best = max(s.best for s in stats)
         mean = float(np.mean([s.mean for s in stats]))
         rate = stats[0].evaluations_per_s
+        total = evolution.config.ga.generations
         if self.enabled and not self.progress.console.is_terminal:
             # A log file, not a terminal: one plain line per generation.
+            prefix = f"{evolution.config.name} " if len(self.evolutions) > 1 else ""
             print(
-                f"generation {evolution.generation}/{self.total}: best {best:.4f} m/s, mean {mean:.4f} m/s, "
+                f"{prefix}generation {evolution.generation}/{total}: best {best:.4f} m/s, mean {mean:.4f} m/s, "
                 f"{rate:,.1f} eval/s, {time.monotonic() - self.began:,.0f} s",
                 flush=True,
             )
+        task = self._tasks.get(id(evolution))
+        if task is None:
+            return
         self.progress.update(
-            self.task,
+            task,
             completed=evolution.generation,
             velocity=f"best {best:.4f} m/s, mean {mean:.4f} m/s",
             rate=f"{rate:,.0f} eval/s",

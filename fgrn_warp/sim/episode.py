@@ -10,10 +10,17 @@ batch as a graph and replayed.
 
 `Episode` owns the coupling and nothing else; `EpisodeEvaluator` adapts it to the GA's
 `Evaluator` interface (robot name, config dicts in, velocities out).
+
+On a GPU an episode can run on its own CUDA stream (`stream=`; an `EpisodeEvaluator`
+makes one per evaluator): `start` launches a whole trial there and returns at once,
+`PendingTrial.result()` waits for that stream alone and reads the results. Several
+robots' trials so overlap on one card (`fgrn_warp.evaluation.start_evaluation`), each
+computed exactly as it is alone.
 """
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -138,9 +145,11 @@ class Episode:
         device=None,
         tilt_input: bool = False,
         options: FgrnOptions | None = None,
+        stream=None,
     ):
         self.morph = morph
         self.options = FgrnOptions() if options is None else options  # the default rules of `run`
+        self.stream = stream  # a wp.Stream of a CUDA device, or None: the device's current stream
         self.trial = trial or Trial()
         self.sim = sim or SimConfig()
         self.n_worlds = int(n_worlds)
@@ -162,6 +171,13 @@ class Episode:
         self._batch: GenomeBatch | None = None
         self._cells: CellState | None = None
         self._graphs: dict[str, object] = {}
+        self._started = 0  # trials started; a PendingTrial reads only the latest
+        self._loaded: tuple[GenomeBatch, CellState] | None = None  # the batch and cells of the trial
+
+    def _on_stream(self):
+        """The episode's own stream as the device's current one (graphs are captured
+        and replayed there), or no change."""
+        return contextlib.nullcontext() if self.stream is None else wp.ScopedStream(self.stream)
 
     def _tick(self, genomes: GenomeBatch, cells: CellState) -> None:
         """The cells' step of a decision: one FGRN tick (fgrn_warp.sim.testing swaps it
@@ -252,6 +268,33 @@ class Episode:
         and the centre of mass that often (host copies, for replays; no graphs).
         `options` are the FGRN rules: one for all genomes or one per genome (default:
         the episode's)."""
+        if frame_every is None:
+            return self.start(genomes, failed, options).result()
+        recorder = _FrameRecorder(self.worlds, int(frame_every))
+        if self.stream is not None:
+            wp.synchronize_stream(self.stream)  # eager, on the device's current stream
+        n = self._prepare(genomes, failed, options)
+        recorder.record(self.steps, self._decide_loaded, self._finish)
+        return self._read(n, recorder.result(n))
+
+    def start(
+        self,
+        genomes: list[Genome],
+        failed: np.ndarray | None = None,
+        options: FgrnOptions | list[FgrnOptions] | None = None,
+    ) -> PendingTrial:
+        """Launch one trial (as `run`, without frames) and return before it is done; on
+        a CUDA device the work queues on the episode's stream. A later `start` reuses
+        the episode's arrays, so read each result before the next trial starts."""
+        with self._on_stream():
+            n = self._prepare(genomes, failed, options)
+            run_trial(self.worlds, self.steps, self._decide_loaded, self._finish, stage=self._stage)
+        self._started += 1
+        return PendingTrial(self, n, self._started)
+
+    def _prepare(self, genomes, failed, options) -> int:
+        """Checks, then the genomes, rules and failure mask into the episode's arrays and
+        the worlds back to the start; returns the number of genomes."""
         n = len(genomes)
         if not 1 <= n <= self.n_worlds:
             raise EpisodeError(f"an episode of {self.n_worlds} worlds takes 1..{self.n_worlds} genomes, got {n}")
@@ -259,25 +302,23 @@ class Episode:
             options = [options or self.options] * n
         if len(options) != n:
             raise EpisodeError(f"{n} genomes need as many FGRN options, got {len(options)}")
-        recorder = None if frame_every is None else _FrameRecorder(self.worlds, int(frame_every))
         padded = list(genomes) + [genomes[0]] * (self.n_worlds - n)
         padded_options = list(options) + [options[0]] * (self.n_worlds - n)
         mask = np.zeros((self.n_worlds, self.n_modules), np.int32)
         if failed is not None:
             mask[:n] = np.broadcast_to(np.asarray(failed, dtype=bool), (n, self.n_modules))
-        worlds = self.worlds
-        batch, cells = self._load(padded, padded_options)
-
-        worlds.set_failed(mask)
-        worlds.reset()
+        self._loaded = self._load(padded, padded_options)
+        self.worlds.set_failed(mask)
+        self.worlds.reset()
         self.decision.zero_()
-        decide = lambda: self._decide(batch, cells)
-        if recorder is None:
-            run_trial(worlds, self.steps, decide, self._finish, stage=self._stage)
-        else:
-            recorder.record(self.steps, decide, self._finish)
+        return n
 
-        invalid = worlds.invalid.numpy()[:n]
+    def _decide_loaded(self) -> None:
+        self._decide(*self._loaded)
+
+    def _read(self, n: int, frames: Frames | None = None) -> EpisodeResult:
+        """The host copy of the last trial's first `n` worlds."""
+        invalid = self.worlds.invalid.numpy()[:n]
         return EpisodeResult(
             velocity=self.velocity.numpy()[:n].copy(),
             valid=invalid == 0,
@@ -286,8 +327,24 @@ class Episode:
             outputs=self.output_log.numpy()[:n].copy(),
             com=self.com_log.numpy()[:n].copy(),
             hinge=self.hinge_log.numpy()[:n].copy(),
-            frames=None if recorder is None else recorder.result(n),
+            frames=frames,
         )
+
+
+class PendingTrial:
+    """A trial `Episode.start` launched; `result()` waits for it and reads it (once the
+    episode has started another trial, this one's arrays are gone: an error)."""
+
+    def __init__(self, episode: Episode, n: int, number: int):
+        self.episode, self.n, self.number = episode, n, number
+
+    def result(self) -> EpisodeResult:
+        episode = self.episode
+        if episode._started != self.number:
+            raise EpisodeError("this trial's results were overwritten by a later trial of the same episode")
+        if episode.stream is not None:
+            wp.synchronize_stream(episode.stream)
+        return episode._read(self.n)
 
 
 @dataclass
@@ -390,6 +447,9 @@ class EpisodeEvaluator:
         self.failed = failure_mask(self.morph, failed_modules)
         self.device = init_warp(device)
         self.device_name = device_description(self.device)
+        # Its own CUDA stream, so that evaluators of other robots overlap with it (`start`).
+        cuda = wp.get_device(self.device)
+        self.stream = wp.Stream(cuda) if cuda.is_cuda else None
         self._episodes: dict[int, Episode] = {}
 
     @property
@@ -407,6 +467,7 @@ class EpisodeEvaluator:
                 self.device,
                 tilt_input=self.tilt_input,
                 options=self.options,
+                stream=self.stream,
             )
         return self._episodes[n_worlds]
 
@@ -437,5 +498,19 @@ class EpisodeEvaluator:
 
     def evaluate(self, genomes: list[Genome], failed=None, options=None) -> EvaluationResult:
         """The `Evaluator` protocol (fgrn_warp.evaluation)."""
-        result = self.run(genomes, failed, options=options)
+        return self.start(genomes, failed, options).result()
+
+    def start(self, genomes: list[Genome], failed=None, options=None) -> _PendingEvaluation:
+        """`evaluate`, launched on this evaluator's stream and read later
+        (`fgrn_warp.evaluation.start_evaluation`)."""
+        mask = self.failed if failed is None else failed
+        return _PendingEvaluation(self.episode(len(genomes)).start(genomes, mask, options))
+
+
+class _PendingEvaluation:
+    def __init__(self, trial: PendingTrial):
+        self.trial = trial
+
+    def result(self) -> EvaluationResult:
+        result = self.trial.result()
         return EvaluationResult(result.velocity, result.valid, result.reasons)

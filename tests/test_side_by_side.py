@@ -1,0 +1,161 @@
+"""Several experiments in one process (`evolve two_wheeler crawler`, `evolve all`): every
+robot's batch is started before any result is read, each run folder gets the result
+its experiment gives alone, and bad input stops everything before a folder is written."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+from evolving import physics, run_to_end
+
+from fgrn_warp import evaluation as E
+from fgrn_warp.cli import build_parser, main
+from fgrn_warp.config import load_experiment
+from fgrn_warp.evo.cli import ALL_ROBOTS, EvolveError, config_from_args, experiment_names
+from fgrn_warp.evo.cohort import CohortError, run_side_by_side
+from fgrn_warp.evo.evolution import start_evolution
+from fgrn_warp.evo.listeners import Checkpointer
+from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["--runs", "2", "--pop", "3", "--children", "2", "--generations", "2", "--seed", "5", "--trial-seconds", "2"]
+
+
+def rows(folder):
+    with open(folder / "generations.csv", newline="") as f:
+        return [{k: v for k, v in r.items() if k != "evaluations_per_s"} for r in csv.DictReader(f)]
+
+
+def folders(parent):
+    return {p.name.split("-")[0]: p for p in sorted(parent.iterdir()) if p.is_dir()}
+
+
+def test_experiment_names_expand_all_and_refuse_repeats():
+    assert experiment_names(["all"]) == list(ALL_ROBOTS)
+    assert experiment_names(["crawler", "two_wheeler"]) == ["crawler", "two_wheeler"]
+    with pytest.raises(EvolveError, match="'crawler' given twice"):
+        experiment_names(["crawler", "all"])
+
+
+class Recording:
+    """A synthetic evaluator that logs when its batches start and are read."""
+
+    device_name = "synthetic"
+
+    def __init__(self, name, log):
+        self.name, self.log = name, log
+
+    def start(self, genomes, failed=None, options=None):
+        self.log.append(("start", self.name))
+        velocity = np.array([float(np.abs(g.promoter).sum()) for g in genomes])
+        log, name = self.log, self.name
+
+        class Pending:
+            def result(self):
+                log.append(("result", name))
+                return E.EvaluationResult(velocity, np.ones(len(genomes), bool), [None] * len(genomes))
+
+        return Pending()
+
+    def evaluate(self, genomes, failed=None, options=None):
+        return self.start(genomes, failed, options).result()
+
+
+def test_every_batch_starts_before_any_result_is_read_and_each_run_equals_its_own(tmp_path):
+    values = {"runs": 2, "seed": 4, "ga.population": 4, "ga.children": 2, "ga.generations": 3}
+    configs = [load_experiment(name, values=values) for name in ("two_wheeler", "crawler")]
+    log: list = []
+    together = [start_evolution(c, tmp_path / "together", Recording(c.name, log)) for c in configs]
+    run_side_by_side(together, [Checkpointer()])
+    assert log[:4] == [("start", "two_wheeler"), ("start", "crawler"), ("result", "two_wheeler"), ("result", "crawler")]
+    assert len(log) == 4 * 3  # 3 generations, 2 evaluators, a start and a result each
+    for config, evolution in zip(configs, together):
+        alone = run_to_end(start_evolution(config, tmp_path / "alone", Recording(config.name, []))).folder
+        assert evolution.complete and rows(evolution.folder) == rows(alone)
+    with pytest.raises(CohortError, match="given twice"):
+        run_side_by_side([together[0], together[0]])
+
+
+def test_an_evaluator_without_start_is_evaluated_at_once():
+    class Plain:
+        device_name = "plain"
+
+        def evaluate(self, genomes, failed=None, options=None):
+            return E.EvaluationResult(np.ones(len(genomes)), np.ones(len(genomes), bool), [None] * len(genomes))
+
+    pending = E.start_evaluation(Plain(), [object(), object()])
+    assert isinstance(pending, E.Evaluated) and pending.result().velocity.tolist() == [1.0, 1.0]
+
+
+def test_a_trial_read_after_the_next_one_started_is_an_error(warp_cpu):
+    evaluator = EpisodeEvaluator(
+        "two_wheeler", trial={"settle_s": 0.2, "control_period_s": 0.5, "decisions": 2, "duration_s": 1.0}
+    )
+    champion = load_experiment("two_wheeler")  # only for a genome of the right kind
+    from fgrn_warp.evo.ga import initial_genomes
+
+    genomes = initial_genomes(np.random.default_rng(0), champion.ga, champion.genome.environmental_genes)[:2]
+    first = evaluator.episode(2).start(genomes)
+    second = evaluator.episode(2).start(genomes)
+    with pytest.raises(EpisodeError, match="overwritten by a later trial"):
+        first.result()
+    assert np.array_equal(second.result().velocity, evaluator.run(genomes).velocity)
+
+
+def test_evolve_several_robots_gives_each_the_run_it_gives_alone(tmp_path, warp_cpu):
+    """The command with two worker pools, their slices in flight at once, against each
+    experiment's config run alone in one process (no media: the same numbers)."""
+    together = tmp_path / "together"
+    argv = ["evolve", "two_wheeler", "crawler", "--out", str(together), "--quiet", *TINY]
+    assert main([*argv, "--workers", "2"]) == 0
+    args = build_parser().parse_args(argv)
+    got = folders(together)
+    assert sorted(got) == ["crawler", "two_wheeler"]
+    for name in ("two_wheeler", "crawler"):
+        alone = run_to_end(physics(config_from_args(args, name), tmp_path / "alone")).folder
+        assert (got[name] / "summary.md").is_file()
+        assert rows(got[name]) == rows(alone)
+        assert (got[name] / "run-01" / "best.json").read_text() == (alone / "run-01" / "best.json").read_text()
+
+
+def test_a_bad_experiment_among_several_stops_all_before_any_folder(tmp_path, capsys):
+    out = tmp_path / "runs"
+    bad = tmp_path / "bad.yaml"
+    text = (ROOT / "assets" / "experiments" / "two_wheeler.yaml").read_text()
+    bad.write_text(text.replace("population: 20", "population: 0"))
+    assert main(["evolve", "crawler", str(bad), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml" in err and "population" in err
+    assert not out.exists() or not any(out.iterdir())
+    assert main(["evolve", "crawler", "crawler", "--out", str(out), "--quiet"]) == 2
+    assert "given twice" in capsys.readouterr().err
+
+
+def test_evolve_several_stop_and_resume_them_side_by_side(tmp_path, monkeypatch):
+    """`evolve all --stop-after 0`, then `resume` of the three folders at once: each ends
+    as its uninterrupted run; a complete folder among them stops the resume before any
+    manifest is touched."""
+    from fgrn_warp import evaluators
+    from fgrn_warp.evo.run_folder import RunFolderError
+    from fgrn_warp.evo.synthetic import SyntheticEvaluator
+
+    monkeypatch.setattr(evaluators, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
+    argv = ["--runs", "2", "--pop", "4", "--generations", "3", "--seed", "9", "--quiet"]
+    assert main(["evolve", "all", "--out", str(tmp_path / "cut"), "--stop-after", "0", *argv]) == 0
+    assert main(["evolve", "all", "--out", str(tmp_path / "whole"), *argv]) == 0
+    cut, whole = folders(tmp_path / "cut"), folders(tmp_path / "whole")
+    assert sorted(cut) == sorted(ALL_ROBOTS) and not any((f / "summary.md").exists() for f in cut.values())
+    assert main(["resume", *map(str, cut.values()), "--quiet"]) == 0
+    for name in ALL_ROBOTS:
+        assert rows(cut[name]) == rows(whole[name]) and (cut[name] / "summary.md").is_file()
+    partial = tmp_path / "partial"
+    assert main(["evolve", "crawler", "--out", str(partial), "--stop-after", "0", *argv]) == 0
+    (open_folder,) = partial.iterdir()
+    manifest = (open_folder / "manifest.json").read_text()
+    args = build_parser().parse_args(["resume", str(open_folder), str(whole["crawler"])])
+    with pytest.raises(RunFolderError, match="complete"):
+        args.run(args)
+    assert (open_folder / "manifest.json").read_text() == manifest
