@@ -48,8 +48,8 @@ MAX_TOLERANCE = 0.05  # a champion more chaotic than this is no use as a referen
 MAX_HEADING_DEG = 30.0  # likewise for the heading
 
 # Absolute floors (m/s) of the CPU velocity, ~80 % of the shipped champions
-# (docs/champions.md); raise them when champions evolved under today's rules replace these.
-VELOCITY_FLOORS = {"two_wheeler": 0.048, "quadruped": 0.031, "crawler": 0.0236}
+# (docs/champions.md): all three evolved under the default rules (gate off, θ = 0).
+VELOCITY_FLOORS = {"two_wheeler": 0.048, "quadruped": 0.0218, "crawler": 0.042}
 
 RECORD_FIELDS = (
     "format",
@@ -170,10 +170,7 @@ def read_candidates(folders: list[str | Path]) -> list[Candidate]:
 
 def pick_best(candidates: list[Candidate]) -> Candidate:
     """Highest recorded velocity; ties go to the earlier folder, then the lower run."""
-    valid = [c for c in candidates if c.best.valid and math.isfinite(c.velocity)]
-    if not valid:
-        raise ChampionError(f"{candidates[0].folder}: no run has a valid best individual")
-    return max(valid, key=lambda c: c.velocity)  # max keeps the first of equals
+    return rank_candidates(candidates)[0]
 
 
 def run_session(folder: Path, born: int) -> dict:
@@ -359,16 +356,73 @@ def compare_velocity(record: dict, measured: Measurement | float, floor: float |
 # ---- the record -------------------------------------------------------------------------------
 
 
+def rank_candidates(candidates: list[Candidate]) -> list[Candidate]:
+    """The valid candidates, highest recorded velocity first (`pick_best` order)."""
+    valid = [c for c in candidates if c.best.valid and math.isfinite(c.velocity)]
+    if not valid:
+        raise ChampionError(f"{candidates[0].folder}: no run has a valid best individual")
+    return sorted(valid, key=lambda c: -c.velocity)  # stable: ties keep the folder and run order
+
+
+def sound(spread: dict) -> bool:
+    """Whether a genome's world spread lets it be a regression reference."""
+    return spread["tolerance"] <= MAX_TOLERANCE and spread["heading_tolerance_deg"] <= MAX_HEADING_DEG
+
+
 def make_champion(
-    folders: list[str | Path], provenance: str | None = None, log=print, options: FgrnOptions | None = None
+    folders: list[str | Path],
+    provenance: str | None = None,
+    log=print,
+    options: FgrnOptions | None = None,
+    candidates: int = 1,
+    backend: str | None = None,
 ) -> dict:
     """The champion record of the best genome over all runs of `folders` (see module doc),
-    evaluated under the rules its run evolved under, or `options` where given."""
-    best = pick_best(read_candidates(folders))
+    evaluated under the rules its run evolved under, or `options` where given, and on
+    its folder's physics backend, or `backend` where given.
+
+    With `candidates` > 1 the `candidates` best genomes (by recorded velocity) are all
+    re-evaluated, and the fastest sound one (tolerances within MAX_TOLERANCE and
+    MAX_HEADING_DEG) is taken: the velocity a run recorded on another backend or in a
+    MuJoCo C batch need not be the one it walks here. If none is sound, it is an error
+    and nothing is made. With 1, the best is taken, with a warning if it is not sound."""
+    if candidates < 1:
+        raise ChampionError(f"--candidates must be at least 1, got {candidates}")
+    ranked = rank_candidates(read_candidates(folders))[:candidates]
+    tried = [_evaluate_candidate(best, folders, provenance, log, options, backend) for best in ranked]
+    if len(tried) == 1:
+        record, spread = tried[0]
+        if not sound(spread):
+            log(
+                f"  warning: tolerance above {MAX_TOLERANCE:.0%} or {MAX_HEADING_DEG:g}°: this genome is too "
+                "chaotic to be a reference (the regression test will fail); pick another (--candidates N)"
+            )
+        return record
+    fit = [record for record, spread in tried if sound(spread)]
+    if not fit:
+        raise ChampionError(
+            f"none of the {len(ranked)} best genomes of {', '.join(str(f) for f in folders)} is sound as a "
+            f"reference (world spread within {MAX_TOLERANCE:.0%} and {MAX_HEADING_DEG:g}°); try more --candidates"
+        )
+    chosen = max(fit, key=lambda r: r["cpu_velocity"])  # max keeps the first of equals
+    log(
+        f"chosen: {chosen['source']['run_folder']} run {chosen['source']['run']}, cpu velocity "
+        f"{chosen['cpu_velocity']:.6f} m/s, the fastest of {len(fit)} sound of {len(tried)} candidates"
+    )
+    return chosen
+
+
+def _evaluate_candidate(best: Candidate, folders, provenance, log, options, backend) -> tuple[dict, dict]:
     config = best.config
     options = config.fgrn if options is None else options
     trial = config.trial.to_dict()
-    simulation = resolved_simulation(dict(config.simulation), trial)
+    section = dict(config.simulation)
+    if backend is not None:
+        section["backend"] = backend
+    try:
+        simulation = resolved_simulation(section, trial)
+    except SimConfigError as exc:
+        raise ChampionError(f"--backend {backend}: {exc}") from None
     tilt, failed = bool(config.genome.tilt_input), list(config.failed_modules)
     born = best.best.born
     session = run_session(best.folder, born)
@@ -388,11 +442,13 @@ def make_champion(
             "host": session["host"],
             "git": session["git"],
             "packages": session["packages"],
+            "backend": SimConfig.from_dict(dict(config.simulation), trial=config.trial).backend.resolved.value,
         },
     }
     log(
         f"champion: {best.folder.name} run {best.run}, {best.velocity:.6f} m/s on {session['device']}; "
-        f"re-evaluating on the CPU ({trial['duration_s']:g} s trial; FGRN rules: {options.describe()})"
+        f"re-evaluating on the CPU ({trial['duration_s']:g} s trial; FGRN rules: {options.describe()}; "
+        f"backend {simulation['backend']})"
     )
     evaluator = champion_evaluator(config.robot, simulation, trial, tilt, failed, options=options)
     probe = {"robot": config.robot, "genome": best.best.genome.to_dict()}
@@ -406,11 +462,6 @@ def make_champion(
         f"-> tolerance {spread['tolerance']:.3%}, {spread['heading_tolerance_deg']:.2f}° "
         f"({time.perf_counter() - start:.1f} s)"
     )
-    if spread["tolerance"] > MAX_TOLERANCE or spread["heading_tolerance_deg"] > MAX_HEADING_DEG:
-        log(
-            f"  warning: tolerance above {MAX_TOLERANCE:.0%} or {MAX_HEADING_DEG:g}°: this genome is too chaotic "
-            "to be a reference (the regression test will fail); pick another"
-        )
     spread["host_cpu"] = cpu_model()
     record.update(
         {
@@ -428,7 +479,7 @@ def make_champion(
             "genome": best.best.genome.to_dict(),
         }
     )
-    return record
+    return record, spread
 
 
 def check_out_path(out: str | Path) -> Path:

@@ -5,6 +5,7 @@ the best genome of the run folders, re-evaluated on the CPU, as a champion file
 from __future__ import annotations
 
 from fgrn_warp.cli import add_fgrn_set
+from fgrn_warp.sim.config import Backend
 
 
 def add_parser(subparsers) -> None:
@@ -19,11 +20,26 @@ def add_parser(subparsers) -> None:
         "--provenance", metavar="TEXT", help="where the champion comes from, in words (default: the folders)"
     )
     add_fgrn_set(p, "the re-evaluation (default: the rules the run folder evolved under)")
+    p.add_argument(
+        "--candidates",
+        type=int,
+        default=1,
+        metavar="N",
+        help="try the N best genomes in order and take the first sound as a reference (world spread within 5 %% "
+        "and 30°); none sound is an error (default 1: the best, with a warning if it is not sound)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=[b.value for b in Backend if b is not Backend.AUTO],
+        help="physics backend of the re-evaluation (default: the run folder's), e.g. mujoco_warp for a genome "
+        "evolved with mujoco_cpu",
+    )
     p.set_defaults(run=cmd_champion)
 
 
 def cmd_champion(args) -> int:
     from fgrn_warp.champions import (
+        ChampionError,
         check_out_path,
         make_champion,
         pick_best,
@@ -34,11 +50,15 @@ def cmd_champion(args) -> int:
     from fgrn_warp.devices import init_warp
 
     check_out_path(args.out)
+    if args.candidates < 1:
+        raise ChampionError(f"--candidates must be at least 1, got {args.candidates}")
     options = None
     if args.fgrn_set:  # on the rules of the run folder the champion comes from
         options = fgrn_options(args.fgrn_set, pick_best(read_candidates(args.run_dirs)).config.fgrn)
     init_warp("cpu")
-    record = make_champion(args.run_dirs, provenance=args.provenance, options=options)
+    record = make_champion(
+        args.run_dirs, provenance=args.provenance, options=options, candidates=args.candidates, backend=args.backend
+    )
     path = write_champion(record, args.out)
     print(
         f"wrote {path}: {record['robot']}, cpu velocity {record['cpu_velocity']:.6f} m/s "

@@ -178,3 +178,32 @@ def test_a_champion_is_evaluated_under_its_recorded_rules(warp_cpu):
     record["fgrn"] = {"command_threshold": 3}
     with pytest.raises(C.ChampionError, match="'fgrn.command_threshold' must be in"):
         C.record_evaluator(record)
+
+
+def test_candidates_take_the_fastest_sound_genome_and_refuse_if_none(tmp_path, monkeypatch):
+    """--candidates N re-evaluates the N best and takes the fastest sound one: here the
+    best recorded run walks slower here, the second is chaotic, the third is taken."""
+    folder = _fake_run_folder(tmp_path / "runs", FAULT_ROBOT)
+    genome = champion(FAULT_ROBOT)["genome"]
+    for run, recorded in ((1, 0.009), (2, 0.008)):
+        (folder / f"run-0{run}").mkdir()
+        best = {"run": run, "robot": FAULT_ROBOT, "velocity": recorded, "valid": True, "born": 0, "seed": 1}
+        (folder / f"run-0{run}" / "best.json").write_text(json.dumps({**best, "genome": genome}))
+    # What each candidate walks here, in recorded order (0.01, 0.009, 0.008): world 0 alone, then 8 worlds.
+    walks = iter([[0.02], [0.02] * 8, [0.05], [0.05, 0.09] * 4, [0.03], [0.03] * 8])
+    monkeypatch.setattr(C, "champion_evaluator", lambda *a, **k: None)
+    monkeypatch.setattr(C, "run_session", lambda f, born: {"device": "cpu", "host": "h", "git": None, "packages": {}})
+    monkeypatch.setattr(
+        C, "measure_champion", lambda record, evaluator, n: [C.Measurement(v, (v * 50, 0.0)) for v in next(walks)]
+    )
+    record = C.make_champion([folder], log=lambda *a: None, candidates=3)
+    assert (record["source"]["run"], record["cpu_velocity"]) == (2, 0.03)
+    assert record["source"]["backend"] == "mujoco_warp" == record["simulation"]["backend"]
+    walks = iter([[0.05], [0.05, 0.09] * 4] * 2)
+    with pytest.raises(C.ChampionError, match="none of the 2 best genomes"):
+        C.make_champion([folder], log=lambda *a: None, candidates=2)
+    walks = iter([[0.05], [0.05] * 8])
+    record = C.make_champion([folder], log=lambda *a: None, backend="mujoco_cpu")
+    assert record["simulation"]["backend"] == "mujoco_cpu" and record["source"]["run"] == 0
+    with pytest.raises(C.ChampionError, match="at least 1"):
+        C.make_champion([folder], candidates=0)
