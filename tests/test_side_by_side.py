@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import cuda_devices
 from evolving import physics, run_to_end
 
 from fgrn_warp import evaluation as E
@@ -159,3 +160,29 @@ def test_evolve_several_stop_and_resume_them_side_by_side(tmp_path, monkeypatch)
     with pytest.raises(RunFolderError, match="complete"):
         args.run(args)
     assert (open_folder / "manifest.json").read_text() == manifest
+
+
+@pytest.mark.parametrize("device", cuda_devices())
+def test_cuda_robots_side_by_side_on_their_streams(device):
+    """On a GPU each evaluator has its own stream; two robots' trials started together
+    give the commands each gives alone and the CPU gives (the FGRN side is exact on
+    CUDA; the physics is not bit for bit run to run there, so velocities are checked for
+    validity and motion only)."""
+    from fgrn_warp.fgrn import genome as G
+
+    trial = {"settle_s": 0.5, "control_period_s": 1.5, "decisions": 3, "duration_s": 4.5}
+    rng = np.random.default_rng(7)
+    robots = {"quadruped": False, "crawler": True}
+    evaluators = {r: EpisodeEvaluator(r, trial=trial, device=device, tilt_input=t) for r, t in robots.items()}
+    genomes = {r: [G.random_genome(rng, 10 if t else 9) for _ in range(6)] for r, t in robots.items()}
+    assert all(ev.stream is not None for ev in evaluators.values())
+    alone = {r: ev.run(genomes[r]) for r, ev in evaluators.items()}
+    trials = {r: ev.episode(6).start(genomes[r]) for r, ev in evaluators.items()}
+    together = {r: t.result() for r, t in trials.items()}
+    for robot, tilt in robots.items():
+        assert together[robot].valid.all()
+        assert np.array_equal(together[robot].commands, alone[robot].commands)
+        still = ~alone[robot].commands.any(axis=(1, 2))
+        assert (together[robot].velocity[~still] > 1e-5).all()
+        cpu = EpisodeEvaluator(robot, trial=trial, device="cpu", tilt_input=tilt).run(genomes[robot])
+        assert np.array_equal(cpu.commands, together[robot].commands)

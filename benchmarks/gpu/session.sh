@@ -11,7 +11,7 @@ start=$(date +%s); BUDGET=${BUDGET:-540}
 left() { echo $(( BUDGET - ($(date +%s) - start) )); }
 nvidia-smi --query-gpu=name,memory.total,clocks.max.memory,driver_version --format=csv | tee -a "$log"
 if [ "${PART:-1}" = 1 ]; then
-  timeout ${TESTS_TIMEOUT:-200} python3 -m pytest -q -p no:cacheprovider tests/test_fgrn_kernels.py tests/test_episode.py -k cuda 2>&1 | tail -30 | tee -a "$log"
+  timeout ${TESTS_TIMEOUT:-200} python3 -m pytest -q -p no:cacheprovider tests/test_fgrn_kernels.py tests/test_episode.py tests/test_side_by_side.py -k cuda 2>&1 | tail -30 | tee -a "$log"
   timeout 120 python3 benchmarks/gpu/layouts.py cuda:0 100000 --out "$OUT/layouts-cuda.json" 2>&1 | grep -v "^Module" | tee -a "$log"
   timeout 150 python3 benchmarks/bench_kernels.py --device cuda:0 --reference-cells 1000 --out "$OUT/kernels-cuda.json" 2>&1 | tail -22 | tee -a "$log"
   t=$(( $(left) - 10 )); [ $t -gt 30 ] && timeout $t python3 benchmarks/gpu/champion_spread.py --device cuda:0 --out "$OUT/champion-spread-cuda.json" 2>&1 | tail -5 | tee -a "$log"
