@@ -274,6 +274,7 @@ class Episode:
         if self.stream is not None:
             wp.synchronize_stream(self.stream)  # eager, on the device's current stream
         n = self._prepare(genomes, failed, options)
+        self._started += 1  # a trial started before is overwritten by this one
         recorder.record(self.steps, self._decide_loaded, self._finish)
         return self._read(n, recorder.result(n))
 
