@@ -83,13 +83,14 @@ def main(argv=None) -> int:
         evaluators[robot].evaluate(genomes[robot])
     print(f"warm-up {time.perf_counter() - start:.1f} s")
 
-    sequential, together, worst = [], [], 0.0
+    sequential, together, launched, worst = [], [], [], 0.0
     for _ in range(args.repeats):
         t = time.perf_counter()
         alone = {robot: evaluators[robot].evaluate(genomes[robot]).velocity for robot in robots}
         sequential.append(time.perf_counter() - t)
         t = time.perf_counter()
         pending = {robot: start_evaluation(evaluators[robot], genomes[robot]) for robot in robots}
+        launched.append(time.perf_counter() - t)  # the host's share: until every batch is queued
         side = {robot: job.result().velocity for robot, job in pending.items()}
         together.append(time.perf_counter() - t)
         for robot in robots:
@@ -104,6 +105,10 @@ def main(argv=None) -> int:
     print(f"one after another  {seq:8.3f} s   (median of {args.repeats}: {', '.join(f'{x:.3f}' for x in sequential)})")
     print(f"side by side       {tog:8.3f} s   (median of {args.repeats}: {', '.join(f'{x:.3f}' for x in together)})")
     print(f"ratio side by side / one after another: {ratio:.3f}")
+    print(
+        f"of side by side, until every batch was started (host launch work): {statistics.median(launched):.3f} s; "
+        "near the whole time, the host's launching is what bounds it"
+    )
     print(f"largest relative velocity difference between the two ways: {worst:.3g}")
     record = {
         "benchmark": "side-by-side",
@@ -117,6 +122,7 @@ def main(argv=None) -> int:
         "workers": args.workers,
         "one_after_another_s": sequential,
         "side_by_side_s": together,
+        "side_by_side_started_s": launched,
         "ratio": ratio,
         "max_relative_velocity_difference": worst,
     }
