@@ -96,7 +96,7 @@ def start_evaluation(
     evaluator, genomes: list[Genome], failed: np.ndarray | None = None, options=None
 ) -> PendingEvaluation:
     """Give `evaluator` a batch and return at once where it can run in the background,
-    so that several evaluators' batches overlap (the robots of Experiment 1 side by
+    so that several evaluators' batches can overlap (the robots of Experiment 1 side by
     side, `fgrn_warp.evo.cohort.run_side_by_side`): an episode evaluator on a GPU
     launches its trial on its own CUDA stream, a worker pool sends out its slices. An
     evaluator without `start` evaluates here. `.result()` gives what `evaluate` gives."""

@@ -29,8 +29,8 @@ def add_parser(subparsers) -> None:
         metavar="ROBOT_OR_CONFIG",
         nargs="+",
         help="an experiment of assets/experiments (two_wheeler, quadruped, crawler), 'all' for the three, or a "
-        "config file; several run side by side in one process (on a GPU their batches overlap, each on its "
-        "own CUDA stream), each in its own run folder with the result it gives alone",
+        "config file; several run side by side in one process (on a GPU each robot's batches on its own CUDA "
+        "stream), each in its own run folder with the result it gives alone",
     )
     p.add_argument("--seed", type=int, help="base seed; run i uses SeedSequence(seed, spawn_key=(i,))")
     p.add_argument("--runs", type=int, help="independent runs, evaluated together")

@@ -6,9 +6,10 @@ batch, each genome under its own evolution's rules.
 
 `run_side_by_side`: evolutions of any robots (Experiment 1's three), each with its own
 evaluator; each generation every evaluator is given its batch before any result is
-read (`fgrn_warp.evaluation.start_evaluation`), so on a GPU the robots' trials run at
-once, each on its evaluator's CUDA stream, and over worker pools their slices share
-the cores. Each evolution asks its evaluator exactly what it asks alone, so its
+read (`fgrn_warp.evaluation.start_evaluation`), so on a GPU the robots' trials are queued
+at once, each on its evaluator's CUDA stream (whether they overlap there is measured
+by benchmarks/bench_side_by_side.py), and over worker pools their slices share the
+cores. Each evolution asks its evaluator exactly what it asks alone, so its
 result is the one it gives alone.
 
 On a GPU one batch of N experiments costs little more than one (the batch of 160

@@ -14,7 +14,7 @@ batch as a graph and replayed.
 On a GPU an episode can run on its own CUDA stream (`stream=`; an `EpisodeEvaluator`
 makes one per evaluator): `start` launches a whole trial there and returns at once,
 `PendingTrial.result()` waits for that stream alone and reads the results. Several
-robots' trials so overlap on one card (`fgrn_warp.evaluation.start_evaluation`), each
+robots' trials so queue at once on one card (`fgrn_warp.evaluation.start_evaluation`), each
 computed exactly as it is alone.
 """
 
@@ -448,7 +448,7 @@ class EpisodeEvaluator:
         self.failed = failure_mask(self.morph, failed_modules)
         self.device = init_warp(device)
         self.device_name = device_description(self.device)
-        # Its own CUDA stream, so that evaluators of other robots overlap with it (`start`).
+        # Its own CUDA stream, so that evaluators of other robots can overlap with it (`start`).
         cuda = wp.get_device(self.device)
         self.stream = wp.Stream(cuda) if cuda.is_cuda else None
         self._episodes: dict[int, Episode] = {}
