@@ -19,7 +19,7 @@ to see how it drives, and writes OUT/sweep.json and OUT/sweep.md with, per setti
 
 Interrupt it at any time (SIGINT): the last finished generation of every folder stays
 checkpointed, and the same command continues. `--report-only` writes the tables from
-the folders as they are.
+the folders as they are; rows of robots not in --robots stay as OUT/sweep.json had them.
 """
 
 from __future__ import annotations
@@ -144,6 +144,9 @@ def straightness(result, morph, robot: str) -> list[dict]:
     return rows
 
 
+ROBOT_ORDER = ("two_wheeler", "quadruped", "crawler")  # the tables' order of robots
+
+
 def summarise(robot: str, rules: dict[str, FgrnOptions], args, reevaluate: bool) -> list[dict]:
 
     rows, folders = [], []
@@ -262,6 +265,11 @@ def main(argv=None) -> int:
     rows = [row for robot in robots for row in summarise(robot, rules, args, not args.no_reevaluate)]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if (out / "sweep.json").is_file():  # the rows of robots not given this time stay as they were
+        kept = [r for r in json.loads((out / "sweep.json").read_text())["rows"] if r["robot"] not in robots]
+        order = list(dict.fromkeys([r["robot"] for r in rows + kept]))
+        order.sort(key=lambda robot: list(ROBOT_ORDER).index(robot) if robot in ROBOT_ORDER else len(ROBOT_ORDER))
+        rows = [r for robot in order for r in rows + kept if r["robot"] == robot]
     (out / "sweep.json").write_text(json.dumps({"command": sys.argv, "target": args.target, "rows": rows}, indent=1))
     text = markdown(rows, args.target)
     (out / "sweep.md").write_text(text)

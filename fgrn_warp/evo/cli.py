@@ -16,7 +16,7 @@ import time
 from fgrn_warp.config import experiment_path, load_config, read_config_mapping, with_trial_seconds
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.evaluation import parse_workers
-from fgrn_warp.evo.listeners import Checkpointer, Listener, drive
+from fgrn_warp.evo.listeners import Checkpointer, Listener
 
 
 def add_parser(subparsers) -> None:
@@ -149,9 +149,8 @@ def cmd_evolve(args, evaluator=None) -> int:
         evaluators = [evaluator(config) if callable(evaluator) else evaluator for config in configs]
     evolutions = [start_evolution(config, args.out, ev, argv=sys.argv) for config, ev in zip(configs, evaluators)]
     if len(evolutions) == 1:
-        args.experiment = names[0]
-        return _run(evolutions[0], args)
-    return _run_side_by_side(evolutions, args)
+        args.experiment = names[0]  # for the quick-look hint
+    return _run(evolutions, args)
 
 
 def cmd_resume(args, evaluator=None) -> int:
@@ -173,10 +172,7 @@ def cmd_resume(args, evaluator=None) -> int:
         raise EvolveError("resume: a run folder was given twice")
     for evolution in loaded:
         check_resumable(evolution)
-    evolutions = [resume_evolution(folder, build, device=args.device, argv=sys.argv) for folder in args.run_dirs]
-    if len(evolutions) == 1:
-        return _run(evolutions[0], args)
-    return _run_side_by_side(evolutions, args)
+    return _run([resume_evolution(folder, build, device=args.device, argv=sys.argv) for folder in args.run_dirs], args)
 
 
 def cmd_report(args) -> int:
@@ -200,69 +196,33 @@ def run_listeners(progress=None) -> list[Listener]:
     return [Checkpointer(), *([progress] if progress is not None else []), RunReport(), ChampionMedia()]
 
 
-def _run(evolution, args) -> int:
-    from fgrn_warp.evo.progress import EvolutionProgress
-    from fgrn_warp.workers import WorkerError
-
-    config = evolution.config
-    if evolution.complete:  # resumed after its last generation, without its report
-        drive(evolution, run_listeners())
-        print(f"already complete; wrote {evolution.folder / 'summary.md'}")
-        return 0
-    evaluator = evolution.evaluator
-    backend = getattr(evaluator, "backend_name", None)
-    print(
-        f"{config.name}: {config.runs} runs × {config.ga.generations} generations ({config.ga.evaluations} "
-        "evaluations each) "
-        f"on {evaluator.device_name}"
-        + (f" with {backend}" if backend else "")
-        + f"; FGRN rules: {config.fgrn.describe()}"
-    )
-    print(f"run folder: {evolution.folder}")
-    try:
-        with EvolutionProgress(evolution, enabled=not args.quiet) as progress:
-            progress.estimate = WallTimeEstimate(evolution, quick_look=_quick_look(args, evaluator))
-            drive(evolution, run_listeners(progress), stop_after=args.stop_after)
-    except KeyboardInterrupt:
-        # The checkpoint of the last finished generation is on disk, whole.
-        print(f"interrupted; continue with: python -m fgrn_warp resume {evolution.folder}", file=sys.stderr)
-        return 130
-    except WorkerError as exc:
-        print(f"error: {exc}; continue with: python -m fgrn_warp resume {evolution.folder}", file=sys.stderr)
-        return 1
-    finally:
-        close = getattr(evolution.evaluator, "close", None)
-        if close is not None:
-            close()
-    if evolution.complete:
-        print(f"done: {evolution.folder / 'summary.md'}")
-    else:
-        print(
-            f"stopped after generation {evolution.generation - 1}; continue with: python -m fgrn_warp resume "
-            f"{evolution.folder}"
-        )
-    return 0
-
-
-def _run_side_by_side(evolutions, args) -> int:
-    """Several experiments in one process (`fgrn_warp.evo.cohort.run_side_by_side`)."""
+def _run(evolutions, args) -> int:
+    """Run one evolution, or several side by side (`fgrn_warp.evo.cohort.run_side_by_side`),
+    with the command's listeners; a folder resumed after its last generation only gets
+    its report."""
     from fgrn_warp.evo.cohort import run_side_by_side
     from fgrn_warp.evo.progress import EvolutionProgress
     from fgrn_warp.workers import WorkerError
 
+    evolutions = evolutions if isinstance(evolutions, list) else [evolutions]
     for e in evolutions:
-        print(_describe(e) if not e.complete else f"{e.config.name}: complete; writing its report ({e.folder})")
+        if e.complete:
+            print(f"{e.config.name}: already complete; writing its report ({e.folder})")
+        else:
+            print(_describe(e))
+    running = [e for e in evolutions if not e.complete]
     try:
-        with EvolutionProgress(evolutions, enabled=not args.quiet) as progress:
-            estimates = {e.folder: WallTimeEstimate(e, quick_look=None) for e in evolutions}
+        with EvolutionProgress(running, enabled=not args.quiet and bool(running)) as progress:
+            look = _quick_look(args, running[0].evaluator) if len(running) == 1 else None
+            estimates = {e.folder: WallTimeEstimate(e, quick_look=look) for e in running}
             progress.estimate = lambda e: estimates[e.folder]
             run_side_by_side(evolutions, run_listeners(progress), stop_after=args.stop_after)
     except KeyboardInterrupt:
-        folders = " ".join(str(e.folder) for e in evolutions if not e.complete)
-        print(f"interrupted; continue each with: python -m fgrn_warp resume FOLDER ({folders})", file=sys.stderr)
+        # The checkpoint of each evolution's last finished generation is on disk, whole.
+        print(f"interrupted; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}", file=sys.stderr)
         return 130
     except WorkerError as exc:
-        print(f"error: {exc}; continue each unfinished run folder with: python -m fgrn_warp resume", file=sys.stderr)
+        print(f"error: {exc}; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}", file=sys.stderr)
         return 1
     finally:
         for e in evolutions:
@@ -280,6 +240,10 @@ def _run_side_by_side(evolutions, args) -> int:
     return 0
 
 
+def _open_folders(evolutions) -> str:
+    return " ".join(str(e.folder) for e in evolutions if not e.complete)
+
+
 def _describe(evolution) -> str:
     config, evaluator = evolution.config, evolution.evaluator
     backend = getattr(evaluator, "backend_name", None)
@@ -287,7 +251,7 @@ def _describe(evolution) -> str:
         f"{config.name}: {config.runs} runs × {config.ga.generations} generations ({config.ga.evaluations} "
         f"evaluations each) on {evaluator.device_name}"
         + (f" with {backend}" if backend else "")
-        + f"; FGRN rules: {config.fgrn.describe()}; run folder: {evolution.folder}"
+        + f"; FGRN rules: {config.fgrn.describe()}\nrun folder: {evolution.folder}"
     )
 
 

@@ -15,9 +15,11 @@ from fgrn_warp.evo.listeners import Listener
 
 class EvolutionProgress(Listener):
     def __init__(self, evolutions, enabled: bool = True, estimate=None):
+        # `estimate`: an object with .update(evolution) -> lines, or a function of the
+        # evolution giving one (called once per evolution)
         self.evolutions = list(evolutions) if isinstance(evolutions, list | tuple) else [evolutions]
         self.enabled = enabled
-        self.estimate = estimate  # .update(evolution) -> lines to print, or a factory of such (several)
+        self.estimate = estimate
         self.began = time.monotonic()
         self._estimates: dict[int, object] = {}
         self._tasks: dict[int, int] = {}
@@ -54,7 +56,7 @@ class EvolutionProgress(Listener):
             print(text, flush=True)
 
     def _estimate_of(self, evolution):
-        if self.estimate is None or len(self.evolutions) == 1:
+        if self.estimate is None or hasattr(self.estimate, "update"):
             return self.estimate
         if id(evolution) not in self._estimates:
             self._estimates[id(evolution)] = self.estimate(evolution)
