@@ -105,8 +105,9 @@ class PoolEvaluator:
     def run(self, genomes: list[Genome], failed=None, options=None) -> SliceResult:
         return self.start_run(genomes, failed, options).result()
 
-    def start_run(self, genomes: list[Genome], failed=None, options=None) -> _PendingSlices:
-        """Send the batch's slices to the workers; `.result()` joins them in order."""
+    def start_run(self, genomes: list[Genome], failed=None, options=None, joined: bool = True) -> _PendingSlices:
+        """Send the batch's slices to the workers; `.result()` joins them in order (a
+        SliceResult, or with `joined=False` an EvaluationResult)."""
         n = len(genomes)
         if options is not None and not isinstance(options, FgrnOptions) and len(options) != n:
             raise ValueError(f"{n} genomes need as many FGRN options, got {len(options)}")
@@ -123,7 +124,7 @@ class PoolEvaluator:
                     (options if isinstance(options, FgrnOptions) else options[i]).to_dict() for i in range(start, stop)
                 ]
             futures.append(self.submit(dicts[start:stop], part, rules))
-        return _PendingSlices(self, futures)
+        return _PendingSlices(self, futures, joined)
 
     def evaluate(self, genomes: list[Genome], failed=None, options=None) -> EvaluationResult:
         return self.start(genomes, failed, options).result()
@@ -131,7 +132,7 @@ class PoolEvaluator:
     def start(self, genomes: list[Genome], failed=None, options=None) -> _PendingSlices:
         """`evaluate` whose slices run while the caller goes on
         (`fgrn_warp.evaluation.start_evaluation`); `.result()` is an EvaluationResult."""
-        return _PendingSlices(self, self.start_run(genomes, failed, options).futures, joined=False)
+        return self.start_run(genomes, failed, options, joined=False)
 
     def close(self) -> None:
         if self._executor is not None:

@@ -196,7 +196,7 @@ def run_listeners(progress=None) -> list[Listener]:
     return [Checkpointer(), *([progress] if progress is not None else []), RunReport(), ChampionMedia()]
 
 
-def _run(evolutions, args) -> int:
+def _run(evolutions: list, args) -> int:
     """Run one evolution, or several side by side (`fgrn_warp.evo.cohort.run_side_by_side`),
     with the command's listeners; a folder resumed after its last generation only gets
     its report."""
@@ -204,7 +204,6 @@ def _run(evolutions, args) -> int:
     from fgrn_warp.evo.progress import EvolutionProgress
     from fgrn_warp.workers import WorkerError
 
-    evolutions = evolutions if isinstance(evolutions, list) else [evolutions]
     for e in evolutions:
         if e.complete:
             print(f"{e.config.name}: already complete; writing its report ({e.folder})")

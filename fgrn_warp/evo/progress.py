@@ -1,7 +1,7 @@
 """The `rich` progress display of one evolution or of several side by side (one bar
 each): generation, best and mean velocity, evaluations per second, ETA. A listener
 (`fgrn_warp.evo.listeners`); `estimate`, if given, adds its lines (e.g. the estimated
-wall time) above the bars: one object, or a factory called once per evolution."""
+wall time) above the bars: a function of the evolution giving its estimate."""
 
 from __future__ import annotations
 
@@ -15,13 +15,12 @@ from fgrn_warp.evo.listeners import Listener
 
 class EvolutionProgress(Listener):
     def __init__(self, evolutions, enabled: bool = True, estimate=None):
-        # `estimate`: an object with .update(evolution) -> lines, or a function of the
-        # evolution giving one (called once per evolution)
+        # `estimate`: a function of an evolution giving its estimate (the same object
+        # each time), whose .update(evolution) gives lines to print
         self.evolutions = list(evolutions) if isinstance(evolutions, list | tuple) else [evolutions]
         self.enabled = enabled
         self.estimate = estimate
         self.began = time.monotonic()
-        self._estimates: dict[int, object] = {}
         self._tasks: dict[int, int] = {}
         several = len(self.evolutions) > 1
         self.progress = Progress(
@@ -55,16 +54,9 @@ class EvolutionProgress(Listener):
         else:
             print(text, flush=True)
 
-    def _estimate_of(self, evolution):
-        if self.estimate is None or hasattr(self.estimate, "update"):
-            return self.estimate
-        if id(evolution) not in self._estimates:
-            self._estimates[id(evolution)] = self.estimate(evolution)
-        return self._estimates[id(evolution)]
-
     def generation(self, evolution, stats) -> None:
         self.update(evolution, stats)
-        estimate = self._estimate_of(evolution)
+        estimate = None if self.estimate is None else self.estimate(evolution)
         prefix = f"{evolution.config.name}: " if len(self.evolutions) > 1 else ""
         for line in estimate.update(evolution) if estimate is not None else ():
             self.note(prefix + line)
