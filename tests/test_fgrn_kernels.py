@@ -249,6 +249,31 @@ def test_genome_too_long_for_the_merge_keys_is_an_error(warp_cpu):
         K.GenomeBatch.from_genomes([G.random_genome(np.random.default_rng(0))], device="cpu", max_genes=40000)
 
 
+def test_a_batch_loaded_in_place_equals_a_new_one(warp_cpu):
+    """`load` refills a batch's arrays (a longer genome's rasters leave no trace in the
+    slots of a shorter one) and gives what `from_genomes` gives; it refuses a batch of
+    another size or a genome longer than its slots."""
+    rng = np.random.default_rng(3)
+    counts = G.composition(9)
+    more = {**counts, G.GeneType.REGULATORY: counts[G.GeneType.REGULATORY] + 6}
+    long_ones = [G.random_genome(rng, 9, more) for _ in range(4)]
+    short_ones = [G.random_genome(rng, 9) for _ in range(4)]
+    slots = len(long_ones[0])
+    rules = [FgrnOptions(command_threshold=t) for t in (0.0, 0.1, 0.2, 1 / 3)]
+    batch = K.GenomeBatch.from_genomes(long_ones, device="cpu")
+    arrays = [a.ptr for a in batch.arrays()]
+    batch.load(short_ones, rules)
+    fresh = K.GenomeBatch.from_genomes(short_ones, device="cpu", max_genes=slots, options=rules)
+    for got, want in zip(batch.arrays(), fresh.arrays()):
+        assert np.array_equal(got.numpy(), want.numpy())
+    assert [a.ptr for a in batch.arrays()] == arrays  # the same arrays: captured work sees the new genomes
+    with pytest.raises(ValueError, match="of 4 genomes cannot load 3"):
+        batch.load(short_ones[:3])
+    small = K.GenomeBatch.from_genomes(short_ones, device="cpu")
+    with pytest.raises(ValueError, match=f"of {len(short_ones[0])} gene slots cannot load a genome of {slots} genes"):
+        small.load(long_ones)
+
+
 @pytest.mark.parametrize("options", [FgrnOptions(), FIRST_RULES], ids=str)
 @pytest.mark.parametrize("device", cuda_devices())
 def test_cuda_matches_reference(device, options):

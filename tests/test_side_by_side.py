@@ -106,6 +106,41 @@ def test_a_trial_read_after_the_next_one_started_is_an_error(warp_cpu):
     assert np.array_equal(second.result().velocity, evaluator.run(genomes).velocity)
 
 
+def test_a_started_trial_allocates_no_device_memory_and_reads_nothing_back(warp_cpu, monkeypatch):
+    """Warp frees device memory, and `.numpy()` copies back, on CUDA's legacy default
+    stream, which waits for every other stream of the device: one such call while
+    another robot's trial is in flight queues this trial behind it (side by side runs
+    one after another). So after its first trial an episode's `start` allocates nothing
+    on its device and reads nothing back; checked on the CPU device, whose allocator the
+    same code calls."""
+    import warp as wp
+
+    from fgrn_warp.evo.ga import initial_genomes
+
+    evaluator = EpisodeEvaluator(
+        "two_wheeler", trial={"settle_s": 0.2, "control_period_s": 0.5, "decisions": 2, "duration_s": 1.0}
+    )
+    config = load_experiment("two_wheeler")  # only for genomes of the right kind
+    genomes = initial_genomes(np.random.default_rng(1), config.ga, config.genome.environmental_genes)
+    first, later = genomes[:3], genomes[3:6]
+    episode = evaluator.episode(3)
+    episode.run(later)  # the first trials size the arrays (to the longer genomes) and capture the graphs
+    episode.run(first)
+    allocator = wp.get_device(episode.device).get_allocator()
+    calls = []
+    allocate, numpy = allocator.allocate, wp.array.numpy
+    monkeypatch.setattr(allocator, "allocate", lambda size: calls.append(("allocate", size)) or allocate(size))
+    monkeypatch.setattr(wp.array, "numpy", lambda self, **kw: calls.append(("numpy", self.shape)) or numpy(self, **kw))
+    trial = episode.start(later)
+    assert calls == []
+    monkeypatch.undo()
+    assert np.array_equal(trial.result().velocity, EpisodeEvaluator.run(evaluator, later).velocity)
+    fresh = EpisodeEvaluator(
+        "two_wheeler", trial={"settle_s": 0.2, "control_period_s": 0.5, "decisions": 2, "duration_s": 1.0}
+    )
+    assert np.array_equal(fresh.run(later).commands, evaluator.run(later).commands)
+
+
 def test_evolve_several_robots_gives_each_the_run_it_gives_alone(tmp_path, warp_cpu):
     """The command with two worker pools, their slices in flight at once, against each
     experiment's config run alone in one process (no media: the same numbers)."""

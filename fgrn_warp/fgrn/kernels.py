@@ -111,51 +111,22 @@ class GenomeBatch:
         inert), so batches of different genomes can share the same array shapes.
         `options` are the rules the genomes run under: one `FgrnOptions` for all, one
         per genome, or None for the project's defaults."""
-        if not genomes:
-            raise ValueError("a GenomeBatch needs at least one genome")
-        if options is None or isinstance(options, FgrnOptions):
-            options = [options or FgrnOptions()] * len(genomes)
-        if len(options) != len(genomes):
-            raise ValueError(f"a GenomeBatch of {len(genomes)} genomes needs as many options, got {len(options)}")
+        options = _options_of(genomes, options)
         g_count, length = len(genomes), max(max(len(g) for g in genomes), max_genes or 0)
         if length > MAX_GENES:
             raise ValueError(f"a GenomeBatch holds genomes of at most {MAX_GENES} genes, got {length}")
-        types = np.full((g_count, length), PADDING, np.int32)
-        env_rank = np.full((g_count, length), -1, np.int32)
-        affinity = np.zeros((g_count, length))
-        conc = np.zeros((g_count, length))
-        windows = np.zeros((g_count, length, 2, 3))
-        for k, g in enumerate(genomes):
-            n = len(g)
-            types[k, :n] = g.types
-            env = g.types == ENVIRONMENTAL
-            env_rank[k, :n][env] = np.arange(int(env.sum()))
-            affinity[k, :n] = g.affinity
-            conc[k, :n] = g.conc_threshold
-            windows[k, :n, 0] = g.promoter
-            windows[k, :n, 1] = g.coding
+        tables = _gene_tables(genomes, options, length)
         batch = cls(
             n_genomes=g_count,
             max_genes=length,
             side=side,
             iterations=iterations,
-            gene_count=wp.array(np.array([len(g) for g in genomes], np.int32), dtype=wp.int32, device=device),
-            gene_type=wp.array(types, dtype=wp.int32, device=device),
-            env_rank=wp.array(env_rank, dtype=wp.int32, device=device),
-            affinity=wp.array(affinity, dtype=wp.float64, device=device),
-            conc_threshold=wp.array(conc, dtype=wp.float64, device=device),
-            windows=wp.array(windows, dtype=wp.vec3d, device=device),
+            **{name: wp.array(tables[name], dtype=dtype, device=device) for name, dtype in _GENE_TABLES.items()},
             rasters=wp.zeros((g_count, length, 2, side * side), dtype=wp.uint8, device=device),
             promoter_size=wp.zeros((g_count, length), dtype=wp.int32, device=device),
             receptor_mask=wp.zeros((g_count, side * side), dtype=wp.uint8, device=device),
             coding_key=wp.zeros((g_count, length, padded_pixels(side)), dtype=wp.int32, device=device),
             promoter_row=wp.zeros((g_count, length, padded_pixels(side)), dtype=wp.int32, device=device),
-            behavioural_gate=wp.array(
-                np.array([int(o.behavioural_ct_check) for o in options], np.int32), dtype=wp.int32, device=device
-            ),
-            command_threshold=wp.array(
-                np.array([o.command_threshold for o in options], np.float64), dtype=wp.float64, device=device
-            ),
         )
         rasterise_genomes(batch)
         return batch
@@ -181,13 +152,80 @@ class GenomeBatch:
             self.command_threshold,
         )
 
-    def assign(self, other: GenomeBatch) -> None:
-        """Copy `other` (same shapes) into this batch's arrays, so that work captured on
-        them (a CUDA graph) runs the new genomes."""
-        if (other.n_genomes, other.max_genes, other.side) != (self.n_genomes, self.max_genes, self.side):
-            raise ValueError("GenomeBatch.assign needs a batch of the same shape")
-        for dst, src in zip(self.arrays(), other.arrays()):
-            wp.copy(dst, src)
+    def load(self, genomes: list[Genome], options: FgrnOptions | list[FgrnOptions] | None = None) -> None:
+        """Put `genomes` (as many as the batch holds, none longer than `max_genes`) in
+        this batch's arrays and rasterise them, in place: work captured on the arrays (a
+        CUDA graph) then runs the new genomes.
+
+        No device memory is allocated or freed. Warp frees device memory on CUDA's
+        legacy default stream, which waits for every other stream of the device, so a
+        temporary batch freed here would queue this trial behind the trials of every
+        other episode in flight (docs/benchmarks.md, "Robots side by side")."""
+        if len(genomes) != self.n_genomes:
+            raise ValueError(f"a GenomeBatch of {self.n_genomes} genomes cannot load {len(genomes)}")
+        longest = max(len(g) for g in genomes)
+        if longest > self.max_genes:
+            raise ValueError(f"a GenomeBatch of {self.max_genes} gene slots cannot load a genome of {longest} genes")
+        tables = _gene_tables(genomes, _options_of(genomes, options), self.max_genes)
+        for name in _GENE_TABLES:
+            getattr(self, name).assign(tables[name])
+        for derived in (self.rasters, self.promoter_size, self.receptor_mask, self.coding_key, self.promoter_row):
+            derived.zero_()
+        rasterise_genomes(self)
+
+
+# The host-built tables of a GenomeBatch and their Warp types (rasterise_genomes
+# derives the rest on the device).
+_GENE_TABLES = {
+    "gene_count": wp.int32,
+    "gene_type": wp.int32,
+    "env_rank": wp.int32,
+    "affinity": wp.float64,
+    "conc_threshold": wp.float64,
+    "windows": wp.vec3d,
+    "behavioural_gate": wp.int32,
+    "command_threshold": wp.float64,
+}
+
+
+def _options_of(genomes: list[Genome], options) -> list[FgrnOptions]:
+    """One FgrnOptions per genome, from one for all, one each or None (the defaults)."""
+    if not genomes:
+        raise ValueError("a GenomeBatch needs at least one genome")
+    if options is None or isinstance(options, FgrnOptions):
+        options = [options or FgrnOptions()] * len(genomes)
+    if len(options) != len(genomes):
+        raise ValueError(f"a GenomeBatch of {len(genomes)} genomes needs as many options, got {len(options)}")
+    return list(options)
+
+
+def _gene_tables(genomes: list[Genome], options: list[FgrnOptions], length: int) -> dict[str, np.ndarray]:
+    """The genomes' gene tables padded to `length` slots, as host arrays (`_GENE_TABLES`)."""
+    g_count = len(genomes)
+    types = np.full((g_count, length), PADDING, np.int32)
+    env_rank = np.full((g_count, length), -1, np.int32)
+    affinity = np.zeros((g_count, length))
+    conc = np.zeros((g_count, length))
+    windows = np.zeros((g_count, length, 2, 3))
+    for k, g in enumerate(genomes):
+        n = len(g)
+        types[k, :n] = g.types
+        env = g.types == ENVIRONMENTAL
+        env_rank[k, :n][env] = np.arange(int(env.sum()))
+        affinity[k, :n] = g.affinity
+        conc[k, :n] = g.conc_threshold
+        windows[k, :n, 0] = g.promoter
+        windows[k, :n, 1] = g.coding
+    return {
+        "gene_count": np.array([len(g) for g in genomes], np.int32),
+        "gene_type": types,
+        "env_rank": env_rank,
+        "affinity": affinity,
+        "conc_threshold": conc,
+        "windows": windows,
+        "behavioural_gate": np.array([int(o.behavioural_ct_check) for o in options], np.int32),
+        "command_threshold": np.array([o.command_threshold for o in options], np.float64),
+    }
 
 
 @dataclass

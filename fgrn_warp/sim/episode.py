@@ -248,9 +248,7 @@ class Episode:
             self._cells = CellState.create(self._batch, self._cell_genome)
             self._graphs.clear()
         else:
-            self._batch.assign(
-                GenomeBatch.from_genomes(genomes, device=self.device, max_genes=self._batch.max_genes, options=options)
-            )
+            self._batch.load(genomes, options)  # in place: no device memory freed (see GenomeBatch.load)
             self._cells.reset()
         return self._batch, self._cells
 
