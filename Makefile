@@ -65,7 +65,7 @@ bench-episode: $(STAMP)
 	$(PY) benchmarks/bench_episode.py $(if $(DEVICE),--device $(DEVICE))
 
 report: $(STAMP)
-	$(PY) -m fgrn_warp report runs/*/
+	$(PY) -m fgrn_warp report --reevaluate runs/*/
 
 failure: $(STAMP)
 	@test -n "$(strip $(FAILURE_FROM))" || { echo "error: make failure needs the crawler run folders of Experiment 1: none match runs/crawler-*; run 'make evolve ROBOT=crawler' first, or set FAILURE_FROM=DIR..." >&2; exit 2; }

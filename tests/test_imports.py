@@ -75,6 +75,15 @@ ALLOWED = {
         "fgrn_warp.config",
         "fgrn_warp.evo.run_folder",
     ),
+    "fgrn_warp.reevaluation": (
+        *BASE,
+        "fgrn_warp.evaluation",
+        "fgrn_warp.evaluators",
+        "fgrn_warp.fgrn",
+        "fgrn_warp.sim",
+        "fgrn_warp.config",
+        "fgrn_warp.evo.run_folder",
+    ),
 }
 
 

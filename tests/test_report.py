@@ -32,7 +32,8 @@ def test_report_table2_and_fig7(tmp_path):
     assert (tmp_path / "report" / "fig7.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     header = (
         "| robot | learning, mean (paper) | FGRN, mean (paper) | FGRN, std (paper) | FGRN, mean (ours) "
-        "| FGRN, std (ours) | runs | generations | FGRN rules (ours) |"
+        "| FGRN, std (ours) | re-evaluated, mean (ours) | re-evaluated, std (ours) | runs | generations "
+        "| FGRN rules (ours) |"
     )
     assert header in text
     rows = [line for line in text.splitlines() if line.startswith("| quadruped") or line.startswith("| two-wheeler")]

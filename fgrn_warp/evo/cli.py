@@ -1,4 +1,4 @@
-"""The `evolve`, `resume` and `report` commands. `add_parser(subparsers)` registers
+"""The `evolve`, `resume`, `report` and `reevaluate` commands. `add_parser(subparsers)` registers
 them on the main parser (`fgrn_warp.cli` lists this module in `_EXTENSIONS`); each
 sets `run`, a handler taking the parsed arguments and returning the exit status (bad
 input rises as an `FgrnError`, which `fgrn_warp.cli.main` reports with exit status 2).
@@ -63,7 +63,24 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser("report", help="Table 2 and Fig. 7 from run folders")
     p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+")
     p.add_argument("--out", default="reports", help="folder for report.md and fig7.png (default: reports)")
+    p.add_argument(
+        "--reevaluate",
+        action="store_true",
+        help="first re-evaluate each run's best alone on the CPU where a folder has no current reevaluated.json "
+        "(Table 2's re-evaluated columns; the folders of an Experiment 2 folder too)",
+    )
+    p.add_argument("--workers", type=workers_arg, help="worker processes for --reevaluate (default: one per core)")
     p.set_defaults(run=cmd_report)
+
+    p = subparsers.add_parser(
+        "reevaluate",
+        help="each run's best genome re-evaluated alone on the CPU (reevaluated.json): the velocity a report cites",
+    )
+    p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+", help="run folders (those of an Experiment 2 folder too)")
+    p.add_argument("--device", default="cpu", help="Warp device (default: cpu, where the physics is deterministic)")
+    p.add_argument("--workers", type=workers_arg, help="worker processes (default: one per core on a CPU)")
+    p.add_argument("--force", action="store_true", help="re-evaluate even where a current record exists")
+    p.set_defaults(run=cmd_reevaluate)
 
 
 def workers_arg(text: str):
@@ -175,9 +192,62 @@ def cmd_resume(args, evaluator=None) -> int:
     return _run([resume_evolution(folder, build, device=args.device, argv=sys.argv) for folder in args.run_dirs], args)
 
 
+def _run_folders(paths) -> list:
+    """The run folders among `paths`, an Experiment 2 folder (or one of its children)
+    standing for its child run folders that have a generation done."""
+    from pathlib import Path
+
+    from fgrn_warp.evo import run_folder as rf
+    from fgrn_warp.report.records import failure_folder_of, load_failure_record
+
+    out = []
+    for path in paths:
+        experiment = failure_folder_of(path)
+        if experiment is None:
+            rf.read_config(Path(path))  # not a run folder: an error naming it
+            out.append(Path(path))
+            continue
+        record = load_failure_record(experiment)
+        out += [r.folder for r in [*record.continuations, *([record.scratch] if record.scratch else [])]]
+    seen, unique = set(), []
+    for folder in out:
+        if folder.resolve() not in seen and (folder / rf.CONFIG).is_file():
+            seen.add(folder.resolve())
+            unique.append(folder)
+    return unique
+
+
+def _reevaluate(folders, device: str, workers, force: bool) -> None:
+    from fgrn_warp.evo import run_folder as rf
+    from fgrn_warp.reevaluation import reevaluate
+
+    for folder in folders:
+        bests = [b for _, b in rf.read_bests(folder)]
+        record = rf.Reevaluation.read(folder)
+        if not force and record is not None and record.matches(bests):
+            print(f"{folder}: re-evaluated already ({record.device})")
+            continue
+        t = time.perf_counter()
+        record = reevaluate(folder, device=device, workers=workers)
+        again = [r["velocity"] if r["valid"] else 0.0 for r in record.runs]
+        recorded = [r["recorded"] for r in record.runs]
+        print(
+            f"{folder}: {len(again)} bests re-evaluated on {record.device} ({record.backend}) in "
+            f"{time.perf_counter() - t:.0f} s: mean {sum(again) / len(again):.4f} m/s, recorded "
+            f"{sum(recorded) / len(recorded):.4f} m/s"
+        )
+
+
+def cmd_reevaluate(args) -> int:
+    _reevaluate(_run_folders(args.run_dirs), args.device, args.workers, args.force)
+    return 0
+
+
 def cmd_report(args) -> int:
     from fgrn_warp.report.run_report import write_report
 
+    if args.reevaluate:
+        _reevaluate(_run_folders(args.run_dirs), "cpu", args.workers, False)
     path = write_report(
         args.run_dirs, args.out, skip_unreadable=lambda exc: print(f"warning: skipped: {exc}", file=sys.stderr)
     )

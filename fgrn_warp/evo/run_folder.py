@@ -7,6 +7,7 @@
       generations.csv    one row per generation and run (derived from the checkpoint)
       run-00/best.json   best individual of run 0 so far (genome in fgrn-genome/1)
       fig7.png, summary.md   written when the last generation is done
+      reevaluated.json   each run's best re-evaluated alone on the CPU (`reevaluate`)
       initial_population.json   generation 0, when the config continues another folder
 
 Every file is written whole to a temporary file and moved into place with
@@ -17,6 +18,7 @@ the truth; the CSV and the best files are rewritten from it on resume.
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import os
@@ -43,6 +45,8 @@ GENERATIONS = "generations.csv"
 FIGURE = "fig7.png"
 SUMMARY = "summary.md"
 INITIAL_POPULATION = "initial_population.json"  # only when continuing another run folder
+REEVALUATED = "reevaluated.json"  # written by `reevaluate`, not by evolution
+REEVALUATION_FORMAT = "fgrn-reevaluation/1"
 PACKAGES = ("fgrn_warp", "numpy", "warp-lang", "newton", "mujoco", "mujoco-warp", "pyyaml", "matplotlib", "rich")
 
 
@@ -179,6 +183,72 @@ class BestOfRun:
 def read_bests(folder: Path) -> list[tuple[int, BestOfRun]]:
     """(run, record) of every run-NN/best.json present in `folder`, by run."""
     return [(run, BestOfRun.read(path)) for run, path in best_paths(folder)]
+
+
+def genome_digest(genome: Genome) -> str:
+    """sha256 of a genome's canonical JSON: which genome a derived record was made of."""
+    text = json.dumps(genome.to_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Reevaluation:
+    """reevaluated.json: each run's best genome evaluated once more, alone, on a device
+    whose physics is deterministic (the CPU), so that the figure cited is what the
+    genome walks, not the luckiest of the noisy samples a GPU or MuJoCo C gave the GA
+    (docs/experiments.md, "Recorded and re-evaluated"). The one reader and writer of
+    that file; `fgrn_warp.reevaluation` makes it.
+
+    `runs`: one dict per run: run, genome_sha256 (of the best.json it re-evaluated),
+    recorded (the run's best velocity), velocity, valid, reason."""
+
+    device: str
+    backend: str
+    created: str
+    runs: tuple[dict, ...]
+
+    RUN_KEYS = ("run", "genome_sha256", "recorded", "velocity", "valid", "reason")
+
+    def to_dict(self) -> dict:
+        return {
+            "format": REEVALUATION_FORMAT,
+            "device": self.device,
+            "backend": self.backend,
+            "created": self.created,
+            "runs": [dict(r) for r in self.runs],
+        }
+
+    def write(self, folder: Path) -> None:
+        atomic_write_json(Path(folder) / REEVALUATED, self.to_dict())
+
+    @classmethod
+    def read(cls, folder: str | Path) -> Reevaluation | None:
+        """The folder's record, or None where it has none; a corrupt one is a RunFolderError."""
+        path = Path(folder) / REEVALUATED
+        if not path.is_file():
+            return None
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise RunFolderError(f"{path}: unreadable re-evaluation record: {exc}") from None
+        if not isinstance(data, dict) or data.get("format") != REEVALUATION_FORMAT:
+            data = data if isinstance(data, dict) else {}
+            raise RunFolderError(f"{path}: format {data.get('format')!r}, expected {REEVALUATION_FORMAT!r}")
+        try:
+            runs = tuple({k: r[k] for k in cls.RUN_KEYS} for r in data["runs"])
+            return cls(str(data["device"]), str(data["backend"]), str(data["created"]), runs)
+        except (KeyError, TypeError) as exc:
+            raise RunFolderError(f"{path}: corrupt re-evaluation record: {exc!r} missing or malformed") from None
+
+    def matches(self, bests: list[BestOfRun]) -> bool:
+        """Whether it re-evaluated exactly these best genomes (a run that found a better
+        one since makes it stale)."""
+        recorded = {r["run"]: r["genome_sha256"] for r in self.runs}
+        return len(recorded) == len(bests) and all(recorded.get(b.run) == genome_digest(b.genome) for b in bests)
+
+    def velocities(self) -> list[float]:
+        """Each run's re-evaluated velocity (0 for an invalid trial), by run."""
+        return [float(r["velocity"]) if r["valid"] else 0.0 for r in sorted(self.runs, key=lambda r: r["run"])]
 
 
 def new_run_folder(parent: str | Path, config: ExperimentConfig) -> Path:

@@ -20,6 +20,8 @@ class RunFolderRecord:
     rows: list[dict]  # generations.csv
     best: list[rf.BestOfRun]  # run-NN/best.json, per run
     generations_done: int
+    # reevaluated.json where it re-evaluated exactly these bests (None: absent or stale)
+    reevaluation: rf.Reevaluation | None = None
 
     @property
     def best_velocity(self) -> np.ndarray:
@@ -53,7 +55,10 @@ def load_run_folder(folder: str | Path) -> RunFolderRecord:
             f"{folder / rf.GENERATIONS}: {len(rows)} rows for {done} generations of {config.runs} runs"
         )
     best = [rf.BestOfRun.read(rf.best_path(folder, run)) for run in range(config.runs)]
-    return RunFolderRecord(folder, config, rows, best, done)
+    reevaluation = rf.Reevaluation.read(folder)
+    if reevaluation is not None and not reevaluation.matches(best):
+        reevaluation = None  # a run has found a better genome since
+    return RunFolderRecord(folder, config, rows, best, done, reevaluation)
 
 
 def group_by_experiment(records: list[RunFolderRecord]) -> dict[str, list[RunFolderRecord]]:

@@ -44,6 +44,14 @@ def final_best(group: list[RunFolderRecord]) -> np.ndarray:
     return np.concatenate([r.best_velocity for r in group])
 
 
+def reevaluated(group: list[RunFolderRecord]) -> np.ndarray | None:
+    """Each run's best re-evaluated alone on the CPU (all folders pooled), or None
+    unless every folder of the group has a current reevaluated.json."""
+    if any(r.reevaluation is None for r in group):
+        return None
+    return np.concatenate([np.array(r.reevaluation.velocities(), dtype=np.float64) for r in group])
+
+
 def mean_std(values: np.ndarray) -> tuple[float, float]:
     """Mean and sample standard deviation (ddof = 1; NaN for one run)."""
     return float(np.mean(values)), float(np.std(values, ddof=1)) if values.size > 1 else float("nan")
@@ -61,17 +69,22 @@ def table2(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -
         "FGRN, std (paper)",
         "FGRN, mean (ours)",
         "FGRN, std (ours)",
+        "re-evaluated, mean (ours)",
+        "re-evaluated, std (ours)",
         "runs",
         "generations",
         "FGRN rules (ours)",
     ]
-    rows, notes = [], []
+    rows, notes, missing = [], [], []
     order = {robot: i for i, robot in enumerate(paper.TABLE2)}
     # The paper's row order; otherwise the order the folders were given in (a stable sort).
     for label, group in sorted(groups.items(), key=lambda item: order.get(item[1][0].config.robot, len(order))):
         config = group[0].config
         ref = paper.TABLE2.get(config.robot) if not config.failed_modules else None
         mean, std = mean_std(final_best(group))
+        again = reevaluated(group)
+        again_mean, again_std = mean_std(again) if again is not None else (None, None)
+        missing += [str(r.folder) for r in group if r.reevaluation is None]
         done = min(r.generations_done for r in group)
         generations = f"{done}" if done >= config.ga.generations else f"{done} of {config.ga.generations} (incomplete)"
         rows.append(
@@ -82,6 +95,8 @@ def table2(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -
                 velocity(ref.fgrn_std if ref else None),
                 velocity(mean),
                 velocity(std),
+                velocity(again_mean),
+                velocity(again_std),
                 str(final_best(group).size),
                 generations,
                 config.fgrn.short(),
@@ -90,6 +105,15 @@ def table2(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -
     notes.append(
         "Velocities in m/s. Ours: the best velocity each run ever evaluated, mean and sample std (ddof 1) over runs."
     )
+    notes.append(
+        "Re-evaluated: each run's best genome run once more, alone, on the CPU (`reevaluated.json`); on a GPU or with "
+        "MuJoCo C a recorded best is the luckiest of noisy samples: this is the figure to cite (docs/experiments.md)."
+    )
+    if missing:
+        notes.append(
+            "Not re-evaluated yet (–): " + ", ".join(f"`{m}`" for m in missing) + "; `python -m fgrn_warp report "
+            "--reevaluate …` or `python -m fgrn_warp reevaluate RUN_DIR…` fills it."
+        )
     notes.append("FGRN rules: the behavioural C̄ ≥ CT gate and the command threshold θ (docs/model.md, Options).")
     notes.append("Paper: Zahadat et al. 2010, Table 2; learning = Christensen et al. (DARS 2008).")
     return Table("Table 2: final best velocity", columns, rows, notes)
@@ -143,6 +167,12 @@ def table3_after(records: list[RunFolderRecord], failures: list[FailureRecord] =
             f"from scratch: {scratch[0]['runs']} runs with {scratch[0]['arm']} failed (best velocity ever, evaluated "
             "broken)."
         )
+        if f.scratch is not None and f.scratch.reevaluation is not None:
+            again = np.array(f.scratch.reevaluation.velocities())
+            notes.append(
+                f"`{f.folder.name}`: the from-scratch bests re-evaluated alone on the CPU, broken: "
+                f"{velocity(float(again.mean()))} m/s."
+            )
     return _table3(
         failures,
         paper_keys(paper.TABLE3_AFTER),
