@@ -73,6 +73,13 @@ def test_the_command_skips_a_current_record_and_refuses_a_non_run_folder(run_dir
         reevaluate(tmp_path)
     assert main(["reevaluate", str(tmp_path)]) == 2
     assert "config.yaml is missing" in capsys.readouterr().err
+    # The report's --reevaluate passes over a stray folder as the report does.
+    stray = tmp_path / "stray"
+    stray.mkdir()
+    assert main(["report", "--reevaluate", "--workers", "1", str(run_dir), str(stray), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr()
+    assert "re-evaluated already" in out.out and f"skipped: {stray}" in out.err
+    assert "Not re-evaluated yet" not in (tmp_path / "report.md").read_text()
 
 
 def test_a_corrupt_record_is_an_error_naming_the_file(run_dir, tmp_path):

@@ -192,9 +192,10 @@ def cmd_resume(args, evaluator=None) -> int:
     return _run([resume_evolution(folder, build, device=args.device, argv=sys.argv) for folder in args.run_dirs], args)
 
 
-def _run_folders(paths) -> list:
+def _run_folders(paths, skip_unreadable=None) -> list:
     """The run folders among `paths`, an Experiment 2 folder (or one of its children)
-    standing for its child run folders that have a generation done."""
+    standing for its child run folders that have a generation done. A path that is
+    neither is an error naming it, or, with `skip_unreadable`, passed to it and left out."""
     from pathlib import Path
 
     from fgrn_warp.evo import run_folder as rf
@@ -202,12 +203,18 @@ def _run_folders(paths) -> list:
 
     out = []
     for path in paths:
-        experiment = failure_folder_of(path)
-        if experiment is None:
-            rf.read_config(Path(path))  # not a run folder: an error naming it
-            out.append(Path(path))
+        try:
+            experiment = failure_folder_of(path)
+            if experiment is None:
+                rf.read_config(Path(path))  # not a run folder: an error naming it
+                out.append(Path(path))
+                continue
+            record = load_failure_record(experiment)
+        except FgrnError as exc:
+            if skip_unreadable is None:
+                raise
+            skip_unreadable(exc)
             continue
-        record = load_failure_record(experiment)
         out += [r.folder for r in [*record.continuations, *([record.scratch] if record.scratch else [])]]
     seen, unique = set(), []
     for folder in out:
@@ -246,11 +253,12 @@ def cmd_reevaluate(args) -> int:
 def cmd_report(args) -> int:
     from fgrn_warp.report.run_report import write_report
 
+    def skip(exc):
+        print(f"warning: skipped: {exc}", file=sys.stderr)
+
     if args.reevaluate:
-        _reevaluate(_run_folders(args.run_dirs), "cpu", args.workers, False)
-    path = write_report(
-        args.run_dirs, args.out, skip_unreadable=lambda exc: print(f"warning: skipped: {exc}", file=sys.stderr)
-    )
+        _reevaluate(_run_folders(args.run_dirs, skip_unreadable=lambda exc: None), "cpu", args.workers, False)
+    path = write_report(args.run_dirs, args.out, skip_unreadable=skip)
     print(path.read_text())
     print(f"wrote {path} and {path.with_name('fig7.png')}")
     return 0
