@@ -7,8 +7,10 @@ For the run folder's robot, measured in one run on the CPU (the default backend,
 robot its own world, so every number is one deterministic trial):
 
 1. the robot's scripted constant-rotation gait (benchmarks/physics_check.py's GAITS:
-   every module turning the same way all trial long, no FGRN) at each shell friction:
-   what the physics gives a gait that needs no search at all;
+   every module turning the same way all trial long, no FGRN) at each shell friction,
+   at lower motor torques, with a coarser and a finer hemisphere hull, the pyramidal
+   friction cone and impratio 1: what the physics gives a gait that needs no search
+   at all, and which of the physics settings move it;
 2. each run's best genome re-evaluated under the run's own settings: its velocity, and
    how constant its gait is (the share of a module's decisions, after the first
    `--warm-up` ones, that repeat that module's most frequent command) and which
@@ -31,7 +33,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from physics_check import GAITS, gait_velocity  # noqa: E402
+from physics_check import GAITS, gait_velocity, period_runner  # noqa: E402
 
 from fgrn_warp.devices import cpu_model, init_warp  # noqa: E402
 from fgrn_warp.evo.run_folder import read_bests, read_config  # noqa: E402
@@ -39,6 +41,49 @@ from fgrn_warp.sim.config import SimConfig  # noqa: E402
 from fgrn_warp.sim.episode import EpisodeEvaluator  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
+
+
+# Physics variants of the scripted gait: (label, SimConfig changes, motor torque N m or None).
+VARIANTS = (
+    ("default", {}, None),
+    ("torque 1.5 N m", {}, 1.5),
+    ("torque 1.0 N m", {}, 1.0),
+    ("hull 16 segments", {"hull_segments": 16}, None),
+    ("hull 64 segments, 3 rings", {"hull_segments": 64, "hull_rings": 3}, None),
+    ("pyramidal cone", {"cone": "pyramidal"}, None),
+    ("impratio 1", {"impratio": 1.0}, None),
+)
+
+
+def scripted(robot: str, seconds: float, changes: dict, torque: float | None = None) -> float:
+    """Velocity (m/s) of `robot`'s scripted gait with SimConfig `changes` and, where
+    given, every module's torque limit overridden (a robot file with `overrides`)."""
+    if torque is None:
+        return gait_velocity(robot, SimConfig().substeps, seconds, "mujoco_warp", "cpu", changes)[0]
+    import tempfile
+
+    import yaml
+
+    from fgrn_warp.robot.morphology import analyse, load_robot
+    from fgrn_warp.sim.physics import robot_worlds
+
+    path = Path(__file__).resolve().parents[1] / "assets" / "robots" / f"{robot}.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["overrides"] = {**(data.get("overrides") or {}), "torque": torque}
+    with tempfile.TemporaryDirectory() as tmp:
+        file = Path(tmp) / f"{robot}.yaml"
+        file.write_text(yaml.safe_dump(data))
+        rw = robot_worlds(analyse(load_robot(file)), 1, SimConfig().replace(**changes), device="cpu")
+    rw.settle()
+    start = rw.com().numpy()[0].copy()
+    rw.set_commands(np.array(GAITS[robot]))
+    period, _ = period_runner(rw)
+    periods = max(1, round(seconds / rw.trial.control_period_s))
+    for _ in range(periods):
+        period()
+    if rw.invalid.numpy()[0]:
+        return float("nan")
+    return float(np.linalg.norm((rw.com().numpy()[0] - start)[:2]) / (periods * rw.trial.control_period_s))
 
 
 def constancy(commands: np.ndarray, warm_up: int) -> tuple[float, list[int]]:
@@ -75,10 +120,11 @@ def main(argv=None) -> int:
         frictions.append(default_mu)
     record = {"robot": robot, "run_dir": str(args.run_dir), "cpu": cpu_model(), "default_friction": default_mu}
 
-    record["scripted_gait"] = {"commands": GAITS[robot], "velocity": {}}
+    record["scripted_gait"] = {"commands": GAITS[robot], "velocity": {}, "variants": {}}
     for mu in frictions:
-        v, _, _ = gait_velocity(robot, SimConfig().substeps, args.gait_seconds, "mujoco_warp", "cpu", {"friction": mu})
-        record["scripted_gait"]["velocity"][str(mu)] = v
+        record["scripted_gait"]["velocity"][str(mu)] = scripted(robot, args.gait_seconds, {"friction": mu})
+    for name, changes, torque in VARIANTS:
+        record["scripted_gait"]["variants"][name] = scripted(robot, args.gait_seconds, changes, torque)
     genomes = [b.genome for _, b in bests]
     options = [b.fgrn for _, b in bests]
     per_mu = {}
@@ -112,6 +158,8 @@ def main(argv=None) -> int:
     gait = record["scripted_gait"]["velocity"]
     print(f"{robot}: scripted gait {GAITS[robot]}, {args.gait_seconds:g} s")
     print("   " + "   ".join(f"mu {mu:g}: {gait[str(mu)]:.4f}" for mu in frictions) + "  m/s")
+    for name, v in record["scripted_gait"]["variants"].items():
+        print(f"   {name:28s} {v:.4f} m/s")
     print(f"bests of {args.run_dir} re-evaluated (CPU, default backend); friction {default_mu:g} is the run's own")
     print("run  recorded  re-evaluated  constancy  modal commands     " + "  ".join(f"mu {mu:g}" for mu in frictions))
     for r in runs:

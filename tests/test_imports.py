@@ -17,6 +17,14 @@ PACKAGE = Path(__file__).resolve().parents[1] / "fgrn_warp"
 # `champions_cli`, `__main__`) compose everything and may import anything; no other
 # module may import them.
 BASE = ("fgrn_warp.errors", "fgrn_warp.fields", "fgrn_warp.devices")
+RECORD_EVALUATION = (
+    "fgrn_warp.evaluation",
+    "fgrn_warp.evaluators",
+    "fgrn_warp.fgrn",
+    "fgrn_warp.sim",
+    "fgrn_warp.config",
+    "fgrn_warp.evo.run_folder",
+)
 ALLOWED = {
     "fgrn_warp.errors": (),
     "fgrn_warp.fields": ("fgrn_warp.errors",),
@@ -66,24 +74,9 @@ ALLOWED = {
         "fgrn_warp.evo.run_folder",
         "fgrn_warp.evo.listeners",
     ),
-    "fgrn_warp.champions": (
-        *BASE,
-        "fgrn_warp.evaluation",
-        "fgrn_warp.evaluators",
-        "fgrn_warp.fgrn",
-        "fgrn_warp.sim",
-        "fgrn_warp.config",
-        "fgrn_warp.evo.run_folder",
-    ),
-    "fgrn_warp.reevaluation": (
-        *BASE,
-        "fgrn_warp.evaluation",
-        "fgrn_warp.evaluators",
-        "fgrn_warp.fgrn",
-        "fgrn_warp.sim",
-        "fgrn_warp.config",
-        "fgrn_warp.evo.run_folder",
-    ),
+    # Champion files and re-evaluations: the evaluator on the records of run folders.
+    "fgrn_warp.champions": (*BASE, *RECORD_EVALUATION),
+    "fgrn_warp.reevaluation": (*BASE, *RECORD_EVALUATION),
 }
 
 
