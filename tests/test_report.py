@@ -105,3 +105,19 @@ def test_folders_of_other_fgrn_rules_are_reported_apart(tmp_path):
     assert len(rows) == 2
     assert rows[0].endswith("| gate off, θ 0 |") and rows[1].endswith("| gate on, θ 0.333 |")
     assert "FGRN rules: behavioural C̄ ≥ CT gate on, command threshold 0.333333" in (first / "summary.md").read_text()
+
+
+def test_table3_says_so_when_no_run_is_mainly_an_arm_user():
+    from fgrn_warp.experiments.record import Classification, RunAblation
+    from fgrn_warp.report.tables import no_arm_users
+
+    def run(k, intact, arm_frozen):
+        c = Classification("mainly shoulders", 0.04, 0.001, "fl1")
+        frozen = {"Spline": intact, "fa1": 0.001, "fa2": 0.002, "fl1": arm_frozen, "fl2": intact}
+        return RunAblation("f", k, intact, intact, frozen, {}, c).to_dict()
+
+    state = {"ablation": [run(0, 0.05, 0.049), run(1, 0.04, 0.03)], "selected": []}
+    assert no_arm_users(state) == (
+        "No run is mainly an arm user (2 mainly shoulders), so the columns of the selected runs and of the "
+        "continuation stay empty. For all runs, the more important arm frozen: 0.0395 m/s (intact 0.0450 m/s)."
+    )

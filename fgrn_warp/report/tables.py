@@ -7,11 +7,12 @@ builder returns None when the records hold nothing for it.
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 
-from fgrn_warp.experiments.record import AFTER_KEYS, BEFORE_KEYS
+from fgrn_warp.experiments.record import AFTER_KEYS, BEFORE_KEYS, RunAblation
 from fgrn_warp.report import paper
 from fgrn_warp.report.records import FailureRecord, RunFolderRecord, group_by_experiment
 
@@ -142,6 +143,8 @@ def table3_before(records: list[RunFolderRecord], failures: list[FailureRecord] 
             "intact velocity "
             f"above the average {velocity(state['average'])} m/s); arm disabled: {', '.join(arms) or '–'}."
         )
+        if not state["selected"]:
+            notes.append(no_arm_users(state))
     notes.append(
         "Velocities in m/s, mean over runs of each run's best controller re-evaluated intact / with its more "
         "important arm frozen."
@@ -153,6 +156,21 @@ def table3_before(records: list[RunFolderRecord], failures: list[FailureRecord] 
         paper.TABLE3_BEFORE,
         "Table 3 (a): crawler, before and after an arm fails",
         notes,
+    )
+
+
+def no_arm_users(state: dict) -> str:
+    """What the ablation says when no run is selected: how the runs divide, and what
+    freezing each run's more important arm costs them all (not a Table 3 figure)."""
+    ablation = [RunAblation.from_dict(a) for a in state["ablation"]]
+    labels = Counter(a.classification.label for a in ablation)
+    frozen = [a.frozen[a.classification.important_arm] for a in ablation]
+    return (
+        "No run is mainly an arm user ("
+        + ", ".join(f"{n} {label}" for label, n in sorted(labels.items()))
+        + "), so the columns of the selected runs and of the continuation stay empty. For all runs, the more "
+        f"important arm frozen: {velocity(float(np.mean(frozen)))} m/s (intact "
+        f"{velocity(float(np.mean([a.intact for a in ablation])))} m/s)."
     )
 
 
