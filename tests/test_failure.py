@@ -135,6 +135,16 @@ def test_an_interrupted_experiment_resumes_to_the_same_result(whole, sources, tm
     )
     state = json.loads((cut / record.STATE).read_text())
     assert not state["complete"] and state["table3"] is None and all(c["folder"] for c in state["children"])
+    # While it runs, the report gives the from-scratch runs' best so far.
+    from fgrn_warp.report.records import load_failure_record
+
+    running = load_failure_record(cut)
+    so_far = running.table3["from scratch, broken (all runs)"]
+    assert so_far == pytest.approx(float(np.mean(running.scratch.best_velocity))) and so_far > 0
+    assert (
+        f"so far {stop_after + 1} of {running.scratch.config.ga.generations} generations"
+        in write_report([cut], tmp_path / "part").read_text()
+    )
     run_failure(settings, tmp_path, evaluator_for=MaskedSynthetic, log=lambda _: None, listeners=LISTENERS)
     assert normalised_state(cut) == normalised_state(whole)
     ours = json.loads((cut / record.STATE).read_text())["children"]

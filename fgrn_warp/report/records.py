@@ -10,7 +10,9 @@ import numpy as np
 
 from fgrn_warp.config import ExperimentConfig
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.experiments.record import STATE, read_state, table3_numbers
+from fgrn_warp.experiments.record import AFTER_KEYS, STATE, read_state, table3_numbers
+
+SCRATCH_KEY = AFTER_KEYS[2]  # from scratch, broken (all runs)
 
 
 @dataclass
@@ -108,8 +110,14 @@ class FailureRecord:
 
     @property
     def table3(self) -> dict:
-        """Table 3's numbers: the final ones, or those known so far (the ablation's)."""
-        return self.state["table3"] if self.state.get("table3") else table3_numbers(self.state)
+        """Table 3's numbers: the final ones, or those known so far (the ablation's, and
+        the from-scratch runs' best so far while they run)."""
+        if self.state.get("table3"):
+            return self.state["table3"]
+        numbers = table3_numbers(self.state)
+        if self.scratch is not None:
+            numbers[SCRATCH_KEY] = float(np.mean(self.scratch.best_velocity))
+        return numbers
 
 
 def failure_folder_of(folder: str | Path) -> Path | None:

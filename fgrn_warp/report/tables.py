@@ -179,11 +179,19 @@ def table3_after(records: list[RunFolderRecord], failures: list[FailureRecord] =
     for f in failures:
         scratch = [c for c in f.state["children"] if c["kind"] == "scratch"]
         generations = f.state["settings"]["generations"]
+        continued = (
+            f"{generations - 1} more generations from each selected run's final population with its arm failed"
+            if f.state["selected"]
+            else "no continuation (no run selected)"
+        )
+        done = (
+            ""
+            if f.complete or f.scratch is None
+            else f"; so far {f.scratch.generations_done} of {f.scratch.config.ga.generations} generations"
+        )
         notes.append(
-            f"`{f.folder.name}`: {generations - 1} more generations from each selected run's final population with "
-            "its arm failed; "
-            f"from scratch: {scratch[0]['runs']} runs with {scratch[0]['arm']} failed (best velocity ever, evaluated "
-            "broken)."
+            f"`{f.folder.name}`: {continued}; from scratch: {scratch[0]['runs']} runs with {scratch[0]['arm']} failed "
+            f"(best velocity ever, evaluated broken{done})."
         )
         if f.scratch is not None and f.scratch.reevaluation is not None:
             again = np.array(f.scratch.reevaluation.velocities())
