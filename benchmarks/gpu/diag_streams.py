@@ -1,6 +1,7 @@
 """Where the time of robots side by side on one GPU goes (issue: concurrent robots).
 
     python benchmarks/gpu/diag_streams.py --device cuda:0 [--trial-s 6] [--out DIR]
+    python benchmarks/gpu/diag_streams.py --device cpu --trial-s 1.5 --batch 4   # a dry run of the script
 
 `bench_side_by_side.py` gives the ratio; this script says why it is what it is, with
 CUDA events (device clock) and the host's clock, in one run:
@@ -105,19 +106,24 @@ def graph_nodes(graph) -> int | None:
 
 
 def run_way(way: str, evaluators: dict, genomes: dict, device) -> dict:
-    """One way of running every robot's batch, timed per robot on both clocks."""
-    ref = _event(device)
-    device.stream.record_event(ref)
-    wp.synchronize_event(ref)
+    """One way of running every robot's batch, timed per robot on both clocks (on a
+    CPU, the host's only: a dry run of the script)."""
+    cuda = device.is_cuda
+    ref = _event(device) if cuda else None
+    if cuda:
+        device.stream.record_event(ref)
+        wp.synchronize_event(ref)
     t0 = time.perf_counter()
     rows, pending = {}, {}
     for robot, ev in evaluators.items():
-        begin, end = _event(device), _event(device)
-        ev.stream.record_event(begin)
+        begin, end = (_event(device), _event(device)) if cuda else (None, None)
+        if cuda:
+            ev.stream.record_event(begin)
         t = time.perf_counter()
         job = ev.start(genomes[robot])
         host = time.perf_counter() - t
-        ev.stream.record_event(end)
+        if cuda:
+            ev.stream.record_event(end)
         rows[robot] = {"host_start_s": host, "host_started_at_s": t - t0}
         pending[robot] = (job, begin, end)
         if way == "one after another":
@@ -126,8 +132,9 @@ def run_way(way: str, evaluators: dict, genomes: dict, device) -> dict:
         job.result()
     wall = time.perf_counter() - t0
     for robot, (_, begin, end) in pending.items():
-        rows[robot]["device_begin_s"] = wp.get_event_elapsed_time(ref, begin) / 1e3
-        rows[robot]["device_end_s"] = wp.get_event_elapsed_time(ref, end) / 1e3
+        elapsed = (lambda e: wp.get_event_elapsed_time(ref, e) / 1e3) if cuda else (lambda e: float("nan"))
+        rows[robot]["device_begin_s"] = elapsed(begin)
+        rows[robot]["device_end_s"] = elapsed(end)
         rows[robot]["device_busy_s"] = rows[robot]["device_end_s"] - rows[robot]["device_begin_s"]
     return {"way": way, "wall_s": wall, "robots": rows}
 
@@ -143,23 +150,25 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     device = wp.get_device(init_warp(args.device))
-    if not device.is_cuda:
-        raise SystemExit("diag_streams.py needs a CUDA device")
+    cuda = device.is_cuda
     record = {
         "device": device_description(device),
-        "mempool": wp.is_mempool_enabled(device),
-        "default_stream_blocking": getattr(device.stream, "is_blocking", None),
+        "mempool": wp.is_mempool_enabled(device) if cuda else None,
+        "default_stream_blocking": getattr(device.stream, "is_blocking", None) if cuda else None,
         "verify_cuda": wp.config.verify_cuda,
     }
     print(f"device: {record['device']}; mempool {record['mempool']}; verify_cuda {record['verify_cuda']}")
+    if not cuda:
+        print("no CUDA device: a dry run (no probe, no device clock)")
 
-    record["probe"] = probe(device, 3, args.kernels, args.batch)
-    p = record["probe"]
-    print(
-        f"Warp-only probe, 3 graphs x {args.kernels} kernels: one after another {p['one_after_another_s']:.3f} s, "
-        f"side by side {p['side_by_side_s']:.3f} s (launch {p['side_by_side_launch_s']:.4f} s), "
-        f"ratio {p['ratio']:.2f}; {p['us_per_kernel_alone']:.2f} us a kernel alone"
-    )
+    record["probe"] = probe(device, 3, args.kernels, args.batch) if cuda else None
+    p = record["probe"] or {}
+    if cuda:
+        print(
+            f"Warp-only probe, 3 graphs x {args.kernels} kernels: one after another {p['one_after_another_s']:.3f} s, "
+            f"side by side {p['side_by_side_s']:.3f} s (launch {p['side_by_side_launch_s']:.4f} s), "
+            f"ratio {p['ratio']:.2f}; {p['us_per_kernel_alone']:.2f} us a kernel alone"
+        )
 
     robots = args.robots.split(",")
     evaluators, genomes = {}, {}
