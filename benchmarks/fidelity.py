@@ -33,7 +33,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from physics_check import GAITS, gait_velocity, period_runner  # noqa: E402
+from physics_check import GAITS, gait_velocity  # noqa: E402
 
 from fgrn_warp.devices import cpu_model, init_warp  # noqa: E402
 from fgrn_warp.evo.run_folder import read_bests, read_config  # noqa: E402
@@ -57,33 +57,9 @@ VARIANTS = (
 
 def scripted(robot: str, seconds: float, changes: dict, torque: float | None = None) -> float:
     """Velocity (m/s) of `robot`'s scripted gait with SimConfig `changes` and, where
-    given, every module's torque limit overridden (a robot file with `overrides`)."""
-    if torque is None:
-        return gait_velocity(robot, SimConfig().substeps, seconds, "mujoco_warp", "cpu", changes)[0]
-    import tempfile
-
-    import yaml
-
-    from fgrn_warp.robot.morphology import analyse, load_robot
-    from fgrn_warp.sim.physics import robot_worlds
-
-    path = Path(__file__).resolve().parents[1] / "assets" / "robots" / f"{robot}.yaml"
-    data = yaml.safe_load(path.read_text())
-    data["overrides"] = {**(data.get("overrides") or {}), "torque": torque}
-    with tempfile.TemporaryDirectory() as tmp:
-        file = Path(tmp) / f"{robot}.yaml"
-        file.write_text(yaml.safe_dump(data))
-        rw = robot_worlds(analyse(load_robot(file)), 1, SimConfig().replace(**changes), device="cpu")
-    rw.settle()
-    start = rw.com().numpy()[0].copy()
-    rw.set_commands(np.array(GAITS[robot]))
-    period, _ = period_runner(rw)
-    periods = max(1, round(seconds / rw.trial.control_period_s))
-    for _ in range(periods):
-        period()
-    if rw.invalid.numpy()[0]:
-        return float("nan")
-    return float(np.linalg.norm((rw.com().numpy()[0] - start)[:2]) / (periods * rw.trial.control_period_s))
+    given, every module's torque limit overridden."""
+    overrides = None if torque is None else {"torque": torque}
+    return gait_velocity(robot, SimConfig().substeps, seconds, "mujoco_warp", "cpu", changes, overrides)[0]
 
 
 def constancy(commands: np.ndarray, warm_up: int) -> tuple[float, list[int]]:

@@ -61,16 +61,42 @@ def _yaw(rw) -> float:
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def load_robot_with(robot: str, overrides: dict | None = None):
+    """The robot of assets/robots/<robot>.yaml, with its module `overrides` (torque,
+    speed, …; docs/robots.md) replaced where given."""
+    from fgrn_warp.robot.morphology import load_robot
+
+    if not overrides:
+        return load_robot(robot)
+    import tempfile
+
+    import yaml
+
+    data = yaml.safe_load((Path(__file__).resolve().parents[1] / "assets" / "robots" / f"{robot}.yaml").read_text())
+    data["overrides"] = {**(data.get("overrides") or {}), **overrides}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"{robot}.yaml"
+        path.write_text(yaml.safe_dump(data))
+        return load_robot(path)
+
+
 def gait_velocity(
-    robot: str, substeps: int, seconds: float, backend: str, device: str, changes: dict | None = None
+    robot: str,
+    substeps: int,
+    seconds: float,
+    backend: str,
+    device: str,
+    changes: dict | None = None,
+    overrides: dict | None = None,
 ) -> tuple[float, float, float]:
-    """(velocity m/s, wall seconds per physics step, heading drift deg) of `robot`'s scripted gait."""
-    from fgrn_warp.robot.morphology import analyse, load_robot
+    """(velocity m/s, wall seconds per physics step, heading drift deg) of `robot`'s
+    scripted gait, with SimConfig `changes` and robot-file `overrides` (e.g. torque)."""
+    from fgrn_warp.robot.morphology import analyse
     from fgrn_warp.sim.config import SimConfig
     from fgrn_warp.sim.physics import robot_worlds
 
     cfg = SimConfig().replace(**(changes or {}), substeps=substeps, backend=backend)
-    rw = robot_worlds(analyse(load_robot(robot)), 1, cfg, device=device)
+    rw = robot_worlds(analyse(load_robot_with(robot, overrides)), 1, cfg, device=device)
     period_s = rw.trial.control_period_s
     rw.settle()
     start = rw.com().numpy()[0].copy()

@@ -216,12 +216,10 @@ def _run_folders(paths, skip_unreadable=None) -> list:
             skip_unreadable(exc)
             continue
         out += [r.folder for r in [*record.continuations, *([record.scratch] if record.scratch else [])]]
-    seen, unique = set(), []
+    unique = {}  # each folder once, in the order given
     for folder in out:
-        if folder.resolve() not in seen and (folder / rf.CONFIG).is_file():
-            seen.add(folder.resolve())
-            unique.append(folder)
-    return unique
+        unique.setdefault(folder.resolve(), folder)
+    return list(unique.values())
 
 
 def _reevaluate(folders, device: str, workers, force: bool) -> None:
@@ -229,14 +227,13 @@ def _reevaluate(folders, device: str, workers, force: bool) -> None:
     from fgrn_warp.reevaluation import reevaluate
 
     for folder in folders:
-        bests = [b for _, b in rf.read_bests(folder)]
-        record = rf.Reevaluation.read(folder)
-        if not force and record is not None and record.matches(bests):
+        record = None if force else rf.Reevaluation.current(folder, [b for _, b in rf.read_bests(folder)])
+        if record is not None:
             print(f"{folder}: re-evaluated already ({record.device})")
             continue
         t = time.perf_counter()
         record = reevaluate(folder, device=device, workers=workers)
-        again = [r["velocity"] if r["valid"] else 0.0 for r in record.runs]
+        again = record.velocities()
         recorded = [r["recorded"] for r in record.runs]
         print(
             f"{folder}: {len(again)} bests re-evaluated on {record.device} ({record.backend}) in "

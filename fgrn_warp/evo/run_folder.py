@@ -240,6 +240,13 @@ class Reevaluation:
         except (KeyError, TypeError) as exc:
             raise RunFolderError(f"{path}: corrupt re-evaluation record: {exc!r} missing or malformed") from None
 
+    @classmethod
+    def current(cls, folder: str | Path, bests: list[BestOfRun]) -> Reevaluation | None:
+        """The folder's record where it re-evaluated exactly `bests`; None where it has
+        none or a run has found a better genome since."""
+        record = cls.read(folder)
+        return record if record is not None and record.matches(bests) else None
+
     def matches(self, bests: list[BestOfRun]) -> bool:
         """Whether it re-evaluated exactly these best genomes (a run that found a better
         one since makes it stale)."""

@@ -57,10 +57,7 @@ def load_run_folder(folder: str | Path) -> RunFolderRecord:
             f"{folder / rf.GENERATIONS}: {len(rows)} rows for {done} generations of {config.runs} runs"
         )
     best = [rf.BestOfRun.read(rf.best_path(folder, run)) for run in range(config.runs)]
-    reevaluation = rf.Reevaluation.read(folder)
-    if reevaluation is not None and not reevaluation.matches(best):
-        reevaluation = None  # a run has found a better genome since
-    return RunFolderRecord(folder, config, rows, best, done, reevaluation)
+    return RunFolderRecord(folder, config, rows, best, done, rf.Reevaluation.current(folder, best))
 
 
 def group_by_experiment(records: list[RunFolderRecord]) -> dict[str, list[RunFolderRecord]]:
