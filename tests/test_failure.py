@@ -166,6 +166,42 @@ def test_an_interrupted_experiment_resumes_to_the_same_result(whole, sources, tm
         assert checkpoints[0] == checkpoints[1]
 
 
+def test_an_experiment_moved_with_its_sources_continues_where_it_stopped(whole, tmp_path):
+    """A clone or copy of the tree elsewhere (a new machine, another checkout): the
+    same command there finds the same experiment folder and continues it."""
+    first = tmp_path / "first"
+    sources = [experiment1(first), experiment1(first, seed=2)]
+    cut = run_failure(
+        settings_for(sources, generations=4, runs=2),
+        first,
+        stop_after=0,
+        evaluator_for=MaskedSynthetic,
+        log=lambda _: None,
+        listeners=LISTENERS,
+    )
+    moved = tmp_path / "elsewhere"
+    first.rename(moved)
+    said = []
+    again = run_failure(
+        settings_for([moved / s.name for s in sources], generations=4, runs=2),
+        moved,
+        evaluator_for=MaskedSynthetic,
+        log=said.append,
+        listeners=LISTENERS,
+    )
+    assert again == moved / cut.name and sorted(p.name for p in moved.iterdir()) == sorted(
+        [cut.name, *(s.name for s in sources)]
+    )
+    assert any("moved" in line for line in said), said
+    state = json.loads((again / record.STATE).read_text())
+    paths = state["settings"]["sources"] + [a["folder"] for a in state["ablation"]]
+    paths += [c["source"] for c in state["children"] + state["results"]["continued"]]
+    assert all(p.startswith(str(moved)) for p in paths), paths
+    assert state["complete"] and state["table3"] == pytest.approx(
+        json.loads((whole / record.STATE).read_text())["table3"]
+    )
+
+
 def test_report_prints_table3_beside_the_paper_and_extends_fig7(whole, sources, tmp_path):
     children = json.loads((whole / record.STATE).read_text())["children"]
     for given in ([whole, *sources], [whole / children[0]["folder"]]):

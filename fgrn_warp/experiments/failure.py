@@ -13,7 +13,8 @@ From the crawler run folders of Experiment 1:
    then the first in the robot file).
 
 Everything lives in `OUT/experiment2-<digest>/` (digest of the arguments that define
-the experiment, so the same command finds the same folder): `experiment2.json`
+the experiment, the source folders by name, so the same command finds the same folder,
+also after the tree that holds them moved or was cloned elsewhere): `experiment2.json`
 (atomic writes; the ablation, the selection, the child folders, Table 3) and the
 child run folders. Re-running the same command reuses the recorded ablation and
 resumes the recorded child folders; it never starts over.
@@ -68,8 +69,12 @@ class FailureSettings:
             "arm": self.arm,
         }
 
+    def identity(self) -> dict:
+        """The settings without where the sources are: their folder names, not their paths."""
+        return {**self.to_dict(), "sources": sorted(Path(f).name for f in self.sources)}
+
     def digest(self) -> str:
-        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:10]
+        return hashlib.sha256(json.dumps(self.identity(), sort_keys=True).encode()).hexdigest()[:10]
 
 
 def settings_for(
@@ -252,7 +257,9 @@ def run_failure(
     path = folder / STATE
     state = read_state(folder)
     if state is not None and state.get("settings") != settings.to_dict():
-        raise ExperimentError(f"{path}: recorded for other settings ({state.get('settings')}); use another --out")
+        state = relocated(state, settings, path)
+        rf.atomic_write_json(path, state)
+        log(f"{path}: the source folders moved; their recorded paths are updated")
     if state is None:
         ablations = ablate(sources, device=device, evaluator_for=evaluator_for)
         average, selected, arms = select_runs(ablations, settings.arm)
@@ -315,6 +322,33 @@ def run_failure(
         state["complete"] = True
         rf.atomic_write_json(path, state)
     return folder
+
+
+def relocated(state: dict, settings: FailureSettings, path: Path) -> dict:
+    """The record of an experiment whose source folders moved (the tree cloned or
+    copied elsewhere: the same folder names), its paths changed to theirs today; an
+    error if it was recorded for other settings."""
+    recorded = state.get("settings")
+    try:
+        before = FailureSettings(**{**recorded, "sources": tuple(recorded["sources"])})
+    except (TypeError, KeyError):
+        before = None
+    if before is None or before.identity() != settings.identity():
+        raise ExperimentError(f"{path}: recorded for other settings ({recorded}); use another --out")
+    moved = {
+        old: new
+        for old, new in zip(
+            sorted(before.sources, key=lambda f: Path(f).name), sorted(settings.sources, key=lambda f: Path(f).name)
+        )
+    }
+    state = json.loads(json.dumps(state))
+    state["settings"] = settings.to_dict()
+    results = state.get("results") or {}
+    for item in (*state["ablation"], *state["selected"]):
+        item["folder"] = moved.get(item["folder"], item["folder"])
+    for item in (*state["children"], *results.get("continued", [])):
+        item["source"] = moved.get(item["source"], item["source"])
+    return state
 
 
 def final_results(
