@@ -49,7 +49,7 @@ MAX_HEADING_DEG = 30.0  # likewise for the heading
 
 # Absolute floors (m/s) of the CPU velocity, ~80 % of the shipped champions
 # (docs/champions.md): all three evolved under the default rules (gate off, θ = 0).
-VELOCITY_FLOORS = {"two_wheeler": 0.048, "quadruped": 0.0218, "crawler": 0.043}
+VELOCITY_FLOORS = {"two_wheeler": 0.048, "quadruped": 0.027, "crawler": 0.043}
 
 RECORD_FIELDS = (
     "format",
