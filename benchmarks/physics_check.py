@@ -64,20 +64,15 @@ def _yaw(rw) -> float:
 def load_robot_with(robot: str, overrides: dict | None = None):
     """The robot of assets/robots/<robot>.yaml, with its module `overrides` (torque,
     speed, …; docs/robots.md) replaced where given."""
-    from fgrn_warp.robot.morphology import load_robot
-
-    if not overrides:
-        return load_robot(robot)
-    import tempfile
-
     import yaml
 
-    data = yaml.safe_load((Path(__file__).resolve().parents[1] / "assets" / "robots" / f"{robot}.yaml").read_text())
-    data["overrides"] = {**(data.get("overrides") or {}), **overrides}
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / f"{robot}.yaml"
-        path.write_text(yaml.safe_dump(data))
-        return load_robot(path)
+    from fgrn_warp.robot.morphology import resolve_robot_path, robot_from_dict
+
+    path = resolve_robot_path(robot)
+    data = yaml.safe_load(path.read_text())
+    if overrides:
+        data["overrides"] = {**(data.get("overrides") or {}), **overrides}
+    return robot_from_dict(data, source=str(path))
 
 
 def gait_velocity(

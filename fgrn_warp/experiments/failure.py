@@ -335,12 +335,8 @@ def relocated(state: dict, settings: FailureSettings, path: Path) -> dict:
         before = None
     if before is None or before.identity() != settings.identity():
         raise ExperimentError(f"{path}: recorded for other settings ({recorded}); use another --out")
-    moved = {
-        old: new
-        for old, new in zip(
-            sorted(before.sources, key=lambda f: Path(f).name), sorted(settings.sources, key=lambda f: Path(f).name)
-        )
-    }
+    today = {Path(f).name: f for f in settings.sources}
+    moved = {old: today[Path(old).name] for old in before.sources}
     state = json.loads(json.dumps(state))
     state["settings"] = settings.to_dict()
     results = state.get("results") or {}
