@@ -2,6 +2,7 @@
 knows failure masks: the steps, exact resume, the report's Table 3 and bad input."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -217,7 +218,37 @@ def test_report_prints_table3_beside_the_paper_and_extends_fig7(whole, sources, 
         assert "| ours | " + " | ".join(f"{table[k]:.4f}" for k in record.BEFORE_KEYS) + " |" in text
         assert "| ours | " + " | ".join(f"{table[k]:.4f}" for k in record.AFTER_KEYS) + " |" in text
         assert (tmp_path / "report" / "fig7.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert "the continuation runs' curves follow" in text
+        assert "Dashed: the best of the runs evolved from scratch with the arm failed." in text
     assert "| crawler | 0.0210 | 0.0248 | 0.0038 |" not in text  # Table 2 only for the folders given
+
+
+@pytest.mark.parametrize("continued", [True, False])
+def test_fig7_draws_the_failure_curves_in_the_crawler_panel(whole, sources, continued):
+    """The continuation after Experiment 1's last generation, and the from-scratch best
+    from generation 0; with no run selected (no continuation) the from-scratch best alone."""
+    import matplotlib.pyplot as plt
+
+    from fgrn_warp.report.figures import figure_fig7
+    from fgrn_warp.report.records import load_failure_record, load_run_folder
+
+    failure = load_failure_record(whole)
+    assert failure.continuations and failure.scratch is not None
+    if not continued:
+        failure = replace(failure, continuations=[])
+    fig = figure_fig7([load_run_folder(s) for s in sources], [failure])
+    try:
+        (panel,) = fig.axes
+        lines = {line.get_label(): line for line in panel.lines}
+        scratch = lines["best, from scratch, arm failed"]
+        assert list(scratch.get_xdata()) == list(range(failure.scratch.generations_done))
+        best = failure.scratch.per_generation("best")
+        assert np.allclose(scratch.get_ydata(), np.nanmean(best, axis=0))
+        assert ("best, arm failed" in lines) == continued and ("average, arm failed" in lines) == continued
+        if continued:
+            assert lines["best, arm failed"].get_xdata()[0] == len(lines["best"].get_xdata())
+    finally:
+        plt.close(fig)
 
 
 @pytest.mark.parametrize("case", ["quadruped", "no-such-arm", "shoulder", "incomplete", "failed-source"])

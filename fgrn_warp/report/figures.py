@@ -1,7 +1,8 @@
 """Fig. 7 of the paper: velocity over generations, the best and the population
 average, mean over runs with a band of ± one standard deviation. With Experiment 2
 folders, the crawler panel goes on after its last generation with the continuation
-runs (an arm failed), as the paper's Fig. 7 does."""
+runs (an arm failed), as the paper's Fig. 7 does, and shows the best of the runs evolved
+from scratch with the arm failed (dashed) over the same generations as Experiment 1."""
 
 from __future__ import annotations
 
@@ -15,10 +16,22 @@ from fgrn_warp.report.records import FailureRecord, RunFolderRecord, group_by_ex
 
 CURVES = (("best", "best", "tab:blue"), ("mean", "population average", "tab:orange"))
 FAILED_CURVES = (("best", "best, arm failed", "tab:red"), ("mean", "average, arm failed", "tab:purple"))
+SCRATCH_CURVE = ("best", "best, from scratch, arm failed", "tab:green")
 
 
 def plot_fig7(records: list[RunFolderRecord], path: str | Path, failures: list[FailureRecord] = ()) -> Path:
     """One panel per experiment; writes a PNG to `path`."""
+    import matplotlib.pyplot as plt
+
+    fig = figure_fig7(records, failures)
+    path = Path(path)
+    fig.savefig(path, dpi=120, metadata={"Software": None})
+    plt.close(fig)
+    return path
+
+
+def figure_fig7(records: list[RunFolderRecord], failures: list[FailureRecord] = ()):
+    """The matplotlib figure of `plot_fig7` (the caller closes it)."""
     import matplotlib
 
     matplotlib.use("Agg")  # files only, never a window
@@ -26,10 +39,9 @@ def plot_fig7(records: list[RunFolderRecord], path: str | Path, failures: list[F
 
     records = list(records) + _missing_sources(records, failures)
     groups = group_by_experiment(records)
-    attached = {
-        label: [f for f in failures if f.continuations and _holds_sources(group, f)] for label, group in groups.items()
-    }
-    alone = [f for f in failures if f.continuations and not any(f in fs for fs in attached.values())]
+    drawn = [f for f in failures if f.continuations or f.scratch is not None]
+    attached = {label: [f for f in drawn if _holds_sources(group, f)] for label, group in groups.items()}
+    alone = [f for f in drawn if not any(f in fs for fs in attached.values())]
     panels = len(groups) + len(alone)
     fig, axes = plt.subplots(1, max(1, panels), figsize=(4.2 * max(1, panels), 3.4), squeeze=False, sharey=False)
     axes = list(axes[0])
@@ -51,10 +63,7 @@ def plot_fig7(records: list[RunFolderRecord], path: str | Path, failures: list[F
         _labels(ax, f"{failure.folder.name} (arm failed)")
     axes[0].legend(loc="lower right" if not failures else "best", fontsize="small")
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120, metadata={"Software": None})
-    plt.close(fig)
-    return path
+    return fig
 
 
 def _band(ax, generation, values, colour, name, linestyle="-") -> None:
@@ -64,11 +73,17 @@ def _band(ax, generation, values, colour, name, linestyle="-") -> None:
 
 
 def _failure_curves(ax, failure: FailureRecord, offset: int) -> None:
-    """The continuation runs' best and average, their generation 0 at `offset`."""
-    for column, name, colour in FAILED_CURVES:
-        values = pooled(failure.continuations, column)
-        _band(ax, offset + np.arange(values.shape[1]), values, colour, name)
-    ax.axvline(offset, color="black", linestyle=":", linewidth=1)
+    """The continuation runs' best and average, their generation 0 at `offset`, and
+    the from-scratch runs' best from generation 0."""
+    if failure.continuations:
+        for column, name, colour in FAILED_CURVES:
+            values = pooled(failure.continuations, column)
+            _band(ax, offset + np.arange(values.shape[1]), values, colour, name)
+        ax.axvline(offset, color="black", linestyle=":", linewidth=1)
+    if failure.scratch is not None and failure.scratch.generations_done:
+        column, name, colour = SCRATCH_CURVE
+        values = pooled([failure.scratch], column)
+        _band(ax, np.arange(values.shape[1]), values, colour, name, linestyle="--")
 
 
 def _labels(ax, title: str) -> None:

@@ -94,11 +94,13 @@ def report_markdown(records: list[RunFolderRecord], figure_name: str, failures: 
             parts.append(table.to_markdown())
     parts.append(f"![Fig. 7: velocity over generations]({figure_name})\n")
     caption = "Fig. 7: best and population-average velocity per generation, mean over runs, band ± 1 std."
-    if failures:
+    if any(f.continuations for f in failures):
         caption += (
             " After the last generation of Experiment 1 an arm fails: the continuation runs' curves follow "
             "(dotted line)."
         )
+    if any(f.scratch is not None for f in failures):
+        caption += " Dashed: the best of the runs evolved from scratch with the arm failed."
     parts.append(caption + "\n")
     parts.append("Run folders:\n")
     parts += [f"- `{r.folder}` ({r.config.name}, seed {r.config.seed}, {r.config.runs} runs)" for r in records]
