@@ -10,6 +10,8 @@ trial is the genome's velocity, the same at any slot and on any run.
 `reevaluate(folder)` runs each best once more there (with the rules it was evolved
 under and the run's failed modules) and writes `reevaluated.json`
 (`fgrn_warp.evo.run_folder.Reevaluation`) beside the bests; the report reads it.
+`backend` re-evaluates on another physics engine than the folder's, e.g. the default
+backend for bests that a MuJoCo C run recorded (the record names the engine).
 """
 
 from __future__ import annotations
@@ -23,18 +25,33 @@ from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.sim.config import Backend, SimConfig
 
 
-def reevaluate(folder: str | Path, device: str = "cpu", workers=None) -> rf.Reevaluation:
-    """Evaluate every run's best of `folder` once more on `device` and write
-    reevaluated.json; returns the record. A folder without a best for every run is a
-    RunFolderError naming it."""
-    folder = Path(folder)
+def _config(folder: Path, backend: str | None):
+    """The folder's experiment config, its simulation section with `backend` where given,
+    and the resolved SimConfig (a bad backend is a SimConfigError naming the folder)."""
     config = rf.read_config(folder)
+    if backend is not None:
+        config = replace(config, simulation={**config.simulation, "backend": backend})
+    source = f"{folder / rf.CONFIG}: simulation" + (f" with backend {backend!r}" if backend is not None else "")
+    return config, SimConfig.from_dict(config.simulation, source=source, trial=config.trial)
+
+
+def backend_label(folder: str | Path, backend: str | None = None) -> str:
+    """The engine a re-evaluation of `folder` runs, in the words its record keeps
+    (`Reevaluation.backend`): `backend`, else the folder's."""
+    return _config(Path(folder), backend)[1].backend.label
+
+
+def reevaluate(folder: str | Path, device: str = "cpu", workers=None, backend: str | None = None) -> rf.Reevaluation:
+    """Evaluate every run's best of `folder` once more on `device` (and `backend`, default
+    the folder's) and write reevaluated.json; returns the record. A folder without a
+    best for every run is a RunFolderError naming it."""
+    folder = Path(folder)
+    config, sim = _config(folder, backend)
     bests = [b for _, b in rf.read_bests(folder)]
     missing = sorted(set(range(config.runs)) - {b.run for b in bests})
     if missing:
         raise rf.RunFolderError(f"{folder}: no best.json for run(s) {missing} yet; nothing to re-evaluate")
     config = replace(config, device=device)
-    sim = SimConfig.from_dict(config.simulation, source=f"{folder / rf.CONFIG}: simulation", trial=config.trial)
     evaluator = make_evaluator(config, workers=workers)
     try:
         genomes, options = [b.genome for b in bests], [b.fgrn for b in bests]
@@ -68,4 +85,4 @@ def reevaluate(folder: str | Path, device: str = "cpu", workers=None) -> rf.Reev
     return record
 
 
-__all__ = ["reevaluate"]
+__all__ = ["backend_label", "reevaluate"]

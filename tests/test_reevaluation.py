@@ -94,3 +94,24 @@ def test_a_corrupt_record_is_an_error_naming_the_file(run_dir, tmp_path):
     (folder / rf.REEVALUATED).write_text('{"format": "other/1"}')
     with pytest.raises(rf.RunFolderError, match=r"format 'other/1'"):
         rf.Reevaluation.read(folder)
+
+
+def test_another_backend_is_re_evaluated_and_named_in_the_record(run_dir, capsys):
+    try:
+        assert main(["reevaluate", str(run_dir), "--workers", "1", "--backend", "mujoco_cpu"]) == 0
+        record = rf.Reevaluation.read(run_dir)
+        assert record.backend == "MuJoCo C" and record.matches([b for _, b in rf.read_bests(run_dir)])
+        assert all(r["velocity"] == r["velocity"] for r in record.runs)  # finite, not NaN
+        assert "bests re-evaluated on cpu (MuJoCo C)" in capsys.readouterr().out
+        # The same backend again: current. The folder's own (no --backend): any current record is.
+        assert main(["reevaluate", str(run_dir), "--workers", "1", "--backend", "mujoco_cpu"]) == 0
+        assert main(["reevaluate", str(run_dir), "--workers", "1"]) == 0
+        assert capsys.readouterr().out.count("re-evaluated already (cpu, MuJoCo C)") == 2
+        # Back on the default backend: a MuJoCo C record is not current there.
+        assert main(["reevaluate", str(run_dir), "--workers", "1", "--backend", "mujoco_warp"]) == 0
+        assert "bests re-evaluated on cpu (MuJoCo-Warp)" in capsys.readouterr().out
+        assert rf.Reevaluation.read(run_dir).backend == "MuJoCo-Warp"
+    finally:
+        reevaluate(run_dir, workers=1)  # the fixture's folder as the other tests expect it
+    with pytest.raises(SystemExit):
+        main(["reevaluate", str(run_dir), "--backend", "bullet"])

@@ -80,6 +80,12 @@ def add_parser(subparsers) -> None:
     p.add_argument("--device", default="cpu", help="Warp device (default: cpu, where the physics is deterministic)")
     p.add_argument("--workers", type=workers_arg, help="worker processes (default: one per core on a CPU)")
     p.add_argument("--force", action="store_true", help="re-evaluate even where a current record exists")
+    p.add_argument(
+        "--backend",
+        choices=["mujoco_warp", "mujoco_cpu"],
+        help="physics backend of the re-evaluation (default: the run folder's), e.g. mujoco_warp for the bests of "
+        "a mujoco_cpu run; a record made on another backend is not current",
+    )
     p.set_defaults(run=cmd_reevaluate)
 
 
@@ -222,17 +228,19 @@ def _run_folders(paths, skip_unreadable=None) -> list:
     return list(unique.values())
 
 
-def _reevaluate(folders, device: str, workers, force: bool) -> None:
+def _reevaluate(folders, device: str, workers, force: bool, backend: str | None = None) -> None:
     from fgrn_warp.evo import run_folder as rf
-    from fgrn_warp.reevaluation import reevaluate
+    from fgrn_warp.reevaluation import backend_label, reevaluate
 
+    # With --backend a record counts only if made there; without, any current one does.
+    wanted = {folder: backend_label(folder, backend) for folder in folders} if backend else {}
     for folder in folders:
         record = None if force else rf.Reevaluation.current(folder, [b for _, b in rf.read_bests(folder)])
-        if record is not None:
-            print(f"{folder}: re-evaluated already ({record.device})")
+        if record is not None and wanted.get(folder, record.backend) == record.backend:
+            print(f"{folder}: re-evaluated already ({record.device}, {record.backend})")
             continue
         t = time.perf_counter()
-        record = reevaluate(folder, device=device, workers=workers)
+        record = reevaluate(folder, device=device, workers=workers, backend=backend)
         again = record.velocities()
         recorded = [r["recorded"] for r in record.runs]
         print(
@@ -243,7 +251,7 @@ def _reevaluate(folders, device: str, workers, force: bool) -> None:
 
 
 def cmd_reevaluate(args) -> int:
-    _reevaluate(_run_folders(args.run_dirs), args.device, args.workers, args.force)
+    _reevaluate(_run_folders(args.run_dirs), args.device, args.workers, args.force, args.backend)
     return 0
 
 
