@@ -148,6 +148,45 @@ def edit_json(path, change):
             ),
             "ga.elitism",
         ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][0].update(velocity=None)),
+            r"run 0 individual 0: corrupt checkpoint: field 'velocity' is None, expected a finite number",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1]["best"].update(velocity=float("nan"))),
+            r"run 1 best: corrupt checkpoint: field 'velocity' is nan",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"].pop()),
+            r"run 0: corrupt checkpoint: field 'population' holds 7 individuals, config says ga.population 8",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][2].update(age=-3)),
+            r"run 0 individual 2: corrupt checkpoint: field 'age' is -3",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][2].update(born=7)),
+            r"run 0 individual 2: corrupt checkpoint: field 'born' is 7, expected an integer ≥ 0 and ≤ 2",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][1].pop("valid")),
+            r"run 0 individual 1: corrupt checkpoint: field 'valid' is missing",
+        ),
+        (lambda f: edit_json(f / "checkpoint.json", lambda d: d.update(bogus=1)), "unknown field 'bogus'"),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d.update(generation="one")),
+            r"checkpoint.json: corrupt checkpoint: field 'generation' is 'one', expected an integer ≥ 1",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1].update(invalid=10**6)),
+            r"run 1: corrupt checkpoint: field 'invalid' is 1000000",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1]["rng"].update(state="x")),
+            r"run 1: corrupt checkpoint: field 'rng' is not a PCG64 state",
+        ),
+        # The checkpoint lost but generations recorded: refused, not started again from the seed.
+        (lambda f: (f / "checkpoint.json").unlink(), "checkpoint.json is missing, but generations.csv records"),
         (lambda f: (f / "config.yaml").unlink(), "config.yaml is missing"),
         (lambda f: (f / "manifest.json").unlink(), "manifest.json"),
     ],

@@ -10,6 +10,7 @@ depends neither on how many runs share the batch nor on where it was interrupted
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
@@ -193,14 +194,50 @@ def _individual_to_dict(ind: Individual) -> dict:
     }
 
 
-def _individual_from_dict(data, where: str) -> Individual:
-    try:
-        genome = Genome.from_dict(data["genome"], source=where)
-        return Individual(
-            genome, float(data["velocity"]), bool(data["valid"]), data["reason"], int(data["born"]), int(data["age"])
+CHECKPOINT_KEYS = frozenset({"format", "kind", "generation", "complete", "config", "runs", "history"})
+RUN_KEYS = frozenset({"run", "rng", "evaluations", "invalid", "best", "population"})
+INDIVIDUAL_KEYS = frozenset({"velocity", "valid", "reason", "born", "age", "genome"})
+
+
+def _fields(data, keys: frozenset, where: str) -> dict:
+    """`data` as a mapping with exactly `keys`; else a RunFolderError naming the field."""
+    if not isinstance(data, dict):
+        raise rf.RunFolderError(f"{where}: corrupt checkpoint: expected a mapping, got {type(data).__name__}")
+    missing, unknown = sorted(keys - data.keys()), sorted(data.keys() - keys)
+    if missing or unknown:
+        problem = f"field {missing[0]!r} is missing" if missing else f"unknown field {unknown[0]!r}"
+        raise rf.RunFolderError(f"{where}: corrupt checkpoint: {problem}")
+    return data
+
+
+def _integer(data: dict, key: str, where: str, low: int = 0, high: int | None = None) -> int:
+    """An int field within [low, high]; else a RunFolderError naming it."""
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, int) or value < low or (high is not None and value > high):
+        bounds = f"an integer ≥ {low}" + ("" if high is None else f" and ≤ {high}")
+        raise rf.RunFolderError(f"{where}: corrupt checkpoint: field {key!r} is {value!r}, expected {bounds}")
+    return value
+
+
+def _individual_from_dict(data, where: str, generation: int) -> Individual:
+    """One individual of a checkpoint made after `generation` generations."""
+    data = _fields(data, INDIVIDUAL_KEYS, where)
+    velocity, valid, reason = data["velocity"], data["valid"], data["reason"]
+    if isinstance(velocity, bool) or not isinstance(velocity, int | float) or not math.isfinite(velocity):
+        raise rf.RunFolderError(
+            f"{where}: corrupt checkpoint: field 'velocity' is {velocity!r}, expected a finite number"
         )
-    except (KeyError, TypeError, ValueError, GenomeError) as exc:
-        raise rf.RunFolderError(f"{where}: corrupt individual: {exc}") from None
+    if not isinstance(valid, bool):
+        raise rf.RunFolderError(f"{where}: corrupt checkpoint: field 'valid' is {valid!r}, expected true or false")
+    if not (reason is None or isinstance(reason, str)):
+        raise rf.RunFolderError(f"{where}: corrupt checkpoint: field 'reason' is {reason!r}, expected a string or null")
+    born = _integer(data, "born", where, 0, generation - 1)
+    age = _integer(data, "age", where, 0, generation - 1 - born)
+    try:
+        genome = Genome.from_dict(data["genome"], source=f"{where}: corrupt checkpoint: field 'genome'")
+    except GenomeError as exc:
+        raise rf.RunFolderError(str(exc)) from None
+    return Individual(genome, float(velocity), valid, reason, born, age)
 
 
 def fresh_runs(config: ExperimentConfig) -> list[RunState]:
@@ -286,7 +323,19 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
         )
     initial = None if config.continue_from is None else _read_initial_populations(folder, config)
     if not (folder / rf.CHECKPOINT).exists():
-        # Interrupted before generation 0 was done: the seed alone determines the state.
+        # The checkpoint is written before the files derived from it: with none of those
+        # either, the run was interrupted before generation 0 was done and the seed alone
+        # determines the state; with them, the checkpoint was lost and so is the state.
+        derived = [
+            p.relative_to(folder)
+            for p in (folder / rf.GENERATIONS, *sorted(folder.glob("run-*/best.json")))
+            if p.exists()
+        ]
+        if derived:
+            raise rf.RunFolderError(
+                f"{folder}: incomplete run folder: {rf.CHECKPOINT} is missing, but {derived[0]} records generations "
+                "done; restore the checkpoint (starting again would overwrite them)"
+            )
         return Evolution(folder, config, None, fresh_runs(config), 0, [], initial), manifest
     path = folder / rf.CHECKPOINT
     data = rf.read_json(path, "checkpoint")
@@ -301,35 +350,47 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
             f"{path}: the checkpoint's config differs from {folder / rf.CONFIG}; was config.yaml edited after the "
             "run started?"
         )
-    try:
-        generation = int(data["generation"])
-        history = list(data["history"])
-        entries = list(data["runs"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise rf.RunFolderError(f"{path}: corrupt checkpoint: missing or bad field {exc}") from None
-    if len(entries) != config.runs or not 1 <= generation <= config.ga.generations:
+    data = _fields(data, CHECKPOINT_KEYS, str(path))
+    generation = _integer(data, "generation", str(path), 1, config.ga.generations)
+    history, entries = data["history"], data["runs"]
+    if not isinstance(entries, list) or len(entries) != config.runs:
+        count = len(entries) if isinstance(entries, list) else type(entries).__name__
         raise rf.RunFolderError(
-            f"{path}: corrupt checkpoint: {len(entries)} runs at generation {generation}, config says {config.runs} "
-            f"runs of {config.ga.generations} generations"
+            f"{path}: corrupt checkpoint: field 'runs' holds {count} runs, config says {config.runs}"
         )
-    if len(history) != generation * config.runs:
+    if not isinstance(history, list) or len(history) != generation * config.runs:
+        count = len(history) if isinstance(history, list) else type(history).__name__
         raise rf.RunFolderError(
-            f"{path}: corrupt checkpoint: {len(history)} history rows for {generation} generations of {config.runs} "
-            "runs"
+            f"{path}: corrupt checkpoint: field 'history' holds {count} rows, {generation} generations of "
+            f"{config.runs} runs make {generation * config.runs}"
         )
+    if any(not isinstance(row, dict) for row in history):
+        raise rf.RunFolderError(f"{path}: corrupt checkpoint: field 'history' holds a row that is not a mapping")
     runs = []
     for i, entry in enumerate(entries):
         where = f"{path}: run {i}"
+        entry = _fields(entry, RUN_KEYS, where)
+        if entry["run"] != i:
+            raise rf.RunFolderError(f"{where}: corrupt checkpoint: field 'run' is {entry['run']!r}, expected {i}")
+        evaluations = _integer(entry, "evaluations", where, 1)
+        invalid = _integer(entry, "invalid", where, 0, evaluations)
         rng = np.random.default_rng(run_seed_sequence(config.seed, i))
         try:
             rng.bit_generator.state = entry["rng"]
-            population = [
-                _individual_from_dict(d, f"{where} individual {k}") for k, d in enumerate(entry["population"])
-            ]
-            best = _individual_from_dict(entry["best"], f"{where} best")
-            runs.append(RunState(i, rng, population, best, int(entry["evaluations"]), int(entry["invalid"])))
         except (KeyError, TypeError, ValueError) as exc:
-            raise rf.RunFolderError(f"{where}: corrupt checkpoint entry: {exc}") from None
+            raise rf.RunFolderError(
+                f"{where}: corrupt checkpoint: field 'rng' is not a {type(rng.bit_generator).__name__} state ({exc})"
+            ) from None
+        population = entry["population"]
+        if not isinstance(population, list) or len(population) != config.ga.population:
+            count = len(population) if isinstance(population, list) else type(population).__name__
+            raise rf.RunFolderError(
+                f"{where}: corrupt checkpoint: field 'population' holds {count} individuals, config says "
+                f"ga.population {config.ga.population}"
+            )
+        population = [_individual_from_dict(d, f"{where} individual {k}", generation) for k, d in enumerate(population)]
+        best = _individual_from_dict(entry["best"], f"{where} best", generation)
+        runs.append(RunState(i, rng, population, best, evaluations, invalid))
     return Evolution(folder, config, None, runs, generation, history, initial), manifest
 
 
