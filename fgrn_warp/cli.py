@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 from fgrn_warp.errors import FgrnError
@@ -32,6 +33,39 @@ def _positive(text: str) -> int:
         value = 0
     if value <= 0:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def finite_arg(text: str) -> float:
+    """A finite number (argparse type): 'nan' and 'inf' are refused."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def seconds_arg(text: str) -> float:
+    """A duration in seconds (argparse type): finite and positive."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
+
+
+def generation_arg(text: str) -> int:
+    """A generation number (argparse type): an integer ≥ 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a generation number ≥ 0, got {text!r}")
     return value
 
 
@@ -143,9 +177,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_trace)
 
     p = sub.add_parser("raster", help="print a fractal protein's 15x15 pixels or save them as an image")
-    p.add_argument("x", type=float)
-    p.add_argument("y", type=float)
-    p.add_argument("z", type=float, help="window side (negative mirrors the window)")
+    p.add_argument("x", type=finite_arg)
+    p.add_argument("y", type=finite_arg)
+    p.add_argument("z", type=finite_arg, help="window side (negative mirrors the window)")
     p.add_argument("--png", metavar="FILE", help="save the raster as a PNG instead of printing it")
     p.set_defaults(run=cmd_raster)
 

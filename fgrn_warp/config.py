@@ -21,6 +21,7 @@ from fgrn_warp.errors import FgrnError
 from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 from fgrn_warp.fields import check_fields
+from fgrn_warp.files import parse_yaml, read_text
 from fgrn_warp.robot.morphology import RobotError, load_robot
 from fgrn_warp.sim.config import SimConfig, SimConfigError
 from fgrn_warp.sim.trial import Trial, TrialError, decisions_for
@@ -160,6 +161,9 @@ class ExperimentConfig:
         failed = data.get("failed_modules", [])
         if not isinstance(failed, list) or not all(isinstance(m, str) and m for m in failed):
             raise ConfigError(f"{source}: field 'failed_modules' must be a list of module names, got {failed!r}")
+        twice = sorted({m for m in failed if failed.count(m) > 1})
+        if twice:
+            raise ConfigError(f"{source}: field 'failed_modules' names {twice[0]!r} twice")
         simulation = data.get("simulation", {})
         if simulation is None:
             simulation = {}
@@ -314,14 +318,7 @@ def experiment_path(robot_or_config: str | Path) -> Path:
 
 def read_config_mapping(path: str | Path) -> dict:
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read config file ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    data = parse_yaml(read_text(path, "config file", ConfigError), path, ConfigError)
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping of config fields, got {type(data).__name__}")
     return data

@@ -16,7 +16,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "fgrn_warp"
 # names; a part may always import itself). Command-line modules (`cli`, `*.cli`,
 # `champions_cli`, `__main__`) compose everything and may import anything; no other
 # module may import them.
-BASE = ("fgrn_warp.errors", "fgrn_warp.fields", "fgrn_warp.devices")
+BASE = ("fgrn_warp.errors", "fgrn_warp.fields", "fgrn_warp.files", "fgrn_warp.devices")
 RECORD_EVALUATION = (
     "fgrn_warp.evaluation",
     "fgrn_warp.evaluators",
@@ -28,6 +28,7 @@ RECORD_EVALUATION = (
 ALLOWED = {
     "fgrn_warp.errors": (),
     "fgrn_warp.fields": ("fgrn_warp.errors",),
+    "fgrn_warp.files": ("fgrn_warp.errors",),
     "fgrn_warp.devices": ("fgrn_warp.errors",),
     "fgrn_warp.evaluation": BASE,
     "fgrn_warp.fgrn": BASE,

@@ -13,6 +13,7 @@ import argparse
 import sys
 import time
 
+from fgrn_warp.cli import generation_arg, seconds_arg
 from fgrn_warp.config import experiment_path, load_config, read_config_mapping, with_trial_seconds
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.evaluation import parse_workers
@@ -39,7 +40,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--children", type=int, help="children per generation K")
     p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0")
     p.add_argument("--out", default="runs", help="folder that receives the run folder (default: runs)")
-    p.add_argument("--trial-seconds", type=float, help="trial length in seconds (decisions follow)")
+    p.add_argument("--trial-seconds", type=seconds_arg, help="trial length in seconds (decisions follow)")
     p.add_argument(
         "--set",
         action="append",
@@ -109,7 +110,9 @@ def add_workers(p) -> None:
 
 def _run_options(p) -> None:
     add_workers(p)
-    p.add_argument("--stop-after", type=int, metavar="GEN", help="stop after generation GEN (resume continues)")
+    p.add_argument(
+        "--stop-after", type=generation_arg, metavar="GEN", help="stop after generation GEN (resume continues)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress display")
 
 

@@ -9,7 +9,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from fgrn_warp.cli import add_fgrn_set, fgrn_options
+from fgrn_warp.cli import add_fgrn_set, fgrn_options, generation_arg
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.cli import add_workers
 from fgrn_warp.experiments.record import ExperimentError
@@ -51,7 +51,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--device", help="Warp device for every evaluation and child run")
     p.add_argument(
         "--stop-after",
-        type=int,
+        type=generation_arg,
         metavar="GEN",
         help="stop each child run after generation GEN (the same command continues)",
     )

@@ -17,6 +17,7 @@ import numpy as np
 import yaml
 
 from fgrn_warp.errors import FgrnError
+from fgrn_warp.files import parse_yaml, read_text
 
 FORMAT = "fgrn-genome/1"
 
@@ -190,14 +191,14 @@ def load_genome_record(path: str | Path) -> tuple[Genome, dict | None]:
     """The genome of a genome, champion or best-of-run file, and the wrapping record
     (its metadata: robot, trial, FGRN rules …) where there is one, else None."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise GenomeError(f"{path}: cannot read genome file ({exc.strerror})") from None
-    try:
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as exc:
-        raise GenomeError(f"{path}: not valid {'JSON' if path.suffix == '.json' else 'YAML'}: {exc}") from None
+    text = read_text(path, "genome file", GenomeError)
+    if path.suffix == ".json":
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise GenomeError(f"{path}: not valid JSON: {exc}") from None
+    else:
+        data = parse_yaml(text, path, GenomeError)
     # Champion and best-of-run files wrap the genome with metadata under "genome".
     record = None
     if isinstance(data, dict) and "genome" in data and data.get("format") != FORMAT:

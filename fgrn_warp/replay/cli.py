@@ -19,7 +19,7 @@ OUTPUT_SUFFIXES = {
 
 
 def add_parser(subparsers) -> None:
-    from fgrn_warp.cli import add_fgrn_set
+    from fgrn_warp.cli import add_fgrn_set, seconds_arg
     from fgrn_warp.sim.cli import argparse_bool
 
     p = subparsers.add_parser("replay", help="replay one evaluation: animation, USD, gait diagram, FGRN picture")
@@ -37,7 +37,7 @@ def add_parser(subparsers) -> None:
         help="replay run N's best.json of a run folder (default: the best run)",
     )
     p.add_argument("--failed", nargs="+", metavar="MODULE", help="modules that fail (default: the run folder's)")
-    p.add_argument("--seconds", type=float, help="trial length (default: the run folder's trial, else 50)")
+    p.add_argument("--seconds", type=seconds_arg, help="trial length (default: the run folder's trial, else 50)")
     p.add_argument(
         "--tilt",
         action=argparse_bool(),

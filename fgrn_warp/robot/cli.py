@@ -21,6 +21,7 @@ def parse_commands(text: str, module_names: list[str]) -> list[int]:
     Raises RobotError naming the module or word that is wrong.
     """
     commands = [0] * len(module_names)
+    given = set()
     for item in (t.strip() for t in text.split(",")):
         if not item:
             continue
@@ -29,6 +30,9 @@ def parse_commands(text: str, module_names: list[str]) -> list[int]:
             raise RobotError(f"--commands: '{item}' must look like MODULE=left|right|stop")
         if name not in module_names:
             raise RobotError(f"--commands: no module named {name!r}; modules: {', '.join(module_names)}")
+        if name in given:
+            raise RobotError(f"--commands: module {name!r} is given twice")
+        given.add(name)
         if word.strip().lower() not in COMMAND_WORDS:
             raise RobotError(f"--commands: module {name!r}: unknown command {word!r}; use left, right or stop")
         commands[module_names.index(name)] = COMMAND_WORDS[word.strip().lower()]
@@ -56,8 +60,6 @@ def cmd_drive(args) -> int:
 
     morph = analyse(load_robot(args.robot))
     commands = parse_commands(args.commands, morph.module_names)
-    if args.seconds <= 0:
-        raise UsageError("--seconds must be positive")
     viewer = None
     if args.usd:
         viewer = _usd_viewer(args.usd, fps=30)
@@ -143,6 +145,8 @@ def drive_steps(trial_steps: TrialSteps, seconds: float) -> TrialSteps:
 
 
 def add_parser(subparsers) -> None:
+    from fgrn_warp.cli import seconds_arg
+
     """Register `robot show` and `robot drive` on an argparse sub-parsers object."""
     robot = subparsers.add_parser("robot", help="ATRON robots: show a morphology, drive it in Newton")
     sub = robot.add_subparsers(dest="robot_command", required=True, metavar="ROBOT_COMMAND")
@@ -159,7 +163,7 @@ def add_parser(subparsers) -> None:
         required=True,
         help="MODULE=left|right|stop,... re-issued every control period; unlisted modules stop",
     )
-    p.add_argument("--seconds", type=float, default=10.0, help="driving time in seconds (default 10)")
+    p.add_argument("--seconds", type=seconds_arg, default=10.0, help="driving time in seconds (default 10)")
     p.add_argument("--usd", metavar="FILE", help="record the run to a USD file (needs usd-core)")
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
     p.add_argument("--sim-config", metavar="YAML", help="simulation settings (fields of SimConfig)")

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from fgrn_warp.errors import FgrnError
+from fgrn_warp.files import parse_yaml, read_text
 
 # --- ATRON constants (docs/atron.md §1, §2) -------------------------------------------
 LATTICE_PITCH = 0.08  # m, module centre = integer lattice point * pitch
@@ -303,10 +303,7 @@ def available_robots() -> list[str]:
 def load_robot(name_or_path: str | Path) -> RobotSpec:
     """Load and validate a robot file; raises RobotError naming file, module and field."""
     path = resolve_robot_path(name_or_path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        raise RobotError(f"{path}: not valid YAML: {e}") from None
+    data = parse_yaml(read_text(path, "robot file", RobotError), path, RobotError)
     return robot_from_dict(data, source=str(path))
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.cli import add_fgrn_set
+from fgrn_warp.cli import add_fgrn_set, seconds_arg
 
 COMMAND_NAMES = {1: "R", -1: "L", 0: "."}
 
@@ -18,7 +18,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--robot", required=True, help="robot name in assets/robots or a robot YAML file")
     p.add_argument("--failed", nargs="+", default=[], metavar="MODULE", help="modules that fail (docs/atron.md §6)")
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
-    p.add_argument("--seconds", type=float, default=50.0, help="trial length after settling (default 50)")
+    p.add_argument("--seconds", type=seconds_arg, default=50.0, help="trial length after settling (default 50)")
     p.add_argument(
         "--tilt",
         action=argparse_bool(),

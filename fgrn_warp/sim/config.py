@@ -15,10 +15,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.fields import check_fields
+from fgrn_warp.files import parse_yaml, read_text
 from fgrn_warp.sim.trial import Trial
 
 # The trial's timing under the names the simulation section had before the trial held
@@ -176,10 +175,7 @@ class SimConfig:
 def read_yaml(path: str | Path) -> dict:
     """The mapping of a simulation config file."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except (OSError, yaml.YAMLError) as e:
-        raise SimConfigError(f"{path}: cannot read simulation config: {e}") from None
+    data = parse_yaml(read_text(path, "simulation config", SimConfigError), path, SimConfigError) or {}
     if not isinstance(data, dict):
         raise SimConfigError(f"{path}: a simulation config must be a mapping")
     return data

@@ -410,6 +410,8 @@ def failure_mask(morph: Morphology, failed_modules, source: str = "failed module
                 f"{source}: robot {morph.spec.name!r} has no module {name!r}; its modules are "
                 f"{', '.join(morph.module_names)}"
             )
+        if mask[morph.module_names.index(name)]:
+            raise EpisodeError(f"{source}: module {name!r} is named twice")
         mask[morph.module_names.index(name)] = True
     return mask
 

@@ -1,0 +1,59 @@
+"""Reading the project's input files (configs, robots, genomes, simulation settings):
+text that must be UTF-8, and YAML whose mappings may not repeat a key (PyYAML keeps
+the last of two equal keys without a word, so `seed: 1` then `seed: 2` would run seed
+2). Errors name the file and rise as the caller's error class. A leaf module: it
+imports only `fgrn_warp.errors`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from yaml.constructor import ConstructorError
+from yaml.resolver import BaseResolver
+
+from fgrn_warp.errors import FgrnError
+
+
+def read_text(path: str | Path, what: str, error: type[FgrnError]) -> str:
+    """The UTF-8 text of `path`; an unreadable or non-UTF-8 file is an `error` naming it."""
+    path = Path(path)
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise error(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not a text file: byte {exc.start} is not UTF-8 ({what})") from None
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a key given twice in one mapping."""
+
+
+def _mapping(loader: _UniqueKeyLoader, node, deep: bool = False):
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            twice = key in seen
+        except TypeError:  # an unhashable key: the constructor below says so
+            continue
+        if twice:
+            raise ConstructorError(None, None, f"key {key!r} is given twice in one mapping", key_node.start_mark)
+        seen.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
+
+
+def parse_yaml(text: str, source: str | Path, error: type[FgrnError]):
+    """The YAML document in `text` (safe types only, no repeated keys); an `error`
+    naming `source` otherwise."""
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass: safe types only
+    except yaml.YAMLError as exc:
+        raise error(f"{source}: not valid YAML: {exc}") from None
+
+
+__all__ = ["parse_yaml", "read_text"]

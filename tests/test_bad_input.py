@@ -1,0 +1,92 @@
+"""Bad input from the command line and in files is refused before anything runs, with
+one line naming the file (or flag), the item and the field, exit status 2, and nothing
+written: non-finite durations, negative generations, files that are not UTF-8, YAML
+that gives a key twice, a module named twice."""
+
+from __future__ import annotations
+
+import pytest
+
+from fgrn_warp.cli import main
+from fgrn_warp.config import EXPERIMENTS_DIR
+from fgrn_warp.robot.morphology import ROBOTS_DIR
+
+CHAMPION = "assets/champions/two_wheeler.json"
+
+
+def refused(capsys, argv, *needles):
+    """`main(argv)` exits 2 (argparse's SystemExit 2 or an error line) naming every needle."""
+    try:
+        status = main(argv)
+    except SystemExit as exc:
+        status = exc.code
+    err = capsys.readouterr().err
+    assert status == 2, err
+    for needle in needles:
+        assert needle in err, err
+    return err
+
+
+@pytest.mark.parametrize(
+    "argv, needles",
+    [
+        (["evolve", "two_wheeler", "--trial-seconds", "nan"], ["--trial-seconds", "positive number of seconds"]),
+        (["evolve", "two_wheeler", "--trial-seconds", "inf"], ["--trial-seconds"]),
+        (["evolve", "two_wheeler", "--stop-after", "-5"], ["--stop-after", "generation number ≥ 0, got '-5'"]),
+        (["robot", "drive", "two_wheeler", "--seconds", "nan", "--commands", "wheel1=left"], ["--seconds"]),
+        (["robot", "drive", "two_wheeler", "--seconds", "inf", "--commands", "wheel1=left"], ["--seconds"]),
+        (["evaluate", CHAMPION, "--robot", "two_wheeler", "--seconds", "inf"], ["--seconds"]),
+        (["replay", CHAMPION, "--seconds", "-1"], ["--seconds"]),
+        (["raster", "nan", "0", "0"], ["expected a finite number, got 'nan'"]),
+        (["raster", "0", "0", "inf"], ["expected a finite number, got 'inf'"]),
+    ],
+)
+def test_non_finite_and_negative_arguments(tmp_path, capsys, argv, needles):
+    refused(capsys, [*argv, *(["--out", str(tmp_path / "runs")] if argv[0] == "evolve" else [])], *needles)
+    assert not (tmp_path / "runs").exists()
+
+
+def test_a_module_given_twice(tmp_path, capsys):
+    refused(
+        capsys, ["robot", "drive", "two_wheeler", "--commands", "wheel1=left,wheel1=right"], "'wheel1' is given twice"
+    )
+    config = tmp_path / "failed.yaml"
+    text = (EXPERIMENTS_DIR / "two_wheeler.yaml").read_text()
+    config.write_text(text.replace("failed_modules: []", "failed_modules: [wheel1, wheel1]"))
+    refused(
+        capsys,
+        ["evolve", str(config), "--out", str(tmp_path / "runs")],
+        str(config),
+        "'failed_modules' names 'wheel1' twice",
+    )
+    refused(
+        capsys,
+        ["evaluate", CHAMPION, "--robot", "two_wheeler", "--failed", "wheel1", "wheel1"],
+        "'wheel1' is named twice",
+    )
+    assert not (tmp_path / "runs").exists()
+
+
+def test_a_key_given_twice_in_a_yaml_file(tmp_path, capsys):
+    config = tmp_path / "twice.yaml"
+    config.write_text((EXPERIMENTS_DIR / "two_wheeler.yaml").read_text() + "seed: 7\n")  # seed: 1 is there
+    refused(capsys, ["evolve", str(config), "--out", str(tmp_path / "runs")], str(config), "key 'seed' is given twice")
+    robot = tmp_path / "robot.yaml"
+    text = (ROBOTS_DIR / "two_wheeler.yaml").read_text()
+    name = next(line for line in text.splitlines() if line.startswith("name:"))
+    robot.write_text(text + "\n" + name + "\n")  # its name once more
+    refused(capsys, ["robot", "show", str(robot)], str(robot), "key 'name' is given twice")
+    assert not (tmp_path / "runs").exists()
+
+
+def test_a_file_that_is_not_utf8(tmp_path, capsys):
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(b"\xff\xfe")
+    for argv, what in [
+        (["robot", "show", str(binary)], "robot file"),
+        (["evolve", str(binary), "--out", str(tmp_path / "runs")], "config file"),
+        (["evaluate", str(binary), "--robot", "two_wheeler"], "genome file"),
+        (["trace", str(binary), "--inputs", "1"], "genome file"),
+    ]:
+        refused(capsys, argv, str(binary), "not a text file: byte 0 is not UTF-8", what)
+    assert not (tmp_path / "runs").exists()
