@@ -431,3 +431,16 @@ def test_the_wall_time_estimate_and_the_quick_look(tmp_path, monkeypatch):
     lines = long.update(evolution)
     assert "for a quick look" in lines[-1] and "RUNS=2 GENERATIONS=10" in lines[-1]
     assert _quick_look(argparse.Namespace(experiment="x"), type("E", (), {"device_name": "cuda:0 (H100)"})()) is None
+
+
+def test_a_non_finite_number_in_generations_csv_is_refused_naming_row_and_column(uninterrupted):
+    from fgrn_warp.evo import run_folder as rf
+
+    path = uninterrupted / "generations.csv"
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    row = lines[3].split(",")
+    row[header.index("best")] = "nan"
+    path.write_text("\n".join([*lines[:3], ",".join(row), *lines[4:]]) + "\n")
+    with pytest.raises(RunFolderError, match=r"generations.csv: corrupt row 4: column 'best' is nan"):
+        rf.read_generations(uninterrupted)

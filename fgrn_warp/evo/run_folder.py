@@ -21,6 +21,7 @@ import csv
 import hashlib
 import io
 import json
+import math
 import os
 import platform
 import subprocess
@@ -401,7 +402,11 @@ def read_generations(folder: Path) -> list[dict]:
     parsed = []
     for i, row in enumerate(rows):
         try:
-            parsed.append({k: (v if k in texts else int(v) if k in integers else float(v)) for k, v in row.items()})
+            values = {k: (v if k in texts else int(v) if k in integers else float(v)) for k, v in row.items()}
         except (TypeError, ValueError) as exc:
             raise RunFolderError(f"{path}: corrupt row {i + 2}: {exc}") from None
+        odd = next((k for k, v in values.items() if isinstance(v, float) and not math.isfinite(v)), None)
+        if odd is not None:
+            raise RunFolderError(f"{path}: corrupt row {i + 2}: column {odd!r} is {values[odd]}, not a finite number")
+        parsed.append(values)
     return parsed
