@@ -128,8 +128,14 @@ def test_mutation_rates_and_ranges():
 def test_mutation_duplicates_and_deletes_but_never_the_last_gene():
     rng = np.random.default_rng(2)
     one = Genome.from_dict(doc(GENE))
-    lengths = {len(G.mutate(one, rng, 1.0)) for _ in range(50)}
-    assert lengths <= {1, 2} and min(lengths) >= 1
+    # At rate 1 both happen every time: one gene duplicated, then one deleted.
+    assert {len(G.mutate(one, rng, 1.0)) for _ in range(50)} == {1}
+    # At rate 1/2 all four cases come up: the length 2 only by a duplication alone, and
+    # a deletion alone never removes the last gene (length 0 would be in the set).
+    assert {len(G.mutate(one, rng, 0.5)) for _ in range(200)} == {1, 2}
+    # A longer genome: a deletion alone shortens it by one.
+    g = G.random_genome(np.random.default_rng(5))
+    assert {len(G.mutate(g, rng, 0.5)) - len(g) for _ in range(200)} == {-1, 0, 1}
     g = G.random_genome(rng)
     grown = G.mutate(g, np.random.default_rng(0), 0.0)
     assert grown == g

@@ -297,18 +297,28 @@ def test_cuda_is_deterministic_at_any_block_size_and_agrees_with_the_cpu(device)
         np.testing.assert_allclose(b_gpu, b_cpu, atol=1e-9)
 
 
-def test_all_black_promoter_never_binds_on_affinity_alone(warp_cpu):
-    # D = 0 and C̄ = 0 for an empty M: binds for AT < 0; with CT = 0 its output is 0
-    # whether or not the behavioural gate is on.
+@pytest.mark.parametrize(
+    "affinity, options, expected",
+    [
+        (-5.0, FgrnOptions(False, 0.0), (100.0, 1)),  # binds: D = 0 < −AT; o = −(C̄ − CT) = 100
+        (5.0, FgrnOptions(False, 0.0), (0.0, 0)),  # AT > 0: D = 0 is not below −AT, no binding
+        (-5.0, FIRST_RULES, (0.0, 0)),  # binds, but the gate C̄ ≥ CT (0 ≥ 100) keeps it silent
+    ],
+)
+def test_all_black_promoter_binds_only_below_a_negative_affinity_threshold(warp_cpu, affinity, options, expected):
+    # An all-black promoter against the empty set M: distance D = 0 and C̄ = 0, so the
+    # behavioural gene binds exactly when AT < 0; CT = 100 makes its output visible.
     g = G.Genome(
         [G.BEHAVIOURAL, G.RECEPTOR, G.ENVIRONMENTAL],
         [ALL_BLACK, ALL_BLACK, ALL_BLACK],
         [G.PRE_EVOLVED_WINDOWS[1], G.PRE_EVOLVED_WINDOWS[1], G.PRE_EVOLVED_WINDOWS[1]],
-        [-5.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0],
+        [affinity, 0.0, 0.0],
+        [100.0, 0.0, 0.0],
     )
-    out = trace_cells([g], [[1.0]], 2, "cpu")[0]
-    assert out[0]["output"] == 0.0 and out[0]["command"] == 0
+    kernels = trace_cells([g], [[1.0]], 2, "cpu", options=options)[0]
+    reference = trace_reference(g, [1.0], 2, options=options)
+    for got in (kernels, reference):
+        assert [(t["output"], t["command"]) for t in got] == [expected, expected]
 
 
 def test_cell_state_reset_restarts_from_birth(warp_cpu):
@@ -316,13 +326,19 @@ def test_cell_state_reset_restarts_from_birth(warp_cpu):
     batch = K.GenomeBatch.from_genomes(genomes, device="cpu")
     cells = K.CellState.create(batch, owner)
     x = wp.array(inputs, dtype=wp.float64, device="cpu")
-    runs = []
-    for _ in range(2):
-        cells.reset()
-        for _ in range(4):
-            K.tick(batch, cells, x)
-        runs.append((cells.output.numpy().copy(), cells.conc.numpy().copy()))
-    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+    fresh = K.CellState.create(batch, owner)  # a cell at birth, never ticked
+    born = (fresh.output.numpy().copy(), fresh.conc.numpy().copy())
+    for _ in range(4):
+        K.tick(batch, fresh, x)
+    expected = (fresh.output.numpy().copy(), fresh.conc.numpy().copy())
+    for _ in range(3):
+        K.tick(batch, cells, x)  # some history to forget
+    cells.reset()
+    assert np.array_equal(cells.output.numpy(), born[0]) and np.array_equal(cells.conc.numpy(), born[1])
+    for _ in range(4):
+        K.tick(batch, cells, x)
+    assert np.array_equal(cells.output.numpy(), expected[0]) and np.array_equal(cells.conc.numpy(), expected[1])
+    assert not np.array_equal(expected[1], born[1])  # the ticks moved the state: the check can fail
 
 
 def test_bad_cell_owner_is_rejected(warp_cpu):

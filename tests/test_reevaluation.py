@@ -5,6 +5,7 @@ and drops it once a run has found a better genome."""
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 from evolving import physics, run_to_end
@@ -15,6 +16,7 @@ from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.reevaluation import reevaluate
 from fgrn_warp.report.records import load_run_folder
 from fgrn_warp.report.run_report import write_report
+from fgrn_warp.sim.episode import EpisodeEvaluator
 
 VALUES = {"runs": 2, "seed": 3, "ga.population": 3, "ga.children": 2, "ga.generations": 2}
 
@@ -101,7 +103,14 @@ def test_another_backend_is_re_evaluated_and_named_in_the_record(run_dir, capsys
         assert main(["reevaluate", str(run_dir), "--workers", "1", "--backend", "mujoco_cpu"]) == 0
         record = rf.Reevaluation.read(run_dir)
         assert record.backend == "MuJoCo C" and record.matches([b for _, b in rf.read_bests(run_dir)])
-        assert all(r["velocity"] == r["velocity"] for r in record.runs)  # finite, not NaN
+        # Each best alone on MuJoCo C, as an evaluator of that backend gives it.
+        config = rf.read_config(run_dir)
+        alone = EpisodeEvaluator(
+            config.robot, sim={**config.simulation, "backend": "mujoco_cpu"}, trial=config.trial.to_dict(), device="cpu"
+        )
+        for r, (_, best) in zip(record.runs, rf.read_bests(run_dir)):
+            expected = alone.run([best.genome], options=best.fgrn).velocity[0]
+            assert math.isfinite(r["velocity"]) and r["velocity"] == expected
         assert "bests re-evaluated on cpu (MuJoCo C)" in capsys.readouterr().out
         # The same backend again: current. The folder's own (no --backend): any current record is.
         assert main(["reevaluate", str(run_dir), "--workers", "1", "--backend", "mujoco_cpu"]) == 0
