@@ -94,6 +94,13 @@ def test_masks_are_per_world(tmp_path):
     assert recorder.failed.shape == (2 * 2 * 6, 5)  # one batch: 2 folders × 2 runs × (intact + 5 modules)
     assert recorder.failed[0].sum() == 0 and np.array_equal(recorder.failed[1:6], np.eye(5, dtype=bool))
     assert [a.run for a in ablations] == [0, 1, 0, 1]
+    # Each velocity comes back to its run and module: world 6k is run k intact, 6k + 1 + m
+    # run k with module m frozen.
+    v = np.linspace(0.01, 0.02, 24)
+    names = list(ablations[0].frozen)
+    assert names == ["Spline", "fa1", "fa2", "fl1", "fl2"]
+    for k, a in enumerate(ablations):
+        assert a.intact == v[6 * k] and a.frozen == dict(zip(names, v[6 * k + 1 : 6 * k + 6]))
 
 
 def test_each_folder_is_ablated_under_its_own_fgrn_rules(tmp_path, monkeypatch):

@@ -103,6 +103,9 @@ def test_mujoco_c_backend_is_independent_of_the_batch(warp_cpu):
     assert np.array_equal(ev.run(genomes).velocity, first.velocity)
     assert ev.run(genomes[:1]).velocity[0] == first.velocity[0]
     assert np.array_equal(ev.run(genomes[:2] + [rotate_where(3, +1)]).velocity[:2], first.velocity[:2])
+    # A neighbour that drives (world 2, where one stood still) leaves worlds 0 and 1 as they were.
+    driven = ev.run(genomes[:2] + [rotate_where(0)]).velocity
+    assert first.velocity[2] < 1e-4 < 1e-3 < driven[2] and np.array_equal(driven[:2], first.velocity[:2])
 
 
 def test_solver_iteration_limit_is_not_an_overflow(warp_cpu):

@@ -1,7 +1,8 @@
-"""Short evolutions with the real episode evaluator on the CPU (MuJoCo C backend):
-reproducible bit for bit from the seed, better than their first generation, run 0
-the same whether or not another run shares its batch, and an interrupted run resumed
-to the uninterrupted result."""
+"""Short evolutions with the real episode evaluator on the CPU (the default backend,
+MuJoCo-Warp): reproducible bit for bit from the seed, better than their first
+generation, run 0 the same whether or not another run shares its batch, and an
+interrupted run resumed to the uninterrupted result, also with the MuJoCo C backend
+(whose results depend on a robot's slot in the batch, the same on resume)."""
 
 import json
 
@@ -49,7 +50,9 @@ def test_reproducible_from_its_seed_and_better_than_generation_0(whole, tmp_path
     rows = history(whole)
     # Under the default rules a generation-0 two-wheeler often drives straight already,
     # at the most a 3 s trial allows: selection shows in the population's mean.
-    assert rows[-1]["best_ever"] >= rows[0]["best"] and rows[-1]["mean"] > 2 * rows[0]["mean"]
+    assert rows[-1]["mean"] > 2 * rows[0]["mean"]
+    # The best ever is the best any generation's population held, and best.json records it.
+    assert rows[-1]["best_ever"] == max(r["best"] for r in rows) == best(whole)["velocity"]
 
 
 def test_run_0_does_not_depend_on_a_second_run_in_its_batch(whole, tmp_path):
@@ -64,3 +67,14 @@ def test_interrupted_and_resumed_equals_uninterrupted(whole, tmp_path):
     resumed = run_to_end(resume_evolution(stopped.folder, make_evaluator))
     assert history(resumed) == history(whole)
     assert best(resumed) == best(whole)
+
+
+def test_mujoco_c_interrupted_and_resumed_equals_uninterrupted(tmp_path, warp_cpu):
+    config = tiny(**{"simulation.backend": "mujoco_cpu", "runs": 2})
+    uninterrupted = run_to_end(physics(config, tmp_path / "whole"))
+    stopped = run_to_end(physics(config, tmp_path / "cut"), stop_after=1)
+    resumed = run_to_end(resume_evolution(stopped.folder, make_evaluator))
+    for run in (0, 1):
+        assert history(resumed, run) == history(uninterrupted, run)
+        assert best(resumed, run) == best(uninterrupted, run)
+    assert max(r["best_ever"] for r in uninterrupted.history) > 0

@@ -109,7 +109,28 @@ def test_the_steps_of_experiment2(whole, sources):
     assert table["after failure (selected)"] < table["before failure (selected)"]
     continued = state["results"]["continued"]
     assert len(continued) == len(selected) and all(c["repaired"] >= c["broken"] == c["recorded"] for c in continued)
-    assert table["same controllers, repaired"] == pytest.approx(np.mean([c["repaired"] for c in continued]))
+    # Each cell from the records it stands for: the ablation, the child run folders' bests.
+    chosen = [a for a in ablation if (a["folder"], a["run"]) in selected]
+    child_best = {
+        (c["folder"], c["run"]): json.loads((whole / c["folder"] / f"run-{c['run']:02d}" / "best.json").read_text())
+        for c in continued
+    }
+    scratch_best = [
+        json.loads((whole / scratch["folder"] / f"run-{r:02d}" / "best.json").read_text())["velocity"] for r in (0, 1)
+    ]
+    assert all(c["recorded"] == child_best[c["folder"], c["run"]]["velocity"] for c in continued)
+    assert all(child_best[key]["failed_modules"] == [c["arm"]] for key, c in zip(child_best, continued))
+    assert table == pytest.approx(
+        {
+            "all runs": np.mean([a["intact"] for a in ablation]),
+            "before failure (selected)": np.mean([a["intact"] for a in chosen]),
+            "after failure (selected)": np.mean([a["frozen"][selected[a["folder"], a["run"]]] for a in chosen]),
+            "after 30 more generations, broken": np.mean([c["broken"] for c in continued]),
+            "same controllers, repaired": np.mean([c["repaired"] for c in continued]),
+            "from scratch, broken (all runs)": np.mean(scratch_best),
+        },
+        rel=1e-12,
+    )
     # Running the finished experiment again changes nothing and starts no new folder.
     before = sorted(p.name for p in whole.iterdir())
     text = (whole / record.STATE).read_text()

@@ -2,13 +2,15 @@
 
 import json
 
+import numpy as np
 import pytest
 from evolving import run_to_end
 
 from fgrn_warp.config import load_experiment
 from fgrn_warp.evo.evolution import start_evolution
-from fgrn_warp.evo.run_folder import RunFolderError
+from fgrn_warp.evo.run_folder import RunFolderError, read_generations
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
+from fgrn_warp.report.figures import figure_fig7
 from fgrn_warp.report.records import group_by_experiment, load_run_folder
 from fgrn_warp.report.run_report import write_report
 from fgrn_warp.report.tables import table2
@@ -45,10 +47,33 @@ def test_report_table2_and_fig7(tmp_path):
         "| 2 | 3 | gate off, θ 0 |"
     )
     records = [load_run_folder(f) for f in folders]
-    best = [json.loads((f / "run-00" / "best.json").read_text())["velocity"] for f in folders[1:]]
-    best += [json.loads((f / "run-01" / "best.json").read_text())["velocity"] for f in folders[1:]]
-    assert f"| {sum(best) / 4:.4f} |" in rows[0]
+    columns = [c.strip() for c in header.strip("|").split("|")]
+    for row, robot_folders in ((rows[0], folders[1:]), (rows[1], folders[:1])):
+        cells = dict(zip(columns, (c.strip() for c in row.strip("|").split("|"))))
+        best = [
+            json.loads((f / f"run-{r:02d}" / "best.json").read_text())["velocity"]
+            for f in robot_folders
+            for r in (0, 1)
+        ]
+        assert cells["FGRN, mean (ours)"] == f"{np.mean(best):.4f}"
+        assert cells["FGRN, std (ours)"] == f"{np.std(best, ddof=1):.4f}"
+        assert cells["re-evaluated, mean (ours)"] == cells["re-evaluated, std (ours)"] == "–"  # none made here
     assert table2(records).columns[0] == "robot"
+
+    # Fig. 7: per experiment the mean over its runs of each generation's best and average.
+    fig = figure_fig7(records)
+    try:
+        panels = {ax.get_title().split(" (")[0]: ax for ax in fig.axes}
+        for label, robot_folders in (("quadruped", folders[1:]), ("two_wheeler", folders[:1])):
+            lines = {line.get_label(): line for line in panels[label].lines}
+            for column, name in (("best", "best"), ("mean", "population average")):
+                table = [row for f in robot_folders for row in read_generations(f)]
+                expected = [np.mean([row[column] for row in table if row["generation"] == g]) for g in range(3)]
+                assert np.allclose(lines[name].get_ydata(), expected, rtol=0, atol=1e-15)
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
 
 
 def test_an_incomplete_folder_is_reported_as_such(tmp_path):
