@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -32,4 +33,8 @@ def cuda_devices() -> list[str]:
     from fgrn_warp.devices import init_warp
 
     init_warp("cpu")
-    return ["cuda:0"] if wp.is_cuda_available() else []
+    if wp.is_cuda_available():
+        return ["cuda:0"]
+    if os.environ.get("FGRN_REQUIRE_CUDA") == "1":  # on a GPU machine: no CUDA is a failure, not a skip
+        raise RuntimeError("FGRN_REQUIRE_CUDA=1 but Warp finds no CUDA device")
+    return []

@@ -8,6 +8,7 @@
 # Usage: PART=1 bash benchmarks/gpu/session.sh   (env: BUDGET seconds for the call, default 540)
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD
+export FGRN_REQUIRE_CUDA=1  # the CUDA tests fail, not skip, where Warp finds no card (tests/conftest.py)
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"; log="$OUT/log.txt"
 start=$(date +%s); BUDGET=${BUDGET:-540}
 left() { echo $(( BUDGET - ($(date +%s) - start) )); }
