@@ -52,6 +52,11 @@ def parse_yaml(text: str, source: str | Path, error: type[FgrnError]):
     naming `source` otherwise."""
     try:
         return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass: safe types only
+    except yaml.MarkedYAMLError as exc:  # one line: where, then what
+        mark = exc.problem_mark or exc.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+        what = "; ".join(str(p) for p in (exc.context, exc.problem) if p)
+        raise error(f"{source}: not valid YAML: {where}{what}") from None
     except yaml.YAMLError as exc:
         raise error(f"{source}: not valid YAML: {exc}") from None
 

@@ -70,7 +70,10 @@ def test_a_module_given_twice(tmp_path, capsys):
 def test_a_key_given_twice_in_a_yaml_file(tmp_path, capsys):
     config = tmp_path / "twice.yaml"
     config.write_text((EXPERIMENTS_DIR / "two_wheeler.yaml").read_text() + "seed: 7\n")  # seed: 1 is there
-    refused(capsys, ["evolve", str(config), "--out", str(tmp_path / "runs")], str(config), "key 'seed' is given twice")
+    err = refused(
+        capsys, ["evolve", str(config), "--out", str(tmp_path / "runs")], str(config), "key 'seed' is given twice"
+    )
+    assert err.count("\n") == 1 and "line " in err  # one line: where, then what
     robot = tmp_path / "robot.yaml"
     text = (ROBOTS_DIR / "two_wheeler.yaml").read_text()
     name = next(line for line in text.splitlines() if line.startswith("name:"))
@@ -89,4 +92,13 @@ def test_a_file_that_is_not_utf8(tmp_path, capsys):
         (["trace", str(binary), "--inputs", "1"], "genome file"),
     ]:
         refused(capsys, argv, str(binary), "not a text file: byte 0 is not UTF-8", what)
+    assert not (tmp_path / "runs").exists()
+
+
+def test_a_physics_step_too_small_to_run(tmp_path, capsys):
+    refused(
+        capsys,
+        ["evolve", "two_wheeler", "--set", "simulation.substeps=100000000000", "--out", str(tmp_path / "runs")],
+        "simulation.substeps",
+    )
     assert not (tmp_path / "runs").exists()

@@ -2,6 +2,8 @@
 knows failure masks: the steps, exact resume, the report's Table 3 and bad input."""
 
 import json
+import re
+import shutil
 from dataclasses import replace
 
 import numpy as np
@@ -304,3 +306,26 @@ def test_bad_input_names_the_folder_or_module_and_writes_nothing(sources, tmp_pa
 def _quadruped(tmp_path):
     config = load_experiment("quadruped", values=TINY)
     return run_to_end(start_evolution(config, tmp_path / "q", SyntheticEvaluator())).folder
+
+
+@pytest.mark.parametrize(
+    "damage, message",
+    [
+        (lambda s: s.update(bogus=1), "corrupt experiment record: unknown field 'bogus'"),
+        (lambda s: s.pop("average"), "field 'average' is missing"),
+        (lambda s: s["ablation"][0].update(intact=float("nan")), "ablation 0: field 'intact' is nan"),
+        (lambda s: s["ablation"][1]["frozen"].update(fl1=None), "ablation 1: field 'frozen.fl1' is None"),
+        (lambda s: s["ablation"][2].pop("recorded"), "ablation 2: fields"),
+    ],
+)
+def test_a_corrupt_experiment_record_is_refused_and_left_alone(whole, tmp_path, damage, message):
+    copy = tmp_path / whole.name
+    shutil.copytree(whole, copy)
+    path = copy / record.STATE
+    state = json.loads(path.read_text())
+    damage(state)
+    path.write_text(json.dumps(state))
+    before = {p: p.read_bytes() for p in copy.rglob("*") if p.is_file()}
+    with pytest.raises(record.ExperimentError, match=re.escape(message)):
+        record.read_state(copy)
+    assert {p: p.read_bytes() for p in copy.rglob("*") if p.is_file()} == before

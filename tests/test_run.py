@@ -444,3 +444,20 @@ def test_a_non_finite_number_in_generations_csv_is_refused_naming_row_and_column
     path.write_text("\n".join([*lines[:3], ",".join(row), *lines[4:]]) + "\n")
     with pytest.raises(RunFolderError, match=r"generations.csv: corrupt row 4: column 'best' is nan"):
         rf.read_generations(uninterrupted)
+
+
+def test_resume_refuses_a_stop_before_the_generations_done_and_writes_nothing(stopped):
+    before = snapshot(stopped)
+    args = parse(["resume", str(stopped), "--stop-after", "1", "--quiet"])
+    with pytest.raises(cli.EvolveError, match=r"--stop-after 1, but generations 0..2 are done already"):
+        cli.cmd_resume(args, evaluator=SyntheticEvaluator())
+    assert snapshot(stopped) == before
+
+
+def test_a_best_file_with_a_non_finite_velocity_is_corrupt(stopped):
+    from fgrn_warp.evo import run_folder as rf
+
+    path = rf.best_path(stopped, 0)
+    edit_json(path, lambda d: d.update(velocity=float("nan")))
+    with pytest.raises(RunFolderError, match=r"best.json: corrupt best-of-run file: field 'velocity' is nan"):
+        rf.BestOfRun.read(path)

@@ -198,6 +198,12 @@ def cmd_resume(args, evaluator=None) -> int:
         raise EvolveError("resume: a run folder was given twice")
     for evolution in loaded:
         check_resumable(evolution)
+        stop = getattr(args, "stop_after", None)
+        if stop is not None and not evolution.complete and stop < evolution.generation:
+            raise EvolveError(
+                f"{evolution.folder}: --stop-after {stop}, but generations 0..{evolution.generation - 1} are done "
+                f"already; give a generation of {evolution.generation}..{evolution.config.ga.generations - 1}"
+            )
     return _run([resume_evolution(folder, build, device=args.device, argv=sys.argv) for folder in args.run_dirs], args)
 
 

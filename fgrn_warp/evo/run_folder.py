@@ -178,6 +178,10 @@ class BestOfRun:
                 raise RunFolderError(
                     f"{path}: corrupt best-of-run file: field {key!r} must be {kind.__name__}, got {data[key]!r}"
                 ) from None
+        if not math.isfinite(values["velocity"]):
+            raise RunFolderError(
+                f"{path}: corrupt best-of-run file: field 'velocity' is {values['velocity']!r}, not a finite number"
+            )
         return cls(**values, fgrn=fgrn, genome=genome)
 
 

@@ -7,6 +7,7 @@ best controller (`RunAblation`, its `Classification`), and Experiment 2's
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -75,7 +76,48 @@ def read_state(folder: Path) -> dict | None:
             f"{path}: format {state.get('format') if isinstance(state, dict) else None!r}, this fgrn_warp reads "
             f"{FORMAT!r}"
         )
+    _check_state(state, path)
     return state
+
+
+STATE_KEYS = frozenset(
+    {"format", "settings", "rule", "selection_rule", "ablation", "average", "selected", "children", "results"}
+    | {"table3", "complete"}
+)
+ABLATION_KEYS = frozenset({"classification", "folder", "frozen", "intact", "invalid", "recorded", "run"})
+
+
+def _finite(value) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int | float) and math.isfinite(value)
+
+
+def _check_state(state: dict, path: Path) -> None:
+    """The record's fields and the numbers it was computed from: an unknown or missing
+    field, or a velocity that is not a finite number, is an ExperimentError naming it."""
+
+    def corrupt(where: str, problem: str):
+        return ExperimentError(f"{path}: corrupt experiment record: {where}{problem}")
+
+    unknown, missing = sorted(state.keys() - STATE_KEYS), sorted(STATE_KEYS - state.keys())
+    if unknown or missing:
+        raise corrupt("", f"unknown field {unknown[0]!r}" if unknown else f"field {missing[0]!r} is missing")
+    if not _finite(state["average"]):
+        raise corrupt("", f"field 'average' is {state['average']!r}, expected a finite number")
+    if not isinstance(state["ablation"], list):
+        raise corrupt("", "field 'ablation' is not a list")
+    for i, entry in enumerate(state["ablation"]):
+        where = f"ablation {i}: "
+        if not isinstance(entry, dict) or entry.keys() != ABLATION_KEYS:
+            keys = sorted(entry) if isinstance(entry, dict) else type(entry).__name__
+            raise corrupt(where, f"fields {keys}, expected {sorted(ABLATION_KEYS)}")
+        frozen = entry["frozen"]
+        values = {"intact": entry["intact"], "recorded": entry["recorded"]}
+        if not isinstance(frozen, dict):
+            raise corrupt(where, "field 'frozen' is not a mapping of module to velocity")
+        values.update({f"frozen.{m}": v for m, v in frozen.items()})
+        bad = next((k for k, v in values.items() if not _finite(v)), None)
+        if bad is not None:
+            raise corrupt(where, f"field {bad!r} is {values[bad]!r}, expected a finite number")
 
 
 def _mean(values) -> float | None:

@@ -58,7 +58,7 @@ class SimConfig:
     """
 
     # Physics steps per control period: 300 (5 ms per 1.5 s) chosen by benchmarks/physics_check.py.
-    substeps: int = field(default=300, metadata={"ge": 1})
+    substeps: int = field(default=300, metadata={"ge": 1, "le": 30000})  # ≥ 50 µs for the paper's 1.5 s period
     # MuJoCo(-Warp) solver options. The contact values below are chosen against
     # soft-contact creep, measured with benchmarks/rolling.py (docs/robots.md,
     # "Contact model"): with a pyramidal cone and impratio 1 a driven tyre creeps 16 %
