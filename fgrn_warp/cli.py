@@ -26,47 +26,27 @@ def _inputs(text: str) -> list[float]:
     return values
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
+def _argument_type(name: str, parse, accept, expected: str):
+    """An argparse type: `parse` the text (int or float), refused unless `accept`s it,
+    with "expected <expected>, got '<text>'"."""
+
+    def convert(text: str):
+        try:
+            value = parse(text)
+        except ValueError:
+            value = None
+        if value is None or not accept(value):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return value
+
+    convert.__name__ = name
+    return convert
 
 
-def finite_arg(text: str) -> float:
-    """A finite number (argparse type): 'nan' and 'inf' are refused."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
-
-
-def seconds_arg(text: str) -> float:
-    """A duration in seconds (argparse type): finite and positive."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
-    return value
-
-
-def generation_arg(text: str) -> int:
-    """A generation number (argparse type): an integer ≥ 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a generation number ≥ 0, got {text!r}")
-    return value
+_positive = _argument_type("_positive", int, lambda v: v > 0, "a positive integer")
+finite_arg = _argument_type("finite_arg", float, math.isfinite, "a finite number")
+seconds_arg = _argument_type("seconds_arg", float, lambda v: math.isfinite(v) and v > 0, "a positive number of seconds")
+generation_arg = _argument_type("generation_arg", int, lambda v: v >= 0, "a generation number ≥ 0")
 
 
 def add_fgrn_set(p, what: str = "the cells") -> None:
