@@ -157,8 +157,11 @@ def edit_json(path, change):
             r"run 1 best: corrupt checkpoint: field 'velocity' is nan",
         ),
         (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"].pop()),
-            r"run 0: corrupt checkpoint: field 'population' holds 7 individuals, config says ga.population 8",
+            lambda f: edit_json(
+                f / "checkpoint.json", lambda d: d["runs"][0].update(population=d["runs"][0]["population"][3:])
+            ),
+            r"run 0: corrupt checkpoint: field 'population' holds 5 individuals; after generation 2 "
+            r"ga.population 8 and ga.children 6 leave 6..8",
         ),
         (
             lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][2].update(age=-3)),
@@ -461,3 +464,13 @@ def test_a_best_file_with_a_non_finite_velocity_is_corrupt(stopped):
     edit_json(path, lambda d: d.update(velocity=float("nan")))
     with pytest.raises(RunFolderError, match=r"best.json: corrupt best-of-run file: field 'velocity' is nan"):
         rf.BestOfRun.read(path)
+
+
+def test_a_population_thinned_by_the_lifespan_resumes(tmp_path):
+    # P = 8, K = 2, lifespan 1: every parent dies each generation, leaving the K children.
+    config = small_config(**{"ga.children": 2, "ga.lifespan": 1})
+    whole = run_to_end(start_evolution(config, tmp_path / "whole", SyntheticEvaluator())).folder
+    cut = run_to_end(start_evolution(config, tmp_path / "cut", SyntheticEvaluator()), stop_after=2).folder
+    assert len(json.loads((cut / "checkpoint.json").read_text())["runs"][0]["population"]) == 2
+    run_to_end(resume_evolution(cut, lambda config: SyntheticEvaluator()))
+    assert_same_run(cut, whole)

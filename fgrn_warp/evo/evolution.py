@@ -382,11 +382,16 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
                 f"{where}: corrupt checkpoint: field 'rng' is not a {type(rng.bit_generator).__name__} state ({exc})"
             ) from None
         population = entry["population"]
-        if not isinstance(population, list) or len(population) != config.ga.population:
+        # Generation 0 leaves P; later ones the K children and up to P − K survivors
+        # (fewer where the lifespan kills more parents).
+        low = config.ga.population if generation == 1 else config.ga.children
+        if not isinstance(population, list) or not low <= len(population) <= config.ga.population:
             count = len(population) if isinstance(population, list) else type(population).__name__
+            expected = f"{low}" if low == config.ga.population else f"{low}..{config.ga.population}"
             raise rf.RunFolderError(
-                f"{where}: corrupt checkpoint: field 'population' holds {count} individuals, config says "
-                f"ga.population {config.ga.population}"
+                f"{where}: corrupt checkpoint: field 'population' holds {count} individuals; after generation "
+                f"{generation - 1} ga.population {config.ga.population} and ga.children {config.ga.children} "
+                f"leave {expected}"
             )
         population = [_individual_from_dict(d, f"{where} individual {k}", generation) for k, d in enumerate(population)]
         best = _individual_from_dict(entry["best"], f"{where} best", generation)
