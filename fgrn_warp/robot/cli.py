@@ -145,9 +145,9 @@ def drive_steps(trial_steps: TrialSteps, seconds: float) -> TrialSteps:
 
 
 def add_parser(subparsers) -> None:
+    """Register `robot show` and `robot drive` on an argparse sub-parsers object."""
     from fgrn_warp.cli import seconds_arg
 
-    """Register `robot show` and `robot drive` on an argparse sub-parsers object."""
     robot = subparsers.add_parser("robot", help="ATRON robots: show a morphology, drive it in Newton")
     sub = robot.add_subparsers(dest="robot_command", required=True, metavar="ROBOT_COMMAND")
 
