@@ -25,6 +25,12 @@ from collections.abc import Mapping
 from fgrn_warp.errors import FgrnError
 
 
+def is_finite_number(value) -> bool:
+    """An int or float (not a bool) that is neither NaN nor infinite: what every
+    numeric field of a file must be."""
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+
+
 class FieldError(FgrnError):
     """A settings mapping with an unknown field, a value of the wrong type or one out of bounds."""
 
@@ -82,7 +88,7 @@ def _checked(value, kind, limits: Mapping, where: str, error: type[Exception]):
         if isinstance(value, bool) or not isinstance(value, int):
             raise bad(f"must be an integer, got {value!r}")
     elif kind is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if not is_finite_number(value):
             raise bad(f"must be a finite number, got {value!r}")
         value = float(value)
     elif isinstance(kind, type) and issubclass(kind, enum.Enum):

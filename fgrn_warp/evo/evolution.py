@@ -10,7 +10,6 @@ depends neither on how many runs share the batch nor on where it was interrupted
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
@@ -32,6 +31,7 @@ from fgrn_warp.evo.ga import (
     rank,
 )
 from fgrn_warp.fgrn.genome import Genome, GenomeError
+from fgrn_warp.fields import is_finite_number
 
 
 def run_seed_sequence(seed: int, run: int) -> np.random.SeedSequence:
@@ -223,7 +223,7 @@ def _individual_from_dict(data, where: str, generation: int) -> Individual:
     """One individual of a checkpoint made after `generation` generations."""
     data = _fields(data, INDIVIDUAL_KEYS, where)
     velocity, valid, reason = data["velocity"], data["valid"], data["reason"]
-    if isinstance(velocity, bool) or not isinstance(velocity, int | float) or not math.isfinite(velocity):
+    if not is_finite_number(velocity):
         raise rf.RunFolderError(
             f"{where}: corrupt checkpoint: field 'velocity' is {velocity!r}, expected a finite number"
         )

@@ -7,13 +7,13 @@ best controller (`RunAblation`, its `Classification`), and Experiment 2's
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from fgrn_warp.errors import FgrnError
+from fgrn_warp.fields import is_finite_number
 
 MAINLY_SHOULDERS, MAINLY_ARMS, NEITHER = "mainly shoulders", "mainly arms", "neither"
 FORMAT = "fgrn-experiment2/1"
@@ -87,10 +87,6 @@ STATE_KEYS = frozenset(
 ABLATION_KEYS = frozenset({"classification", "folder", "frozen", "intact", "invalid", "recorded", "run"})
 
 
-def _finite(value) -> bool:
-    return not isinstance(value, bool) and isinstance(value, int | float) and math.isfinite(value)
-
-
 def _check_state(state: dict, path: Path) -> None:
     """The record's fields and the numbers it was computed from: an unknown or missing
     field, or a velocity that is not a finite number, is an ExperimentError naming it."""
@@ -101,7 +97,7 @@ def _check_state(state: dict, path: Path) -> None:
     unknown, missing = sorted(state.keys() - STATE_KEYS), sorted(STATE_KEYS - state.keys())
     if unknown or missing:
         raise corrupt("", f"unknown field {unknown[0]!r}" if unknown else f"field {missing[0]!r} is missing")
-    if not _finite(state["average"]):
+    if not is_finite_number(state["average"]):
         raise corrupt("", f"field 'average' is {state['average']!r}, expected a finite number")
     if not isinstance(state["ablation"], list):
         raise corrupt("", "field 'ablation' is not a list")
@@ -115,7 +111,7 @@ def _check_state(state: dict, path: Path) -> None:
         if not isinstance(frozen, dict):
             raise corrupt(where, "field 'frozen' is not a mapping of module to velocity")
         values.update({f"frozen.{m}": v for m, v in frozen.items()})
-        bad = next((k for k, v in values.items() if not _finite(v)), None)
+        bad = next((k for k, v in values.items() if not is_finite_number(v)), None)
         if bad is not None:
             raise corrupt(where, f"field {bad!r} is {values[bad]!r}, expected a finite number")
 

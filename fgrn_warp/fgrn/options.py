@@ -15,10 +15,10 @@ the measurement in docs/options.md.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, fields
 
 from fgrn_warp.errors import FgrnError
+from fgrn_warp.fields import is_finite_number
 
 
 class FgrnOptionsError(FgrnError):
@@ -36,7 +36,7 @@ class FgrnOptions:
                 f"field 'fgrn.behavioural_ct_check' must be true or false, got {self.behavioural_ct_check!r}"
             )
         theta = self.command_threshold
-        if isinstance(theta, bool) or not isinstance(theta, (int, float)) or not math.isfinite(theta):
+        if not is_finite_number(theta):
             raise FgrnOptionsError(f"field 'fgrn.command_threshold' must be a number in [0, 1), got {theta!r}")
         if not 0.0 <= theta < 1.0:
             raise FgrnOptionsError(f"field 'fgrn.command_threshold' must be in [0, 1), got {theta!r}")

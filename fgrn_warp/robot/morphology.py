@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.errors import FgrnError
+from fgrn_warp.fields import is_finite_number
 from fgrn_warp.files import parse_yaml, read_text
 
 # --- ATRON constants (docs/atron.md §1, §2) -------------------------------------------
@@ -183,7 +184,7 @@ def _err(source: str, where: str, msg: str) -> RobotError:
 
 
 def _number(value, source, where, fieldname) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not is_finite_number(value):
         raise _err(source, where, f"field '{fieldname}' must be a finite number, got {value!r}")
     return float(value)
 

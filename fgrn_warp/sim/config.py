@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fgrn_warp.errors import FgrnError
-from fgrn_warp.fields import check_fields
+from fgrn_warp.fields import check_fields, is_finite_number
 from fgrn_warp.files import parse_yaml, read_text
 from fgrn_warp.sim.trial import Trial
 
@@ -197,6 +197,6 @@ def simulation_record(sim: SimConfig, trial: Trial) -> dict:
 
 
 def _number(value, source: str, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not is_finite_number(value):
         raise SimConfigError(f"{source}: field {key!r} must be a finite number, got {value!r}")
     return float(value)
