@@ -246,6 +246,68 @@ def test_report_prints_table3_beside_the_paper_and_extends_fig7(whole, sources, 
     assert "| crawler | 0.0210 | 0.0248 | 0.0038 |" not in text  # Table 2 only for the folders given
 
 
+def test_select_all_continues_every_run_and_runs_0_evolves_none_from_scratch(whole, sources, tmp_path):
+    """`failure --select all --runs 0`: every run continued with its more important arm
+    failed (the variant for runs that use no arm), no run from scratch; the paper's rule
+    keeps its records and folder."""
+    default = settings_for(sources, generations=4, runs=2)
+    assert "select" not in default.to_dict()  # records made before the option still match
+    assert whole.name == f"experiment2-{default.digest()}"
+    settings = settings_for(sources, generations=4, runs=0, select="all")
+    assert settings.to_dict()["select"] == "all" and settings.digest() != default.digest()
+    folder = run_failure(settings, tmp_path, evaluator_for=MaskedSynthetic, log=lambda _: None, listeners=LISTENERS)
+    state = json.loads((folder / record.STATE).read_text())
+    paper = json.loads((whole / record.STATE).read_text())
+    assert state["ablation"] == paper["ablation"] and state["complete"]
+    every = {(a["folder"], a["run"]): a["classification"]["important_arm"] for a in state["ablation"]}
+    assert {(s["folder"], s["run"]): s["arm"] for s in state["selected"]} == every
+    assert len(every) > len(paper["selected"])  # the paper's rule leaves runs out here
+    assert "every run" in state["selection_rule"] and all(c["kind"] == "continuation" for c in state["children"])
+    continued = state["results"]["continued"]
+    assert sorted((c["source"], c["source_run"], c["arm"]) for c in continued) == sorted(
+        (f, r, arm) for (f, r), arm in every.items()
+    )
+    assert state["results"]["scratch"] is None
+    table = state["table3"]
+    ablation = state["ablation"]
+    assert table.pop("from scratch, broken (all runs)") is None
+    assert table == pytest.approx(
+        {
+            "all runs": np.mean([a["intact"] for a in ablation]),
+            "before failure (selected)": np.mean([a["intact"] for a in ablation]),
+            "after failure (selected)": np.mean([a["frozen"][a["classification"]["important_arm"]] for a in ablation]),
+            "after 30 more generations, broken": np.mean([c["broken"] for c in continued]),
+            "same controllers, repaired": np.mean([c["repaired"] for c in continued]),
+        },
+        rel=1e-12,
+    )
+    text = write_report([whole, folder], tmp_path / "report").read_text()
+    assert f"`{folder.name}`: 8 of 8 runs selected (every run, `--select all`: not the paper's rule" in text
+    assert f"`{folder.name}`: 3 more generations from each selected run's final population" in text
+    assert "from scratch: none (`--runs 0`)." in text
+    after = " | ".join(f"{table[k]:.4f}" for k in record.AFTER_KEYS[:2])  # from scratch: –
+    assert f"| ours [{folder.name}] | {after} | – |" in text
+    assert f"| ours [{whole.name}] | " in text  # the paper's rule beside it, its own row
+
+
+def test_a_running_continuation_reports_its_best_so_far(sources, tmp_path):
+    settings = settings_for(sources, generations=4, runs=0, select="all")
+    cut = run_failure(
+        settings, tmp_path, stop_after=1, evaluator_for=MaskedSynthetic, log=lambda _: None, listeners=LISTENERS
+    )
+    from fgrn_warp.report.records import load_failure_record
+
+    running = load_failure_record(cut)
+    assert not running.complete and running.continuations
+    so_far = np.concatenate([r.best_velocity for r in running.continuations])
+    assert running.table3["after 30 more generations, broken"] == pytest.approx(float(so_far.mean()))
+    assert running.table3["same controllers, repaired"] is None
+    assert (
+        "(best velocity so far, recorded broken: 2 of 4 generations)"
+        in write_report([cut], tmp_path / "part").read_text()
+    )
+
+
 @pytest.mark.parametrize("continued", [True, False])
 def test_fig7_draws_the_failure_curves_in_the_crawler_panel(whole, sources, continued):
     """The continuation after Experiment 1's last generation, and the from-scratch best
@@ -274,7 +336,7 @@ def test_fig7_draws_the_failure_curves_in_the_crawler_panel(whole, sources, cont
         plt.close(fig)
 
 
-@pytest.mark.parametrize("case", ["quadruped", "no-such-arm", "shoulder", "incomplete", "failed-source"])
+@pytest.mark.parametrize("case", ["quadruped", "no-such-arm", "shoulder", "incomplete", "failed-source", "runs"])
 def test_bad_input_names_the_folder_or_module_and_writes_nothing(sources, tmp_path, capsys, case):
     given = [str(sources[0])]
     extra = []
@@ -285,6 +347,8 @@ def test_bad_input_names_the_folder_or_module_and_writes_nothing(sources, tmp_pa
         extra, expected = ["--arm", "arm9"], ["--arm", "no module 'arm9'", "fl1"]
     elif case == "shoulder":
         extra, expected = ["--arm", "fa1"], ["'fa1'", "not an arm", "fl1, fl2"]
+    elif case == "runs":
+        extra, expected = ["--runs", "-1"], ["--runs must be ≥ 0, got -1"]
     elif case == "incomplete":
         config = load_experiment("crawler", values=TINY)
         folder = run_to_end(start_evolution(config, tmp_path / "cut", SyntheticEvaluator()), stop_after=0).folder
@@ -300,6 +364,17 @@ def test_bad_input_names_the_folder_or_module_and_writes_nothing(sources, tmp_pa
     assert err.startswith("error: ") and "Traceback" not in err
     for text in expected:
         assert text in err, (text, err)
+    assert not out.exists()
+
+
+def test_an_unknown_selection_is_refused_by_the_parser_and_writes_nothing(sources, tmp_path, capsys):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as stop:
+        main(["failure", str(sources[0]), "--out", str(out), "--select", "arms"])
+    assert stop.value.code == 2
+    assert "argument --select: invalid choice: 'arms' (choose from 'arm-users', 'all')" in capsys.readouterr().err
+    with pytest.raises(record.ExperimentError, match="--select must be one of arm-users, all, got 'arms'"):
+        settings_for(sources, select="arms")
     assert not out.exists()
 
 

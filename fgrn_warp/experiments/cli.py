@@ -43,10 +43,18 @@ def add_parser(subparsers) -> None:
         default=31,
         help="generations of the continuation, generation 0 included (default 31 = 30 more)",
     )
-    p.add_argument("--runs", type=int, default=10, help="runs evolved from scratch with the arm failed (default 10)")
+    p.add_argument(
+        "--runs", type=int, default=10, help="runs evolved from scratch with the arm failed (default 10; 0: none)"
+    )
     p.add_argument("--seed", type=int, help="seed of the runs from scratch (default: the first folder's seed + 1)")
     p.add_argument(
         "--arm", metavar="MODULE", help="fail this arm everywhere (default: each selected run's more important arm)"
+    )
+    p.add_argument(
+        "--select",
+        choices=("arm-users", "all"),
+        default="arm-users",
+        help="runs to continue with their arm failed: the paper's (mainly arms, above the average; default) or all",
     )
     p.add_argument("--device", help="Warp device for every evaluation and child run")
     p.add_argument(
@@ -145,7 +153,7 @@ def cmd_failure(args, evaluator_for=None) -> int:
         from fgrn_warp.evo.progress import EvolutionProgress
 
         progress = EvolutionProgress
-    settings = settings_for(args.run_dirs, args.generations, args.runs, args.seed, args.arm)
+    settings = settings_for(args.run_dirs, args.generations, args.runs, args.seed, args.arm, args.select)
     try:
         folder = run_failure(
             settings,

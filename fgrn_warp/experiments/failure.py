@@ -3,14 +3,15 @@
 From the crawler run folders of Experiment 1:
 1. ablate every run's best controller (`ablation`) and classify it;
 2. select the "mainly arms" runs whose intact velocity is above the average of all
-   runs; each selected run's more important arm is disabled (`--arm` forces one arm
-   for all) and its velocity measured broken (that number comes from the ablation);
+   runs (`select="all"`: every run, a variant for runs that use no arm); each
+   selected run's more important arm is disabled (`--arm` forces one arm for all) and
+   its velocity measured broken (that number comes from the ablation);
 3. continue evolution with that arm failed (`failed_modules: [arm]`, `continue_from`
    the selected runs, `ga.generations: 31` = 30 more), one child run folder per
    (source folder, arm); evaluate the new best controllers broken and repaired;
-4. evolve `runs` runs from scratch with one arm failed: the arm chosen most often in
-   step 2 (ties and no selection: the arm with the larger summed loss over all runs,
-   then the first in the robot file).
+4. evolve `runs` runs from scratch with one arm failed (none with `runs=0`): the arm
+   chosen most often in step 2 (ties and no selection: the arm with the larger summed
+   loss over all runs, then the first in the robot file).
 
 Everything lives in `OUT/experiment2-<digest>/` (digest of the arguments that define
 the experiment, the source folders by name, so the same command finds the same folder,
@@ -49,6 +50,12 @@ from fgrn_warp.experiments.record import (
     table3_numbers,
 )
 
+SELECT_ARM_USERS, SELECT_ALL = "arm-users", "all"
+SELECTIONS = {
+    SELECT_ARM_USERS: "selected = mainly-arms runs whose intact velocity is above the average of all runs",
+    SELECT_ALL: "selected = every run (--select all; the paper selects the mainly-arms runs above the average)",
+}
+
 
 @dataclass(frozen=True)
 class FailureSettings:
@@ -59,15 +66,19 @@ class FailureSettings:
     runs: int = 10  # from scratch
     seed: int | None = None  # from scratch; None: the first source's seed + 1
     arm: str | None = None  # None: each selected run's more important arm
+    select: str = SELECT_ARM_USERS  # SELECTIONS: the paper's rule, or every run
 
     def to_dict(self) -> dict:
-        return {
+        data = {
             "sources": list(self.sources),
             "generations": self.generations,
             "runs": self.runs,
             "seed": self.seed,
             "arm": self.arm,
         }
+        if self.select != SELECT_ARM_USERS:  # the paper's rule keeps the records (and digests) made before it
+            data["select"] = self.select
+        return data
 
     def identity(self) -> dict:
         """The settings without where the sources are: their folder names, not their paths."""
@@ -78,15 +89,22 @@ class FailureSettings:
 
 
 def settings_for(
-    folders: list[str | Path], generations: int = 31, runs: int = 10, seed: int | None = None, arm: str | None = None
+    folders: list[str | Path],
+    generations: int = 31,
+    runs: int = 10,
+    seed: int | None = None,
+    arm: str | None = None,
+    select: str = SELECT_ARM_USERS,
 ) -> FailureSettings:
     if not folders:
         raise ExperimentError("failure: give the crawler run folders of Experiment 1 (e.g. runs/crawler-*)")
-    for name, value, least in (("--generations", generations, 1), ("--runs", runs, 1), ("--seed", seed, 0)):
+    for name, value, least in (("--generations", generations, 1), ("--runs", runs, 0), ("--seed", seed, 0)):
         if value is not None and value < least:
             raise ExperimentError(f"failure: {name} must be ≥ {least}, got {value}")
+    if select not in SELECTIONS:
+        raise ExperimentError(f"failure: --select must be one of {', '.join(SELECTIONS)}, got {select!r}")
     sources = sorted(dict.fromkeys(str(Path(f).resolve()) for f in folders))
-    return FailureSettings(tuple(sources), generations, runs, seed, arm)
+    return FailureSettings(tuple(sources), generations, runs, seed, arm, select)
 
 
 def experiment_folder(out: str | Path, settings: FailureSettings) -> Path:
@@ -128,12 +146,15 @@ def check_sources(settings: FailureSettings) -> list[BestControllers]:
 
 
 def select_runs(
-    ablations: list[RunAblation], arm: str | None = None
+    ablations: list[RunAblation], arm: str | None = None, select: str = SELECT_ARM_USERS
 ) -> tuple[float, list[RunAblation], dict[str, str]]:
-    """The average intact velocity of all runs, the "mainly arms" runs above it, and
-    each one's arm to disable (keyed by "folder#run")."""
+    """The average intact velocity of all runs, the "mainly arms" runs above it (every
+    run with `select="all"`), and each one's arm to disable (keyed by "folder#run")."""
     average = float(np.mean([a.intact for a in ablations]))
-    selected = [a for a in ablations if a.classification.label == MAINLY_ARMS and a.intact > average]
+    if select == SELECT_ALL:
+        selected = list(ablations)
+    else:
+        selected = [a for a in ablations if a.classification.label == MAINLY_ARMS and a.intact > average]
     arms = {run_key(a): arm or a.classification.important_arm for a in selected}
     return average, selected, arms
 
@@ -197,7 +218,7 @@ def plan_children(
     scratch: str,
     settings: FailureSettings,
 ) -> list[dict]:
-    """One continuation per (source folder, arm), in folder then robot order, then the scratch runs."""
+    """One continuation per (source folder, arm), in folder then robot order, then the scratch runs (if any)."""
     children = []
     for s in sources:
         for arm in s.roles.arms:
@@ -206,6 +227,8 @@ def plan_children(
                 children.append(
                     {"kind": "continuation", "source": str(s.folder), "arm": arm, "runs": runs, "folder": None}
                 )
+    if settings.runs == 0:
+        return children
     seed = settings.seed if settings.seed is not None else sources[0].config.seed + 1
     children.append(
         {
@@ -262,7 +285,7 @@ def run_failure(
         log(f"{path}: the source folders moved; their recorded paths are updated")
     if state is None:
         ablations = ablate(sources, device=device, evaluator_for=evaluator_for)
-        average, selected, arms = select_runs(ablations, settings.arm)
+        average, selected, arms = select_runs(ablations, settings.arm, settings.select)
         scratch = scratch_arm(ablations, arms, sources[0].roles.arms, settings.arm)
         children = plan_children(sources, selected, arms, scratch, settings)
         configs = [child_config(c, by_folder, settings, device) for c in children]  # all checked before writing
@@ -270,7 +293,7 @@ def run_failure(
             "format": FORMAT,
             "settings": settings.to_dict(),
             "rule": RULE,
-            "selection_rule": "selected = mainly-arms runs whose intact velocity is above the average of all runs",
+            "selection_rule": SELECTIONS[settings.select],
             "ablation": [a.to_dict() for a in ablations],
             "average": average,
             "selected": [{"folder": a.folder, "run": a.run, "arm": arms[run_key(a)]} for a in selected],
@@ -282,9 +305,10 @@ def run_failure(
         folder.mkdir(parents=True, exist_ok=True)
         rf.atomic_write_json(path, state)
         log(f"experiment 2 folder: {folder}")
+        rule = "every run" if settings.select == SELECT_ALL else f"mainly arms, above the average {average:.4f} m/s"
         log(
-            f"{len(selected)} of {len(ablations)} runs selected (mainly arms, above the average {average:.4f} m/s); "
-            f"from scratch with {scratch} failed"
+            f"{len(selected)} of {len(ablations)} runs selected ({rule}); "
+            + (f"from scratch with {scratch} failed" if settings.runs else "none from scratch (--runs 0)")
         )
     else:
         log(f"experiment 2 folder: {folder} (continuing)")
@@ -390,12 +414,11 @@ def final_results(
                     }
                 )
                 k += 1
-    scratch = [c for c in state["children"] if c["kind"] == "scratch"][0]
-    best = read_best_controllers(folder / scratch["folder"])
-    return {
-        "continued": continued,
-        "scratch": {"folder": scratch["folder"], "arm": scratch["arm"], "best": best.recorded},
-    }
+    scratch = next((c for c in state["children"] if c["kind"] == "scratch"), None)
+    if scratch is not None:
+        best = read_best_controllers(folder / scratch["folder"])
+        scratch = {"folder": scratch["folder"], "arm": scratch["arm"], "best": best.recorded}
+    return {"continued": continued, "scratch": scratch}
 
 
 __all__ = ["FailureSettings", "settings_for", "run_failure", "experiment_folder"]

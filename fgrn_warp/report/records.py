@@ -12,7 +12,7 @@ from fgrn_warp.config import ExperimentConfig
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.experiments.record import AFTER_KEYS, STATE, read_state, table3_numbers
 
-SCRATCH_KEY = AFTER_KEYS[2]  # from scratch, broken (all runs)
+CONTINUED_KEY, SCRATCH_KEY = AFTER_KEYS[0], AFTER_KEYS[2]  # after 30 more generations, broken; from scratch
 
 
 @dataclass
@@ -106,12 +106,19 @@ class FailureRecord:
         return bool(self.state.get("complete"))
 
     @property
+    def selects_all(self) -> bool:
+        """Made with `failure --select all`: every run continued, not the paper's arm users."""
+        return self.state["settings"].get("select") == "all"
+
+    @property
     def table3(self) -> dict:
         """Table 3's numbers: the final ones, or those known so far (the ablation's, and
-        the from-scratch runs' best so far while they run)."""
+        the continuation and from-scratch runs' best so far while they run)."""
         if self.state.get("table3"):
             return self.state["table3"]
         numbers = table3_numbers(self.state)
+        if self.continuations:
+            numbers[CONTINUED_KEY] = float(np.mean(np.concatenate([r.best_velocity for r in self.continuations])))
         if self.scratch is not None:
             numbers[SCRATCH_KEY] = float(np.mean(self.scratch.best_velocity))
         return numbers

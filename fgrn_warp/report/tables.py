@@ -138,10 +138,14 @@ def table3_before(records: list[RunFolderRecord], failures: list[FailureRecord] 
     for f in failures:
         state = f.state
         arms = sorted({s["arm"] for s in state["selected"]})
+        rule = (
+            "every run, `--select all`: not the paper's rule, which selects the mainly-arms runs above the average"
+            if f.selects_all
+            else f"mainly arms, intact velocity above the average {velocity(state['average'])} m/s"
+        )
         notes.append(
-            f"`{f.folder.name}`: {len(state['selected'])} of {len(state['ablation'])} runs selected (mainly arms, "
-            "intact velocity "
-            f"above the average {velocity(state['average'])} m/s); arm disabled: {', '.join(arms) or '–'}."
+            f"`{f.folder.name}`: {len(state['selected'])} of {len(state['ablation'])} runs selected ({rule}); "
+            f"arm disabled: {', '.join(arms) or '–'}."
         )
         if not state["selected"]:
             notes.append(no_arm_users(state))
@@ -184,15 +188,20 @@ def table3_after(records: list[RunFolderRecord], failures: list[FailureRecord] =
             if f.state["selected"]
             else "no continuation (no run selected)"
         )
+        if f.continuations and not f.complete:
+            done = min(r.generations_done for r in f.continuations)
+            continued += f" (best velocity so far, recorded broken: {done} of {generations} generations)"
         done = (
             ""
             if f.complete or f.scratch is None
             else f"; so far {f.scratch.generations_done} of {f.scratch.config.ga.generations} generations"
         )
-        notes.append(
-            f"`{f.folder.name}`: {continued}; from scratch: {scratch[0]['runs']} runs with {scratch[0]['arm']} failed "
-            f"(best velocity ever, evaluated broken{done})."
+        from_scratch = (
+            f"{scratch[0]['runs']} runs with {scratch[0]['arm']} failed (best velocity ever, evaluated broken{done})"
+            if scratch
+            else "none (`--runs 0`)"
         )
+        notes.append(f"`{f.folder.name}`: {continued}; from scratch: {from_scratch}.")
         if f.scratch is not None and f.scratch.reevaluation is not None:
             again = np.array(f.scratch.reevaluation.velocities())
             notes.append(
