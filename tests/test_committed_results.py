@@ -1,0 +1,48 @@
+"""The result folders committed under docs/results, which the docs cite: each one still
+reads and checks with today's code (a format change that orphaned them fails here),
+the Experiment 2 records' Table 3 is what their own numbers give, and the committed
+report is what `report` makes of the committed folders today."""
+
+from pathlib import Path
+
+import pytest
+
+from fgrn_warp.evo.evolution import load_evolution
+from fgrn_warp.experiments.record import read_state, table3_numbers
+from fgrn_warp.report.run_report import write_report
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+RUN_FOLDERS = sorted(p.parent.relative_to(ROOT) for p in RESULTS.rglob("checkpoint.json"))
+EXPERIMENT2 = sorted(p.parent.relative_to(ROOT) for p in RESULTS.rglob("experiment2.json"))
+REPORT = RESULTS / "report-20261217"
+# What made REPORT (the command in docs/results/experiment1-20261215/README.md).
+REPORTED = [
+    *sorted(str(p.relative_to(ROOT)) for p in (RESULTS / "experiment1-20261215").glob("*-s1")),
+    *sorted(str(p.relative_to(ROOT)) for p in (RESULTS / "experiment2-20261217").glob("experiment2-*")),
+]
+
+
+def test_the_committed_folders_are_found():
+    assert len(RUN_FOLDERS) >= 18 and len(EXPERIMENT2) >= 3 and len(REPORTED) == 5
+
+
+@pytest.mark.parametrize("folder", RUN_FOLDERS, ids=str)
+def test_a_committed_run_folder_reads_and_checks(folder):
+    done, manifest = load_evolution(ROOT / folder)
+    assert done.generation == done.config.ga.generations and done.complete, folder
+    assert manifest["sessions"], folder
+
+
+@pytest.mark.parametrize("folder", EXPERIMENT2, ids=str)
+def test_a_committed_experiment2_record_gives_its_table3(folder):
+    state = read_state(ROOT / folder)
+    assert state["complete"] and state["table3"] == table3_numbers(state)
+
+
+def test_the_committed_report_is_what_report_makes_of_the_committed_folders(tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)  # the report names the folders as given, relative to the root
+    made = write_report(REPORTED, tmp_path).read_text()
+    assert made == (REPORT / "report.md").read_text(), (
+        "regenerate it: python -m fgrn_warp report " + " ".join(REPORTED) + f" --out {REPORT.relative_to(ROOT)}"
+    )
