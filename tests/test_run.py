@@ -474,3 +474,44 @@ def test_a_population_thinned_by_the_lifespan_resumes(tmp_path):
     assert len(json.loads((cut / "checkpoint.json").read_text())["runs"][0]["population"]) == 2
     run_to_end(resume_evolution(cut, lambda config: SyntheticEvaluator()))
     assert_same_run(cut, whole)
+
+
+def test_resume_generations_extends_a_finished_run_to_the_longer_run(tmp_path, uninterrupted, capsys):
+    """`resume --generations N` on a finished 6-generation folder (and on one stopped
+    early) gives what an uninterrupted N-generation run gives: the GA's state is the
+    checkpoint's, only the last generation moves."""
+    longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
+    stopped = run_to_end(start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()), stop_after=3).folder
+    for folder in (uninterrupted, stopped):
+        args = parse(["resume", str(folder), "--generations", "9", "--quiet"])
+        assert cli.cmd_resume(args, evaluator=SyntheticEvaluator()) == 0
+        assert csv_without_timing(folder) == csv_without_timing(longer.folder)
+        assert checkpoint_without_timing(folder) == checkpoint_without_timing(longer.folder)
+        for name in EQUAL_FILES[1:]:
+            assert (folder / name).read_text() == (longer.folder / name).read_text(), name
+        config = (folder / "config.yaml").read_text().splitlines()
+        assert config[1:] == (longer.folder / "config.yaml").read_text().splitlines()[1:]
+        assert config[0].endswith(
+            "this file is what the run used. Extended from 6 to 9 generations by resume --generations."
+        )
+        manifest = json.loads((folder / "manifest.json").read_text())
+        assert manifest["sessions"][-1]["generations"] == [6, 9]
+        assert (
+            manifest["evaluations_per_run"]
+            == json.loads((longer.folder / "manifest.json").read_text())["evaluations_per_run"]
+        )
+
+
+@pytest.mark.parametrize(
+    "generations, message",
+    [
+        ("5", r"--generations 5 is below the 6 generations configured; a run is extended, never cut"),
+        ("6", r"--generations 6: the run is complete with 6 generations; give more to extend it"),
+    ],
+)
+def test_resume_generations_refuses_to_cut_a_run_and_writes_nothing(uninterrupted, generations, message):
+    before = snapshot(uninterrupted)
+    args = parse(["resume", str(uninterrupted), "--generations", generations, "--quiet"])
+    with pytest.raises(RunFolderError, match=message):
+        cli.cmd_resume(args, evaluator=SyntheticEvaluator())
+    assert snapshot(uninterrupted) == before

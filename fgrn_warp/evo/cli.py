@@ -58,6 +58,12 @@ def add_parser(subparsers) -> None:
         "run_dirs", metavar="RUN_DIR", nargs="+", help="run folders; several resume side by side, as evolve runs them"
     )
     p.add_argument("--device", help="Warp device for the rest of the run")
+    p.add_argument(
+        "--generations",
+        type=generation_arg,
+        metavar="N",
+        help="extend the run, finished or not, to N generations in all (the result of an N-generation run)",
+    )
     _run_options(p)
     p.set_defaults(run=cmd_resume)
 
@@ -180,7 +186,7 @@ def cmd_evolve(args, evaluator=None) -> int:
 
 
 def cmd_resume(args, evaluator=None) -> int:
-    from fgrn_warp.evo.evolution import check_resumable, load_evolution, resume_evolution
+    from fgrn_warp.evo.evolution import check_extension, check_resumable, load_evolution, resume_evolution
 
     if evaluator is None:
         from fgrn_warp.evaluators import make_evaluator
@@ -196,15 +202,26 @@ def cmd_resume(args, evaluator=None) -> int:
     loaded = [load_evolution(folder)[0] for folder in args.run_dirs]
     if len({e.folder.resolve() for e in loaded}) != len(loaded):
         raise EvolveError("resume: a run folder was given twice")
+    generations = getattr(args, "generations", None)
     for evolution in loaded:
-        check_resumable(evolution)
+        if generations is None:
+            check_resumable(evolution)
+        else:
+            check_extension(evolution, generations)
+        last = evolution.config.ga.generations if generations is None else generations
         stop = getattr(args, "stop_after", None)
-        if stop is not None and not evolution.complete and stop < evolution.generation:
+        if stop is not None and evolution.generation < last and stop < evolution.generation:
             raise EvolveError(
                 f"{evolution.folder}: --stop-after {stop}, but generations 0..{evolution.generation - 1} are done "
-                f"already; give a generation of {evolution.generation}..{evolution.config.ga.generations - 1}"
+                f"already; give a generation of {evolution.generation}..{last - 1}"
             )
-    return _run([resume_evolution(folder, build, device=args.device, argv=sys.argv) for folder in args.run_dirs], args)
+    return _run(
+        [
+            resume_evolution(folder, build, device=args.device, argv=sys.argv, generations=generations)
+            for folder in args.run_dirs
+        ],
+        args,
+    )
 
 
 def _run_folders(paths, skip_unreadable=None) -> list:

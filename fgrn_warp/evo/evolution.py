@@ -421,26 +421,59 @@ def resume_evolution(
     make_evaluator: Callable[[ExperimentConfig], Evaluator],
     device: str | None = None,
     argv: list[str] | None = None,
+    generations: int | None = None,
 ) -> Evolution:
     """The Evolution of an interrupted run folder, exactly where its checkpoint left it,
     with the evaluator `make_evaluator` builds for its config (`device` overrides the
     config's for the rest of the run; recorded in the manifest, the config stays as it
     was). A complete folder whose summary is missing (interrupted while writing its
     report) comes back complete and without an evaluator: its listeners' `finished`
-    writes the rest (`fgrn_warp.evo.listeners.drive`)."""
+    writes the rest (`fgrn_warp.evo.listeners.drive`). `generations` extends the run
+    (`check_extension`), finished or not, to that many generations: config.yaml says so
+    and the manifest's new session records it; the result is a run of that many
+    generations uninterrupted."""
     evolution, manifest = load_evolution(folder)
+    extended = generations is not None and generations != evolution.config.ga.generations
+    if generations is not None:
+        check_extension(evolution, generations)
+    else:
+        check_resumable(evolution)
+    if extended:
+        before = evolution.config.ga.generations
+        evolution.config = replace(evolution.config, ga=replace(evolution.config.ga, generations=generations))
+        first = (evolution.folder / rf.CONFIG).read_text(encoding="utf-8").splitlines()[0]
+        header = first if first.startswith("#") else f"# Resolved from {evolution.config.source}."
+        extended_by = f" Extended from {before} to {generations} generations by resume --generations."
+        rf.write_config(evolution.folder, evolution.config, header + extended_by)
+        manifest["evaluations_per_run"] = evolution.config.ga.evaluations
     config = evolution.config
-    check_resumable(evolution)
     if evolution.complete:
         return evolution
     evolution.evaluator = make_evaluator(config if device is None else replace(config, device=device))
-    manifest.setdefault("sessions", []).append(
-        rf.session_record(evolution.evaluator.device_name, evolution.generation, argv)
-    )
+    session = rf.session_record(evolution.evaluator.device_name, evolution.generation, argv)
+    if extended:
+        session["generations"] = [before, generations]  # extended from, to
+    manifest.setdefault("sessions", []).append(session)
     rf.atomic_write_json(evolution.folder / rf.MANIFEST, manifest)
     if evolution.generation > 0:
         write_derived(evolution)  # repairs a crash between the checkpoint and the CSV
     return evolution
+
+
+def check_extension(evolution: Evolution, generations: int) -> None:
+    """`resume --generations N`: N at least the configured generations (a run is
+    extended, never cut) and more than the generations done."""
+    configured, done = evolution.config.ga.generations, evolution.generation
+    if generations < configured:
+        raise rf.RunFolderError(
+            f"{evolution.folder}: --generations {generations} is below the {configured} generations configured; "
+            "a run is extended, never cut"
+        )
+    if generations <= done:
+        raise rf.RunFolderError(
+            f"{evolution.folder}: --generations {generations}: the run is complete with {done} generations; give "
+            "more to extend it"
+        )
 
 
 def check_resumable(evolution: Evolution) -> None:

@@ -277,9 +277,10 @@ def new_run_folder(parent: str | Path, config: ExperimentConfig) -> Path:
     raise RunFolderError(f"{base}: cannot find a free run folder name")
 
 
-def write_config(folder: Path, config: ExperimentConfig) -> None:
-    header = f"# Resolved from {config.source}; this file is what the run used.\n"
-    atomic_write_text(folder / CONFIG, header + yaml.safe_dump(config.to_dict(), sort_keys=False))
+def write_config(folder: Path, config: ExperimentConfig, header: str | None = None) -> None:
+    """config.yaml; `header` (default: where the config was resolved from) is its first line."""
+    header = header or f"# Resolved from {config.source}; this file is what the run used."
+    atomic_write_text(folder / CONFIG, header + "\n" + yaml.safe_dump(config.to_dict(), sort_keys=False))
 
 
 def read_config(folder: Path) -> ExperimentConfig:
