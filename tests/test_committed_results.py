@@ -1,5 +1,6 @@
 """The result folders committed under docs/results, which the docs cite: each one still
-reads and checks with today's code (a format change that orphaned them fails here),
+reads and checks with today's code (a format change that orphaned them fails here;
+one committed part-way still resumes),
 the Experiment 2 records' Table 3 is what their own numbers give, and the committed
 report is what `report` makes of the committed folders today."""
 
@@ -30,7 +31,8 @@ def test_the_committed_folders_are_found():
 @pytest.mark.parametrize("folder", RUN_FOLDERS, ids=str)
 def test_a_committed_run_folder_reads_and_checks(folder):
     done, manifest = load_evolution(ROOT / folder)
-    assert done.generation == done.config.ga.generations and done.complete, folder
+    # A long run may be committed part-way (to be resumed); a finished one has its summary.
+    assert done.complete == (ROOT / folder / "summary.md").is_file(), folder
     assert manifest["sessions"], folder
 
 

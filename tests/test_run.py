@@ -3,6 +3,7 @@
 import argparse
 import csv
 import json
+from dataclasses import replace
 
 import pytest
 from evolving import run_to_end
@@ -491,9 +492,7 @@ def test_resume_generations_extends_a_finished_run_to_the_longer_run(tmp_path, u
             assert (folder / name).read_text() == (longer.folder / name).read_text(), name
         config = (folder / "config.yaml").read_text().splitlines()
         assert config[1:] == (longer.folder / "config.yaml").read_text().splitlines()[1:]
-        assert config[0].endswith(
-            "this file is what the run used. Extended from 6 to 9 generations by resume --generations."
-        )
+        assert config[0].endswith("this file is what the run used. Extended from 6 to 9 generations by resume.")
         manifest = json.loads((folder / "manifest.json").read_text())
         assert manifest["sessions"][-1]["generations"] == [6, 9]
         assert (
@@ -515,3 +514,31 @@ def test_resume_generations_refuses_to_cut_a_run_and_writes_nothing(uninterrupte
     with pytest.raises(RunFolderError, match=message):
         cli.cmd_resume(args, evaluator=SyntheticEvaluator())
     assert snapshot(uninterrupted) == before
+
+
+def test_resume_generations_writes_nothing_when_the_evaluator_cannot_be_built(uninterrupted):
+    before = snapshot(uninterrupted)
+
+    def broken(config):
+        raise RunFolderError("no such device")
+
+    with pytest.raises(RunFolderError, match="no such device"):
+        resume_evolution(uninterrupted, broken, generations=9)
+    assert snapshot(uninterrupted) == before
+
+
+def test_an_extension_stopped_before_its_checkpoint_was_written_resumes_to_the_longer_run(tmp_path, uninterrupted):
+    """Killed between config.yaml (extended) and the checkpoint (not yet): the plain
+    `resume` goes on to config.yaml's generations; config.yaml cut below the checkpoint's
+    is still an edit, refused."""
+    from fgrn_warp.evo import run_folder as rf
+
+    longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
+    config = rf.read_config(uninterrupted)
+    rf.write_config(uninterrupted, replace(config, ga=replace(config.ga, generations=9)))
+    run_to_end(resume_evolution(uninterrupted, lambda config: SyntheticEvaluator()))
+    assert csv_without_timing(uninterrupted) == csv_without_timing(longer.folder)
+    assert checkpoint_without_timing(uninterrupted) == checkpoint_without_timing(longer.folder)
+    rf.write_config(uninterrupted, replace(config, ga=replace(config.ga, generations=7)))
+    with pytest.raises(RunFolderError, match="the checkpoint's config differs"):
+        resume_evolution(uninterrupted, lambda config: SyntheticEvaluator())

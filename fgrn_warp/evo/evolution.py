@@ -345,7 +345,7 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
         saved = ExperimentConfig.from_dict(data.get("config"), source=f"{path}: config")
     except ConfigError as exc:
         raise rf.RunFolderError(f"{path}: corrupt checkpoint: {exc}") from None
-    if saved != config:
+    if saved != config and not _extends(config, saved):
         raise rf.RunFolderError(
             f"{path}: the checkpoint's config differs from {folder / rf.CONFIG}; was config.yaml edited after the "
             "run started?"
@@ -438,26 +438,36 @@ def resume_evolution(
         check_extension(evolution, generations)
     else:
         check_resumable(evolution)
+    before = evolution.config.ga.generations
     if extended:
-        before = evolution.config.ga.generations
         evolution.config = replace(evolution.config, ga=replace(evolution.config.ga, generations=generations))
-        first = (evolution.folder / rf.CONFIG).read_text(encoding="utf-8").splitlines()[0]
-        header = first if first.startswith("#") else f"# Resolved from {evolution.config.source}."
-        extended_by = f" Extended from {before} to {generations} generations by resume --generations."
-        rf.write_config(evolution.folder, evolution.config, header + extended_by)
-        manifest["evaluations_per_run"] = evolution.config.ga.evaluations
     config = evolution.config
     if evolution.complete:
         return evolution
     evolution.evaluator = make_evaluator(config if device is None else replace(config, device=device))
     session = rf.session_record(evolution.evaluator.device_name, evolution.generation, argv)
-    if extended:
+    if extended:  # written once the evaluator is there: a command that fails before leaves the folder as it was
+        first = (evolution.folder / rf.CONFIG).read_text(encoding="utf-8").splitlines()[0]
+        header = first if first.startswith("#") else f"# Resolved from {config.source}."
+        rf.write_config(
+            evolution.folder, config, f"{header} Extended from {before} to {generations} generations by resume."
+        )
+        rf.atomic_write_json(evolution.folder / rf.CHECKPOINT, evolution.checkpoint(), indent=None)
+        manifest["evaluations_per_run"] = config.ga.evaluations
         session["generations"] = [before, generations]  # extended from, to
     manifest.setdefault("sessions", []).append(session)
     rf.atomic_write_json(evolution.folder / rf.MANIFEST, manifest)
     if evolution.generation > 0:
         write_derived(evolution)  # repairs a crash between the checkpoint and the CSV
     return evolution
+
+
+def _extends(config: ExperimentConfig, saved: ExperimentConfig) -> bool:
+    """`config` is `saved` with more generations: `resume --generations` stopped between
+    writing config.yaml and the checkpoint; the run goes on to config.yaml's."""
+    return config.ga.generations > saved.ga.generations and config == replace(
+        saved, ga=replace(saved.ga, generations=config.ga.generations)
+    )
 
 
 def check_extension(evolution: Evolution, generations: int) -> None:

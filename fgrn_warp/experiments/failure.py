@@ -43,6 +43,8 @@ from fgrn_warp.experiments.record import (
     FORMAT,
     MAINLY_ARMS,
     RULE,
+    SELECT_ALL,
+    SELECT_ARM_USERS,
     STATE,
     ExperimentError,
     RunAblation,
@@ -50,7 +52,6 @@ from fgrn_warp.experiments.record import (
     table3_numbers,
 )
 
-SELECT_ARM_USERS, SELECT_ALL = "arm-users", "all"
 SELECTIONS = {
     SELECT_ARM_USERS: "selected = mainly-arms runs whose intact velocity is above the average of all runs",
     SELECT_ALL: "selected = every run (--select all; the paper selects the mainly-arms runs above the average)",

@@ -17,6 +17,8 @@ from fgrn_warp.fields import is_finite_number
 
 MAINLY_SHOULDERS, MAINLY_ARMS, NEITHER = "mainly shoulders", "mainly arms", "neither"
 FORMAT = "fgrn-experiment2/1"
+# Which runs are continued with their arm failed (the record's settings.select; absent: the paper's rule).
+SELECT_ARM_USERS, SELECT_ALL = "arm-users", "all"
 STATE = "experiment2.json"
 BEFORE_KEYS = ("all runs", "before failure (selected)", "after failure (selected)")
 AFTER_KEYS = ("after 30 more generations, broken", "same controllers, repaired", "from scratch, broken (all runs)")

@@ -10,7 +10,7 @@ import numpy as np
 
 from fgrn_warp.config import ExperimentConfig
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.experiments.record import AFTER_KEYS, STATE, read_state, table3_numbers
+from fgrn_warp.experiments.record import AFTER_KEYS, SELECT_ALL, STATE, read_state, table3_numbers
 
 CONTINUED_KEY, SCRATCH_KEY = AFTER_KEYS[0], AFTER_KEYS[2]  # after 30 more generations, broken; from scratch
 
@@ -108,7 +108,7 @@ class FailureRecord:
     @property
     def selects_all(self) -> bool:
         """Made with `failure --select all`: every run continued, not the paper's arm users."""
-        return self.state["settings"].get("select") == "all"
+        return self.state["settings"].get("select") == SELECT_ALL
 
     @property
     def table3(self) -> dict:
