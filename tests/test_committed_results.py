@@ -4,11 +4,13 @@ one committed part-way still resumes),
 the Experiment 2 records' Table 3 is what their own numbers give, and the committed
 report is what `report` makes of the committed folders today."""
 
+import json
 from pathlib import Path
 
 import pytest
 
 from fgrn_warp.evo.evolution import load_evolution
+from fgrn_warp.experiments.failure import FailureSettings
 from fgrn_warp.experiments.record import read_state, table3_numbers
 from fgrn_warp.report.run_report import write_report
 
@@ -40,6 +42,14 @@ def test_a_committed_run_folder_reads_and_checks(folder):
 def test_a_committed_experiment2_record_gives_its_table3(folder):
     state = read_state(ROOT / folder)
     assert state["complete"] and state["table3"] == table3_numbers(state)
+    recorded = state["settings"]
+    if folder.name.startswith("experiment2-"):  # found by the digest of its settings: the same command finds it
+        settings = FailureSettings(**{**recorded, "sources": tuple(recorded["sources"])})
+        assert folder.name == f"experiment2-{settings.digest()}"
+    # Each continuation's numbers are its child folder's best files.
+    for c in (state["results"] or {}).get("continued", []):
+        best = json.loads((ROOT / folder / c["folder"] / f"run-{c['run']:02d}" / "best.json").read_text())
+        assert best["velocity"] == c["recorded"] and best["failed_modules"] == [c["arm"]]
 
 
 def test_the_committed_report_is_what_report_makes_of_the_committed_folders(tmp_path, monkeypatch):

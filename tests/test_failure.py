@@ -378,6 +378,33 @@ def test_an_unknown_selection_is_refused_by_the_parser_and_writes_nothing(source
     assert not out.exists()
 
 
+def test_a_source_extended_after_the_experiment_was_recorded_is_refused(tmp_path):
+    """The record's ablation measured the sources' bests; a source extended since
+    (`resume --generations`) has others: the same command refuses, naming the run."""
+    from fgrn_warp.evo.evolution import resume_evolution
+
+    source = experiment1(tmp_path / "runs")
+    settings = settings_for([source], generations=2, runs=0, select="all")
+    out = tmp_path / "out"
+    folder = run_failure(settings, out, stop_after=0, evaluator_for=MaskedSynthetic, log=lambda _: None)
+    run_to_end(resume_evolution(source, lambda config: SyntheticEvaluator(), generations=12))
+    changed = [
+        r
+        for r in range(4)
+        if json.loads((source / f"run-{r:02d}" / "best.json").read_text())["velocity"]
+        != json.loads((folder / record.STATE).read_text())["ablation"][r]["recorded"]
+    ]
+    assert changed  # the longer run found better bests
+    text = (folder / record.STATE).read_text()
+    with pytest.raises(record.ExperimentError, match=rf"run {changed[0]} with best velocity .* but its best.json now"):
+        run_failure(settings, out, evaluator_for=MaskedSynthetic, log=lambda _: None)
+    assert (folder / record.STATE).read_text() == text
+
+
+def test_runs_0_drops_the_seed_of_the_runs_from_scratch(sources):
+    assert settings_for(sources, runs=0, seed=7) == settings_for(sources, runs=0)
+
+
 def _quadruped(tmp_path):
     config = load_experiment("quadruped", values=TINY)
     return run_to_end(start_evolution(config, tmp_path / "q", SyntheticEvaluator())).folder
@@ -391,6 +418,7 @@ def _quadruped(tmp_path):
         (lambda s: s["ablation"][0].update(intact=float("nan")), "ablation 0: field 'intact' is nan"),
         (lambda s: s["ablation"][1]["frozen"].update(fl1=None), "ablation 1: field 'frozen.fl1' is None"),
         (lambda s: s["ablation"][2].pop("recorded"), "ablation 2: fields"),
+        (lambda s: s["settings"].update(select="some"), "field 'settings' is not a mapping with select"),
     ],
 )
 def test_a_corrupt_experiment_record_is_refused_and_left_alone(whole, tmp_path, damage, message):

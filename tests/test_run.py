@@ -505,7 +505,7 @@ def test_resume_generations_extends_a_finished_run_to_the_longer_run(tmp_path, u
     "generations, message",
     [
         ("5", r"--generations 5 is below the 6 generations configured; a run is extended, never cut"),
-        ("6", r"--generations 6: the run is complete with 6 generations; give more to extend it"),
+        ("6", r"the run is complete \(6 of 6 generations\); nothing to resume"),
     ],
 )
 def test_resume_generations_refuses_to_cut_a_run_and_writes_nothing(uninterrupted, generations, message):
@@ -527,18 +527,83 @@ def test_resume_generations_writes_nothing_when_the_evaluator_cannot_be_built(un
     assert snapshot(uninterrupted) == before
 
 
-def test_an_extension_stopped_before_its_checkpoint_was_written_resumes_to_the_longer_run(tmp_path, uninterrupted):
-    """Killed between config.yaml (extended) and the checkpoint (not yet): the plain
-    `resume` goes on to config.yaml's generations; config.yaml cut below the checkpoint's
-    is still an edit, refused."""
+def test_an_extension_stopped_after_its_checkpoint_resumes_to_the_longer_run(tmp_path, uninterrupted):
+    """Killed between the checkpoint (extended) and config.yaml (not yet): the plain
+    `resume` goes on to the checkpoint's generations and writes config.yaml anew (the
+    checkpoint is the truth). Raising config.yaml's generations by hand is still refused."""
     from fgrn_warp.evo import run_folder as rf
 
     longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
     config = rf.read_config(uninterrupted)
     rf.write_config(uninterrupted, replace(config, ga=replace(config.ga, generations=9)))
+    with pytest.raises(RunFolderError, match="the checkpoint's config differs"):
+        resume_evolution(uninterrupted, lambda config: SyntheticEvaluator())
+    rf.write_config(uninterrupted, config)
+    edit_json(uninterrupted / "checkpoint.json", lambda d: d["config"]["ga"].update(generations=9))
     run_to_end(resume_evolution(uninterrupted, lambda config: SyntheticEvaluator()))
     assert csv_without_timing(uninterrupted) == csv_without_timing(longer.folder)
     assert checkpoint_without_timing(uninterrupted) == checkpoint_without_timing(longer.folder)
-    rf.write_config(uninterrupted, replace(config, ga=replace(config.ga, generations=7)))
-    with pytest.raises(RunFolderError, match="the checkpoint's config differs"):
-        resume_evolution(uninterrupted, lambda config: SyntheticEvaluator())
+    assert rf.read_config(uninterrupted).ga.generations == 9
+    assert (uninterrupted / "summary.md").read_text() == (longer.folder / "summary.md").read_text()
+
+
+def test_an_extension_before_generation_0_was_done_starts_from_the_seed(tmp_path):
+    """A folder stopped inside generation 0 (no checkpoint) extended: config.yaml alone
+    changes, no checkpoint of generation 0 is made, and the run is the longer one."""
+    longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
+    cut = start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator(fail_after=0))
+    with pytest.raises(RuntimeError, match="interrupted"):
+        run_to_end(cut)
+    assert not (cut.folder / "checkpoint.json").exists()
+
+    def broken(config):
+        raise RunFolderError("no such device")
+
+    with pytest.raises(RunFolderError, match="no such device"):
+        resume_evolution(cut.folder, broken, generations=9)
+    assert not (cut.folder / "checkpoint.json").exists()
+    assert "generations: 6" in (cut.folder / "config.yaml").read_text()
+    run_to_end(resume_evolution(cut.folder, lambda config: SyntheticEvaluator(), generations=9))
+    assert csv_without_timing(cut.folder) == csv_without_timing(longer.folder)
+    assert checkpoint_without_timing(cut.folder) == checkpoint_without_timing(longer.folder)
+
+
+def test_an_extension_stopped_at_its_end_writes_the_longer_runs_summary(tmp_path, uninterrupted):
+    """The shorter run's summary goes with the extension: killed after the last
+    generation's checkpoint but before the report, `resume` writes the new one."""
+    longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
+    extended = resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(), generations=9)
+    assert not (uninterrupted / "summary.md").exists()
+    from fgrn_warp.evo.listeners import Checkpointer, drive
+
+    drive(extended, [Checkpointer()])  # the checkpoint, no report: as if killed before it
+    args = parse(["resume", str(uninterrupted), "--quiet"])
+    assert cli.cmd_resume(args, evaluator=SyntheticEvaluator()) == 0
+    assert (uninterrupted / "summary.md").read_text() == (longer.folder / "summary.md").read_text()
+
+
+def test_resume_of_several_folders_writes_nothing_until_every_evaluator_is_built(tmp_path, uninterrupted, monkeypatch):
+    other = run_to_end(start_evolution(small_config(seed=2), tmp_path / "other", SyntheticEvaluator())).folder
+    before = [snapshot(uninterrupted), snapshot(other)]
+    built = []
+
+    def build(config, workers=None):
+        if built:
+            raise RunFolderError("no such device")
+        built.append(config)
+        return SyntheticEvaluator()
+
+    monkeypatch.setattr(evaluators, "make_evaluator", build)
+    args = parse(["resume", str(uninterrupted), str(other), "--generations", "9", "--quiet"])
+    with pytest.raises(RunFolderError, match="no such device"):
+        cli.cmd_resume(args)
+    assert len(built) == 1 and [snapshot(uninterrupted), snapshot(other)] == before
+
+
+def test_resume_generations_refuses_an_experiment2_child_run(tmp_path):
+    folder = run_to_end(start_evolution(small_config(), tmp_path / "exp2", SyntheticEvaluator())).folder
+    (folder.parent / "experiment2.json").write_text("{}")
+    before = snapshot(folder)
+    with pytest.raises(RunFolderError, match="a child run of the Experiment 2 folder"):
+        resume_evolution(folder, lambda config: SyntheticEvaluator(), generations=9)
+    assert snapshot(folder) == before

@@ -186,7 +186,13 @@ def cmd_evolve(args, evaluator=None) -> int:
 
 
 def cmd_resume(args, evaluator=None) -> int:
-    from fgrn_warp.evo.evolution import check_extension, check_resumable, load_evolution, resume_evolution
+    from fgrn_warp.evo.evolution import (
+        begin_resume,
+        check_extension,
+        check_resumable,
+        load_evolution,
+        prepare_resume,
+    )
 
     if evaluator is None:
         from fgrn_warp.evaluators import make_evaluator
@@ -215,13 +221,8 @@ def cmd_resume(args, evaluator=None) -> int:
                 f"{evolution.folder}: --stop-after {stop}, but generations 0..{evolution.generation - 1} are done "
                 f"already; give a generation of {evolution.generation}..{last - 1}"
             )
-    return _run(
-        [
-            resume_evolution(folder, build, device=args.device, argv=sys.argv, generations=generations)
-            for folder in args.run_dirs
-        ],
-        args,
-    )
+    prepared = [prepare_resume(f, build, args.device, sys.argv, generations) for f in args.run_dirs]
+    return _run([begin_resume(r) for r in prepared], args)  # written once every evaluator is built
 
 
 def _run_folders(paths, skip_unreadable=None) -> list:

@@ -345,11 +345,13 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
         saved = ExperimentConfig.from_dict(data.get("config"), source=f"{path}: config")
     except ConfigError as exc:
         raise rf.RunFolderError(f"{path}: corrupt checkpoint: {exc}") from None
-    if saved != config and not _extends(config, saved):
-        raise rf.RunFolderError(
-            f"{path}: the checkpoint's config differs from {folder / rf.CONFIG}; was config.yaml edited after the "
-            "run started?"
-        )
+    if saved != config:
+        if not _extends(saved, config):
+            raise rf.RunFolderError(
+                f"{path}: the checkpoint's config differs from {folder / rf.CONFIG}; was config.yaml edited after "
+                "the run started?"
+            )
+        config = saved  # an extension cut short after its checkpoint: resume writes config.yaml anew
     data = _fields(data, CHECKPOINT_KEYS, str(path))
     generation = _integer(data, "generation", str(path), 1, config.ga.generations)
     history, entries = data["history"], data["runs"]
@@ -431,30 +433,63 @@ def resume_evolution(
     writes the rest (`fgrn_warp.evo.listeners.drive`). `generations` extends the run
     (`check_extension`), finished or not, to that many generations: config.yaml says so
     and the manifest's new session records it; the result is a run of that many
-    generations uninterrupted."""
+    generations uninterrupted. `prepare_resume` then `begin_resume`: nothing is written
+    before the evaluator is built."""
+    return begin_resume(prepare_resume(folder, make_evaluator, device, argv, generations))
+
+
+@dataclass
+class Resumption:
+    """A run folder read, checked and given its evaluator; nothing written yet."""
+
+    evolution: Evolution
+    manifest: dict
+    on_disk: int  # config.yaml's generations (the checkpoint's may be more: an extension cut short)
+    session: dict | None  # the manifest's new session (None: the folder is complete)
+
+
+def prepare_resume(
+    folder: str | Path,
+    make_evaluator: Callable[[ExperimentConfig], Evaluator],
+    device: str | None = None,
+    argv: list[str] | None = None,
+    generations: int | None = None,
+) -> Resumption:
     evolution, manifest = load_evolution(folder)
-    extended = generations is not None and generations != evolution.config.ga.generations
     if generations is not None:
         check_extension(evolution, generations)
     else:
         check_resumable(evolution)
-    before = evolution.config.ga.generations
-    if extended:
+    on_disk = rf.read_config(evolution.folder).ga.generations
+    if generations is not None and generations != evolution.config.ga.generations:
         evolution.config = replace(evolution.config, ga=replace(evolution.config.ga, generations=generations))
-    config = evolution.config
     if evolution.complete:
-        return evolution
+        return Resumption(evolution, manifest, on_disk, None)
+    config = evolution.config
     evolution.evaluator = make_evaluator(config if device is None else replace(config, device=device))
     session = rf.session_record(evolution.evaluator.device_name, evolution.generation, argv)
-    if extended:  # written once the evaluator is there: a command that fails before leaves the folder as it was
+    return Resumption(evolution, manifest, on_disk, session)
+
+
+def begin_resume(resumption: Resumption) -> Evolution:
+    """Write what the resumption changes (an extension: the checkpoint, then config.yaml,
+    then the manifest; the old summary goes), and the files derived from the checkpoint."""
+    evolution, manifest, session = resumption.evolution, resumption.manifest, resumption.session
+    if session is None:
+        return evolution
+    config, before = evolution.config, resumption.on_disk
+    if config.ga.generations != before:
+        # The checkpoint first: one with more generations than config.yaml is an extension
+        # cut short (`load_evolution` takes it; a hand edit of config.yaml cannot make one).
+        if evolution.generation > 0:
+            rf.atomic_write_json(evolution.folder / rf.CHECKPOINT, evolution.checkpoint(), indent=None)
         first = (evolution.folder / rf.CONFIG).read_text(encoding="utf-8").splitlines()[0]
         header = first if first.startswith("#") else f"# Resolved from {config.source}."
-        rf.write_config(
-            evolution.folder, config, f"{header} Extended from {before} to {generations} generations by resume."
-        )
-        rf.atomic_write_json(evolution.folder / rf.CHECKPOINT, evolution.checkpoint(), indent=None)
+        extended = f" Extended from {before} to {config.ga.generations} generations by resume."
+        rf.write_config(evolution.folder, config, header + extended)
+        (evolution.folder / rf.SUMMARY).unlink(missing_ok=True)  # the shorter run's; the end writes the new one
         manifest["evaluations_per_run"] = config.ga.evaluations
-        session["generations"] = [before, generations]  # extended from, to
+        session["generations"] = [before, config.ga.generations]  # extended from, to
     manifest.setdefault("sessions", []).append(session)
     rf.atomic_write_json(evolution.folder / rf.MANIFEST, manifest)
     if evolution.generation > 0:
@@ -462,28 +497,32 @@ def resume_evolution(
     return evolution
 
 
-def _extends(config: ExperimentConfig, saved: ExperimentConfig) -> bool:
-    """`config` is `saved` with more generations: `resume --generations` stopped between
-    writing config.yaml and the checkpoint; the run goes on to config.yaml's."""
-    return config.ga.generations > saved.ga.generations and config == replace(
-        saved, ga=replace(saved.ga, generations=config.ga.generations)
+def _extends(saved: ExperimentConfig, config: ExperimentConfig) -> bool:
+    """The checkpoint's config `saved` is config.yaml's with more generations:
+    `resume --generations` stopped between writing the checkpoint and config.yaml."""
+    return saved.ga.generations > config.ga.generations and saved == replace(
+        config, ga=replace(config.ga, generations=saved.ga.generations)
     )
 
 
 def check_extension(evolution: Evolution, generations: int) -> None:
     """`resume --generations N`: N at least the configured generations (a run is
-    extended, never cut) and more than the generations done."""
-    configured, done = evolution.config.ga.generations, evolution.generation
+    extended, never cut; more is more than the generations done); N equal to them is a
+    plain resume. A child run of an Experiment 2 folder has the generations the
+    experiment gave it."""
+    configured = evolution.config.ga.generations
+    if (evolution.folder.parent / "experiment2.json").is_file():
+        raise rf.RunFolderError(
+            f"{evolution.folder}: a child run of the Experiment 2 folder {evolution.folder.parent}; its generations "
+            "are the experiment's (failure --generations), not extended here"
+        )
     if generations < configured:
         raise rf.RunFolderError(
             f"{evolution.folder}: --generations {generations} is below the {configured} generations configured; "
             "a run is extended, never cut"
         )
-    if generations <= done:
-        raise rf.RunFolderError(
-            f"{evolution.folder}: --generations {generations}: the run is complete with {done} generations; give "
-            "more to extend it"
-        )
+    if generations == configured:
+        check_resumable(evolution)
 
 
 def check_resumable(evolution: Evolution) -> None:

@@ -105,6 +105,7 @@ def settings_for(
     if select not in SELECTIONS:
         raise ExperimentError(f"failure: --select must be one of {', '.join(SELECTIONS)}, got {select!r}")
     sources = sorted(dict.fromkeys(str(Path(f).resolve()) for f in folders))
+    seed = None if runs == 0 else seed  # no run from scratch: its seed defines nothing
     return FailureSettings(tuple(sources), generations, runs, seed, arm, select)
 
 
@@ -312,6 +313,7 @@ def run_failure(
             + (f"from scratch with {scratch} failed" if settings.runs else "none from scratch (--runs 0)")
         )
     else:
+        check_recorded_sources(state, by_folder, path)
         log(f"experiment 2 folder: {folder} (continuing)")
         configs = [child_config(c, by_folder, settings, device) for c in state["children"]]
 
@@ -347,6 +349,19 @@ def run_failure(
         state["complete"] = True
         rf.atomic_write_json(path, state)
     return folder
+
+
+def check_recorded_sources(state: dict, by_folder: dict[str, BestControllers], path: Path) -> None:
+    """The source folders' best controllers are those the recorded ablation measured
+    (a source resumed or extended since has other bests: the record is stale)."""
+    for entry in state["ablation"]:
+        source = by_folder.get(entry["folder"])
+        now = None if source is None or entry["run"] >= len(source.recorded) else source.recorded[entry["run"]]
+        if now != entry["recorded"]:
+            raise ExperimentError(
+                f"{path}: recorded for {entry['folder']} run {entry['run']} with best velocity {entry['recorded']}, "
+                f"but its best.json now holds {now}; the source changed since (extended?): use another --out"
+            )
 
 
 def relocated(state: dict, settings: FailureSettings, path: Path) -> dict:

@@ -99,6 +99,13 @@ def _check_state(state: dict, path: Path) -> None:
     unknown, missing = sorted(state.keys() - STATE_KEYS), sorted(STATE_KEYS - state.keys())
     if unknown or missing:
         raise corrupt("", f"unknown field {unknown[0]!r}" if unknown else f"field {missing[0]!r} is missing")
+    settings = state["settings"]
+    if not isinstance(settings, dict) or settings.get("select", SELECT_ARM_USERS) not in (SELECT_ARM_USERS, SELECT_ALL):
+        select = settings.get("select") if isinstance(settings, dict) else None
+        raise corrupt(
+            "",
+            f"field 'settings' is not a mapping with select {SELECT_ARM_USERS!r} or {SELECT_ALL!r} (select {select!r})",
+        )
     if not is_finite_number(state["average"]):
         raise corrupt("", f"field 'average' is {state['average']!r}, expected a finite number")
     if not isinstance(state["ablation"], list):
