@@ -186,13 +186,7 @@ def cmd_evolve(args, evaluator=None) -> int:
 
 
 def cmd_resume(args, evaluator=None) -> int:
-    from fgrn_warp.evo.evolution import (
-        begin_resume,
-        check_extension,
-        check_resumable,
-        load_evolution,
-        prepare_resume,
-    )
+    from fgrn_warp.evo.evolution import begin_resume, check_resume, load_evolution, prepare_resume
 
     if evaluator is None:
         from fgrn_warp.evaluators import make_evaluator
@@ -210,10 +204,7 @@ def cmd_resume(args, evaluator=None) -> int:
         raise EvolveError("resume: a run folder was given twice")
     generations = getattr(args, "generations", None)
     for evolution in loaded:
-        if generations is None:
-            check_resumable(evolution)
-        else:
-            check_extension(evolution, generations)
+        check_resume(evolution, generations)
         last = evolution.config.ga.generations if generations is None else generations
         stop = getattr(args, "stop_after", None)
         if stop is not None and evolution.generation < last and stop < evolution.generation:

@@ -456,10 +456,7 @@ def prepare_resume(
     generations: int | None = None,
 ) -> Resumption:
     evolution, manifest = load_evolution(folder)
-    if generations is not None:
-        check_extension(evolution, generations)
-    else:
-        check_resumable(evolution)
+    check_resume(evolution, generations)
     on_disk = rf.read_config(evolution.folder).ga.generations
     if generations is not None and generations != evolution.config.ga.generations:
         evolution.config = replace(evolution.config, ga=replace(evolution.config.ga, generations=generations))
@@ -503,6 +500,14 @@ def _extends(saved: ExperimentConfig, config: ExperimentConfig) -> bool:
     return saved.ga.generations > config.ga.generations and saved == replace(
         config, ga=replace(config.ga, generations=saved.ga.generations)
     )
+
+
+def check_resume(evolution: Evolution, generations: int | None = None) -> None:
+    """What `resume` (with `--generations N`: `check_extension`) refuses."""
+    if generations is None:
+        check_resumable(evolution)
+    else:
+        check_extension(evolution, generations)
 
 
 def check_extension(evolution: Evolution, generations: int) -> None:
