@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
+import threading
 
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.fgrn.genome import load_genome_record
@@ -185,11 +187,19 @@ _EXTENSIONS = (
 )
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     from fgrn_warp.workers import WorkerError
 
+    # SIGTERM (a cluster scheduler's stop, `timeout`, `kill`) ends a command as Ctrl-C does:
+    # a run stops with its last checkpoint whole and says how to resume.
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _interrupt) if in_main_thread else None
     try:
         return args.run(args)
     except FgrnError as exc:  # the one place a user error becomes exit status 2
@@ -198,3 +208,6 @@ def main(argv=None) -> int:
     except WorkerError as exc:  # a worker process died or raised: not the input's fault
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)

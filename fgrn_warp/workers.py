@@ -135,9 +135,17 @@ class PoolEvaluator:
         return self.start_run(genomes, failed, options, joined=False)
 
     def close(self) -> None:
+        """Stop the workers now: queued slices are cancelled and a slice still running is
+        not waited for (an interrupted run exits at once; its last checkpoint is whole)."""
         if self._executor is not None:
-            self._executor.shutdown(wait=False, cancel_futures=True)
-            self._executor = None
+            executor, self._executor = self._executor, None
+            workers = list((getattr(executor, "_processes", None) or {}).values())
+            executor.shutdown(wait=False, cancel_futures=True)
+            for process in workers:  # the pool's own shutdown would wait for a running slice
+                if process.is_alive():
+                    process.terminate()
+            for process in workers:
+                process.join(timeout=10)
 
     def __del__(self):
         try:

@@ -4,6 +4,7 @@ bit on the CPU (every robot is its own world), resumable, and clear when a worke
 from __future__ import annotations
 
 import csv
+import time
 
 import pytest
 import worker_faults
@@ -76,6 +77,21 @@ def test_a_failing_worker_is_a_clear_error_and_the_folder_resumes(one_worker, tm
     assert rows(evolution.folder) == rows(one_worker)
 
 
+def test_closing_stops_running_slices_at_once(tmp_path):
+    # Ctrl-C or SIGTERM to the main process alone: close() must not leave a slice running
+    # (the pool's own shutdown would wait for it at interpreter exit, as long as it runs).
+    pool = W.PoolEvaluator(E.EvaluatorSpec(robot="two_wheeler"), 2)
+    for _ in range(2):
+        pool._pool().submit(worker_faults.hang, None, str(tmp_path), None, None)
+    processes = list(pool._executor._processes.values())
+    deadline = time.monotonic() + 120
+    while len(list(tmp_path.iterdir())) < 2 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert len(list(tmp_path.iterdir())) == 2, "the two slices never started"
+    pool.close()
+    assert len(processes) == 2 and not any(p.is_alive() for p in processes)
+
+
 def test_a_bad_workers_value_is_a_usage_error(tmp_path, capsys):
     from fgrn_warp.cli import main
 
@@ -98,3 +114,35 @@ def test_ray_gives_the_same_run(one_worker, tmp_path):
         assert rows(folder) == rows(one_worker)
     finally:
         ray.shutdown()
+
+
+def test_sigterm_stops_a_run_like_ctrl_c_and_it_resumes(one_worker, tmp_path):
+    # A cluster scheduler, `timeout` or `kill` sends SIGTERM to the main process alone.
+    import signal
+    import subprocess
+    import sys
+
+    from fgrn_warp.evo.evolution import load_evolution
+
+    argv = ["evolve", "two_wheeler", "--runs", "2", "--seed", "3", "--pop", "4", "--children", "2"]
+    argv += ["--generations", "400", "--trial-seconds", "3", "--device", "cpu", "--workers", "2", "--quiet"]
+    process = subprocess.Popen(
+        [sys.executable, "-m", "fgrn_warp", *argv, "--out", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 300
+    while not list(tmp_path.glob("*/checkpoint.json")) and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert process.poll() is None, process.communicate()
+    process.send_signal(signal.SIGTERM)
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    (folder,) = tmp_path.iterdir()
+    assert f"interrupted; continue with: python -m fgrn_warp resume {folder}" in err
+    evolution, _ = load_evolution(folder)
+    assert 1 <= evolution.generation < 400
+    # Its generations are the one-worker run's, as far as it went.
+    n = min(3, evolution.generation) * 2  # rows: 2 runs a generation; the one-worker run has 3
+    assert rows(folder)[:n] == rows(one_worker)[:n]

@@ -9,3 +9,11 @@ def die(spec, genomes, failed, options):
 
 def fail(spec, genomes, failed, options):
     raise ValueError("a worker's evaluation failed on purpose")
+
+
+def hang(spec, genomes, failed, options):
+    import time
+    from pathlib import Path
+
+    Path(genomes).joinpath(str(os.getpid())).touch()  # here: the folder that says "running"
+    time.sleep(3600)  # a slice that is still running when the run is stopped
