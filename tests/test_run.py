@@ -477,7 +477,7 @@ def test_a_population_thinned_by_the_lifespan_resumes(tmp_path):
     assert_same_run(cut, whole)
 
 
-def test_resume_generations_extends_a_finished_run_to_the_longer_run(tmp_path, uninterrupted, capsys):
+def test_resume_generations_extends_a_finished_run_to_the_longer_run(tmp_path, uninterrupted):
     """`resume --generations N` on a finished 6-generation folder (and on one stopped
     early) gives what an uninterrupted N-generation run gives: the GA's state is the
     checkpoint's, only the last generation moves."""
