@@ -432,3 +432,39 @@ def test_a_corrupt_experiment_record_is_refused_and_left_alone(whole, tmp_path, 
     with pytest.raises(record.ExperimentError, match=re.escape(message)):
         record.read_state(copy)
     assert {p: p.read_bytes() for p in copy.rglob("*") if p.is_file()} == before
+
+
+@pytest.mark.parametrize("command", ["failure", "ablate"])
+def test_failure_and_ablate_close_their_worker_pools_when_interrupted(sources, tmp_path, monkeypatch, command):
+    # A PoolEvaluator left open would make the interpreter wait for its running slices at exit.
+    from fgrn_warp import evaluators
+    from fgrn_warp.experiments import ablation, failure
+
+    made, closed = [], []
+
+    class Pool(MaskedSynthetic):
+        def close(self):
+            closed.append(self)
+
+    def make(config, workers=None, device=None):
+        made.append(Pool(config))
+        return made[-1]
+
+    def interrupted(settings, out, device, stop_after, evaluator_for, **_):
+        evaluator_for(load_experiment("crawler"))
+        raise KeyboardInterrupt
+
+    def interrupted_ablation(sources, modules, device, evaluator_for):
+        evaluator_for(sources[0].config)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(evaluators, "make_evaluator", make)
+    monkeypatch.setattr(failure, "run_failure", interrupted)
+    monkeypatch.setattr(ablation, "ablate", interrupted_ablation)
+    argv = [command, str(sources[0]), "--workers", "2"] + (["--out", str(tmp_path), "--quiet"] * (command == "failure"))
+    if command == "failure":
+        assert main(argv) == 130
+    else:
+        with pytest.raises(KeyboardInterrupt):
+            main(argv)
+    assert made and closed == made

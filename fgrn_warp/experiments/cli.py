@@ -68,26 +68,45 @@ def add_parser(subparsers) -> None:
     p.set_defaults(run=cmd_failure)
 
 
-def _with_workers(args, evaluator_for):
-    """`evaluator_for` (default: the episode evaluator of a config) over --workers."""
+def _with_workers(args, evaluator_for, made: list | None = None):
+    """`evaluator_for` (default: the episode evaluator of a config) over --workers; the
+    evaluators it makes are appended to `made`, for the command to close."""
     if evaluator_for is not None or getattr(args, "workers", None) is None:
         return evaluator_for
     from fgrn_warp.evaluators import make_evaluator
 
-    return lambda config: make_evaluator(config, args.workers)
+    def build(config):
+        evaluator = make_evaluator(config, args.workers)
+        if made is not None:
+            made.append(evaluator)
+        return evaluator
+
+    return build
+
+
+def _close(evaluators: list) -> None:
+    """Stop the worker processes of `evaluators` now (an interrupt does not wait for them)."""
+    for evaluator in evaluators:
+        close = getattr(evaluator, "close", None)
+        if close is not None:
+            close()
 
 
 def cmd_ablate(args, evaluator_for=None) -> int:
     from fgrn_warp.experiments.ablation import ablate, ablation_record, read_best_controllers
 
-    evaluator_for = _with_workers(args, evaluator_for)
+    made = []
+    evaluator_for = _with_workers(args, evaluator_for, made)
     sources = [read_best_controllers(folder) for folder in args.run_dirs]
     for source in sources:  # --set fgrn.KEY=VALUE on each folder's own rules
         source.config = replace(source.config, fgrn=fgrn_options(args.fgrn_set, source.config.fgrn))
     out = None if args.out is None else Path(args.out)
     if out is not None and out.exists() and not out.is_dir():
         raise ExperimentError(f"--out {out}: exists and is not a folder")
-    ablations = ablate(sources, args.modules, args.device, evaluator_for)
+    try:
+        ablations = ablate(sources, args.modules, args.device, evaluator_for)
+    finally:
+        _close(made)
     record = ablation_record(ablations, args.device)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -147,7 +166,8 @@ def cmd_failure(args, evaluator_for=None) -> int:
     from fgrn_warp.report.run_report import RunReport
     from fgrn_warp.report.tables import format_table3
 
-    evaluator_for = _with_workers(args, evaluator_for)
+    made = []
+    evaluator_for = _with_workers(args, evaluator_for, made)
     progress = None
     if not args.quiet:
         from fgrn_warp.evo.progress import EvolutionProgress
@@ -168,6 +188,8 @@ def cmd_failure(args, evaluator_for=None) -> int:
     except KeyboardInterrupt:
         print("interrupted; run the same command again to continue", file=sys.stderr)
         return 130
+    finally:
+        _close(made)
     state = read_state(folder)
     if state["complete"]:
         print(format_table3(state["table3"]))
