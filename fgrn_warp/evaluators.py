@@ -14,6 +14,14 @@ from dataclasses import replace
 from fgrn_warp.evaluation import EvaluatorSpec, default_workers, parse_workers
 
 
+def close_evaluators(evaluators) -> None:
+    """Stop the worker processes of `evaluators` that have any (`close()`), at once."""
+    for evaluator in evaluators:
+        close = getattr(evaluator, "close", None)
+        if close is not None:
+            close()
+
+
 def make_evaluator(source, workers=None, device: str | None = None):
     """An `Evaluator` (fgrn_warp.evaluation) for `source`: an `EvaluatorSpec` or an
     experiment config (`fgrn_warp.config.ExperimentConfig`), over `workers`

@@ -20,7 +20,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from fgrn_warp.evaluators import make_evaluator
+from fgrn_warp.evaluators import close_evaluators, make_evaluator
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.sim.config import Backend, SimConfig
 
@@ -62,9 +62,7 @@ def reevaluate(folder: str | Path, device: str = "cpu", workers=None, backend: s
             result = evaluator.evaluate(genomes, options=options)
             outcomes = list(zip(result.velocity, result.valid, result.reasons))
     finally:
-        close = getattr(evaluator, "close", None)
-        if close is not None:
-            close()
+        close_evaluators([evaluator])
     record = rf.Reevaluation(
         device=str(getattr(evaluator, "device_name", device)),
         backend=str(getattr(evaluator, "backend_name", sim.backend.value)),

@@ -325,10 +325,9 @@ def _run(evolutions: list, args) -> int:
         print(f"error: {exc}; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}", file=sys.stderr)
         return 1
     finally:
-        for e in evolutions:
-            close = getattr(e.evaluator, "close", None)
-            if close is not None:
-                close()
+        from fgrn_warp.evaluators import close_evaluators
+
+        close_evaluators(e.evaluator for e in evolutions)
     for e in evolutions:
         if e.complete:
             print(f"done: {e.folder / 'summary.md'}")

@@ -84,14 +84,6 @@ def _with_workers(args, evaluator_for, made: list | None = None):
     return build
 
 
-def _close(evaluators: list) -> None:
-    """Stop the worker processes of `evaluators` now (an interrupt does not wait for them)."""
-    for evaluator in evaluators:
-        close = getattr(evaluator, "close", None)
-        if close is not None:
-            close()
-
-
 def cmd_ablate(args, evaluator_for=None) -> int:
     from fgrn_warp.experiments.ablation import ablate, ablation_record, read_best_controllers
 
@@ -106,7 +98,9 @@ def cmd_ablate(args, evaluator_for=None) -> int:
     try:
         ablations = ablate(sources, args.modules, args.device, evaluator_for)
     finally:
-        _close(made)
+        from fgrn_warp.evaluators import close_evaluators
+
+        close_evaluators(made)
     record = ablation_record(ablations, args.device)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -189,7 +183,9 @@ def cmd_failure(args, evaluator_for=None) -> int:
         print("interrupted; run the same command again to continue", file=sys.stderr)
         return 130
     finally:
-        _close(made)
+        from fgrn_warp.evaluators import close_evaluators
+
+        close_evaluators(made)
     state = read_state(folder)
     if state["complete"]:
         print(format_table3(state["table3"]))
