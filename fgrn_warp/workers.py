@@ -15,6 +15,7 @@ generation has been written, so the run folder resumes from its last checkpoint.
 
 from __future__ import annotations
 
+import os
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -144,14 +145,33 @@ class PoolEvaluator:
             for process in workers:  # the pool's own shutdown would wait for a running slice
                 if process.is_alive():
                     process.terminate()
+            # The pool's thread sees its workers die and reaps them; wait for it rather than
+            # racing it to waitpid, then kill what a SIGTERM did not stop.
+            manager = getattr(executor, "_executor_manager_thread", None)
+            if manager is not None:
+                manager.join(timeout=10)
             for process in workers:
-                process.join(timeout=10)
+                if _running(process):
+                    process.kill()
+                    process.join(timeout=10)
 
     def __del__(self):
         try:
             self.close()
         except Exception:  # noqa: BLE001 - interpreter shutdown
             pass
+
+
+def _running(process) -> bool:
+    """Whether a worker process still runs. `is_alive()` alone says yes for a process that
+    another thread (the pool's own) has just reaped: its waitpid then fails."""
+    if not process.is_alive():
+        return False
+    try:
+        os.kill(process.pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 class _PendingSlices:

@@ -4,6 +4,7 @@ bit on the CPU (every robot is its own world), resumable, and clear when a worke
 from __future__ import annotations
 
 import csv
+import os
 import time
 
 import pytest
@@ -89,7 +90,17 @@ def test_closing_stops_running_slices_at_once(tmp_path):
         time.sleep(0.1)
     assert len(list(tmp_path.iterdir())) == 2, "the two slices never started"
     pool.close()
-    assert len(processes) == 2 and not any(p.is_alive() for p in processes)
+    assert len(processes) == 2 and not any(running(p.pid) for p in processes)
+
+
+def running(pid: int) -> bool:
+    # By the pid, not Process.is_alive(): the pool's thread may have reaped the process, and
+    # is_alive() then says True for a process that is gone.
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def test_a_bad_workers_value_is_a_usage_error(tmp_path, capsys):
