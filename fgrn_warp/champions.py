@@ -285,6 +285,37 @@ def world_spread(reference: Measurement, worlds: list[Measurement]) -> dict:
     }
 
 
+def host_spread(reference: Measurement, builds: dict[str, Measurement], host_cpu: str) -> dict:
+    """How far velocity and heading move, against the record, with the code the CPU runs:
+    `builds` are the champion measured on `host_cpu` with Warp's CPU kernels built for
+    several targets (benchmarks/host_spread.py), the rounding another CPU model gives."""
+    headings = {name: m.heading_from(reference.displacement) for name, m in builds.items()}
+    return {
+        "host_cpu": host_cpu,
+        "velocities": {name: m.velocity for name, m in builds.items()},
+        "headings_deg": headings,
+        "spread": max(abs(m.velocity - reference.velocity) for m in builds.values()) / reference.velocity,
+        "heading_spread_deg": max(headings.values()),
+    }
+
+
+def with_host_spread(regression: dict, host: dict) -> dict:
+    """The regression section with `host` (host_spread) added and its tolerances set by
+    the larger of the world spread and the host spread."""
+    spread = max(regression["spread"], host["spread"])
+    heading = max(regression["heading_spread_deg"], host["heading_spread_deg"])
+    rule = regression["rule"].split("; with host:")[0]
+    return {
+        **regression,
+        "host": host,
+        "tolerance": max(SPREAD_FACTOR * spread, MIN_TOLERANCE),
+        "heading_tolerance_deg": max(SPREAD_FACTOR * heading, MIN_HEADING_DEG),
+        "rule": f"{rule}; with host: spread and heading_spread_deg are the larger of the world's and the "
+        "host's (the champion on another CPU model, its Warp CPU kernels built for several targets, "
+        "against cpu_velocity and cpu_displacement)",
+    }
+
+
 @dataclass
 class VelocityCheck:
     """The regression comparison of one measurement with a champion's record."""

@@ -1,6 +1,6 @@
 """Velocity regression: each robot's champion (assets/champions/<robot>.json) walks as
 fast on the CPU today as when its file was made, within a tolerance measured from the
-champion's own world-index spread (docs/champions.md); and three deliberate bugs of
+champion's own world-index spread and its spread on another CPU model (docs/champions.md); and three deliberate bugs of
 the kind this must catch (slower servo, swapped command sign, broken FGRN merge rule)
 each make the comparison fail."""
 
@@ -79,10 +79,15 @@ def test_swapped_command_sign_is_caught(monkeypatch, warp_cpu):
 
 
 def test_broken_merge_rule_is_caught(monkeypatch, warp_cpu):
+    # The probe is slower than the two-wheeler's floor: it is compared by its own
+    # tolerances alone, so that what catches the fault is the change, not the floor.
     record = C.load_champion(MERGE_PROBE)
-    assert C.measure_champion(record)[0].velocity == record["cpu_velocity"]  # unbroken, it reproduces
+    unbroken = C.compare_velocity(record, C.measure_champion(record)[0])
+    assert unbroken.ok, f"unbroken, it must reproduce: {unbroken}"
     faults.broken_merge_rule(monkeypatch)
-    _assert_caught(record, C.measure_champion(record, C.record_evaluator(record))[0], "merge ties to the later protein")
+    broken = C.compare_velocity(record, C.measure_champion(record, C.record_evaluator(record))[0])
+    print(f"merge ties to the later protein: {broken}")
+    assert not broken.ok, f"merge ties to the later protein was not caught: {broken}"
 
 
 # ---- the champion file and command (no physics) ------------------------------------------
@@ -125,6 +130,23 @@ def test_world_spread_sets_the_tolerances():
     assert quiet["tolerance"] == C.MIN_TOLERANCE and quiet["heading_tolerance_deg"] == C.MIN_HEADING_DEG
     loud = C.world_spread(ref, [ref, C.Measurement(0.99, (0.99, 0.0)), C.Measurement(1.0, (1.0, 0.0349))])
     assert loud["tolerance"] == pytest.approx(0.04) and loud["heading_tolerance_deg"] == pytest.approx(8.0, rel=1e-3)
+
+
+def test_host_spread_widens_the_tolerances_and_keeps_the_world_rule():
+    ref = C.Measurement(1.0, (1.0, 0.0))
+    world = C.world_spread(ref, [ref, C.Measurement(1.001, (1.0, 0.0))])  # 0.1 %: the 0.5 % floor
+    host = C.host_spread(ref, {"native": C.Measurement(0.997, (1.0, 0.0349)), "generic": ref}, "a CPU")
+    assert host["spread"] == pytest.approx(0.003) and host["heading_spread_deg"] == pytest.approx(2.0, rel=1e-3)
+    wider = C.with_host_spread(world, host)
+    assert wider["tolerance"] == pytest.approx(0.012) and wider["heading_tolerance_deg"] == pytest.approx(8.0, rel=1e-3)
+    assert wider["host"] == host and wider["spread"] == world["spread"]  # the world's own spread is kept
+    assert C.with_host_spread(wider, host) == wider  # applying it again changes nothing
+    quiet = C.with_host_spread(world, C.host_spread(ref, {"native": ref}, "a CPU"))
+    assert quiet["tolerance"] == C.MIN_TOLERANCE and quiet["heading_tolerance_deg"] == C.MIN_HEADING_DEG
+    ok = {"robot": "r", "cpu_velocity": 1.0, "cpu_displacement": [1.0, 0.0], "regression": wider}
+    assert C.compare_velocity(ok, C.Measurement(0.99, (1.0, 0.10))).ok  # 1 %, 5.7°: inside
+    assert not C.compare_velocity(ok, C.Measurement(0.985, (1.0, 0.0))).ok  # 1.5 %: outside
+    assert not C.compare_velocity(ok, C.Measurement(1.0, (1.0, 0.16))).ok  # 9.1°: outside
 
 
 def _champion_cli(capsys, *args):
