@@ -4,9 +4,10 @@ compiled for several x86-64 targets, one process each (the flags are part of War
 kernel cache key), against the velocity and displacement in its file, which were
 recorded on another CPU model (the file's `regression.host_cpu`).
 
-A target without FMA rounds every multiply-add twice instead of once: the kind of
-difference another CPU model or compiler gives. A chaotic gait amplifies it, and that
-amplification is what a cross-host tolerance has to cover (docs/champions.md).
+The targets differ in FMA and vector width, which is what Warp's code could owe to the
+host; on an AMD EPYC all four gave the same trials bit for bit (Warp's generated code
+contracts no multiply-add), so what another CPU model changes lies outside Warp's
+kernels, and the spread against the record measures it (docs/champions.md).
 
     python benchmarks/host_spread.py [--targets native,x86-64-v3,no-fma,generic] [--out FILE] [--write]
 """
