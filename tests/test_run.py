@@ -527,7 +527,7 @@ def test_resume_generations_writes_nothing_when_the_evaluator_cannot_be_built(un
     assert snapshot(uninterrupted) == before
 
 
-def test_an_extension_stopped_after_its_checkpoint_resumes_to_the_longer_run(tmp_path, uninterrupted):
+def test_an_extension_stopped_after_its_checkpoint_resumes_to_the_longer_run(tmp_path, uninterrupted, monkeypatch):
     """Killed between the checkpoint (extended) and config.yaml (not yet): the plain
     `resume` goes on to the checkpoint's generations and writes config.yaml anew (the
     checkpoint is the truth). Raising config.yaml's generations by hand is still refused."""
@@ -539,12 +539,40 @@ def test_an_extension_stopped_after_its_checkpoint_resumes_to_the_longer_run(tmp
     with pytest.raises(RunFolderError, match="the checkpoint's config differs"):
         resume_evolution(uninterrupted, lambda config: SyntheticEvaluator())
     rf.write_config(uninterrupted, config)
-    edit_json(uninterrupted / "checkpoint.json", lambda d: d["config"]["ga"].update(generations=9))
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(rf, "write_config", killed)
+        with pytest.raises(KeyboardInterrupt):
+            resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(), generations=9)
+    assert json.loads((uninterrupted / "checkpoint.json").read_text())["config"]["ga"]["generations"] == 9
+    assert rf.read_config(uninterrupted).ga.generations == 6
     run_to_end(resume_evolution(uninterrupted, lambda config: SyntheticEvaluator()))
+    assert "extends" not in json.loads((uninterrupted / "checkpoint.json").read_text())
     assert csv_without_timing(uninterrupted) == csv_without_timing(longer.folder)
     assert checkpoint_without_timing(uninterrupted) == checkpoint_without_timing(longer.folder)
     assert rf.read_config(uninterrupted).ga.generations == 9
     assert (uninterrupted / "summary.md").read_text() == (longer.folder / "summary.md").read_text()
+
+
+@pytest.mark.parametrize("stop_after", [2, None])
+def test_lowering_config_generations_by_hand_is_refused_and_writes_nothing(tmp_path, stop_after):
+    """config.yaml's generations lowered by hand (a run stopped early, or finished) is
+    not taken for an extension cut short: the error names the file and the field."""
+    from fgrn_warp.evo import run_folder as rf
+
+    folder = run_to_end(start_evolution(small_config(), tmp_path / "run", SyntheticEvaluator()), stop_after).folder
+    config = rf.read_config(folder)
+    rf.write_config(folder, replace(config, ga=replace(config.ga, generations=4)))
+    before = snapshot(folder)
+    message = r"config\.yaml: field 'ga\.generations' is 4, but .*checkpoint\.json says 6; .* set it back to 6"
+    with pytest.raises(RunFolderError, match=message):
+        resume_evolution(folder, lambda config: SyntheticEvaluator())
+    with pytest.raises(RunFolderError, match=message):
+        cli.cmd_resume(parse(["resume", str(folder), "--generations", "9", "--quiet"]), evaluator=SyntheticEvaluator())
+    assert snapshot(folder) == before
 
 
 def test_an_extension_before_generation_0_was_done_starts_from_the_seed(tmp_path):

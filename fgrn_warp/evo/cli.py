@@ -186,7 +186,7 @@ def cmd_evolve(args, evaluator=None) -> int:
 
 
 def cmd_resume(args, evaluator=None) -> int:
-    from fgrn_warp.evo.evolution import begin_resume, check_resume, load_evolution, prepare_resume
+    from fgrn_warp.evo.evolution import begin_resume, build_resume, read_resume
 
     if evaluator is None:
         from fgrn_warp.evaluators import make_evaluator
@@ -199,20 +199,19 @@ def cmd_resume(args, evaluator=None) -> int:
             return evaluator
 
     # Every folder is read and its evaluator built before any manifest is touched.
-    loaded = [load_evolution(folder)[0] for folder in args.run_dirs]
-    if len({e.folder.resolve() for e in loaded}) != len(loaded):
-        raise EvolveError("resume: a run folder was given twice")
     generations = getattr(args, "generations", None)
-    for evolution in loaded:
-        check_resume(evolution, generations)
-        last = evolution.config.ga.generations if generations is None else generations
-        stop = getattr(args, "stop_after", None)
+    read = [read_resume(folder, generations) for folder in args.run_dirs]
+    if len({r.evolution.folder.resolve() for r in read}) != len(read):
+        raise EvolveError("resume: a run folder was given twice")
+    stop = getattr(args, "stop_after", None)
+    for evolution in (r.evolution for r in read):
+        last = evolution.config.ga.generations
         if stop is not None and evolution.generation < last and stop < evolution.generation:
             raise EvolveError(
                 f"{evolution.folder}: --stop-after {stop}, but generations 0..{evolution.generation - 1} are done "
                 f"already; give a generation of {evolution.generation}..{last - 1}"
             )
-    prepared = [prepare_resume(f, build, args.device, sys.argv, generations) for f in args.run_dirs]
+    prepared = [build_resume(r, build, args.device, sys.argv) for r in read]
     return _run([begin_resume(r) for r in prepared], args)  # written once every evaluator is built
 
 

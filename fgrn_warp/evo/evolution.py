@@ -311,10 +311,17 @@ def source_populations(config: ExperimentConfig) -> list[list[Genome]]:
 def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
     """Read and check everything in a run folder, writing nothing. Returns the
     Evolution (without an evaluator) where its checkpoint left it, and the manifest."""
-    folder = Path(folder)
+    evolution, manifest, _ = _load_evolution(Path(folder))
+    return evolution, manifest
+
+
+def _load_evolution(folder: Path) -> tuple[Evolution, dict, int]:
+    """`load_evolution`'s Evolution and manifest, and config.yaml's generations (fewer
+    than the Evolution's where an extension was cut short after its checkpoint)."""
     if not folder.is_dir():
         raise rf.RunFolderError(f"{folder}: no such run folder")
     config = rf.read_config(folder)
+    on_disk = config.ga.generations
     manifest = rf.read_json(folder / rf.MANIFEST, "manifest")
     if manifest.get("seed") != config.seed or len(manifest.get("runs", [])) != config.runs:
         raise rf.RunFolderError(
@@ -336,7 +343,7 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
                 f"{folder}: incomplete run folder: {rf.CHECKPOINT} is missing, but {derived[0]} records generations "
                 "done; restore the checkpoint (starting again would overwrite them)"
             )
-        return Evolution(folder, config, None, fresh_runs(config), 0, [], initial), manifest
+        return Evolution(folder, config, None, fresh_runs(config), 0, [], initial), manifest, on_disk
     path = folder / rf.CHECKPOINT
     data = rf.read_json(path, "checkpoint")
     # Compared as configs, not as mappings: a folder from before a config section existed
@@ -345,11 +352,20 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
         saved = ExperimentConfig.from_dict(data.get("config"), source=f"{path}: config")
     except ConfigError as exc:
         raise rf.RunFolderError(f"{path}: corrupt checkpoint: {exc}") from None
+    # `extends`: only in the checkpoint `begin_resume` writes before config.yaml, the
+    # generations it extends; the next checkpoint, written after config.yaml, drops it.
+    extends = data.pop("extends", None)
     if saved != config:
         if not _extends(saved, config):
             raise rf.RunFolderError(
                 f"{path}: the checkpoint's config differs from {folder / rf.CONFIG}; was config.yaml edited after "
                 "the run started?"
+            )
+        if extends != on_disk:  # config.yaml's generations lowered by hand, not an extension cut short
+            raise rf.RunFolderError(
+                f"{folder / rf.CONFIG}: field 'ga.generations' is {on_disk}, but {path} says "
+                f"{saved.ga.generations}; was config.yaml edited after the run started? A run is extended "
+                f"(resume --generations N), never cut: set it back to {saved.ga.generations}"
             )
         config = saved  # an extension cut short after its checkpoint: resume writes config.yaml anew
     data = _fields(data, CHECKPOINT_KEYS, str(path))
@@ -398,7 +414,7 @@ def load_evolution(folder: str | Path) -> tuple[Evolution, dict]:
         population = [_individual_from_dict(d, f"{where} individual {k}", generation) for k, d in enumerate(population)]
         best = _individual_from_dict(entry["best"], f"{where} best", generation)
         runs.append(RunState(i, rng, population, best, evaluations, invalid))
-    return Evolution(folder, config, None, runs, generation, history, initial), manifest
+    return Evolution(folder, config, None, runs, generation, history, initial), manifest, on_disk
 
 
 def _read_initial_populations(folder: Path, config: ExperimentConfig) -> list[list[Genome]]:
@@ -440,12 +456,39 @@ def resume_evolution(
 
 @dataclass
 class Resumption:
-    """A run folder read, checked and given its evaluator; nothing written yet."""
+    """A run folder read and checked for `resume` (`read_resume`), then given its
+    evaluator (`build_resume`); nothing written yet."""
 
     evolution: Evolution
     manifest: dict
     on_disk: int  # config.yaml's generations (the checkpoint's may be more: an extension cut short)
-    session: dict | None  # the manifest's new session (None: the folder is complete)
+    session: dict | None = None  # the manifest's new session, made with the evaluator
+
+
+def read_resume(folder: str | Path, generations: int | None = None) -> Resumption:
+    """A run folder read and checked as `resume` (with `--generations N`: extended to N)
+    takes it; it writes nothing and builds no evaluator."""
+    evolution, manifest, on_disk = _load_evolution(Path(folder))
+    check_resume(evolution, generations)
+    if generations is not None and generations != evolution.config.ga.generations:
+        evolution.config = replace(evolution.config, ga=replace(evolution.config.ga, generations=generations))
+    return Resumption(evolution, manifest, on_disk)
+
+
+def build_resume(
+    resumption: Resumption,
+    make_evaluator: Callable[[ExperimentConfig], Evaluator],
+    device: str | None = None,
+    argv: list[str] | None = None,
+) -> Resumption:
+    """The resumption given its evaluator and its session record (a complete folder
+    needs neither)."""
+    evolution = resumption.evolution
+    if not evolution.complete:
+        config = evolution.config
+        evolution.evaluator = make_evaluator(config if device is None else replace(config, device=device))
+        resumption.session = rf.session_record(evolution.evaluator.device_name, evolution.generation, argv)
+    return resumption
 
 
 def prepare_resume(
@@ -455,31 +498,25 @@ def prepare_resume(
     argv: list[str] | None = None,
     generations: int | None = None,
 ) -> Resumption:
-    evolution, manifest = load_evolution(folder)
-    check_resume(evolution, generations)
-    on_disk = rf.read_config(evolution.folder).ga.generations
-    if generations is not None and generations != evolution.config.ga.generations:
-        evolution.config = replace(evolution.config, ga=replace(evolution.config.ga, generations=generations))
-    if evolution.complete:
-        return Resumption(evolution, manifest, on_disk, None)
-    config = evolution.config
-    evolution.evaluator = make_evaluator(config if device is None else replace(config, device=device))
-    session = rf.session_record(evolution.evaluator.device_name, evolution.generation, argv)
-    return Resumption(evolution, manifest, on_disk, session)
+    return build_resume(read_resume(folder, generations), make_evaluator, device, argv)
 
 
 def begin_resume(resumption: Resumption) -> Evolution:
     """Write what the resumption changes (an extension: the checkpoint, then config.yaml,
     then the manifest; the old summary goes), and the files derived from the checkpoint."""
     evolution, manifest, session = resumption.evolution, resumption.manifest, resumption.session
-    if session is None:
+    if evolution.complete:
         return evolution
+    if session is None:
+        raise ValueError(f"{evolution.folder}: begin_resume before build_resume")
     config, before = evolution.config, resumption.on_disk
     if config.ga.generations != before:
-        # The checkpoint first: one with more generations than config.yaml is an extension
-        # cut short (`load_evolution` takes it; a hand edit of config.yaml cannot make one).
+        # The checkpoint first, saying what it extends: one with more generations than
+        # config.yaml and that mark is an extension cut short (`load_evolution` takes it;
+        # a hand edit of config.yaml's generations is refused).
         if evolution.generation > 0:
-            rf.atomic_write_json(evolution.folder / rf.CHECKPOINT, evolution.checkpoint(), indent=None)
+            checkpoint = dict(evolution.checkpoint(), extends=before)
+            rf.atomic_write_json(evolution.folder / rf.CHECKPOINT, checkpoint, indent=None)
         first = (evolution.folder / rf.CONFIG).read_text(encoding="utf-8").splitlines()[0]
         header = first if first.startswith("#") else f"# Resolved from {config.source}."
         extended = f" Extended from {before} to {config.ga.generations} generations by resume."
