@@ -4,6 +4,7 @@ import argparse
 import csv
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 from evolving import run_to_end
@@ -555,6 +556,31 @@ def test_an_extension_stopped_after_its_checkpoint_resumes_to_the_longer_run(tmp
     assert checkpoint_without_timing(uninterrupted) == checkpoint_without_timing(longer.folder)
     assert rf.read_config(uninterrupted).ga.generations == 9
     assert (uninterrupted / "summary.md").read_text() == (longer.folder / "summary.md").read_text()
+
+
+def test_an_extension_stopped_before_its_manifest_resumes_to_the_longer_run(tmp_path, uninterrupted, monkeypatch):
+    """Killed after config.yaml (extended) but before the manifest: the plain `resume`
+    goes on to the longer run, and the manifest's evaluation count is the longer run's."""
+    from fgrn_warp.evo import run_folder as rf
+
+    longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
+    write = rf.atomic_write_json
+
+    def killed_at_the_manifest(path, *args, **kwargs):
+        if Path(path).name == "manifest.json":
+            raise KeyboardInterrupt
+        return write(path, *args, **kwargs)
+
+    with monkeypatch.context() as m:
+        m.setattr(rf, "atomic_write_json", killed_at_the_manifest)
+        with pytest.raises(KeyboardInterrupt):
+            resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(), generations=9)
+    assert rf.read_config(uninterrupted).ga.generations == 9
+    run_to_end(resume_evolution(uninterrupted, lambda config: SyntheticEvaluator()))
+    assert csv_without_timing(uninterrupted) == csv_without_timing(longer.folder)
+    assert checkpoint_without_timing(uninterrupted) == checkpoint_without_timing(longer.folder)
+    manifests = [json.loads((f / "manifest.json").read_text()) for f in (uninterrupted, longer.folder)]
+    assert manifests[0]["evaluations_per_run"] == manifests[1]["evaluations_per_run"]
 
 
 @pytest.mark.parametrize("stop_after", [2, None])

@@ -522,8 +522,10 @@ def begin_resume(resumption: Resumption) -> Evolution:
         extended = f" Extended from {before} to {config.ga.generations} generations by resume."
         rf.write_config(evolution.folder, config, header + extended)
         (evolution.folder / rf.SUMMARY).unlink(missing_ok=True)  # the shorter run's; the end writes the new one
-        manifest["evaluations_per_run"] = config.ga.evaluations
         session["generations"] = [before, config.ga.generations]  # extended from, to
+    # From the config, always: a resume stopped after config.yaml but before this file
+    # left the shorter run's count here.
+    manifest["evaluations_per_run"] = config.ga.evaluations
     manifest.setdefault("sessions", []).append(session)
     rf.atomic_write_json(evolution.folder / rf.MANIFEST, manifest)
     if evolution.generation > 0:
