@@ -4,7 +4,6 @@ import argparse
 import csv
 import json
 from dataclasses import replace
-from pathlib import Path
 
 import pytest
 from evolving import run_to_end
@@ -558,25 +557,29 @@ def test_an_extension_stopped_after_its_checkpoint_resumes_to_the_longer_run(tmp
     assert (uninterrupted / "summary.md").read_text() == (longer.folder / "summary.md").read_text()
 
 
-def test_an_extension_stopped_before_its_manifest_resumes_to_the_longer_run(tmp_path, uninterrupted, monkeypatch):
-    """Killed after config.yaml (extended) but before the manifest: the plain `resume`
-    goes on to the longer run, and the manifest's evaluation count is the longer run's."""
+def test_an_extension_stopped_after_its_config_resumes_to_the_longer_run(tmp_path, uninterrupted, monkeypatch):
+    """Killed right after config.yaml (extended), before the summary went and the
+    manifest was written: the plain `resume` goes on to the longer run; the shorter
+    run's summary goes and the manifest's evaluation count is the longer run's."""
     from fgrn_warp.evo import run_folder as rf
 
     longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
-    write = rf.atomic_write_json
+    write = rf.write_config
 
-    def killed_at_the_manifest(path, *args, **kwargs):
-        if Path(path).name == "manifest.json":
-            raise KeyboardInterrupt
-        return write(path, *args, **kwargs)
+    def killed_after_writing(*args, **kwargs):
+        write(*args, **kwargs)
+        raise KeyboardInterrupt
 
     with monkeypatch.context() as m:
-        m.setattr(rf, "atomic_write_json", killed_at_the_manifest)
+        m.setattr(rf, "write_config", killed_after_writing)
         with pytest.raises(KeyboardInterrupt):
             resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(), generations=9)
+    assert (uninterrupted / "summary.md").exists()
     assert rf.read_config(uninterrupted).ga.generations == 9
-    run_to_end(resume_evolution(uninterrupted, lambda config: SyntheticEvaluator()))
+    extended = resume_evolution(uninterrupted, lambda config: SyntheticEvaluator())
+    assert not (uninterrupted / "summary.md").exists()  # the shorter run's, gone before the run goes on
+    run_to_end(extended)
+    assert (uninterrupted / "summary.md").read_text() == (longer.folder / "summary.md").read_text()
     assert csv_without_timing(uninterrupted) == csv_without_timing(longer.folder)
     assert checkpoint_without_timing(uninterrupted) == checkpoint_without_timing(longer.folder)
     manifests = [json.loads((f / "manifest.json").read_text()) for f in (uninterrupted, longer.folder)]

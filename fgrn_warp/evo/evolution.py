@@ -503,7 +503,8 @@ def prepare_resume(
 
 def begin_resume(resumption: Resumption) -> Evolution:
     """Write what the resumption changes (an extension: the checkpoint, then config.yaml,
-    then the manifest; the old summary goes), and the files derived from the checkpoint."""
+    then the manifest) and the files derived from the checkpoint; remove the summary
+    a shorter run left."""
     evolution, manifest, session = resumption.evolution, resumption.manifest, resumption.session
     if evolution.complete:
         return evolution
@@ -521,10 +522,10 @@ def begin_resume(resumption: Resumption) -> Evolution:
         header = first if first.startswith("#") else f"# Resolved from {config.source}."
         extended = f" Extended from {before} to {config.ga.generations} generations by resume."
         rf.write_config(evolution.folder, config, header + extended)
-        (evolution.folder / rf.SUMMARY).unlink(missing_ok=True)  # the shorter run's; the end writes the new one
         session["generations"] = [before, config.ga.generations]  # extended from, to
-    # From the config, always: a resume stopped after config.yaml but before this file
-    # left the shorter run's count here.
+    # Both from what is being resumed, always: a resume stopped after config.yaml left
+    # the shorter run's summary (the end writes the new one) and count.
+    (evolution.folder / rf.SUMMARY).unlink(missing_ok=True)
     manifest["evaluations_per_run"] = config.ga.evaluations
     manifest.setdefault("sessions", []).append(session)
     rf.atomic_write_json(evolution.folder / rf.MANIFEST, manifest)
