@@ -3,6 +3,7 @@
 import argparse
 import csv
 import json
+import shutil
 from dataclasses import replace
 
 import pytest
@@ -117,6 +118,12 @@ def edit_json(path, change):
     path.write_text(json.dumps(data))
 
 
+def younger(runs):
+    """A survivor (age > 0) made a generation younger than its birth allows."""
+    old = next(ind for run in runs for ind in run["population"] if ind["age"] > 0)
+    old["age"] -= 1
+
+
 @pytest.mark.parametrize(
     "damage, message",
     [
@@ -141,6 +148,7 @@ def edit_json(path, change):
             lambda f: (f / "config.yaml").write_text(
                 (f / "config.yaml").read_text().replace("lifespan: 10", "lifespan: 9")
             ),
+            r"differs from .*config.yaml in field 'ga.lifespan' \(10 in the checkpoint, 9 in config.yaml\); "
             "was config.yaml edited",
         ),
         (
@@ -189,6 +197,66 @@ def edit_json(path, change):
             lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1]["rng"].update(state="x")),
             r"run 1: corrupt checkpoint: field 'rng' is not a PCG64 state",
         ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1]["rng"]["state"].update(state=-1)),
+            r"run 1: corrupt checkpoint: field 'rng' is not a PCG64 state",
+        ),
+        # What the GA's bookkeeping makes true: counts, ages, ranking, the best so far, the history.
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0].update(evaluations=99)),
+            r"run 0: corrupt checkpoint: field 'evaluations' is 99; generations 0..2 of ga.population 8 and "
+            r"ga.children 6 make 20",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: younger(d["runs"])),
+            r"run \d individual \d+: corrupt checkpoint: field 'age' is \d+; born in generation \d, after "
+            r"generation 2 it is \d \(below ga.lifespan 10\)",
+        ),
+        (
+            lambda f: edit_json(
+                f / "checkpoint.json",
+                lambda d: d["runs"][0]["population"][3].update(velocity=d["runs"][0]["best"]["velocity"]),
+            ),
+            r"run 0 individual 3: corrupt checkpoint: field 'velocity' is .*, above individual 2's .*; the "
+            "population is ranked best first",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1]["best"].update(velocity=-1.0)),
+            r"run 1 best: corrupt checkpoint: field 'velocity' is -1.0, below the population's best",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["history"][0].update(bogus=1)),
+            r"field 'history' row 0: corrupt checkpoint: unknown field 'bogus'",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["history"][3].update(best="fast")),
+            r"field 'history' row 3: corrupt checkpoint: field 'best' is 'fast', expected a finite number",
+        ),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["history"][2].update(generation=5)),
+            r"field 'history' row 2: corrupt checkpoint: fields 'generation', 'run' are 5, 0, expected 1, 0",
+        ),
+        # The manifest agrees with config.yaml on what no resume changes.
+        (
+            lambda f: edit_json(f / "manifest.json", lambda d: d.update(robot="quadruped")),
+            r"manifest.json: field 'robot' is 'quadruped', config.yaml says 'crawler'",
+        ),
+        (
+            lambda f: edit_json(f / "manifest.json", lambda d: d["fgrn"].update(command_threshold=0.5)),
+            r"manifest.json: field 'fgrn' is .*, config.yaml says",
+        ),
+        (
+            lambda f: edit_json(f / "manifest.json", lambda d: d.update(sessions=3)),
+            r"manifest.json: field 'sessions' is 3, expected a list of mappings",
+        ),
+        (
+            lambda f: edit_json(f / "manifest.json", lambda d: d.update(runs=2)),
+            r"manifest.json: field 'runs' is 2, expected a list of the runs' seeds",
+        ),
+        (
+            lambda f: edit_json(f / "manifest.json", lambda d: d["runs"].pop()),
+            r"manifest.json: field 'runs' holds 1 runs, config.yaml says 2",
+        ),
         # The checkpoint lost but generations recorded: refused, not started again from the seed.
         (lambda f: (f / "checkpoint.json").unlink(), "checkpoint.json is missing, but generations.csv records"),
         (lambda f: (f / "config.yaml").unlink(), "config.yaml is missing"),
@@ -224,6 +292,20 @@ def test_resume_repairs_files_derived_from_the_checkpoint(tmp_path, stopped, uni
     (stopped / "run-00" / "best.json").unlink()
     run_to_end(resume_evolution(stopped, lambda config: SyntheticEvaluator()))
     assert_same_run(stopped, uninterrupted)
+
+
+def test_resume_repairs_a_complete_folder_killed_before_its_derived_files(tmp_path, uninterrupted):
+    """Killed after the last generation's checkpoint, before generations.csv and the
+    best files: `resume` rewrites them from the checkpoint before the summary is made."""
+    reference = tmp_path / "reference"
+    shutil.copytree(uninterrupted, reference)
+    rows = (uninterrupted / "generations.csv").read_text().splitlines(keepends=True)
+    (uninterrupted / "generations.csv").write_text("".join(rows[:-2]))  # the last generation's two runs missing
+    (uninterrupted / "run-00" / "best.json").unlink()
+    (uninterrupted / "summary.md").unlink()
+    args = parse(["resume", str(uninterrupted), "--quiet"])
+    assert args.run(args) == 0
+    assert_same_run(uninterrupted, reference)
 
 
 def parse(argv):
@@ -602,6 +684,23 @@ def test_lowering_config_generations_by_hand_is_refused_and_writes_nothing(tmp_p
     with pytest.raises(RunFolderError, match=message):
         cli.cmd_resume(parse(["resume", str(folder), "--generations", "9", "--quiet"]), evaluator=SyntheticEvaluator())
     assert snapshot(folder) == before
+
+
+def test_lowering_generations_back_during_an_extension_is_refused(uninterrupted):
+    """Stopped inside an extension's first generation (its checkpoint still carries the
+    mark), config.yaml set back by hand to the shorter run's generations: refused, not
+    taken for an extension cut short before config.yaml."""
+    from fgrn_warp.evo import run_folder as rf
+
+    with pytest.raises(RuntimeError, match="interrupted"):
+        run_to_end(resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(fail_after=0), generations=9))
+    assert json.loads((uninterrupted / "checkpoint.json").read_text())["extends"] == 6
+    config = rf.read_config(uninterrupted)
+    rf.write_config(uninterrupted, replace(config, ga=replace(config.ga, generations=6)))
+    before = snapshot(uninterrupted)
+    with pytest.raises(RunFolderError, match=r"field 'ga\.generations' is 6, but .* says 9; .* set it back to 9"):
+        resume_evolution(uninterrupted, lambda config: SyntheticEvaluator())
+    assert snapshot(uninterrupted) == before
 
 
 def test_an_extension_before_generation_0_was_done_starts_from_the_seed(tmp_path):

@@ -323,11 +323,7 @@ def _load_evolution(folder: Path) -> tuple[Evolution, dict, int]:
     config = rf.read_config(folder)
     on_disk = config.ga.generations
     manifest = rf.read_json(folder / rf.MANIFEST, "manifest")
-    if manifest.get("seed") != config.seed or len(manifest.get("runs", [])) != config.runs:
-        raise rf.RunFolderError(
-            f"{folder}: {rf.MANIFEST} (seed {manifest.get('seed')}) does not match {rf.CONFIG} (seed {config.seed}, "
-            f"{config.runs} runs)"
-        )
+    _check_manifest(manifest, config, folder)
     initial = None if config.continue_from is None else _read_initial_populations(folder, config)
     if not (folder / rf.CHECKPOINT).exists():
         # The checkpoint is written before the files derived from it: with none of those
@@ -357,11 +353,15 @@ def _load_evolution(folder: Path) -> tuple[Evolution, dict, int]:
     extends = data.pop("extends", None)
     if saved != config:
         if not _extends(saved, config):
+            field, ours, theirs = _first_difference(saved.to_dict(), config.to_dict())
             raise rf.RunFolderError(
-                f"{path}: the checkpoint's config differs from {folder / rf.CONFIG}; was config.yaml edited after "
-                "the run started?"
+                f"{path}: the checkpoint's config differs from {folder / rf.CONFIG} in field {field!r} ({ours!r} in "
+                f"the checkpoint, {theirs!r} in {rf.CONFIG}); was config.yaml edited after the run started?"
             )
-        if extends != on_disk:  # config.yaml's generations lowered by hand, not an extension cut short
+        # An extension cut short: marked, and config.yaml never written with the longer
+        # run's generations (the manifest's session records that it was).
+        written = any(x.get("generations") == [on_disk, saved.ga.generations] for x in manifest.get("sessions", []))
+        if extends != on_disk or written:  # config.yaml's generations lowered by hand
             raise rf.RunFolderError(
                 f"{folder / rf.CONFIG}: field 'ga.generations' is {on_disk}, but {path} says "
                 f"{saved.ga.generations}; was config.yaml edited after the run started? A run is extended "
@@ -382,8 +382,8 @@ def _load_evolution(folder: Path) -> tuple[Evolution, dict, int]:
             f"{path}: corrupt checkpoint: field 'history' holds {count} rows, {generation} generations of "
             f"{config.runs} runs make {generation * config.runs}"
         )
-    if any(not isinstance(row, dict) for row in history):
-        raise rf.RunFolderError(f"{path}: corrupt checkpoint: field 'history' holds a row that is not a mapping")
+    for j, row in enumerate(history):
+        _check_history_row(row, j, config.runs, f"{path}: field 'history' row {j}")
     runs = []
     for i, entry in enumerate(entries):
         where = f"{path}: run {i}"
@@ -391,11 +391,17 @@ def _load_evolution(folder: Path) -> tuple[Evolution, dict, int]:
         if entry["run"] != i:
             raise rf.RunFolderError(f"{where}: corrupt checkpoint: field 'run' is {entry['run']!r}, expected {i}")
         evaluations = _integer(entry, "evaluations", where, 1)
+        made = config.ga.population + (generation - 1) * config.ga.children  # P, then K a generation
+        if evaluations != made:
+            raise rf.RunFolderError(
+                f"{where}: corrupt checkpoint: field 'evaluations' is {evaluations}; generations 0..{generation - 1} "
+                f"of ga.population {config.ga.population} and ga.children {config.ga.children} make {made}"
+            )
         invalid = _integer(entry, "invalid", where, 0, evaluations)
         rng = np.random.default_rng(run_seed_sequence(config.seed, i))
         try:
             rng.bit_generator.state = entry["rng"]
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
             raise rf.RunFolderError(
                 f"{where}: corrupt checkpoint: field 'rng' is not a {type(rng.bit_generator).__name__} state ({exc})"
             ) from None
@@ -413,8 +419,96 @@ def _load_evolution(folder: Path) -> tuple[Evolution, dict, int]:
             )
         population = [_individual_from_dict(d, f"{where} individual {k}", generation) for k, d in enumerate(population)]
         best = _individual_from_dict(entry["best"], f"{where} best", generation)
+        _check_population(population, best, generation, config, where)
         runs.append(RunState(i, rng, population, best, evaluations, invalid))
     return Evolution(folder, config, None, runs, generation, history, initial), manifest, on_disk
+
+
+def _check_manifest(manifest: dict, config: ExperimentConfig, folder: Path) -> None:
+    """The manifest agrees with config.yaml on what no resume changes; its lists are lists."""
+    path = folder / rf.MANIFEST
+    runs, sessions = manifest.get("runs"), manifest.get("sessions", [])
+    if not isinstance(runs, list):
+        raise rf.RunFolderError(f"{path}: field 'runs' is {runs!r}, expected a list of the runs' seeds")
+    if len(runs) != config.runs:
+        raise rf.RunFolderError(f"{path}: field 'runs' holds {len(runs)} runs, {rf.CONFIG} says {config.runs}")
+    if not isinstance(sessions, list) or not all(isinstance(x, dict) for x in sessions):
+        raise rf.RunFolderError(f"{path}: field 'sessions' is {sessions!r}, expected a list of mappings")
+    expected = {"seed": config.seed, "experiment": config.name, "robot": config.robot, "fgrn": config.fgrn.to_dict()}
+    for key, value in expected.items():
+        if (key in manifest or key != "fgrn") and manifest.get(key) != value:  # folders before `fgrn:` lack it
+            raise rf.RunFolderError(f"{path}: field {key!r} is {manifest.get(key)!r}, {rf.CONFIG} says {value!r}")
+
+
+def _first_difference(a, b, prefix: str = ""):
+    """(dotted field, a's value, b's value) of the first field where the mappings differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in [*a, *(k for k in b if k not in a)]:
+            if a.get(key) != b.get(key):
+                return _first_difference(a.get(key), b.get(key), f"{prefix}{key}.")
+    return prefix.rstrip("."), a, b
+
+
+HISTORY_INTEGERS = ("generation", "run", "evaluated", "invalid", "evaluations")
+HISTORY_VELOCITIES = ("best", "mean", "std", "best_ever")
+
+
+def _check_history_row(row, j: int, runs: int, where: str) -> None:
+    """Row `j` of the checkpoint's history: a generations.csv row (GenerationStats),
+    generation-major, `runs` rows a generation."""
+    if not isinstance(row, dict):
+        raise rf.RunFolderError(f"{where}: corrupt checkpoint: expected a mapping, got {type(row).__name__}")
+    missing = [c for c in GenerationStats.COLUMNS if c not in row]
+    unknown = sorted(set(row) - set(GenerationStats.COLUMNS))
+    if missing or unknown:
+        problem = f"field {missing[0]!r} is missing" if missing else f"unknown field {unknown[0]!r}"
+        raise rf.RunFolderError(f"{where}: corrupt checkpoint: {problem}")
+    for key in HISTORY_INTEGERS:
+        _integer(row, key, where)
+    if (row["generation"], row["run"]) != (j // runs, j % runs):
+        raise rf.RunFolderError(
+            f"{where}: corrupt checkpoint: fields 'generation', 'run' are {row['generation']}, {row['run']}, "
+            f"expected {j // runs}, {j % runs}"
+        )
+    for key in HISTORY_VELOCITIES:
+        if not is_finite_number(row[key]):
+            raise rf.RunFolderError(
+                f"{where}: corrupt checkpoint: field {key!r} is {row[key]!r}, expected a finite number"
+            )
+    rate = row["evaluations_per_s"]
+    if isinstance(rate, bool) or not isinstance(rate, int | float) or not rate >= 0:
+        raise rf.RunFolderError(
+            f"{where}: corrupt checkpoint: field 'evaluations_per_s' is {rate!r}, expected a number ≥ 0"
+        )
+    if not isinstance(row["invalid_reasons"], str):
+        raise rf.RunFolderError(
+            f"{where}: corrupt checkpoint: field 'invalid_reasons' is {row['invalid_reasons']!r}, expected a string"
+        )
+
+
+def _check_population(
+    population: list[Individual], best: Individual, generation: int, config: ExperimentConfig, where: str
+) -> None:
+    """What the GA's own bookkeeping makes true of a run's checkpointed population: each
+    individual aged once a generation since its birth and below the lifespan, the
+    population ranked best first, the best so far at least its best."""
+    for k, ind in enumerate(population):
+        if ind.age != generation - 1 - ind.born or ind.age >= config.ga.lifespan:
+            raise rf.RunFolderError(
+                f"{where} individual {k}: corrupt checkpoint: field 'age' is {ind.age}; born in generation "
+                f"{ind.born}, after generation {generation - 1} it is {generation - 1 - ind.born} "
+                f"(below ga.lifespan {config.ga.lifespan})"
+            )
+        if k and ind.velocity > population[k - 1].velocity:
+            raise rf.RunFolderError(
+                f"{where} individual {k}: corrupt checkpoint: field 'velocity' is {ind.velocity!r}, above individual "
+                f"{k - 1}'s {population[k - 1].velocity!r}; the population is ranked best first"
+            )
+    if best.velocity < population[0].velocity:
+        raise rf.RunFolderError(
+            f"{where} best: corrupt checkpoint: field 'velocity' is {best.velocity!r}, below the population's best "
+            f"{population[0].velocity!r}"
+        )
 
 
 def _read_initial_populations(folder: Path, config: ExperimentConfig) -> list[list[Genome]]:
@@ -445,8 +539,9 @@ def resume_evolution(
     with the evaluator `make_evaluator` builds for its config (`device` overrides the
     config's for the rest of the run; recorded in the manifest, the config stays as it
     was). A complete folder whose summary is missing (interrupted while writing its
-    report) comes back complete and without an evaluator: its listeners' `finished`
-    writes the rest (`fgrn_warp.evo.listeners.drive`). `generations` extends the run
+    report) comes back complete and without an evaluator, its generations.csv and best
+    files rewritten from the checkpoint: its listeners' `finished` writes the rest
+    (`fgrn_warp.evo.listeners.drive`). `generations` extends the run
     (`check_extension`), finished or not, to that many generations: config.yaml says so
     and the manifest's new session records it; the result is a run of that many
     generations uninterrupted. `prepare_resume` then `begin_resume`: nothing is written
@@ -507,6 +602,7 @@ def begin_resume(resumption: Resumption) -> Evolution:
     a shorter run left."""
     evolution, manifest, session = resumption.evolution, resumption.manifest, resumption.session
     if evolution.complete:
+        write_derived(evolution)  # killed after the last checkpoint, before these (the summary reads them)
         return evolution
     if session is None:
         raise ValueError(f"{evolution.folder}: begin_resume before build_resume")
