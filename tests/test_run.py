@@ -631,6 +631,14 @@ def test_an_extension_stopped_after_its_checkpoint_resumes_to_the_longer_run(tmp
             resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(), generations=9)
     assert json.loads((uninterrupted / "checkpoint.json").read_text())["config"]["ga"]["generations"] == 9
     assert rf.read_config(uninterrupted).ga.generations == 6
+    before = snapshot(uninterrupted)
+    with pytest.raises(
+        RunFolderError,
+        match=r"--generations 8 is below the 9 generations of the extension its "
+        r"checkpoint began \(config.yaml still says 6: stopped before it was written\)",
+    ):
+        resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(), generations=8)
+    assert snapshot(uninterrupted) == before
     run_to_end(resume_evolution(uninterrupted, lambda config: SyntheticEvaluator()))
     assert "extends" not in json.loads((uninterrupted / "checkpoint.json").read_text())
     assert csv_without_timing(uninterrupted) == csv_without_timing(longer.folder)

@@ -564,6 +564,13 @@ def read_resume(folder: str | Path, generations: int | None = None) -> Resumptio
     """A run folder read and checked as `resume` (with `--generations N`: extended to N)
     takes it; it writes nothing and builds no evaluator."""
     evolution, manifest, on_disk = _load_evolution(Path(folder))
+    longer = evolution.config.ga.generations
+    if generations is not None and on_disk != longer and generations < longer:
+        raise rf.RunFolderError(
+            f"{evolution.folder}: --generations {generations} is below the {longer} generations of the extension "
+            f"its checkpoint began ({rf.CONFIG} still says {on_disk}: stopped before it was written); a run is "
+            f"extended, never cut: give {longer} or more, or none"
+        )
     check_resume(evolution, generations)
     if generations is not None and generations != evolution.config.ga.generations:
         evolution.config = replace(evolution.config, ga=replace(evolution.config.ga, generations=generations))
