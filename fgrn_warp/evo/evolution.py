@@ -456,13 +456,7 @@ HISTORY_VELOCITIES = ("best", "mean", "std", "best_ever")
 def _check_history_row(row, j: int, runs: int, where: str) -> None:
     """Row `j` of the checkpoint's history: a generations.csv row (GenerationStats),
     generation-major, `runs` rows a generation."""
-    if not isinstance(row, dict):
-        raise rf.RunFolderError(f"{where}: corrupt checkpoint: expected a mapping, got {type(row).__name__}")
-    missing = [c for c in GenerationStats.COLUMNS if c not in row]
-    unknown = sorted(set(row) - set(GenerationStats.COLUMNS))
-    if missing or unknown:
-        problem = f"field {missing[0]!r} is missing" if missing else f"unknown field {unknown[0]!r}"
-        raise rf.RunFolderError(f"{where}: corrupt checkpoint: {problem}")
+    row = _fields(row, frozenset(GenerationStats.COLUMNS), where)
     for key in HISTORY_INTEGERS:
         _integer(row, key, where)
     if (row["generation"], row["run"]) != (j // runs, j % runs):
