@@ -732,6 +732,28 @@ def test_an_extension_before_generation_0_was_done_starts_from_the_seed(tmp_path
     assert checkpoint_without_timing(cut.folder) == checkpoint_without_timing(longer.folder)
 
 
+def test_an_evolve_stopped_before_its_manifest_restarts_from_the_seed(tmp_path, uninterrupted, monkeypatch):
+    """Killed between config.yaml and manifest.json, nothing computed: `resume` writes
+    the manifest `evolve` would have written and the run is the uninterrupted one."""
+    from fgrn_warp.evo import run_folder as rf
+
+    def killed(*args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rf, "new_manifest", killed)
+    with pytest.raises(KeyboardInterrupt):
+        start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator())
+    monkeypatch.undo()
+    (folder,) = (tmp_path / "cut").iterdir()
+    assert [p.name for p in folder.iterdir()] == ["config.yaml"]
+    run_to_end(resume_evolution(folder, lambda config: SyntheticEvaluator()))
+    assert_same_run(folder, uninterrupted)
+    manifest, whole = (json.loads((f / "manifest.json").read_text()) for f in (folder, uninterrupted))
+    assert [s["start_generation"] for s in manifest.pop("sessions")] == [0]
+    whole.pop("sessions")
+    assert manifest == whole
+
+
 def test_an_extension_stopped_at_its_end_writes_the_longer_runs_summary(tmp_path, uninterrupted):
     """The shorter run's summary goes with the extension: killed after the last
     generation's checkpoint but before the report, `resume` writes the new one."""

@@ -270,7 +270,7 @@ def start_evolution(
         }
         rf.atomic_write_json(folder / rf.INITIAL_POPULATION, record, indent=None)
     session = rf.session_record(evaluator.device_name, 0, argv)
-    rf.atomic_write_json(folder / rf.MANIFEST, rf.new_manifest(config, seed_records(config), session))
+    rf.atomic_write_json(folder / rf.MANIFEST, rf.new_manifest(config, seed_records(config), [session]))
     return Evolution(folder, config, evaluator, fresh_runs(config), 0, [], initial)
 
 
@@ -322,18 +322,22 @@ def _load_evolution(folder: Path) -> tuple[Evolution, dict, int]:
         raise rf.RunFolderError(f"{folder}: no such run folder")
     config = rf.read_config(folder)
     on_disk = config.ga.generations
-    manifest = rf.read_json(folder / rf.MANIFEST, "manifest")
-    _check_manifest(manifest, config, folder)
+    started = (folder / rf.CHECKPOINT).exists()
+    derived = [
+        p.relative_to(folder) for p in (folder / rf.GENERATIONS, *sorted(folder.glob("run-*/best.json"))) if p.exists()
+    ]
+    if (folder / rf.MANIFEST).exists() or started or derived:
+        manifest = rf.read_json(folder / rf.MANIFEST, "manifest")
+        _check_manifest(manifest, config, folder)
+    else:
+        # `evolve` stopped between config.yaml and manifest.json: nothing was computed,
+        # and the manifest is the one it would have written, less its session.
+        manifest = rf.new_manifest(config, seed_records(config), [])
     initial = None if config.continue_from is None else _read_initial_populations(folder, config)
-    if not (folder / rf.CHECKPOINT).exists():
+    if not started:
         # The checkpoint is written before the files derived from it: with none of those
         # either, the run was interrupted before generation 0 was done and the seed alone
         # determines the state; with them, the checkpoint was lost and so is the state.
-        derived = [
-            p.relative_to(folder)
-            for p in (folder / rf.GENERATIONS, *sorted(folder.glob("run-*/best.json")))
-            if p.exists()
-        ]
         if derived:
             raise rf.RunFolderError(
                 f"{folder}: incomplete run folder: {rf.CHECKPOINT} is missing, but {derived[0]} records generations "

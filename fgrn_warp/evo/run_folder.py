@@ -336,7 +336,7 @@ def session_record(device_name: str, start_generation: int, argv: list[str] | No
     }
 
 
-def new_manifest(config: ExperimentConfig, seeds: list[dict], session: dict) -> dict:
+def new_manifest(config: ExperimentConfig, seeds: list[dict], sessions: list[dict]) -> dict:
     return {
         "format": RUN_FORMAT,
         "experiment": config.name,
@@ -348,7 +348,7 @@ def new_manifest(config: ExperimentConfig, seeds: list[dict], session: dict) -> 
         "packages": package_versions(),
         "git": git_commit(),
         "platform": platform.platform(),
-        "sessions": [session],  # the first `evolve`, then one per `resume`
+        "sessions": sessions,  # the first `evolve`, then one per `resume`
     }
 
 
