@@ -265,11 +265,11 @@ def measure_champion(record: dict, evaluator=None, n_worlds: int = 1) -> list[Me
     return [Measurement(float(v), (float(d[0]), float(d[1]))) for v, d in zip(result.velocity, moved)]
 
 
-def _spread(reference: Measurement, measurements) -> tuple[float, float]:
-    """The largest relative velocity change and the largest heading change (degrees) of
-    `measurements` against `reference`."""
+def _spread(reference: Measurement, measurements) -> tuple[float, list[float]]:
+    """The largest relative velocity change of `measurements` against `reference`, and
+    each one's heading change (degrees)."""
     spread = max(abs(m.velocity - reference.velocity) for m in measurements) / reference.velocity
-    return spread, max(m.heading_from(reference.displacement) for m in measurements)
+    return spread, [m.heading_from(reference.displacement) for m in measurements]
 
 
 def _tolerances(spread: float, heading_spread_deg: float) -> dict:
@@ -283,14 +283,14 @@ def _tolerances(spread: float, heading_spread_deg: float) -> dict:
 def world_spread(reference: Measurement, worlds: list[Measurement]) -> dict:
     """How far velocity and heading move with the world index alone, and the
     tolerances they give."""
-    spread, heading = _spread(reference, worlds)
+    spread, headings = _spread(reference, worlds)
     return {
         "worlds": len(worlds),
         "velocities": [m.velocity for m in worlds],
-        "headings_deg": [m.heading_from(reference.displacement) for m in worlds],
+        "headings_deg": headings,
         "spread": spread,
-        "heading_spread_deg": heading,
-        **_tolerances(spread, heading),
+        "heading_spread_deg": max(headings),
+        **_tolerances(spread, max(headings)),
         "rule": f"tolerance = max({SPREAD_FACTOR:g} x spread, {MIN_TOLERANCE:g}), spread = max over world "
         f"indices 0..{len(worlds) - 1} of |v_w - cpu_velocity| / cpu_velocity; heading_tolerance_deg = "
         f"max({SPREAD_FACTOR:g} x heading_spread_deg, {MIN_HEADING_DEG:g}), heading_spread_deg = the "
@@ -302,13 +302,13 @@ def host_spread(reference: Measurement, builds: dict[str, Measurement], host_cpu
     """How far velocity and heading move, against the record, with the code the CPU runs:
     `builds` are the champion measured on `host_cpu` with Warp's CPU kernels built for
     several targets (benchmarks/host_spread.py), the rounding another CPU model gives."""
-    spread, heading = _spread(reference, builds.values())
+    spread, headings = _spread(reference, builds.values())
     return {
         "host_cpu": host_cpu,
         "velocities": {name: m.velocity for name, m in builds.items()},
-        "headings_deg": {name: m.heading_from(reference.displacement) for name, m in builds.items()},
+        "headings_deg": dict(zip(builds, headings)),
         "spread": spread,
-        "heading_spread_deg": heading,
+        "heading_spread_deg": max(headings),
     }
 
 
