@@ -562,14 +562,7 @@ def read_resume(folder: str | Path, generations: int | None = None) -> Resumptio
     """A run folder read and checked as `resume` (with `--generations N`: extended to N)
     takes it; it writes nothing and builds no evaluator."""
     evolution, manifest, on_disk = _load_evolution(Path(folder))
-    longer = evolution.config.ga.generations
-    if generations is not None and on_disk != longer and generations < longer:
-        raise rf.RunFolderError(
-            f"{evolution.folder}: --generations {generations} is below the {longer} generations of the extension "
-            f"its checkpoint began ({rf.CONFIG} still says {on_disk}: stopped before it was written); a run is "
-            f"extended, never cut: give {longer} or more, or none"
-        )
-    check_resume(evolution, generations)
+    check_resume(evolution, generations, on_disk)
     if generations is not None and generations != evolution.config.ga.generations:
         evolution.config = replace(evolution.config, ga=replace(evolution.config.ga, generations=generations))
     return Resumption(evolution, manifest, on_disk)
@@ -643,24 +636,32 @@ def _extends(saved: ExperimentConfig, config: ExperimentConfig) -> bool:
     )
 
 
-def check_resume(evolution: Evolution, generations: int | None = None) -> None:
-    """What `resume` (with `--generations N`: `check_extension`) refuses."""
+def check_resume(evolution: Evolution, generations: int | None = None, on_disk: int | None = None) -> None:
+    """What `resume` (with `--generations N`: `check_extension`) refuses; `on_disk` is
+    config.yaml's generations (by default the evolution's)."""
     if generations is None:
         check_resumable(evolution)
     else:
-        check_extension(evolution, generations)
+        check_extension(evolution, generations, on_disk)
 
 
-def check_extension(evolution: Evolution, generations: int) -> None:
+def check_extension(evolution: Evolution, generations: int, on_disk: int | None = None) -> None:
     """`resume --generations N`: N at least the configured generations (a run is
-    extended, never cut; more is more than the generations done); N equal to them is a
-    plain resume. A child run of an Experiment 2 folder has the generations the
-    experiment gave it."""
+    extended, never cut; more is more than the generations done; after an extension cut
+    short before config.yaml, whose `on_disk` generations are fewer, the extension's
+    count); N equal to them is a plain resume. A child run of an Experiment 2 folder has
+    the generations the experiment gave it."""
     configured = evolution.config.ga.generations
     if (evolution.folder.parent / "experiment2.json").is_file():
         raise rf.RunFolderError(
             f"{evolution.folder}: a child run of the Experiment 2 folder {evolution.folder.parent}; its generations "
             "are the experiment's (failure --generations), not extended here"
+        )
+    if generations < configured and on_disk not in (None, configured):
+        raise rf.RunFolderError(
+            f"{evolution.folder}: --generations {generations} is below the {configured} generations of the "
+            f"extension its checkpoint began ({rf.CONFIG} still says {on_disk}: stopped before it was written); a "
+            f"run is extended, never cut: give {configured} or more, or none"
         )
     if generations < configured:
         raise rf.RunFolderError(
