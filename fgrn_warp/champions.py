@@ -284,13 +284,14 @@ def world_spread(reference: Measurement, worlds: list[Measurement]) -> dict:
     """How far velocity and heading move with the world index alone, and the
     tolerances they give."""
     spread, headings = _spread(reference, worlds)
+    heading = max(headings)
     return {
         "worlds": len(worlds),
         "velocities": [m.velocity for m in worlds],
         "headings_deg": headings,
         "spread": spread,
-        "heading_spread_deg": max(headings),
-        **_tolerances(spread, max(headings)),
+        "heading_spread_deg": heading,
+        **_tolerances(spread, heading),
         "rule": f"tolerance = max({SPREAD_FACTOR:g} x spread, {MIN_TOLERANCE:g}), spread = max over world "
         f"indices 0..{len(worlds) - 1} of |v_w - cpu_velocity| / cpu_velocity; heading_tolerance_deg = "
         f"max({SPREAD_FACTOR:g} x heading_spread_deg, {MIN_HEADING_DEG:g}), heading_spread_deg = the "

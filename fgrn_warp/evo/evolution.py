@@ -636,16 +636,16 @@ def _extends(saved: ExperimentConfig, config: ExperimentConfig) -> bool:
     )
 
 
-def check_resume(evolution: Evolution, generations: int | None = None, on_disk: int | None = None) -> None:
+def check_resume(evolution: Evolution, generations: int | None, on_disk: int) -> None:
     """What `resume` (with `--generations N`: `check_extension`) refuses; `on_disk` is
-    config.yaml's generations (by default the evolution's)."""
+    config.yaml's generations."""
     if generations is None:
         check_resumable(evolution)
     else:
         check_extension(evolution, generations, on_disk)
 
 
-def check_extension(evolution: Evolution, generations: int, on_disk: int | None = None) -> None:
+def check_extension(evolution: Evolution, generations: int, on_disk: int) -> None:
     """`resume --generations N`: N at least the configured generations (a run is
     extended, never cut; more is more than the generations done; after an extension cut
     short before config.yaml, whose `on_disk` generations are fewer, the extension's
@@ -657,13 +657,13 @@ def check_extension(evolution: Evolution, generations: int, on_disk: int | None 
             f"{evolution.folder}: a child run of the Experiment 2 folder {evolution.folder.parent}; its generations "
             "are the experiment's (failure --generations), not extended here"
         )
-    if generations < configured and on_disk not in (None, configured):
-        raise rf.RunFolderError(
-            f"{evolution.folder}: --generations {generations} is below the {configured} generations of the "
-            f"extension its checkpoint began ({rf.CONFIG} still says {on_disk}: stopped before it was written); a "
-            f"run is extended, never cut: give {configured} or more, or none"
-        )
     if generations < configured:
+        if on_disk != configured:
+            raise rf.RunFolderError(
+                f"{evolution.folder}: --generations {generations} is below the {configured} generations of the "
+                f"extension its checkpoint began ({rf.CONFIG} still says {on_disk}: stopped before it was written); "
+                f"a run is extended, never cut: give {configured} or more, or none"
+            )
         raise rf.RunFolderError(
             f"{evolution.folder}: --generations {generations} is below the {configured} generations configured; "
             "a run is extended, never cut"
