@@ -426,6 +426,44 @@ def test_continue_from_another_run_folder(tmp_path, uninterrupted):
     assert csv_without_timing(cut.folder) == csv_without_timing(whole)
 
 
+def test_an_evolve_continuing_another_folder_stopped_before_its_copy_restarts(tmp_path, uninterrupted, monkeypatch):
+    """Killed between config.yaml and initial_population.json: `resume` reads the source
+    populations again, writes the copy and the manifest, and the run is the uninterrupted
+    one; with the source gone, it says so and writes nothing."""
+    import shutil
+
+    from fgrn_warp.evo import run_folder as rf
+
+    source = tmp_path / "source"
+    shutil.copytree(uninterrupted, source)
+    whole = run_to_end(start_evolution(continuing(source, tmp_path), tmp_path / "whole", SyntheticEvaluator())).folder
+    write = rf.atomic_write_json
+
+    def killed(path, *args, **kwargs):
+        if path.name == "initial_population.json":
+            raise KeyboardInterrupt
+        write(path, *args, **kwargs)
+
+    monkeypatch.setattr(rf, "atomic_write_json", killed)
+    for name in ("cut", "gone"):
+        with pytest.raises(KeyboardInterrupt):
+            start_evolution(continuing(source, tmp_path), tmp_path / name, SyntheticEvaluator())
+    monkeypatch.undo()
+    (cut,) = (tmp_path / "cut").iterdir()
+    assert [p.name for p in cut.iterdir()] == ["config.yaml"]
+    run_to_end(resume_evolution(cut, lambda config: SyntheticEvaluator()))
+    for name in ("config.yaml", "initial_population.json", "run-00/best.json", "summary.md"):
+        assert (cut / name).read_text() == (whole / name).read_text(), name
+    assert csv_without_timing(cut) == csv_without_timing(whole)
+
+    shutil.rmtree(source)
+    (gone,) = (tmp_path / "gone").iterdir()
+    before = snapshot(gone)
+    with pytest.raises(RunFolderError, match=r"stopped before copying .*continue_from.run_folder.*no such run folder"):
+        resume_evolution(gone, lambda config: SyntheticEvaluator())
+    assert snapshot(gone) == before
+
+
 def test_continue_from_errors(tmp_path, uninterrupted, stopped):
     with pytest.raises(RunFolderError, match="resume it first"):
         start_evolution(continuing(stopped, tmp_path), tmp_path / "x", SyntheticEvaluator())

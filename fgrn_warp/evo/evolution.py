@@ -261,17 +261,21 @@ def start_evolution(
     folder = rf.new_run_folder(out, config)
     rf.write_config(folder, config)
     if initial is not None:
-        # A copy, so that resuming never depends on the source folder again.
-        record = {
-            "format": rf.RUN_FORMAT,
-            "kind": "initial-population",
-            "source": str(Path(config.continue_from.run_folder).resolve()),
-            "runs": [[g.to_dict() for g in population] for population in initial],
-        }
-        rf.atomic_write_json(folder / rf.INITIAL_POPULATION, record, indent=None)
+        _write_initial_populations(folder, config, initial)
     session = rf.session_record(evaluator.device_name, 0, argv)
     rf.atomic_write_json(folder / rf.MANIFEST, rf.new_manifest(config, seed_records(config), [session]))
     return Evolution(folder, config, evaluator, fresh_runs(config), 0, [], initial)
+
+
+def _write_initial_populations(folder: Path, config: ExperimentConfig, initial: list[list[Genome]]) -> None:
+    # A copy, so that resuming never depends on the source folder again.
+    record = {
+        "format": rf.RUN_FORMAT,
+        "kind": "initial-population",
+        "source": str(Path(config.continue_from.run_folder).resolve()),
+        "runs": [[g.to_dict() for g in population] for population in initial],
+    }
+    rf.atomic_write_json(folder / rf.INITIAL_POPULATION, record, indent=None)
 
 
 def source_populations(config: ExperimentConfig) -> list[list[Genome]]:
@@ -326,14 +330,26 @@ def _load_evolution(folder: Path) -> tuple[Evolution, dict, int]:
     derived = [
         p.relative_to(folder) for p in (folder / rf.GENERATIONS, *sorted(folder.glob("run-*/best.json"))) if p.exists()
     ]
+    initial = None
     if (folder / rf.MANIFEST).exists() or started or derived:
         manifest = rf.read_json(folder / rf.MANIFEST, "manifest")
         _check_manifest(manifest, config, folder)
     else:
         # `evolve` stopped between config.yaml and manifest.json: nothing was computed,
-        # and the manifest is the one it would have written, less its session.
+        # and the manifest is the one it would have written, less its session. Stopped
+        # before its copy of the populations it continues too, it reads them again, as
+        # `evolve` does (`begin_resume` writes the copy).
         manifest = rf.new_manifest(config, seed_records(config), [])
-    initial = None if config.continue_from is None else _read_initial_populations(folder, config)
+        if config.continue_from is not None and not (folder / rf.INITIAL_POPULATION).exists():
+            try:
+                initial = source_populations(config)
+            except rf.RunFolderError as exc:
+                raise rf.RunFolderError(
+                    f"{folder}: evolve stopped before copying the populations it continues ({rf.INITIAL_POPULATION}), "
+                    f"and they cannot be read again: {exc}"
+                ) from None
+    if config.continue_from is not None and initial is None:
+        initial = _read_initial_populations(folder, config)
     if not started:
         # The checkpoint is written before the files derived from it: with none of those
         # either, the run was interrupted before generation 0 was done and the seed alone
@@ -605,6 +621,8 @@ def begin_resume(resumption: Resumption) -> Evolution:
     if session is None:
         raise ValueError(f"{evolution.folder}: begin_resume before build_resume")
     config, before = evolution.config, resumption.on_disk
+    if evolution.initial is not None and not (evolution.folder / rf.INITIAL_POPULATION).exists():
+        _write_initial_populations(evolution.folder, config, evolution.initial)  # `evolve` stopped before it
     if config.ga.generations != before:
         # The checkpoint first, saying what it extends: one with more generations than
         # config.yaml and that mark is an extension cut short (`load_evolution` takes it;
