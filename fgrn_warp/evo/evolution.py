@@ -330,26 +330,15 @@ def _load_evolution(folder: Path) -> tuple[Evolution, dict, int]:
     derived = [
         p.relative_to(folder) for p in (folder / rf.GENERATIONS, *sorted(folder.glob("run-*/best.json"))) if p.exists()
     ]
-    initial = None
-    if (folder / rf.MANIFEST).exists() or started or derived:
+    # No manifest, checkpoint or derived file: `evolve` stopped before its manifest.json,
+    # nothing was computed, and the manifest is the one it would have written, less its session.
+    unwritten = not ((folder / rf.MANIFEST).exists() or started or derived)
+    if unwritten:
+        manifest = rf.new_manifest(config, seed_records(config), [])
+    else:
         manifest = rf.read_json(folder / rf.MANIFEST, "manifest")
         _check_manifest(manifest, config, folder)
-    else:
-        # `evolve` stopped between config.yaml and manifest.json: nothing was computed,
-        # and the manifest is the one it would have written, less its session. Stopped
-        # before its copy of the populations it continues too, it reads them again, as
-        # `evolve` does (`begin_resume` writes the copy).
-        manifest = rf.new_manifest(config, seed_records(config), [])
-        if config.continue_from is not None and not (folder / rf.INITIAL_POPULATION).exists():
-            try:
-                initial = source_populations(config)
-            except rf.RunFolderError as exc:
-                raise rf.RunFolderError(
-                    f"{folder}: evolve stopped before copying the populations it continues ({rf.INITIAL_POPULATION}), "
-                    f"and they cannot be read again: {exc}"
-                ) from None
-    if config.continue_from is not None and initial is None:
-        initial = _read_initial_populations(folder, config)
+    initial = None if config.continue_from is None else _initial_populations(folder, config, unwritten)
     if not started:
         # The checkpoint is written before the files derived from it: with none of those
         # either, the run was interrupted before generation 0 was done and the seed alone
@@ -525,8 +514,23 @@ def _check_population(
         )
 
 
-def _read_initial_populations(folder: Path, config: ExperimentConfig) -> list[list[Genome]]:
+def _initial_populations(folder: Path, config: ExperimentConfig, unwritten: bool) -> list[list[Genome]]:
+    """Generation 0 of a folder that continues another: its copy, or, where `evolve`
+    stopped before its manifest and before that copy too, the source populations read
+    again, as `evolve` does (`begin_resume` writes the copy)."""
     path = folder / rf.INITIAL_POPULATION
+    if not unwritten or path.exists():
+        return _read_initial_populations(path, config)
+    try:
+        return source_populations(config)
+    except rf.RunFolderError as exc:
+        raise rf.RunFolderError(
+            f"{folder}: evolve stopped before copying the populations it continues ({rf.INITIAL_POPULATION}), "
+            f"and they cannot be read again: {exc}"
+        ) from None
+
+
+def _read_initial_populations(path: Path, config: ExperimentConfig) -> list[list[Genome]]:
     data = rf.read_json(path, "initial population")
     try:
         populations = [
