@@ -87,8 +87,8 @@ def gait_velocity(
     """(velocity m/s, wall seconds per physics step, heading drift deg) of `robot`'s
     scripted gait, with SimConfig `changes` and robot-file `overrides` (e.g. torque)."""
     from fgrn_warp.robot.morphology import analyse
+    from fgrn_warp.sim.backends import robot_worlds
     from fgrn_warp.sim.config import SimConfig
-    from fgrn_warp.sim.physics import robot_worlds
 
     cfg = SimConfig().replace(**(changes or {}), substeps=substeps, backend=backend)
     rw = robot_worlds(analyse(load_robot_with(robot, overrides)), 1, cfg, device=device)
@@ -115,8 +115,8 @@ def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int
     import warp as wp
 
     from fgrn_warp.robot.morphology import analyse, load_robot
+    from fgrn_warp.sim.backends import robot_worlds
     from fgrn_warp.sim.config import SimConfig
-    from fgrn_warp.sim.physics import robot_worlds
 
     cfg = SimConfig().replace(**(changes or {}), backend=backend)
     t0 = time.perf_counter()

@@ -75,7 +75,7 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
     import warp as wp
 
     from fgrn_warp.robot.morphology import analyse, load_robot
-    from fgrn_warp.sim.physics import robot_worlds
+    from fgrn_warp.sim.backends import robot_worlds
 
     cfg = _sim_config(changes)
     morph = analyse(load_robot("two_wheeler"))

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from fgrn_warp.robot.morphology import analyse, load_robot, robot_from_dict
+from fgrn_warp.sim.backends import robot_worlds
 from fgrn_warp.sim.config import Backend, SimConfig, SimConfigError, simulation_record
-from fgrn_warp.sim.physics import InvalidReason, MujocoCWorlds, MujocoWarpWorlds, RobotWorlds, robot_worlds
+from fgrn_warp.sim.physics import InvalidReason, MujocoCWorlds, MujocoWarpWorlds, RobotWorlds
 from fgrn_warp.sim.trial import Trial
 
 ROLLING_LIMIT = 1.05 * 0.055 * 1.047  # m/s, docs/atron.md §5

@@ -60,24 +60,31 @@ def cmd_drive(args) -> int:
 
     morph = analyse(load_robot(args.robot))
     commands = parse_commands(args.commands, morph.module_names)
+    import numpy as np
+
+    from fgrn_warp.config import apply_override
+    from fgrn_warp.devices import init_warp
+    from fgrn_warp.sim.backends import robot_worlds
+    from fgrn_warp.sim.config import SimConfig, read_yaml, stated_timing
+    from fgrn_warp.sim.physics import InvalidReason
+    from fgrn_warp.sim.trial import Trial, run_trial
+
+    device = init_warp(args.device)
+    data = read_yaml(args.sim_config) if args.sim_config else {}
+    sets = {"simulation": dict(data)}
+    for item in args.sim_set:
+        if not item.startswith("simulation."):
+            raise UsageError(f"--set {item}: robot drive takes only simulation settings, simulation.KEY=VALUE")
+        apply_override(sets, item, "--set")
+    source = " ".join([str(args.sim_config)] * bool(args.sim_config) + [f"--set {s}" for s in args.sim_set])
+    cfg = SimConfig.from_dict(sets["simulation"], source=source or "simulation")
+    # The settling and the period a --sim-config states (old names), else the paper's.
+    trial = Trial.lasting(args.seconds, **stated_timing(data))
     viewer = None
     if args.usd:
         viewer = _usd_viewer(args.usd, fps=30)
         if viewer is None:
             raise UsageError("--usd needs usd-core: pip install usd-core (or pip install -e .[usd])")
-
-    import numpy as np
-
-    from fgrn_warp.devices import init_warp
-    from fgrn_warp.sim.config import SimConfig, read_yaml, stated_timing
-    from fgrn_warp.sim.physics import InvalidReason, robot_worlds
-    from fgrn_warp.sim.trial import Trial, run_trial
-
-    device = init_warp(args.device)
-    data = read_yaml(args.sim_config) if args.sim_config else {}
-    cfg = SimConfig.from_dict(data, source=str(args.sim_config))
-    # The settling and the period a --sim-config states (old names), else the paper's.
-    trial = Trial.lasting(args.seconds, **stated_timing(data))
     import warnings
 
     warnings.filterwarnings("ignore", module="newton")  # solver set-up notes, not errors
@@ -167,4 +174,12 @@ def add_parser(subparsers) -> None:
     p.add_argument("--usd", metavar="FILE", help="record the run to a USD file (needs usd-core)")
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
     p.add_argument("--sim-config", metavar="YAML", help="simulation settings (fields of SimConfig)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        dest="sim_set",
+        metavar="simulation.KEY=VALUE",
+        help="a simulation setting over --sim-config's (repeatable), e.g. simulation.backend=newton_featherstone",
+    )
     p.set_defaults(run=cmd_drive)

@@ -103,6 +103,24 @@ class RobotLayout:
     hull_vertices: int  # vertices of one hemisphere hull
 
 
+def penalty_material(cfg: SimConfig) -> dict:
+    """The ShapeConfig contact stiffness, damping and friction slope of Newton's own
+    solvers (the newton_* backends); none for MuJoCo, whose models keep Newton's defaults."""
+    if cfg.backend.is_mujoco:
+        return {}
+    return {"ke": cfg.contact_ke, "kd": cfg.contact_kd, "kf": cfg.contact_kf}
+
+
+def tyre_mu(cfg: SimConfig) -> float:
+    """The tyre's shape friction. MuJoCo gives a contact the larger friction of its two
+    geoms; Newton's own solvers their mean. With the floor at the shell's value, a tyre
+    of 2 tyre_friction - friction gives every pair MuJoCo's value: shell-floor and
+    shell-shell `friction`, tyre-floor and tyre-shell `tyre_friction`."""
+    if cfg.backend.is_mujoco:
+        return cfg.tyre_friction
+    return 2.0 * cfg.tyre_friction - min(cfg.friction, cfg.tyre_friction)
+
+
 def build_robot(morph: Morphology, cfg: SimConfig) -> tuple[newton.ModelBuilder, RobotLayout]:
     """A ModelBuilder holding one robot resting on z = 0 (ground not included)."""
     spec = morph.spec
@@ -115,10 +133,11 @@ def build_robot(morph: Morphology, cfg: SimConfig) -> tuple[newton.ModelBuilder,
         # No speculative gap: Newton's default 0.1 m makes MuJoCo report every
         # hemisphere within 10 cm as a (inactive) contact, which costs time.
         gap=cfg.contact_gap,
+        **penalty_material(cfg),
     )
     # Hard plastic shells and rubber tyres (docs/robots.md, "Contact model").
     tyre_cfg = newton.ModelBuilder.ShapeConfig(
-        mu=cfg.tyre_friction, density=0.0, mu_torsional=0.0, mu_rolling=0.0, gap=cfg.contact_gap
+        mu=tyre_mu(cfg), density=0.0, mu_torsional=0.0, mu_rolling=0.0, gap=cfg.contact_gap, **penalty_material(cfg)
     )
     verts, tris = hemisphere_hull(spec.radius, cfg.hull_rings, cfg.hull_segments)
     mesh = newton.Mesh(verts.astype(np.float32), tris, compute_inertia=False)
@@ -298,9 +317,12 @@ def build_model(
     # MuJoCo takes the larger friction of a contact's two geoms: the floor gets the
     # smaller material value, so shell-floor contacts get `friction` and tyre-floor
     # contacts `tyre_friction` (docs/robots.md, "Contact model").
+    # Newton's own solvers take the mean instead (`tyre_mu`).
     floor_mu = min(cfg.friction, cfg.tyre_friction)
     scene.add_ground_plane(
-        cfg=newton.ModelBuilder.ShapeConfig(mu=floor_mu, mu_torsional=0.0, mu_rolling=0.0, gap=cfg.contact_gap)
+        cfg=newton.ModelBuilder.ShapeConfig(
+            mu=floor_mu, mu_torsional=0.0, mu_rolling=0.0, gap=cfg.contact_gap, **penalty_material(cfg)
+        )
     )
     model = scene.finalize(device=device)
     return model, layout

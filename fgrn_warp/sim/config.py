@@ -36,6 +36,9 @@ class Backend(enum.StrEnum):
     AUTO = "auto"  # MuJoCo-Warp on every device
     MUJOCO_WARP = "mujoco_warp"
     MUJOCO_CPU = "mujoco_cpu"
+    # Newton's own solvers with Newton's collision pipeline (docs/fidelity.md).
+    NEWTON_FEATHERSTONE = "newton_featherstone"
+    NEWTON_XPBD = "newton_xpbd"
 
     @property
     def resolved(self) -> Backend:
@@ -43,9 +46,28 @@ class Backend(enum.StrEnum):
         return Backend.MUJOCO_WARP if self is Backend.AUTO else self
 
     @property
+    def is_mujoco(self) -> bool:
+        """Whether MuJoCo's constraint solver steps it (else one of Newton's own solvers)."""
+        return self.resolved in (Backend.MUJOCO_WARP, Backend.MUJOCO_CPU)
+
+    @property
     def label(self) -> str:
         """The engine in words, for logs."""
-        return "MuJoCo C" if self.resolved is Backend.MUJOCO_CPU else "MuJoCo-Warp"
+        return _LABELS[self.resolved]
+
+
+_LABELS = {
+    Backend.MUJOCO_WARP: "MuJoCo-Warp",
+    Backend.MUJOCO_CPU: "MuJoCo C",
+    Backend.NEWTON_FEATHERSTONE: "Newton Featherstone",
+    Backend.NEWTON_XPBD: "Newton XPBD",
+}
+
+
+# The engine a setting belongs to (a field's metadata "engine"); a field without one is
+# every engine's. A config states another engine's setting only at its default.
+MUJOCO = "MuJoCo"
+NEWTON = "Newton"
 
 
 @dataclass(frozen=True)
@@ -64,22 +86,28 @@ class SimConfig:
     # "Contact model"): with a pyramidal cone and impratio 1 a driven tyre creeps 16 %
     # under the axle skid's drag; an elliptic cone with impratio 10 (MuJoCo's own
     # remedy for slip) leaves ~1 %.
-    solver: str = field(default="newton", metadata={"choices": ("newton", "cg")})
-    integrator: str = field(default="implicitfast", metadata={"choices": ("euler", "implicitfast", "implicit")})
-    cone: str = field(default="elliptic", metadata={"choices": ("pyramidal", "elliptic")})
-    iterations: int = field(default=10, metadata={"ge": 1})
+    solver: str = field(default="newton", metadata={"engine": MUJOCO, "choices": ("newton", "cg")})
+    integrator: str = field(
+        default="implicitfast", metadata={"engine": MUJOCO, "choices": ("euler", "implicitfast", "implicit")}
+    )
+    cone: str = field(default="elliptic", metadata={"engine": MUJOCO, "choices": ("pyramidal", "elliptic")})
+    iterations: int = field(default=10, metadata={"engine": MUJOCO, "ge": 1})
     # MuJoCo C ends the whole constraint solve when a line search runs out of
     # iterations without improvement; with an elliptic cone 5 is too few and the
     # unconverged contact force launches the robot. 20 converges on both backends.
-    ls_iterations: int = field(default=20, metadata={"ge": 1})
-    tolerance: float = field(default=1e-6, metadata={"ge": 0})
+    ls_iterations: int = field(default=20, metadata={"engine": MUJOCO, "ge": 1})
+    tolerance: float = field(default=1e-6, metadata={"engine": MUJOCO, "ge": 0})
     # MuJoCo's noslip post-pass; with the elliptic cone it changes the two-wheeler by
     # < 1 % (measured), so it is off (it costs a dual solve per step).
-    noslip_iterations: int = field(default=0, metadata={"ge": 0})
+    noslip_iterations: int = field(default=0, metadata={"engine": MUJOCO, "ge": 0})
     # Frictional-to-normal impedance ratio; > 1 makes friction stiffer (less creep).
-    impratio: float = field(default=10.0, metadata={"gt": 0})
-    njmax: int = field(default=0, metadata={"ge": 0})  # constraint rows per world; 0 = sized from the robot
-    nconmax: int = field(default=0, metadata={"ge": 0})  # contacts per world; 0 = sized from the robot
+    impratio: float = field(default=10.0, metadata={"engine": MUJOCO, "gt": 0})
+    njmax: int = field(
+        default=0, metadata={"engine": MUJOCO, "ge": 0}
+    )  # constraint rows per world; 0 = sized from the robot
+    nconmax: int = field(
+        default=0, metadata={"engine": MUJOCO, "ge": 0}
+    )  # contacts per world; 0 = sized from the robot
     # "mujoco_warp" (the default on every device; "auto" means it too): MuJoCo-Warp, one
     # Newton world per robot, all at the origin, each trial stage a captured graph (CUDA
     # graph on a GPU, Warp's CPU graph on the CPU), so a robot's result does not depend
@@ -89,6 +117,16 @@ class SimConfig:
     # but a robot's float32 state round trip happens at its own offset, so its result
     # depends on its world index at the level of rounding (chaotic gaits: up to a few %).
     backend: Backend = Backend.MUJOCO_WARP
+    # Newton's own solvers (the newton_* backends, docs/fidelity.md): penalty contacts
+    # of normal stiffness contact_ke and damping contact_kd, friction regularised with
+    # the viscous slope contact_kf below the slip limit (Featherstone);
+    # XPBD solves contacts as position constraints in xpbd_iterations iterations.
+    contact_ke: float = field(default=2.0e4, metadata={"engine": NEWTON, "gt": 0})  # N/m
+    contact_kd: float = field(default=200.0, metadata={"engine": NEWTON, "ge": 0})  # N s/m
+    contact_kf: float = field(default=200.0, metadata={"engine": NEWTON, "ge": 0})  # N s/m
+    xpbd_iterations: int = field(default=4, metadata={"engine": NEWTON, "ge": 1})
+    # Solver steps per physics step: penalty contacts need a step of about 1 ms.
+    solver_substeps: int = field(default=5, metadata={"engine": NEWTON, "ge": 1, "le": 100})
     # Contact materials (docs/atron.md §4 lets shells and tyres differ; docs/robots.md,
     # "Contact model"). MuJoCo gives a contact the larger friction of its two geoms, so
     # the floor gets the smaller of the two values and each pair takes its module
@@ -118,10 +156,35 @@ class SimConfig:
 
     def __post_init__(self):
         object.__setattr__(self, "backend", Backend(self.backend))  # SimConfig(backend="mujoco_cpu") too
+        self.check_engine("SimConfig")
+
+    @property
+    def engine(self) -> str:
+        """The engine family of the backend: MUJOCO or NEWTON (the fields' "engine")."""
+        return MUJOCO if self.backend.is_mujoco else NEWTON
+
+    def check_engine(self, source: str) -> None:
+        """Raise SimConfigError, naming `source` and the field, where a setting of
+        another engine than the backend's differs from its default."""
+        for f in dataclasses.fields(self):
+            engine = f.metadata.get("engine")
+            if engine is None or engine == self.engine or getattr(self, f.name) == f.default:
+                continue
+            supported = sorted(g.name for g in dataclasses.fields(self) if g.metadata.get("engine") == self.engine)
+            raise SimConfigError(
+                f"{source}: field {f.name!r} is a {engine} setting, which backend {str(self.backend)!r} does not "
+                f"support; its own settings: {', '.join(supported)} (backends: {', '.join(b.value for b in Backend)})"
+            )
 
     def to_dict(self) -> dict:
-        """Every field, as a config file spells it (the backend as its string)."""
-        return {**dataclasses.asdict(self), "backend": str(self.backend)}
+        """Every field of this backend's engine and of all engines, as a config file
+        spells it (the backend as its string); another engine's settings are left out."""
+        values = {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if f.metadata.get("engine", self.engine) == self.engine
+        }
+        return {**values, "backend": str(self.backend)}
 
     def replace(self, **changes) -> SimConfig:
         """A copy with some fields changed (validated; the trial's timing is no field here)."""
@@ -164,7 +227,11 @@ class SimConfig:
             if "substeps" in data and data["substeps"] != n:
                 raise SimConfigError(f"{source}: fields 'dt' and 'substeps' disagree")
             data["substeps"] = n
-        return cls(**check_fields(cls, data, source, error=SimConfigError))
+        values = check_fields(cls, data, source, error=SimConfigError)
+        try:
+            return cls(**values)
+        except SimConfigError as exc:
+            raise SimConfigError(str(exc).replace("SimConfig:", f"{source}:", 1)) from None
 
     @classmethod
     def from_yaml(cls, path: str | Path, trial: Trial | None = None) -> SimConfig:

@@ -32,8 +32,9 @@ from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.kernels import CellState, GenomeBatch, tick
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.robot.morphology import Morphology, analyse, load_robot, module_inputs
+from fgrn_warp.sim.backends import robot_worlds
 from fgrn_warp.sim.config import SimConfig
-from fgrn_warp.sim.physics import InvalidReason, RobotWorlds, robot_worlds
+from fgrn_warp.sim.physics import InvalidReason, RobotWorlds
 from fgrn_warp.sim.trial import Trial, TrialSteps, run_trial
 
 

@@ -194,12 +194,14 @@ class RobotWorlds(ABC):
             self.control = self.model.control()
             self._observables = None
             self._overflow_mask = 0
-            if self.solver.ObservableKind.OVERFLOW in self.solver.supported_observables:
-                self._observables = self.solver.observables({self.solver.ObservableKind.OVERFLOW})
+            overflow = getattr(self.solver.ObservableKind, "OVERFLOW", None)  # MuJoCo's own
+            if overflow is not None and overflow in self.solver.supported_observables:
+                self._observables = self.solver.observables({overflow})
                 self._overflow = self._observables.overflow
                 self._overflow_mask = capacity_overflow_bits()
             else:
-                # MuJoCo C reports no per-world overflow; it grows its own buffers.
+                # MuJoCo C reports no per-world overflow (it grows its own buffers), nor do
+                # Newton's own solvers.
                 self._overflow = wp.zeros(self.n_worlds, dtype=wp.int32)
 
             w, m = self.n_worlds, self.n_modules
@@ -224,6 +226,15 @@ class RobotWorlds(ABC):
     @abstractmethod
     def _solver(self) -> newton.solvers.SolverMuJoCo:
         """The MuJoCo solver of this backend, its options set."""
+
+    def _reset_solver(self) -> None:
+        # Also clears MuJoCo's warm start, so a trial never depends on the one before
+        # (a resumed run equals an uninterrupted one).
+        self.solver.reset(self.state_0)
+
+    def _step_solver(self) -> None:
+        """One solver step from `state_0` into `state_1` with the current `control`."""
+        self.solver.step(self.state_0, self.state_1, self.control, None, self.steps.dt, observables=self._observables)
 
     def _solver_options(self) -> dict:
         """The SolverMuJoCo arguments both backends share (njmax and nconmax per world)."""
@@ -272,9 +283,7 @@ class RobotWorlds(ABC):
                 wp.copy(st.joint_q, self._initial_joint_q)
                 wp.copy(st.joint_qd, self._initial_joint_qd)
                 newton.eval_fk(self.model, st.joint_q, st.joint_qd, st)
-            # Also clears MuJoCo's warm start, so a trial never depends on the one before
-            # (a resumed run equals an uninterrupted one).
-            self.solver.reset(self.state_0)
+            self._reset_solver()
             self.commands.zero_()
             self.invalid.zero_()
             self._overflow_seen.zero_()
@@ -306,7 +315,7 @@ class RobotWorlds(ABC):
             device=self.device,
         )
         self.state_0.clear_forces()
-        self.solver.step(self.state_0, self.state_1, self.control, None, self.steps.dt, observables=self._observables)
+        self._step_solver()
         self.state_0, self.state_1 = self.state_1, self.state_0
         self._update_com()
         wp.launch(
@@ -449,14 +458,3 @@ class MujocoCWorlds(RobotWorlds):
         if self.cfg.noslip_iterations:  # not a SolverMuJoCo argument: set on the compiled model
             solver.mj_model.opt.noslip_iterations = self.cfg.noslip_iterations
         return solver
-
-
-WORLDS = {Backend.MUJOCO_WARP: MujocoWarpWorlds, Backend.MUJOCO_CPU: MujocoCWorlds}
-
-
-def robot_worlds(
-    morph: Morphology, n_worlds: int, sim: SimConfig | None = None, trial: Trial | None = None, device=None
-) -> RobotWorlds:
-    """`n_worlds` copies of `morph` on the backend `sim.backend` names, stepping as `trial` times it."""
-    sim = sim or SimConfig()
-    return WORLDS[sim.backend.resolved](morph, n_worlds, sim, trial, device=device)

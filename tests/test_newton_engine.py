@@ -1,0 +1,149 @@
+"""The second physics engine (docs/fidelity.md): Newton's own solvers behind the same
+`RobotWorlds` interface, servo and trial as the MuJoCo backends.
+
+Short CPU runs on `newton_featherstone` (the engine docs/fidelity.md measures); XPBD (maximal
+coordinates) gets one run.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from fgrn_warp.robot.morphology import analyse, load_robot
+from fgrn_warp.robot.newton_model import build_model, tyre_mu
+from fgrn_warp.sim.backends import WORLDS, robot_worlds
+from fgrn_warp.sim.config import Backend, SimConfig, SimConfigError, simulation_record
+from fgrn_warp.sim.newton_solvers import FeatherstoneWorlds
+from fgrn_warp.sim.trial import Trial
+
+warnings.filterwarnings("ignore", module="newton")
+
+ROLLING_LIMIT = 1.05 * 0.055 * 1.047  # m/s, docs/atron.md §5
+FEATHERSTONE = SimConfig(backend="newton_featherstone")
+
+
+def _drive(rw, commands, periods: int) -> np.ndarray:
+    """Reset, settle, drive `periods` control periods; the horizontal COM per world at the
+    start and at the end (2, W, 2)."""
+    rw.reset()
+    rw.settle()
+    rw.set_commands(np.asarray(commands))
+    start = rw.com().numpy()[:, :2].copy()
+    for _ in range(periods):
+        rw.step_control_period()
+    return np.array([start, rw.com().numpy()[:, :2]])
+
+
+def test_every_backend_has_its_worlds():
+    assert set(WORLDS) == {b.resolved for b in Backend}
+    assert WORLDS[Backend.NEWTON_FEATHERSTONE] is FeatherstoneWorlds
+
+
+def test_featherstone_two_wheeler_drives_near_the_rolling_limit():
+    rw = robot_worlds(analyse(load_robot("two_wheeler")), 1, FEATHERSTONE, device="cpu")
+    assert rw.backend is Backend.NEWTON_FEATHERSTONE and not rw.captures
+    periods = 3
+    com = _drive(rw, [0, -1, 1], periods)
+    v = np.linalg.norm(com[1, 0] - com[0, 0]) / (periods * rw.trial.control_period_s)
+    assert rw.invalid.numpy()[0] == 0
+    # The full 30 s drive makes 0.93 of the limit (docs/fidelity.md); these 4.5 s start from rest.
+    assert 0.85 * ROLLING_LIMIT < v < 1.01 * ROLLING_LIMIT
+
+
+def test_featherstone_servo_turns_a_module_by_its_commands():
+    # The servo and the trial are the MuJoCo backends': a command turns the hinge 90 deg
+    # in one control period, and a stop holds it.
+    rw = robot_worlds(analyse(load_robot("crawler")), 1, FEATHERSTONE, device="cpu")
+    rw.reset()
+    rw.settle()
+    before = rw.hinge_angles.numpy()[0].copy()
+    rw.set_commands([0, 1, -1, 0, 0])
+    rw.step_control_period()
+    rw.set_commands([0, 0, 0, 0, 0])
+    rw.step_control_period()
+    turned = np.degrees(rw.hinge_angles.numpy()[0] - before)
+    np.testing.assert_allclose(turned[1:3], [-90.0, 90.0], atol=3.0)
+    np.testing.assert_allclose(turned[[0, 3, 4]], 0.0, atol=3.0)
+
+
+def test_featherstone_world_results_do_not_depend_on_the_batch():
+    # One Newton world per robot, all at the origin: a robot's trajectory is its own,
+    # bit for bit, whatever its slot and the batch size.
+    morph = analyse(load_robot("crawler"))
+    alone = _drive(robot_worlds(morph, 1, FEATHERSTONE, device="cpu"), [1, 1, -1, 1, -1], 2)
+    commands = np.array([[0, 0, 0, 1, -1], [1, 1, -1, 1, -1], [1, 0, 0, 0, 0]])
+    batch = _drive(robot_worlds(morph, 3, FEATHERSTONE, device="cpu"), commands, 2)
+    np.testing.assert_array_equal(batch[:, 1], alone[:, 0])
+
+
+def test_featherstone_failed_module_holds_its_angle():
+    rw = robot_worlds(analyse(load_robot("crawler")), 1, FEATHERSTONE, device="cpu")
+    rw.set_failed([0, 1, 0, 0, 0])
+    rw.reset()
+    rw.settle()
+    before = rw.hinge_angles.numpy()[0].copy()
+    rw.set_commands([1, 1, -1, 1, -1])
+    rw.step_control_period()
+    turned = np.degrees(rw.hinge_angles.numpy()[0] - before)
+    assert abs(turned[1]) < 3.0
+    assert abs(turned[2]) > 80.0
+
+
+def test_xpbd_steps_the_same_robots():
+    # Maximal coordinates: joint angles come from the bodies (inverse kinematics) after every solver step.
+    rw = robot_worlds(analyse(load_robot("crawler")), 1, SimConfig(backend="newton_xpbd"), device="cpu")
+    rw.reset()
+    rw.settle()
+    before = rw.hinge_angles.numpy()[0].copy()
+    rw.set_commands([0, 1, 0, 0, 0])
+    rw.step_control_period()
+    assert rw.invalid.numpy()[0] == 0
+    assert np.degrees(before[1] - rw.hinge_angles.numpy()[0][1]) == pytest.approx(90.0, abs=5.0)
+
+
+def test_the_episode_runs_fgrn_cells_on_the_newton_engine():
+    from fgrn_warp.fgrn.genome import random_genome
+    from fgrn_warp.sim.episode import EpisodeEvaluator
+
+    trial = Trial.lasting(3.0).to_dict()
+    rng = np.random.default_rng(3)
+    genomes = [random_genome(rng, n_environmental=9) for _ in range(2)]
+    evaluator = EpisodeEvaluator("two_wheeler", sim={"backend": "newton_featherstone"}, trial=trial, device="cpu")
+    result = evaluator.run(genomes)
+    assert result.velocity.shape == (2,) and np.all(np.isfinite(result.velocity))
+    again = evaluator.run(genomes[::-1])  # another slot, the same robot
+    np.testing.assert_array_equal(again.velocity, result.velocity[::-1])
+
+
+def test_engine_settings_belong_to_their_engine():
+    # Another engine's setting at its default is accepted (a config written for either
+    # engine reads on both); changed, it is an error naming the field and the settings.
+    SimConfig.from_dict({"backend": "newton_featherstone", "cone": "elliptic"}, source="x.yaml")
+    with pytest.raises(SimConfigError, match=r"x.yaml: field 'cone' is a MuJoCo setting.*contact_ke"):
+        SimConfig.from_dict({"backend": "newton_featherstone", "cone": "pyramidal"}, source="x.yaml")
+    with pytest.raises(SimConfigError, match=r"x.yaml: field 'contact_ke' is a Newton setting.*impratio"):
+        SimConfig.from_dict({"contact_ke": 1.0e3}, source="x.yaml")
+    with pytest.raises(SimConfigError, match=r"field 'backend' must be one of .*newton_featherstone"):
+        SimConfig.from_dict({"backend": "ode"}, source="x.yaml")
+    # A MuJoCo config's record (the champions' hash) holds no Newton setting, and back.
+    record = simulation_record(SimConfig(), Trial())
+    assert "contact_ke" not in record and "cone" in record
+    newton = FEATHERSTONE.to_dict()
+    assert "cone" not in newton and newton["contact_ke"] == FEATHERSTONE.contact_ke
+
+
+def test_newton_contacts_give_every_pair_mujocos_friction():
+    # Newton's own solvers average the two shapes' friction where MuJoCo takes the larger.
+    cfg = FEATHERSTONE
+    tyre, shell = tyre_mu(cfg), cfg.friction
+    floor = min(cfg.friction, cfg.tyre_friction)
+    assert (tyre + floor) / 2 == pytest.approx(cfg.tyre_friction)
+    assert (tyre + shell) / 2 == pytest.approx(max(cfg.tyre_friction, cfg.friction))
+    model, _ = build_model(analyse(load_robot("two_wheeler")), 1, cfg, device="cpu")
+    ke = model.shape_material_ke.numpy()
+    assert np.all(ke == pytest.approx(cfg.contact_ke))
+    mujoco_model, _ = build_model(analyse(load_robot("two_wheeler")), 1, SimConfig(), device="cpu")
+    assert not np.any(mujoco_model.shape_material_ke.numpy() == pytest.approx(cfg.contact_ke))
