@@ -33,11 +33,12 @@ from fgrn_warp.evo.run_folder import (
 )
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.files import asset_dir
 from fgrn_warp.sim.config import SimConfig, SimConfigError, simulation_record
 from fgrn_warp.sim.trial import Trial
 
 FORMAT = "fgrn-champion/1"
-CHAMPIONS_DIR = Path(__file__).resolve().parents[1] / "assets" / "champions"
+CHAMPIONS_DIR = asset_dir("champions")  # the packaged champions (fgrn_warp.files)
 ROBOTS = ("two_wheeler", "quadruped", "crawler")
 
 SPREAD_WORLDS = 8  # world indices 0..7 of one MuJoCo C batch
@@ -543,7 +544,7 @@ def write_champion(record: dict, out: str | Path) -> Path:
 
 
 def champion_path(robot: str) -> Path:
-    """assets/champions/<robot>.json"""
+    """The packaged champion of `robot` (assets/champions/<robot>.json)."""
     return CHAMPIONS_DIR / f"{robot}.json"
 
 

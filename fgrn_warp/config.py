@@ -21,13 +21,13 @@ from fgrn_warp.errors import FgrnError
 from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 from fgrn_warp.fields import check_fields
-from fgrn_warp.files import parse_yaml, read_text
+from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
 from fgrn_warp.robot.morphology import RobotError, load_robot
 from fgrn_warp.sim.config import SimConfig, SimConfigError
 from fgrn_warp.sim.trial import Trial, TrialError, decisions_for
 
 FORMAT = "fgrn-experiment/1"
-EXPERIMENTS_DIR = Path(__file__).resolve().parents[1] / "assets" / "experiments"
+EXPERIMENTS_DIR = asset_dir("experiments")  # the packaged experiments (fgrn_warp.files)
 
 
 class ConfigError(FgrnError):
@@ -299,20 +299,21 @@ def _check_ga(ga: GAParams, source: str) -> None:
 
 
 def available_experiments() -> list[str]:
-    return sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.yaml"))
+    return asset_names("experiments")
 
 
 def experiment_path(robot_or_config: str | Path) -> Path:
-    """A config file path, or the name of one in assets/experiments/."""
+    """A config file path (relative to the current directory), or the name of a packaged
+    experiment (assets/experiments/)."""
     path = Path(robot_or_config)
     if path.is_file():
         return path
-    named = EXPERIMENTS_DIR / f"{robot_or_config}.yaml"
-    if named.is_file():
+    named = packaged_file("experiments", str(robot_or_config))
+    if named is not None:
         return named
     raise ConfigError(
-        f"{robot_or_config}: no such config file, and no experiment of that name in {EXPERIMENTS_DIR}; "
-        f"known experiments: {', '.join(available_experiments()) or 'none'}"
+        f"{robot_or_config}: no such config file, and no packaged experiment of that name; "
+        f"packaged experiments: {', '.join(available_experiments()) or 'none'} (or give a path to a config .yaml file)"
     )
 
 

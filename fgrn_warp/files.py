@@ -1,11 +1,13 @@
 """Reading the project's input files (configs, robots, genomes, simulation settings):
 text that must be UTF-8, and YAML whose mappings may not repeat a key (PyYAML keeps
 the last of two equal keys without a word, so `seed: 1` then `seed: 2` would run seed
-2). Errors name the file and rise as the caller's error class. A leaf module: it
-imports only `fgrn_warp.errors`."""
+2). Errors name the file and rise as the caller's error class. The packaged files
+(robots, experiments, champions) are found here, the one place, with
+`importlib.resources`. A leaf module: it imports only `fgrn_warp.errors`."""
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
 import yaml
@@ -61,4 +63,34 @@ def parse_yaml(text: str, source: str | Path, error: type[FgrnError]):
         raise error(f"{source}: not valid YAML: {exc}") from None
 
 
-__all__ = ["parse_yaml", "read_text"]
+# ---- the packaged files ------------------------------------------------------------------
+
+# What assets/ holds: each kind of packaged file and its suffix.
+ASSET_KINDS = {"robots": ".yaml", "experiments": ".yaml", "champions": ".json"}
+
+
+def asset_dir(kind: str) -> Path:
+    """The folder of the packaged `kind` ("robots", "experiments", "champions"): the
+    package's `assets/` (in a checkout a link to the top-level assets/, in a wheel a copy),
+    so it is found wherever pip put the package and from any working directory."""
+    if kind not in ASSET_KINDS:
+        raise ValueError(f"no packaged files of kind {kind!r}; kinds: {', '.join(ASSET_KINDS)}")
+    # pip installs a package as files, so the resource is a real folder (never a zip member).
+    return Path(str(resources.files("fgrn_warp").joinpath("assets", kind))).resolve()
+
+
+def asset_names(kind: str) -> list[str]:
+    """The names of the packaged files of `kind` (file names without the suffix), sorted."""
+    suffix = ASSET_KINDS[kind]
+    return sorted(p.name.removesuffix(suffix) for p in asset_dir(kind).glob(f"*{suffix}"))
+
+
+def packaged_file(kind: str, name: str) -> Path | None:
+    """The packaged file of `kind` called `name` (e.g. the robot 'quadruped'), or None."""
+    if not name or Path(name).name != name:  # a path is not a packaged name
+        return None
+    path = asset_dir(kind) / f"{name}{ASSET_KINDS[kind]}"
+    return path if path.is_file() else None
+
+
+__all__ = ["ASSET_KINDS", "asset_dir", "asset_names", "packaged_file", "parse_yaml", "read_text"]

@@ -114,7 +114,7 @@ def test_the_simulation_section_is_passed_through_and_checked_at_load(tmp_path):
 
 
 def test_file_errors(tmp_path):
-    with pytest.raises(ConfigError, match="known experiments: .*quadruped"):
+    with pytest.raises(ConfigError, match="packaged experiments: .*quadruped"):
         load_experiment("hexapod")
     bad = tmp_path / "bad.yaml"
     bad.write_text("ga: [unclosed")

@@ -16,6 +16,7 @@ from conftest import data_json
 
 from fgrn_warp.robot.morphology import (
     ORIENTATION_NAMES,
+    ROBOTS_DIR,
     RobotError,
     analyse,
     available_robots,
@@ -98,7 +99,7 @@ def test_named_orientations_are_distinct_lattice_rotations():
 
 # --- validation: every error names file, module and field ---------------------------
 def _quadruped() -> dict:
-    return yaml.safe_load((Path(__file__).resolve().parents[1] / "assets/robots/quadruped.yaml").read_text())
+    return yaml.safe_load((ROBOTS_DIR / "quadruped.yaml").read_text())
 
 
 def _module(d: dict, name: str) -> dict:
@@ -245,7 +246,7 @@ def test_overrides_applied():
 
 
 def test_unknown_robot_name():
-    with pytest.raises(RobotError, match="known robots"):
+    with pytest.raises(RobotError, match="packaged robots"):
         load_robot("no_such_robot")
 
 

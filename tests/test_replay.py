@@ -6,7 +6,6 @@ import io
 import json
 import re
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +14,7 @@ from handmade import rotate_where
 from PIL import Image
 
 from fgrn_warp import evaluators
+from fgrn_warp.champions import champion_path
 from fgrn_warp.cli import main
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
 from fgrn_warp.fgrn.genome import save_genome
@@ -177,7 +177,7 @@ def test_reference_cell_trace_matches_the_genome_design(options):
 def test_a_champion_replays_under_its_recorded_rules(tmp_path):
     from fgrn_warp.replay.record import replay_source
 
-    path = Path(__file__).resolve().parents[1] / "assets" / "champions" / "two_wheeler.json"
+    path = champion_path("two_wheeler")
     record = json.loads(path.read_text())
     expected = FgrnOptions(**record["fgrn"]) if "fgrn" in record else FIRST_RULES
     source = replay_source(path)

@@ -5,7 +5,6 @@ its experiment gives alone, and bad input stops everything before a folder is wr
 from __future__ import annotations
 
 import csv
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,14 +13,13 @@ from evolving import physics, run_to_end
 
 from fgrn_warp import evaluation as E
 from fgrn_warp.cli import build_parser, main
-from fgrn_warp.config import load_experiment
+from fgrn_warp.config import EXPERIMENTS_DIR, load_experiment
 from fgrn_warp.evo.cli import ALL_ROBOTS, EvolveError, config_from_args, experiment_names
 from fgrn_warp.evo.cohort import CohortError, run_side_by_side
 from fgrn_warp.evo.evolution import start_evolution
 from fgrn_warp.evo.listeners import Checkpointer
 from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
 
-ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--runs", "2", "--pop", "3", "--children", "2", "--generations", "2", "--seed", "5", "--trial-seconds", "2"]
 
 
@@ -160,7 +158,7 @@ def test_evolve_several_robots_gives_each_the_run_it_gives_alone(tmp_path, warp_
 def test_a_bad_experiment_among_several_stops_all_before_any_folder(tmp_path, capsys):
     out = tmp_path / "runs"
     bad = tmp_path / "bad.yaml"
-    text = (ROOT / "assets" / "experiments" / "two_wheeler.yaml").read_text()
+    text = (EXPERIMENTS_DIR / "two_wheeler.yaml").read_text()
     bad.write_text(text.replace("population: 20", "population: 0"))
     assert main(["evolve", "crawler", str(bad), "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err

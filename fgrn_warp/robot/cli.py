@@ -1,7 +1,8 @@
 """`robot` commands: `robot show ROBOT` and `robot drive ROBOT --commands …`.
 
 `add_parser(subparsers)` registers them on the main command line (fgrn_warp/cli.py).
-ROBOT is a name in assets/robots or a path to a robot YAML file (docs/robots.md).
+ROBOT is the name of a packaged robot (assets/robots) or the path of a robot YAML file
+(docs/robots.md).
 """
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from fgrn_warp.robot.morphology import RobotError, analyse, describe, load_robot
+from fgrn_warp.robot.morphology import RobotError, analyse, available_robots, describe, load_robot
 from fgrn_warp.sim.trial import TrialSteps
 
 COMMAND_WORDS = {"right": 1, "left": -1, "stop": 0, "+1": 1, "1": 1, "-1": -1, "0": 0}
@@ -148,16 +149,18 @@ def add_parser(subparsers) -> None:
     """Register `robot show` and `robot drive` on an argparse sub-parsers object."""
     from fgrn_warp.cli import seconds_arg
 
+    robot_help = f"a packaged robot ({', '.join(available_robots())}) or the path of a robot .yaml file"
+
     robot = subparsers.add_parser("robot", help="ATRON robots: show a morphology, drive it in Newton")
     sub = robot.add_subparsers(dest="robot_command", required=True, metavar="ROBOT_COMMAND")
 
     p = sub.add_parser("show", help="modules, connections, rigid groups and FGRN input features")
-    p.add_argument("robot", help="robot name in assets/robots (e.g. quadruped) or a path to a .yaml")
+    p.add_argument("robot", help=robot_help)
     p.add_argument("--tilt", action="store_true", help="show the 10-input vector (with the tilt input 9)")
     p.set_defaults(run=cmd_show)
 
     p = sub.add_parser("drive", help="settle 1 s, then drive with fixed commands and print the velocity")
-    p.add_argument("robot", help="robot name in assets/robots or a path to a .yaml")
+    p.add_argument("robot", help=robot_help)
     p.add_argument(
         "--commands",
         required=True,

@@ -18,7 +18,7 @@ import numpy as np
 
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.fields import is_finite_number
-from fgrn_warp.files import parse_yaml, read_text
+from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
 
 # --- ATRON constants (docs/atron.md §1, §2) -------------------------------------------
 LATTICE_PITCH = 0.08  # m, module centre = integer lattice point * pitch
@@ -52,7 +52,7 @@ NORTH = 0
 SOUTH = 1
 HEMISPHERE_SUFFIX = ("N", "S")
 
-ROBOTS_DIR = Path(__file__).resolve().parents[2] / "assets" / "robots"
+ROBOTS_DIR = asset_dir("robots")  # the packaged robots (fgrn_warp.files)
 
 ROBOT_FIELDS = {"name", "description", "modules", "overrides"}
 MODULE_FIELDS = {"name", "role", "lattice", "orientation", "wheel"}
@@ -281,24 +281,25 @@ def robot_from_dict(data, source: str = "<dict>") -> RobotSpec:
 
 
 def resolve_robot_path(name_or_path: str | Path) -> Path:
-    """A robot name in assets/robots (e.g. 'quadruped') or a path to a YAML file."""
+    """A packaged robot's name (e.g. 'quadruped') or a path to a YAML file (relative to
+    the current directory)."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.exists():
         if not p.exists():
             raise RobotError(f"{p}: robot file not found")
         return p
-    candidate = ROBOTS_DIR / f"{name_or_path}.yaml"
-    if candidate.exists():
-        return candidate
-    known = sorted(q.stem for q in ROBOTS_DIR.glob("*.yaml"))
+    packaged = packaged_file("robots", str(name_or_path))
+    if packaged is not None:
+        return packaged
     raise RobotError(
-        f"{name_or_path}: no such robot; known robots: {', '.join(known)} (or give a path to a .yaml file)"
+        f"{name_or_path}: no such robot; packaged robots: {', '.join(available_robots()) or 'none'} "
+        "(or give a path to a .yaml file)"
     )
 
 
 def available_robots() -> list[str]:
-    """Names of the robot files shipped in assets/robots."""
-    return sorted(q.stem for q in ROBOTS_DIR.glob("*.yaml"))
+    """Names of the packaged robot files (assets/robots)."""
+    return asset_names("robots")
 
 
 def load_robot(name_or_path: str | Path) -> RobotSpec:
