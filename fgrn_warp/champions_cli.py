@@ -14,7 +14,11 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+", help="run folders of one robot (all their runs compete)")
     p.add_argument(
-        "--out", required=True, metavar="FILE.json", help="champion file to write, e.g. assets/champions/quadruped.json"
+        "--out",
+        required=True,
+        metavar="FILE.json",
+        help="the path of the champion file to write (the packaged ones are in the checkout's assets/champions/, "
+        "e.g. assets/champions/quadruped.json; the regression reads those)",
     )
     p.add_argument(
         "--provenance", metavar="TEXT", help="where the champion comes from, in words (default: the folders)"

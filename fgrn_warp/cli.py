@@ -149,7 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("trace", help="run one cell of a genome and print every tick")
-    p.add_argument("genome", help="genome file (fgrn-genome/1, JSON or YAML)")
+    p.add_argument(
+        "genome", help="genome file (fgrn-genome/1, JSON or YAML; a champion file), or a packaged champion's name"
+    )
     p.add_argument("--inputs", type=_inputs, required=True, help="comma-separated inputs in [0, 1], e.g. 1,0,1")
     p.add_argument("--ticks", type=_positive, default=10, help="developmental cycles to run (default 10)")
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")

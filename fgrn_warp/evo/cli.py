@@ -29,9 +29,9 @@ def add_parser(subparsers) -> None:
         "experiments",
         metavar="ROBOT_OR_CONFIG",
         nargs="+",
-        help="an experiment of assets/experiments (two_wheeler, quadruped, crawler), 'all' for the three, or a "
-        "config file; several run side by side in one process (on a GPU each robot's batches on its own CUDA "
-        "stream), each in its own run folder with the result it gives alone",
+        help="a packaged experiment (two_wheeler, quadruped, crawler), 'all' for the three, or the path of a "
+        "config file (relative to the current directory); several run side by side in one process (on a GPU "
+        "each robot's batches on its own CUDA stream), each in its own run folder with the result it gives alone",
     )
     p.add_argument("--seed", type=int, help="base seed; run i uses SeedSequence(seed, spawn_key=(i,))")
     p.add_argument("--runs", type=int, help="independent runs, evaluated together")
@@ -39,7 +39,11 @@ def add_parser(subparsers) -> None:
     p.add_argument("--pop", type=int, help="population size P (children scale with it unless --children is given)")
     p.add_argument("--children", type=int, help="children per generation K")
     p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0")
-    p.add_argument("--out", default="runs", help="folder that receives the run folder (default: runs)")
+    p.add_argument(
+        "--out",
+        default="runs",
+        help="folder that receives the run folder (default: runs/ in the current directory, made if missing)",
+    )
     p.add_argument("--trial-seconds", type=seconds_arg, help="trial length in seconds (decisions follow)")
     p.add_argument(
         "--set",
@@ -69,7 +73,11 @@ def add_parser(subparsers) -> None:
 
     p = subparsers.add_parser("report", help="Table 2 and Fig. 7 from run folders")
     p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+")
-    p.add_argument("--out", default="reports", help="folder for report.md and fig7.png (default: reports)")
+    p.add_argument(
+        "--out",
+        default="reports",
+        help="folder for report.md and fig7.png (default: reports/ in the current directory)",
+    )
     p.add_argument(
         "--reevaluate",
         action="store_true",

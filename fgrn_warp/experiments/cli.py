@@ -36,7 +36,11 @@ def add_parser(subparsers) -> None:
     p.add_argument(
         "run_dirs", metavar="CRAWLER_RUN_DIR", nargs="+", help="the finished crawler run folders of Experiment 1"
     )
-    p.add_argument("--out", default="runs", help="folder that receives experiment2-<digest>/ (default: runs)")
+    p.add_argument(
+        "--out",
+        default="runs",
+        help="folder that receives experiment2-<digest>/ (default: runs/ in the current directory)",
+    )
     p.add_argument(
         "--generations",
         type=int,

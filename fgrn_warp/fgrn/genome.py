@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 from fgrn_warp.errors import FgrnError
-from fgrn_warp.files import parse_yaml, read_text
+from fgrn_warp.files import asset_names, packaged_file, parse_yaml, read_text
 
 FORMAT = "fgrn-genome/1"
 
@@ -187,10 +187,26 @@ def load_genome(path: str | Path) -> Genome:
     return load_genome_record(path)[0]
 
 
+def genome_path(name_or_path: str | Path) -> Path:
+    """A genome, champion or best-of-run file (relative to the current directory), or the
+    name of a packaged champion (assets/champions/, e.g. 'quadruped')."""
+    path = Path(name_or_path)
+    if path.exists():
+        return path
+    packaged = packaged_file("champions", str(name_or_path))
+    if packaged is not None:
+        return packaged
+    raise GenomeError(
+        f"{name_or_path}: no such genome file, and no packaged champion of that name; packaged champions: "
+        f"{', '.join(asset_names('champions')) or 'none'} (or give a path to a genome, champion or best.json file)"
+    )
+
+
 def load_genome_record(path: str | Path) -> tuple[Genome, dict | None]:
-    """The genome of a genome, champion or best-of-run file, and the wrapping record
-    (its metadata: robot, trial, FGRN rules …) where there is one, else None."""
-    path = Path(path)
+    """The genome of a genome, champion or best-of-run file (or a packaged champion, by
+    name), and the wrapping record (its metadata: robot, trial, FGRN rules …) where there
+    is one, else None."""
+    path = genome_path(path)
     text = read_text(path, "genome file", GenomeError)
     if path.suffix == ".json":
         try:

@@ -26,9 +26,12 @@ def add_parser(subparsers) -> None:
     p.add_argument(
         "source",
         metavar="GENOME_OR_RUN_DIR",
-        help="a run folder (its best run's best.json under its config) or a genome file (needs --robot)",
+        help="a run folder (its best run's best.json under its config), a champion file or a packaged champion's "
+        "name (e.g. quadruped), or a genome file (needs --robot)",
     )
-    p.add_argument("--robot", help="robot name in assets/robots or a robot YAML (genome files only)")
+    p.add_argument(
+        "--robot", help="a packaged robot (e.g. quadruped) or the path of a robot .yaml file (genome files only)"
+    )
     p.add_argument(
         "--run",
         dest="run_number",

@@ -23,6 +23,7 @@ from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo.run_folder import BestOfRun, best_path, best_paths, read_bests, read_config
 from fgrn_warp.fgrn.genome import Genome, load_genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.files import asset_names, packaged_file
 from fgrn_warp.robot.morphology import default_tilt_input
 from fgrn_warp.sim.trial import lasting_section
 
@@ -78,7 +79,8 @@ def replay_source(
     options: Callable[[FgrnOptions], FgrnOptions] | None = None,
 ) -> ReplaySource:
     """The genome and settings named by `path`: a run folder (its best run's best.json,
-    or run `run`'s, under the folder's config), a champion file (its robot, simulation,
+    or run `run`'s, under the folder's config), a champion file or a packaged champion's
+    name (its robot, simulation,
     trial and FGRN rules) or a genome file (then `robot` is needed; the project's rules).
 
     `seconds`, `failed` and `tilt` override what the folder or file says; `options`
@@ -111,7 +113,13 @@ def replay_source(
             options=options(config.fgrn),
         )
     if not path.exists():
-        raise ReplayError(f"{path}: no such genome file or run folder")
+        packaged = packaged_file("champions", str(path))
+        if packaged is None:
+            raise ReplayError(
+                f"{path}: no such genome file or run folder, and no packaged champion of that name; packaged "
+                f"champions: {', '.join(asset_names('champions')) or 'none'} (or give a path to a genome file)"
+            )
+        path = packaged
     if run is not None:
         raise ReplayError(f"--run {run}: {path} is a genome file, not a run folder")
     genome = load_genome(path)
@@ -121,7 +129,9 @@ def replay_source(
     if robot is None:
         robot = meta.get("robot") if isinstance(meta.get("robot"), str) else None
     if robot is None:
-        raise ReplayError(f"{path}: a genome file needs --robot ROBOT (a name in assets/robots or a robot YAML)")
+        raise ReplayError(
+            f"{path}: a genome file needs --robot ROBOT (a packaged robot or the path of a robot .yaml file)"
+        )
     if tilt is None:
         tilt = bool(meta["tilt_input"]) if "tilt_input" in meta else default_tilt_input(robot)
     if failed is None and champion:

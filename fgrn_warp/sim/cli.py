@@ -14,8 +14,12 @@ COMMAND_NAMES = {1: "R", -1: "L", 0: "."}
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("evaluate", help="run one trial of a genome on a robot; print velocity and gait")
-    p.add_argument("genome", help="genome file (fgrn-genome/1, or a best.json / champion file)")
-    p.add_argument("--robot", required=True, help="robot name in assets/robots or a robot YAML file")
+    p.add_argument(
+        "genome",
+        help="genome file (fgrn-genome/1, or a best.json / champion file), or a packaged champion's name "
+        "(e.g. two_wheeler)",
+    )
+    p.add_argument("--robot", required=True, help="a packaged robot (e.g. quadruped) or the path of a robot .yaml file")
     p.add_argument("--failed", nargs="+", default=[], metavar="MODULE", help="modules that fail (docs/atron.md §6)")
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
     p.add_argument("--seconds", type=seconds_arg, default=50.0, help="trial length after settling (default 50)")
