@@ -142,9 +142,41 @@ def cmd_raster(args) -> int:
     return 0
 
 
+# The stack a result depends on, as `--version` names it: (name, distribution).
+VERSION_STACK = (
+    ("fgrn_warp", "fgrn_warp"),
+    ("Warp", "warp-lang"),
+    ("Newton", "newton"),
+    ("MuJoCo", "mujoco"),
+    ("MuJoCo-Warp", "mujoco-warp"),
+)
+
+
+def version_text() -> str:
+    """`fgrn_warp 0.1.0, Warp 1.19.0, …`: the versions the manifest of a run records (one source)."""
+    from fgrn_warp.evo.run_folder import package_versions
+
+    versions = package_versions()
+    return ", ".join(f"{name} {versions[dist] or 'not installed'}" for name, dist in VERSION_STACK)
+
+
+class _VersionAction(argparse.Action):
+    def __init__(self, option_strings, dest, help=None):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m fgrn_warp", description="Fractal gene regulatory networks for ATRON modular robots."
+    )
+    parser.add_argument(
+        "--version",
+        action=_VersionAction,
+        help="print the versions of fgrn_warp, Warp, Newton, MuJoCo and MuJoCo-Warp (as a run's manifest records them)",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 

@@ -70,6 +70,9 @@ def test_run_folder_contents(uninterrupted):
     assert manifest["format"] == "fgrn-run/1" and manifest["seed"] == 1
     assert manifest["runs"] == [{"run": 0, "entropy": 1, "spawn_key": [0]}, {"run": 1, "entropy": 1, "spawn_key": [1]}]
     assert manifest["packages"]["numpy"] and manifest["packages"]["python"]
+    # The stack `fgrn-warp --version` names, for the folder and for the session that ran it.
+    assert all(manifest["packages"][p] for p in ("fgrn_warp", "warp-lang", "newton", "mujoco", "mujoco-warp"))
+    assert manifest["sessions"][0]["packages"] == manifest["packages"]
     assert manifest["sessions"][0]["device"] == SyntheticEvaluator.device_name
     assert "commit" in manifest["git"]
     rows = csv_without_timing(folder)

@@ -28,7 +28,7 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass
-from importlib import metadata
+from importlib import metadata, resources
 from pathlib import Path
 
 import yaml
@@ -297,39 +297,52 @@ def read_config(folder: Path) -> ExperimentConfig:
 
 
 def package_versions() -> dict[str, str | None]:
+    """Python's version and each of PACKAGES' (None where one is not installed): what the
+    manifest records and `fgrn-warp --version` prints. fgrn_warp's is the imported code's."""
+    import fgrn_warp
+
     versions = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
-            versions[name] = metadata.version(name)
+            versions[name] = fgrn_warp.__version__ if name == "fgrn_warp" else metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
     return versions
 
 
 def git_commit() -> dict:
-    """The commit of the fgrn_warp checkout and whether it had uncommitted changes."""
-    repo = Path(__file__).resolve().parents[2]
+    """The commit of the fgrn_warp checkout and whether it had uncommitted changes; none
+    for a package installed from a wheel (its folder is no checkout's top-level package)."""
+    package = Path(str(resources.files("fgrn_warp"))).resolve()  # in a checkout or in site-packages
     try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True, timeout=10)
+        top = subprocess.run(
+            ["git", "rev-parse", "--show-toplevel"], cwd=package, capture_output=True, text=True, timeout=10
+        )
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=package, capture_output=True, text=True, timeout=10)
         status = subprocess.run(
             ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=repo,
+            cwd=package,
             capture_output=True,
             text=True,
             timeout=10,
         )
     except (OSError, subprocess.TimeoutExpired):
         commit = None
-    if commit is None or commit.returncode != 0:
-        # A copy of the tree without .git (the GPU machine): the commit it was copied from, if given.
+    if commit is None or commit.returncode != 0 or Path(top.stdout.strip()).resolve() != package.parent:
+        # A copy of the tree without .git (the GPU machine): the commit it was copied from, if given;
+        # an installed wheel inside some other repository (a venv in a checkout) is not that repository's.
         return {"commit": os.environ.get("FGRN_WARP_GIT_COMMIT"), "dirty": None}
     return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip())}
 
 
 def session_record(device_name: str, start_generation: int, argv: list[str] | None) -> dict:
+    """One `evolve` or `resume`: its command line, its package versions (a resume may run
+    on another stack than the first evolve, whose versions the manifest's `packages` are),
+    device, first generation, host. Older manifests' sessions lack `packages`; none reads it."""
     return {
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
         "command": list(sys.argv if argv is None else argv),
+        "packages": package_versions(),
         "device": device_name,
         "start_generation": start_generation,
         "host": platform.node(),
