@@ -20,7 +20,7 @@ evolve_args = $(ROBOT) \
 	$(if $(GENERATIONS),--generations $(GENERATIONS)) $(if $(POP),--pop $(POP)) \
 	$(if $(DEVICE),--device $(DEVICE)) $(if $(OUT),--out $(OUT))
 
-.PHONY: install gl lint test evolve bench-kernels bench-episode report failure clean-venv
+.PHONY: install gl lint test wheel-check evolve bench-kernels bench-episode report failure clean-venv
 
 # Optional extras to install beside the tests' (CI adds ray: EXTRAS=test,ray).
 EXTRAS ?= test
@@ -54,6 +54,11 @@ lint: $(STAMP)
 
 test: $(STAMP) lint
 	$(PY) -m pytest -q tests
+
+# The wheel, installed without dependencies into a fresh venv that sees .venv's, run from an
+# empty folder outside the checkout: every robot, a packaged champion, a one-generation evolve.
+wheel-check: $(STAMP)
+	.ci/wheel-check $(PY)
 
 evolve: $(STAMP)
 	$(PY) -m fgrn_warp evolve $(evolve_args)
