@@ -191,8 +191,8 @@ def genome_path(name_or_path: str | Path) -> Path:
     """A genome, champion or best-of-run file (relative to the current directory), or the
     name of a packaged champion (assets/champions/, e.g. 'quadruped')."""
     path = Path(name_or_path)
-    if path.exists():
-        return path
+    if path.exists() or path.suffix in (".json", ".yaml", ".yml") or path.name != str(name_or_path):
+        return path  # a path: reading it says what is wrong with it
     packaged = packaged_file("champions", str(name_or_path))
     if packaged is not None:
         return packaged
