@@ -102,3 +102,31 @@ def test_a_physics_step_too_small_to_run(tmp_path, capsys):
         "simulation.substeps",
     )
     assert not (tmp_path / "runs").exists()
+
+
+def test_an_unknown_backend_or_another_engines_setting(tmp_path, capsys):
+    # docs/fidelity.md: a backend that does not exist, or a setting the chosen engine
+    # does not have, is one line naming the field and what is supported; nothing written.
+    out = ["--out", str(tmp_path / "runs")]
+    refused(
+        capsys,
+        ["evolve", "two_wheeler", "--set", "simulation.backend=ode", *out],
+        "field 'backend' must be one of",
+        "newton_featherstone",
+    )
+    refused(
+        capsys,
+        ["evolve", "crawler", "--set", "simulation.backend=newton_xpbd", "--set", "simulation.impratio=1", *out],
+        "field 'impratio' is a MuJoCo setting",
+        "contact_ke",
+    )
+    refused(
+        capsys,
+        ["evolve", "crawler", "--set", "simulation.contact_kf=1000", *out],
+        "field 'contact_kf' is a Newton setting",
+        "mujoco_warp",
+    )
+    drive = ["robot", "drive", "two_wheeler", "--commands", "wheel1=left", "--seconds", "1"]
+    refused(capsys, [*drive, "--set", "simulation.backend=ode"], "field 'backend' must be one of")
+    refused(capsys, [*drive, "--set", "simulation.cone=pyramidal", "--set", "simulation.backend=newton_xpbd"], "cone")
+    assert not (tmp_path / "runs").exists()

@@ -60,6 +60,16 @@ def test_drive_prints_velocity(capsys, commands):
     assert 0.0575 <= float(m.group(1)) < 0.0605
 
 
+def test_drive_on_another_engine(capsys):
+    # docs/fidelity.md: `--set simulation.KEY=VALUE` picks the engine (and its settings).
+    argv = ["robot", "drive", "two_wheeler", "--commands", "wheel1=left,wheel2=right", "--seconds", "3"]
+    assert _run([*argv, "--device", "cpu", "--set", "simulation.backend=newton_featherstone"]) == 0
+    out = capsys.readouterr().out
+    assert "(newton_featherstone)" in out
+    m = re.search(r"^velocity: ([0-9.]+) m/s$", out, re.M)
+    assert m and 0.85 * 0.0605 < float(m.group(1)) < 0.0605, out
+
+
 @pytest.mark.skipif(importlib.util.find_spec("pxr") is not None, reason="usd-core installed")
 def test_drive_usd_without_usd_core(capsys, tmp_path):
     assert _run(["robot", "drive", "two_wheeler", "--commands", "wheel1=left", "--usd", str(tmp_path / "x.usd")]) == 2
