@@ -44,7 +44,7 @@ def test_every_backend_has_its_worlds():
 
 def test_featherstone_two_wheeler_drives_near_the_rolling_limit():
     rw = robot_worlds(analyse(load_robot("two_wheeler")), 1, FEATHERSTONE, device="cpu")
-    assert rw.backend is Backend.NEWTON_FEATHERSTONE and not rw.captures
+    assert rw.backend is Backend.NEWTON_FEATHERSTONE and rw.captures
     periods = 3
     com = _drive(rw, [0, -1, 1], periods)
     v = np.linalg.norm(com[1, 0] - com[0, 0]) / (periods * rw.trial.control_period_s)
@@ -77,6 +77,22 @@ def test_featherstone_world_results_do_not_depend_on_the_batch():
     commands = np.array([[0, 0, 0, 1, -1], [1, 1, -1, 1, -1], [1, 0, 0, 0, 0]])
     batch = _drive(robot_worlds(morph, 3, FEATHERSTONE, device="cpu"), commands, 2)
     np.testing.assert_array_equal(batch[:, 1], alone[:, 0])
+
+
+@pytest.mark.parametrize("backend", ["newton_featherstone", "newton_xpbd"])
+def test_a_captured_period_replays_the_launched_one_bit_for_bit(backend):
+    # The episode captures each trial stage once and replays it (`captures`).
+    import warp as wp
+
+    rw = robot_worlds(analyse(load_robot("crawler")), 1, SimConfig(backend=backend), device="cpu")
+    launched = _drive(rw, [1, 1, -1, 1, -1], 2)
+    with wp.ScopedCapture(device=rw.device) as capture:
+        rw.step_control_period()
+    replayed = _drive(rw, [1, 1, -1, 1, -1], 0)  # reset, settle, commands set
+    for _ in range(2):
+        wp.capture_launch(capture.graph)
+    np.testing.assert_array_equal(rw.com().numpy()[:, :2], launched[1])
+    np.testing.assert_array_equal(replayed[0], launched[0])
 
 
 def test_featherstone_failed_module_holds_its_angle():

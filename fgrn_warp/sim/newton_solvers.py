@@ -64,9 +64,10 @@ def _quarantine_bodies(
 
 class NewtonWorlds(RobotWorlds):
     """Newton's own solver and collision pipeline, one Newton world per robot, all at
-    the origin (docs/fidelity.md). Stepped from Python, one launch sequence per step."""
+    the origin (docs/fidelity.md). Its stages are captured as graphs, as MuJoCo-Warp's
+    (on the CPU a captured period replays bit for bit, ~20x faster than its launches)."""
 
-    captures = False
+    captures = True
     separate_worlds = True
     reduced = True  # the solver integrates joint coordinates (else body poses)
 
