@@ -73,6 +73,42 @@ COLUMNS = [
     Column("xpbd", XP, note="Newton XPBD: contacts and joints as position constraints"),
     Column("mj_both_down", MJ, morphology="crawler_both_arms_down", note="crawler_both_arms_down (USSR's other)"),
     Column("fs_both_down", FS, morphology="crawler_both_arms_down", note="crawler_both_arms_down on Featherstone"),
+    Column(
+        "mj_both_down_mu1",
+        MJ,
+        {"friction": 1.0},
+        morphology="crawler_both_arms_down",
+        note="crawler_both_arms_down, shell friction 1.0",
+    ),
+    Column(
+        "mj_both_down_pyramid",
+        MJ,
+        {"cone": "pyramidal", "impratio": 1.0},
+        morphology="crawler_both_arms_down",
+        note="crawler_both_arms_down, friction pyramid and impratio 1",
+    ),
+    Column(
+        "fs_both_down_grip",
+        FS,
+        {"contact_kf": 1000.0, "solver_substeps": 10},
+        morphology="crawler_both_arms_down",
+        note="crawler_both_arms_down, kf 1000 N s/m (0.5 ms solver step)",
+    ),
+    Column(
+        "fs_both_down_mu1",
+        FS,
+        {"friction": 1.0},
+        morphology="crawler_both_arms_down",
+        note="crawler_both_arms_down, shell friction 1.0",
+    ),
+    Column(
+        "fs_both_down_soft",
+        FS,
+        {"contact_ke": 5.0e3, "contact_kd": 100.0},
+        morphology="crawler_both_arms_down",
+        note="crawler_both_arms_down, softer contacts",
+    ),
+    Column("xpbd_both_down", XP, morphology="crawler_both_arms_down", note="crawler_both_arms_down on XPBD"),
     Column("mj_forward", MJ, morphology="crawler_arms_forward", note="arms ahead, axes along y (a Fig. 6 reading)"),
     Column("fs_forward", FS, morphology="crawler_arms_forward", note="arms ahead, axes along y, on Featherstone"),
 ]
@@ -108,8 +144,8 @@ def measure_bests(column: Column, run_dirs: list[Path]) -> dict:
             failed_modules=list(config.failed_modules),
         )
         result = evaluator.run([b.genome for _, b in bests], options=[b.fgrn for _, b in bests])
-        for (run, best), v, bad in zip(bests, result.velocity, result.invalid):
-            cells[f"{config.robot}/best-{run:02d}"] = None if bad else float(v)
+        for (run, best), v, ok in zip(bests, result.velocity, result.valid):
+            cells[f"{config.robot}/best-{run:02d}"] = float(v) if ok else None
             cells[f"{config.robot}/best-{run:02d}/recorded"] = best.velocity
     return cells
 
@@ -144,24 +180,32 @@ def _cell(v) -> str:
     return "invalid" if v is None else f"{v:.4f}"
 
 
+def _gait_table(gaits: dict, cols: list[Column], robots: tuple[str, ...]) -> list[str]:
+    lines = ["| gait | " + " | ".join(c.name for c in cols) + " |", "|---|" + "---:|" * len(cols)]
+    for robot in robots:
+        for g in GAITS[robot]:
+            row = f"{robot}/{g.name}"
+            values = [gaits[c.name]["cells"].get(row, "") for c in cols]
+            lines.append(f"| {row} | " + " | ".join("" if v == "" else _cell(v) for v in values) + " |")
+    return lines
+
+
 def markdown() -> str:
-    """The table of docs/fidelity.md from the result files: gait rows × columns, then
-    the bests' mean ± sd per robot."""
+    """The tables of docs/fidelity.md from the result files: the three robots' gaits
+    under each engine and setting, the crawler's gaits on each morphology, then the
+    bests' mean ± sd per robot."""
     found = load_results()
     gaits = found["gaits"]
-    cols = [c for c in COLUMNS if c.name in gaits]
-    lines = ["| row | " + " | ".join(c.name for c in cols) + " |", "|---|" + "---|" * len(cols)]
-    rows = []
-    for robot in ("two_wheeler", "quadruped", "crawler"):
-        rows += [f"{robot}/{g.name}" for g in GAITS[robot]]
-    for row in rows:
-        values = [gaits[c.name]["cells"].get(row, "") for c in cols]
-        lines.append(f"| {row} | " + " | ".join("" if v == "" else _cell(v) for v in values) + " |")
+    settings = [c for c in COLUMNS if c.name in gaits and not c.morphology]
+    shapes = [c for c in COLUMNS if c.name in gaits and c.morphology]
+    lines = _gait_table(gaits, settings, ("two_wheeler", "quadruped", "crawler"))
+    if shapes:
+        lines += ["", *_gait_table(gaits, shapes, ("crawler",))]
     bests = found["bests"]
     if bests:
         bcols = [c for c in COLUMNS if c.name in bests]
         lines += ["", "| bests of Experiment 1 (mean ± sd, n) | " + " | ".join(c.name for c in bcols) + " |"]
-        lines.append("|---|" + "---|" * len(bcols))
+        lines.append("|---|" + "---:|" * len(bcols))
         for robot in ("two_wheeler", "quadruped", "crawler"):
             row = []
             for c in bcols:

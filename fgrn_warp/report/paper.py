@@ -19,6 +19,8 @@ class Table2Row:
 TABLE2 = {
     "quadruped": Table2Row("quadruped", 0.0208, 0.0260, 0.0011),
     "crawler": Table2Row("crawler", 0.0210, 0.0248, 0.0038),
+    # The paper's crawler as docs/fidelity.md reads it (both arms down): the same row.
+    "crawler_both_arms_down": Table2Row("crawler (both arms down)", 0.0210, 0.0248, 0.0038),
     "two_wheeler": Table2Row("two-wheeler", 0.0383, 0.0586, 0.0007),
 }
 
