@@ -68,6 +68,9 @@ class EvaluationSettings:
     """How batches are evaluated; never what they give (results do not depend on it)."""
 
     workers: int | str | None = None  # None: one per core on a CPU, 1 on a GPU; N; 'ray' or 'ray://HOST:PORT'
+    # Native threads of each evaluator (the MuJoCo C batch backend; the others ignore it).
+    # None: the cores of the machine over the workers on it (docs/runs.md, "Threads and workers").
+    threads: int | None = field(default=None, metadata={"ge": 1})
 
 
 @dataclass(frozen=True)
@@ -241,9 +244,10 @@ def _evaluation(data, source: str) -> EvaluationSettings:
         return EvaluationSettings()
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: field 'evaluation' must be a mapping, got {type(data).__name__}")
-    _no_unknown(data, {"workers"}, source, "evaluation")
+    _no_unknown(data, {"workers", "threads"}, source, "evaluation")
+    threads = check_fields(EvaluationSettings, {"threads": data.get("threads")}, source, "evaluation", ConfigError)
     try:
-        return EvaluationSettings(workers=parse_workers(data.get("workers")))
+        return EvaluationSettings(workers=parse_workers(data.get("workers")), **threads)
     except ValueError as exc:
         raise ConfigError(f"{source}: field 'evaluation.workers' {exc}") from None
 

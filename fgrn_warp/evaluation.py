@@ -132,6 +132,7 @@ class EvaluatorSpec:
     tilt_input: bool = False
     failed_modules: tuple[str, ...] = ()
     options: dict | None = None
+    threads: int | None = None  # native threads of a threaded backend; None: this machine's cores
 
     @classmethod
     def of_config(cls, config, device: str | None = None) -> EvaluatorSpec:
@@ -144,6 +145,7 @@ class EvaluatorSpec:
             tilt_input=bool(config.genome.tilt_input),
             failed_modules=tuple(config.failed_modules),
             options=config.fgrn.to_dict(),
+            threads=config.evaluation.threads,
         )
 
     def key(self) -> str:

@@ -26,7 +26,14 @@ def make_evaluator(source, workers=None, device: str | None = None):
     """An `Evaluator` (fgrn_warp.evaluation) for `source`: an `EvaluatorSpec` or an
     experiment config (`fgrn_warp.config.ExperimentConfig`), over `workers`
     processes (default: the config's `evaluation.workers`; else one per core on a CPU
-    and 1 on a GPU), or 'ray' / 'ray://HOST:PORT'. `device` overrides the source's."""
+    and 1 on a GPU, and 1 with the threaded MuJoCo C batch backend), or 'ray' /
+    'ray://HOST:PORT'. `device` overrides the source's.
+
+    With the threaded backend each evaluator steps its robots on `threads` native
+    threads (the spec's `threads`, the config's `evaluation.threads`); by default the
+    machine's cores shared out over the worker processes on it (cores // workers, at
+    least 1), so that workers × threads never exceeds the cores; a Ray task reserves
+    its threads as CPUs of its node (`fgrn_warp.workers.RayEvaluator`)."""
     from fgrn_warp import workers as W
     from fgrn_warp.sim.episode import EpisodeEvaluator
 
@@ -39,7 +46,10 @@ def make_evaluator(source, workers=None, device: str | None = None):
     local = EpisodeEvaluator.from_spec(spec)
     chosen = parse_workers(workers)
     if chosen is None:
-        chosen = default_workers(local.device)
+        chosen = 1 if local.threaded else default_workers(local.device)
+    if local.threaded and spec.threads is None and isinstance(chosen, int):
+        spec = replace(spec, threads=max(1, default_workers(local.device) // chosen))
+        local.threads = spec.threads
     if chosen == 1:
         return local
     spec = replace(spec, device=local.device)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import os
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing import get_context
 
 import numpy as np
@@ -227,8 +227,16 @@ class RayEvaluator(PoolEvaluator):
         if not ray.is_initialized():
             ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
         self._ray = ray
-        self._task = ray.remote(evaluate_slice)
-        n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        threads = 1
+        if local is not None and local.threaded:
+            # Each task steps its slice on `threads` native threads and reserves as many
+            # CPUs of its node, so Ray never runs more threads on a node than it has cores;
+            # by default the smallest node's cores (one task per node at a time).
+            nodes = [n["Resources"].get("CPU", 1) for n in ray.nodes() if n.get("Alive")]
+            threads = spec.threads or max(1, int(min(nodes, default=1)))
+            spec = replace(spec, threads=threads)
+        self._task = ray.remote(num_cpus=threads)(evaluate_slice)
+        n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)) // threads)
         super().__init__(spec, n, device_name=device_name, backend_name=backend_name, local=local)
         self.device_name = f"{device_name}, Ray, {n} tasks a batch"
 

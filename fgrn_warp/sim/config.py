@@ -36,16 +36,39 @@ class Backend(enum.StrEnum):
     AUTO = "auto"  # MuJoCo-Warp on every device
     MUJOCO_WARP = "mujoco_warp"
     MUJOCO_CPU = "mujoco_cpu"
+    MUJOCO_BATCH = "mujoco_batch"
+
+    def on(self, device) -> Backend:
+        """The engine this value runs on `device` (a Warp device or its name)."""
+        if self is not Backend.AUTO:
+            return self
+        return Backend.MUJOCO_WARP
+
+    def check_device(self, device) -> None:
+        """A SimConfigError where this engine cannot run on `device` (MuJoCo C runs on the CPU only)."""
+        name = str(getattr(device, "alias", device))
+        if self.on(name) in (Backend.MUJOCO_CPU, Backend.MUJOCO_BATCH) and name.startswith("cuda"):
+            raise SimConfigError(
+                f"simulation: field 'backend' {self.value!r} runs on the CPU only, not on {name}; "
+                "on a GPU use 'mujoco_warp' or 'auto'"
+            )
 
     @property
     def resolved(self) -> Backend:
-        """The engine this value runs: `auto` is MuJoCo-Warp."""
-        return Backend.MUJOCO_WARP if self is Backend.AUTO else self
+        """The engine this value runs on the CPU."""
+        return self.on("cpu")
 
     @property
     def label(self) -> str:
         """The engine in words, for logs."""
-        return "MuJoCo C" if self.resolved is Backend.MUJOCO_CPU else "MuJoCo-Warp"
+        return _LABELS[self.resolved]
+
+
+_LABELS = {
+    Backend.MUJOCO_WARP: "MuJoCo-Warp",
+    Backend.MUJOCO_CPU: "MuJoCo C",
+    Backend.MUJOCO_BATCH: "MuJoCo C batch",
+}
 
 
 @dataclass(frozen=True)
@@ -80,6 +103,10 @@ class SimConfig:
     impratio: float = field(default=10.0, metadata={"gt": 0})
     njmax: int = field(default=0, metadata={"ge": 0})  # constraint rows per world; 0 = sized from the robot
     nconmax: int = field(default=0, metadata={"ge": 0})  # contacts per world; 0 = sized from the robot
+    # "mujoco_batch" (opt-in, CPU only): MuJoCo C, one MjData per robot at the origin, all robots
+    # stepped on native threads (`evaluation.threads`) by MuJoCo's thread pool; a
+    # robot's result does not depend on its batch slot, the batch size, the threads or
+    # the workers; ~3x MuJoCo-Warp's speed on the CPU (docs/benchmarks.md).
     # "mujoco_warp" (the default on every device; "auto" means it too): MuJoCo-Warp, one
     # Newton world per robot, all at the origin, each trial stage a captured graph (CUDA
     # graph on a GPU, Warp's CPU graph on the CPU), so a robot's result does not depend

@@ -33,7 +33,7 @@ from fgrn_warp.fgrn.kernels import CellState, GenomeBatch, tick
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.robot.morphology import Morphology, analyse, load_robot, module_inputs
 from fgrn_warp.sim.config import SimConfig
-from fgrn_warp.sim.physics import InvalidReason, RobotWorlds, robot_worlds
+from fgrn_warp.sim.physics import WORLDS, InvalidReason, RobotWorlds, robot_worlds
 from fgrn_warp.sim.trial import Trial, TrialSteps, run_trial
 
 
@@ -146,6 +146,7 @@ class Episode:
         tilt_input: bool = False,
         options: FgrnOptions | None = None,
         stream=None,
+        threads: int | None = None,
     ):
         self.morph = morph
         self.options = FgrnOptions() if options is None else options  # the default rules of `run`
@@ -155,7 +156,7 @@ class Episode:
         self.n_worlds = int(n_worlds)
         self.n_modules = morph.n_modules
         self.device = wp.get_device(device)
-        self.worlds = robot_worlds(morph, self.n_worlds, self.sim, self.trial, device=self.device)
+        self.worlds = robot_worlds(morph, self.n_worlds, self.sim, self.trial, device=self.device, threads=threads)
         self.steps: TrialSteps = self.worlds.steps
         w, m, d = self.n_worlds, self.n_modules, self.trial.decisions
         inputs = np.tile(module_inputs(morph, tilt_input).astype(np.float64), (w, 1))
@@ -437,6 +438,7 @@ class EpisodeEvaluator:
         tilt_input: bool = False,
         failed_modules=(),
         options: FgrnOptions | None = None,
+        threads: int | None = None,
     ):
         from fgrn_warp.devices import device_description, init_warp
 
@@ -447,6 +449,8 @@ class EpisodeEvaluator:
         self.tilt_input = tilt_input
         self.failed = failure_mask(self.morph, failed_modules)
         self.device = init_warp(device)
+        self.sim.backend.check_device(self.device)
+        self.threads = threads  # of a threaded backend (None: this machine's cores)
         self.device_name = device_description(self.device)
         # Its own CUDA stream, so that evaluators of other robots can overlap with it (`start`).
         cuda = wp.get_device(self.device)
@@ -454,9 +458,19 @@ class EpisodeEvaluator:
         self._episodes: dict[int, Episode] = {}
 
     @property
+    def backend(self) -> str:
+        """The engine this evaluator runs, as a config names it (`auto` resolved for its device)."""
+        return self.sim.backend.on(self.device).value
+
+    @property
+    def threaded(self) -> bool:
+        """Whether the backend steps on native threads of its own (`threads`)."""
+        return bool(getattr(WORLDS[self.sim.backend.on(self.device)], "threaded", False))
+
+    @property
     def backend_name(self) -> str:
-        """The physics engine in words, for logs: MuJoCo-Warp or MuJoCo C."""
-        return self.sim.backend.label
+        """The physics engine in words, for logs: MuJoCo-Warp, MuJoCo C or MuJoCo C batch."""
+        return self.sim.backend.on(self.device).label
 
     def episode(self, n_worlds: int) -> Episode:
         if n_worlds not in self._episodes:
@@ -469,6 +483,7 @@ class EpisodeEvaluator:
                 tilt_input=self.tilt_input,
                 options=self.options,
                 stream=self.stream,
+                threads=self.threads,
             )
         return self._episodes[n_worlds]
 
@@ -495,6 +510,7 @@ class EpisodeEvaluator:
             tilt_input=spec.tilt_input,
             failed_modules=list(spec.failed_modules),
             options=None if spec.options is None else FgrnOptions(**spec.options),
+            threads=spec.threads,
         )
 
     def evaluate(self, genomes: list[Genome], failed=None, options=None) -> EvaluationResult:

@@ -23,7 +23,7 @@ import warp as wp
 from fgrn_warp.robot.morphology import Morphology
 from fgrn_warp.robot.newton_model import RobotLayout, build_model, robot_offsets
 from fgrn_warp.sim import servo as servo_mod
-from fgrn_warp.sim.config import Backend, SimConfig
+from fgrn_warp.sim.config import Backend, SimConfig, SimConfigError
 from fgrn_warp.sim.trial import Trial
 
 
@@ -451,12 +451,140 @@ class MujocoCWorlds(RobotWorlds):
         return solver
 
 
-WORLDS = {Backend.MUJOCO_WARP: MujocoWarpWorlds, Backend.MUJOCO_CPU: MujocoCWorlds}
+class MujocoBatchWorlds(RobotWorlds):
+    """MuJoCo C, one MjData per robot at the origin, stepped on `threads` native threads
+    (`fgrn_warp.sim.mujoco_batch`; default: this process's cores), so a robot's result
+    does not depend on its batch slot, the batch size or the thread count; not
+    captured (the host runs the servo between steps). CPU only."""
+
+    backend = Backend.MUJOCO_BATCH
+    captures = False
+    separate_worlds = True
+    threaded = True  # robot_worlds passes it `threads`
+
+    def __init__(self, morph, n_worlds, sim_config=None, trial=None, device=None, threads: int | None = None):
+        # Not RobotWorlds.__init__: the Newton model holds one robot, MuJoCo the W states.
+        from fgrn_warp.sim import mujoco_batch
+
+        self.morph, self.cfg, self.trial = morph, sim_config or SimConfig(), trial or Trial()
+        self.steps = self.trial.steps(self.cfg.substeps)
+        self.n_worlds, self.n_modules = int(n_worlds), morph.n_modules
+        self.device = wp.get_device(device)
+        if not self.device.is_cpu:
+            raise SimConfigError(
+                f"simulation: field 'backend' {self.backend.value!r} runs on the CPU, not on {self.device.alias}; "
+                "on a GPU use mujoco_warp (or auto)"
+            )
+        threads = mujoco_batch.available_cores() if threads is None else threads
+        w, m = self.n_worlds, self.n_modules
+        with wp.ScopedDevice(self.device):
+            self.model, self.layout = build_model(morph, 1, self.cfg, device=self.device)
+            self.bodies_per_world = self.layout.n_bodies
+            self.solver = self._solver()
+            self.commands = wp.zeros((w, m), dtype=wp.int32)
+            self.failed = wp.zeros((w, m), dtype=wp.int32)
+            self.invalid = wp.zeros(w, dtype=wp.int32)
+            self._hinge = wp.zeros((w, m), dtype=wp.float32)
+            self._com = wp.zeros(w, dtype=wp.vec3)
+            self._body_q = wp.zeros(w * self.bodies_per_world, dtype=wp.transform)
+        limits = mujoco_batch.BatchLimits(
+            speed_step=morph.spec.speed * self.steps.dt,
+            windup=self.cfg.windup_limit,
+            max_com_height=self.cfg.max_com_height,
+            max_body_speed=self.cfg.max_body_speed,
+            non_finite=int(InvalidReason.NON_FINITE),
+            too_fast=int(InvalidReason.TOO_FAST),
+            launched_high=int(InvalidReason.LAUNCHED_HIGH),
+            overflow=int(InvalidReason.OVERFLOW),
+        )
+        # On the CPU a Warp array's .numpy() is a view: the trial's kernels and the batch
+        # share the memory, and a CPU launch is done when it returns.
+        arrays = dict(
+            commands=self.commands, failed=self.failed, invalid=self.invalid, hinge=self._hinge, com=self._com
+        )
+        self.batch = mujoco_batch.MujocoBatch(
+            self.solver.mj_model,
+            w,
+            list(morph.module_names),
+            self.layout.module_sign,
+            limits,
+            threads,
+            {name: a.numpy() for name, a in arrays.items()},
+        )
+
+    @property
+    def threads(self) -> int:
+        return self.batch.threads
+
+    def _offsets(self) -> np.ndarray:
+        return np.zeros((self.n_worlds, 3))
+
+    def _solver(self) -> newton.solvers.SolverMuJoCo:
+        import mujoco
+
+        solver = newton.solvers.SolverMuJoCo(
+            self.model, separate_worlds=False, use_mujoco_cpu=True, **self._solver_options()
+        )
+        opt = solver.mj_model.opt
+        opt.timestep = self.steps.dt  # Newton sets it at its own steps; the batch steps without Newton
+        opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)  # a NaN is flagged, not reset silently
+        if self.cfg.noslip_iterations:
+            opt.noslip_iterations = self.cfg.noslip_iterations
+        return solver
+
+    def overflow_bits(self) -> np.ndarray:
+        """(W,) zeros: MuJoCo C has no overflow bitmask (its arena warnings mark OVERFLOW)."""
+        return np.zeros(self.n_worlds, dtype=np.int32)
+
+    def reset(self) -> None:
+        self.commands.zero_()
+        self.batch.reset()
+
+    def substep(self) -> None:
+        self.batch.run_steps(1)
+
+    def run_steps(self, n: int) -> None:
+        self.batch.run_steps(n)
+
+    def apply_commands(self) -> None:
+        self.batch.apply_commands()
+
+    def com(self) -> wp.array:
+        return self._com
+
+    @property
+    def hinge_angles(self) -> wp.array:
+        return self._hinge
+
+    @property
+    def body_q(self) -> wp.array:
+        self._body_q.numpy()[:] = self.batch.body_poses().reshape(-1, 7)
+        return self._body_q
+
+    @property
+    def body_qd(self) -> wp.array:
+        raise NotImplementedError("the MuJoCo C batch backend does not export body velocities")
+
+
+WORLDS = {
+    Backend.MUJOCO_WARP: MujocoWarpWorlds,
+    Backend.MUJOCO_CPU: MujocoCWorlds,
+    Backend.MUJOCO_BATCH: MujocoBatchWorlds,
+}
 
 
 def robot_worlds(
-    morph: Morphology, n_worlds: int, sim: SimConfig | None = None, trial: Trial | None = None, device=None
+    morph: Morphology,
+    n_worlds: int,
+    sim: SimConfig | None = None,
+    trial: Trial | None = None,
+    device=None,
+    threads: int | None = None,
 ) -> RobotWorlds:
-    """`n_worlds` copies of `morph` on the backend `sim.backend` names, stepping as `trial` times it."""
+    """`n_worlds` copies of `morph` on the backend `sim.backend` names for `device`,
+    stepping as `trial` times it; `threads` for a backend that steps on native threads
+    (default: this process's cores), ignored by the others."""
     sim = sim or SimConfig()
-    return WORLDS[sim.backend.resolved](morph, n_worlds, sim, trial, device=device)
+    cls = WORLDS[sim.backend.on(wp.get_device(device))]
+    extra = {"threads": threads} if getattr(cls, "threaded", False) else {}
+    return cls(morph, n_worlds, sim, trial, device=device, **extra)

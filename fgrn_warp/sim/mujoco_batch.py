@@ -1,0 +1,204 @@
+"""The stepping of the MuJoCo C batch backend (`fgrn_warp.sim.physics.MujocoBatchWorlds`):
+one MjData per robot, all at the origin, stepped on native threads by MuJoCo's own
+thread pool (`mujoco.batch.Batch`, MuJoCo ≥ 3.17).
+
+The MuJoCo model is the one Newton builds for a single robot (`build_model`, one
+world; `SolverMuJoCo` compiles it for MuJoCo C). Each robot of the batch is one
+simulation of that model: its own state row (`mjSTATE_INTEGRATION`: qpos, qvel,
+ctrl, the warm start, …), loaded into an MjData, stepped and saved back by the
+batch's threads. A robot's arithmetic is then the same whatever its batch slot, the
+batch size or the number of threads (MuJoCo promises results bit-identical to one
+MjData per simulation at any thread count), and the worker processes only cut the
+batch into slices of robots.
+
+Per physics step the host runs the servo (`fgrn_warp.sim.servo`, the same rule as its
+Warp kernel, in float64 NumPy over (world, module)) on the measured hinge angles,
+writes the references as the position actuators' controls, and checks validity
+(`InvalidReason`) on the state the step left; the step itself, every robot's, is one
+call into C. A robot that becomes invalid is put back at its assembled pose and is
+not stepped again until `reset`.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco import batch as mj_batch
+
+from fgrn_warp.sim.servo import HALF_PI
+
+_STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
+# MuJoCo C's arena ran out: contacts or constraint rows were dropped, the step is wrong.
+_OVERFLOW_WARNINGS = [int(mujoco.mjtWarning.mjWARN_CONTACTFULL), int(mujoco.mjtWarning.mjWARN_CNSTRFULL)]
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class BatchLimits:
+    """What the servo and the validity check of `MujocoBatch` need of the robot and the
+    simulation settings, and the codes it writes (`fgrn_warp.sim.physics.InvalidReason`)."""
+
+    speed_step: float  # rad, the most the reference moves in one physics step
+    windup: float  # rad, the most the reference leads the measured angle
+    max_com_height: float  # m
+    max_body_speed: float  # m/s
+    non_finite: int
+    too_fast: int
+    launched_high: int
+    overflow: int
+
+
+class MujocoBatch:
+    """W robots, each one simulation (one state row, one MjData) of one robot's MuJoCo
+    model, on `threads` native threads.
+
+    The caller's arrays (NumPy, (W, M) and (W,)) are read and written in place:
+    `commands`, `failed` (read), `invalid` (an `InvalidReason` code per robot, sticky
+    until `reset`), `hinge` and `com` (written at the end of every `run_steps`)."""
+
+    def __init__(
+        self,
+        mj_model,
+        n_worlds: int,
+        module_names: list[str],
+        module_sign: np.ndarray,
+        limits: BatchLimits,
+        threads: int,
+        arrays: dict[str, np.ndarray],
+    ):
+        self.model, self.n_worlds, self.limits = mj_model, int(n_worlds), limits
+        self.threads = int(threads)
+        self._commands, self._failed, self._invalid = arrays["commands"], arrays["failed"], arrays["invalid"]
+        self._hinge, self._com = arrays["hinge"], arrays["com"]
+        self._qadr, self._actuator = _module_indices(mj_model, module_names)
+        self._sign = np.asarray(module_sign, dtype=np.float64)
+        self.n_modules = len(module_names)
+        # MuJoCo body b + 1 is the robot's body b (body 0 is the world).
+        self.robot_bodies = np.arange(1, mj_model.nbody)
+        # persistent: one MjData per robot, so the stages a step computes at its new
+        # state (mjSTAGE_VEL: the validity check's positions and velocities) are where
+        # the next step begins, at no extra cost.
+        self._batch = mj_batch.Batch(mj_model, nsim=self.n_worlds, nthread=self.threads, persistent=True)
+        self._state = self._batch.state
+        self._qpos, self._qvel, self._ctrl = (self._batch.bind(n) for n in ("qpos", "qvel", "ctrl"))
+        self._xipos, self._cvel, self._subtree_com = (self._batch.bind(n) for n in ("xipos", "cvel", "subtree_com"))
+        self._xpos, self._xquat = self._batch.bind("xpos"), self._batch.bind("xquat")
+
+        data = mujoco.MjData(mj_model)  # the assembled pose at rest: the model's qpos0
+        self._initial_angles = self._sign * data.qpos[self._qadr]
+        data.ctrl[self._actuator] = self._sign * self._initial_angles
+        self._initial_row = np.empty(self._batch.nstate)
+        mujoco.mj_getState(mj_model, data, self._initial_row, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(mj_model, data)
+        self._initial_com = data.subtree_com[1].copy()
+        self.reset()
+
+    def reset(self) -> None:
+        """Every robot at the assembled pose at rest, its warm start cleared (a trial
+        never depends on the one before), goals = current angles, validity cleared."""
+        self._state[:] = self._initial_row
+        self._batch.forward(stage=_STAGE_VEL)
+        angles = np.broadcast_to(self._initial_angles, (self.n_worlds, self.n_modules))
+        self._goal, self._ref, self._hold = angles.copy(), angles.copy(), angles.copy()
+        self._was_failed = np.zeros((self.n_worlds, self.n_modules), dtype=bool)
+        self._target = self._goal  # the goal, or the held angle of a failed module
+        self._invalid[:] = 0
+        self._active = None  # every robot is stepped (else the ids of the valid ones)
+        self._warnings = self._overflow_count()
+        self._record()
+
+    def _overflow_count(self) -> np.ndarray:
+        return self._batch.warning[:, _OVERFLOW_WARNINGS, 1].sum(axis=1)
+
+    def apply_commands(self) -> None:
+        """`commands` once as new servo goals (failed modules ignore theirs)."""
+        free = self._failed == 0
+        self._goal = np.where(free, self._goal - np.clip(self._commands, -1, 1) * HALF_PI, self._goal)
+        self._target = np.where(self._was_failed, self._hold, self._goal)
+
+    def _servo(self) -> None:
+        """The servo rule of `fgrn_warp.sim.servo._servo_step` for every robot, its
+        references written as the position actuators' controls."""
+        measured = self._sign * self._qpos[:, self._qadr]
+        failed = self._failed != 0
+        if (failed != self._was_failed).any():  # a module failed or was repaired since the last step
+            self._hold = np.where(failed & ~self._was_failed, measured, self._hold)
+            self._goal = np.where(~failed & self._was_failed, self._hold, self._goal)
+            self._was_failed = failed
+            self._target = np.where(failed, self._hold, self._goal)
+        step, windup = self.limits.speed_step, self.limits.windup
+        ref = self._ref + np.clip(self._target - self._ref, -step, step)
+        np.clip(ref, measured - windup, measured + windup, out=ref)
+        self._ref = ref
+        self._ctrl[:, self._actuator] = self._sign * ref
+
+    def _check(self) -> None:
+        """The rules of `fgrn_warp.sim.physics._check_validity` on the state the last step left."""
+        lim = self.limits
+        finite = np.isfinite(self._qpos).all(axis=1) & np.isfinite(self._qvel).all(axis=1)
+        com = self._subtree_com[:, 1]
+        # Each body's centre-of-mass velocity; cvel is (angular, linear) at the robot's centre of mass.
+        cvel = self._cvel[:, 1:]
+        arm = self._xipos[:, 1:] - com[:, None, :]
+        velocity = cvel[..., 3:] + np.cross(cvel[..., :3], arm)
+        too_fast = (np.einsum("wbi,wbi->wb", velocity, velocity) > lim.max_body_speed**2).any(axis=1)
+        high = com[:, 2] > lim.max_com_height
+        bad = ~finite | too_fast | high
+        if bad.any():
+            reason = np.where(~finite, lim.non_finite, np.where(too_fast, lim.too_fast, lim.launched_high))
+            self._invalidate(bad, reason)
+
+    def _invalidate(self, bad: np.ndarray, reason) -> None:
+        """`reason` for the robots newly `bad`; each is put back at its assembled pose and
+        not stepped again until `reset`."""
+        newly = bad & (self._invalid == 0)
+        if newly.any():
+            self._invalid[newly] = np.broadcast_to(reason, newly.shape)[newly]
+            self._state[newly] = self._initial_row
+            self._active = np.flatnonzero(self._invalid == 0).astype(np.int32)
+
+    def run_steps(self, n: int) -> None:
+        """`n` physics steps, each: servo, one MuJoCo step of every valid robot, validity."""
+        for _ in range(n):
+            self._servo()
+            if self._active is None or self._active.size:
+                self._batch.step(ids=self._active, nstep=1, stage=_STAGE_VEL)
+            self._check()
+        overflow = self._overflow_count() > self._warnings
+        if overflow.any():
+            self._invalidate(overflow, self.limits.overflow)
+        self._record()
+
+    def _record(self) -> None:
+        """The measured hinge angles and the centre of mass for the trial's logs (an
+        invalid robot: those of its assembled pose)."""
+        valid = (self._invalid == 0)[:, None]
+        self._hinge[:] = np.where(valid, self._sign * self._qpos[:, self._qadr], self._initial_angles)
+        self._com[:] = np.where(valid, self._subtree_com[:, 1], self._initial_com)
+
+    def body_poses(self) -> np.ndarray:
+        """(W, B, 7) every robot body's position and quaternion (x, y, z, w), current state."""
+        quat = self._xquat[:, self.robot_bodies]
+        return np.concatenate([self._xpos[:, self.robot_bodies], quat[..., 1:], quat[..., :1]], axis=-1)
+
+
+def _module_indices(mj_model, module_names) -> tuple[np.ndarray, np.ndarray]:
+    """Each module's hinge: its qpos address and its position actuator (by the joint's name)."""
+    qadr, actuator = [], []
+    joint_of_actuator = mj_model.actuator_trnid[:, 0]
+    for name in module_names:
+        joint = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        (act,) = np.flatnonzero(joint_of_actuator == joint)
+        qadr.append(mj_model.jnt_qposadr[joint])
+        actuator.append(act)
+    return np.asarray(qadr), np.asarray(actuator)
