@@ -15,7 +15,12 @@ rate. `--generation` (default on for the CPU) also times one real generation: 16
 quadrupeds, the full 50 s trial. `--workers 1,2` times one generation of 16 and of 160
 quadrupeds (one run's children, ten runs' children) with each number of worker
 processes (fgrn_warp.workers) and gives the speed-up over one, all in one run
-(`--worker-trial-s` shortens that trial; the ratio is what counts). The result goes to
+(`--worker-trial-s` shortens that trial; the ratio is what counts). `--backends` times
+one Experiment 1 generation (`--backend-size` robots, default 160: ten runs'
+children; the paper's 51 s trial) of each robot of `--backend-robots` on each of
+the backend set-ups it names (`BACKEND_SETUPS`: MuJoCo-Warp, MuJoCo C and the MuJoCo C
+batch on one core each, and MuJoCo-Warp over 2 workers against the batch on 2 threads),
+one robot at a time, the set-ups one after another, all in one run. The result goes to
 benchmarks/results/episode-<device>-<time>.json and a table is printed.
 """
 
@@ -158,6 +163,64 @@ def bench_workers(device: str, counts: list[int], sizes: list[int], trial_s: flo
     return rows
 
 
+# name -> (simulation.backend, worker processes, evaluation.threads): what `--backends` compares.
+BACKEND_SETUPS = {
+    "warp-1core": ("mujoco_warp", 1, None),
+    "mujocoC-1core": ("mujoco_cpu", 1, None),
+    "batch-1thread": ("mujoco_batch", 1, 1),
+    "warp-2workers": ("mujoco_warp", 2, None),
+    "batch-2threads": ("mujoco_batch", 1, 2),
+}
+
+
+def bench_backends(device: str, setups: list[str], robots: list[str], size: int, trial_s: float) -> list[dict]:
+    """Wall seconds of one generation of `size` robots (the `trial_s` trial) on each
+    set-up of `BACKEND_SETUPS`, each after a warm-up batch of the same robots (workers
+    started, kernels loaded, MuJoCo-Warp's per-batch-size build and graphs made: ~20 s
+    a size and a process on the CPU, `setup_s`); the same genomes on every set-up."""
+    from fgrn_warp.config import load_experiment, with_trial_seconds
+    from fgrn_warp.evaluators import make_evaluator
+
+    rows = []
+    for robot in robots:
+        genomes = genomes_for(robot, size, seed=3)
+        for name in setups:
+            backend, workers, threads = BACKEND_SETUPS[name]
+            values = {"device": device, "simulation.backend": backend, "evaluation.threads": threads}
+            config = with_trial_seconds(load_experiment(robot, values=values), trial_s)
+            evaluator = make_evaluator(config, workers)
+            t0 = time.perf_counter()
+            evaluator.evaluate(genomes)  # warm-up
+            first = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            result = evaluator.evaluate(genomes)
+            wall = time.perf_counter() - t0
+            getattr(evaluator, "close", lambda: None)()
+            steps = config.trial.steps(300).total
+            row = {
+                "robot": robot,
+                "setup": name,
+                "backend": backend,
+                "workers": workers,
+                "threads": threads,
+                "robots": size,
+                "trial_s": trial_s + config.trial.settle_s,
+                "wall_s": wall,
+                "setup_s": first - wall,
+                "world_steps_per_s": size * steps / wall,
+                "invalid": int((~result.valid).sum()),
+                "mean_velocity": float(result.velocity.mean()),
+            }
+            rows.append(row)
+            print(
+                f"  {robot:<12} {name:<15} {size} robots: {wall:8.1f} s (first {first:.1f} s), "
+                f"{row['world_steps_per_s']:.3g} world-steps/s, "
+                f"{row['invalid']} invalid, mean velocity {row['mean_velocity']:.4f} m/s",
+                flush=True,
+            )
+    return rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--device", default=None, help="Warp device (default: cuda if present, else cpu)")
@@ -174,6 +237,10 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", help="comma-separated worker counts for the generation speed-up, e.g. 1,2")
     parser.add_argument("--worker-sizes", default="16,160", help="generation sizes for --workers (default 16,160)")
     parser.add_argument("--worker-trial-s", type=float, default=50.0, help="trial of the --workers timing (default 50)")
+    parser.add_argument("--backends", help=f"comma-separated set-ups of one generation, of {', '.join(BACKEND_SETUPS)}")
+    parser.add_argument("--backend-robots", default=",".join(ROBOTS), help="robots for --backends (default: all three)")
+    parser.add_argument("--backend-size", type=int, default=160, help="robots of the --backends generation (160)")
+    parser.add_argument("--backend-trial-s", type=float, default=50.0, help="trial of the --backends timing (50)")
     parser.add_argument("--out", type=Path, default=RESULTS, help="folder for the JSON result")
     args = parser.parse_args(argv)
 
@@ -202,8 +269,21 @@ def main(argv=None) -> int:
         "points": [],
         "generation": None,
         "workers": None,
+        "backends": None,
         "cpu": cpu_model(),
+        "cores": len(os.sched_getaffinity(0)),
     }
+    if args.backends:
+        setups = args.backends.split(",")
+        robots = args.backend_robots.split(",")
+        print(f"one generation per backend set-up ({cpu_model()}, {len(os.sched_getaffinity(0))} cores):")
+        record["backends"] = []
+        for robot in robots:  # written after every robot: a cut-off run keeps its figures
+            record["backends"] += bench_backends(device, setups, [robot], args.backend_size, args.backend_trial_s)
+            path.write_text(json.dumps(record, indent=1))
+        if not args.robots:
+            print(f"wrote {path}")
+            return 0
     if args.workers:
         counts = [int(c) for c in args.workers.split(",")]
         sizes = [int(n) for n in args.worker_sizes.split(",")]

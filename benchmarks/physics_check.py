@@ -148,7 +148,7 @@ def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=float, default=30.0, help="driving time per run (default 30 s)")
-    parser.add_argument("--backend", default="auto", help="auto, mujoco_cpu or mujoco_warp")
+    parser.add_argument("--backend", default="auto", help="auto, mujoco_batch, mujoco_cpu or mujoco_warp")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--robots", default=",".join(GAITS), help="comma-separated robot names")
     parser.add_argument(

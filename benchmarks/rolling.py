@@ -69,6 +69,13 @@ def _sim_config(changes: dict):
     return base.replace(**{k: v for k, v in changes.items() if k in known})
 
 
+def _joint_q(rw) -> np.ndarray:
+    """Robot 0's joint coordinates (a hinge's index is the same in Newton and MuJoCo)."""
+    if rw.backend == "mujoco_batch":
+        return rw.batch._qpos[0].copy()
+    return rw.state_0.joint_q.numpy().copy()
+
+
 def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool = False) -> dict:
     """Drive the two-wheeler under SimConfig `changes`; return the contact statistics."""
     import mujoco
@@ -101,7 +108,7 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
     per_period = rw.steps.period
     samples = {w: {"slip": [], "rim": [], "jitter": [], "r": [], "axial": [], "tilt": []} for w in wheels}
     skid_n, skid_t, heading = [], [], []
-    q_prev = rw.state_0.joint_q.numpy()
+    q_prev = _joint_q(rw)
     hinge_start = {w: q_prev[hinge_q[w]] for w in wheels}
     for k in range(1, steps + 1):
         if k % per_period == 0:
@@ -109,7 +116,9 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
         rw.run_steps(1)
         if k % sample_every:
             continue
-        if rw.backend != "mujoco_cpu":
+        if rw.backend == "mujoco_batch":
+            rw.batch._batch.get_data(0, mjd)  # persistent: robot 0's whole MjData after its last step
+        elif rw.backend != "mujoco_cpu":
             import mujoco_warp
 
             mujoco_warp.get_data_into(mjd, mjm, solver.mjw_data)
@@ -157,7 +166,7 @@ def measure(changes: dict, seconds: float, sample_every: int = 5, reverse: bool 
         skid_n.append(n_by)
         skid_t.append(t_by)
     end = rw.com().numpy()[0]
-    q = rw.state_0.joint_q.numpy()
+    q = _joint_q(rw)
     drive = steps * rw.dt
     d = (end - start)[:2]
     turned = {w: abs(q[hinge_q[w]] - hinge_start[w]) for w in wheels}
@@ -209,7 +218,7 @@ def report(label: str, r: dict) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=float, default=20.0)
-    parser.add_argument("--backend", default="mujoco_warp", help="mujoco_warp, mujoco_cpu or both")
+    parser.add_argument("--backend", default="mujoco_warp", help="mujoco_warp, mujoco_cpu, mujoco_batch or both")
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="SimConfig override")
     parser.add_argument("--sweep", action="store_true", help="compare the settings of SWEEP")
     parser.add_argument("--reverse", action="store_true", help="drive backwards (wheel1=right, wheel2=left)")

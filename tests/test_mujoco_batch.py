@@ -178,3 +178,24 @@ def test_bad_threads_are_refused_naming_the_field(threads):
 def test_the_backend_runs_on_the_cpu_only(warp_cpu):
     with pytest.raises(SimConfigError, match="runs on the CPU only"):
         SimConfig(**BATCH).backend.check_device("cuda:0")
+
+
+def test_chunks_step_as_the_servo_does_each_step(warp_cpu):
+    """A chunk's references are computed before its steps; where the windup limit would
+    clip one, the robot takes the chunk again step by step: the result is bit for bit
+    that of the servo stepped every physics step (chunks of 1)."""
+    runs = []
+    for chunk in (1, 25):
+        rw = _worlds("quadruped", 3, threads=1)
+        rw.batch.chunk = chunk
+        failed = np.zeros((3, rw.n_modules), dtype=np.int32)
+        failed[2, 1] = 1
+        rw.set_failed(failed)
+        gait = np.array([1, -1, 1, -1, 1, 1, 1, 1])
+        coms = _drive(rw, np.stack([gait, -gait, gait]), periods=2)
+        rw.batch._qpos[0, rw.batch._qadr[0]] += 1.0  # world 0's x1 knocked 1 rad off: the windup limit clips
+        rw.step_control_period()
+        runs.append((coms, rw.com().numpy().copy(), rw.hinge_angles.numpy().copy(), rw.batch.windup_redos))
+    (c1, e1, h1, _), (c25, e25, h25, redos) = runs
+    assert np.array_equal(c1, c25) and np.array_equal(e1, e25) and np.array_equal(h1, h25)
+    assert redos > 0, "no chunk was taken again: the windup path is untested"
