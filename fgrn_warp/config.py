@@ -179,7 +179,7 @@ class ExperimentConfig:
             trial = Trial.from_dict(data.get("trial"), source)
         except TrialError as exc:
             raise ConfigError(str(exc)) from None
-        _check_simulation(simulation, trial, source)
+        _check_simulation(simulation, trial, source, data.get("device"))
         ga = _section(GAParams, data.get("ga", {}), source, "ga")
         genome = _section(GenomeSettings, data.get("genome", {}), source, "genome")
         _check_ga(ga, source)
@@ -252,12 +252,39 @@ def _evaluation(data, source: str) -> EvaluationSettings:
         raise ConfigError(f"{source}: field 'evaluation.workers' {exc}") from None
 
 
-def _check_simulation(simulation: dict, trial: Trial, source: str) -> None:
+# What a run folder's simulation section without a backend (or with `auto`) ran on: it
+# was written when `auto`, the default, meant MuJoCo-Warp on every device.
+FOLDER_DEFAULT_BACKEND = "mujoco_warp"
+
+
+def with_backend(config: ExperimentConfig, backend: str | None) -> ExperimentConfig:
+    """`config` with the engine its evaluator resolved (`backend`, e.g. "mujoco_batch")
+    written into its simulation section where that states none or `auto`, so that the
+    run folder records what it ran on and resumes there."""
+    if backend is None or config.simulation.get("backend", "auto") != "auto":
+        return config
+    return replace(config, simulation={**config.simulation, "backend": backend})
+
+
+def recorded_simulation(data):
+    """A run folder's config mapping with its simulation's backend made explicit: a
+    folder that states none (or `auto`) ran on `FOLDER_DEFAULT_BACKEND`."""
+    if not isinstance(data, dict) or not isinstance(data.get("simulation", {}), dict):
+        return data  # from_dict says what is wrong
+    simulation = dict(data.get("simulation") or {})
+    if simulation.get("backend", "auto") == "auto":
+        simulation["backend"] = FOLDER_DEFAULT_BACKEND
+    return {**data, "simulation": simulation}
+
+
+def _check_simulation(simulation: dict, trial: Trial, source: str, device=None) -> None:
     """The `simulation` section is the simulator's (fgrn_warp.sim.config, a plain
     dataclass module): checked here too, so a bad value stops before anything is
-    written or built."""
+    written or built, a backend that cannot run on the stated device included."""
     try:
-        SimConfig.from_dict(simulation, source="simulation", trial=trial)
+        sim = SimConfig.from_dict(simulation, source="simulation", trial=trial)
+        if isinstance(device, str):
+            sim.backend.check_device(device)
     except SimConfigError as exc:
         raise ConfigError(f"{source}: {exc}") from None
 

@@ -76,14 +76,19 @@ def test_failed_module_holds_and_logs_no_command(warp_cpu):
     assert (repaired.commands[0, :, fl2] == -1).all()
 
 
-def test_same_velocity_run_after_run_at_any_world_index_and_batch_size(quadruped):
-    # The default backend (MuJoCo-Warp, one world per robot at the origin, the stages
-    # replayed as Warp CPU graphs): bit-identical run after run, whatever the world
-    # index, the batch size and the genomes in the other worlds.
+@pytest.mark.parametrize("backend", ["auto", "mujoco_warp"])
+def test_same_velocity_run_after_run_at_any_world_index_and_batch_size(quadruped, backend):
+    # The CPU's default backend (the MuJoCo C batch, one MjData per robot at the origin)
+    # and MuJoCo-Warp (one world per robot at the origin, the stages replayed as Warp
+    # CPU graphs): bit-identical run after run, whatever the world index, the batch size
+    # and the genomes in the other worlds.
+    if backend != "auto":
+        quadruped = EpisodeEvaluator("quadruped", sim={"backend": backend}, trial=SHORT, device="cpu")
     rng = np.random.default_rng(11)
     genomes = [rotate_where(0), rotate_where(2, +1)] + [G.random_genome(rng) for _ in range(2)]
     first = quadruped.run(genomes)
-    assert quadruped.episode(len(genomes)).captures and first.velocity[:2].min() > 1e-4
+    assert quadruped.episode(len(genomes)).captures == (backend == "mujoco_warp")
+    assert first.velocity[:2].min() > 1e-4
     assert np.array_equal(quadruped.run(genomes).velocity, first.velocity)
     assert np.array_equal(quadruped.run(genomes[::-1]).velocity[::-1], first.velocity)
     assert quadruped.run(genomes[1:2]).velocity[0] == first.velocity[1]
@@ -112,7 +117,11 @@ def test_solver_iteration_limit_is_not_an_overflow(warp_cpu):
     # MuJoCo-Warp flags a solver that stops at its iteration limit in the same
     # bitmask as a dropped contact; only the capacity bits make a robot invalid.
     ev = EpisodeEvaluator(
-        "crawler", sim={"iterations": 1, "ls_iterations": 1}, trial=SHORT, device="cpu", tilt_input=True
+        "crawler",
+        sim={"backend": "mujoco_warp", "iterations": 1, "ls_iterations": 1},
+        trial=SHORT,
+        device="cpu",
+        tilt_input=True,
     )
     result = ev.run([rotate_where(1)])
     import mujoco_warp

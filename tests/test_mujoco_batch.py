@@ -199,3 +199,18 @@ def test_chunks_step_as_the_servo_does_each_step(warp_cpu):
     (c1, e1, h1, _), (c25, e25, h25, redos) = runs
     assert np.array_equal(c1, c25) and np.array_equal(e1, e25) and np.array_equal(h1, h25)
     assert redos > 0, "no chunk was taken again: the windup path is untested"
+
+
+def test_a_run_folder_records_its_backend_and_old_ones_resume_on_theirs(tmp_path):
+    from fgrn_warp.config import recorded_simulation, with_backend
+    from fgrn_warp.evo import run_folder as rf
+
+    config = _tiny(1)
+    assert "backend" not in config.simulation
+    made = with_backend(config, "mujoco_batch")  # what start_evolution writes into config.yaml
+    assert made.simulation["backend"] == "mujoco_batch" and with_backend(made, "mujoco_warp") == made
+    # A folder from before: no backend (or auto) in its config.yaml ran, and resumes, on MuJoCo-Warp.
+    for old in ({}, {"backend": "auto"}):
+        rf.write_config(tmp_path, replace(config, simulation=old))
+        assert rf.read_config(tmp_path).simulation["backend"] == "mujoco_warp"
+    assert recorded_simulation({"simulation": {"backend": "mujoco_batch"}})["simulation"]["backend"] == "mujoco_batch"

@@ -1,6 +1,7 @@
 """ATRON robots in Newton (docs/atron.md §3-4, §6): rest, servo timing, driving, batching, validity.
 
-Short CPU runs on the default backend (MuJoCo-Warp on the Warp CPU device); one test
+Short CPU runs on MuJoCo-Warp on the Warp CPU device (the GPU's backend; the CPU's
+default, the MuJoCo C batch, has its own tests in tests/test_mujoco_batch.py); one test
 checks that MuJoCo C (`backend: mujoco_cpu`) gives the same motion.
 Built worlds are shared per module; each test resets them.
 """
@@ -15,7 +16,14 @@ import pytest
 
 from fgrn_warp.robot.morphology import analyse, load_robot, robot_from_dict
 from fgrn_warp.sim.config import Backend, SimConfig, SimConfigError, simulation_record
-from fgrn_warp.sim.physics import InvalidReason, MujocoCWorlds, MujocoWarpWorlds, RobotWorlds, robot_worlds
+from fgrn_warp.sim.physics import (
+    InvalidReason,
+    MujocoBatchWorlds,
+    MujocoCWorlds,
+    MujocoWarpWorlds,
+    RobotWorlds,
+    robot_worlds,
+)
 from fgrn_warp.sim.trial import Trial
 
 ROLLING_LIMIT = 1.05 * 0.055 * 1.047  # m/s, docs/atron.md §5
@@ -31,8 +39,11 @@ GAITS = {
 warnings.filterwarnings("ignore", module="newton")
 
 
+WARP = SimConfig(backend="mujoco_warp")
+
+
 def _worlds(robot: str, n_worlds: int, **cfg) -> RobotWorlds:
-    return robot_worlds(analyse(load_robot(robot)), n_worlds, SimConfig().replace(**cfg), device="cpu")
+    return robot_worlds(analyse(load_robot(robot)), n_worlds, WARP.replace(**cfg), device="cpu")
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +98,7 @@ def test_com_kernel_matches_numpy(worlds):
 
 def test_lone_module_turn_takes_one_period():
     spec = robot_from_dict({"name": "lone", "modules": [{"name": "m", "lattice": [0, 0, 0], "orientation": "+z/0"}]})
-    rw = robot_worlds(analyse(spec), 1, device="cpu")
+    rw = robot_worlds(analyse(spec), 1, WARP, device="cpu")
     rw.settle()
     rw.set_commands(np.array([-1]))  # rotate left: +pi/2
     from fgrn_warp.sim import servo
@@ -240,7 +251,8 @@ def test_mujoco_warp_backend_agrees():
     mjw = _worlds("two_wheeler", 2, backend="mujoco_warp")
     assert isinstance(mjw, MujocoWarpWorlds) and mjw.backend == "mujoco_warp" and mjw.captures
     assert isinstance(cpu, MujocoCWorlds) and cpu.backend == "mujoco_cpu" and not cpu.captures
-    assert isinstance(_worlds("two_wheeler", 1, backend="auto"), MujocoWarpWorlds)
+    assert isinstance(_worlds("two_wheeler", 1, backend="auto"), MujocoBatchWorlds)  # auto on the CPU
+    assert Backend.AUTO.on("cuda:0") is Backend.MUJOCO_WARP and Backend.AUTO.on("cpu") is Backend.MUJOCO_BATCH
     c_cpu = _drive(cpu, GAITS["two_wheeler"], periods=1)
     c_mjw = _drive(mjw, GAITS["two_wheeler"], periods=1)
     np.testing.assert_allclose(c_mjw[:, 0], c_cpu[:, 0], atol=2e-3)
@@ -276,7 +288,7 @@ def test_sim_config_validation(tmp_path):
     with pytest.raises(SimConfigError, match=str(p)):
         SimConfig.from_yaml(p)
     assert SimConfig().replace(backend="mujoco_cpu").backend is Backend.MUJOCO_CPU
-    assert SimConfig().to_dict()["backend"] == "mujoco_warp" and type(SimConfig().to_dict()["backend"]) is str
+    assert SimConfig().to_dict()["backend"] == "auto" and type(SimConfig().to_dict()["backend"]) is str
 
 
 def test_the_trial_timing_a_simulation_section_states_must_agree_with_the_trial():

@@ -36,7 +36,7 @@ def test_reevaluated_on_the_cpu_gives_what_the_run_recorded_there(run_dir):
     # The run evaluated on the CPU's default backend: each genome's velocity is the same
     # alone as in its batch, so the re-evaluation is the recorded best bit for bit.
     assert [r["velocity"] for r in record.runs] == [b.velocity for b in bests]
-    assert record.backend == "MuJoCo-Warp"
+    assert record.backend == "MuJoCo C batch" and rf.read_config(run_dir).simulation["backend"] == "mujoco_batch"
     again = rf.Reevaluation.read(run_dir)
     assert again == record and again.matches(bests)
     assert again.velocities() == [b.velocity for b in bests]
@@ -116,7 +116,7 @@ def test_another_backend_is_re_evaluated_and_named_in_the_record(run_dir, capsys
         assert main(["reevaluate", str(run_dir), "--workers", "1", "--backend", "mujoco_cpu"]) == 0
         assert main(["reevaluate", str(run_dir), "--workers", "1"]) == 0
         assert capsys.readouterr().out.count("re-evaluated already (cpu, MuJoCo C)") == 2
-        # Back on the default backend: a MuJoCo C record is not current there.
+        # On MuJoCo-Warp (the default before the MuJoCo C batch): a MuJoCo C record is not current there.
         assert main(["reevaluate", str(run_dir), "--workers", "1", "--backend", "mujoco_warp"]) == 0
         assert "bests re-evaluated on cpu (MuJoCo-Warp)" in capsys.readouterr().out
         assert rf.Reevaluation.read(run_dir).backend == "MuJoCo-Warp"

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.config import ConfigError, ExperimentConfig
+from fgrn_warp.config import ConfigError, ExperimentConfig, recorded_simulation, with_backend
 from fgrn_warp.evaluation import Evaluator, check_result
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.ga import (
@@ -258,6 +258,7 @@ def start_evolution(
     (built by the caller, so that its errors come before anything is written; a
     `continue_from` folder is read here, also before)."""
     initial = None if config.continue_from is None else source_populations(config)
+    config = with_backend(config, getattr(evaluator, "backend", None))  # the folder records its engine
     folder = rf.new_run_folder(out, config)
     rf.write_config(folder, config)
     if initial is not None:
@@ -354,7 +355,7 @@ def _load_evolution(folder: Path) -> tuple[Evolution, dict, int]:
     # Compared as configs, not as mappings: a folder from before a config section existed
     # (e.g. `fgrn:`) reads the same from both files, whatever either spells out.
     try:
-        saved = ExperimentConfig.from_dict(data.get("config"), source=f"{path}: config")
+        saved = ExperimentConfig.from_dict(recorded_simulation(data.get("config")), source=f"{path}: config")
     except ConfigError as exc:
         raise rf.RunFolderError(f"{path}: corrupt checkpoint: {exc}") from None
     # `extends`: only in the checkpoint `begin_resume` writes before config.yaml, the

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import yaml
 
-from fgrn_warp.config import ConfigError, ExperimentConfig, read_config_mapping
+from fgrn_warp.config import ConfigError, ExperimentConfig, read_config_mapping, recorded_simulation
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
@@ -288,7 +288,7 @@ def read_config(folder: Path) -> ExperimentConfig:
     if not path.is_file():
         raise RunFolderError(f"{folder}: not a run folder, or an incomplete one: {CONFIG} is missing")
     try:
-        return ExperimentConfig.from_dict(read_config_mapping(path), source=str(path))
+        return ExperimentConfig.from_dict(recorded_simulation(read_config_mapping(path)), source=str(path))
     except ConfigError as exc:
         raise RunFolderError(f"{exc} (a corrupt run folder, or one written by another version)") from None
 

@@ -33,7 +33,7 @@ class SimConfigError(FgrnError):
 class Backend(enum.StrEnum):
     """The physics engine (`SimConfig.backend`; the values are the config file's)."""
 
-    AUTO = "auto"  # MuJoCo-Warp on every device
+    AUTO = "auto"  # the device's default: MuJoCo C batch on the CPU, MuJoCo-Warp on a GPU (`on`)
     MUJOCO_WARP = "mujoco_warp"
     MUJOCO_CPU = "mujoco_cpu"
     MUJOCO_BATCH = "mujoco_batch"
@@ -42,7 +42,7 @@ class Backend(enum.StrEnum):
         """The engine this value runs on `device` (a Warp device or its name)."""
         if self is not Backend.AUTO:
             return self
-        return Backend.MUJOCO_WARP
+        return Backend.MUJOCO_WARP if str(getattr(device, "alias", device)).startswith("cuda") else Backend.MUJOCO_BATCH
 
     def check_device(self, device) -> None:
         """A SimConfigError where this engine cannot run on `device` (MuJoCo C runs on the CPU only)."""
@@ -55,7 +55,7 @@ class Backend(enum.StrEnum):
 
     @property
     def resolved(self) -> Backend:
-        """The engine this value runs on the CPU."""
+        """The engine this value runs on the CPU (`auto`: the MuJoCo C batch)."""
         return self.on("cpu")
 
     @property
@@ -103,11 +103,13 @@ class SimConfig:
     impratio: float = field(default=10.0, metadata={"gt": 0})
     njmax: int = field(default=0, metadata={"ge": 0})  # constraint rows per world; 0 = sized from the robot
     nconmax: int = field(default=0, metadata={"ge": 0})  # contacts per world; 0 = sized from the robot
-    # "mujoco_batch" (opt-in, CPU only): MuJoCo C, one MjData per robot at the origin, all robots
+    # "auto" (the default): "mujoco_batch" on the CPU, "mujoco_warp" on a GPU
+    # (`Backend.on`); a run folder records the engine it resolved to (fgrn_warp.config).
+    # "mujoco_batch" (CPU only): MuJoCo C, one MjData per robot at the origin, all robots
     # stepped on native threads (`evaluation.threads`) by MuJoCo's thread pool; a
     # robot's result does not depend on its batch slot, the batch size, the threads or
     # the workers; ~3x MuJoCo-Warp's speed on the CPU (docs/benchmarks.md).
-    # "mujoco_warp" (the default on every device; "auto" means it too): MuJoCo-Warp, one
+    # "mujoco_warp": MuJoCo-Warp, one
     # Newton world per robot, all at the origin, each trial stage a captured graph (CUDA
     # graph on a GPU, Warp's CPU graph on the CPU), so a robot's result does not depend
     # on its world index or the batch.
@@ -115,7 +117,7 @@ class SimConfig:
     # offsets (each its own constraint island); ~3x faster on the CPU for large batches,
     # but a robot's float32 state round trip happens at its own offset, so its result
     # depends on its world index at the level of rounding (chaotic gaits: up to a few %).
-    backend: Backend = Backend.MUJOCO_WARP
+    backend: Backend = Backend.AUTO
     # Contact materials (docs/atron.md §4 lets shells and tyres differ; docs/robots.md,
     # "Contact model"). MuJoCo gives a contact the larger friction of its two geoms, so
     # the floor gets the smaller of the two values and each pair takes its module
