@@ -102,3 +102,28 @@ def test_a_physics_step_too_small_to_run(tmp_path, capsys):
         "simulation.substeps",
     )
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize(
+    "setting, needles",
+    [
+        ("evaluation.threads=0", ["field 'evaluation.threads'", "≥ 1"]),
+        ("evaluation.threads=-2", ["field 'evaluation.threads'"]),
+        ("evaluation.threads=1.5", ["field 'evaluation.threads'", "integer"]),
+        ("evaluation.threads=two", ["field 'evaluation.threads'", "integer"]),
+        ("simulation.backend=mujoco_gpu", ["'backend'", "mujoco_batch"]),
+    ],
+)
+def test_bad_threads_and_backends(tmp_path, capsys, setting, needles):
+    refused(capsys, ["evolve", "two_wheeler", "--set", setting, "--out", str(tmp_path / "runs")], *needles)
+    assert not (tmp_path / "runs").exists()
+
+
+def test_a_cpu_only_backend_on_a_gpu_is_refused(tmp_path, capsys):
+    config = tmp_path / "gpu.yaml"
+    text = (EXPERIMENTS_DIR / "two_wheeler.yaml").read_text()
+    config.write_text(
+        text.replace("device: null", "device: cuda:0").replace("simulation: {}", "simulation: {backend: mujoco_batch}")
+    )
+    refused(capsys, ["evolve", str(config), "--out", str(tmp_path / "runs")], str(config), "runs on the CPU only")
+    assert not (tmp_path / "runs").exists()
