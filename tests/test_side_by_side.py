@@ -93,7 +93,9 @@ def test_an_evaluator_without_start_is_evaluated_at_once():
 
 def test_a_trial_read_after_the_next_one_started_is_an_error(warp_cpu):
     evaluator = EpisodeEvaluator(
-        "two_wheeler", trial={"settle_s": 0.2, "control_period_s": 0.5, "decisions": 2, "duration_s": 1.0}
+        "two_wheeler",
+        sim={"backend": "mujoco_warp"},  # the GPU's backend, on the CPU device
+        trial={"settle_s": 0.2, "control_period_s": 0.5, "decisions": 2, "duration_s": 1.0},
     )
     champion = load_experiment("two_wheeler")  # only for a genome of the right kind
     from fgrn_warp.evo.ga import initial_genomes
@@ -118,7 +120,9 @@ def test_a_started_trial_allocates_no_device_memory_and_reads_nothing_back(warp_
     from fgrn_warp.evo.ga import initial_genomes
 
     evaluator = EpisodeEvaluator(
-        "two_wheeler", trial={"settle_s": 0.2, "control_period_s": 0.5, "decisions": 2, "duration_s": 1.0}
+        "two_wheeler",
+        sim={"backend": "mujoco_warp"},  # the GPU's backend, on the CPU device
+        trial={"settle_s": 0.2, "control_period_s": 0.5, "decisions": 2, "duration_s": 1.0},
     )
     config = load_experiment("two_wheeler")  # only for genomes of the right kind
     genomes = initial_genomes(np.random.default_rng(1), config.ga, config.genome.environmental_genes)
@@ -136,7 +140,9 @@ def test_a_started_trial_allocates_no_device_memory_and_reads_nothing_back(warp_
     monkeypatch.undo()
     assert np.array_equal(trial.result().velocity, EpisodeEvaluator.run(evaluator, later).velocity)
     fresh = EpisodeEvaluator(
-        "two_wheeler", trial={"settle_s": 0.2, "control_period_s": 0.5, "decisions": 2, "duration_s": 1.0}
+        "two_wheeler",
+        sim={"backend": "mujoco_warp"},
+        trial={"settle_s": 0.2, "control_period_s": 0.5, "decisions": 2, "duration_s": 1.0},
     )
     assert np.array_equal(fresh.run(later).commands, evaluator.run(later).commands)
 
