@@ -67,7 +67,9 @@ class GenomeSettings:
 class EvaluationSettings:
     """How batches are evaluated; never what they give (results do not depend on it)."""
 
-    workers: int | str | None = None  # None: one per core on a CPU, 1 on a GPU; N; 'ray' or 'ray://HOST:PORT'
+    # None: 1 with the CPU's default backend (threads do the work) and on a GPU, one per
+    # core with the other CPU backends; N; 'ray' or 'ray://HOST:PORT'
+    workers: int | str | None = None
     # Native threads of each evaluator (the MuJoCo C batch backend; the others ignore it).
     # None: the cores of the machine over the workers on it (docs/runs.md, "Threads and workers").
     threads: int | None = field(default=None, metadata={"ge": 1})

@@ -76,7 +76,7 @@ def add_parser(subparsers) -> None:
         help="first re-evaluate each run's best alone on the CPU where a folder has no current reevaluated.json "
         "(Table 2's re-evaluated columns; the folders of an Experiment 2 folder too)",
     )
-    p.add_argument("--workers", type=workers_arg, help="worker processes for --reevaluate (default: one per core)")
+    p.add_argument("--workers", type=workers_arg, help="worker processes for --reevaluate (default: as evolve's)")
     p.set_defaults(run=cmd_report)
 
     p = subparsers.add_parser(
@@ -85,7 +85,7 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+", help="run folders (those of an Experiment 2 folder too)")
     p.add_argument("--device", default="cpu", help="Warp device (default: cpu, where the physics is deterministic)")
-    p.add_argument("--workers", type=workers_arg, help="worker processes (default: one per core on a CPU)")
+    p.add_argument("--workers", type=workers_arg, help="worker processes (default: as evolve's)")
     p.add_argument("--force", action="store_true", help="re-evaluate even where a current record exists")
     p.add_argument(
         "--backend",
@@ -110,7 +110,8 @@ def add_workers(p) -> None:
         type=workers_arg,
         metavar="N|ray|ray://HOST:PORT",
         help="evaluate each batch over N worker processes or a Ray cluster (default: the config's "
-        "evaluation.workers, else one per core on a CPU, 1 on a GPU); results do not depend on it",
+        "evaluation.workers, else 1: on a CPU the default backend steps on evaluation.threads threads, the "
+        "cores // workers by default; one per core with the other CPU backends); results do not depend on it",
     )
 
 
