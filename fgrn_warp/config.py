@@ -262,10 +262,12 @@ FOLDER_DEFAULT_BACKEND = "mujoco_warp"
 def with_backend(config: ExperimentConfig, backend: str | None) -> ExperimentConfig:
     """`config` with the engine its evaluator resolved (`backend`, e.g. "mujoco_batch")
     written into its simulation section where that states none or `auto`, so that the
-    run folder records what it ran on and resumes there."""
-    if backend is None or config.simulation.get("backend", "auto") != "auto":
+    run folder records what it ran on and resumes there. An evaluator that names no
+    engine (one that simulates nothing) gets what a reader of the folder would assume,
+    `FOLDER_DEFAULT_BACKEND`, so that its config reads back the same."""
+    if config.simulation.get("backend", "auto") != "auto":
         return config
-    return replace(config, simulation={**config.simulation, "backend": backend})
+    return replace(config, simulation={**config.simulation, "backend": backend or FOLDER_DEFAULT_BACKEND})
 
 
 def recorded_simulation(data):

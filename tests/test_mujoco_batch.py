@@ -209,6 +209,7 @@ def test_a_run_folder_records_its_backend_and_old_ones_resume_on_theirs(tmp_path
     assert "backend" not in config.simulation
     made = with_backend(config, "mujoco_batch")  # what start_evolution writes into config.yaml
     assert made.simulation["backend"] == "mujoco_batch" and with_backend(made, "mujoco_warp") == made
+    assert with_backend(config, None).simulation["backend"] == "mujoco_warp"  # an evaluator that simulates nothing
     # A folder from before: no backend (or auto) in its config.yaml ran, and resumes, on MuJoCo-Warp.
     for old in ({}, {"backend": "auto"}):
         rf.write_config(tmp_path, replace(config, simulation=old))
