@@ -6,9 +6,11 @@ calls `apply_commands()` and `run_steps(n)`, which launch only device work (no h
 sync), so on CUDA a control period can be captured once with `wp.ScopedCapture` and
 replayed with `wp.capture_launch`.
 
-Two backends behind the one interface, built by `robot_worlds` from `SimConfig.backend`:
-`MujocoWarpWorlds` (MuJoCo-Warp, one Newton world per robot) and `MujocoCWorlds`
-(MuJoCo C, all robots in one world at grid offsets).
+The backends behind the one interface, built by `robot_worlds` from `SimConfig.backend`
+(`WORLDS`): `MujocoWarpWorlds` (MuJoCo-Warp, one Newton world per robot; the GPU's
+default), `MujocoBatchWorlds` (MuJoCo C, one MjData per robot on native threads,
+`fgrn_warp.sim.mujoco_batch`; the CPU's default) and `MujocoCWorlds` (MuJoCo C, all
+robots in one world at grid offsets).
 """
 
 from __future__ import annotations
