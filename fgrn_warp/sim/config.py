@@ -33,22 +33,38 @@ class SimConfigError(FgrnError):
 class Backend(enum.StrEnum):
     """The physics engine (`SimConfig.backend`; the values are the config file's)."""
 
-    AUTO = "auto"  # MuJoCo-Warp on every device
+    AUTO = "auto"  # the device's default: MuJoCo C batch on the CPU, MuJoCo-Warp on a GPU (`on`)
     MUJOCO_WARP = "mujoco_warp"
     MUJOCO_CPU = "mujoco_cpu"
+    MUJOCO_BATCH = "mujoco_batch"
     # Newton's own solvers with Newton's collision pipeline (docs/fidelity.md).
     NEWTON_FEATHERSTONE = "newton_featherstone"
     NEWTON_XPBD = "newton_xpbd"
 
+    def on(self, device) -> Backend:
+        """The engine this value runs on `device` (a Warp device or its name)."""
+        if self is not Backend.AUTO:
+            return self
+        return Backend.MUJOCO_WARP if str(getattr(device, "alias", device)).startswith("cuda") else Backend.MUJOCO_BATCH
+
+    def check_device(self, device) -> None:
+        """A SimConfigError where this engine cannot run on `device` (MuJoCo C runs on the CPU only)."""
+        name = str(getattr(device, "alias", device))
+        if self.on(name) in (Backend.MUJOCO_CPU, Backend.MUJOCO_BATCH) and name.startswith("cuda"):
+            raise SimConfigError(
+                f"simulation: field 'backend' {self.value!r} runs on the CPU only, not on {name}; "
+                "on a GPU use 'mujoco_warp' or 'auto'"
+            )
+
     @property
     def resolved(self) -> Backend:
-        """The engine this value runs: `auto` is MuJoCo-Warp."""
-        return Backend.MUJOCO_WARP if self is Backend.AUTO else self
+        """The engine this value runs on the CPU (`auto`: the MuJoCo C batch)."""
+        return self.on("cpu")
 
     @property
     def is_mujoco(self) -> bool:
         """Whether MuJoCo's constraint solver steps it (else one of Newton's own solvers)."""
-        return self.resolved in (Backend.MUJOCO_WARP, Backend.MUJOCO_CPU)
+        return self.resolved in (Backend.MUJOCO_WARP, Backend.MUJOCO_CPU, Backend.MUJOCO_BATCH)
 
     @property
     def label(self) -> str:
@@ -59,6 +75,7 @@ class Backend(enum.StrEnum):
 _LABELS = {
     Backend.MUJOCO_WARP: "MuJoCo-Warp",
     Backend.MUJOCO_CPU: "MuJoCo C",
+    Backend.MUJOCO_BATCH: "MuJoCo C batch",
     Backend.NEWTON_FEATHERSTONE: "Newton Featherstone",
     Backend.NEWTON_XPBD: "Newton XPBD",
 }
@@ -102,21 +119,23 @@ class SimConfig:
     noslip_iterations: int = field(default=0, metadata={"engine": MUJOCO, "ge": 0})
     # Frictional-to-normal impedance ratio; > 1 makes friction stiffer (less creep).
     impratio: float = field(default=10.0, metadata={"engine": MUJOCO, "gt": 0})
-    njmax: int = field(
-        default=0, metadata={"engine": MUJOCO, "ge": 0}
-    )  # constraint rows per world; 0 = sized from the robot
-    nconmax: int = field(
-        default=0, metadata={"engine": MUJOCO, "ge": 0}
-    )  # contacts per world; 0 = sized from the robot
-    # "mujoco_warp" (the default on every device; "auto" means it too): MuJoCo-Warp, one
-    # Newton world per robot, all at the origin, each trial stage a captured graph (CUDA
+    # Constraint rows and contacts per world; 0 = sized from the robot.
+    njmax: int = field(default=0, metadata={"engine": MUJOCO, "ge": 0})
+    nconmax: int = field(default=0, metadata={"engine": MUJOCO, "ge": 0})
+    # "auto" (the default): "mujoco_batch" on the CPU, "mujoco_warp" on a GPU
+    # (`Backend.on`); a run folder records the engine it resolved to (fgrn_warp.config).
+    # "mujoco_batch" (CPU only): MuJoCo C, one MjData per robot at the origin, all robots
+    # stepped on native threads (`evaluation.threads`) by MuJoCo's thread pool; a
+    # robot's result does not depend on its batch slot, the batch size, the threads or
+    # the workers; ~3x MuJoCo-Warp's speed on the CPU (docs/benchmarks.md).
+    # "mujoco_warp": MuJoCo-Warp, one Newton world per robot, all at the origin, each trial stage a captured graph (CUDA
     # graph on a GPU, Warp's CPU graph on the CPU), so a robot's result does not depend
     # on its world index or the batch.
     # "mujoco_cpu" (opt-in, CPU only): MuJoCo C, all robots in one MuJoCo world at grid
     # offsets (each its own constraint island); ~3x faster on the CPU for large batches,
     # but a robot's float32 state round trip happens at its own offset, so its result
     # depends on its world index at the level of rounding (chaotic gaits: up to a few %).
-    backend: Backend = Backend.MUJOCO_WARP
+    backend: Backend = Backend.AUTO
     # Newton's own solvers (the newton_* backends, docs/fidelity.md): penalty contacts
     # of normal stiffness contact_ke and damping contact_kd, friction regularised with
     # the viscous slope contact_kf below the slip limit (Featherstone);
