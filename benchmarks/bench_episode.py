@@ -170,6 +170,10 @@ BACKEND_SETUPS = {
     "batch-1thread": ("mujoco_batch", 1, 1),
     "warp-2workers": ("mujoco_warp", 2, None),
     "batch-2threads": ("mujoco_batch", 1, 2),
+    # For a machine with more cores (the thread scaling of docs/benchmarks.md).
+    "batch-4threads": ("mujoco_batch", 1, 4),
+    "batch-8threads": ("mujoco_batch", 1, 8),
+    "batch-16threads": ("mujoco_batch", 1, 16),
 }
 
 

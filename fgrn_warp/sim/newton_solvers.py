@@ -17,6 +17,8 @@ MuJoCo's position actuator applies with its force range.
 
 from __future__ import annotations
 
+from abc import abstractmethod
+
 import newton
 import numpy as np
 import warp as wp
@@ -90,8 +92,9 @@ class NewtonWorlds(RobotWorlds):
         self._scratch = model.state()
         return self._make_solver(model)
 
-    def _make_solver(self, model):
-        raise NotImplementedError
+    @abstractmethod
+    def _make_solver(self, model: newton.Model) -> newton.solvers.SolverBase:
+        """The Newton solver of this backend, its options set."""
 
     def _reset_solver(self) -> None:
         pass  # no warm start: each step depends only on the state
