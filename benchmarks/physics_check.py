@@ -83,9 +83,14 @@ def gait_velocity(
     device: str,
     changes: dict | None = None,
     overrides: dict | None = None,
+    windows: int = 1,
 ) -> tuple[float, float, float]:
     """(velocity m/s, wall seconds per physics step, heading drift deg) of `robot`'s
-    scripted gait, with SimConfig `changes` and robot-file `overrides` (e.g. torque)."""
+    scripted gait, with SimConfig `changes` and robot-file `overrides` (e.g. torque).
+
+    `windows` > 1 drives `windows` × `seconds` and gives the mean of the consecutive
+    windows' velocities (each window's COM distance over `seconds`): for a chaotic gait
+    whose heading wanders, the velocity of a trial-length drive averaged over windows."""
     from fgrn_warp.robot.morphology import analyse
     from fgrn_warp.sim.backends import robot_worlds
     from fgrn_warp.sim.config import SimConfig
@@ -100,14 +105,18 @@ def gait_velocity(
     periods = max(1, round(seconds / period_s))
     period, _ = period_runner(rw)
     t0 = time.perf_counter()
-    for _ in range(periods):
-        period()
-    end = rw.com().numpy()[0]
-    wall = (time.perf_counter() - t0) / (periods * substeps)
+    velocities = []
+    for _ in range(windows):
+        for _ in range(periods):
+            period()
+        end = rw.com().numpy()[0].copy()
+        velocities.append(float(np.linalg.norm((end - start)[:2]) / (periods * period_s)))
+        start = end
+    wall = (time.perf_counter() - t0) / (windows * periods * substeps)
     drift = math.degrees(abs(math.remainder(_yaw(rw) - yaw0, 2 * math.pi)))
     if rw.invalid.numpy()[0]:
         return float("nan"), wall, drift
-    return float(np.linalg.norm((end - start)[:2]) / (periods * period_s)), wall, drift
+    return float(np.mean(velocities)), wall, drift
 
 
 def step_cost(robot: str, n_worlds: int, backend: str, device: str, periods: int, changes: dict | None = None) -> dict:
@@ -158,6 +167,9 @@ def main(argv=None) -> int:
     parser.add_argument("--cost-robot", default="quadruped")
     parser.add_argument("--periods", type=int, default=2, help="control periods timed per --cost run")
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="SimConfig override")
+    parser.add_argument(
+        "--windows", type=int, default=1, help="drive this many consecutive windows of --seconds, mean velocity"
+    )
     args = parser.parse_args(argv)
     import yaml
 
@@ -190,7 +202,9 @@ def main(argv=None) -> int:
     period = Trial().control_period_s
     steps = {"2dt": default // 2, "dt": default, "dt/2": default * 2}
     print(
-        f"default dt = {period / default * 1000:g} ms; driving {args.seconds:g} s per run; backend {args.backend}"
+        f"default dt = {period / default * 1000:g} ms; driving {args.seconds:g} s per run"
+        + (f" (mean of {args.windows} windows)" if args.windows > 1 else "")
+        + f"; backend {args.backend}"
         + (f"; {' '.join(args.set)}" if args.set else "")
     )
     print(f"{'robot':<24} {'dt [ms]':>8} {'v(dt)':>9} {'v(dt/2)':>9} {'ratio':>7}  pass   ms/step  drift(dt) [deg]")
@@ -200,7 +214,9 @@ def main(argv=None) -> int:
         cost = {}
         drift = {}
         for key, n in steps.items():
-            v[key], cost[key], drift[key] = gait_velocity(robot, n, args.seconds, args.backend, args.device, changes)
+            v[key], cost[key], drift[key] = gait_velocity(
+                robot, n, args.seconds, args.backend, args.device, changes, windows=args.windows
+            )
         for coarse, fine in (("dt", "dt/2"), ("2dt", "dt")):
             ratio = v[fine] / v[coarse] if v[coarse] > 0 else float("nan")
             passed = abs(ratio - 1.0) < 0.05

@@ -13,6 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from driving import drive
 
 from fgrn_warp.config import ConfigError, load_experiment, with_trial_seconds
 from fgrn_warp.evaluators import make_evaluator
@@ -36,18 +37,6 @@ def _worlds(robot: str, n_worlds: int, threads: int | None = None) -> MujocoBatc
     return rw
 
 
-def _drive(rw, commands, periods: int) -> np.ndarray:
-    """Reset, settle, then drive; horizontal COM per period boundary (periods + 1, W, 2)."""
-    rw.reset()
-    rw.settle()
-    rw.set_commands(np.asarray(commands))
-    coms = [rw.com().numpy()[:, :2].copy()]
-    for _ in range(periods):
-        rw.step_control_period()
-        coms.append(rw.com().numpy()[:, :2].copy())
-    return np.array(coms)
-
-
 @pytest.fixture(scope="module")
 def quadrupeds(warp_cpu):
     """One evaluator; its genomes: random ones of the quadruped's experiment."""
@@ -61,13 +50,13 @@ def test_rests_drives_within_the_rolling_limit_and_walks(warp_cpu):
     rw.reset()
     rw.settle()
     assert np.abs(rw.hinge_angles.numpy()).max() < 0.02 and rw.invalid.numpy()[0] == InvalidReason.VALID
-    coms = _drive(rw, [0, -1, 1], periods=3)
+    coms = drive(rw, [0, -1, 1], periods=3)
     per_period = np.linalg.norm(np.diff(coms, axis=0), axis=-1) / rw.trial.control_period_s
     assert per_period.max() <= ROLLING_LIMIT * 1.01, per_period
     mean = np.linalg.norm(coms[-1] - coms[0], axis=-1) / (3 * rw.trial.control_period_s)
     assert mean[0] >= 0.95 * ROLLING_LIMIT, f"{mean} m/s (limit {ROLLING_LIMIT:.4f})"
     walker = _worlds("quadruped", 1)
-    coms = _drive(walker, [1, -1, 1, -1, 1, 1, 1, 1], periods=3)
+    coms = drive(walker, [1, -1, 1, -1, 1, 1, 1, 1], periods=3)
     assert np.linalg.norm(coms[-1] - coms[0]) > 0.05 and walker.invalid.numpy()[0] == InvalidReason.VALID
 
 
@@ -193,7 +182,7 @@ def test_chunks_step_as_the_servo_does_each_step(warp_cpu):
         failed[2, 1] = 1
         rw.set_failed(failed)
         gait = np.array([1, -1, 1, -1, 1, 1, 1, 1])
-        coms = _drive(rw, np.stack([gait, -gait, gait]), periods=2)
+        coms = drive(rw, np.stack([gait, -gait, gait]), periods=2)
         rw.batch._qpos[0, rw.batch._qadr[0]] += 1.0  # world 0's x1 knocked 1 rad off: the windup limit clips
         rw.step_control_period()
         runs.append((coms, rw.com().numpy().copy(), rw.hinge_angles.numpy().copy(), rw.batch.windup_redos))

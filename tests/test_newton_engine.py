@@ -11,6 +11,7 @@ import warnings
 
 import numpy as np
 import pytest
+from driving import drive
 
 from fgrn_warp.robot.morphology import analyse, load_robot
 from fgrn_warp.robot.newton_model import build_model, tyre_mu
@@ -25,18 +26,6 @@ ROLLING_LIMIT = 1.05 * 0.055 * 1.047  # m/s, docs/atron.md §5
 FEATHERSTONE = SimConfig(backend="newton_featherstone")
 
 
-def _drive(rw, commands, periods: int) -> np.ndarray:
-    """Reset, settle, drive `periods` control periods; the horizontal COM per world at the
-    start and at the end (2, W, 2)."""
-    rw.reset()
-    rw.settle()
-    rw.set_commands(np.asarray(commands))
-    start = rw.com().numpy()[:, :2].copy()
-    for _ in range(periods):
-        rw.step_control_period()
-    return np.array([start, rw.com().numpy()[:, :2]])
-
-
 def test_every_backend_has_its_worlds():
     assert set(WORLDS) == {b.resolved for b in Backend}
     assert WORLDS[Backend.NEWTON_FEATHERSTONE] is FeatherstoneWorlds
@@ -46,8 +35,8 @@ def test_featherstone_two_wheeler_drives_near_the_rolling_limit():
     rw = robot_worlds(analyse(load_robot("two_wheeler")), 1, FEATHERSTONE, device="cpu")
     assert rw.backend is Backend.NEWTON_FEATHERSTONE and rw.captures
     periods = 3
-    com = _drive(rw, [0, -1, 1], periods)
-    v = np.linalg.norm(com[1, 0] - com[0, 0]) / (periods * rw.trial.control_period_s)
+    com = drive(rw, [0, -1, 1], periods)
+    v = np.linalg.norm(com[-1, 0] - com[0, 0]) / (periods * rw.trial.control_period_s)
     assert rw.invalid.numpy()[0] == 0
     # The full 30 s drive makes 0.93 of the limit (docs/fidelity.md); these 4.5 s start from rest.
     assert 0.85 * ROLLING_LIMIT < v < 1.01 * ROLLING_LIMIT
@@ -73,9 +62,9 @@ def test_featherstone_world_results_do_not_depend_on_the_batch():
     # One Newton world per robot, all at the origin: a robot's trajectory is its own,
     # bit for bit, whatever its slot and the batch size.
     morph = analyse(load_robot("crawler"))
-    alone = _drive(robot_worlds(morph, 1, FEATHERSTONE, device="cpu"), [1, 1, -1, 1, -1], 2)
+    alone = drive(robot_worlds(morph, 1, FEATHERSTONE, device="cpu"), [1, 1, -1, 1, -1], 2)
     commands = np.array([[0, 0, 0, 1, -1], [1, 1, -1, 1, -1], [1, 0, 0, 0, 0]])
-    batch = _drive(robot_worlds(morph, 3, FEATHERSTONE, device="cpu"), commands, 2)
+    batch = drive(robot_worlds(morph, 3, FEATHERSTONE, device="cpu"), commands, 2)
     np.testing.assert_array_equal(batch[:, 1], alone[:, 0])
 
 
@@ -85,13 +74,13 @@ def test_a_captured_period_replays_the_launched_one_bit_for_bit(backend):
     import warp as wp
 
     rw = robot_worlds(analyse(load_robot("crawler")), 1, SimConfig(backend=backend), device="cpu")
-    launched = _drive(rw, [1, 1, -1, 1, -1], 2)
+    launched = drive(rw, [1, 1, -1, 1, -1], 2)
     with wp.ScopedCapture(device=rw.device) as capture:
         rw.step_control_period()
-    replayed = _drive(rw, [1, 1, -1, 1, -1], 0)  # reset, settle, commands set
+    replayed = drive(rw, [1, 1, -1, 1, -1], 0)  # reset, settle, commands set
     for _ in range(2):
         wp.capture_launch(capture.graph)
-    np.testing.assert_array_equal(rw.com().numpy()[:, :2], launched[1])
+    np.testing.assert_array_equal(rw.com().numpy()[:, :2], launched[-1])
     np.testing.assert_array_equal(replayed[0], launched[0])
 
 

@@ -13,6 +13,7 @@ import warnings
 
 import numpy as np
 import pytest
+from driving import drive
 
 from fgrn_warp.robot.morphology import analyse, load_robot, robot_from_dict
 from fgrn_warp.sim.backends import robot_worlds
@@ -44,18 +45,6 @@ def _worlds(robot: str, n_worlds: int, **cfg) -> RobotWorlds:
 def worlds():
     """Two worlds per robot, built once for the module."""
     return {r: _worlds(r, 2) for r in GAITS}
-
-
-def _drive(rw: RobotWorlds, commands, periods: int) -> np.ndarray:
-    """Reset, settle, then drive; returns horizontal COM per period boundary (periods+1, W, 2)."""
-    rw.reset()
-    rw.settle()
-    rw.set_commands(np.asarray(commands))
-    coms = [rw.com().numpy()[:, :2].copy()]
-    for _ in range(periods):
-        rw.step_control_period()
-        coms.append(rw.com().numpy()[:, :2].copy())
-    return np.array(coms)
 
 
 @pytest.mark.parametrize("robot", list(GAITS))
@@ -112,7 +101,7 @@ def test_lone_module_turn_takes_one_period():
 
 def test_two_wheeler_drives_near_rolling_limit(worlds):
     rw = worlds["two_wheeler"]
-    coms = _drive(rw, GAITS["two_wheeler"], periods=4)  # 6 s of driving
+    coms = drive(rw, GAITS["two_wheeler"], periods=4)  # 6 s of driving
     per_period = np.linalg.norm(np.diff(coms, axis=0), axis=-1) / rw.trial.control_period_s  # (4, W)
     assert np.all(per_period.max(axis=0) <= ROLLING_LIMIT * 1.01), f"faster than the rolling limit: {per_period}"
     # Issue 14: the tyre rings roll without creep (elliptic cone, impratio 10): >= 95 % of
@@ -146,7 +135,7 @@ def test_contact_settings_reach_both_backends():
         np.testing.assert_allclose(m.geom_friction[shells, 0], 0.6)
         ground = m.geom_type == int(mujoco.mjtGeom.mjGEOM_PLANE)
         np.testing.assert_allclose(m.geom_friction[ground, 0], 0.6)  # the smaller: pairs take the module's value
-        coms = _drive(rw, GAITS["two_wheeler"], periods=1)
+        coms = drive(rw, GAITS["two_wheeler"], periods=1)
         assert rw.invalid.numpy()[0] == InvalidReason.VALID, f"{backend}: invalid {rw.invalid.numpy()[0]}"
         assert np.linalg.norm(coms[-1, 0] - coms[0, 0]) > 0.08, f"{backend}: did not roll"
 
@@ -169,7 +158,7 @@ def test_tyre_ring_touches_the_ground():
 @pytest.mark.parametrize("robot", ["quadruped", "crawler"])
 def test_walkers_move_when_all_modules_rotate(worlds, robot):
     rw = worlds[robot]
-    coms = _drive(rw, GAITS[robot], periods=4)
+    coms = drive(rw, GAITS[robot], periods=4)
     dist = np.linalg.norm(coms[-1] - coms[0], axis=-1)
     assert np.all(dist > 0.1), f"{robot} moved only {dist} m in 6 s"
     assert np.all(rw.invalid.numpy() == InvalidReason.VALID)
@@ -179,11 +168,11 @@ def test_world_results_do_not_depend_on_batch():
     gait = np.array(GAITS["crawler"])
     one = _worlds("crawler", 1)
     three = _worlds("crawler", 3)
-    c1 = _drive(one, gait[None, :], periods=2)
+    c1 = drive(one, gait[None, :], periods=2)
     # Other worlds do something else entirely (and one of them has a failed module).
     cmds = np.stack([gait, -gait, np.zeros_like(gait)])
     three.failed.assign(np.array([[0] * 5, [0, 0, 0, 1, 0], [0] * 5], dtype=np.int32))
-    c3 = _drive(three, cmds, periods=2)
+    c3 = drive(three, cmds, periods=2)
     np.testing.assert_allclose(c3[:, 0], c1[:, 0], atol=1e-6)
     np.testing.assert_allclose(three.hinge_angles.numpy()[0], one.hinge_angles.numpy()[0], atol=1e-5)
 
@@ -247,8 +236,8 @@ def test_mujoco_warp_backend_agrees():
     assert isinstance(cpu, MujocoCWorlds) and cpu.backend == "mujoco_cpu" and not cpu.captures
     assert isinstance(_worlds("two_wheeler", 1, backend="auto"), MujocoBatchWorlds)  # auto on the CPU
     assert Backend.AUTO.on("cuda:0") is Backend.MUJOCO_WARP and Backend.AUTO.on("cpu") is Backend.MUJOCO_BATCH
-    c_cpu = _drive(cpu, GAITS["two_wheeler"], periods=1)
-    c_mjw = _drive(mjw, GAITS["two_wheeler"], periods=1)
+    c_cpu = drive(cpu, GAITS["two_wheeler"], periods=1)
+    c_mjw = drive(mjw, GAITS["two_wheeler"], periods=1)
     np.testing.assert_allclose(c_mjw[:, 0], c_cpu[:, 0], atol=2e-3)
     np.testing.assert_allclose(c_mjw[:, 1], c_mjw[:, 0], atol=1e-6)  # worlds identical
 
