@@ -71,6 +71,12 @@ COLUMNS = [
     Column("fs_mu1", FS, {"friction": 1.0}, note="shell friction 1.0 (USSR's mu)"),
     Column("fs_ussr", FS, decide="turn_end", note="USSR's motor semantics: decide when the turn ends"),
     Column("xpbd", XP, note="Newton XPBD: contacts and joints as position constraints"),
+    Column(
+        "fs_fast",
+        FS,
+        {"mass_matrix_every": 5, "collide_every": 5},
+        note="Featherstone, mass matrix and contacts once per 5 ms physics step (5x cheaper)",
+    ),
     Column("mj_both_down", MJ, morphology="crawler_both_arms_down", note="crawler_both_arms_down (USSR's other)"),
     Column("fs_both_down", FS, morphology="crawler_both_arms_down", note="crawler_both_arms_down on Featherstone"),
     Column(
@@ -107,6 +113,13 @@ COLUMNS = [
         {"contact_ke": 5.0e3, "contact_kd": 100.0},
         morphology="crawler_both_arms_down",
         note="crawler_both_arms_down, softer contacts",
+    ),
+    Column(
+        "fs_both_down_fast",
+        FS,
+        {"mass_matrix_every": 5, "collide_every": 5},
+        morphology="crawler_both_arms_down",
+        note="crawler_both_arms_down, mass matrix and contacts once per physics step",
     ),
     Column("xpbd_both_down", XP, morphology="crawler_both_arms_down", note="crawler_both_arms_down on XPBD"),
     Column("mj_forward", MJ, morphology="crawler_arms_forward", note="arms ahead, axes along y (a Fig. 6 reading)"),

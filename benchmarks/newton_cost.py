@@ -2,7 +2,7 @@
 scripted gait, the period captured as a graph (as the episode does) and replayed.
 
     .venv/bin/python benchmarks/newton_cost.py [--device cpu] [--robot crawler_both_arms_down]
-        [--backend newton_featherstone] [--worlds 1,16,160]
+        [--backend newton_featherstone] [--worlds 1,16,160] [--set FIELD=VALUE ...]
 
 Prints per W the wall seconds of one period and of one Experiment 1 generation at that
 rate (34 periods and the 1 s settling of the paper's 51 s trial).
@@ -27,7 +27,11 @@ def main(argv=None) -> int:
     parser.add_argument("--robot", default="crawler_both_arms_down")
     parser.add_argument("--backend", default="newton_featherstone")
     parser.add_argument("--worlds", default="1,16,160")
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="SimConfig override")
     args = parser.parse_args(argv)
+    import yaml
+
+    changes = {key: yaml.safe_load(value) for key, _, value in (item.partition("=") for item in args.set)}
     import warp as wp
 
     wp.config.quiet = True
@@ -38,7 +42,7 @@ def main(argv=None) -> int:
 
     morph = analyse(load_robot(args.robot))
     for w in (int(x) for x in args.worlds.split(",")):
-        rw = robot_worlds(morph, w, SimConfig(backend=args.backend), device=args.device)
+        rw = robot_worlds(morph, w, SimConfig(**{**changes, "backend": args.backend}), device=args.device)
         rw.set_commands(np.ones((w, morph.n_modules), dtype=np.int32))
         with wp.ScopedCapture(device=rw.device) as capture:
             rw.step_control_period()
@@ -50,7 +54,7 @@ def main(argv=None) -> int:
         period = time.perf_counter() - t0
         generation = period * (rw.trial.decisions + rw.trial.settle_s / rw.trial.control_period_s)
         print(
-            f"{args.robot} {args.backend} on {rw.device} W={w}: {period:.3f} s a period, "
+            f"{args.robot} {args.backend} {' '.join(args.set)} on {rw.device} W={w}: {period:.3f} s a period, "
             f"{generation:.0f} s a 51 s generation, {w * rw.steps.period / period:.0f} world-steps/s",
             flush=True,
         )

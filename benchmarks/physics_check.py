@@ -198,7 +198,7 @@ def main(argv=None) -> int:
                     flush=True,
                 )
         return 0
-    default = args.substeps or SimConfig().replace(**changes).substeps
+    default = args.substeps or int(changes.get("substeps", SimConfig().substeps))
     period = Trial().control_period_s
     steps = {"2dt": default // 2, "dt": default, "dt/2": default * 2}
     print(

@@ -68,12 +68,20 @@ def test_featherstone_world_results_do_not_depend_on_the_batch():
     np.testing.assert_array_equal(batch[:, 1], alone[:, 0])
 
 
-@pytest.mark.parametrize("backend", ["newton_featherstone", "newton_xpbd"])
-def test_a_captured_period_replays_the_launched_one_bit_for_bit(backend):
+@pytest.mark.parametrize(
+    "backend, changes",
+    [
+        ("newton_featherstone", {}),
+        ("newton_xpbd", {}),
+        # The mass matrix's host-side step counter is baked into the graph at capture.
+        ("newton_featherstone", {"mass_matrix_every": 5, "collide_every": 5}),
+    ],
+)
+def test_a_captured_period_replays_the_launched_one_bit_for_bit(backend, changes):
     # The episode captures each trial stage once and replays it (`captures`).
     import warp as wp
 
-    rw = robot_worlds(analyse(load_robot("crawler")), 1, SimConfig(backend=backend), device="cpu")
+    rw = robot_worlds(analyse(load_robot("crawler")), 1, SimConfig(backend=backend, **changes), device="cpu")
     launched = drive(rw, [1, 1, -1, 1, -1], 2)
     with wp.ScopedCapture(device=rw.device) as capture:
         rw.step_control_period()
@@ -138,6 +146,19 @@ def test_engine_settings_belong_to_their_engine():
     assert "contact_ke" not in record and "cone" in record
     newton = FEATHERSTONE.to_dict()
     assert "cone" not in newton and newton["contact_ke"] == FEATHERSTONE.contact_ke
+
+
+def test_featherstone_mass_matrix_and_contacts_once_per_physics_step():
+    # docs/fidelity.md, "Cost": 5x cheaper, the same gait to within a few per cent.
+    morph = analyse(load_robot("crawler_both_arms_down"))
+    fast = FEATHERSTONE.replace(mass_matrix_every=5, collide_every=5)
+    commands = [0, 0, 0, 1, 1]  # both arms the same way: propels this crawler
+    com = {cfg: drive(robot_worlds(morph, 1, cfg, device="cpu"), commands, 3) for cfg in (FEATHERSTONE, fast)}
+    d = {cfg: np.linalg.norm(c[-1, 0] - c[0, 0]) for cfg, c in com.items()}
+    assert d[fast] != d[FEATHERSTONE]
+    assert d[fast] == pytest.approx(d[FEATHERSTONE], rel=0.05)
+    with pytest.raises(SimConfigError, match=r"x.yaml: field 'collide_every' = 2 must divide solver_substeps = 5"):
+        SimConfig.from_dict({"backend": "newton_featherstone", "collide_every": 2}, source="x.yaml")
 
 
 def test_newton_contacts_give_every_pair_mujocos_friction():

@@ -30,3 +30,4 @@ trial:               # docs/atron.md §4
   duration_s: 50.0   # velocity = distance / duration_s
 simulation:          # passed unchanged to fgrn_warp.sim.config (docs/fidelity.md: the engine on which arms propel)
   backend: newton_featherstone
+  mass_matrix_every: 5  # Featherstone's mass matrix once per 5 ms physics step: 2.6x cheaper, gaits within 1 % (docs/fidelity.md, "Cost")

@@ -146,6 +146,11 @@ class SimConfig:
     xpbd_iterations: int = field(default=4, metadata={"engine": NEWTON, "ge": 1})
     # Solver steps per physics step: penalty contacts need a step of about 1 ms.
     solver_substeps: int = field(default=5, metadata={"engine": NEWTON, "ge": 1, "le": 100})
+    # Featherstone's joint-space mass matrix (Newton's update_mass_matrix_interval) and
+    # the contacts are recomputed every n-th solver step; each n divides solver_substeps,
+    # so every physics step starts with both fresh (docs/fidelity.md, "Cost").
+    mass_matrix_every: int = field(default=1, metadata={"engine": NEWTON, "ge": 1, "le": 100})
+    collide_every: int = field(default=1, metadata={"engine": NEWTON, "ge": 1, "le": 100})
     # Contact materials (docs/atron.md §4 lets shells and tyres differ; docs/robots.md,
     # "Contact model"). MuJoCo gives a contact the larger friction of its two geoms, so
     # the floor gets the smaller of the two values and each pair takes its module
@@ -176,6 +181,12 @@ class SimConfig:
     def __post_init__(self):
         object.__setattr__(self, "backend", Backend(self.backend))  # SimConfig(backend="mujoco_cpu") too
         self.check_engine("SimConfig")
+        for name in ("mass_matrix_every", "collide_every"):
+            if self.solver_substeps % getattr(self, name):
+                raise SimConfigError(
+                    f"SimConfig: field {name!r} = {getattr(self, name)} must divide "
+                    f"solver_substeps = {self.solver_substeps}"
+                )
 
     @property
     def engine(self) -> str:

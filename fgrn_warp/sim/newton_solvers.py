@@ -119,7 +119,8 @@ class NewtonWorlds(RobotWorlds):
             if i > 0:
                 src.clear_forces()
             self._drive(src)
-            self.collision.collide(src, self.contacts)
+            if i % self.cfg.collide_every == 0:
+                self.collision.collide(src, self.contacts)
             self.solver.step(src, dst, self.control, self.contacts, h)
             if not self.reduced:
                 newton.eval_ik(self.model, dst, dst.joint_q, dst.joint_qd)
@@ -150,7 +151,9 @@ class FeatherstoneWorlds(NewtonWorlds):
     backend = Backend.NEWTON_FEATHERSTONE
 
     def _make_solver(self, model):
-        return newton.solvers.SolverFeatherstone(model, angular_damping=0.0)
+        return newton.solvers.SolverFeatherstone(
+            model, angular_damping=0.0, update_mass_matrix_interval=self.cfg.mass_matrix_every
+        )
 
 
 class XpbdWorlds(NewtonWorlds):
