@@ -72,6 +72,12 @@ COLUMNS = [
     Column("fs_ussr", FS, decide="turn_end", note="USSR's motor semantics: decide when the turn ends"),
     Column("xpbd", XP, note="Newton XPBD: contacts and joints as position constraints"),
     Column(
+        "fs_mm5",
+        FS,
+        {"mass_matrix_every": 5},
+        note="Featherstone, mass matrix once per 5 ms physics step (the crawler experiment's; 2.6x cheaper)",
+    ),
+    Column(
         "fs_fast",
         FS,
         {"mass_matrix_every": 5, "collide_every": 5},
@@ -113,6 +119,13 @@ COLUMNS = [
         {"contact_ke": 5.0e3, "contact_kd": 100.0},
         morphology="crawler_both_arms_down",
         note="crawler_both_arms_down, softer contacts",
+    ),
+    Column(
+        "fs_both_down_mm5",
+        FS,
+        {"mass_matrix_every": 5},
+        morphology="crawler_both_arms_down",
+        note="crawler_both_arms_down, mass matrix once per physics step (the crawler experiment's)",
     ),
     Column(
         "fs_both_down_fast",
