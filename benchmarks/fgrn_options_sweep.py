@@ -52,7 +52,7 @@ def settings(thetas: list[float]) -> dict[str, FgrnOptions]:
 
 
 def folder_for(parent: Path) -> Path | None:
-    found = sorted(p for p in parent.glob("*/") if (p / rf.CONFIG).exists()) if parent.is_dir() else []
+    found = sorted(p for p in parent.glob("*/") if (p / rf.CHECKPOINT).exists()) if parent.is_dir() else []
     return found[-1] if found else None
 
 
@@ -64,7 +64,7 @@ def evolutions(robot: str, rules: dict[str, FgrnOptions], args, evaluator):
         parent = Path(args.out) / robot / label
         existing = folder_for(parent)
         if existing is not None and (existing / rf.SUMMARY).exists():
-            out.append((label, load_evolution(existing)[0]))  # finished: nothing to do
+            out.append((label, load_evolution(existing)))  # finished: nothing to do
             continue
         if existing is not None:
             out.append((label, resume_evolution(existing, lambda config: evaluator, device=args.device, argv=sys.argv)))

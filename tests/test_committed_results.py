@@ -1,16 +1,22 @@
 """The result folders committed under docs/results, which the docs cite: each one still
 reads and checks with today's code (a format change that orphaned them fails here;
-one committed part-way still resumes),
-the Experiment 2 records' Table 3 is what their own numbers give, and the committed
-report is what `report` makes of the committed folders today."""
+one committed part-way still resumes; one committed in the format before the state
+file, while it runs elsewhere, converts), none holds an absolute path, the
+Experiment 2 records' Table 3 is what their own numbers give, and the committed report
+is what `report` makes of the committed folders today, from this clone or a copy
+elsewhere."""
 
 import json
+import re
+import shutil
 from pathlib import Path
 
 import pytest
 
+from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import load_evolution
 from fgrn_warp.experiments.failure import FailureSettings
+from fgrn_warp.experiments.migrate import migrate
 from fgrn_warp.experiments.record import read_state, table3_numbers
 from fgrn_warp.report.run_report import write_report
 
@@ -24,6 +30,12 @@ REPORTED = [
     *sorted(str(p.relative_to(ROOT)) for p in (RESULTS / "experiment1-20261215").glob("*-s1")),
     *sorted(str(p.relative_to(ROOT)) for p in (RESULTS / "experiment2-20261217").glob("experiment2-*")),
 ]
+ABSOLUTE = re.compile(r'(^|["\s=(])/(work|home|tmp|root|Users|mnt|scratch)/')
+
+
+def older(folder: Path) -> bool:
+    """Committed in the format before the state file (its run goes on elsewhere)."""
+    return json.loads((folder / rf.CHECKPOINT).read_text())["format"] == rf.RUN_FORMAT
 
 
 def test_the_committed_folders_are_found():
@@ -31,11 +43,33 @@ def test_the_committed_folders_are_found():
 
 
 @pytest.mark.parametrize("folder", RUN_FOLDERS, ids=str)
-def test_a_committed_run_folder_reads_and_checks(folder):
-    done, manifest = load_evolution(ROOT / folder)
+def test_a_committed_run_folder_reads_and_checks(folder, tmp_path):
+    path = ROOT / folder
+    if older(path):
+        shutil.copytree(path, tmp_path / folder)
+        path = tmp_path / folder
+        migrate([path])
+        assert not [p for p in path.rglob("*") if p.is_file() and ABSOLUTE.search(p.read_text(errors="replace"))]
+    done = load_evolution(path)
     # A long run may be committed part-way (to be resumed); a finished one has its summary.
-    assert done.complete == (ROOT / folder / "summary.md").is_file(), folder
-    assert manifest["sessions"], folder
+    assert done.complete == (path / "summary.md").is_file(), folder
+    assert done.state.sessions, folder
+    before = {p: p.read_bytes() for p in path.rglob("*") if p.name in ("generations.csv", "best.json")}
+    rf.write_derived(path, done.state)  # the derived files are the state's
+    assert {p: p.read_bytes() for p in path.rglob("*") if p.name in ("generations.csv", "best.json")} == before
+
+
+def test_no_committed_record_holds_an_absolute_path():
+    skipped = {f for f in RUN_FOLDERS if older(ROOT / f)}  # converted by the test above
+    found = [
+        p.relative_to(ROOT)
+        for p in RESULTS.rglob("*")
+        if p.is_file()
+        and p.suffix in (".json", ".yaml", ".md", ".csv", ".txt")
+        and not any(p.is_relative_to(ROOT / f) for f in skipped)
+        and ABSOLUTE.search(p.read_text(errors="replace"))
+    ]
+    assert not found
 
 
 @pytest.mark.parametrize("folder", EXPERIMENT2, ids=str)
@@ -52,9 +86,15 @@ def test_a_committed_experiment2_record_gives_its_table3(folder):
         assert best["velocity"] == c["recorded"] and best["failed_modules"] == [c["arm"]]
 
 
-def test_the_committed_report_is_what_report_makes_of_the_committed_folders(tmp_path, monkeypatch):
-    monkeypatch.chdir(ROOT)  # the report names the folders as given, relative to the root
-    made = write_report(REPORTED, tmp_path).read_text()
+@pytest.mark.parametrize("where", ["this clone", "a copy elsewhere"])
+def test_the_committed_report_is_what_report_makes_of_the_committed_folders(tmp_path, monkeypatch, where):
+    root = ROOT
+    if where == "a copy elsewhere":  # the records' paths are relative: nothing reads this clone's
+        root = tmp_path / "clone"
+        for name in ("experiment1-20261215", "experiment2-20261217"):
+            shutil.copytree(RESULTS / name, root / "docs" / "results" / name)
+    monkeypatch.chdir(root)  # the report names the folders as given, relative to the root
+    made = write_report(REPORTED, tmp_path / "report").read_text()
     assert made == (REPORT / "report.md").read_text(), (
         "regenerate it: python -m fgrn_warp report " + " ".join(REPORTED) + f" --out {REPORT.relative_to(ROOT)}"
     )

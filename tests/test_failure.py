@@ -5,6 +5,7 @@ import json
 import re
 import shutil
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,7 +25,7 @@ from fgrn_warp.robot.morphology import load_robot
 
 TINY = {"runs": 4, "ga.population": 6, "ga.children": 4, "ga.generations": 3, "evaluation.workers": 1}
 LISTENERS = [Checkpointer(), RunReport()]  # what the failure command runs the child evolutions with
-EQUAL_FILES = ("config.yaml", "initial_population.json", "summary.md", "run-00/best.json")
+EQUAL_FILES = ("config.yaml", "summary.md", "run-00/best.json")
 
 
 class MaskedSynthetic:
@@ -74,9 +75,18 @@ def whole(sources, tmp_path_factory):
     )
 
 
+def ga_state(folder):
+    """A child's checkpoint less where and when it ran (sessions, timings, digest)."""
+    data = json.loads((folder / "checkpoint.json").read_text())
+    for row in data["history"]:
+        del row["evaluations_per_s"]
+    return {k: v for k, v in data.items() if k not in ("sessions", "provenance", "resolved_from", "digest")}
+
+
 def normalised_state(folder):
     """experiment2.json with the child folder names (they hold the time) replaced by what they are."""
     state = json.loads((folder / record.STATE).read_text())
+    del state["digest"]
     names = {c["folder"]: f"{c['kind']} {c['arm']} of {c['source']}" for c in state["children"]}
     for item in state["children"] + state["results"]["continued"] + [state["results"]["scratch"]]:
         item["folder"] = names[item["folder"]]
@@ -181,18 +191,13 @@ def test_an_interrupted_experiment_resumes_to_the_same_result(whole, sources, tm
                     b["folder"],
                     name,
                 )
-        checkpoints = [
-            json.loads((f / "checkpoint.json").read_text()) for f in (cut / a["folder"], whole / b["folder"])
-        ]
-        for data in checkpoints:
-            for row in data["history"]:
-                del row["evaluations_per_s"]
-        assert checkpoints[0] == checkpoints[1]
+        assert ga_state(cut / a["folder"]) == ga_state(whole / b["folder"])
 
 
 def test_an_experiment_moved_with_its_sources_continues_where_it_stopped(whole, tmp_path):
     """A clone or copy of the tree elsewhere (a new machine, another checkout): the
-    same command there finds the same experiment folder and continues it."""
+    record holds its paths relative to itself, so the same command there finds the same
+    experiment folder and continues it."""
     first = tmp_path / "first"
     sources = [experiment1(first), experiment1(first, seed=2)]
     cut = run_failure(
@@ -203,27 +208,60 @@ def test_an_experiment_moved_with_its_sources_continues_where_it_stopped(whole, 
         log=lambda _: None,
         listeners=LISTENERS,
     )
+    assert str(tmp_path) not in (cut / record.STATE).read_text()
     moved = tmp_path / "elsewhere"
     first.rename(moved)
-    said = []
     again = run_failure(
         settings_for([moved / s.name for s in sources], generations=4, runs=2),
         moved,
         evaluator_for=MaskedSynthetic,
-        log=said.append,
+        log=lambda _: None,
         listeners=LISTENERS,
     )
     assert again == moved / cut.name and sorted(p.name for p in moved.iterdir()) == sorted(
         [cut.name, *(s.name for s in sources)]
     )
-    assert any("moved" in line for line in said), said
-    state = json.loads((again / record.STATE).read_text())
+    state = record.read_state(again)
     paths = state["settings"]["sources"] + [a["folder"] for a in state["ablation"]]
     paths += [c["source"] for c in state["children"] + state["results"]["continued"]]
     assert all(p.startswith(str(moved)) for p in paths), paths
     assert state["complete"] and state["table3"] == pytest.approx(
         json.loads((whole / record.STATE).read_text())["table3"]
     )
+
+
+def test_migrate_converts_an_old_experiment2_folder_and_it_continues_to_the_same_result(tmp_path):
+    """An Experiment 2 folder written before the state file (absolute paths, children
+    with initial_population.json), stopped after generation 1, and its source: converted,
+    the same command finishes it as it finishes one begun today."""
+    from fgrn_warp.experiments.migrate import migrate
+
+    shutil.copytree(Path(__file__).parent / "data" / "legacy" / "exp2", tmp_path / "exp2")
+    (source,) = (tmp_path / "exp2" / "runs").iterdir()
+    (old,) = (tmp_path / "exp2" / "out").iterdir()
+    with pytest.raises(record.ExperimentError, match="convert it once: python -m fgrn_warp migrate"):
+        record.read_state(old)
+    migrate([source, old])
+    texts = [p.read_text() for p in tmp_path.rglob("*") if p.is_file()]
+    assert not [t for t in texts if re.search(r'"/(tmp|work|home)/', t)]
+    assert not list(tmp_path.rglob("initial_population.json"))
+    settings = settings_for([source], generations=4, runs=2)
+    run_failure(settings, old.parent, evaluator_for=MaskedSynthetic, log=lambda _: None, listeners=LISTENERS)
+    today = run_failure(
+        settings, tmp_path / "exp2" / "today", evaluator_for=MaskedSynthetic, log=lambda _: None, listeners=LISTENERS
+    )
+    assert normalised_state(old) == normalised_state(today)
+    for a, b in zip(record.read_state(old)["children"], record.read_state(today)["children"]):
+        assert csv_rows(old / a["folder"]) == csv_rows(today / b["folder"])
+        for name in ("summary.md", "run-00/best.json"):
+            assert (old / a["folder"] / name).read_text() == (today / b["folder"] / name).read_text()
+
+
+def csv_rows(folder):
+    import csv
+
+    with open(folder / "generations.csv", newline="") as f:
+        return [{k: v for k, v in row.items() if k != "evaluations_per_s"} for row in csv.DictReader(f)]
 
 
 def test_report_prints_table3_beside_the_paper_and_extends_fig7(whole, sources, tmp_path):

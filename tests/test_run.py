@@ -1,26 +1,36 @@
-"""Run folders: what they hold, exact resume, and refusing folders that cannot be resumed."""
+"""Run folders: what they hold, exact resume after a crash at any write, refusing folders
+that cannot be resumed, extending a run, and converting folders of an older format."""
 
 import argparse
 import csv
 import json
+import os
+import re
 import shutil
-from dataclasses import replace
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 from evolving import run_to_end
 
 from fgrn_warp import evaluators
 from fgrn_warp.config import load_experiment
-from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo import cli
-from fgrn_warp.evo.evolution import resume_evolution, start_evolution
+from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.evo.evolution import load_evolution, resume_evolution, start_evolution
 from fgrn_warp.evo.run_folder import RunFolderError
+from fgrn_warp.evo.state import state_digest
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
+from fgrn_warp.experiments.migrate import migrate
 from fgrn_warp.fgrn.genome import load_genome
 
 SMALL = {"runs": 2, "ga.population": 8, "ga.children": 6, "ga.generations": 6}
 # Files whose whole content an interrupted-and-resumed run must share with an uninterrupted one.
 EQUAL_FILES = ("config.yaml", "run-00/best.json", "run-01/best.json", "summary.md")
+LEGACY = Path(__file__).resolve().parent / "data" / "legacy"  # folders written by fgrn_warp before the state file
 
 
 def small_config(**values):
@@ -32,283 +42,32 @@ def csv_without_timing(folder):
         return [{k: v for k, v in row.items() if k != "evaluations_per_s"} for row in csv.DictReader(f)]
 
 
-def checkpoint_without_timing(folder):
+def state_without_timing(folder):
+    """The checkpoint's GA state: less the folder's record (where and when it ran), timings and its digest."""
     data = json.loads((folder / "checkpoint.json").read_text())
     for row in data["history"]:
         del row["evaluations_per_s"]
-    return data
+    return {k: v for k, v in data.items() if k not in ("sessions", "provenance", "resolved_from", "digest")}
 
 
-def assert_same_run(a, b):
-    for name in EQUAL_FILES:
+def assert_same_run(a, b, files=EQUAL_FILES):
+    for name in files:
         assert (a / name).read_text() == (b / name).read_text(), name
     assert csv_without_timing(a) == csv_without_timing(b)
-    assert checkpoint_without_timing(a) == checkpoint_without_timing(b)
-
-
-@pytest.fixture
-def uninterrupted(tmp_path):
-    return run_to_end(start_evolution(small_config(), tmp_path / "whole", SyntheticEvaluator())).folder
-
-
-def test_run_folder_contents(uninterrupted):
-    folder = uninterrupted
-    assert folder.name.startswith("crawler-") and folder.name.endswith("-s1")
-    for name in (
-        "config.yaml",
-        "manifest.json",
-        "checkpoint.json",
-        "generations.csv",
-        "fig7.png",
-        "summary.md",
-        "run-00/best.json",
-        "run-01/best.json",
-    ):
-        assert (folder / name).is_file(), name
-    assert not list(folder.rglob(".*.tmp"))
-    manifest = json.loads((folder / "manifest.json").read_text())
-    assert manifest["format"] == "fgrn-run/1" and manifest["seed"] == 1
-    assert manifest["runs"] == [{"run": 0, "entropy": 1, "spawn_key": [0]}, {"run": 1, "entropy": 1, "spawn_key": [1]}]
-    assert manifest["packages"]["numpy"] and manifest["packages"]["python"]
-    # The stack `fgrn-warp --version` names, for the folder and for the session that ran it.
-    assert all(manifest["packages"][p] for p in ("fgrn_warp", "warp-lang", "newton", "mujoco", "mujoco-warp"))
-    assert manifest["sessions"][0]["packages"] == manifest["packages"]
-    assert manifest["sessions"][0]["device"] == SyntheticEvaluator.device_name
-    assert "commit" in manifest["git"]
-    rows = csv_without_timing(folder)
-    assert len(rows) == 6 * 2 and rows[0].keys() >= {"generation", "run", "best", "mean", "std", "invalid"}
-    best = json.loads((folder / "run-01" / "best.json").read_text())
-    assert best["run"] == 1 and best["genome"]["format"] == "fgrn-genome/1"
-    genome = load_genome(folder / "run-01" / "best.json")
-    assert len(genome) == len(best["genome"]["genes"])
-    assert max(float(r["best_ever"]) for r in rows if r["run"] == "1") == best["velocity"]
-    assert checkpoint_without_timing(folder)["complete"] is True
-
-
-@pytest.mark.parametrize("batches", [0, 1, 3, 5])
-def test_resume_after_a_crash_equals_an_uninterrupted_run(tmp_path, uninterrupted, batches):
-    evolution = start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator(fail_after=batches))
-    with pytest.raises(RuntimeError, match="interrupted"):
-        run_to_end(evolution)
-    assert not (evolution.folder / "summary.md").exists()
-    resumed = run_to_end(resume_evolution(evolution.folder, lambda config: SyntheticEvaluator()))
-    assert resumed.complete
-    assert_same_run(resumed.folder, uninterrupted)
-    sessions = json.loads((resumed.folder / "manifest.json").read_text())["sessions"]
-    assert [s["start_generation"] for s in sessions] == [0, batches]
-
-
-def test_stop_and_resume_twice(tmp_path, uninterrupted):
-    folder = run_to_end(start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()), stop_after=1).folder
-    assert checkpoint_without_timing(folder)["generation"] == 2
-    run_to_end(resume_evolution(folder, lambda config: SyntheticEvaluator()), stop_after=3)
-    run_to_end(resume_evolution(folder, lambda config: SyntheticEvaluator()))
-    assert_same_run(folder, uninterrupted)
+    assert state_without_timing(a) == state_without_timing(b)
 
 
 def snapshot(folder):
     return {p.relative_to(folder): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
 
 
-@pytest.fixture
-def stopped(tmp_path):
-    return run_to_end(start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()), stop_after=2).folder
-
-
-def edit_json(path, change):
+def edit_json(path, change, sign=False):
+    """Change a JSON file; `sign`: its digest made again, as if fgrn_warp had written it."""
     data = json.loads(path.read_text())
     change(data)
+    if sign:
+        data["digest"] = state_digest(data)
     path.write_text(json.dumps(data))
-
-
-def younger(runs):
-    """A survivor (age > 0) made a generation younger than its birth allows."""
-    old = next(ind for run in runs for ind in run["population"] if ind["age"] > 0)
-    old["age"] -= 1
-
-
-@pytest.mark.parametrize(
-    "damage, message",
-    [
-        (
-            lambda f: (f / "checkpoint.json").write_text('{"format": "fgrn-run/1", "gen'),
-            "corrupt checkpoint, not valid JSON",
-        ),
-        (lambda f: edit_json(f / "checkpoint.json", lambda d: d.update(format="fgrn-run/0")), "another version"),
-        (lambda f: edit_json(f / "manifest.json", lambda d: d.update(format="fgrn-run/2")), "another version"),
-        (lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"].pop()), "corrupt checkpoint"),
-        (
-            lambda f: edit_json(
-                f / "checkpoint.json", lambda d: d["runs"][1]["population"][0]["genome"].update(genes=[])
-            ),
-            "run 1 individual 0",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0].update(rng={"bit_generator": "MT19937"})),
-            "run 0",
-        ),
-        (
-            lambda f: (f / "config.yaml").write_text(
-                (f / "config.yaml").read_text().replace("lifespan: 10", "lifespan: 9")
-            ),
-            r"differs from .*config.yaml in field 'ga.lifespan' \(10 in the checkpoint, 9 in config.yaml\); "
-            "was config.yaml edited",
-        ),
-        (
-            lambda f: (f / "config.yaml").write_text(
-                (f / "config.yaml").read_text().replace("lifespan: 10", "lifespan: 10\n  elitism: 2")
-            ),
-            "ga.elitism",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][0].update(velocity=None)),
-            r"run 0 individual 0: corrupt checkpoint: field 'velocity' is None, expected a finite number",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1]["best"].update(velocity=float("nan"))),
-            r"run 1 best: corrupt checkpoint: field 'velocity' is nan",
-        ),
-        (
-            lambda f: edit_json(
-                f / "checkpoint.json", lambda d: d["runs"][0].update(population=d["runs"][0]["population"][3:])
-            ),
-            r"run 0: corrupt checkpoint: field 'population' holds 5 individuals; after generation 2 "
-            r"ga.population 8 and ga.children 6 leave 6..8",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][2].update(age=-3)),
-            r"run 0 individual 2: corrupt checkpoint: field 'age' is -3",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][2].update(born=7)),
-            r"run 0 individual 2: corrupt checkpoint: field 'born' is 7, expected an integer ≥ 0 and ≤ 2",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][1].pop("valid")),
-            r"run 0 individual 1: corrupt checkpoint: field 'valid' is missing",
-        ),
-        (lambda f: edit_json(f / "checkpoint.json", lambda d: d.update(bogus=1)), "unknown field 'bogus'"),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d.update(generation="one")),
-            r"checkpoint.json: corrupt checkpoint: field 'generation' is 'one', expected an integer ≥ 1",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1].update(invalid=10**6)),
-            r"run 1: corrupt checkpoint: field 'invalid' is 1000000",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1]["rng"].update(state="x")),
-            r"run 1: corrupt checkpoint: field 'rng' is not a PCG64 state",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1]["rng"]["state"].update(state=-1)),
-            r"run 1: corrupt checkpoint: field 'rng' is not a PCG64 state",
-        ),
-        # What the GA's bookkeeping makes true: counts, ages, ranking, the best so far, the history.
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0].update(evaluations=99)),
-            r"run 0: corrupt checkpoint: field 'evaluations' is 99; generations 0..2 of ga.population 8 and "
-            r"ga.children 6 make 20",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: younger(d["runs"])),
-            r"run \d individual \d+: corrupt checkpoint: field 'age' is \d+; born in generation \d, after "
-            r"generation 2 it is \d \(below ga.lifespan 10\)",
-        ),
-        (
-            lambda f: edit_json(
-                f / "checkpoint.json",
-                lambda d: d["runs"][0]["population"][3].update(velocity=d["runs"][0]["best"]["velocity"]),
-            ),
-            r"run 0 individual 3: corrupt checkpoint: field 'velocity' is .*, above individual 2's .*; the "
-            "population is ranked best first",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][1]["best"].update(velocity=-1.0)),
-            r"run 1 best: corrupt checkpoint: field 'velocity' is -1.0, below the population's best",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["history"][0].update(bogus=1)),
-            r"field 'history' row 0: corrupt checkpoint: unknown field 'bogus'",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["history"][3].update(best="fast")),
-            r"field 'history' row 3: corrupt checkpoint: field 'best' is 'fast', expected a finite number",
-        ),
-        (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["history"][2].update(generation=5)),
-            r"field 'history' row 2: corrupt checkpoint: fields 'generation', 'run' are 5, 0, expected 1, 0",
-        ),
-        # The manifest agrees with config.yaml on what no resume changes.
-        (
-            lambda f: edit_json(f / "manifest.json", lambda d: d.update(robot="quadruped")),
-            r"manifest.json: field 'robot' is 'quadruped', config.yaml says 'crawler'",
-        ),
-        (
-            lambda f: edit_json(f / "manifest.json", lambda d: d["fgrn"].update(command_threshold=0.5)),
-            r"manifest.json: field 'fgrn' is .*, config.yaml says",
-        ),
-        (
-            lambda f: edit_json(f / "manifest.json", lambda d: d.update(sessions=3)),
-            r"manifest.json: field 'sessions' is 3, expected a list of mappings",
-        ),
-        (
-            lambda f: edit_json(f / "manifest.json", lambda d: d.update(runs=2)),
-            r"manifest.json: field 'runs' is 2, expected a list of the runs' seeds",
-        ),
-        (
-            lambda f: edit_json(f / "manifest.json", lambda d: d["runs"].pop()),
-            r"manifest.json: field 'runs' holds 1 runs, config.yaml says 2",
-        ),
-        # The checkpoint lost but generations recorded: refused, not started again from the seed.
-        (lambda f: (f / "checkpoint.json").unlink(), "checkpoint.json is missing, but generations.csv records"),
-        (lambda f: (f / "config.yaml").unlink(), "config.yaml is missing"),
-        (lambda f: (f / "manifest.json").unlink(), "manifest.json"),
-    ],
-)
-def test_a_damaged_folder_is_refused_and_left_alone(stopped, damage, message):
-    damage(stopped)
-    before = snapshot(stopped)
-    with pytest.raises(RunFolderError, match=message):
-        resume_evolution(stopped, lambda config: SyntheticEvaluator())
-    assert snapshot(stopped) == before
-
-
-def test_a_complete_folder_is_not_resumed(uninterrupted):
-    before = snapshot(uninterrupted)
-    with pytest.raises(RunFolderError, match="complete"):
-        resume_evolution(uninterrupted, lambda config: SyntheticEvaluator())
-    assert snapshot(uninterrupted) == before
-
-
-def test_resume_finishes_a_complete_folder_without_its_summary(uninterrupted, capsys):
-    summary = (uninterrupted / "summary.md").read_text()
-    (uninterrupted / "summary.md").unlink()
-    (uninterrupted / "fig7.png").unlink()
-    args = parse(["resume", str(uninterrupted), "--quiet"])
-    assert args.run(args) == 0 and "already complete" in capsys.readouterr().out
-    assert (uninterrupted / "summary.md").read_text() == summary and (uninterrupted / "fig7.png").is_file()
-
-
-def test_resume_repairs_files_derived_from_the_checkpoint(tmp_path, stopped, uninterrupted):
-    (stopped / "generations.csv").write_text("generation,run\n")  # as if killed between the two writes
-    (stopped / "run-00" / "best.json").unlink()
-    run_to_end(resume_evolution(stopped, lambda config: SyntheticEvaluator()))
-    assert_same_run(stopped, uninterrupted)
-
-
-def test_resume_repairs_a_complete_folder_killed_before_its_derived_files(tmp_path, uninterrupted):
-    """Killed after the last generation's checkpoint, before generations.csv and the
-    best files: `resume` rewrites them from the checkpoint before the summary is made."""
-    reference = tmp_path / "reference"
-    shutil.copytree(uninterrupted, reference)
-    rows = (uninterrupted / "generations.csv").read_text().splitlines(keepends=True)
-    (uninterrupted / "generations.csv").write_text("".join(rows[:-2]))  # the last generation's two runs missing
-    (uninterrupted / "run-00" / "best.json").unlink()
-    (uninterrupted / "summary.md").unlink()
-    args = parse(["resume", str(uninterrupted), "--quiet"])
-    assert args.run(args) == 0
-    assert_same_run(uninterrupted, reference)
 
 
 def parse(argv):
@@ -317,32 +76,260 @@ def parse(argv):
     return parser.parse_args(argv)
 
 
+def synthetic(config):
+    return SyntheticEvaluator()
+
+
+@pytest.fixture
+def uninterrupted(tmp_path):
+    return run_to_end(start_evolution(small_config(), tmp_path / "whole", SyntheticEvaluator())).folder
+
+
+@pytest.fixture
+def stopped(tmp_path):
+    return run_to_end(start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()), stop_after=2).folder
+
+
+def test_run_folder_contents(uninterrupted):
+    folder = uninterrupted
+    assert folder.name.startswith("crawler-") and folder.name.endswith("-s1")
+    for name in ("config.yaml", "manifest.json", "checkpoint.json", "generations.csv", "fig7.png", "summary.md"):
+        assert (folder / name).is_file(), name
+    assert (folder / "run-00/best.json").is_file() and (folder / "run-01/best.json").is_file()
+    assert not list(folder.rglob(".*.tmp"))
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["format"] == "fgrn-run/1" and manifest["seed"] == 1
+    assert manifest["runs"] == [{"run": 0, "entropy": 1, "spawn_key": [0]}, {"run": 1, "entropy": 1, "spawn_key": [1]}]
+    # The stack `fgrn-warp --version` names, for the folder and for the session that ran it.
+    assert all(manifest["packages"][p] for p in ("python", "numpy", "fgrn_warp", "warp-lang", "newton", "mujoco"))
+    assert manifest["sessions"][0]["packages"] == manifest["packages"]
+    assert manifest["sessions"][0]["device"] == SyntheticEvaluator.device_name
+    assert "commit" in manifest["git"]
+    rows = csv_without_timing(folder)
+    assert len(rows) == 6 * 2 and rows[0].keys() >= {"generation", "run", "best", "mean", "std", "invalid"}
+    best = json.loads((folder / "run-01" / "best.json").read_text())
+    assert best["run"] == 1 and best["genome"]["format"] == "fgrn-genome/1"
+    assert len(load_genome(folder / "run-01" / "best.json")) == len(best["genome"]["genes"])
+    assert max(float(r["best_ever"]) for r in rows if r["run"] == "1") == best["velocity"]
+    state = json.loads((folder / "checkpoint.json").read_text())
+    assert state["format"] == "fgrn-state/1" and state["generation"] == 6 and state["initial"] is None
+    # Every derived file is what the state makes.
+    before = snapshot(folder)
+    rf.write_derived(folder, load_evolution(folder).state)
+    assert snapshot(folder) == before
+
+
+def test_the_checkpoint_at_creation_holds_the_whole_state(tmp_path):
+    """Before generation 0 is evaluated: the config, the seeds' RNG states and the
+    initial populations are in the checkpoint, and config.yaml and the manifest are made
+    from it; no path in any file is absolute."""
+    evolution = start_evolution(small_config(), tmp_path, SyntheticEvaluator())
+    folder = evolution.folder
+    assert sorted(p.name for p in folder.iterdir()) == ["checkpoint.json", "config.yaml", "manifest.json"]
+    state = json.loads((folder / "checkpoint.json").read_text())
+    assert state["generation"] == 0 and [len(p) for p in state["initial"]] == [8, 8]
+    assert state["config"] == load_experiment(folder / "config.yaml").to_dict()
+    assert (
+        "Resolved from assets/experiments/crawler.yaml (with overrides runs=2" in (folder / "config.yaml").read_text()
+    )
+    assert not [p for p in folder.rglob("*") if p.is_file() and re.search(r'[" ]/(tmp|work|home)/', p.read_text())]
+    run_to_end(resume_evolution(folder, synthetic))
+    assert csv_without_timing(folder)[0]["generation"] == "0"
+
+
+@pytest.mark.parametrize("batches", [0, 1, 3, 5])
+def test_resume_after_a_crash_equals_an_uninterrupted_run(tmp_path, uninterrupted, batches):
+    evolution = start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator(fail_after=batches))
+    with pytest.raises(RuntimeError, match="interrupted"):
+        run_to_end(evolution)
+    assert not (evolution.folder / "summary.md").exists()
+    resumed = run_to_end(resume_evolution(evolution.folder, synthetic))
+    assert resumed.complete
+    assert_same_run(resumed.folder, uninterrupted)
+    sessions = json.loads((resumed.folder / "manifest.json").read_text())["sessions"]
+    assert [s["start_generation"] for s in sessions] == [0, batches]
+
+
+def test_stop_and_resume_twice(tmp_path, uninterrupted):
+    folder = run_to_end(start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()), stop_after=1).folder
+    assert state_without_timing(folder)["generation"] == 2
+    run_to_end(resume_evolution(folder, synthetic), stop_after=3)
+    run_to_end(resume_evolution(folder, synthetic))
+    assert_same_run(folder, uninterrupted)
+
+
+def test_a_run_killed_at_any_write_resumes_to_the_uninterrupted_run(tmp_path, monkeypatch):
+    """Killed at each write of a whole run in turn, half the file written to its
+    temporary: `resume` ends as the uninterrupted run, file for file (the first write
+    is the state's: killed there, nothing began, and the folder says so)."""
+    config = small_config(**{"ga.generations": 3})
+    whole = run_to_end(start_evolution(config, tmp_path / "whole", SyntheticEvaluator())).folder
+    write, writes = rf.atomic_write_text, []
+
+    def kill_at(k):
+        def killed(path, text):
+            writes.append(path.name)
+            if len(writes) == k + 1:
+                path.with_name(f".{path.name}.tmp").write_text(text[: len(text) // 2])
+                raise KeyboardInterrupt
+            write(path, text)
+
+        return killed
+
+    monkeypatch.setattr(rf, "atomic_write_text", kill_at(-2))
+    run_to_end(start_evolution(config, tmp_path / "count", SyntheticEvaluator()))
+    total = len(writes)
+    assert total == 3 + 3 * 6 + 5 + 1  # creation, each generation, the end, the summary
+    for k in range(total):
+        writes.clear()
+        monkeypatch.setattr(rf, "atomic_write_text", kill_at(k))
+        with pytest.raises(KeyboardInterrupt):
+            run_to_end(start_evolution(config, tmp_path / str(k), SyntheticEvaluator()))
+        monkeypatch.setattr(rf, "atomic_write_text", write)
+        (folder,) = (tmp_path / str(k)).iterdir()
+        if k == 0:
+            with pytest.raises(RunFolderError, match="checkpoint.json is missing"):
+                resume_evolution(folder, synthetic)
+            continue
+        run_to_end(resume_evolution(folder, synthetic))
+        assert_same_run(folder, whole)
+        assert not list(folder.rglob(".*.tmp")), k  # each file half written is written again
+
+
+# Runs an evolution in a child process until it is killed; the synthetic evaluator waits a little per batch.
+CHILD = """
+import sys, time
+sys.path.insert(0, {tests!r})
+from evolving import run_to_end
+from fgrn_warp.config import load_experiment
+from fgrn_warp.evo.evolution import start_evolution
+from fgrn_warp.evo.synthetic import SyntheticEvaluator
+
+class Slow(SyntheticEvaluator):
+    def evaluate(self, genomes):
+        time.sleep(0.02)
+        return super().evaluate(genomes)
+
+config = load_experiment("crawler", values={values!r})
+run_to_end(start_evolution(config, {out!r}, Slow()))
+"""
+
+
+def test_sigkill_at_random_moments_then_resume_gives_the_uninterrupted_run(tmp_path):
+    import random
+
+    values = {**SMALL, "ga.generations": 12}
+    whole = run_to_end(start_evolution(small_config(**values), tmp_path / "whole", SyntheticEvaluator())).folder
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(Path(rf.__file__).parents[2]), os.environ.get("PYTHONPATH", "")]),
+    }
+    chance = random.Random(34)
+    for k in range(3):
+        out = tmp_path / f"killed{k}"
+        code = CHILD.format(tests=str(Path(__file__).parent), values=values, out=str(out))
+        child = subprocess.Popen([sys.executable, "-c", code], env=env)
+        while not out.exists() and child.poll() is None:
+            time.sleep(0.01)
+        time.sleep(chance.uniform(0.0, 0.6))
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+        (folder,) = out.iterdir()
+        if not (folder / "checkpoint.json").exists():
+            continue  # killed before its first write: nothing began
+        try:
+            run_to_end(resume_evolution(folder, synthetic))
+        except RunFolderError as exc:
+            assert "nothing to resume" in str(exc)
+        assert csv_without_timing(folder) == csv_without_timing(whole)
+        for name in ("run-00/best.json", "run-01/best.json"):
+            assert (folder / name).read_text() == (whole / name).read_text()
+
+
+def sign(change):
+    return lambda f: edit_json(f / "checkpoint.json", change, sign=True)
+
+
+@pytest.mark.parametrize(
+    "damage, message",
+    [
+        (lambda f: (f / "checkpoint.json").write_text('{"format": "fgrn-state/1", "gen'), "not valid JSON"),
+        (lambda f: edit_json(f / "checkpoint.json", lambda d: d.update(format="fgrn-state/0")), "another version"),
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d.update(format="fgrn-run/1")),
+            r"field 'format' is 'fgrn-run/1'.*convert it once: python -m fgrn_warp migrate",
+        ),
+        # Any change after it was written, however plausible: the digest says so.
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][2].update(velocity=0.0)),
+            r"checkpoint.json: field 'digest' does not match the state it holds",
+        ),
+        # A state that fgrn_warp would never write, its digest made again: the item and the field.
+        (sign(lambda d: d["runs"].pop()), r"field 'runs' holds 1 runs, field 'config.runs' says 2"),
+        (sign(lambda d: d["runs"][1]["population"][0]["genome"].update(genes=[])), "run 1 individual 0"),
+        (sign(lambda d: d["runs"][1]["rng"]["state"].update(state=-1)), r"run 1: field 'rng' is not a PCG64 state"),
+        (
+            sign(lambda d: d["runs"][0]["population"][0].update(velocity=None)),
+            r"run 0 individual 0: field 'velocity' must be a finite number, got None",
+        ),
+        (sign(lambda d: d["runs"][0]["population"][1].pop("valid")), r"run 0 individual 1: field 'valid' is missing"),
+        (sign(lambda d: d["runs"][0].update(invalid=-1)), r"run 0: field 'invalid' must be ≥ 0, got -1"),
+        (sign(lambda d: d.update(bogus=1)), r"unknown field\(s\) \['bogus'\]"),
+        (sign(lambda d: d["history"][3].update(best="fast")), r"field 'history' row 3: field 'best' must be a finite"),
+        (sign(lambda d: d.update(generation="one")), r"field 'generation' must be an integer, got 'one'"),
+        (sign(lambda d: d["config"]["ga"].update(lifespan=0)), r"checkpoint.json: field 'config': field 'ga.lifespan'"),
+        (lambda f: (f / "checkpoint.json").unlink(), "checkpoint.json is missing"),
+    ],
+)
+def test_a_damaged_checkpoint_is_refused_and_left_alone(stopped, damage, message):
+    damage(stopped)
+    before = snapshot(stopped)
+    with pytest.raises(RunFolderError, match=message):
+        resume_evolution(stopped, synthetic)
+    assert snapshot(stopped) == before
+
+
+def test_the_state_is_the_truth_derived_files_are_made_again(tmp_path, stopped, uninterrupted):
+    """Derived files damaged, deleted or edited by hand (config.yaml too): `resume`
+    continues from the state and writes them all again."""
+    (stopped / "generations.csv").write_text("generation,run\n")  # as if killed between two writes
+    (stopped / "run-00" / "best.json").unlink()
+    (stopped / "manifest.json").unlink()
+    config = stopped / "config.yaml"
+    config.write_text(config.read_text().replace("lifespan: 10", "lifespan: 9"))
+    run_to_end(resume_evolution(stopped, synthetic))
+    assert_same_run(stopped, uninterrupted)
+
+
+def test_a_complete_folder_is_not_resumed(uninterrupted):
+    before = snapshot(uninterrupted)
+    with pytest.raises(RunFolderError, match=r"the run is complete \(6 of 6 generations\); nothing to resume"):
+        resume_evolution(uninterrupted, synthetic)
+    assert snapshot(uninterrupted) == before
+
+
+def test_resume_repairs_a_complete_folder_killed_before_its_derived_files(tmp_path, uninterrupted, capsys):
+    """Killed after the last generation's checkpoint, before generations.csv, the best
+    files and the report: `resume` writes them from the state, then the report."""
+    reference = tmp_path / "reference"
+    shutil.copytree(uninterrupted, reference)
+    rows = (uninterrupted / "generations.csv").read_text().splitlines(keepends=True)
+    (uninterrupted / "generations.csv").write_text("".join(rows[:-2]))  # the last generation's two runs missing
+    (uninterrupted / "run-00" / "best.json").unlink()
+    (uninterrupted / "summary.md").unlink()
+    (uninterrupted / "fig7.png").unlink()
+    args = parse(["resume", str(uninterrupted), "--quiet"])
+    assert args.run(args) == 0 and "already complete" in capsys.readouterr().out
+    assert_same_run(uninterrupted, reference)
+    assert (uninterrupted / "fig7.png").is_file()
+
+
 def test_cli_evolve_stop_resume_report(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(evaluators, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
     out = tmp_path / "runs"
-    args = parse(
-        [
-            "evolve",
-            "two_wheeler",
-            "--seed",
-            "7",
-            "--runs",
-            "2",
-            "--pop",
-            "10",
-            "--generations",
-            "4",
-            "--trial-seconds",
-            "6",
-            "--set",
-            "ga.mutation_rate=0.05",
-            "--out",
-            str(out),
-            "--stop-after",
-            "1",
-            "--quiet",
-        ]
-    )
+    argv = ["evolve", "two_wheeler", "--seed", "7", "--runs", "2", "--pop", "10", "--generations", "4"]
+    argv += ["--trial-seconds", "6", "--set", "ga.mutation_rate=0.05", "--out", str(out), "--stop-after", "1"]
+    args = parse([*argv, "--quiet"])
     assert args.run(args) == 0
     (folder,) = out.iterdir()
     assert folder.name.endswith("-s7")
@@ -410,61 +397,23 @@ def continuing(source, tmp_path, **values):
 
 
 def test_continue_from_another_run_folder(tmp_path, uninterrupted):
-    import shutil
-
+    """Generation 0 is the source's final population, copied into the state at once:
+    the source is not needed to resume, and the record names it relative to the folder."""
     source = tmp_path / "source"
     shutil.copytree(uninterrupted, source)
     final = json.loads((source / "checkpoint.json").read_text())["runs"][1]["population"]
     evaluator = RecordingEvaluator()
     whole = run_to_end(start_evolution(continuing(source, tmp_path), tmp_path / "whole2", evaluator)).folder
     assert [g.to_dict() for g in evaluator.batches_seen[0]] == [ind["genome"] for ind in final]
-    assert (whole / "initial_population.json").is_file()
-    cut = start_evolution(continuing(source, tmp_path), tmp_path / "cut", SyntheticEvaluator(fail_after=2))
+    assert "run_folder: ../../source\n" in (whole / "config.yaml").read_text()
+    cut = start_evolution(continuing(source, tmp_path), tmp_path / "cut", SyntheticEvaluator(fail_after=0))
     with pytest.raises(RuntimeError):
         run_to_end(cut)
     shutil.rmtree(source)  # resuming needs only the folder itself
-    run_to_end(resume_evolution(cut.folder, lambda config: SyntheticEvaluator()))
-    for name in ("config.yaml", "run-00/best.json", "summary.md", "initial_population.json"):
+    run_to_end(resume_evolution(cut.folder, synthetic))
+    for name in ("config.yaml", "run-00/best.json", "summary.md"):
         assert (cut.folder / name).read_text() == (whole / name).read_text(), name
     assert csv_without_timing(cut.folder) == csv_without_timing(whole)
-
-
-def test_an_evolve_continuing_another_folder_stopped_before_its_copy_restarts(tmp_path, uninterrupted, monkeypatch):
-    """Killed between config.yaml and initial_population.json: `resume` reads the source
-    populations again, writes the copy and the manifest, and the run is the uninterrupted
-    one; with the source gone, it says so and writes nothing."""
-    import shutil
-
-    from fgrn_warp.evo import run_folder as rf
-
-    source = tmp_path / "source"
-    shutil.copytree(uninterrupted, source)
-    whole = run_to_end(start_evolution(continuing(source, tmp_path), tmp_path / "whole", SyntheticEvaluator())).folder
-    write = rf.atomic_write_json
-
-    def killed(path, *args, **kwargs):
-        if path.name == "initial_population.json":
-            raise KeyboardInterrupt
-        write(path, *args, **kwargs)
-
-    monkeypatch.setattr(rf, "atomic_write_json", killed)
-    for name in ("cut", "gone"):
-        with pytest.raises(KeyboardInterrupt):
-            start_evolution(continuing(source, tmp_path), tmp_path / name, SyntheticEvaluator())
-    monkeypatch.undo()
-    (cut,) = (tmp_path / "cut").iterdir()
-    assert [p.name for p in cut.iterdir()] == ["config.yaml"]
-    run_to_end(resume_evolution(cut, lambda config: SyntheticEvaluator()))
-    for name in ("config.yaml", "initial_population.json", "run-00/best.json", "summary.md"):
-        assert (cut / name).read_text() == (whole / name).read_text(), name
-    assert csv_without_timing(cut) == csv_without_timing(whole)
-
-    shutil.rmtree(source)
-    (gone,) = (tmp_path / "gone").iterdir()
-    before = snapshot(gone)
-    with pytest.raises(RunFolderError, match=r"stopped before copying .*continue_from.run_folder.*no such run folder"):
-        resume_evolution(gone, lambda config: SyntheticEvaluator())
-    assert snapshot(gone) == before
 
 
 def test_continue_from_errors(tmp_path, uninterrupted, stopped):
@@ -481,37 +430,6 @@ def test_continue_from_errors(tmp_path, uninterrupted, stopped):
     with pytest.raises(RunFolderError, match="'continue_from.run_folder'.*no such run folder"):
         start_evolution(continuing(tmp_path / "nowhere", tmp_path), tmp_path / "x", SyntheticEvaluator())
     assert not (tmp_path / "x").exists()
-
-
-def _as_before_the_options(folder):
-    """Strip the `fgrn` section from a run folder, as a folder made before it existed."""
-    import yaml
-
-    path = folder / "config.yaml"
-    data = yaml.safe_load(path.read_text())
-    del data["fgrn"]
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    for name in ("checkpoint.json", "manifest.json"):
-        record = json.loads((folder / name).read_text())
-        record.get("config", {}).pop("fgrn", None)
-        record.pop("fgrn", None)
-        (folder / name).write_text(json.dumps(record))
-
-
-def test_a_folder_from_before_the_fgrn_options_resumes_under_the_first_rules(tmp_path):
-    from fgrn_warp.fgrn.options import FIRST_RULES
-
-    first = small_config(**{"fgrn.behavioural_ct_check": True, "fgrn.command_threshold": 1 / 3})
-    whole = run_to_end(start_evolution(first, tmp_path / "whole", SyntheticEvaluator())).folder
-    old = run_to_end(start_evolution(first, tmp_path / "old", SyntheticEvaluator()), stop_after=2).folder
-    _as_before_the_options(old)
-    resumed = resume_evolution(old, lambda config: SyntheticEvaluator())
-    assert resumed.config.fgrn == FIRST_RULES
-    assert make_evaluator(resumed.config).options == FIRST_RULES  # the rules reach the episode
-    run_to_end(resumed)
-    assert csv_without_timing(resumed.folder) == csv_without_timing(whole)
-    assert "gate on, command threshold 0.333333" in (resumed.folder / "summary.md").read_text()
-    assert "\nfgrn:" not in (old / "config.yaml").read_text()  # what was written stays as it was
 
 
 def test_a_cohort_equals_its_evolutions_run_alone(tmp_path):
@@ -561,8 +479,6 @@ def test_the_wall_time_estimate_and_the_quick_look(tmp_path, monkeypatch):
 
 
 def test_a_non_finite_number_in_generations_csv_is_refused_naming_row_and_column(uninterrupted):
-    from fgrn_warp.evo import run_folder as rf
-
     path = uninterrupted / "generations.csv"
     lines = path.read_text().splitlines()
     header = lines[0].split(",")
@@ -582,8 +498,6 @@ def test_resume_refuses_a_stop_before_the_generations_done_and_writes_nothing(st
 
 
 def test_a_best_file_with_a_non_finite_velocity_is_corrupt(stopped):
-    from fgrn_warp.evo import run_folder as rf
-
     path = rf.best_path(stopped, 0)
     edit_json(path, lambda d: d.update(velocity=float("nan")))
     with pytest.raises(RunFolderError, match=r"best.json: corrupt best-of-run file: field 'velocity' is nan"):
@@ -596,21 +510,22 @@ def test_a_population_thinned_by_the_lifespan_resumes(tmp_path):
     whole = run_to_end(start_evolution(config, tmp_path / "whole", SyntheticEvaluator())).folder
     cut = run_to_end(start_evolution(config, tmp_path / "cut", SyntheticEvaluator()), stop_after=2).folder
     assert len(json.loads((cut / "checkpoint.json").read_text())["runs"][0]["population"]) == 2
-    run_to_end(resume_evolution(cut, lambda config: SyntheticEvaluator()))
+    run_to_end(resume_evolution(cut, synthetic))
     assert_same_run(cut, whole)
 
 
-def test_resume_generations_extends_a_finished_run_to_the_longer_run(tmp_path, uninterrupted):
-    """`resume --generations N` on a finished 6-generation folder (and on one stopped
-    early) gives what an uninterrupted N-generation run gives: the GA's state is the
-    checkpoint's, only the last generation moves."""
+def test_resume_generations_extends_a_run_to_the_longer_run(tmp_path, uninterrupted):
+    """`resume --generations N` on a finished 6-generation folder, one stopped early and
+    one stopped inside generation 0, gives what an uninterrupted N-generation run gives:
+    the GA's state is the checkpoint's, only the last generation moves."""
     longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
-    stopped = run_to_end(start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()), stop_after=3).folder
-    for folder in (uninterrupted, stopped):
+    early = run_to_end(start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator()), stop_after=3).folder
+    unbegun = start_evolution(small_config(), tmp_path / "unbegun", SyntheticEvaluator()).folder
+    for folder in (uninterrupted, early, unbegun):
         args = parse(["resume", str(folder), "--generations", "9", "--quiet"])
         assert cli.cmd_resume(args, evaluator=SyntheticEvaluator()) == 0
         assert csv_without_timing(folder) == csv_without_timing(longer.folder)
-        assert checkpoint_without_timing(folder) == checkpoint_without_timing(longer.folder)
+        assert state_without_timing(folder) == state_without_timing(longer.folder)
         for name in EQUAL_FILES[1:]:
             assert (folder / name).read_text() == (longer.folder / name).read_text(), name
         config = (folder / "config.yaml").read_text().splitlines()
@@ -622,6 +537,23 @@ def test_resume_generations_extends_a_finished_run_to_the_longer_run(tmp_path, u
             manifest["evaluations_per_run"]
             == json.loads((longer.folder / "manifest.json").read_text())["evaluations_per_run"]
         )
+
+
+def test_an_extension_stopped_before_its_first_generation_changed_nothing(uninterrupted):
+    """The longer run is on disk once its first generation is: stopped before that,
+    the folder is the finished shorter run, and the same command starts it again."""
+    before = snapshot(uninterrupted)
+    with pytest.raises(RuntimeError, match="interrupted"):
+        run_to_end(resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(fail_after=0), generations=9))
+    assert snapshot(uninterrupted) == before
+    with pytest.raises(RunFolderError, match="nothing to resume"):
+        resume_evolution(uninterrupted, synthetic)
+    extended = resume_evolution(uninterrupted, synthetic, generations=9)
+    from fgrn_warp.evo.listeners import Checkpointer, drive
+
+    drive(extended, [Checkpointer()], stop_after=6)  # one generation, no report
+    assert not (uninterrupted / "summary.md").exists()  # the shorter run's, gone with its state
+    assert load_evolution(uninterrupted).config.ga.generations == 9
 
 
 @pytest.mark.parametrize(
@@ -639,192 +571,26 @@ def test_resume_generations_refuses_to_cut_a_run_and_writes_nothing(uninterrupte
     assert snapshot(uninterrupted) == before
 
 
-def test_resume_generations_writes_nothing_when_the_evaluator_cannot_be_built(uninterrupted):
-    before = snapshot(uninterrupted)
-
-    def broken(config):
-        raise RunFolderError("no such device")
-
-    with pytest.raises(RunFolderError, match="no such device"):
-        resume_evolution(uninterrupted, broken, generations=9)
-    assert snapshot(uninterrupted) == before
-
-
-def test_an_extension_stopped_after_its_checkpoint_resumes_to_the_longer_run(tmp_path, uninterrupted, monkeypatch):
-    """Killed between the checkpoint (extended) and config.yaml (not yet): the plain
-    `resume` goes on to the checkpoint's generations and writes config.yaml anew (the
-    checkpoint is the truth). Raising config.yaml's generations by hand is still refused."""
-    from fgrn_warp.evo import run_folder as rf
-
-    longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
-    config = rf.read_config(uninterrupted)
-    rf.write_config(uninterrupted, replace(config, ga=replace(config.ga, generations=9)))
-    with pytest.raises(RunFolderError, match="the checkpoint's config differs"):
-        resume_evolution(uninterrupted, lambda config: SyntheticEvaluator())
-    rf.write_config(uninterrupted, config)
-
-    def killed(*args, **kwargs):
-        raise KeyboardInterrupt
-
-    with monkeypatch.context() as m:
-        m.setattr(rf, "write_config", killed)
-        with pytest.raises(KeyboardInterrupt):
-            resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(), generations=9)
-    assert json.loads((uninterrupted / "checkpoint.json").read_text())["config"]["ga"]["generations"] == 9
-    assert rf.read_config(uninterrupted).ga.generations == 6
-    before = snapshot(uninterrupted)
-    with pytest.raises(
-        RunFolderError,
-        match=r"--generations 8 is below the 9 generations of the extension its "
-        r"checkpoint began \(config.yaml still says 6: stopped before it was written\)",
-    ):
-        resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(), generations=8)
-    assert snapshot(uninterrupted) == before
-    run_to_end(resume_evolution(uninterrupted, lambda config: SyntheticEvaluator()))
-    assert "extends" not in json.loads((uninterrupted / "checkpoint.json").read_text())
-    assert csv_without_timing(uninterrupted) == csv_without_timing(longer.folder)
-    assert checkpoint_without_timing(uninterrupted) == checkpoint_without_timing(longer.folder)
-    assert rf.read_config(uninterrupted).ga.generations == 9
-    assert (uninterrupted / "summary.md").read_text() == (longer.folder / "summary.md").read_text()
-
-
-def test_an_extension_stopped_after_its_config_resumes_to_the_longer_run(tmp_path, uninterrupted, monkeypatch):
-    """Killed right after config.yaml (extended), before the summary went and the
-    manifest was written: the plain `resume` goes on to the longer run; the shorter
-    run's summary goes and the manifest's evaluation count is the longer run's."""
-    from fgrn_warp.evo import run_folder as rf
-
-    longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
-    write = rf.write_config
-
-    def killed_after_writing(*args, **kwargs):
-        write(*args, **kwargs)
-        raise KeyboardInterrupt
-
-    with monkeypatch.context() as m:
-        m.setattr(rf, "write_config", killed_after_writing)
-        with pytest.raises(KeyboardInterrupt):
-            resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(), generations=9)
-    assert (uninterrupted / "summary.md").exists()
-    assert rf.read_config(uninterrupted).ga.generations == 9
-    extended = resume_evolution(uninterrupted, lambda config: SyntheticEvaluator())
-    assert not (uninterrupted / "summary.md").exists()  # the shorter run's, gone before the run goes on
-    run_to_end(extended)
-    assert (uninterrupted / "summary.md").read_text() == (longer.folder / "summary.md").read_text()
-    assert csv_without_timing(uninterrupted) == csv_without_timing(longer.folder)
-    assert checkpoint_without_timing(uninterrupted) == checkpoint_without_timing(longer.folder)
-    manifests = [json.loads((f / "manifest.json").read_text()) for f in (uninterrupted, longer.folder)]
-    assert manifests[0]["evaluations_per_run"] == manifests[1]["evaluations_per_run"]
-
-
-@pytest.mark.parametrize("stop_after", [2, None])
-def test_lowering_config_generations_by_hand_is_refused_and_writes_nothing(tmp_path, stop_after):
-    """config.yaml's generations lowered by hand (a run stopped early, or finished) is
-    not taken for an extension cut short: the error names the file and the field."""
-    from fgrn_warp.evo import run_folder as rf
-
-    folder = run_to_end(start_evolution(small_config(), tmp_path / "run", SyntheticEvaluator()), stop_after).folder
-    config = rf.read_config(folder)
-    rf.write_config(folder, replace(config, ga=replace(config.ga, generations=4)))
-    before = snapshot(folder)
-    message = r"config\.yaml: field 'ga\.generations' is 4, but .*checkpoint\.json says 6; .* set it back to 6"
-    with pytest.raises(RunFolderError, match=message):
-        resume_evolution(folder, lambda config: SyntheticEvaluator())
-    with pytest.raises(RunFolderError, match=message):
-        cli.cmd_resume(parse(["resume", str(folder), "--generations", "9", "--quiet"]), evaluator=SyntheticEvaluator())
-    assert snapshot(folder) == before
-
-
-def test_lowering_generations_back_during_an_extension_is_refused(uninterrupted):
-    """Stopped inside an extension's first generation (its checkpoint still carries the
-    mark), config.yaml set back by hand to the shorter run's generations: refused, not
-    taken for an extension cut short before config.yaml."""
-    from fgrn_warp.evo import run_folder as rf
-
-    with pytest.raises(RuntimeError, match="interrupted"):
-        run_to_end(resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(fail_after=0), generations=9))
-    assert json.loads((uninterrupted / "checkpoint.json").read_text())["extends"] == 6
-    config = rf.read_config(uninterrupted)
-    rf.write_config(uninterrupted, replace(config, ga=replace(config.ga, generations=6)))
-    before = snapshot(uninterrupted)
-    with pytest.raises(RunFolderError, match=r"field 'ga\.generations' is 6, but .* says 9; .* set it back to 9"):
-        resume_evolution(uninterrupted, lambda config: SyntheticEvaluator())
-    assert snapshot(uninterrupted) == before
-
-
-def test_an_extension_before_generation_0_was_done_starts_from_the_seed(tmp_path):
-    """A folder stopped inside generation 0 (no checkpoint) extended: config.yaml alone
-    changes, no checkpoint of generation 0 is made, and the run is the longer one."""
-    longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
-    cut = start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator(fail_after=0))
-    with pytest.raises(RuntimeError, match="interrupted"):
-        run_to_end(cut)
-    assert not (cut.folder / "checkpoint.json").exists()
-
-    def broken(config):
-        raise RunFolderError("no such device")
-
-    with pytest.raises(RunFolderError, match="no such device"):
-        resume_evolution(cut.folder, broken, generations=9)
-    assert not (cut.folder / "checkpoint.json").exists()
-    assert "generations: 6" in (cut.folder / "config.yaml").read_text()
-    run_to_end(resume_evolution(cut.folder, lambda config: SyntheticEvaluator(), generations=9))
-    assert csv_without_timing(cut.folder) == csv_without_timing(longer.folder)
-    assert checkpoint_without_timing(cut.folder) == checkpoint_without_timing(longer.folder)
-
-
-def test_an_evolve_stopped_before_its_manifest_restarts_from_the_seed(tmp_path, uninterrupted, monkeypatch):
-    """Killed between config.yaml and manifest.json, nothing computed: `resume` writes
-    the manifest `evolve` would have written and the run is the uninterrupted one."""
-    from fgrn_warp.evo import run_folder as rf
-
-    def killed(*args):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(rf, "new_manifest", killed)
-    with pytest.raises(KeyboardInterrupt):
-        start_evolution(small_config(), tmp_path / "cut", SyntheticEvaluator())
-    monkeypatch.undo()
-    (folder,) = (tmp_path / "cut").iterdir()
-    assert [p.name for p in folder.iterdir()] == ["config.yaml"]
-    run_to_end(resume_evolution(folder, lambda config: SyntheticEvaluator()))
-    assert_same_run(folder, uninterrupted)
-    manifest, whole = (json.loads((f / "manifest.json").read_text()) for f in (folder, uninterrupted))
-    assert [s["start_generation"] for s in manifest.pop("sessions")] == [0]
-    whole.pop("sessions")
-    assert manifest == whole
-
-
-def test_an_extension_stopped_at_its_end_writes_the_longer_runs_summary(tmp_path, uninterrupted):
-    """The shorter run's summary goes with the extension: killed after the last
-    generation's checkpoint but before the report, `resume` writes the new one."""
-    longer = run_to_end(start_evolution(small_config(**{"ga.generations": 9}), tmp_path / "long", SyntheticEvaluator()))
-    extended = resume_evolution(uninterrupted, lambda config: SyntheticEvaluator(), generations=9)
-    assert not (uninterrupted / "summary.md").exists()
-    from fgrn_warp.evo.listeners import Checkpointer, drive
-
-    drive(extended, [Checkpointer()])  # the checkpoint, no report: as if killed before it
-    args = parse(["resume", str(uninterrupted), "--quiet"])
-    assert cli.cmd_resume(args, evaluator=SyntheticEvaluator()) == 0
-    assert (uninterrupted / "summary.md").read_text() == (longer.folder / "summary.md").read_text()
-
-
 def test_resume_of_several_folders_writes_nothing_until_every_evaluator_is_built(tmp_path, uninterrupted, monkeypatch):
     other = run_to_end(start_evolution(small_config(seed=2), tmp_path / "other", SyntheticEvaluator())).folder
     before = [snapshot(uninterrupted), snapshot(other)]
-    built = []
+    built, closed = [], []
+
+    class Pool(SyntheticEvaluator):
+        def close(self):
+            closed.append(self)
 
     def build(config, workers=None):
         if built:
             raise RunFolderError("no such device")
-        built.append(config)
-        return SyntheticEvaluator()
+        built.append(Pool())
+        return built[-1]
 
     monkeypatch.setattr(evaluators, "make_evaluator", build)
     args = parse(["resume", str(uninterrupted), str(other), "--generations", "9", "--quiet"])
     with pytest.raises(RunFolderError, match="no such device"):
         cli.cmd_resume(args)
-    assert len(built) == 1 and [snapshot(uninterrupted), snapshot(other)] == before
+    assert closed == built and [snapshot(uninterrupted), snapshot(other)] == before
 
 
 def test_resume_generations_refuses_an_experiment2_child_run(tmp_path):
@@ -832,5 +598,96 @@ def test_resume_generations_refuses_an_experiment2_child_run(tmp_path):
     (folder.parent / "experiment2.json").write_text("{}")
     before = snapshot(folder)
     with pytest.raises(RunFolderError, match="a child run of the Experiment 2 folder"):
-        resume_evolution(folder, lambda config: SyntheticEvaluator(), generations=9)
+        resume_evolution(folder, synthetic, generations=9)
     assert snapshot(folder) == before
+
+
+# ---- folders of the format before the state file (tests/data/legacy) ------------------------
+
+
+def legacy(name, tmp_path):
+    """A copy of a folder that fgrn_warp wrote before the state was one file (fgrn-run/1)."""
+    (source,) = (LEGACY / name).iterdir()
+    shutil.copytree(source, tmp_path / name / source.name)
+    return tmp_path / name / source.name
+
+
+def absolute_paths(folder):
+    return [
+        p for p in folder.rglob("*") if p.is_file() and re.search(r'(^|["\s=])/(tmp|work|home|root)/', p.read_text())
+    ]
+
+
+@pytest.mark.parametrize("name", ["stopped", "unstarted"])
+def test_migrate_converts_an_old_folder_and_resume_gives_the_uninterrupted_run(tmp_path, uninterrupted, name, capsys):
+    """A folder stopped after generation 2, and one stopped inside generation 0 (config
+    and manifest alone), converted: the result of `resume` is the uninterrupted run's."""
+    folder = legacy(name, tmp_path)
+    assert absolute_paths(folder)
+    with pytest.raises(
+        RunFolderError,
+        match="convert it once: python -m fgrn_warp migrate" if name == "stopped" else "checkpoint.json is missing",
+    ):
+        resume_evolution(folder, synthetic)
+    from fgrn_warp.cli import main
+
+    assert main(["migrate", str(folder)]) == 0
+    assert "converted" in capsys.readouterr().out
+    assert not absolute_paths(folder) and not (folder / "initial_population.json").exists()
+    before = snapshot(folder)
+    assert migrate([folder]) == [f"{folder}: in today's format already; its derived files made again"]
+    assert snapshot(folder) == before
+    run_to_end(resume_evolution(folder, synthetic))
+    assert_same_run(folder, uninterrupted, EQUAL_FILES[1:])
+    config = (folder / "config.yaml").read_text().splitlines()
+    assert config[1:] == (uninterrupted / "config.yaml").read_text().splitlines()[1:]
+    assert json.loads((folder / "manifest.json").read_text())["sessions"][0]["start_generation"] == 0
+
+
+@pytest.mark.parametrize(
+    "damage, message",
+    [
+        (
+            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][3].update(born="x")),
+            r"checkpoint.json: run 0 individual 3: field 'born' must be an integer, got 'x'",
+        ),
+        (
+            lambda f: (f / "config.yaml").write_text(
+                (f / "config.yaml").read_text().replace("lifespan: 10", "lifespan: 9")
+            ),
+            r"differs from .*config.yaml in field 'ga.lifespan' \(10 in the checkpoint, 9 in config.yaml\)",
+        ),
+        (lambda f: edit_json(f / "manifest.json", lambda d: d.update(sessions=3)), r"field 'sessions' is 3"),
+        (lambda f: (f / "config.yaml").unlink(), "config.yaml is missing"),
+    ],
+)
+def test_migrate_refuses_a_bad_folder_and_changes_nothing(tmp_path, damage, message):
+    good, bad = legacy("unstarted", tmp_path), legacy("stopped", tmp_path)
+    damage(bad)
+    before = [snapshot(good), snapshot(bad)]
+    with pytest.raises(RunFolderError, match=message):
+        migrate([good, bad])
+    assert [snapshot(good), snapshot(bad)] == before
+
+
+def test_a_migrated_folder_from_before_the_fgrn_options_resumes_under_the_first_rules(tmp_path):
+    """An old folder without `fgrn:` (made before the options existed) keeps the rules
+    it evolved under: the first ones, written out in its state."""
+    import yaml
+
+    from fgrn_warp.fgrn.options import FIRST_RULES
+
+    folder = legacy("stopped", tmp_path)
+    data = yaml.safe_load((folder / "config.yaml").read_text())
+    del data["fgrn"]
+    (folder / "config.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    for name in ("checkpoint.json", "manifest.json"):
+        edit_json(folder / name, lambda d: (d.get("config", {}).pop("fgrn", None), d.pop("fgrn", None)))
+    migrate([folder])
+    first = small_config(**{"fgrn.behavioural_ct_check": True, "fgrn.command_threshold": 1 / 3})
+    whole = run_to_end(start_evolution(first, tmp_path / "whole", SyntheticEvaluator())).folder
+    resumed = resume_evolution(folder, synthetic)
+    assert resumed.config.fgrn == FIRST_RULES
+    run_to_end(resumed)
+    assert csv_without_timing(folder) == csv_without_timing(whole)
+    assert "gate on, command threshold 0.333333" in (folder / "summary.md").read_text()

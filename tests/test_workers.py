@@ -144,7 +144,7 @@ def test_sigterm_stops_a_run_like_ctrl_c_and_it_resumes(one_worker, tmp_path):
         text=True,
     )
     deadline = time.monotonic() + 300
-    while not list(tmp_path.glob("*/checkpoint.json")) and process.poll() is None and time.monotonic() < deadline:
+    while not list(tmp_path.glob("*/generations.csv")) and process.poll() is None and time.monotonic() < deadline:
         time.sleep(0.2)
     assert process.poll() is None, process.communicate()
     process.send_signal(signal.SIGTERM)
@@ -152,7 +152,7 @@ def test_sigterm_stops_a_run_like_ctrl_c_and_it_resumes(one_worker, tmp_path):
     assert process.returncode == 130, err
     (folder,) = tmp_path.iterdir()
     assert f"interrupted; continue with: python -m fgrn_warp resume {folder}" in err
-    evolution, _ = load_evolution(folder)
+    evolution = load_evolution(folder)
     assert 1 <= evolution.generation < 400
     # Its generations are the one-worker run's, as far as it went.
     n = min(3, evolution.generation) * 2  # rows: 2 runs a generation; the one-worker run has 3

@@ -195,7 +195,8 @@ def cmd_evolve(args, evaluator=None) -> int:
 
 
 def cmd_resume(args, evaluator=None) -> int:
-    from fgrn_warp.evo.evolution import begin_resume, build_resume, read_resume
+    from fgrn_warp.evaluators import close_evaluators
+    from fgrn_warp.evo.evolution import resume_evolution
 
     if evaluator is None:
         from fgrn_warp.evaluators import make_evaluator
@@ -207,21 +208,28 @@ def cmd_resume(args, evaluator=None) -> int:
         def build(config):
             return evaluator
 
-    # Every folder is read and its evaluator built before any manifest is touched.
+    # Every folder is read and checked before any evaluator is built; nothing is
+    # written before the first generation is done.
     generations = getattr(args, "generations", None)
-    read = [read_resume(folder, generations) for folder in args.run_dirs]
-    if len({r.evolution.folder.resolve() for r in read}) != len(read):
+    read = [resume_evolution(folder, generations=generations) for folder in args.run_dirs]
+    if len({e.folder.resolve() for e in read}) != len(read):
         raise EvolveError("resume: a run folder was given twice")
     stop = getattr(args, "stop_after", None)
-    for evolution in (r.evolution for r in read):
+    for evolution in read:
         last = evolution.config.ga.generations
         if stop is not None and evolution.generation < last and stop < evolution.generation:
             raise EvolveError(
                 f"{evolution.folder}: --stop-after {stop}, but generations 0..{evolution.generation - 1} are done "
                 f"already; give a generation of {evolution.generation}..{last - 1}"
             )
-    prepared = [build_resume(r, build, args.device, sys.argv) for r in read]
-    return _run([begin_resume(r) for r in prepared], args)  # written once every evaluator is built
+    evolutions = []
+    try:
+        for folder in args.run_dirs:
+            evolutions.append(resume_evolution(folder, build, args.device, sys.argv, generations))
+    except BaseException:
+        close_evaluators(e.evaluator for e in evolutions)
+        raise
+    return _run(evolutions, args)
 
 
 def _run_folders(paths, skip_unreadable=None) -> list:

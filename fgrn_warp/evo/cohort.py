@@ -72,19 +72,18 @@ def run_cohort(
             break
         proposals = [e.propose() for e in active]
         genomes, options = [], []
-        for e, batches in zip(active, proposals):
-            flat = [g for batch in batches for g in batch]
-            genomes += flat
-            options += [e.config.fgrn] * len(flat)
+        for e, proposal in zip(active, proposals):
+            genomes += proposal.genomes
+            options += [e.config.fgrn] * len(proposal.genomes)
         started = time.perf_counter()
         result = check_result(evaluator.evaluate(genomes, options=options), len(genomes), evaluator)
         elapsed = time.perf_counter() - started
         offset = 0
-        for e, batches in zip(active, proposals):
-            n = sum(len(b) for b in batches)
+        for e, proposal in zip(active, proposals):
+            n = len(proposal.genomes)
             part = _slice(result, offset, offset + n)
             offset += n
-            notify_generation(listeners, e, e.accept(batches, part, elapsed * n / len(genomes)))
+            notify_generation(listeners, e, e.accept(proposal, part, elapsed * n / len(genomes)))
             if e.complete:
                 notify_finished(listeners, e)
     return evolutions
@@ -116,12 +115,11 @@ def run_side_by_side(
         started = time.perf_counter()
         pending = []
         for e in active:
-            batches = e.propose()
-            genomes = [g for batch in batches for g in batch]
-            pending.append((e, batches, len(genomes), start_evaluation(e.evaluator, genomes)))
-        for e, batches, n, job in pending:
-            result = check_result(job.result(), n, e.evaluator)
-            notify_generation(listeners, e, e.accept(batches, result, time.perf_counter() - started))
+            proposal = e.propose()
+            pending.append((e, proposal, start_evaluation(e.evaluator, proposal.genomes)))
+        for e, proposal, job in pending:
+            result = check_result(job.result(), len(proposal.genomes), e.evaluator)
+            notify_generation(listeners, e, e.accept(proposal, result, time.perf_counter() - started))
             if e.complete:
                 notify_finished(listeners, e)
     return evolutions

@@ -4,8 +4,8 @@ composes its reporters).
 `Evolution.run()` only evolves: it yields each generation's stats and writes nothing.
 `drive(evolution, listeners)` runs it and tells each listener of every generation
 (`generation`) and of the end (`finished`, once the last generation is done). The
-command line composes the listeners: `Checkpointer` (the run folder: checkpoint,
-generations.csv, best files, manifest), a progress display (`fgrn_warp.evo.progress`),
+command line composes the listeners: `Checkpointer` (the run folder: the state and
+the files derived from it), a progress display (`fgrn_warp.evo.progress`),
 the run's report (`fgrn_warp.report.run_report.RunReport`) and the champion's media
 (`fgrn_warp.replay.champion.ChampionMedia`). Without a `Checkpointer` nothing is saved.
 """
@@ -14,7 +14,8 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from fgrn_warp.evo.evolution import Evolution, save
+from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.evo.evolution import Evolution
 from fgrn_warp.evo.ga import GenerationStats
 
 
@@ -29,11 +30,15 @@ class Listener:
 
 
 class Checkpointer(Listener):
-    """The run folder after each generation: checkpoint first, then the files derived
-    from it (generations.csv, run-NN/best.json) and the manifest's wall time."""
+    """The run folder after each generation: the state (checkpoint.json) first, then the
+    files derived from it; at the end those again, for the report that reads them (a
+    folder resumed complete may have lost them to a crash after its last checkpoint)."""
 
     def generation(self, evolution: Evolution, stats: list[GenerationStats]) -> None:
-        save(evolution)
+        evolution.save()
+
+    def finished(self, evolution: Evolution) -> None:
+        rf.write_derived(evolution.folder, evolution.state)
 
 
 def notify_generation(listeners: Iterable[Listener], evolution: Evolution, stats: list[GenerationStats]) -> None:

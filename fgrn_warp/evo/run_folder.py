@@ -1,18 +1,19 @@
 """A run folder: the self-describing record of one `evolve` invocation (docs/runs.md).
 
     runs/<name>-<YYYYmmdd-HHMMSS>-s<seed>/
-      config.yaml        the resolved experiment config (fgrn-experiment/1)
-      manifest.json      versions, device, git commit, seeds, command lines (fgrn-run/1)
-      checkpoint.json    the whole GA state after the last finished generation
-      generations.csv    one row per generation and run (derived from the checkpoint)
-      run-00/best.json   best individual of run 0 so far (genome in fgrn-genome/1)
+      checkpoint.json    the state: config, seeds, RNG states, populations, sessions (fgrn_warp.evo.state)
+      config.yaml        the resolved experiment config (fgrn-experiment/1)      } derived from
+      manifest.json      versions, device, git commit, seeds, command lines       } the state,
+      generations.csv    one row per generation and run                           } rewritten
+      run-00/best.json   best individual of run 0 so far (genome in fgrn-genome/1)} after each generation
       fig7.png, summary.md   written when the last generation is done
       reevaluated.json   each run's best re-evaluated alone on the CPU (`reevaluate`)
-      initial_population.json   generation 0, when the config continues another folder
 
 Every file is written whole to a temporary file and moved into place with
-`os.replace`, so a reader (or a crash) never sees half a file. The checkpoint is
-the truth; the CSV and the best files are rewritten from it on resume.
+`os.replace`, so a reader (or a crash) never sees half a file. The checkpoint is the
+truth; `write_derived` makes the rest from it. Paths inside the records are relative to
+the folder that holds them (`portable`), so a committed folder reads the same from any
+clone.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import json
 import math
 import os
 import platform
+import re
 import subprocess
 import sys
 import time
@@ -35,17 +37,18 @@ import yaml
 
 from fgrn_warp.config import ConfigError, ExperimentConfig, read_config_mapping, recorded_simulation
 from fgrn_warp.errors import FgrnError
+from fgrn_warp.evo.ga import GenerationStats
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.files import asset_dir
 
-RUN_FORMAT = "fgrn-run/1"
+RUN_FORMAT = "fgrn-run/1"  # of manifest.json and best.json (the state has its own: fgrn_warp.evo.state)
 CONFIG = "config.yaml"
 MANIFEST = "manifest.json"
 CHECKPOINT = "checkpoint.json"
 GENERATIONS = "generations.csv"
 FIGURE = "fig7.png"
 SUMMARY = "summary.md"
-INITIAL_POPULATION = "initial_population.json"  # only when continuing another run folder
 REEVALUATED = "reevaluated.json"  # written by `reevaluate`, not by evolution
 REEVALUATION_FORMAT = "fgrn-reevaluation/1"
 PACKAGES = ("fgrn_warp", "numpy", "warp-lang", "newton", "mujoco", "mujoco-warp", "pyyaml", "matplotlib", "rich")
@@ -293,7 +296,90 @@ def read_config(folder: Path) -> ExperimentConfig:
         raise RunFolderError(f"{exc} (a corrupt run folder, or one written by another version)") from None
 
 
-# ---- manifest.json ----------------------------------------------------------------------
+# ---- the files derived from the state (fgrn_warp.evo.state.EvolutionState) ------------------
+
+
+def write_derived(folder: Path, state) -> None:
+    """Every file `state` makes: config.yaml, manifest.json and, once a generation is
+    done, generations.csv and each run's best.json; a summary.md that a shorter run
+    left (the run was extended) goes, as the end writes the new one."""
+    extended = "".join(
+        f" Extended from {s['generations'][0]} to {s['generations'][1]} generations by resume."
+        for s in state.sessions
+        if "generations" in s
+    )
+    write_config(
+        folder, state.config, f"# Resolved from {state.resolved_from}; this file is what the run used.{extended}"
+    )
+    atomic_write_json(folder / MANIFEST, manifest(state))
+    if state.history:
+        atomic_write_text(folder / GENERATIONS, generations_csv(state.history, GenerationStats.COLUMNS))
+    for run in state.runs:
+        if run.best is not None:
+            best_of_run(state, run).write(best_path(folder, run.index))
+    if not state.complete:
+        (folder / SUMMARY).unlink(missing_ok=True)
+
+
+def best_of_run(state, run) -> BestOfRun:
+    """What run-NN/best.json records of `run` (its best individual so far)."""
+    config, best = state.config, run.best
+    return BestOfRun(
+        experiment=config.name,
+        robot=config.robot,
+        run=run.index,
+        seed=config.seed,
+        velocity=best.velocity,
+        valid=best.valid,
+        born=best.born,
+        generations_done=state.generation,
+        generations=config.ga.generations,
+        trial=config.trial.to_dict(),
+        tilt_input=config.genome.tilt_input,
+        failed_modules=tuple(config.failed_modules),
+        fgrn=config.fgrn,
+        genome=best.genome,
+    )
+
+
+def manifest(state) -> dict:
+    """manifest.json: what the run is (from the config), the package versions, git
+    commit and platform of its first `evolve`, and every session."""
+    config = state.config
+    return {
+        "format": RUN_FORMAT,
+        "experiment": config.name,
+        "robot": config.robot,
+        "seed": config.seed,
+        "runs": [{"run": i, "entropy": config.seed, "spawn_key": [i]} for i in range(config.runs)],
+        "evaluations_per_run": config.ga.evaluations,
+        "fgrn": config.fgrn.to_dict(),  # the FGRN rules that are options, as in config.yaml
+        **state.provenance,  # packages, git, platform
+        "sessions": list(state.sessions),  # the first `evolve`, then one per `resume`
+    }
+
+
+# ---- what the records say of the machine, relative to the folder --------------------------
+
+# An absolute path inside a text (not a ratio such as 1/3 or a unit such as m/s).
+ABSOLUTE_PATH = re.compile(r"(?<![\w./~-])/[\w.@+~-]+(?:/[\w.@+~-]+)*")
+
+
+def portable(text: str, folder: Path) -> str:
+    """`text` with every absolute path in it made relative: a file of the package (its
+    code or its assets) by its place there, `assets/experiments/crawler.yaml`, any other
+    path relative to `folder`."""
+    roots = (
+        (asset_dir("experiments").parent, "assets"),
+        (Path(str(resources.files("fgrn_warp"))).resolve(), "fgrn_warp"),
+    )
+
+    def relative(match) -> str:
+        path = Path(match.group(0)).resolve()
+        inside = next((f"{name}/{path.relative_to(root)}" for root, name in roots if path.is_relative_to(root)), None)
+        return inside or os.path.relpath(path, Path(folder).resolve())
+
+    return ABSOLUTE_PATH.sub(relative, text)
 
 
 def package_versions() -> dict[str, str | None]:
@@ -308,6 +394,11 @@ def package_versions() -> dict[str, str | None]:
         except metadata.PackageNotFoundError:
             versions[name] = None
     return versions
+
+
+def provenance() -> dict:
+    """What the manifest records of the machine and code a run folder was made with."""
+    return {"packages": package_versions(), "git": git_commit(), "platform": platform.platform()}
 
 
 def git_commit() -> dict:
@@ -335,49 +426,18 @@ def git_commit() -> dict:
     return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip())}
 
 
-def session_record(device_name: str, start_generation: int, argv: list[str] | None) -> dict:
-    """One `evolve` or `resume`: its command line, its package versions (a resume may run
-    on another stack than the first evolve, whose versions the manifest's `packages` are),
-    device, first generation, host. Older manifests' sessions lack `packages`; none reads it."""
+def session_record(device_name: str, start_generation: int, argv: list[str] | None, folder: Path) -> dict:
+    """One `evolve` or `resume`: its command line (paths relative to `folder`), its
+    package versions (a resume may run on another stack than the first evolve, whose
+    versions the manifest's `packages` are), device, first generation, host."""
     return {
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
-        "command": list(sys.argv if argv is None else argv),
+        "command": [portable(arg, folder) for arg in (sys.argv if argv is None else argv)],
         "packages": package_versions(),
         "device": device_name,
         "start_generation": start_generation,
         "host": platform.node(),
     }
-
-
-def new_manifest(config: ExperimentConfig, seeds: list[dict], sessions: list[dict]) -> dict:
-    return {
-        "format": RUN_FORMAT,
-        "experiment": config.name,
-        "robot": config.robot,
-        "seed": config.seed,
-        "runs": seeds,
-        "evaluations_per_run": config.ga.evaluations,
-        "fgrn": config.fgrn.to_dict(),  # the FGRN rules that are options, as in config.yaml
-        "packages": package_versions(),
-        "git": git_commit(),
-        "platform": platform.platform(),
-        "sessions": sessions,  # the first `evolve`, then one per `resume`
-    }
-
-
-def record_session_progress(folder: Path, generation: int, wall_s: float) -> None:
-    """The manifest's last session: generations done and wall time so far (s)."""
-    path = folder / MANIFEST
-    try:
-        manifest = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return  # the manifest is written at the start; a folder without one is not ours to mend
-    session = (manifest.get("sessions") or [None])[-1]
-    if not isinstance(session, dict):
-        return
-    session["end_generation"] = generation
-    session["wall_s"] = round(wall_s, 3)
-    atomic_write_json(path, manifest)
 
 
 def read_json(path: Path, what: str) -> dict:

@@ -16,15 +16,18 @@ From the crawler run folders of Experiment 1:
 Everything lives in `OUT/experiment2-<digest>/` (digest of the arguments that define
 the experiment, the source folders by name, so the same command finds the same folder,
 also after the tree that holds them moved or was cloned elsewhere): `experiment2.json`
-(atomic writes; the ablation, the selection, the child folders, Table 3) and the
-child run folders. Re-running the same command reuses the recorded ablation and
-resumes the recorded child folders; it never starts over.
+(`fgrn_warp.experiments.record.Experiment2`, written whole after each step, its paths
+relative to the folder: the ablation, the selection, the child folders, each named
+before it is made, Table 3) and the child run folders. Re-running the same command
+reuses the recorded ablation and resumes the recorded child folders; it never starts
+over.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 from contextlib import nullcontext
@@ -36,19 +39,18 @@ import numpy as np
 from fgrn_warp.config import ExperimentConfig, check_robot
 from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.evo.evolution import load_evolution, resume_evolution, start_evolution
+from fgrn_warp.evo.evolution import Evolution, load_evolution, resume_evolution, start_evolution
 from fgrn_warp.evo.listeners import Checkpointer, Listener, drive
 from fgrn_warp.experiments.ablation import BestControllers, ablate, masked_batch, read_best_controllers
 from fgrn_warp.experiments.record import (
-    FORMAT,
     MAINLY_ARMS,
     RULE,
     SELECT_ALL,
     SELECT_ARM_USERS,
     STATE,
+    Experiment2,
     ExperimentError,
     RunAblation,
-    read_state,
     table3_numbers,
 )
 
@@ -126,7 +128,7 @@ def check_sources(settings: FailureSettings) -> list[BestControllers]:
                 f"{folder}: its runs had modules {list(controllers.config.failed_modules)} failed; experiment 2 "
                 "starts from Experiment 1 folders (no failed modules)"
             )
-        done, _ = load_evolution(folder)
+        done = load_evolution(folder)
         if not done.complete:
             raise ExperimentError(
                 f"{folder}: stopped at generation {done.generation} of {done.config.ga.generations}; finish it first "
@@ -179,79 +181,54 @@ def run_key(a: RunAblation) -> str:
 # ---- the child run folders -----------------------------------------------------------------
 
 
-def continuation_config(
-    source: BestControllers, arm: str, runs: list[int], generations: int, device: str | None
-) -> ExperimentConfig:
-    data = source.config.to_dict()
-    data.update(
-        name=f"{source.config.name}_{arm}_continued",
-        failed_modules=[arm],
-        runs=len(runs),
-        device=device if device is not None else data["device"],
-        continue_from={"run_folder": str(source.folder), "runs": list(runs)},
-    )
-    data["ga"]["generations"] = generations
-    return _config(data, f"experiment 2: {source.folder} runs {runs} continued with {arm} failed")
-
-
-def scratch_config(source: BestControllers, arm: str, runs: int, seed: int, device: str | None) -> ExperimentConfig:
-    data = source.config.to_dict()
-    data.update(
-        name=f"{source.config.name}_{arm}_scratch",
-        failed_modules=[arm],
-        runs=runs,
-        seed=seed,
-        continue_from=None,
-        device=device if device is not None else data["device"],
-    )
-    return _config(data, f"experiment 2: {runs} runs from scratch with {arm} failed")
-
-
-def _config(data: dict, source: str) -> ExperimentConfig:
-    config = ExperimentConfig.from_dict(data, source=source)
-    check_robot(config)
-    return config
-
-
 def plan_children(
     sources: list[BestControllers],
     selected: list[RunAblation],
     arms: dict[str, str],
     scratch: str,
     settings: FailureSettings,
+    device: str | None,
 ) -> list[dict]:
-    """One continuation per (source folder, arm), in folder then robot order, then the scratch runs (if any)."""
-    children = []
-    for s in sources:
-        for arm in s.roles.arms:
-            runs = [a.run for a in selected if a.folder == str(s.folder) and arms[run_key(a)] == arm]
-            if runs:
-                children.append(
-                    {"kind": "continuation", "source": str(s.folder), "arm": arm, "runs": runs, "folder": None}
-                )
-    if settings.runs == 0:
-        return children
-    seed = settings.seed if settings.seed is not None else sources[0].config.seed + 1
-    children.append(
-        {
-            "kind": "scratch",
-            "source": str(sources[0].folder),
-            "arm": scratch,
-            "runs": settings.runs,
-            "seed": seed,
-            "folder": None,
-        }
-    )
+    """One continuation per (source folder, arm), in folder then robot order, then the
+    scratch runs (if any); each named its run folder (its config checked on the way)."""
+    children = [
+        {"kind": "continuation", "source": str(s.folder), "arm": arm, "runs": runs}
+        for s in sources
+        for arm in s.roles.arms
+        if (runs := [a.run for a in selected if a.folder == str(s.folder) and arms[run_key(a)] == arm])
+    ]
+    if settings.runs:
+        seed = settings.seed if settings.seed is not None else sources[0].config.seed + 1
+        children.append({"kind": "scratch", "source": str(sources[0].folder), "arm": scratch, "runs": settings.runs})
+        children[-1]["seed"] = seed
+    stamp, names = time.strftime("%Y%m%d-%H%M%S", time.localtime()), []
+    for child in children:
+        config = child_config(child, {s.folder.name: s for s in sources}, settings, device)
+        name = f"{config.name}-{stamp}-s{config.seed}"
+        names.append(name if name not in names else f"{name}-{len(names)}")
+        child["folder"] = names[-1]
     return children
 
 
-def child_config(
-    child: dict, by_folder: dict[str, BestControllers], settings: FailureSettings, device: str | None
-) -> ExperimentConfig:
-    source = by_folder[child["source"]]
-    if child["kind"] == "continuation":
-        return continuation_config(source, child["arm"], child["runs"], settings.generations, device)
-    return scratch_config(source, child["arm"], child["runs"], child["seed"], device)
+def child_config(child: dict, by_name: dict, settings: FailureSettings, device: str | None) -> ExperimentConfig:
+    """A child's config: its source's, with its arm failed, continuing the source's runs
+    `child["runs"]` for `settings.generations` or evolving `child["runs"]` from scratch."""
+    source, arm = by_name[Path(child["source"]).name], child["arm"]
+    continued, data = child["kind"] == "continuation", source.config.to_dict()
+    data.update(
+        name=f"{source.config.name}_{arm}_{'continued' if continued else 'scratch'}",
+        failed_modules=[arm],
+        runs=len(child["runs"]) if continued else child["runs"],
+        seed=data["seed"] if continued else child["seed"],
+        device=device if device is not None else data["device"],
+        continue_from={"run_folder": str(source.folder), "runs": list(child["runs"])} if continued else None,
+    )
+    if continued:
+        data["ga"]["generations"] = settings.generations
+    what = f"{source.folder} runs {child['runs']} continued" if continued else f"{child['runs']} runs from scratch"
+    config = ExperimentConfig.from_dict(data, source=f"experiment 2: {what} with {arm} failed")
+    check_robot(config)
+    return config
 
 
 # ---- the whole experiment ------------------------------------------------------------------
@@ -277,35 +254,25 @@ def run_failure(
     (the `evolve` command's display), where given."""
     evaluator_for = evaluator_for or make_evaluator
     sources = check_sources(settings)
-    by_folder = {str(s.folder): s for s in sources}
+    by_name = {s.folder.name: s for s in sources}
     folder = experiment_folder(out, settings)
     path = folder / STATE
-    state = read_state(folder)
-    if state is not None and state.get("settings") != settings.to_dict():
-        state = relocated(state, settings, path)
-        rf.atomic_write_json(path, state)
-        log(f"{path}: the source folders moved; their recorded paths are updated")
-    if state is None:
+    record = Experiment2.read(folder)
+    if record is None:
         ablations = ablate(sources, device=device, evaluator_for=evaluator_for)
         average, selected, arms = select_runs(ablations, settings.arm, settings.select)
         scratch = scratch_arm(ablations, arms, sources[0].roles.arms, settings.arm)
-        children = plan_children(sources, selected, arms, scratch, settings)
-        configs = [child_config(c, by_folder, settings, device) for c in children]  # all checked before writing
-        state = {
-            "format": FORMAT,
-            "settings": settings.to_dict(),
-            "rule": RULE,
-            "selection_rule": SELECTIONS[settings.select],
-            "ablation": [a.to_dict() for a in ablations],
-            "average": average,
-            "selected": [{"folder": a.folder, "run": a.run, "arm": arms[run_key(a)]} for a in selected],
-            "children": children,
-            "results": None,
-            "table3": None,
-            "complete": False,
-        }
+        record = Experiment2(
+            settings=settings.to_dict(),
+            rule=RULE,
+            selection_rule=SELECTIONS[settings.select],
+            ablation=tuple(a.to_dict() for a in ablations),
+            average=average,
+            selected=tuple({"folder": a.folder, "run": a.run, "arm": arms[run_key(a)]} for a in selected),
+            children=tuple(plan_children(sources, selected, arms, scratch, settings, device)),
+        )
         folder.mkdir(parents=True, exist_ok=True)
-        rf.atomic_write_json(path, state)
+        rf.atomic_write_json(path, record.to_file(folder))
         log(f"experiment 2 folder: {folder}")
         rule = "every run" if settings.select == SELECT_ALL else f"mainly arms, above the average {average:.4f} m/s"
         log(
@@ -313,27 +280,16 @@ def run_failure(
             + (f"from scratch with {scratch} failed" if settings.runs else "none from scratch (--runs 0)")
         )
     else:
-        check_recorded_sources(state, by_folder, path)
+        check_recorded(record, settings, by_name, path)
         log(f"experiment 2 folder: {folder} (continuing)")
-        configs = [child_config(c, by_folder, settings, device) for c in state["children"]]
 
     complete = True
-    for child, config in zip(state["children"], configs):
+    for child in record.children:
         label = f"{child['kind']} with {child['arm']} failed"
-        if child["folder"] is None:
-            evolution = start_evolution(config, folder, evaluator_for(config), argv=argv)
-            child["folder"] = evolution.folder.name
-            rf.atomic_write_json(path, state)  # recorded before its first generation
-        else:
-            child_folder = folder / child["folder"]
-            try:
-                done, _ = load_evolution(child_folder)
-                if done.complete and (child_folder / rf.SUMMARY).exists():
-                    log(f"{label}: {child_folder} complete")
-                    continue
-                evolution = resume_evolution(child_folder, evaluator_for, device=device, argv=argv)
-            except rf.RunFolderError as exc:
-                raise ExperimentError(f"{path}: child run folder {child['folder']}: {exc}") from None
+        evolution = child_evolution(folder, child, by_name, settings, device, evaluator_for, argv)
+        if evolution is None:
+            log(f"{label}: {folder / child['folder']} complete")
+            continue
         if not evolution.complete:
             log(f"{label}: {evolution.folder}, generation {evolution.generation} of {evolution.config.ga.generations}")
         with nullcontext() if progress is None or evolution.complete else progress(evolution) as display:
@@ -342,20 +298,42 @@ def run_failure(
 
     if not complete:
         log(f"stopped; run the same command again to continue ({path})")
-        return folder
-    if state["results"] is None:
-        state["results"] = final_results(state, folder, by_folder, device, evaluator_for)
-        state["table3"] = table3_numbers(state)
-        state["complete"] = True
-        rf.atomic_write_json(path, state)
+    elif record.results is None:
+        record = replace(record, results=final_results(record, folder, by_name, device, evaluator_for))
+        record = replace(record, table3=table3_numbers(record.to_dict()))
+        rf.atomic_write_json(path, record.to_file(folder))
     return folder
 
 
-def check_recorded_sources(state: dict, by_folder: dict[str, BestControllers], path: Path) -> None:
-    """The source folders' best controllers are those the recorded ablation measured
-    (a source resumed or extended since has other bests: the record is stale)."""
-    for entry in state["ablation"]:
-        source = by_folder.get(entry["folder"])
+def child_evolution(
+    folder: Path, child: dict, by_name: dict, settings: FailureSettings, device, evaluator_for, argv
+) -> Evolution | None:
+    """A child run folder's Evolution: begun where it has no state yet, else resumed;
+    None where it is complete with its report."""
+    child_folder = folder / child["folder"]
+    if not (child_folder / rf.CHECKPOINT).is_file():  # named in the record, never begun
+        config = child_config(child, by_name, settings, device)
+        return start_evolution(config, folder, evaluator_for(config), argv=argv, name=child["folder"])
+    try:
+        if load_evolution(child_folder).complete and (child_folder / rf.SUMMARY).exists():
+            return None
+        return resume_evolution(child_folder, evaluator_for, device=device, argv=argv)
+    except rf.RunFolderError as exc:
+        raise ExperimentError(f"{folder / STATE}: child run folder {child['folder']}: {exc}") from None
+
+
+def check_recorded(record: Experiment2, settings: FailureSettings, by_name: dict[str, BestControllers], path: Path):
+    """The record is of these settings (the sources by name: the same wherever the tree
+    is), and the source folders' best controllers are those its ablation measured (a
+    source resumed or extended since has other bests: the record is stale)."""
+    try:
+        before = FailureSettings(**{**record.settings, "sources": tuple(record.settings["sources"])})
+    except (TypeError, KeyError):
+        before = None
+    if before is None or before.identity() != settings.identity():
+        raise ExperimentError(f"{path}: recorded for other settings ({record.settings}); use another --out")
+    for entry in record.ablation:
+        source = by_name.get(Path(entry["folder"]).name)
         now = None if source is None or entry["run"] >= len(source.recorded) else source.recorded[entry["run"]]
         if now != entry["recorded"]:
             raise ExperimentError(
@@ -364,36 +342,13 @@ def check_recorded_sources(state: dict, by_folder: dict[str, BestControllers], p
             )
 
 
-def relocated(state: dict, settings: FailureSettings, path: Path) -> dict:
-    """The record of an experiment whose source folders moved (the tree cloned or
-    copied elsewhere: the same folder names), its paths changed to theirs today; an
-    error if it was recorded for other settings."""
-    recorded = state.get("settings")
-    try:
-        before = FailureSettings(**{**recorded, "sources": tuple(recorded["sources"])})
-    except (TypeError, KeyError):
-        before = None
-    if before is None or before.identity() != settings.identity():
-        raise ExperimentError(f"{path}: recorded for other settings ({recorded}); use another --out")
-    today = {Path(f).name: f for f in settings.sources}
-    moved = {old: today[Path(old).name] for old in before.sources}
-    state = json.loads(json.dumps(state))
-    state["settings"] = settings.to_dict()
-    results = state.get("results") or {}
-    for item in (*state["ablation"], *state["selected"]):
-        item["folder"] = moved.get(item["folder"], item["folder"])
-    for item in (*state["children"], *results.get("continued", [])):
-        item["source"] = moved.get(item["source"], item["source"])
-    return state
-
-
 def final_results(
-    state: dict, folder: Path, by_folder: dict[str, BestControllers], device: str | None, evaluator_for
+    record: Experiment2, folder: Path, by_name: dict[str, BestControllers], device: str | None, evaluator_for
 ) -> dict:
     """Each continuation run's new best controller broken and repaired (one batch per
     simulator settings), and the scratch runs' best velocities (evaluated broken)."""
     groups: dict[str, list] = {}
-    for child in state["children"]:
+    for child in record.children:
         if child["kind"] != "continuation":
             continue
         best = read_best_controllers(folder / child["folder"])
@@ -430,7 +385,7 @@ def final_results(
                     }
                 )
                 k += 1
-    scratch = next((c for c in state["children"] if c["kind"] == "scratch"), None)
+    scratch = next((c for c in record.children if c["kind"] == "scratch"), None)
     if scratch is not None:
         best = read_best_controllers(folder / scratch["folder"])
         scratch = {"folder": scratch["folder"], "arm": scratch["arm"], "best": best.recorded}

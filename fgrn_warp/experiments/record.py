@@ -1,13 +1,15 @@
 """The records of the experiments, and nothing that runs them: the ablation of a run's
-best controller (`RunAblation`, its `Classification`), and Experiment 2's
-`experiment2.json` (format `fgrn-experiment2/1`: reading it, Table 3's numbers).
-`fgrn_warp.report` reads these without importing the orchestration
+best controller (`RunAblation`, its `Classification`), and Experiment 2's state
+(`Experiment2`, its file `experiment2.json`, format `fgrn-experiment2/2`; Table 3's
+numbers). `fgrn_warp.report` reads these without importing the orchestration
 (`fgrn_warp.experiments.ablation`, `fgrn_warp.experiments.failure`)."""
 
 from __future__ import annotations
 
+import hashlib
 import json
-from dataclasses import asdict, dataclass
+import os
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +18,8 @@ from fgrn_warp.errors import FgrnError
 from fgrn_warp.fields import is_finite_number
 
 MAINLY_SHOULDERS, MAINLY_ARMS, NEITHER = "mainly shoulders", "mainly arms", "neither"
-FORMAT = "fgrn-experiment2/1"
+FORMAT = "fgrn-experiment2/2"
+OLD_FORMAT = "fgrn-experiment2/1"  # its paths were absolute, and it had no digest
 # Which runs are continued with their arm failed (the record's settings.select; absent: the paper's rule).
 SELECT_ARM_USERS, SELECT_ALL = "arm-users", "all"
 STATE = "experiment2.json"
@@ -65,21 +68,86 @@ RULE = (
 )
 
 
+@dataclass(frozen=True)
+class Experiment2:
+    """Experiment 2's whole state, one value: the settings that define it, the ablation
+    and the selection it made, the child run folders (each named before it is made),
+    and once they are done the final results and Table 3. Its file holds the paths
+    (sources, their runs' folders) relative to the experiment folder and a digest of
+    the rest; in memory they are resolved against that folder."""
+
+    settings: dict
+    rule: str
+    selection_rule: str
+    ablation: tuple[dict, ...]
+    average: float
+    selected: tuple[dict, ...]
+    children: tuple[dict, ...]
+    results: dict | None = None
+    table3: dict | None = None
+
+    @property
+    def complete(self) -> bool:
+        return self.results is not None
+
+    def to_dict(self) -> dict:
+        """The record as `read_state` gives it (paths as in memory)."""
+        data = {f.name: getattr(self, f.name) for f in fields(self)}
+        return json.loads(json.dumps({"format": FORMAT, **data, "complete": self.complete}))
+
+    def to_file(self, folder: Path) -> dict:
+        """What experiment2.json holds: the paths relative to `folder`, and the digest."""
+        data = moved_paths(self.to_dict(), lambda p: os.path.relpath(Path(p).resolve(), Path(folder).resolve()))
+        return {**data, "digest": record_digest(data)}
+
+    @classmethod
+    def read(cls, folder: str | Path) -> Experiment2 | None:
+        """The experiment folder's record, None where it has none; a corrupt, changed or
+        old one is an ExperimentError naming the file and the field."""
+        path = Path(folder) / STATE
+        if not path.exists():
+            return None
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise ExperimentError(f"{path}: corrupt experiment record: {exc}") from None
+        found = data.get("format") if isinstance(data, dict) else None
+        if found != FORMAT:
+            how = f"convert it once: python -m fgrn_warp migrate {folder}" if found == OLD_FORMAT else "another version"
+            raise ExperimentError(f"{path}: format {found!r}, this fgrn_warp reads {FORMAT!r} ({how})")
+        digest = data.pop("digest", None)
+        check_record(data, path)
+        if digest != record_digest(data):
+            raise ExperimentError(
+                f"{path}: field 'digest' does not match the record it holds: the file was changed or damaged after "
+                "it was written"
+            )
+        data = moved_paths(data, lambda p: os.path.abspath(Path(folder) / p))
+        return cls(**{k: data[k] for k in (f.name for f in fields(cls))})
+
+
+def record_digest(data: dict) -> str:
+    """sha256 of a record's canonical JSON (the state's digest, fgrn_warp.evo.state, made alike)."""
+    body = {k: v for k, v in data.items() if k != "digest"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()).hexdigest()
+
+
+def moved_paths(data: dict, move) -> dict:
+    """A copy of the record `data` with `move` applied to each path it holds: the
+    sources, the folders of the runs ablated and selected, the children's sources."""
+    data = json.loads(json.dumps(data))
+    data["settings"]["sources"] = [move(p) for p in data["settings"]["sources"]]
+    for item in (*data["ablation"], *data["selected"]):
+        item["folder"] = move(item["folder"])
+    for item in (*data["children"], *(data.get("results") or {}).get("continued", [])):
+        item["source"] = move(item["source"])
+    return data
+
+
 def read_state(folder: Path) -> dict | None:
-    path = folder / STATE
-    if not path.exists():
-        return None
-    try:
-        state = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise ExperimentError(f"{path}: corrupt experiment record: {exc}") from None
-    if not isinstance(state, dict) or state.get("format") != FORMAT:
-        raise ExperimentError(
-            f"{path}: format {state.get('format') if isinstance(state, dict) else None!r}, this fgrn_warp reads "
-            f"{FORMAT!r}"
-        )
-    _check_state(state, path)
-    return state
+    """An experiment folder's record as a mapping (`Experiment2.to_dict`), None where it has none."""
+    record = Experiment2.read(folder)
+    return None if record is None else record.to_dict()
 
 
 STATE_KEYS = frozenset(
@@ -89,7 +157,7 @@ STATE_KEYS = frozenset(
 ABLATION_KEYS = frozenset({"classification", "folder", "frozen", "intact", "invalid", "recorded", "run"})
 
 
-def _check_state(state: dict, path: Path) -> None:
+def check_record(state: dict, path: Path) -> None:
     """The record's fields and the numbers it was computed from: an unknown or missing
     field, or a velocity that is not a finite number, is an ExperimentError naming it."""
 
@@ -106,6 +174,19 @@ def _check_state(state: dict, path: Path) -> None:
             "",
             f"field 'settings' is not a mapping with select {SELECT_ARM_USERS!r} or {SELECT_ALL!r} (select {select!r})",
         )
+    sources = settings.get("sources")
+    if not isinstance(sources, list) or not all(isinstance(p, str) for p in sources):
+        raise corrupt("", f"field 'settings.sources' is {sources!r}, expected a list of run folders")
+    for name, keys in (
+        ("selected", {"folder", "run", "arm"}),
+        ("children", {"kind", "source", "arm", "runs", "folder"}),
+    ):
+        items = state[name]
+        bad = next((i for i, x in enumerate(items) if not isinstance(x, dict) or not keys <= x.keys()), None)
+        if not isinstance(items, list) or bad is not None:
+            raise corrupt(
+                "", f"field {name!r}{f' item {bad}' if bad is not None else ''}: expected mappings with {sorted(keys)}"
+            )
     if not is_finite_number(state["average"]):
         raise corrupt("", f"field 'average' is {state['average']!r}, expected a finite number")
     if not isinstance(state["ablation"], list):

@@ -1,4 +1,4 @@
-# Resolved from /work/main/assets/experiments/crawler.yaml (with overrides runs=4, device=cpu, ga.generations=20); this file is what the run used.
+# Resolved from assets/experiments/crawler.yaml (with overrides runs=4, device=cpu, ga.generations=20); this file is what the run used.
 format: fgrn-experiment/1
 name: crawler
 robot: crawler

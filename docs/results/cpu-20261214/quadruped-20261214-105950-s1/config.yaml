@@ -1,4 +1,4 @@
-# Resolved from /work/main/assets/experiments/quadruped.yaml; this file is what the run used.
+# Resolved from assets/experiments/quadruped.yaml; this file is what the run used.
 format: fgrn-experiment/1
 name: quadruped
 robot: quadruped

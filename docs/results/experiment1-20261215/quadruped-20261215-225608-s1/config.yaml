@@ -1,4 +1,4 @@
-# Resolved from /work/main/assets/experiments/quadruped.yaml (with overrides device=cuda:0); this file is what the run used.
+# Resolved from assets/experiments/quadruped.yaml (with overrides device=cuda:0); this file is what the run used.
 format: fgrn-experiment/1
 name: quadruped
 robot: quadruped
@@ -26,7 +26,9 @@ trial:
   control_period_s: 1.5
   decisions: 34
   duration_s: 50.0
-simulation: {}
+simulation:
+  backend: mujoco_warp
 evaluation:
   workers: null
+  threads: null
 continue_from: null

@@ -1,4 +1,4 @@
-# Resolved from /work/main/assets/experiments/quadruped.yaml (with overrides runs=10, seed=11, ga.generations=20, fgrn.behavioural_ct_check=false, fgrn.command_threshold=0.05, simulation.backend=mujoco_cpu, evaluation.workers=2); this file is what the run used.
+# Resolved from assets/experiments/quadruped.yaml (with overrides runs=10, seed=11, ga.generations=20, fgrn.behavioural_ct_check=false, fgrn.command_threshold=0.05, simulation.backend=mujoco_cpu, evaluation.workers=2); this file is what the run used.
 format: fgrn-experiment/1
 name: quadruped
 robot: quadruped
@@ -30,4 +30,5 @@ simulation:
   backend: mujoco_cpu
 evaluation:
   workers: 2
+  threads: null
 continue_from: null

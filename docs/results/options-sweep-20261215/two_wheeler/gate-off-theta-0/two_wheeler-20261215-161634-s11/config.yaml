@@ -1,4 +1,4 @@
-# Resolved from /work/main/assets/experiments/two_wheeler.yaml (with overrides runs=10, seed=11, ga.generations=20, fgrn.behavioural_ct_check=false, fgrn.command_threshold=0.0); this file is what the run used.
+# Resolved from assets/experiments/two_wheeler.yaml (with overrides runs=10, seed=11, ga.generations=20, fgrn.behavioural_ct_check=false, fgrn.command_threshold=0.0); this file is what the run used.
 format: fgrn-experiment/1
 name: two_wheeler
 robot: two_wheeler
@@ -26,7 +26,9 @@ trial:
   control_period_s: 1.5
   decisions: 34
   duration_s: 50.0
-simulation: {}
+simulation:
+  backend: mujoco_warp
 evaluation:
   workers: null
+  threads: null
 continue_from: null

@@ -1,0 +1,339 @@
+"""The whole state of an evolution as one value, and the GA's ask/tell over it.
+
+A run folder's checkpoint.json is this state written whole (atomically) with its
+digest: the config, each run's RNG state and ranked population, generation 0's
+genomes until they are evaluated (drawn from the seeds, or another folder's final
+populations with `continue_from`), the history of generations.csv, and the folder's
+record (where the config came from, the package versions and git commit, one session
+per `evolve` or `resume`). Every other file of the folder is derived from it
+(`fgrn_warp.evo.run_folder.write_derived`), so a crash between two writes loses
+nothing: the next save writes them all again.
+
+`new_state` is a run before generation 0; `propose(state)` gives a generation's genomes
+(one list per run, drawn from the runs' own streams) and `accept(state, proposal,
+result, elapsed)` the next state and the generation's stats. Run i draws from
+`SeedSequence(seed, spawn_key=(i,))`, so its result depends neither on how many runs
+share the batch nor on where it was interrupted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from fgrn_warp.config import ConfigError, ExperimentConfig, recorded_simulation
+from fgrn_warp.evaluation import EvaluationResult
+from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.evo.ga import (
+    GenerationStats,
+    Individual,
+    initial_genomes,
+    invalid_summary,
+    make_children,
+    next_population,
+    population_stats,
+    rank,
+)
+from fgrn_warp.fgrn.genome import Genome, GenomeError
+from fgrn_warp.fields import check_fields
+
+STATE_FORMAT = "fgrn-state/1"
+
+
+def run_seed_sequence(seed: int, run: int) -> np.random.SeedSequence:
+    """Run `run`'s seed: the same as `SeedSequence(seed).spawn(n)[run]` for any n > run."""
+    return np.random.SeedSequence(seed, spawn_key=(run,))
+
+
+@dataclass(frozen=True)
+class RunState:
+    """One independent run: its RNG state, ranked population and best so far."""
+
+    index: int
+    rng: dict  # its PCG64's bit_generator.state after its last draw
+    population: tuple[Individual, ...] = ()
+    best: Individual | None = None  # the best individual ever evaluated (first of equals)
+    evaluations: int = 0
+    invalid: int = 0
+
+
+@dataclass(frozen=True)
+class EvolutionState:
+    """All runs of an experiment: `generation` is the next to make."""
+
+    config: ExperimentConfig
+    runs: tuple[RunState, ...]
+    generation: int = 0
+    initial: tuple[tuple[Genome, ...], ...] | None = None  # generation 0's genomes, until evaluated
+    history: tuple[dict, ...] = ()  # generations.csv's rows, in order
+    resolved_from: str = ""  # where the config was read (config.yaml's first line), paths relative to the folder
+    provenance: dict = field(default_factory=dict)  # package versions, git commit, platform: the manifest's
+    sessions: tuple[dict, ...] = ()  # one per `evolve` or `resume` (the manifest's)
+
+    @property
+    def complete(self) -> bool:
+        return self.generation >= self.config.ga.generations
+
+    def to_dict(self) -> dict:
+        return {
+            "format": STATE_FORMAT,
+            "generation": self.generation,
+            "config": self.config.to_dict(),
+            "resolved_from": self.resolved_from,
+            "provenance": self.provenance,
+            "sessions": list(self.sessions),
+            "runs": [
+                {
+                    "run": r.index,
+                    "rng": r.rng,
+                    "evaluations": r.evaluations,
+                    "invalid": r.invalid,
+                    "best": None if r.best is None else _individual_to_dict(r.best),
+                    "population": [_individual_to_dict(ind) for ind in r.population],
+                }
+                for r in self.runs
+            ],
+            "initial": None if self.initial is None else [[g.to_dict() for g in p] for p in self.initial],
+            "history": list(self.history),
+        }
+
+    @classmethod
+    def from_dict(cls, data, where: str) -> EvolutionState:
+        """The state `to_dict` gave; a missing, unknown or mistyped field is a
+        RunFolderError naming `where`, the item and the field."""
+        top = _fields(_Top, data, where, ("config", "provenance", "sessions", "runs", "initial", "history"))
+        try:
+            config = ExperimentConfig.from_dict(recorded_simulation(top["config"]), source=f"{where}: field 'config'")
+        except ConfigError as exc:
+            raise rf.RunFolderError(str(exc)) from None
+        runs = _list(top["runs"], f"{where}: field 'runs'", config.runs, "runs")
+        history = _list(top["history"], f"{where}: field 'history'")
+        sessions = _list(top["sessions"], f"{where}: field 'sessions'")
+        if not isinstance(top["provenance"], dict) or not all(isinstance(s, dict) for s in sessions):
+            raise rf.RunFolderError(f"{where}: fields 'provenance' and 'sessions' hold mappings")
+        initial = top["initial"]
+        if initial is not None:
+            initial = tuple(
+                tuple(_genome(g, f"{where}: field 'initial' run {i} genome {k}") for k, g in enumerate(p))
+                for i, p in enumerate(_list(initial, f"{where}: field 'initial'", config.runs, "runs"))
+            )
+        return cls(
+            config=config,
+            runs=tuple(_run_from_dict(entry, i, f"{where}: run {i}") for i, entry in enumerate(runs)),
+            generation=top["generation"],
+            initial=initial,
+            history=tuple(
+                _fields(GenerationStats, row, f"{where}: field 'history' row {j}") for j, row in enumerate(history)
+            ),
+            resolved_from=top["resolved_from"],
+            provenance=top["provenance"],
+            sessions=tuple(sessions),
+        )
+
+    def write(self, folder: Path) -> None:
+        """checkpoint.json: the state and its digest, written whole or not at all."""
+        data = self.to_dict()
+        rf.atomic_write_json(Path(folder) / rf.CHECKPOINT, {**data, "digest": state_digest(data)}, indent=None)
+
+    @classmethod
+    def read(cls, folder: str | Path) -> EvolutionState:
+        """A run folder's state; anything missing, damaged, changed since it was written
+        or of another format is a RunFolderError naming the file and the field."""
+        folder = Path(folder)
+        path = folder / rf.CHECKPOINT
+        if not folder.is_dir():
+            raise rf.RunFolderError(f"{folder}: no such run folder")
+        if not path.is_file():
+            raise rf.RunFolderError(
+                f"{folder}: not a run folder, or one made before its first write: {rf.CHECKPOINT} is missing"
+            )
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise rf.RunFolderError(f"{path}: corrupt checkpoint, not valid JSON: {exc}") from None
+        if not isinstance(data, dict):
+            raise rf.RunFolderError(f"{path}: corrupt checkpoint: expected a JSON object")
+        if data.get("format") != STATE_FORMAT:
+            older = data.get("format") == rf.RUN_FORMAT  # the checkpoint before the state was one file
+            raise rf.RunFolderError(
+                f"{path}: field 'format' is {data.get('format')!r}; this fgrn_warp reads {STATE_FORMAT!r}"
+                + (f" (convert it once: python -m fgrn_warp migrate {folder})" if older else " (another version)")
+            )
+        if data.get("digest") != state_digest(data):
+            raise rf.RunFolderError(
+                f"{path}: field 'digest' does not match the state it holds: the file was changed or damaged after "
+                "it was written (fgrn_warp alone writes it; restore it from a copy)"
+            )
+        return cls.from_dict({k: v for k, v in data.items() if k != "digest"}, str(path))
+
+
+def state_digest(data: dict) -> str:
+    """sha256 of the state's canonical JSON (all but its `digest`): what the GA wrote is
+    what is read, so nothing it keeps true (ages, ranking, counts) is checked again."""
+    body = {k: v for k, v in data.items() if k != "digest"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()).hexdigest()
+
+
+def new_state(
+    config: ExperimentConfig,
+    initial: list[list[Genome]] | None = None,
+    resolved_from: str = "",
+    provenance: dict | None = None,
+    sessions: tuple[dict, ...] = (),
+) -> EvolutionState:
+    """A run before generation 0: each run's stream from its seed and its initial
+    genomes, `initial` (another folder's populations) or drawn from that stream."""
+    rngs = [np.random.default_rng(run_seed_sequence(config.seed, i)) for i in range(config.runs)]
+    if initial is None:
+        initial = [initial_genomes(rng, config.ga, config.genome.environmental_genes) for rng in rngs]
+    return EvolutionState(
+        config=config,
+        runs=tuple(RunState(i, rng.bit_generator.state) for i, rng in enumerate(rngs)),
+        initial=tuple(tuple(g.copy() for g in population) for population in initial),
+        resolved_from=resolved_from,
+        provenance=dict(provenance or {}),
+        sessions=tuple(sessions),
+    )
+
+
+@dataclass(frozen=True)
+class Proposal:
+    """A generation's genomes, one tuple per run, and each run's RNG state after drawing them."""
+
+    batches: tuple[tuple[Genome, ...], ...]
+    rngs: tuple[dict, ...]
+
+    @property
+    def genomes(self) -> list[Genome]:
+        return [genome for batch in self.batches for genome in batch]
+
+
+def propose(state: EvolutionState) -> Proposal:
+    """Generation 0's genomes, or the K children of every run (`accept` takes their results)."""
+    if state.generation == 0:
+        batches = tuple(tuple(g.copy() for g in population) for population in state.initial)
+        return Proposal(batches, tuple(r.rng for r in state.runs))
+    batches, rngs = [], []
+    for run in state.runs:
+        rng = _generator(run.rng)
+        batches.append(tuple(make_children(list(run.population), rng, state.config.ga)))
+        rngs.append(rng.bit_generator.state)
+    return Proposal(tuple(batches), tuple(rngs))
+
+
+def accept(
+    state: EvolutionState, proposal: Proposal, result: EvaluationResult, elapsed: float
+) -> tuple[EvolutionState, list[GenerationStats]]:
+    """The next state, selected with the results of `proposal`'s genomes (in its order),
+    and the generation's stats (one per run)."""
+    g, ga = state.generation, state.config.ga
+    n = len(proposal.genomes)
+    rate = n / elapsed if elapsed > 0 else 0.0  # 0: too fast to time
+    runs, stats, offset = [], [], 0
+    for run, batch, rng in zip(state.runs, proposal.batches, proposal.rngs):
+        picks = range(offset, offset + len(batch))
+        born = [
+            Individual(x, float(result.velocity[k]), bool(result.valid[k]), result.reasons[k], g)
+            for x, k in zip(batch, picks)
+        ]
+        offset += len(batch)
+        population = rank(born) if g == 0 else next_population(list(run.population), born, ga)
+        best = run.best
+        for ind in born:
+            if best is None or ind.velocity > best.velocity:
+                best = replace(ind)  # its own copy, whatever becomes of the population
+        invalid, reasons = invalid_summary(born)
+        run = RunState(run.index, rng, tuple(population), best, run.evaluations + len(born), run.invalid + invalid)
+        runs.append(run)
+        top, mean, std = population_stats(population)
+        stats.append(
+            GenerationStats(
+                g, run.index, top, mean, std, best.velocity, len(born), invalid, reasons, run.evaluations, rate
+            )
+        )
+    history = state.history + tuple(s.to_row() for s in stats)
+    return replace(state, runs=tuple(runs), generation=g + 1, initial=None, history=history), stats
+
+
+# ---- reading the parts of a state ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Top:
+    format: str
+    generation: int = field(metadata={"ge": 0})
+    resolved_from: str = ""
+
+
+@dataclass(frozen=True)
+class _Run:
+    run: int
+    evaluations: int = field(metadata={"ge": 0})
+    invalid: int = field(metadata={"ge": 0})
+
+
+def _fields(cls, data, where: str, nested: tuple[str, ...] = ()) -> dict:
+    """`data`'s fields: those of dataclass `cls` checked (`check_fields`), the `nested`
+    ones passed on; a missing one is a RunFolderError naming it, like an unknown one."""
+    if not isinstance(data, dict):
+        raise rf.RunFolderError(f"{where}: expected a mapping, got {type(data).__name__}")
+    missing = [k for k in (*(f.name for f in dataclasses.fields(cls)), *nested) if k not in data]
+    if missing:
+        raise rf.RunFolderError(f"{where}: field {missing[0]!r} is missing")
+    scalars = {k: v for k, v in data.items() if k not in nested}
+    return {**check_fields(cls, scalars, where, error=rf.RunFolderError), **{k: data[k] for k in nested}}
+
+
+def _list(value, where: str, length: int | None = None, what: str = "") -> list:
+    if not isinstance(value, list) or (length is not None and len(value) != length):
+        count = len(value) if isinstance(value, list) else type(value).__name__
+        raise rf.RunFolderError(
+            f"{where} holds {count}" + (f" {what}, field 'config.{what}' says {length}" if what else "")
+        )
+    return value
+
+
+def _genome(data, where: str) -> Genome:
+    try:
+        return Genome.from_dict(data, source=where)
+    except GenomeError as exc:
+        raise rf.RunFolderError(str(exc)) from None
+
+
+def _individual_to_dict(ind: Individual) -> dict:
+    return {
+        **{k: getattr(ind, k) for k in ("velocity", "valid", "reason", "born", "age")},
+        "genome": ind.genome.to_dict(),
+    }
+
+
+def _individual(data, where: str) -> Individual:
+    values = _fields(Individual, data, where, ("genome",))  # its scalars checked, the genome read
+    return Individual(**{**values, "genome": _genome(values["genome"], f"{where}: field 'genome'")})
+
+
+def _generator(state: dict, where: str = "") -> np.random.Generator:
+    rng = np.random.Generator(np.random.PCG64())
+    try:
+        rng.bit_generator.state = state
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
+        raise rf.RunFolderError(f"{where}: field 'rng' is not a PCG64 state ({exc})") from None
+    return rng
+
+
+def _run_from_dict(data, index: int, where: str) -> RunState:
+    values = _fields(_Run, data, where, ("rng", "best", "population"))
+    if values["run"] != index:
+        raise rf.RunFolderError(f"{where}: field 'run' is {values['run']}, expected {index}")
+    _generator(values["rng"], where)
+    population = tuple(
+        _individual(d, f"{where} individual {k}")
+        for k, d in enumerate(_list(values["population"], f"{where}: field 'population'"))
+    )
+    best = None if values["best"] is None else _individual(values["best"], f"{where} best")
+    return RunState(index, values["rng"], population, best, values["evaluations"], values["invalid"])

@@ -1,0 +1,34 @@
+# Resolved from /tmp/oldcode/assets/experiments/crawler.yaml (with overrides runs=2, ga.population=8, ga.children=6, ga.generations=6); this file is what the run used.
+format: fgrn-experiment/1
+name: crawler
+robot: crawler
+seed: 1
+runs: 2
+device: null
+failed_modules: []
+ga:
+  population: 8
+  children: 6
+  generations: 6
+  crossover_rate: 0.4
+  mutation_rate: 0.01
+  parent_fraction: 0.4
+  parent_from_all_rate: 0.01
+  lifespan: 10
+genome:
+  environmental_genes: 10
+  tilt_input: true
+fgrn:
+  behavioural_ct_check: false
+  command_threshold: 0.0
+trial:
+  settle_s: 1.0
+  control_period_s: 1.5
+  decisions: 34
+  duration_s: 50.0
+simulation:
+  backend: mujoco_warp
+evaluation:
+  workers: null
+  threads: null
+continue_from: null
