@@ -55,7 +55,7 @@ def test_a_committed_run_folder_reads_and_checks(folder, tmp_path):
     assert done.complete == (path / "summary.md").is_file(), folder
     assert done.state.sessions, folder
     before = {p: p.read_bytes() for p in path.rglob("*") if p.name in ("generations.csv", "best.json")}
-    rf.write_derived(path, done.state)  # the derived files are the state's
+    done.state.write_derived(path)  # the derived files are the state's
     assert {p: p.read_bytes() for p in path.rglob("*") if p.name in ("generations.csv", "best.json")} == before
 
 

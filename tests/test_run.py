@@ -115,7 +115,7 @@ def test_run_folder_contents(uninterrupted):
     assert state["format"] == "fgrn-state/1" and state["generation"] == 6 and state["initial"] is None
     # Every derived file is what the state makes.
     before = snapshot(folder)
-    rf.write_derived(folder, load_evolution(folder).state)
+    load_evolution(folder).state.write_derived(folder)
     assert snapshot(folder) == before
 
 
@@ -265,7 +265,7 @@ def sign(change):
             r"checkpoint.json: field 'digest' does not match the state it holds",
         ),
         # A state that fgrn_warp would never write, its digest made again: the item and the field.
-        (sign(lambda d: d["runs"].pop()), r"field 'runs' holds 1 runs, field 'config.runs' says 2"),
+        (sign(lambda d: d.update(runs={})), r"checkpoint.json: field 'runs' is dict, expected a list"),
         (sign(lambda d: d["runs"][1]["population"][0]["genome"].update(genes=[])), "run 1 individual 0"),
         (sign(lambda d: d["runs"][1]["rng"]["state"].update(state=-1)), r"run 1: field 'rng' is not a PCG64 state"),
         (

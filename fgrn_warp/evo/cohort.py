@@ -29,6 +29,7 @@ from fgrn_warp.errors import FgrnError
 from fgrn_warp.evaluation import EvaluationResult, check_result, start_evaluation
 from fgrn_warp.evo.evolution import Evolution
 from fgrn_warp.evo.listeners import Listener, notify_finished, notify_generation
+from fgrn_warp.evo.state import accept, propose
 
 # What must agree for evolutions to share one episode (the robot and its trial).
 SHARED_FIELDS = ("robot", "device", "failed_modules", "trial", "simulation", "genome")
@@ -70,7 +71,7 @@ def run_cohort(
         active = [e for e in evolutions if not e.complete and (stop_after is None or e.generation <= stop_after)]
         if not active:
             break
-        proposals = [e.propose() for e in active]
+        proposals = [propose(e.state) for e in active]
         genomes, options = [], []
         for e, proposal in zip(active, proposals):
             genomes += proposal.genomes
@@ -83,7 +84,8 @@ def run_cohort(
             n = len(proposal.genomes)
             part = _slice(result, offset, offset + n)
             offset += n
-            notify_generation(listeners, e, e.accept(proposal, part, elapsed * n / len(genomes)))
+            e.state, stats = accept(e.state, proposal, part, elapsed * n / len(genomes))
+            notify_generation(listeners, e, stats)
             if e.complete:
                 notify_finished(listeners, e)
     return evolutions
@@ -115,11 +117,12 @@ def run_side_by_side(
         started = time.perf_counter()
         pending = []
         for e in active:
-            proposal = e.propose()
+            proposal = propose(e.state)
             pending.append((e, proposal, start_evaluation(e.evaluator, proposal.genomes)))
         for e, proposal, job in pending:
             result = check_result(job.result(), len(proposal.genomes), e.evaluator)
-            notify_generation(listeners, e, e.accept(proposal, result, time.perf_counter() - started))
+            e.state, stats = accept(e.state, proposal, result, time.perf_counter() - started)
+            notify_generation(listeners, e, stats)
             if e.complete:
                 notify_finished(listeners, e)
     return evolutions

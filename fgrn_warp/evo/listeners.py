@@ -12,9 +12,10 @@ the run's report (`fgrn_warp.report.run_report.RunReport`) and the champion's me
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterable
+from dataclasses import replace
 
-from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import Evolution
 from fgrn_warp.evo.ga import GenerationStats
 
@@ -30,15 +31,22 @@ class Listener:
 
 
 class Checkpointer(Listener):
-    """The run folder after each generation: the state (checkpoint.json) first, then the
-    files derived from it; at the end those again, for the report that reads them (a
-    folder resumed complete may have lost them to a crash after its last checkpoint)."""
+    """The run folder after each generation: the state (checkpoint.json, with this
+    sitting's progress in its session) first, then the files made from it; at the end
+    those again, for the report that reads them (a folder resumed complete may have lost
+    them to a crash after its last checkpoint)."""
 
     def generation(self, evolution: Evolution, stats: list[GenerationStats]) -> None:
-        evolution.save()
+        state = evolution.state
+        if state.sessions:
+            wall = round(time.monotonic() - evolution.began, 3)
+            last = {**state.sessions[-1], "end_generation": state.generation, "wall_s": wall}
+            state = replace(state, sessions=(*state.sessions[:-1], last))
+        evolution.state = state
+        state.write(evolution.folder)
 
     def finished(self, evolution: Evolution) -> None:
-        rf.write_derived(evolution.folder, evolution.state)
+        evolution.state.write_derived(evolution.folder)
 
 
 def notify_generation(listeners: Iterable[Listener], evolution: Evolution, stats: list[GenerationStats]) -> None:

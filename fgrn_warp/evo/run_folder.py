@@ -1,19 +1,14 @@
 """A run folder: the self-describing record of one `evolve` invocation (docs/runs.md).
 
     runs/<name>-<YYYYmmdd-HHMMSS>-s<seed>/
-      checkpoint.json    the state: config, seeds, RNG states, populations, sessions (fgrn_warp.evo.state)
-      config.yaml        the resolved experiment config (fgrn-experiment/1)      } derived from
-      manifest.json      versions, device, git commit, seeds, command lines       } the state,
-      generations.csv    one row per generation and run                           } rewritten
-      run-00/best.json   best individual of run 0 so far (genome in fgrn-genome/1)} after each generation
+      checkpoint.json    the state, the truth (fgrn_warp.evo.state): config, RNG states, populations, sessions
+      config.yaml, manifest.json, generations.csv, run-NN/best.json   made from it (`write_derived`)
       fig7.png, summary.md   written when the last generation is done
       reevaluated.json   each run's best re-evaluated alone on the CPU (`reevaluate`)
 
-Every file is written whole to a temporary file and moved into place with
-`os.replace`, so a reader (or a crash) never sees half a file. The checkpoint is the
-truth; `write_derived` makes the rest from it. Paths inside the records are relative to
-the folder that holds them (`portable`), so a committed folder reads the same from any
-clone.
+Every file is written whole to a temporary file and moved into place with `os.replace`,
+so a reader (or a crash) never sees half a file. Paths inside the records are relative
+to the folder that holds them (`portable`): a committed folder reads the same from any clone.
 """
 
 from __future__ import annotations
@@ -37,7 +32,6 @@ import yaml
 
 from fgrn_warp.config import ConfigError, ExperimentConfig, read_config_mapping, recorded_simulation
 from fgrn_warp.errors import FgrnError
-from fgrn_warp.evo.ga import GenerationStats
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 from fgrn_warp.files import asset_dir
@@ -78,13 +72,8 @@ def best_path(folder: Path, run: int) -> Path:
 
 def best_paths(folder: Path) -> list[tuple[int, Path]]:
     """(run, path) of every run-NN/best.json present in `folder`, by run."""
-    out = []
-    for path in Path(folder).glob("run-*/best.json"):
-        try:
-            out.append((int(path.parent.name.split("-", 1)[1]), path))
-        except ValueError:
-            continue
-    return sorted(out)
+    found = ((path.parent.name.split("-", 1)[1], path) for path in Path(folder).glob("run-*/best.json"))
+    return sorted((int(run), path) for run, path in found if run.isdigit())
 
 
 @dataclass(frozen=True)
@@ -128,25 +117,11 @@ class BestOfRun:
 
     def to_dict(self) -> dict:
         """Metadata first, then the genome (`fgrn_warp.fgrn.genome.load_genome` reads it)."""
-        return {
-            "kind": self.KIND,
-            "run_format": RUN_FORMAT,
-            "experiment": self.experiment,
-            "robot": self.robot,
-            "run": self.run,
-            "seed": self.seed,
-            "spawn_key": [self.run],
-            "velocity": self.velocity,
-            "valid": self.valid,
-            "born": self.born,
-            "generations_done": self.generations_done,
-            "generations": self.generations,
-            "trial": dict(self.trial),
-            "tilt_input": self.tilt_input,
-            "failed_modules": list(self.failed_modules),
-            "fgrn": self.fgrn.to_dict(),
-            "genome": self.genome.to_dict(),
-        }
+        data = {"kind": self.KIND, "run_format": RUN_FORMAT}
+        data |= {k: getattr(self, k) for k in ("experiment", "robot", "run", "seed")} | {"spawn_key": [self.run]}
+        data |= {k: getattr(self, k) for k in ("velocity", "valid", "born", "generations_done", "generations")}
+        data |= {"trial": dict(self.trial), "tilt_input": self.tilt_input, "failed_modules": list(self.failed_modules)}
+        return data | {"fgrn": self.fgrn.to_dict(), "genome": self.genome.to_dict()}
 
     def write(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -159,12 +134,7 @@ class BestOfRun:
         path = Path(path)
         if not path.is_file():
             raise RunFolderError(f"{path}: missing best-of-run file")
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise RunFolderError(f"{path}: unreadable best-of-run file: {exc}") from None
-        if not isinstance(data, dict):
-            raise RunFolderError(f"{path}: corrupt best-of-run file: expected a JSON object")
+        data = json_object(path, "best-of-run file")
         missing = [key for key in cls.REQUIRED if key not in data]
         if missing:
             raise RunFolderError(f"{path}: corrupt best-of-run file: field(s) {missing} missing")
@@ -218,13 +188,8 @@ class Reevaluation:
     RUN_KEYS = ("run", "genome_sha256", "recorded", "velocity", "valid", "reason")
 
     def to_dict(self) -> dict:
-        return {
-            "format": REEVALUATION_FORMAT,
-            "device": self.device,
-            "backend": self.backend,
-            "created": self.created,
-            "runs": [dict(r) for r in self.runs],
-        }
+        fields = {k: getattr(self, k) for k in ("device", "backend", "created")}
+        return {"format": REEVALUATION_FORMAT, **fields, "runs": [dict(r) for r in self.runs]}
 
     def write(self, folder: Path) -> None:
         atomic_write_json(Path(folder) / REEVALUATED, self.to_dict())
@@ -235,12 +200,8 @@ class Reevaluation:
         path = Path(folder) / REEVALUATED
         if not path.is_file():
             return None
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise RunFolderError(f"{path}: unreadable re-evaluation record: {exc}") from None
-        if not isinstance(data, dict) or data.get("format") != REEVALUATION_FORMAT:
-            data = data if isinstance(data, dict) else {}
+        data = json_object(path, "re-evaluation record")
+        if data.get("format") != REEVALUATION_FORMAT:
             raise RunFolderError(f"{path}: format {data.get('format')!r}, expected {REEVALUATION_FORMAT!r}")
         try:
             runs = tuple({k: r[k] for k in cls.RUN_KEYS} for r in data["runs"])
@@ -296,69 +257,6 @@ def read_config(folder: Path) -> ExperimentConfig:
         raise RunFolderError(f"{exc} (a corrupt run folder, or one written by another version)") from None
 
 
-# ---- the files derived from the state (fgrn_warp.evo.state.EvolutionState) ------------------
-
-
-def write_derived(folder: Path, state) -> None:
-    """Every file `state` makes: config.yaml, manifest.json and, once a generation is
-    done, generations.csv and each run's best.json; a summary.md that a shorter run
-    left (the run was extended) goes, as the end writes the new one."""
-    extended = "".join(
-        f" Extended from {s['generations'][0]} to {s['generations'][1]} generations by resume."
-        for s in state.sessions
-        if "generations" in s
-    )
-    write_config(
-        folder, state.config, f"# Resolved from {state.resolved_from}; this file is what the run used.{extended}"
-    )
-    atomic_write_json(folder / MANIFEST, manifest(state))
-    if state.history:
-        atomic_write_text(folder / GENERATIONS, generations_csv(state.history, GenerationStats.COLUMNS))
-    for run in state.runs:
-        if run.best is not None:
-            best_of_run(state, run).write(best_path(folder, run.index))
-    if not state.complete:
-        (folder / SUMMARY).unlink(missing_ok=True)
-
-
-def best_of_run(state, run) -> BestOfRun:
-    """What run-NN/best.json records of `run` (its best individual so far)."""
-    config, best = state.config, run.best
-    return BestOfRun(
-        experiment=config.name,
-        robot=config.robot,
-        run=run.index,
-        seed=config.seed,
-        velocity=best.velocity,
-        valid=best.valid,
-        born=best.born,
-        generations_done=state.generation,
-        generations=config.ga.generations,
-        trial=config.trial.to_dict(),
-        tilt_input=config.genome.tilt_input,
-        failed_modules=tuple(config.failed_modules),
-        fgrn=config.fgrn,
-        genome=best.genome,
-    )
-
-
-def manifest(state) -> dict:
-    """manifest.json: what the run is (from the config), the package versions, git
-    commit and platform of its first `evolve`, and every session."""
-    config = state.config
-    return {
-        "format": RUN_FORMAT,
-        "experiment": config.name,
-        "robot": config.robot,
-        "seed": config.seed,
-        "runs": [{"run": i, "entropy": config.seed, "spawn_key": [i]} for i in range(config.runs)],
-        "evaluations_per_run": config.ga.evaluations,
-        "fgrn": config.fgrn.to_dict(),  # the FGRN rules that are options, as in config.yaml
-        **state.provenance,  # packages, git, platform
-        "sessions": list(state.sessions),  # the first `evolve`, then one per `resume`
-    }
-
-
 # ---- what the records say of the machine, relative to the folder --------------------------
 
 # An absolute path inside a text (not a ratio such as 1/3 or a unit such as m/s).
@@ -397,7 +295,7 @@ def package_versions() -> dict[str, str | None]:
 
 
 def provenance() -> dict:
-    """What the manifest records of the machine and code a run folder was made with."""
+    """What the manifest records of the code and machine that made a run folder."""
     return {"packages": package_versions(), "git": git_commit(), "platform": platform.platform()}
 
 
@@ -405,18 +303,13 @@ def git_commit() -> dict:
     """The commit of the fgrn_warp checkout and whether it had uncommitted changes; none
     for a package installed from a wheel (its folder is no checkout's top-level package)."""
     package = Path(str(resources.files("fgrn_warp"))).resolve()  # in a checkout or in site-packages
+
+    def git(*args):
+        return subprocess.run(["git", *args], cwd=package, capture_output=True, text=True, timeout=10)
+
     try:
-        top = subprocess.run(
-            ["git", "rev-parse", "--show-toplevel"], cwd=package, capture_output=True, text=True, timeout=10
-        )
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=package, capture_output=True, text=True, timeout=10)
-        status = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=package,
-            capture_output=True,
-            text=True,
-            timeout=10,
-        )
+        queries = ("rev-parse --show-toplevel", "rev-parse HEAD", "status --porcelain --untracked-files=no")
+        top, commit, status = (git(*query.split()) for query in queries)
     except (OSError, subprocess.TimeoutExpired):
         commit = None
     if commit is None or commit.returncode != 0 or Path(top.stdout.strip()).resolve() != package.parent:
@@ -427,9 +320,8 @@ def git_commit() -> dict:
 
 
 def session_record(device_name: str, start_generation: int, argv: list[str] | None, folder: Path) -> dict:
-    """One `evolve` or `resume`: its command line (paths relative to `folder`), its
-    package versions (a resume may run on another stack than the first evolve, whose
-    versions the manifest's `packages` are), device, first generation, host."""
+    """One `evolve` or `resume`: its command line (paths relative to `folder`), package
+    versions (a resume may run on another stack than the first evolve), device, host."""
     return {
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
         "command": [portable(arg, folder) for arg in (sys.argv if argv is None else argv)],
@@ -440,15 +332,21 @@ def session_record(device_name: str, start_generation: int, argv: list[str] | No
     }
 
 
+def json_object(path: Path, what: str) -> dict:
+    """A JSON file's object; a file that is none is a RunFolderError naming it and `what` it is."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunFolderError(f"{path}: unreadable {what}, not valid JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise RunFolderError(f"{path}: corrupt {what}: expected a JSON object")
+    return data
+
+
 def read_json(path: Path, what: str) -> dict:
     if not path.is_file():
         raise RunFolderError(f"{path.parent}: incomplete run folder: {path.name} ({what}) is missing")
-    try:
-        data = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise RunFolderError(f"{path}: corrupt {what}, not valid JSON: {exc}") from None
-    if not isinstance(data, dict):
-        raise RunFolderError(f"{path}: corrupt {what}: expected a JSON object")
+    data = json_object(path, what)
     if data.get("format") != RUN_FORMAT:
         raise RunFolderError(
             f"{path}: {what} has format {data.get('format')!r}; this fgrn_warp reads {RUN_FORMAT!r} "

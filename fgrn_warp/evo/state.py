@@ -5,9 +5,9 @@ digest: the config, each run's RNG state and ranked population, generation 0's
 genomes until they are evaluated (drawn from the seeds, or another folder's final
 populations with `continue_from`), the history of generations.csv, and the folder's
 record (where the config came from, the package versions and git commit, one session
-per `evolve` or `resume`). Every other file of the folder is derived from it
-(`fgrn_warp.evo.run_folder.write_derived`), so a crash between two writes loses
-nothing: the next save writes them all again.
+per `evolve` or `resume`). Every other file of the folder is made from it
+(`EvolutionState.write_derived`), so a crash between two writes loses nothing: the
+next save writes them all again.
 
 `new_state` is a run before generation 0; `propose(state)` gives a generation's genomes
 (one list per run, drawn from the runs' own streams) and `accept(state, proposal,
@@ -104,31 +104,30 @@ class EvolutionState:
 
     @classmethod
     def from_dict(cls, data, where: str) -> EvolutionState:
-        """The state `to_dict` gave; a missing, unknown or mistyped field is a
-        RunFolderError naming `where`, the item and the field."""
+        """The state `to_dict` gave; a missing, unknown or mistyped field of any item is a
+        RunFolderError naming `where`, the item and the field. What holds between the
+        items (counts, ages, ranking) is the GA's doing, kept by the digest (`read`)."""
         top = _fields(_Top, data, where, ("config", "provenance", "sessions", "runs", "initial", "history"))
         try:
             config = ExperimentConfig.from_dict(recorded_simulation(top["config"]), source=f"{where}: field 'config'")
         except ConfigError as exc:
             raise rf.RunFolderError(str(exc)) from None
-        runs = _list(top["runs"], f"{where}: field 'runs'", config.runs, "runs")
-        history = _list(top["history"], f"{where}: field 'history'")
-        sessions = _list(top["sessions"], f"{where}: field 'sessions'")
-        if not isinstance(top["provenance"], dict) or not all(isinstance(s, dict) for s in sessions):
+        initial, sessions = top["initial"], _list(top["sessions"], where, "sessions")
+        if not all(isinstance(x, dict) for x in (top["provenance"], *sessions)):
             raise rf.RunFolderError(f"{where}: fields 'provenance' and 'sessions' hold mappings")
-        initial = top["initial"]
-        if initial is not None:
-            initial = tuple(
-                tuple(_genome(g, f"{where}: field 'initial' run {i} genome {k}") for k, g in enumerate(p))
-                for i, p in enumerate(_list(initial, f"{where}: field 'initial'", config.runs, "runs"))
-            )
         return cls(
             config=config,
-            runs=tuple(_run_from_dict(entry, i, f"{where}: run {i}") for i, entry in enumerate(runs)),
+            runs=tuple(_run(entry, f"{where}: run {i}") for i, entry in enumerate(_list(top["runs"], where, "runs"))),
             generation=top["generation"],
-            initial=initial,
+            initial=None
+            if initial is None
+            else tuple(
+                tuple(_genome(g, f"{where}: field 'initial' run {i} genome {k}") for k, g in enumerate(p))
+                for i, p in enumerate(_list(initial, where, "initial"))
+            ),
             history=tuple(
-                _fields(GenerationStats, row, f"{where}: field 'history' row {j}") for j, row in enumerate(history)
+                _fields(GenerationStats, row, f"{where}: field 'history' row {j}")
+                for j, row in enumerate(_list(top["history"], where, "history"))
             ),
             resolved_from=top["resolved_from"],
             provenance=top["provenance"],
@@ -136,9 +135,64 @@ class EvolutionState:
         )
 
     def write(self, folder: Path) -> None:
-        """checkpoint.json: the state and its digest, written whole or not at all."""
+        """checkpoint.json, the state and its digest, written whole; then every file made from it."""
         data = self.to_dict()
         rf.atomic_write_json(Path(folder) / rf.CHECKPOINT, {**data, "digest": state_digest(data)}, indent=None)
+        self.write_derived(Path(folder))
+
+    def write_derived(self, folder: Path) -> None:
+        """config.yaml, manifest.json and, once a generation is done, generations.csv and
+        each run's best.json; a summary.md that a shorter run left (the run was extended)
+        goes, as the end writes the new one."""
+        extended = [
+            f" Extended from {a} to {b} generations by resume."
+            for a, b in (s["generations"] for s in self.sessions if "generations" in s)
+        ]
+        header = f"# Resolved from {self.resolved_from}; this file is what the run used.{''.join(extended)}"
+        rf.write_config(folder, self.config, header)
+        rf.atomic_write_json(folder / rf.MANIFEST, self.manifest())
+        if self.history:
+            rf.atomic_write_text(folder / rf.GENERATIONS, rf.generations_csv(self.history, GenerationStats.COLUMNS))
+        for run in (r for r in self.runs if r.best is not None):
+            self.best_of_run(run).write(rf.best_path(folder, run.index))
+        if not self.complete:
+            (folder / rf.SUMMARY).unlink(missing_ok=True)
+
+    def manifest(self) -> dict:
+        """manifest.json: what the run is, the package versions, git commit and platform
+        of its first `evolve`, and every session."""
+        config = self.config
+        return {
+            "format": rf.RUN_FORMAT,
+            "experiment": config.name,
+            "robot": config.robot,
+            "seed": config.seed,
+            "runs": [{"run": i, "entropy": config.seed, "spawn_key": [i]} for i in range(config.runs)],
+            "evaluations_per_run": config.ga.evaluations,
+            "fgrn": config.fgrn.to_dict(),  # the FGRN rules that are options, as in config.yaml
+            **self.provenance,  # packages, git, platform
+            "sessions": list(self.sessions),  # the first `evolve`, then one per `resume`
+        }
+
+    def best_of_run(self, run: RunState) -> rf.BestOfRun:
+        """What run-NN/best.json records of `run` (its best individual so far)."""
+        config, best = self.config, run.best
+        return rf.BestOfRun(
+            experiment=config.name,
+            robot=config.robot,
+            run=run.index,
+            seed=config.seed,
+            velocity=best.velocity,
+            valid=best.valid,
+            born=best.born,
+            generations_done=self.generation,
+            generations=config.ga.generations,
+            trial=config.trial.to_dict(),
+            tilt_input=config.genome.tilt_input,
+            failed_modules=tuple(config.failed_modules),
+            fgrn=config.fgrn,
+            genome=best.genome,
+        )
 
     @classmethod
     def read(cls, folder: str | Path) -> EvolutionState:
@@ -152,12 +206,7 @@ class EvolutionState:
             raise rf.RunFolderError(
                 f"{folder}: not a run folder, or one made before its first write: {rf.CHECKPOINT} is missing"
             )
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise rf.RunFolderError(f"{path}: corrupt checkpoint, not valid JSON: {exc}") from None
-        if not isinstance(data, dict):
-            raise rf.RunFolderError(f"{path}: corrupt checkpoint: expected a JSON object")
+        data = rf.json_object(path, "checkpoint")
         if data.get("format") != STATE_FORMAT:
             older = data.get("format") == rf.RUN_FORMAT  # the checkpoint before the state was one file
             raise rf.RunFolderError(
@@ -289,12 +338,9 @@ def _fields(cls, data, where: str, nested: tuple[str, ...] = ()) -> dict:
     return {**check_fields(cls, scalars, where, error=rf.RunFolderError), **{k: data[k] for k in nested}}
 
 
-def _list(value, where: str, length: int | None = None, what: str = "") -> list:
-    if not isinstance(value, list) or (length is not None and len(value) != length):
-        count = len(value) if isinstance(value, list) else type(value).__name__
-        raise rf.RunFolderError(
-            f"{where} holds {count}" + (f" {what}, field 'config.{what}' says {length}" if what else "")
-        )
+def _list(value, where: str, name: str) -> list:
+    if not isinstance(value, list):
+        raise rf.RunFolderError(f"{where}: field {name!r} is {type(value).__name__}, expected a list")
     return value
 
 
@@ -326,14 +372,12 @@ def _generator(state: dict, where: str = "") -> np.random.Generator:
     return rng
 
 
-def _run_from_dict(data, index: int, where: str) -> RunState:
+def _run(data, where: str) -> RunState:
     values = _fields(_Run, data, where, ("rng", "best", "population"))
-    if values["run"] != index:
-        raise rf.RunFolderError(f"{where}: field 'run' is {values['run']}, expected {index}")
     _generator(values["rng"], where)
     population = tuple(
         _individual(d, f"{where} individual {k}")
-        for k, d in enumerate(_list(values["population"], f"{where}: field 'population'"))
+        for k, d in enumerate(_list(values["population"], where, "population"))
     )
     best = None if values["best"] is None else _individual(values["best"], f"{where} best")
-    return RunState(index, values["rng"], population, best, values["evaluations"], values["invalid"])
+    return RunState(values["run"], values["rng"], population, best, values["evaluations"], values["invalid"])

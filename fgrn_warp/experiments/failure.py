@@ -14,13 +14,11 @@ From the crawler run folders of Experiment 1:
    loss over all runs, then the first in the robot file).
 
 Everything lives in `OUT/experiment2-<digest>/` (digest of the arguments that define
-the experiment, the source folders by name, so the same command finds the same folder,
-also after the tree that holds them moved or was cloned elsewhere): `experiment2.json`
-(`fgrn_warp.experiments.record.Experiment2`, written whole after each step, its paths
-relative to the folder: the ablation, the selection, the child folders, each named
-before it is made, Table 3) and the child run folders. Re-running the same command
-reuses the recorded ablation and resumes the recorded child folders; it never starts
-over.
+the experiment, the sources by name, so the same command finds the same folder in any
+clone): `experiment2.json` (the state, `fgrn_warp.experiments.record.Experiment2`,
+written whole after each step: the ablation, the selection, the child folders, each
+named before it is made, Table 3) and the child run folders. Re-running the same
+command reuses the recorded ablation and resumes the recorded child folders.
 """
 
 from __future__ import annotations
@@ -72,13 +70,7 @@ class FailureSettings:
     select: str = SELECT_ARM_USERS  # SELECTIONS: the paper's rule, or every run
 
     def to_dict(self) -> dict:
-        data = {
-            "sources": list(self.sources),
-            "generations": self.generations,
-            "runs": self.runs,
-            "seed": self.seed,
-            "arm": self.arm,
-        }
+        data = {"sources": list(self.sources), **{k: getattr(self, k) for k in ("generations", "runs", "seed", "arm")}}
         if self.select != SELECT_ARM_USERS:  # the paper's rule keeps the records (and digests) made before it
             data["select"] = self.select
         return data
@@ -153,13 +145,13 @@ def select_runs(
     ablations: list[RunAblation], arm: str | None = None, select: str = SELECT_ARM_USERS
 ) -> tuple[float, list[RunAblation], dict[str, str]]:
     """The average intact velocity of all runs, the "mainly arms" runs above it (every
-    run with `select="all"`), and each one's arm to disable (keyed by "folder#run")."""
+    run with `select="all"`), and each one's arm to disable (keyed by (folder, run))."""
     average = float(np.mean([a.intact for a in ablations]))
     if select == SELECT_ALL:
         selected = list(ablations)
     else:
         selected = [a for a in ablations if a.classification.label == MAINLY_ARMS and a.intact > average]
-    arms = {run_key(a): arm or a.classification.important_arm for a in selected}
+    arms = {(a.folder, a.run): arm or a.classification.important_arm for a in selected}
     return average, selected, arms
 
 
@@ -172,10 +164,6 @@ def scratch_arm(
     count = Counter(arms.values())
     loss = {n: sum(max(0.0, a.intact - a.frozen[n]) for a in ablations) for n in robot_arms}
     return max(robot_arms, key=lambda n: (count[n], loss[n], -robot_arms.index(n)))
-
-
-def run_key(a: RunAblation) -> str:
-    return f"{a.folder}#{a.run}"
 
 
 # ---- the child run folders -----------------------------------------------------------------
@@ -195,7 +183,7 @@ def plan_children(
         {"kind": "continuation", "source": str(s.folder), "arm": arm, "runs": runs}
         for s in sources
         for arm in s.roles.arms
-        if (runs := [a.run for a in selected if a.folder == str(s.folder) and arms[run_key(a)] == arm])
+        if (runs := [a.run for a in selected if a.folder == str(s.folder) and arms[(a.folder, a.run)] == arm])
     ]
     if settings.runs:
         seed = settings.seed if settings.seed is not None else sources[0].config.seed + 1
@@ -245,13 +233,11 @@ def run_failure(
     argv: list[str] | None = None,
     listeners: Sequence[Listener] = (Checkpointer(),),
 ) -> Path:
-    """Do (or continue) the whole experiment; returns the experiment folder. Every check
-    comes before the first write; `stop_after` stops each child run folder after that
-    generation (running the same call again continues). `evaluator_for(config)` builds
-    the evaluator of a config (default: the episode evaluator). Each child evolution
-    runs with `listeners` (fgrn_warp.evo.listeners; the command line adds the run
-    report), and with `progress(evolution)`, a context manager that is a listener too
-    (the `evolve` command's display), where given."""
+    """Do (or continue) the whole experiment; returns its folder. Every check comes before
+    the first write; `stop_after` stops each child run after that generation (the same
+    call continues). `evaluator_for(config)` builds an evaluator (default: the episode's);
+    each child evolution runs with `listeners` and, where given, `progress(evolution)`,
+    a context manager that is a listener too (the `evolve` command's display)."""
     evaluator_for = evaluator_for or make_evaluator
     sources = check_sources(settings)
     by_name = {s.folder.name: s for s in sources}
@@ -268,7 +254,7 @@ def run_failure(
             selection_rule=SELECTIONS[settings.select],
             ablation=tuple(a.to_dict() for a in ablations),
             average=average,
-            selected=tuple({"folder": a.folder, "run": a.run, "arm": arms[run_key(a)]} for a in selected),
+            selected=tuple({"folder": a.folder, "run": a.run, "arm": arms[(a.folder, a.run)]} for a in selected),
             children=tuple(plan_children(sources, selected, arms, scratch, settings, device)),
         )
         folder.mkdir(parents=True, exist_ok=True)
@@ -280,7 +266,7 @@ def run_failure(
             + (f"from scratch with {scratch} failed" if settings.runs else "none from scratch (--runs 0)")
         )
     else:
-        check_recorded(record, settings, by_name, path)
+        check_recorded(record, by_name, path)
         log(f"experiment 2 folder: {folder} (continuing)")
 
     complete = True
@@ -299,7 +285,7 @@ def run_failure(
     if not complete:
         log(f"stopped; run the same command again to continue ({path})")
     elif record.results is None:
-        record = replace(record, results=final_results(record, folder, by_name, device, evaluator_for))
+        record = replace(record, results=final_results(record, folder, device, evaluator_for))
         record = replace(record, table3=table3_numbers(record.to_dict()))
         rf.atomic_write_json(path, record.to_file(folder))
     return folder
@@ -308,8 +294,7 @@ def run_failure(
 def child_evolution(
     folder: Path, child: dict, by_name: dict, settings: FailureSettings, device, evaluator_for, argv
 ) -> Evolution | None:
-    """A child run folder's Evolution: begun where it has no state yet, else resumed;
-    None where it is complete with its report."""
+    """A child's Evolution: begun where it has no state yet, else resumed; None once reported."""
     child_folder = folder / child["folder"]
     if not (child_folder / rf.CHECKPOINT).is_file():  # named in the record, never begun
         config = child_config(child, by_name, settings, device)
@@ -322,16 +307,9 @@ def child_evolution(
         raise ExperimentError(f"{folder / STATE}: child run folder {child['folder']}: {exc}") from None
 
 
-def check_recorded(record: Experiment2, settings: FailureSettings, by_name: dict[str, BestControllers], path: Path):
-    """The record is of these settings (the sources by name: the same wherever the tree
-    is), and the source folders' best controllers are those its ablation measured (a
+def check_recorded(record: Experiment2, by_name: dict[str, BestControllers], path: Path) -> None:
+    """The source folders' best controllers are those the record's ablation measured (a
     source resumed or extended since has other bests: the record is stale)."""
-    try:
-        before = FailureSettings(**{**record.settings, "sources": tuple(record.settings["sources"])})
-    except (TypeError, KeyError):
-        before = None
-    if before is None or before.identity() != settings.identity():
-        raise ExperimentError(f"{path}: recorded for other settings ({record.settings}); use another --out")
     for entry in record.ablation:
         source = by_name.get(Path(entry["folder"]).name)
         now = None if source is None or entry["run"] >= len(source.recorded) else source.recorded[entry["run"]]
@@ -342,49 +320,28 @@ def check_recorded(record: Experiment2, settings: FailureSettings, by_name: dict
             )
 
 
-def final_results(
-    record: Experiment2, folder: Path, by_name: dict[str, BestControllers], device: str | None, evaluator_for
-) -> dict:
+def final_results(record: Experiment2, folder: Path, device: str | None, evaluator_for) -> dict:
     """Each continuation run's new best controller broken and repaired (one batch per
     simulator settings), and the scratch runs' best velocities (evaluated broken)."""
     groups: dict[str, list] = {}
-    for child in record.children:
-        if child["kind"] != "continuation":
-            continue
+    for child in (c for c in record.children if c["kind"] == "continuation"):
         best = read_best_controllers(folder / child["folder"])
         config = best.config if device is None else replace(best.config, device=device)
-        key = json.dumps(
-            [config.robot, config.simulation, config.trial.to_dict(), config.genome.tilt_input, config.device],
-            sort_keys=True,
-        )
-        groups.setdefault(key, []).append((child, best, config))
+        key = [config.robot, config.simulation, config.trial.to_dict(), config.genome.tilt_input, config.device]
+        groups.setdefault(json.dumps(key, sort_keys=True), []).append((child, best, config))
     continued = []
     for group in groups.values():
         evaluator = evaluator_for(replace(group[0][2], failed_modules=()))
-        repaired = [replace(best, config=replace(best.config, failed_modules=())) for _, best, _ in group]
-        items = [(best, run, ()) for _, best, _ in group for run in range(best.config.runs)]
-        items += [(r, run, ()) for r in repaired for run in range(r.config.runs)]
-        outcomes = masked_batch(items, evaluator)
-        half = len(items) // 2
-        k = 0
-        for child, best, _ in group:
-            for run in range(best.config.runs):
-                continued.append(
-                    {
-                        "folder": child["folder"],
-                        "source": child["source"],
-                        "source_run": child["runs"][run],
-                        "run": run,
-                        "arm": child["arm"],
-                        "recorded": best.recorded[run],
-                        "broken": outcomes[k][0],
-                        "repaired": outcomes[half + k][0],
-                        "invalid": {
-                            n: why for n, (_, why) in (("broken", outcomes[k]), ("repaired", outcomes[half + k])) if why
-                        },
-                    }
-                )
-                k += 1
+        bests = [best for _, best, _ in group]
+        repaired = [replace(best, config=replace(best.config, failed_modules=())) for best in bests]
+        outcomes = masked_batch([(b, run, ()) for b in bests + repaired for run in range(b.config.runs)], evaluator)
+        runs = [(child, best, run) for child, best, _ in group for run in range(best.config.runs)]
+        for (child, best, run), broken, fixed in zip(runs, outcomes, outcomes[len(runs) :]):
+            continued.append(
+                {"folder": child["folder"], "source": child["source"], "source_run": child["runs"][run], "run": run}
+                | {"arm": child["arm"], "recorded": best.recorded[run], "broken": broken[0], "repaired": fixed[0]}
+                | {"invalid": {n: why for n, (_, why) in (("broken", broken), ("repaired", fixed)) if why}}
+            )
     scratch = next((c for c in record.children if c["kind"] == "scratch"), None)
     if scratch is not None:
         best = read_best_controllers(folder / scratch["folder"])

@@ -14,7 +14,6 @@ its derived files made again.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 from dataclasses import fields
@@ -22,7 +21,7 @@ from pathlib import Path
 
 from fgrn_warp.config import ConfigError, ExperimentConfig, recorded_simulation
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.evo.evolution import source_populations, write_folder
+from fgrn_warp.evo.evolution import source_populations
 from fgrn_warp.evo.state import STATE_FORMAT, EvolutionState, new_state
 from fgrn_warp.experiments.record import (
     FORMAT,
@@ -75,7 +74,7 @@ def relocated(text: str, folder: Path) -> str:
 def _plan_run_folder(folder: Path):
     """What converting `folder` writes, as a function; nothing is written here."""
     path = folder / rf.CHECKPOINT
-    old = _json(path) if path.is_file() else None
+    old = rf.json_object(path, path.name) if path.is_file() else None
     if old is not None and old.get("format") == STATE_FORMAT:
         state = EvolutionState.read(folder)
         return lambda: _write(folder, state, f"{folder}: in today's format already; its derived files made again")
@@ -134,19 +133,9 @@ def _plan_run_folder(folder: Path):
 
 
 def _write(folder: Path, state: EvolutionState, line: str) -> str:
-    write_folder(folder, state)
+    state.write(folder)
     (folder / INITIAL_POPULATION).unlink(missing_ok=True)
     return line
-
-
-def _json(path: Path) -> dict:
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise rf.RunFolderError(f"{path}: not valid JSON: {exc}") from None
-    if not isinstance(data, dict):
-        raise rf.RunFolderError(f"{path}: expected a JSON object")
-    return data
 
 
 def _checkpoint_config(old: dict, config: ExperimentConfig, path: Path) -> ExperimentConfig:
@@ -183,7 +172,7 @@ def _initial_populations(folder: Path, config: ExperimentConfig):
     path = folder / INITIAL_POPULATION
     if not path.is_file():
         return source_populations(config)
-    runs = _json(path).get("runs")
+    runs = rf.json_object(path, path.name).get("runs")
     try:
         return [
             [Genome.from_dict(g, source=f"{path}: run {i} genome {k}") for k, g in enumerate(p)]
@@ -196,7 +185,7 @@ def _initial_populations(folder: Path, config: ExperimentConfig):
 def _plan_experiment2(folder: Path):
     """Experiment 2's record with its paths relative, and each child run folder there."""
     path = folder / STATE
-    data = _json(path)
+    data = rf.json_object(path, path.name)
     if data.get("format") == FORMAT:
         record = Experiment2.read(folder)
     elif data.get("format") != OLD_FORMAT:
