@@ -29,6 +29,7 @@ from fgrn_warp.errors import FgrnError
 from fgrn_warp.evaluation import EvaluationResult, check_result, start_evaluation
 from fgrn_warp.evo.evolution import Evolution
 from fgrn_warp.evo.listeners import Listener, notify_finished, notify_generation
+from fgrn_warp.evo.state import accept, propose
 
 # What must agree for evolutions to share one episode (the robot and its trial).
 SHARED_FIELDS = ("robot", "device", "failed_modules", "trial", "simulation", "genome")
@@ -70,21 +71,21 @@ def run_cohort(
         active = [e for e in evolutions if not e.complete and (stop_after is None or e.generation <= stop_after)]
         if not active:
             break
-        proposals = [e.propose() for e in active]
+        proposals = [propose(e.state) for e in active]
         genomes, options = [], []
-        for e, batches in zip(active, proposals):
-            flat = [g for batch in batches for g in batch]
-            genomes += flat
-            options += [e.config.fgrn] * len(flat)
+        for e, proposal in zip(active, proposals):
+            genomes += proposal.genomes
+            options += [e.config.fgrn] * len(proposal.genomes)
         started = time.perf_counter()
         result = check_result(evaluator.evaluate(genomes, options=options), len(genomes), evaluator)
         elapsed = time.perf_counter() - started
         offset = 0
-        for e, batches in zip(active, proposals):
-            n = sum(len(b) for b in batches)
+        for e, proposal in zip(active, proposals):
+            n = len(proposal.genomes)
             part = _slice(result, offset, offset + n)
             offset += n
-            notify_generation(listeners, e, e.accept(batches, part, elapsed * n / len(genomes)))
+            e.state, stats = accept(e.state, proposal, part, elapsed * n / len(genomes))
+            notify_generation(listeners, e, stats)
             if e.complete:
                 notify_finished(listeners, e)
     return evolutions
@@ -116,12 +117,12 @@ def run_side_by_side(
         started = time.perf_counter()
         pending = []
         for e in active:
-            batches = e.propose()
-            genomes = [g for batch in batches for g in batch]
-            pending.append((e, batches, len(genomes), start_evaluation(e.evaluator, genomes)))
-        for e, batches, n, job in pending:
-            result = check_result(job.result(), n, e.evaluator)
-            notify_generation(listeners, e, e.accept(batches, result, time.perf_counter() - started))
+            proposal = propose(e.state)
+            pending.append((e, proposal, start_evaluation(e.evaluator, proposal.genomes)))
+        for e, proposal, job in pending:
+            result = check_result(job.result(), len(proposal.genomes), e.evaluator)
+            e.state, stats = accept(e.state, proposal, result, time.perf_counter() - started)
+            notify_generation(listeners, e, stats)
             if e.complete:
                 notify_finished(listeners, e)
     return evolutions

@@ -4,17 +4,19 @@ composes its reporters).
 `Evolution.run()` only evolves: it yields each generation's stats and writes nothing.
 `drive(evolution, listeners)` runs it and tells each listener of every generation
 (`generation`) and of the end (`finished`, once the last generation is done). The
-command line composes the listeners: `Checkpointer` (the run folder: checkpoint,
-generations.csv, best files, manifest), a progress display (`fgrn_warp.evo.progress`),
+command line composes the listeners: `Checkpointer` (the run folder: the state and
+the files derived from it), a progress display (`fgrn_warp.evo.progress`),
 the run's report (`fgrn_warp.report.run_report.RunReport`) and the champion's media
 (`fgrn_warp.replay.champion.ChampionMedia`). Without a `Checkpointer` nothing is saved.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterable
+from dataclasses import replace
 
-from fgrn_warp.evo.evolution import Evolution, save
+from fgrn_warp.evo.evolution import Evolution
 from fgrn_warp.evo.ga import GenerationStats
 
 
@@ -29,11 +31,22 @@ class Listener:
 
 
 class Checkpointer(Listener):
-    """The run folder after each generation: checkpoint first, then the files derived
-    from it (generations.csv, run-NN/best.json) and the manifest's wall time."""
+    """The run folder after each generation: the state (checkpoint.json, with this
+    sitting's progress in its session) first, then the files made from it; at the end
+    those again, for the report that reads them (a folder resumed complete may have lost
+    them to a crash after its last checkpoint)."""
 
     def generation(self, evolution: Evolution, stats: list[GenerationStats]) -> None:
-        save(evolution)
+        state = evolution.state
+        if state.sessions:
+            wall = round(time.monotonic() - evolution.began, 3)
+            last = {**state.sessions[-1], "end_generation": state.generation, "wall_s": wall}
+            state = replace(state, sessions=(*state.sessions[:-1], last))
+        evolution.state = state
+        state.write(evolution.folder)
+
+    def finished(self, evolution: Evolution) -> None:
+        evolution.state.write_derived(evolution.folder)
 
 
 def notify_generation(listeners: Iterable[Listener], evolution: Evolution, stats: list[GenerationStats]) -> None:

@@ -1,18 +1,14 @@
 """A run folder: the self-describing record of one `evolve` invocation (docs/runs.md).
 
     runs/<name>-<YYYYmmdd-HHMMSS>-s<seed>/
-      config.yaml        the resolved experiment config (fgrn-experiment/1)
-      manifest.json      versions, device, git commit, seeds, command lines (fgrn-run/1)
-      checkpoint.json    the whole GA state after the last finished generation
-      generations.csv    one row per generation and run (derived from the checkpoint)
-      run-00/best.json   best individual of run 0 so far (genome in fgrn-genome/1)
+      checkpoint.json    the state, the truth (fgrn_warp.evo.state): config, RNG states, populations, sessions
+      config.yaml, manifest.json, generations.csv, run-NN/best.json   made from it (`write_derived`)
       fig7.png, summary.md   written when the last generation is done
       reevaluated.json   each run's best re-evaluated alone on the CPU (`reevaluate`)
-      initial_population.json   generation 0, when the config continues another folder
 
-Every file is written whole to a temporary file and moved into place with
-`os.replace`, so a reader (or a crash) never sees half a file. The checkpoint is
-the truth; the CSV and the best files are rewritten from it on resume.
+Every file is written whole to a temporary file and moved into place with `os.replace`,
+so a reader (or a crash) never sees half a file. Paths inside the records are relative
+to the folder that holds them (`portable`): a committed folder reads the same from any clone.
 """
 
 from __future__ import annotations
@@ -24,6 +20,7 @@ import json
 import math
 import os
 import platform
+import re
 import subprocess
 import sys
 import time
@@ -37,15 +34,15 @@ from fgrn_warp.config import ConfigError, ExperimentConfig, read_config_mapping,
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.files import asset_dir
 
-RUN_FORMAT = "fgrn-run/1"
+RUN_FORMAT = "fgrn-run/1"  # of manifest.json and best.json (the state has its own: fgrn_warp.evo.state)
 CONFIG = "config.yaml"
 MANIFEST = "manifest.json"
 CHECKPOINT = "checkpoint.json"
 GENERATIONS = "generations.csv"
 FIGURE = "fig7.png"
 SUMMARY = "summary.md"
-INITIAL_POPULATION = "initial_population.json"  # only when continuing another run folder
 REEVALUATED = "reevaluated.json"  # written by `reevaluate`, not by evolution
 REEVALUATION_FORMAT = "fgrn-reevaluation/1"
 PACKAGES = ("fgrn_warp", "numpy", "warp-lang", "newton", "mujoco", "mujoco-warp", "pyyaml", "matplotlib", "rich")
@@ -75,13 +72,8 @@ def best_path(folder: Path, run: int) -> Path:
 
 def best_paths(folder: Path) -> list[tuple[int, Path]]:
     """(run, path) of every run-NN/best.json present in `folder`, by run."""
-    out = []
-    for path in Path(folder).glob("run-*/best.json"):
-        try:
-            out.append((int(path.parent.name.split("-", 1)[1]), path))
-        except ValueError:
-            continue
-    return sorted(out)
+    found = ((path.parent.name.split("-", 1)[1], path) for path in Path(folder).glob("run-*/best.json"))
+    return sorted((int(run), path) for run, path in found if run.isdigit())
 
 
 @dataclass(frozen=True)
@@ -125,25 +117,11 @@ class BestOfRun:
 
     def to_dict(self) -> dict:
         """Metadata first, then the genome (`fgrn_warp.fgrn.genome.load_genome` reads it)."""
-        return {
-            "kind": self.KIND,
-            "run_format": RUN_FORMAT,
-            "experiment": self.experiment,
-            "robot": self.robot,
-            "run": self.run,
-            "seed": self.seed,
-            "spawn_key": [self.run],
-            "velocity": self.velocity,
-            "valid": self.valid,
-            "born": self.born,
-            "generations_done": self.generations_done,
-            "generations": self.generations,
-            "trial": dict(self.trial),
-            "tilt_input": self.tilt_input,
-            "failed_modules": list(self.failed_modules),
-            "fgrn": self.fgrn.to_dict(),
-            "genome": self.genome.to_dict(),
-        }
+        data = {"kind": self.KIND, "run_format": RUN_FORMAT}
+        data |= {k: getattr(self, k) for k in ("experiment", "robot", "run", "seed")} | {"spawn_key": [self.run]}
+        data |= {k: getattr(self, k) for k in ("velocity", "valid", "born", "generations_done", "generations")}
+        data |= {"trial": dict(self.trial), "tilt_input": self.tilt_input, "failed_modules": list(self.failed_modules)}
+        return data | {"fgrn": self.fgrn.to_dict(), "genome": self.genome.to_dict()}
 
     def write(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -156,12 +134,7 @@ class BestOfRun:
         path = Path(path)
         if not path.is_file():
             raise RunFolderError(f"{path}: missing best-of-run file")
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise RunFolderError(f"{path}: unreadable best-of-run file: {exc}") from None
-        if not isinstance(data, dict):
-            raise RunFolderError(f"{path}: corrupt best-of-run file: expected a JSON object")
+        data = json_object(path, "best-of-run file")
         missing = [key for key in cls.REQUIRED if key not in data]
         if missing:
             raise RunFolderError(f"{path}: corrupt best-of-run file: field(s) {missing} missing")
@@ -215,13 +188,8 @@ class Reevaluation:
     RUN_KEYS = ("run", "genome_sha256", "recorded", "velocity", "valid", "reason")
 
     def to_dict(self) -> dict:
-        return {
-            "format": REEVALUATION_FORMAT,
-            "device": self.device,
-            "backend": self.backend,
-            "created": self.created,
-            "runs": [dict(r) for r in self.runs],
-        }
+        fields = {k: getattr(self, k) for k in ("device", "backend", "created")}
+        return {"format": REEVALUATION_FORMAT, **fields, "runs": [dict(r) for r in self.runs]}
 
     def write(self, folder: Path) -> None:
         atomic_write_json(Path(folder) / REEVALUATED, self.to_dict())
@@ -232,12 +200,8 @@ class Reevaluation:
         path = Path(folder) / REEVALUATED
         if not path.is_file():
             return None
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise RunFolderError(f"{path}: unreadable re-evaluation record: {exc}") from None
-        if not isinstance(data, dict) or data.get("format") != REEVALUATION_FORMAT:
-            data = data if isinstance(data, dict) else {}
+        data = json_object(path, "re-evaluation record")
+        if data.get("format") != REEVALUATION_FORMAT:
             raise RunFolderError(f"{path}: format {data.get('format')!r}, expected {REEVALUATION_FORMAT!r}")
         try:
             runs = tuple({k: r[k] for k in cls.RUN_KEYS} for r in data["runs"])
@@ -293,7 +257,27 @@ def read_config(folder: Path) -> ExperimentConfig:
         raise RunFolderError(f"{exc} (a corrupt run folder, or one written by another version)") from None
 
 
-# ---- manifest.json ----------------------------------------------------------------------
+# ---- what the records say of the machine, relative to the folder --------------------------
+
+# An absolute path inside a text (not a ratio such as 1/3 or a unit such as m/s).
+ABSOLUTE_PATH = re.compile(r"(?<![\w./~-])/[\w.@+~-]+(?:/[\w.@+~-]+)*")
+
+
+def portable(text: str, folder: Path) -> str:
+    """`text` with every absolute path in it made relative: a file of the package (its
+    code or its assets) by its place there, `assets/experiments/crawler.yaml`, any other
+    path relative to `folder`."""
+    roots = (
+        (asset_dir("experiments").parent, "assets"),
+        (Path(str(resources.files("fgrn_warp"))).resolve(), "fgrn_warp"),
+    )
+
+    def relative(match) -> str:
+        path = Path(match.group(0)).resolve()
+        inside = next((f"{name}/{path.relative_to(root)}" for root, name in roots if path.is_relative_to(root)), None)
+        return inside or os.path.relpath(path, Path(folder).resolve())
+
+    return ABSOLUTE_PATH.sub(relative, text)
 
 
 def package_versions() -> dict[str, str | None]:
@@ -310,22 +294,22 @@ def package_versions() -> dict[str, str | None]:
     return versions
 
 
+def provenance() -> dict:
+    """What the manifest records of the code and machine that made a run folder."""
+    return {"packages": package_versions(), "git": git_commit(), "platform": platform.platform()}
+
+
 def git_commit() -> dict:
     """The commit of the fgrn_warp checkout and whether it had uncommitted changes; none
     for a package installed from a wheel (its folder is no checkout's top-level package)."""
     package = Path(str(resources.files("fgrn_warp"))).resolve()  # in a checkout or in site-packages
+
+    def git(*args):
+        return subprocess.run(["git", *args], cwd=package, capture_output=True, text=True, timeout=10)
+
     try:
-        top = subprocess.run(
-            ["git", "rev-parse", "--show-toplevel"], cwd=package, capture_output=True, text=True, timeout=10
-        )
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=package, capture_output=True, text=True, timeout=10)
-        status = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=package,
-            capture_output=True,
-            text=True,
-            timeout=10,
-        )
+        queries = ("rev-parse --show-toplevel", "rev-parse HEAD", "status --porcelain --untracked-files=no")
+        top, commit, status = (git(*query.split()) for query in queries)
     except (OSError, subprocess.TimeoutExpired):
         commit = None
     if commit is None or commit.returncode != 0 or Path(top.stdout.strip()).resolve() != package.parent:
@@ -335,13 +319,12 @@ def git_commit() -> dict:
     return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip())}
 
 
-def session_record(device_name: str, start_generation: int, argv: list[str] | None) -> dict:
-    """One `evolve` or `resume`: its command line, its package versions (a resume may run
-    on another stack than the first evolve, whose versions the manifest's `packages` are),
-    device, first generation, host. Older manifests' sessions lack `packages`; none reads it."""
+def session_record(device_name: str, start_generation: int, argv: list[str] | None, folder: Path) -> dict:
+    """One `evolve` or `resume`: its command line (paths relative to `folder`), package
+    versions (a resume may run on another stack than the first evolve), device, host."""
     return {
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
-        "command": list(sys.argv if argv is None else argv),
+        "command": [portable(arg, folder) for arg in (sys.argv if argv is None else argv)],
         "packages": package_versions(),
         "device": device_name,
         "start_generation": start_generation,
@@ -349,46 +332,21 @@ def session_record(device_name: str, start_generation: int, argv: list[str] | No
     }
 
 
-def new_manifest(config: ExperimentConfig, seeds: list[dict], sessions: list[dict]) -> dict:
-    return {
-        "format": RUN_FORMAT,
-        "experiment": config.name,
-        "robot": config.robot,
-        "seed": config.seed,
-        "runs": seeds,
-        "evaluations_per_run": config.ga.evaluations,
-        "fgrn": config.fgrn.to_dict(),  # the FGRN rules that are options, as in config.yaml
-        "packages": package_versions(),
-        "git": git_commit(),
-        "platform": platform.platform(),
-        "sessions": sessions,  # the first `evolve`, then one per `resume`
-    }
-
-
-def record_session_progress(folder: Path, generation: int, wall_s: float) -> None:
-    """The manifest's last session: generations done and wall time so far (s)."""
-    path = folder / MANIFEST
+def json_object(path: Path, what: str) -> dict:
+    """A JSON file's object; a file that is none is a RunFolderError naming it and `what` it is."""
     try:
-        manifest = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return  # the manifest is written at the start; a folder without one is not ours to mend
-    session = (manifest.get("sessions") or [None])[-1]
-    if not isinstance(session, dict):
-        return
-    session["end_generation"] = generation
-    session["wall_s"] = round(wall_s, 3)
-    atomic_write_json(path, manifest)
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunFolderError(f"{path}: unreadable {what}, not valid JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise RunFolderError(f"{path}: corrupt {what}: expected a JSON object")
+    return data
 
 
 def read_json(path: Path, what: str) -> dict:
     if not path.is_file():
         raise RunFolderError(f"{path.parent}: incomplete run folder: {path.name} ({what}) is missing")
-    try:
-        data = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise RunFolderError(f"{path}: corrupt {what}, not valid JSON: {exc}") from None
-    if not isinstance(data, dict):
-        raise RunFolderError(f"{path}: corrupt {what}: expected a JSON object")
+    data = json_object(path, what)
     if data.get("format") != RUN_FORMAT:
         raise RunFolderError(
             f"{path}: {what} has format {data.get('format')!r}; this fgrn_warp reads {RUN_FORMAT!r} "
