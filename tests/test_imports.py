@@ -32,8 +32,7 @@ ALLOWED = {
     "fgrn_warp.devices": ("fgrn_warp.errors",),
     "fgrn_warp.evaluation": BASE,
     "fgrn_warp.fgrn": BASE,
-    # The Newton assembly reads the physics settings (sim.config, a plain dataclass).
-    "fgrn_warp.robot": (*BASE, "fgrn_warp.sim.config"),
+    "fgrn_warp.robot": BASE,
     "fgrn_warp.sim": (*BASE, "fgrn_warp.fgrn", "fgrn_warp.robot", "fgrn_warp.evaluation"),
     "fgrn_warp.config": (
         *BASE,

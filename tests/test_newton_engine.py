@@ -143,12 +143,19 @@ def test_engine_settings_belong_to_their_engine():
 def test_newton_contacts_give_every_pair_mujocos_friction():
     # Newton's own solvers average the two shapes' friction where MuJoCo takes the larger.
     cfg = FEATHERSTONE
-    tyre, shell = tyre_mu(cfg), cfg.friction
+    tyre, shell = tyre_mu(cfg.robot_model()), cfg.friction
     floor = min(cfg.friction, cfg.tyre_friction)
     assert (tyre + floor) / 2 == pytest.approx(cfg.tyre_friction)
     assert (tyre + shell) / 2 == pytest.approx(max(cfg.tyre_friction, cfg.friction))
-    model, _ = build_model(analyse(load_robot("two_wheeler")), 1, cfg, device="cpu")
+    model, _ = build_model(analyse(load_robot("two_wheeler")), 1, cfg.robot_model(), device="cpu")
     ke = model.shape_material_ke.numpy()
     assert np.all(ke == pytest.approx(cfg.contact_ke))
-    mujoco_model, _ = build_model(analyse(load_robot("two_wheeler")), 1, SimConfig(), device="cpu")
+    mujoco_model, _ = build_model(analyse(load_robot("two_wheeler")), 1, SimConfig().robot_model(), device="cpu")
     assert not np.any(mujoco_model.shape_material_ke.numpy() == pytest.approx(cfg.contact_ke))
+
+
+def test_the_robot_model_takes_its_settings_from_the_simulation_config():
+    # robot/ never imports sim/: SimConfig hands the Newton model its settings as a robot-side dataclass.
+    mujoco, newton = SimConfig(tyre_width=0.008, servo_kp=25.0).robot_model(), FEATHERSTONE.robot_model()
+    assert (mujoco.tyre_width, mujoco.servo_kp, mujoco.penalty, mujoco.mean_friction) == (0.008, 25.0, None, False)
+    assert newton.mean_friction and newton.penalty.ke == FEATHERSTONE.contact_ke

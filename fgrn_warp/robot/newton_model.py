@@ -15,8 +15,8 @@ import newton
 import numpy as np
 import warp as wp
 
+from fgrn_warp.robot.model_config import RobotModelConfig
 from fgrn_warp.robot.morphology import NORTH, Morphology, quat_to_matrix
-from fgrn_warp.sim.config import SimConfig
 
 PLACEMENT_CLEARANCE = 1e-3  # m, lowest hull point above the ground at assembly
 
@@ -103,25 +103,25 @@ class RobotLayout:
     hull_vertices: int  # vertices of one hemisphere hull
 
 
-def penalty_material(cfg: SimConfig) -> dict:
+def penalty_material(cfg: RobotModelConfig) -> dict:
     """The ShapeConfig contact stiffness, damping and friction slope of Newton's own
     solvers (the newton_* backends); none for MuJoCo, whose models keep Newton's defaults."""
-    if cfg.backend.is_mujoco:
+    if cfg.penalty is None:
         return {}
-    return {"ke": cfg.contact_ke, "kd": cfg.contact_kd, "kf": cfg.contact_kf}
+    return {"ke": cfg.penalty.ke, "kd": cfg.penalty.kd, "kf": cfg.penalty.kf}
 
 
-def tyre_mu(cfg: SimConfig) -> float:
+def tyre_mu(cfg: RobotModelConfig) -> float:
     """The tyre's shape friction. MuJoCo gives a contact the larger friction of its two
     geoms; Newton's own solvers their mean. With the floor at the shell's value, a tyre
     of 2 tyre_friction - friction gives every pair MuJoCo's value: shell-floor and
     shell-shell `friction`, tyre-floor and tyre-shell `tyre_friction`."""
-    if cfg.backend.is_mujoco:
+    if not cfg.mean_friction:
         return cfg.tyre_friction
     return 2.0 * cfg.tyre_friction - min(cfg.friction, cfg.tyre_friction)
 
 
-def build_robot(morph: Morphology, cfg: SimConfig) -> tuple[newton.ModelBuilder, RobotLayout]:
+def build_robot(morph: Morphology, cfg: RobotModelConfig) -> tuple[newton.ModelBuilder, RobotLayout]:
     """A ModelBuilder holding one robot resting on z = 0 (ground not included)."""
     spec = morph.spec
     b = newton.ModelBuilder()
@@ -299,7 +299,7 @@ def robot_offsets(n_robots: int) -> np.ndarray:
 
 
 def build_model(
-    morph: Morphology, n_robots: int, cfg: SimConfig, device=None, separate_worlds: bool = True
+    morph: Morphology, n_robots: int, cfg: RobotModelConfig, device=None, separate_worlds: bool = True
 ) -> tuple[newton.Model, RobotLayout]:
     """Finalised Newton model with `n_robots` copies of the robot on one ground plane.
 

@@ -18,6 +18,7 @@ from pathlib import Path
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.fields import check_fields, is_finite_number
 from fgrn_warp.files import parse_yaml, read_text
+from fgrn_warp.robot.model_config import PenaltyContact, RobotModelConfig
 from fgrn_warp.sim.trial import Trial
 
 # The trial's timing under the names the simulation section had before the trial held
@@ -194,6 +195,26 @@ class SimConfig:
                 f"{source}: field {f.name!r} is a {engine} setting, which backend {str(self.backend)!r} does not "
                 f"support; its own settings: {', '.join(supported)} (backends: {', '.join(b.value for b in Backend)})"
             )
+
+    def robot_model(self) -> RobotModelConfig:
+        """What the robot's Newton model is built with (`fgrn_warp.robot.newton_model`):
+        its materials, tyre, hull and servo gains, and how this backend's solver
+        combines frictions and models contacts."""
+        mujoco = self.backend.is_mujoco
+        return RobotModelConfig(
+            friction=self.friction,
+            tyre_friction=self.tyre_friction,
+            mean_friction=not mujoco,
+            penalty=None if mujoco else PenaltyContact(self.contact_ke, self.contact_kd, self.contact_kf),
+            contact_gap=self.contact_gap,
+            tyre=self.tyre,
+            tyre_width=self.tyre_width,
+            hull_rings=self.hull_rings,
+            hull_segments=self.hull_segments,
+            servo_kp=self.servo_kp,
+            servo_kd=self.servo_kd,
+            armature=self.armature,
+        )
 
     def to_dict(self) -> dict:
         """Every field of this backend's engine and of all engines, as a config file

@@ -185,7 +185,7 @@ class RobotWorlds(ABC):
         self.device = wp.get_device(device)
         with wp.ScopedDevice(self.device):
             self.model, self.layout = build_model(
-                morph, self.n_worlds, self.cfg, device=self.device, separate_worlds=self.separate_worlds
+                morph, self.n_worlds, self.cfg.robot_model(), device=self.device, separate_worlds=self.separate_worlds
             )
             lay: RobotLayout = self.layout
             self.bodies_per_world = lay.n_bodies
@@ -489,7 +489,7 @@ class MujocoBatchWorlds(RobotWorlds):
         threads = mujoco_batch.available_cores() if threads is None else threads
         w, m = self.n_worlds, self.n_modules
         with wp.ScopedDevice(self.device):
-            self.model, self.layout = build_model(morph, 1, self.cfg, device=self.device)
+            self.model, self.layout = build_model(morph, 1, self.cfg.robot_model(), device=self.device)
             self.bodies_per_world = self.layout.n_bodies
             self.solver = self._solver()
             self.commands = wp.zeros((w, m), dtype=wp.int32)
