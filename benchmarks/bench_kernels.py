@@ -24,6 +24,7 @@ import warp as wp
 from fgrn_warp.devices import device_description, init_warp
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn import kernels as K
+from fgrn_warp.fgrn import types as T
 from fgrn_warp.fgrn.reference import ReferenceCell, rasterise
 from fgrn_warp.sim.testing import bytes_per_cell_tick
 
@@ -82,10 +83,10 @@ def bench_kernels(device: str, sizes: list[int]) -> list[dict]:
     rows = []
     for n in sizes:
         genomes, owner, inputs = make_batch(n)
-        batch = K.GenomeBatch.from_genomes(genomes, device=device)
+        batch = K.put_genomes(genomes, device=device)
         proteins = batch.n_genomes * batch.max_genes * 2
         raster_s = timed(partial(K.rasterise_genomes, batch), device, min_seconds=0.3)
-        cells = K.CellState.create(batch, owner)
+        cells = T.CellState.create(batch, owner)
         x = wp.array(inputs, dtype=wp.float64, device=device)
         tick_s = timed(graphed(partial(K.tick, batch, cells, x), device), device, min_seconds=0.5)
         rows.append(

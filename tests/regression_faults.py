@@ -8,7 +8,7 @@ from pathlib import Path
 import warp as wp
 import yaml
 
-from fgrn_warp.fgrn import kernels
+from fgrn_warp.fgrn import kernels, types
 from fgrn_warp.robot.morphology import MOTOR_MAX_SPEED, resolve_robot_path
 from fgrn_warp.sim import servo
 
@@ -47,35 +47,39 @@ def sign_swapped_apply_commands(monkeypatch) -> None:
 
 @wp.kernel
 def _cytoplasm_ties_to_later(
-    cell_genome: wp.array(dtype=wp.int32),
+    # Model:
     gene_count: wp.array(dtype=wp.int32),
-    coding_key: wp.array3d(dtype=kernels.key_chunk),
-    source: wp.array2d(dtype=wp.float64),
-    cyto_key: wp.array2d(dtype=kernels.key_chunk),
-    cyto_value: wp.array2d(dtype=kernels.key_chunk),
-    cyto_conc: wp.array2d(dtype=kernels.conc_chunk),
+    coding_key: wp.array3d(dtype=types.key_chunk),
+    # Data in:
+    cell_genome_in: wp.array(dtype=wp.int32),
+    source_in: wp.array2d(dtype=wp.float64),
+    cyto_key_in: wp.array2d(dtype=types.key_chunk),
+    # Data out:
+    cyto_key_out: wp.array2d(dtype=types.key_chunk),
+    cyto_value_out: wp.array2d(dtype=types.key_chunk),
+    cyto_conc_out: wp.array2d(dtype=types.conc_chunk),
 ):
     # kernels._cytoplasm_per_cell (same signature) written as the plain merge loop, with
     # one bug: `v >= best` instead of `v > best`, so a tie goes to the later protein
     # instead of "strictly paler wins, ties to the earlier" (docs/model.md §5.3).
     c = wp.tid()
-    g = cell_genome[c]
-    for q in range(cyto_value.shape[1]):
-        values = kernels.key_chunk()
-        concs = kernels.conc_chunk()
-        for k in range(wp.static(kernels.CHUNK)):
+    g = cell_genome_in[c]
+    for q in range(cyto_value_out.shape[1]):
+        values = types.key_chunk()
+        concs = types.conc_chunk()
+        for k in range(wp.static(types.CHUNK)):
             best = int(0)
             cc = wp.float64(0.0)
             for l in range(gene_count[g]):
-                if source[c, l] > wp.float64(0.0):  # present
-                    v = coding_key[g, l, q][k] // kernels.KEY_SHIFT
+                if source_in[c, l] > wp.float64(0.0):  # present
+                    v = coding_key[g, l, q][k] // types.KEY_SHIFT
                     if v > 0 and v >= best:
                         best = v
-                        cc = source[c, l]
+                        cc = source_in[c, l]
             values[k] = best
             concs[k] = cc
-        cyto_value[c, q] = values
-        cyto_conc[c, q] = concs
+        cyto_value_out[c, q] = values
+        cyto_conc_out[c, q] = concs
 
 
 def broken_merge_rule(monkeypatch) -> None:

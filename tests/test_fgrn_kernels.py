@@ -1,4 +1,8 @@
-"""The Warp kernels against the conformance vectors and the NumPy reference."""
+"""The Warp kernels against the conformance vectors and the NumPy reference, and their
+parameters against the convention of fgrn_warp.fgrn.kernels (model, data in, data out)."""
+
+import ast
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +12,7 @@ from fgrn_cases import ALL_BLACK, edge_genomes, wild_genome
 
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn import kernels as K
+from fgrn_warp.fgrn import types as T
 from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
 from fgrn_warp.fgrn.reference import ReferenceCell, rasterise
 from fgrn_warp.fgrn.trace import trace_cells, trace_reference
@@ -40,7 +45,7 @@ def test_kernel_rasters_match_vectors(device):
         np.zeros(len(vectors)),
         np.zeros(len(vectors)),
     )
-    rasters = K.GenomeBatch.from_genomes([genome], device=device).rasters.numpy()
+    rasters = K.put_genomes([genome], device=device).rasters.numpy()
     for l, v in enumerate(vectors):
         assert rasters[0, l, 0].tolist() == v["pixels"]
         assert rasters[0, len(vectors) - 1 - l, 1].tolist() == v["pixels"]
@@ -124,7 +129,7 @@ def _random_batch(seed, n_genomes, n_cells, ticks_inputs=10):
 
 def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500, per_block=None, options=None):
     genomes, owner, inputs = _random_batch(seed, n_genomes, n_cells)
-    batch = K.GenomeBatch.from_genomes(genomes, device=device, options=options)
+    batch = K.put_genomes(genomes, device=device, options=options)
     rasters = batch.rasters.numpy()
     windows = _windows(genomes)
     # The reference rasteriser is slow in Python: check a sample of the windows with it,
@@ -132,7 +137,7 @@ def _compare(device, seed, n_genomes, n_cells, ticks, raster_checks=1500, per_bl
     for n in np.random.default_rng(seed).choice(len(windows), min(raster_checks, len(windows)), replace=False):
         k, l, which, w = windows[n]
         assert np.array_equal(rasters[k, l, which], rasterise(w)), (k, l, which)
-    cells = K.CellState.create(batch, owner)
+    cells = T.CellState.create(batch, owner)
     refs = [
         ReferenceCell(
             genomes[g], rasters=(rasters[g, : len(genomes[g]), 0], rasters[g, : len(genomes[g]), 1]), options=options
@@ -165,8 +170,8 @@ def test_per_block_layout_matches_reference_on_cpu(warp_cpu, options):
 
 
 def _history(genomes, owner, inputs, ticks=6, device="cpu", options=None, **layout):
-    batch = K.GenomeBatch.from_genomes(genomes, device=device, options=options)
-    cells = K.CellState.create(batch, owner)
+    batch = K.put_genomes(genomes, device=device, options=options)
+    cells = T.CellState.create(batch, owner)
     x = wp.array(inputs, dtype=wp.float64, device=device)
     history = []
     for _ in range(ticks):
@@ -211,7 +216,7 @@ def test_options_per_genome_equal_each_genome_alone(warp_cpu):
             for x, y in ((o, o1), (c, c1), (b, b1), (u, u1)):
                 assert np.array_equal(x[cells], y[cells])
     with pytest.raises(ValueError, match="needs as many options"):
-        K.GenomeBatch.from_genomes(genomes, device="cpu", options=rules)
+        K.put_genomes(genomes, device="cpu", options=rules)
 
 
 def test_options_change_the_commands(warp_cpu):
@@ -246,12 +251,12 @@ def test_block_layout_with_many_threads_per_cell_agrees_bit_for_bit(warp_cpu, mo
 
 def test_genome_too_long_for_the_merge_keys_is_an_error(warp_cpu):
     with pytest.raises(ValueError, match="at most 32767 genes"):
-        K.GenomeBatch.from_genomes([G.random_genome(np.random.default_rng(0))], device="cpu", max_genes=40000)
+        K.put_genomes([G.random_genome(np.random.default_rng(0))], device="cpu", max_genes=40000)
 
 
 def test_a_batch_loaded_in_place_equals_a_new_one(warp_cpu):
-    """`load` refills a batch's arrays (a longer genome's rasters leave no trace in the
-    slots of a shorter one) and gives what `from_genomes` gives; it refuses a batch of
+    """`load_genomes` refills a batch's arrays (a longer genome's rasters leave no trace in the
+    slots of a shorter one) and gives what `put_genomes` gives; it refuses a batch of
     another size or a genome longer than its slots."""
     rng = np.random.default_rng(3)
     counts = G.composition(9)
@@ -260,18 +265,18 @@ def test_a_batch_loaded_in_place_equals_a_new_one(warp_cpu):
     short_ones = [G.random_genome(rng, 9) for _ in range(4)]
     slots = len(long_ones[0])
     rules = [FgrnOptions(command_threshold=t) for t in (0.0, 0.1, 0.2, 1 / 3)]
-    batch = K.GenomeBatch.from_genomes(long_ones, device="cpu")
+    batch = K.put_genomes(long_ones, device="cpu")
     arrays = [a.ptr for a in batch.arrays()]
-    batch.load(short_ones, rules)
-    fresh = K.GenomeBatch.from_genomes(short_ones, device="cpu", max_genes=slots, options=rules)
+    K.load_genomes(batch, short_ones, rules)
+    fresh = K.put_genomes(short_ones, device="cpu", max_genes=slots, options=rules)
     for got, want in zip(batch.arrays(), fresh.arrays()):
         assert np.array_equal(got.numpy(), want.numpy())
     assert [a.ptr for a in batch.arrays()] == arrays  # the same arrays: captured work sees the new genomes
     with pytest.raises(ValueError, match="of 4 genomes cannot load 3"):
-        batch.load(short_ones[:3])
-    small = K.GenomeBatch.from_genomes(short_ones, device="cpu")
+        K.load_genomes(batch, short_ones[:3])
+    small = K.put_genomes(short_ones, device="cpu")
     with pytest.raises(ValueError, match=f"of {len(short_ones[0])} gene slots cannot load a genome of {slots} genes"):
-        small.load(long_ones)
+        K.load_genomes(small, long_ones)
 
 
 @pytest.mark.parametrize("options", [FgrnOptions(), FIRST_RULES], ids=str)
@@ -323,10 +328,10 @@ def test_all_black_promoter_binds_only_below_a_negative_affinity_threshold(warp_
 
 def test_cell_state_reset_restarts_from_birth(warp_cpu):
     genomes, owner, inputs = _random_batch(5, 40, 60)
-    batch = K.GenomeBatch.from_genomes(genomes, device="cpu")
-    cells = K.CellState.create(batch, owner)
+    batch = K.put_genomes(genomes, device="cpu")
+    cells = T.CellState.create(batch, owner)
     x = wp.array(inputs, dtype=wp.float64, device="cpu")
-    fresh = K.CellState.create(batch, owner)  # a cell at birth, never ticked
+    fresh = T.CellState.create(batch, owner)  # a cell at birth, never ticked
     born = (fresh.output.numpy().copy(), fresh.conc.numpy().copy())
     for _ in range(4):
         K.tick(batch, fresh, x)
@@ -342,13 +347,13 @@ def test_cell_state_reset_restarts_from_birth(warp_cpu):
 
 
 def test_bad_cell_owner_is_rejected(warp_cpu):
-    batch = K.GenomeBatch.from_genomes([G.random_genome(np.random.default_rng(0))], device="cpu")
+    batch = K.put_genomes([G.random_genome(np.random.default_rng(0))], device="cpu")
     with pytest.raises(ValueError, match="cell_genome"):
-        K.CellState.create(batch, [0, 1])
+        T.CellState.create(batch, [0, 1])
 
 
 def test_bytes_per_cell_tick_counts_shared_tables_once_per_genome(warp_cpu):
-    batch = K.GenomeBatch.from_genomes([G.random_genome(np.random.default_rng(1))], device="cpu")
+    batch = K.put_genomes([G.random_genome(np.random.default_rng(1))], device="cpu")
     from fgrn_warp.sim.testing import bytes_per_cell_tick
 
     alone, shared = bytes_per_cell_tick(batch, 9, 1.0), bytes_per_cell_tick(batch, 9, 8.0)
@@ -356,3 +361,78 @@ def test_bytes_per_cell_tick_counts_shared_tables_once_per_genome(warp_cpu):
     # At least the cell's own cytoplasm (int32 value + float64 concentration per pixel),
     # written and read once, and its gene state.
     assert shared["compulsory"] > 225 * 12 * 2 + batch.max_genes * 8 * 6
+
+
+# ---- the kernels' parameters (fgrn_warp.fgrn.kernels, module docstring) ----------------------
+
+
+def _is_warp(node: ast.FunctionDef, kind: str) -> bool:
+    return any(ast.unparse(d) == f"wp.{kind}" for d in node.decorator_list)
+
+
+def _rank(name: str) -> int:
+    """The group of a parameter by its name: model 0, data in 1, data out 2."""
+    return 2 if name.endswith("_out") else 1 if name.endswith("_in") else 0
+
+
+def kernel_parameter_faults(source: str) -> list[str]:
+    """Where a Warp kernel or function of `source` breaks the parameter convention:
+    it writes a parameter that is not `_out` (a model or `_in` one), passes one as a
+    function's `_out` argument, or lists its array parameters out of the order model,
+    data in, data out."""
+    tree = ast.parse(source)
+    warp = {
+        n.name: n
+        for n in tree.body
+        if isinstance(n, ast.FunctionDef) and (_is_warp(n, "kernel") or _is_warp(n, "func"))
+    }
+    faults = []
+    for name, node in warp.items():
+        params = [a.arg for a in node.args.args]
+        arrays = [a.arg for a in node.args.args if a.annotation is not None and "wp.array" in ast.unparse(a.annotation)]
+        ranks = [_rank(p) for p in arrays]
+        if ranks != sorted(ranks):
+            faults.append(f"{name}: parameters out of order (model, data in, data out): {arrays}")
+        for inner in ast.walk(node):
+            targets = inner.targets if isinstance(inner, ast.Assign) else [getattr(inner, "target", None)]
+            for target in targets:
+                base = target
+                while isinstance(base, (ast.Subscript, ast.Attribute)):
+                    base = base.value
+                if base is not target and isinstance(base, ast.Name) and base.id in params and _rank(base.id) != 2:
+                    faults.append(f"{name}: writes {base.id}")
+            if isinstance(inner, ast.Call) and isinstance(inner.func, ast.Name) and inner.func.id in warp:
+                callee = [a.arg for a in warp[inner.func.id].args.args]
+                for arg, slot in zip(inner.args, callee):
+                    if isinstance(arg, ast.Name) and arg.id in params and _rank(slot) == 2 and _rank(arg.id) != 2:
+                        faults.append(f"{name}: passes {arg.id} as {inner.func.id}'s {slot}")
+    return faults
+
+
+def test_no_kernel_writes_what_it_only_reads():
+    assert kernel_parameter_faults(Path(K.__file__).read_text()) == []
+
+
+def test_the_parameter_check_sees_a_write_to_an_input():
+    bad = """
+@wp.func
+def _set(c: int, x_out: wp.array(dtype=float)):
+    x_out[c] = 1.0
+
+@wp.kernel
+def _k(gene_type: wp.array(dtype=int), conc_in: wp.array(dtype=float), conc_out: wp.array(dtype=float)):
+    c = wp.tid()
+    conc_in[c] = 0.0
+    gene_type[c] += 1
+    _set(c, conc_in)
+
+@wp.kernel
+def _late(conc_out: wp.array(dtype=float), conc_in: wp.array(dtype=float)):
+    conc_out[0] = conc_in[0]
+"""
+    assert kernel_parameter_faults(bad) == [
+        "_k: writes conc_in",
+        "_k: writes gene_type",
+        "_k: passes conc_in as _set's x_out",
+        "_late: parameters out of order (model, data in, data out): ['conc_out', 'conc_in']",
+    ]

@@ -18,6 +18,7 @@ from bench_kernels import graphed, make_batch, timed  # noqa: E402
 
 from fgrn_warp.devices import device_description, init_warp  # noqa: E402
 from fgrn_warp.fgrn import kernels as K  # noqa: E402
+from fgrn_warp.fgrn import types as T  # noqa: E402
 
 BLOCK_DIMS = (32, 64, 128, 256)
 
@@ -33,18 +34,18 @@ def main(argv=None):
     print(device_description(device))
     for n in [int(s) for s in args.cells.split(",")]:
         genomes, owner, inputs = make_batch(n)
-        batch = K.GenomeBatch.from_genomes(genomes, device=device)
+        batch = K.put_genomes(genomes, device=device)
         x = wp.array(inputs, dtype=wp.float64, device=device)
         layouts = [("per thread", {"per_block": False})]
         layouts += [(f"per block {b}", {"per_block": True, "block_dim": b}) for b in BLOCK_DIMS]
         for name, layout in layouts:
-            cells = K.CellState.create(batch, owner)
+            cells = T.CellState.create(batch, owner)
             seconds = timed(graphed(partial(K.tick, batch, cells, x, **layout), device), device)
             rows.append({"cells": n, "layout": name, "cell_ticks_per_s": n / seconds, "tick_seconds": seconds})
             print(
                 f"{n:>8d} cells  {name:14s} {n / seconds:10.3g} cell-ticks/s  {seconds * 1e3:8.3f} ms/tick", flush=True
             )
-        cells = K.CellState.create(batch, owner)
+        cells = T.CellState.create(batch, owner)
         seconds = timed(graphed(partial(K.sources, batch, cells, x), device), device)
         rows.append({"cells": n, "layout": "_sources only", "tick_seconds": seconds})
         print(f"{n:>8d} cells  {'_sources only':14s} {'':10s}               {seconds * 1e3:8.3f} ms", flush=True)

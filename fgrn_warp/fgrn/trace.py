@@ -23,9 +23,10 @@ def trace_cells(
     device's).
 
     Returns per cell a list of ticks: {"output", "command", "regulatory"}."""
-    from fgrn_warp.fgrn.kernels import CellState, GenomeBatch, tick
+    from fgrn_warp.fgrn.kernels import put_genomes, tick
+    from fgrn_warp.fgrn.types import CellState
 
-    batch = GenomeBatch.from_genomes(genomes, device=device, options=options)
+    batch = put_genomes(genomes, device=device, options=options)
     cells = CellState.create(batch, np.arange(len(genomes)))
     cell_inputs = wp.array(np.asarray(inputs, np.float64).reshape(len(genomes), -1), dtype=wp.float64, device=device)
     traces: list[list[dict]] = [[] for _ in genomes]

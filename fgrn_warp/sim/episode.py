@@ -29,8 +29,9 @@ import warp as wp
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.evaluation import EvaluationResult, EvaluatorSpec
 from fgrn_warp.fgrn.genome import Genome
-from fgrn_warp.fgrn.kernels import CellState, GenomeBatch, tick
+from fgrn_warp.fgrn.kernels import load_genomes, put_genomes, tick
 from fgrn_warp.fgrn.options import FgrnOptions
+from fgrn_warp.fgrn.types import CellState, GenomeBatch
 from fgrn_warp.robot.morphology import Morphology, analyse, load_robot, module_inputs
 from fgrn_warp.sim.backends import WORLDS, robot_worlds
 from fgrn_warp.sim.config import SimConfig
@@ -246,11 +247,11 @@ class Episode:
         longest = max(len(g) for g in genomes)
         if self._batch is None or longest > self._batch.max_genes:
             capacity = -(-longest // 8) * 8  # padding is inert; round up to reuse the shape
-            self._batch = GenomeBatch.from_genomes(genomes, device=self.device, max_genes=capacity, options=options)
+            self._batch = put_genomes(genomes, device=self.device, max_genes=capacity, options=options)
             self._cells = CellState.create(self._batch, self._cell_genome)
             self._graphs.clear()
         else:
-            self._batch.load(genomes, options)  # in place: no device memory freed (see GenomeBatch.load)
+            load_genomes(self._batch, genomes, options)  # in place: no device memory freed (see GenomeBatch.assign)
             self._cells.reset()
         return self._batch, self._cells
 

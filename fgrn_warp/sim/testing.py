@@ -17,7 +17,8 @@ from contextlib import contextmanager
 
 import warp as wp
 
-from fgrn_warp.fgrn.kernels import CellState, GenomeBatch, tick
+from fgrn_warp.fgrn.kernels import tick
+from fgrn_warp.fgrn.types import CellState, GenomeBatch
 from fgrn_warp.sim.episode import Episode, EpisodeError
 
 
