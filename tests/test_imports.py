@@ -14,7 +14,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "fgrn_warp"
 
 # What each part of the package may import from the package (prefixes of module
 # names; a part may always import itself). Command-line modules (`cli`, `*.cli`,
-# `champions_cli`, `__main__`) compose everything and may import anything; no other
+# `cli_arguments`, `__main__`) compose everything and may import anything; no other
 # module may import them.
 BASE = ("fgrn_warp.errors", "fgrn_warp.fields", "fgrn_warp.files", "fgrn_warp.devices")
 RECORD_EVALUATION = (
@@ -87,7 +87,7 @@ def module_name(path: Path) -> str:
 
 def is_cli(name: str) -> bool:
     last = name.rsplit(".", 1)[-1]
-    return last in ("cli", "champions_cli", "__main__")
+    return last in ("cli", "cli_arguments", "__main__")
 
 
 MODULES = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}

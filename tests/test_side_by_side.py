@@ -14,7 +14,7 @@ from evolving import physics, run_to_end
 from fgrn_warp import evaluation as E
 from fgrn_warp.cli import build_parser, main
 from fgrn_warp.config import EXPERIMENTS_DIR, load_experiment
-from fgrn_warp.evo.cli import ALL_ROBOTS, EvolveError, config_from_args, experiment_names
+from fgrn_warp.evo.cli import EvolveError, all_experiments, config_from_args, experiment_names
 from fgrn_warp.evo.cohort import CohortError, run_side_by_side
 from fgrn_warp.evo.evolution import start_evolution
 from fgrn_warp.evo.listeners import Checkpointer
@@ -33,7 +33,8 @@ def folders(parent):
 
 
 def test_experiment_names_expand_all_and_refuse_repeats():
-    assert experiment_names(["all"]) == list(ALL_ROBOTS)
+    # Experiment 1's robots, read from assets/: the packaged experiments with a packaged champion.
+    assert experiment_names(["all"]) == all_experiments() == ["crawler", "quadruped", "two_wheeler"]
     assert experiment_names(["crawler", "two_wheeler"]) == ["crawler", "two_wheeler"]
     with pytest.raises(EvolveError, match="'crawler' given twice"):
         experiment_names(["crawler", "all"])
@@ -187,9 +188,9 @@ def test_evolve_several_stop_and_resume_them_side_by_side(tmp_path, monkeypatch)
     assert main(["evolve", "all", "--out", str(tmp_path / "cut"), "--stop-after", "0", *argv]) == 0
     assert main(["evolve", "all", "--out", str(tmp_path / "whole"), *argv]) == 0
     cut, whole = folders(tmp_path / "cut"), folders(tmp_path / "whole")
-    assert sorted(cut) == sorted(ALL_ROBOTS) and not any((f / "summary.md").exists() for f in cut.values())
+    assert sorted(cut) == all_experiments() and not any((f / "summary.md").exists() for f in cut.values())
     assert main(["resume", *map(str, cut.values()), "--quiet"]) == 0
-    for name in ALL_ROBOTS:
+    for name in all_experiments():
         assert rows(cut[name]) == rows(whole[name]) and (cut[name] / "summary.md").is_file()
     partial = tmp_path / "partial"
     assert main(["evolve", "crawler", "--out", str(partial), "--stop-after", "0", *argv]) == 0

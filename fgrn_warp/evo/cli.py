@@ -1,5 +1,5 @@
-"""The `evolve`, `resume`, `report` and `reevaluate` commands. `add_parser(subparsers)` registers
-them on the main parser (`fgrn_warp.cli` lists this module in `_EXTENSIONS`); each
+"""The `evolve` and `resume` commands. `add_parser(subparsers)` registers
+them on the main parser (`fgrn_warp.cli` lists this module in `COMMANDS`); each
 sets `run`, a handler taking the parsed arguments and returning the exit status (bad
 input rises as an `FgrnError`, which `fgrn_warp.cli.main` reports with exit status 2).
 
@@ -9,15 +9,14 @@ report and the champion's media)."""
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 
-from fgrn_warp.cli import generation_arg, seconds_arg
+from fgrn_warp.cli_arguments import add_workers, generation_arg, seconds_arg
 from fgrn_warp.config import experiment_path, load_config, read_config_mapping, with_trial_seconds
 from fgrn_warp.errors import FgrnError
-from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.evo.listeners import Checkpointer, Listener
+from fgrn_warp.files import asset_names
 
 
 def add_parser(subparsers) -> None:
@@ -71,57 +70,6 @@ def add_parser(subparsers) -> None:
     _run_options(p)
     p.set_defaults(run=cmd_resume)
 
-    p = subparsers.add_parser("report", help="Table 2 and Fig. 7 from run folders")
-    p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+")
-    p.add_argument(
-        "--out",
-        default="reports",
-        help="folder for report.md and fig7.png (default: reports/ in the current directory)",
-    )
-    p.add_argument(
-        "--reevaluate",
-        action="store_true",
-        help="first re-evaluate each run's best alone on the CPU where a folder has no current reevaluated.json "
-        "(Table 2's re-evaluated columns; the folders of an Experiment 2 folder too)",
-    )
-    p.add_argument("--workers", type=workers_arg, help="worker processes for --reevaluate (default: as evolve's)")
-    p.set_defaults(run=cmd_report)
-
-    p = subparsers.add_parser(
-        "reevaluate",
-        help="each run's best genome re-evaluated alone on the CPU (reevaluated.json): the velocity a report cites",
-    )
-    p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+", help="run folders (those of an Experiment 2 folder too)")
-    p.add_argument("--device", default="cpu", help="Warp device (default: cpu, where the physics is deterministic)")
-    p.add_argument("--workers", type=workers_arg, help="worker processes (default: as evolve's)")
-    p.add_argument("--force", action="store_true", help="re-evaluate even where a current record exists")
-    p.add_argument(
-        "--backend",
-        choices=["mujoco_warp", "mujoco_cpu"],
-        help="physics backend of the re-evaluation (default: the run folder's), e.g. mujoco_warp for the bests of "
-        "a mujoco_cpu run; a record made on another backend is not current",
-    )
-    p.set_defaults(run=cmd_reevaluate)
-
-
-def workers_arg(text: str):
-    """--workers: N, 'ray' or 'ray://HOST:PORT' (fgrn_warp.workers)."""
-    try:
-        return parse_workers(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def add_workers(p) -> None:
-    p.add_argument(
-        "--workers",
-        type=workers_arg,
-        metavar="N|ray|ray://HOST:PORT",
-        help="evaluate each batch over N worker processes or a Ray cluster (default: the config's "
-        "evaluation.workers, else 1: on a CPU the default backend steps on evaluation.threads threads, the "
-        "cores // workers by default; one per core with the other CPU backends); results do not depend on it",
-    )
-
 
 def _run_options(p) -> None:
     add_workers(p)
@@ -131,13 +79,15 @@ def _run_options(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress display")
 
 
-# What `evolve all` (and `make evolve ROBOT=all`) runs: Experiment 1's three robots.
-ALL_ROBOTS = ("two_wheeler", "quadruped", "crawler")
+def all_experiments() -> list[str]:
+    """What `evolve all` (and `make evolve ROBOT=all`) runs: Experiment 1's robots, the
+    packaged experiments with a packaged champion (assets/experiments, assets/champions)."""
+    return [name for name in asset_names("experiments") if name in asset_names("champions")]
 
 
 def experiment_names(names: list[str]) -> list[str]:
     """The experiments of `evolve`'s arguments, 'all' expanded; one given twice is an error."""
-    expanded = [n for name in names for n in (ALL_ROBOTS if name == "all" else (name,))]
+    expanded = [n for name in names for n in (all_experiments() if name == "all" else (name,))]
     twice = sorted({n for n in expanded if expanded.count(n) > 1})
     if twice:
         raise EvolveError(f"evolve: experiment {twice[0]!r} given twice; each experiment runs once per command")
@@ -222,77 +172,6 @@ def cmd_resume(args, evaluator=None) -> int:
             )
     prepared = [build_resume(r, build, args.device, sys.argv) for r in read]
     return _run([begin_resume(r) for r in prepared], args)  # written once every evaluator is built
-
-
-def _run_folders(paths, skip_unreadable=None) -> list:
-    """The run folders among `paths`, an Experiment 2 folder (or one of its children)
-    standing for its child run folders that have a generation done. A path that is
-    neither is an error naming it, or, with `skip_unreadable`, passed to it and left out."""
-    from pathlib import Path
-
-    from fgrn_warp.evo import run_folder as rf
-    from fgrn_warp.report.records import failure_folder_of, load_failure_record
-
-    out = []
-    for path in paths:
-        try:
-            experiment = failure_folder_of(path)
-            if experiment is None:
-                rf.read_config(Path(path))  # not a run folder: an error naming it
-                out.append(Path(path))
-                continue
-            record = load_failure_record(experiment)
-        except FgrnError as exc:
-            if skip_unreadable is None:
-                raise
-            skip_unreadable(exc)
-            continue
-        out += [r.folder for r in [*record.continuations, *([record.scratch] if record.scratch else [])]]
-    unique = {}  # each folder once, in the order given
-    for folder in out:
-        unique.setdefault(folder.resolve(), folder)
-    return list(unique.values())
-
-
-def _reevaluate(folders, device: str, workers, force: bool, backend: str | None = None) -> None:
-    from fgrn_warp.evo import run_folder as rf
-    from fgrn_warp.reevaluation import backend_label, reevaluate
-
-    # With --backend a record counts only if made there; without, any current one does.
-    wanted = {folder: backend_label(folder, backend) for folder in folders} if backend else {}
-    for folder in folders:
-        record = None if force else rf.Reevaluation.current(folder, [b for _, b in rf.read_bests(folder)])
-        if record is not None and wanted.get(folder, record.backend) == record.backend:
-            print(f"{folder}: re-evaluated already ({record.device}, {record.backend})")
-            continue
-        t = time.perf_counter()
-        record = reevaluate(folder, device=device, workers=workers, backend=backend)
-        again = record.velocities()
-        recorded = [r["recorded"] for r in record.runs]
-        print(
-            f"{folder}: {len(again)} bests re-evaluated on {record.device} ({record.backend}) in "
-            f"{time.perf_counter() - t:.0f} s: mean {sum(again) / len(again):.4f} m/s, recorded "
-            f"{sum(recorded) / len(recorded):.4f} m/s"
-        )
-
-
-def cmd_reevaluate(args) -> int:
-    _reevaluate(_run_folders(args.run_dirs), args.device, args.workers, args.force, args.backend)
-    return 0
-
-
-def cmd_report(args) -> int:
-    from fgrn_warp.report.run_report import write_report
-
-    def skip(exc):
-        print(f"warning: skipped: {exc}", file=sys.stderr)
-
-    if args.reevaluate:
-        _reevaluate(_run_folders(args.run_dirs, skip_unreadable=lambda exc: None), "cpu", args.workers, False)
-    path = write_report(args.run_dirs, args.out, skip_unreadable=skip)
-    print(path.read_text())
-    print(f"wrote {path} and {path.with_name('fig7.png')}")
-    return 0
 
 
 def run_listeners(progress=None) -> list[Listener]:

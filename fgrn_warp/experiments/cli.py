@@ -1,5 +1,5 @@
 """The `ablate` and `failure` commands (docs/experiments.md). `add_parser(subparsers)`
-registers them (`fgrn_warp.cli` lists this module in `_EXTENSIONS`); bad input rises
+registers them (`fgrn_warp.cli` lists this module in `COMMANDS`); bad input rises
 as an `FgrnError` naming the folder, module or option (`fgrn_warp.cli.main`: exit 2)."""
 
 from __future__ import annotations
@@ -9,9 +9,8 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from fgrn_warp.cli import add_fgrn_set, fgrn_options, generation_arg
+from fgrn_warp.cli_arguments import add_fgrn_set, add_workers, fgrn_options, generation_arg
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.evo.cli import add_workers
 from fgrn_warp.experiments.record import ExperimentError
 
 

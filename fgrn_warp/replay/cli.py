@@ -19,8 +19,7 @@ OUTPUT_SUFFIXES = {
 
 
 def add_parser(subparsers) -> None:
-    from fgrn_warp.cli import add_fgrn_set, seconds_arg
-    from fgrn_warp.sim.cli import argparse_bool
+    from fgrn_warp.cli_arguments import add_fgrn_set, optional_bool, seconds_arg
 
     p = subparsers.add_parser("replay", help="replay one evaluation: animation, USD, gait diagram, FGRN picture")
     p.add_argument(
@@ -43,7 +42,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--seconds", type=seconds_arg, help="trial length (default: the run folder's trial, else 50)")
     p.add_argument(
         "--tilt",
-        action=argparse_bool(),
+        action=optional_bool(),
         default=None,
         help="give the cells the tilt input (default: the run folder's / best.json's setting, on for crawlers)",
     )
@@ -107,7 +106,7 @@ def cmd_replay(args) -> int:
         viewers.check_usd_support()
     if args.viewer == "gl":
         viewers.check_gl_support()
-    from fgrn_warp.cli import fgrn_options
+    from fgrn_warp.cli_arguments import fgrn_options
 
     source = replay_source(
         args.source,

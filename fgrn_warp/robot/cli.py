@@ -57,7 +57,7 @@ def _usd_viewer(path: str, fps: int):
 
 
 def cmd_drive(args) -> int:
-    from fgrn_warp.cli import UsageError
+    from fgrn_warp.cli_arguments import UsageError
 
     morph = analyse(load_robot(args.robot))
     commands = parse_commands(args.commands, morph.module_names)
@@ -154,7 +154,7 @@ def drive_steps(trial_steps: TrialSteps, seconds: float) -> TrialSteps:
 
 def add_parser(subparsers) -> None:
     """Register `robot show` and `robot drive` on an argparse sub-parsers object."""
-    from fgrn_warp.cli import seconds_arg
+    from fgrn_warp.cli_arguments import seconds_arg
 
     robot_help = f"a packaged robot ({', '.join(available_robots())}) or the path of a robot .yaml file"
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.cli import add_fgrn_set, seconds_arg
+from fgrn_warp.cli_arguments import add_fgrn_set, optional_bool, seconds_arg
 
 COMMAND_NAMES = {1: "R", -1: "L", 0: "."}
 
@@ -25,7 +25,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--seconds", type=seconds_arg, default=50.0, help="trial length after settling (default 50)")
     p.add_argument(
         "--tilt",
-        action=argparse_bool(),
+        action=optional_bool(),
         default=None,
         help="give the cells the tilt input (default: on for crawlers, as in the experiments)",
     )
@@ -35,14 +35,8 @@ def add_parser(subparsers) -> None:
     p.set_defaults(run=cmd_evaluate)
 
 
-def argparse_bool():
-    import argparse
-
-    return argparse.BooleanOptionalAction
-
-
 def cmd_evaluate(args) -> int:
-    from fgrn_warp.cli import UsageError, fgrn_options, recorded_options
+    from fgrn_warp.cli_arguments import UsageError, fgrn_options, recorded_options
     from fgrn_warp.fgrn.genome import load_genome_record
     from fgrn_warp.robot.morphology import default_tilt_input
     from fgrn_warp.sim.episode import EpisodeEvaluator

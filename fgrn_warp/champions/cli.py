@@ -4,7 +4,7 @@ the best genome of the run folders, re-evaluated on the CPU, as a champion file
 
 from __future__ import annotations
 
-from fgrn_warp.cli import add_fgrn_set
+from fgrn_warp.cli_arguments import add_fgrn_set, fgrn_options
 from fgrn_warp.sim.config import Backend
 
 
@@ -50,7 +50,6 @@ def cmd_champion(args) -> int:
         read_candidates,
         write_champion,
     )
-    from fgrn_warp.cli import fgrn_options
     from fgrn_warp.devices import init_warp
 
     check_out_path(args.out)

@@ -1,0 +1,104 @@
+"""What several commands of the command line share: argument types, `--set fgrn.…`,
+`--workers`, and `UsageError`. The root `fgrn_warp.cli` and each package's `cli`
+import these from here; no command module imports `fgrn_warp.cli`, which only
+composes them."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from fgrn_warp.errors import FgrnError
+from fgrn_warp.evaluation import parse_workers
+from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+
+
+class UsageError(FgrnError):
+    """Bad command-line input, reported as `error: …` with exit status 2."""
+
+
+def argument_type(name: str, parse, accept, expected: str):
+    """An argparse type: `parse` the text (int or float), refused unless `accept`s it,
+    with "expected <expected>, got '<text>'"."""
+
+    def convert(text: str):
+        try:
+            value = parse(text)
+        except ValueError:
+            value = None
+        if value is None or not accept(value):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return value
+
+    convert.__name__ = name
+    return convert
+
+
+positive_arg = argument_type("positive_arg", int, lambda v: v > 0, "a positive integer")
+finite_arg = argument_type("finite_arg", float, math.isfinite, "a finite number")
+seconds_arg = argument_type("seconds_arg", float, lambda v: math.isfinite(v) and v > 0, "a positive number of seconds")
+generation_arg = argument_type("generation_arg", int, lambda v: v >= 0, "a generation number ≥ 0")
+
+
+def optional_bool():
+    """`--flag/--no-flag`, None where neither is given (the default then comes from a record)."""
+    return argparse.BooleanOptionalAction
+
+
+def add_fgrn_set(p, what: str = "the cells") -> None:
+    """`--set fgrn.KEY=VALUE` on a command that runs FGRN cells (docs/model.md, Options)."""
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="fgrn.KEY=VALUE",
+        dest="fgrn_set",
+        help=f"an FGRN rule for {what}: fgrn.behavioural_ct_check=true|false, fgrn.command_threshold=θ "
+        "(repeatable; default: the rules the genome file was evolved under, else the project's)",
+    )
+
+
+def fgrn_options(sets, base: FgrnOptions | None = None) -> FgrnOptions:
+    """`base` (default: the project's rules) with `--set fgrn.KEY=VALUE` applied; a key
+    outside `fgrn.` or a bad value is a UsageError naming it."""
+    from fgrn_warp.config import apply_override
+
+    data = {"fgrn": (base or FgrnOptions()).to_dict()}
+    for item in sets:
+        if not item.startswith("fgrn."):
+            raise UsageError(
+                f"--set {item}: this command takes only FGRN rules, fgrn.KEY=VALUE "
+                "(fgrn.behavioural_ct_check, fgrn.command_threshold)"
+            )
+        apply_override(data, item, "--set")
+    return FgrnOptions.from_dict(data["fgrn"], source=f"--set {' '.join(sets)}" if sets else "fgrn")
+
+
+def recorded_options(record: dict | None) -> FgrnOptions | None:
+    """The rules a champion or best-of-run record was evolved under (the first rules for
+    one written before the options existed); None for a bare genome."""
+    if record is None:
+        return None
+    try:
+        return options_of_record(record.get("fgrn"))
+    except FgrnOptionsError as exc:
+        raise UsageError(f"the genome file's record: {exc}") from None
+
+
+def workers_arg(text: str):
+    """--workers: N, 'ray' or 'ray://HOST:PORT' (fgrn_warp.workers)."""
+    try:
+        return parse_workers(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_workers(p) -> None:
+    p.add_argument(
+        "--workers",
+        type=workers_arg,
+        metavar="N|ray|ray://HOST:PORT",
+        help="evaluate each batch over N worker processes or a Ray cluster (default: the config's "
+        "evaluation.workers, else 1: on a CPU the default backend steps on evaluation.threads threads, the "
+        "cores // workers by default; one per core with the other CPU backends); results do not depend on it",
+    )
