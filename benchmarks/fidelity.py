@@ -111,7 +111,7 @@ def main(argv=None) -> int:
             sim=sim,
             trial=config.trial.to_dict(),
             device="cpu",
-            tilt_input=config.genome.tilt_input,
+            tilt_input=config.sensors.tilt_input,
             failed_modules=list(config.failed_modules),
         )
         per_mu[mu] = evaluator.run(genomes, options=options)

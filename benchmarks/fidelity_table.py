@@ -140,7 +140,7 @@ def measure_bests(column: Column, run_dirs: list[Path]) -> dict:
             sim=sim,
             trial=config.trial.to_dict(),
             device="cpu",
-            tilt_input=config.genome.tilt_input,
+            tilt_input=config.sensors.tilt_input,
             failed_modules=list(config.failed_modules),
         )
         result = evaluator.run([b.genome for _, b in bests], options=[b.fgrn for _, b in bests])

@@ -1,16 +1,19 @@
 """Experiment configs (`assets/experiments/*.yaml`, format `fgrn-experiment/1`).
 
 A config says everything a run needs: robot, seeds, the GA of docs/experiments.md, the
-genome composition, the FGRN rules that are options (`fgrn:`, docs/model.md), the
-trial and a `simulation` mapping handed unchanged to the simulator (whose own config,
-`fgrn_warp.sim.config`, validates it). A config without an `fgrn:` section was written
-before the options existed and means the first rules (`FIRST_RULES`), never today's
-defaults, so an old run folder resumes and reports with the rules it evolved under. Every section the
+genome composition, what the cells sense (`sensors:`, docs/model.md §6), the FGRN
+rules that are options (`fgrn:`, docs/model.md), the trial and a `simulation` mapping
+handed unchanged to the simulator (whose own config, `fgrn_warp.sim.config`, validates
+it). A config without an `fgrn:` section was written before the options existed and
+means the first rules (`FIRST_RULES`), never today's defaults, so an old run folder
+resumes and reports with the rules it evolved under; one without `sensors:` says the
+tilt input as `genome.tilt_input`, its old spelling (`_sensors`). Every section the
 GA owns is validated strictly at load time; errors name the file and the field.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -60,7 +63,29 @@ class GAParams:
 @dataclass(frozen=True)
 class GenomeSettings:
     environmental_genes: int = field(default=9, metadata={"ge": 0})  # at birth (Table 1: 10 for the crawler)
-    tilt_input: bool = False  # docs/model.md §6 input 9 (the crawler enables it)
+    # Whether the cells get input 9: `sensors.tilt` says it (`ExperimentConfig.from_dict`
+    # sets this from it). Configs from before the sensors section, every run folder
+    # made so far among them, say it here; the readers of those keep reading it here.
+    tilt_input: bool = False
+
+
+class Tilt(enum.StrEnum):
+    """The tilt input an experiment gives the cells (`sensors.tilt`, docs/model.md §6)."""
+
+    OFF = "off"  # 9 inputs
+    INITIAL = "initial"  # input 9: each module's tilt at assembly, (1 - a_z) / 2 (the crawler's)
+
+
+@dataclass(frozen=True)
+class SensorSettings:
+    """What the cells sense besides their connectors (docs/model.md §6)."""
+
+    tilt: Tilt = Tilt.OFF
+
+    @property
+    def tilt_input(self) -> bool:
+        """Whether the cells get input 9."""
+        return self.tilt is not Tilt.OFF
 
 
 @dataclass(frozen=True)
@@ -97,6 +122,7 @@ class ExperimentConfig:
     failed_modules: tuple[str, ...] = ()  # modules disabled for the whole run (docs/atron.md §6)
     ga: GAParams = field(default_factory=GAParams)
     genome: GenomeSettings = field(default_factory=GenomeSettings)
+    sensors: SensorSettings = field(default_factory=SensorSettings)
     fgrn: FgrnOptions = field(default_factory=FgrnOptions)  # the FGRN rules that are options
     trial: Trial = field(default_factory=Trial)
     simulation: dict = field(default_factory=dict)  # passed through to fgrn_warp.sim.config
@@ -116,6 +142,7 @@ class ExperimentConfig:
             "failed_modules": list(self.failed_modules),
             "ga": asdict(self.ga),
             "genome": asdict(self.genome),
+            "sensors": {"tilt": str(self.sensors.tilt)},
             "fgrn": self.fgrn.to_dict(),
             "trial": self.trial.to_dict(),
             "simulation": dict(self.simulation),
@@ -138,6 +165,7 @@ class ExperimentConfig:
             "failed_modules",
             "ga",
             "genome",
+            "sensors",
             "fgrn",
             "trial",
             "simulation",
@@ -184,6 +212,8 @@ class ExperimentConfig:
         _check_simulation(simulation, trial, source, data.get("device"))
         ga = _section(GAParams, data.get("ga", {}), source, "ga")
         genome = _section(GenomeSettings, data.get("genome", {}), source, "genome")
+        sensors = _sensors(data.get("sensors"), data.get("genome"), genome, source)
+        genome = replace(genome, tilt_input=sensors.tilt_input)
         _check_ga(ga, source)
         try:  # no section (or null): the first rules, as in a config from before the options existed
             fgrn = options_of_record(data.get("fgrn"))
@@ -200,6 +230,7 @@ class ExperimentConfig:
             failed_modules=tuple(failed),
             ga=ga,
             genome=genome,
+            sensors=sensors,
             fgrn=fgrn,
             trial=trial,
             simulation=dict(simulation),
@@ -239,6 +270,46 @@ def _int(value, source: str, key: str, minimum: int | None = None) -> int:
 def _section(cls, data, source: str, name: str):
     """A frozen dataclass from a mapping, checked by its fields (fgrn_warp.fields)."""
     return cls(**check_fields(cls, data, source, section=name, error=ConfigError))
+
+
+def _sensors(data, genome_data, genome: GenomeSettings, source: str) -> SensorSettings:
+    """The `sensors` section. A config from before it (every run folder made so far)
+    says the tilt input as `genome.tilt_input`, resolved here once: true is `initial`,
+    false or absent `off`, what those runs evolved with; a config that states both
+    must have them agree."""
+    if isinstance(data, dict) and data.get("tilt") is False:
+        data = {**data, "tilt": "off"}  # YAML 1.1 reads a bare `off` as false; the file means the word
+    sensors = _section(SensorSettings, data, source, "sensors")
+    old = isinstance(genome_data, dict) and "tilt_input" in genome_data
+    if not old:
+        return sensors
+    if isinstance(data, dict) and "tilt" in data:
+        if sensors.tilt_input != genome.tilt_input:
+            raise ConfigError(
+                f"{source}: field 'genome.tilt_input' ({str(genome.tilt_input).lower()}) disagrees with field "
+                f"'sensors.tilt' ({str(sensors.tilt)!r}); genome.tilt_input is the old spelling of sensors.tilt: "
+                f"give sensors.tilt alone ({', '.join(repr(t.value) for t in Tilt)})"
+            )
+        return sensors
+    return replace(sensors, tilt=Tilt.INITIAL if genome.tilt_input else Tilt.OFF)
+
+
+def packaged_sensors(robot: str | Path) -> SensorSettings:
+    """What the packaged experiments give `robot` to sense (a packaged robot's name, or a
+    robot file, by its file name): what a genome without a record of its own gets on it
+    (`evaluate` and `replay` of a bare genome file); the defaults (tilt off) where no
+    packaged experiment evolves it."""
+    name = Path(robot).stem
+    found = {}
+    for experiment in available_experiments():
+        path = experiment_path(experiment)
+        data = read_config_mapping(path)
+        if isinstance(data.get("robot"), str) and Path(data["robot"]).stem == name:
+            found[experiment] = ExperimentConfig.from_dict(data, source=str(path)).sensors
+    if len(set(found.values())) > 1:
+        listing = ", ".join(f"{e}: sensors.tilt {s.tilt}" for e, s in found.items())
+        raise ConfigError(f"the packaged experiments of robot {name!r} sense differently ({listing}); say --tilt")
+    return next(iter(found.values()), SensorSettings())
 
 
 def _evaluation(data, source: str) -> EvaluationSettings:

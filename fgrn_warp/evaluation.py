@@ -142,7 +142,7 @@ class EvaluatorSpec:
             sim=dict(config.simulation),
             trial=config.trial.to_dict(),
             device=config.device if device is None else device,
-            tilt_input=bool(config.genome.tilt_input),
+            tilt_input=config.sensors.tilt_input,
             failed_modules=tuple(config.failed_modules),
             options=config.fgrn.to_dict(),
             threads=config.evaluation.threads,

@@ -42,8 +42,38 @@ def test_the_three_experiments_have_table1_settings():
         ) == (1.0, 34, 1.5, 50.0)
         crawler = robot == "crawler"
         assert config.genome.environmental_genes == (10 if crawler else 9)
+        assert config.sensors.tilt == ("initial" if crawler else "off")
         assert config.genome.tilt_input is crawler
         assert config.failed_modules == ()
+
+
+def test_the_tilt_input_is_the_configs_sensors_tilt(tmp_path):
+    # A bare `off` is YAML's false: read as the word, as the file means it.
+    path = tmp_path / "bare_off.yaml"
+    path.write_text((EXPERIMENTS_DIR / "crawler.yaml").read_text().replace("tilt: initial", "tilt: off"))
+    config = load_config(path)
+    assert (config.sensors.tilt, config.genome.tilt_input) == ("off", False)
+    assert load_experiment("crawler", ["sensors.tilt=off"]).sensors.tilt == "off"
+    # A config (run folder) from before the sensors section says it as genome.tilt_input: resolved at load.
+    for old, tilt in ((True, "initial"), (False, "off")):
+        change = lambda d, old=old: (d.pop("sensors"), d["genome"].update(tilt_input=old))  # noqa: E731
+        older = write(tmp_path, change, f"{old}.yaml")
+        config = load_config(older)
+        assert (config.sensors.tilt, config.genome.tilt_input) == (tilt, old)
+        assert ExperimentConfig.from_dict(config.to_dict()) == config
+    assert load_config(write(tmp_path, lambda d: d.pop("sensors"), "neither.yaml")).sensors.tilt == "off"
+
+
+def test_a_genome_without_a_record_gets_its_robots_packaged_tilt():
+    from fgrn_warp.config import packaged_sensors
+
+    def tilt(robot):
+        return packaged_sensors(robot).tilt
+
+    assert tilt("crawler") == tilt("crawler_both_arms_down") == "initial"
+    assert tilt("two_wheeler") == tilt("quadruped") == "off"
+    assert tilt("elsewhere/crawler.yaml") == "initial"  # a robot file, by its name
+    assert tilt("my_robot.yaml") == "off"  # no packaged experiment evolves it
 
 
 def test_resolved_config_round_trips():
@@ -63,6 +93,14 @@ def test_resolved_config_round_trips():
         (lambda d: d["ga"].update(mutation_rate=1.5), r"'ga.mutation_rate' must be in \[0, 1\]"),
         (lambda d: d["ga"].update(children=21), "'ga.children'"),
         (lambda d: d["genome"].update(tilt_input="yes"), "'genome.tilt_input' must be true or false"),
+        (lambda d: d["sensors"].update(tilt="every_step"), "'sensors.tilt' must be one of 'off', 'initial'"),
+        (lambda d: d["sensors"].update(tilt=True), "'sensors.tilt' must be one of 'off', 'initial', got True"),
+        (lambda d: d["sensors"].update(tilt_axes=[0]), "'sensors.tilt_axes'"),
+        (lambda d: d.update(sensors=["tilt"]), "'sensors' must be a mapping"),
+        (
+            lambda d: d["genome"].update(tilt_input=True),
+            "'genome.tilt_input' \\(true\\) disagrees with field 'sensors.tilt' \\('off'\\)",
+        ),
         (lambda d: d.update(runs=0), "'runs' must be ≥ 1"),
         (lambda d: d.update(seed=True), "'seed' must be an integer"),
         (lambda d: d.update(format="fgrn-experiment/0"), "'format'"),

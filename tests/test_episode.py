@@ -181,6 +181,38 @@ def test_evaluate_cli_json_and_table(tmp_path):
 
 
 @pytest.mark.parametrize(
+    "genome, robot, extra, tilt",
+    [
+        ("crawler", "crawler", [], True),  # the champion's record says it
+        ("two_wheeler", "crawler", [], False),  # the record, not the robot's name
+        ("bare", "crawler", [], True),  # no record: the robot's packaged experiment (sensors.tilt: initial)
+        ("bare", "two_wheeler", [], False),
+        ("crawler", "crawler", ["--no-tilt"], False),
+    ],
+)
+def test_evaluate_takes_the_tilt_input_from_the_record_else_the_robots_experiment(
+    tmp_path, monkeypatch, genome, robot, extra, tilt
+):
+    from fgrn_warp.cli import main
+    from fgrn_warp.sim import episode
+
+    if genome == "bare":
+        genome = tmp_path / "g.json"
+        save_genome(rotate_where(1), genome)
+
+    class Seen(Exception):
+        pass
+
+    def evaluator(robot, **settings):
+        raise Seen(settings["tilt_input"])
+
+    monkeypatch.setattr(episode, "EpisodeEvaluator", evaluator)
+    with pytest.raises(Seen) as seen:
+        main(["evaluate", str(genome), "--robot", robot, *extra])
+    assert seen.value.args == (tilt,)
+
+
+@pytest.mark.parametrize(
     "extra, message",
     [
         (["--robot", "crawler", "--failed", "arm9"], "no module 'arm9'"),

@@ -18,7 +18,8 @@ ga:                  # docs/experiments.md: steady-state GA with lifespan limits
   lifespan: 10
 genome:
   environmental_genes: 9   # at birth (Table 1)
-  tilt_input: false        # docs/model.md §6 input 9
+sensors:             # what the cells sense besides their connectors (docs/model.md §6)
+  tilt: off              # input 9, each module's tilt at assembly: off | initial
 fgrn:                # the FGRN rules that are options (docs/model.md; chosen in docs/options.md)
   behavioural_ct_check: false   # a behavioural gene is active whenever it binds (first rules: true)
   command_threshold: 0          # θ: |o|/200 above it turns the module (first rules: 1/3; docs/options.md)

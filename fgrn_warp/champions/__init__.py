@@ -468,7 +468,7 @@ def _evaluate_candidate(best: Candidate, folders, provenance, log, options, back
         simulation = resolved_simulation(section, trial)
     except SimConfigError as exc:
         raise ChampionError(f"--backend {backend}: {exc}") from None
-    tilt, failed = bool(config.genome.tilt_input), list(config.failed_modules)
+    tilt, failed = config.sensors.tilt_input, list(config.failed_modules)
     born = best.best.born
     session = run_session(best.folder, born)
     record = {

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.config import packaged_sensors
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.evaluation import EvaluatorSpec
 from fgrn_warp.evaluators import make_evaluator
@@ -24,7 +25,6 @@ from fgrn_warp.evo.run_folder import BestOfRun, best_path, best_paths, read_best
 from fgrn_warp.fgrn.genome import Genome, load_genome
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 from fgrn_warp.files import asset_names, packaged_file
-from fgrn_warp.robot.morphology import default_tilt_input
 from fgrn_warp.sim.trial import lasting_section
 
 # Connector 0 of a north hemisphere in its own frame (docs/atron.md §1); the
@@ -105,7 +105,7 @@ def replay_source(
                 else lasting_section(seconds, config.trial.control_period_s, config.trial.settle_s)
             ),
             sim=dict(config.simulation),
-            tilt_input=config.genome.tilt_input if tilt is None else tilt,
+            tilt_input=config.sensors.tilt_input if tilt is None else tilt,
             failed_modules=tuple(config.failed_modules if failed is None else failed),
             recorded_velocity=None
             if seconds is not None or failed is not None or options(config.fgrn) != config.fgrn
@@ -133,7 +133,7 @@ def replay_source(
             f"{path}: a genome file needs --robot ROBOT (a packaged robot or the path of a robot .yaml file)"
         )
     if tilt is None:
-        tilt = bool(meta["tilt_input"]) if "tilt_input" in meta else default_tilt_input(robot)
+        tilt = bool(meta["tilt_input"]) if "tilt_input" in meta else packaged_sensors(robot).tilt_input
     if failed is None and champion:
         failed = list(meta.get("failed_modules") or ())
     same = (

@@ -42,7 +42,7 @@ def summary_markdown(record: RunFolderRecord) -> str:
         f" (P = {config.ga.population}, K = {config.ga.children}), {evaluations} evaluations, {invalid} invalid{why}",
         f"- trial: {config.trial.duration_s:g} s, {config.trial.decisions} decisions every "
         f"{config.trial.control_period_s:g} s"
-        f" after {config.trial.settle_s:g} s settling; tilt input {'on' if config.genome.tilt_input else 'off'}"
+        f" after {config.trial.settle_s:g} s settling; tilt input {'on' if config.sensors.tilt_input else 'off'}"
         + (f"; failed modules: {', '.join(config.failed_modules)}" if config.failed_modules else ""),
         f"- FGRN rules: {config.fgrn.describe()} (`fgrn.behavioural_ct_check: "
         f"{str(config.fgrn.behavioural_ct_check).lower()}`, `fgrn.command_threshold: "

@@ -540,8 +540,3 @@ def describe(morph: Morphology, tilt: bool = False) -> str:
     for i in morph.joint_order:
         lines.append(f"  {morph.module_names[i]}: body {morph.joint_parent[i]} -> body {morph.joint_child[i]}")
     return "\n".join(lines)
-
-
-def default_tilt_input(robot: str) -> bool:
-    """The experiments give crawlers the tilt input (docs/model.md §6, Table 1: 10 environmental genes)."""
-    return Path(robot).stem.startswith("crawler")

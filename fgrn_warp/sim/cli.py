@@ -27,7 +27,8 @@ def add_parser(subparsers) -> None:
         "--tilt",
         action=optional_bool(),
         default=None,
-        help="give the cells the tilt input (default: on for crawlers, as in the experiments)",
+        help="give the cells the tilt input (default: the genome file's record, else the sensors.tilt of the "
+        "robot's packaged experiment: on for crawlers)",
     )
     p.add_argument("--trace", metavar="FILE.npz", help="save commands, outputs, COM and hinge angles per decision")
     p.add_argument("--json", action="store_true", help="print {velocity, valid, commands} as JSON")
@@ -37,8 +38,8 @@ def add_parser(subparsers) -> None:
 
 def cmd_evaluate(args) -> int:
     from fgrn_warp.cli_arguments import UsageError, fgrn_options, recorded_options
+    from fgrn_warp.config import packaged_sensors
     from fgrn_warp.fgrn.genome import load_genome_record
-    from fgrn_warp.robot.morphology import default_tilt_input
     from fgrn_warp.sim.episode import EpisodeEvaluator
     from fgrn_warp.sim.trial import lasting_section
 
@@ -47,7 +48,11 @@ def cmd_evaluate(args) -> int:
     trace = Path(args.trace) if args.trace else None
     if trace and not trace.parent.is_dir():
         raise UsageError(f"--trace {trace}: folder {trace.parent} does not exist")
-    tilt = default_tilt_input(args.robot) if args.tilt is None else args.tilt
+    tilt = args.tilt
+    if tilt is None and record and "tilt_input" in record:  # a champion's or best.json's: what it evolved with
+        tilt = bool(record["tilt_input"])
+    elif tilt is None:
+        tilt = packaged_sensors(args.robot).tilt_input
     evaluator = EpisodeEvaluator(
         args.robot,
         trial=lasting_section(args.seconds),
