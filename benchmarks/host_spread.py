@@ -52,21 +52,22 @@ def champion_files() -> list[tuple[str, Path]]:
 def write_host_spread(rows: list[dict]) -> None:
     """Each champion file's `regression.host` from these rows, and its tolerances by the
     larger of its world spread and its host spread (fgrn_warp.champions.with_host_spread)."""
+    import dataclasses
+
     from fgrn_warp import champions as C
-    from fgrn_warp.evo.run_folder import atomic_write_json
 
     for name, path in champion_files():
         record = C.load_champion(path)
         mine = [r for r in rows if r["champion"] == name]
         builds = {r["target"]: C.Measurement(r["measured"], tuple(r["displacement"])) for r in mine}
-        reference = C.Measurement(record["cpu_velocity"], tuple(record["cpu_displacement"]))
+        reference = C.Measurement(record.cpu_velocity, record.cpu_displacement)
         host = C.host_spread(reference, builds, mine[0]["host_cpu"])
-        record["regression"] = C.with_host_spread(record["regression"], host)
-        atomic_write_json(path, record)
-        r = record["regression"]
+        record = dataclasses.replace(record, regression=C.with_host_spread(record.regression, host))
+        C.write_champion(record, path)
+        r = record.regression
         print(
-            f"{path.relative_to(ROOT)}: host spread {host['spread']:.3%}, {host['heading_spread_deg']:.2f}° -> "
-            f"tolerance {r['tolerance']:.3%}, {r['heading_tolerance_deg']:.2f}°"
+            f"{path.relative_to(ROOT)}: host spread {host.spread:.3%}, {host.heading_spread_deg:.2f}° -> "
+            f"tolerance {r.tolerance:.3%}, {r.heading_tolerance_deg:.2f}°"
         )
 
 
@@ -87,11 +88,11 @@ def measure(target: str) -> list[dict]:
                 "champion": name,
                 "target": target,
                 "host_cpu": cpu_model(),
-                "recorded_on": record.get("regression", {}).get("host_cpu"),
-                "recorded": record["cpu_velocity"],
+                "recorded_on": record.regression.host_cpu,
+                "recorded": record.cpu_velocity,
                 "measured": m.velocity,
-                "relative": m.velocity / record["cpu_velocity"] - 1.0,
-                "heading_deg": m.heading_from(tuple(record["cpu_displacement"])),
+                "relative": m.velocity / record.cpu_velocity - 1.0,
+                "heading_deg": m.heading_from(record.cpu_displacement),
                 "displacement": list(m.displacement),
             }
         )

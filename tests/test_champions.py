@@ -6,6 +6,7 @@ each make the comparison fail."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -14,6 +15,7 @@ import regression_faults as faults
 import yaml
 
 from fgrn_warp import champions as C
+from fgrn_warp.champions import making
 from fgrn_warp.sim.episode import Trial
 
 FAULT_ROBOT = "two_wheeler"  # the cheapest trial; the servo faults below move it by >= 4x the tolerance
@@ -32,16 +34,16 @@ def evaluators(warp_cpu):
     cache = {}
 
     def get(record):
-        if record["robot"] not in cache:
-            cache[record["robot"]] = C.record_evaluator(record)
-        return cache[record["robot"]]
+        if record.robot not in cache:
+            cache[record.robot] = C.record_evaluator(record)
+        return cache[record.robot]
 
     return get
 
 
-def champion(robot: str) -> dict:
+def champion(robot: str) -> C.ChampionRecord:
     record = C.load_champion(C.champion_path(robot))  # a missing file fails here (never a skip)
-    assert record["robot"] == robot
+    assert record.robot == robot
     return record
 
 
@@ -49,7 +51,7 @@ def champion(robot: str) -> dict:
 def test_champion_velocity_is_unchanged(robot, evaluators):
     record = champion(robot)
     C.check_simulation(record, source=str(C.champion_path(robot)))  # raises: "the simulation changed"
-    assert Trial.from_dict(record["trial"]) == Trial(), "the regression runs the paper's full 50 s trial"
+    assert record.trial == Trial(), "the regression runs the paper's full 50 s trial"
     measured = C.measure_champion(record, evaluators(record))[0]
     check = C.compare_velocity(record, measured, C.VELOCITY_FLOORS[robot])
     print(check)
@@ -57,7 +59,7 @@ def test_champion_velocity_is_unchanged(robot, evaluators):
 
 
 def _assert_caught(record, measured, fault: str):
-    check = C.compare_velocity(record, measured, C.VELOCITY_FLOORS[record["robot"]])
+    check = C.compare_velocity(record, measured, C.VELOCITY_FLOORS[record.robot])
     print(f"{fault}: {check}")
     assert not check.ok, f"{fault} was not caught: {check}"
 
@@ -96,29 +98,52 @@ def test_broken_merge_rule_is_caught(monkeypatch, warp_cpu):
 def test_simulation_change_is_reported():
     record = champion(FAULT_ROBOT)
     # A champion made before SimConfig had servo_kd: today's config has a field it lacks.
-    older = {k: v for k, v in record["simulation"].items() if k != "servo_kd"}
+    older = {k: v for k, v in record.simulation.items() if k != "servo_kd"}
     with pytest.raises(C.ChampionError, match=r"simulation changed \(SimConfig has new field\(s\) \['servo_kd'\]"):
-        C.check_simulation({**record, "simulation": older, "simulation_sha256": C.simulation_hash(older)})
-    edited = {**record, "simulation": {**record["simulation"], "servo_kp": 31.0}}
+        C.check_simulation(dataclasses.replace(record, simulation=older, simulation_sha256=C.simulation_hash(older)))
+    edited = dataclasses.replace(record, simulation={**record.simulation, "servo_kp": 31.0})
     with pytest.raises(C.ChampionError, match="does not match its hash"):
         C.check_simulation(edited)
-    extra = {**record, "simulation": {**record["simulation"], "retired_option": 1}}
+    extra = dataclasses.replace(record, simulation={**record.simulation, "retired_option": 1})
     with pytest.raises(C.ChampionError, match="simulation changed.*retired_option"):
         C.check_simulation(extra)
 
 
+def test_a_champion_file_reads_back_as_it_was_written():
+    # The typed record keeps every key, its order and every value: a file rewritten from it is the same file.
+    for path in [*map(C.champion_path, C.ROBOTS), MERGE_PROBE]:
+        text = Path(path).read_text()
+        assert json.dumps(C.load_champion(path).to_dict(), indent=1) + "\n" == text, path
+    data = C.load_champion(MERGE_PROBE).to_dict()
+    for broken, message in (
+        ({**data, "format": "fgrn-champion/0"}, "format 'fgrn-champion/0'"),
+        ({k: v for k, v in data.items() if k != "regression"}, r"missing field\(s\) \['regression'\]"),
+        ({**data, "fgrn": {"command_threshold": 3}}, "'fgrn.command_threshold' must be in"),
+        ({**data, "regression": {"tolerance": 0.01}}, "a section is malformed"),
+    ):
+        with pytest.raises(C.ChampionError, match=message):
+            C.ChampionRecord.from_dict(broken, source="probe.json")
+
+
+def with_regression(velocity, displacement, **regression):
+    """A champion record whose trial and tolerances are the given ones."""
+    record = champion(FAULT_ROBOT)
+    return dataclasses.replace(
+        record,
+        robot="r",
+        cpu_velocity=velocity,
+        cpu_displacement=displacement,
+        regression=dataclasses.replace(record.regression, **regression),
+    )
+
+
 def test_comparison_tolerance_heading_and_floor():
-    record = {
-        "robot": "r",
-        "cpu_velocity": 0.010,
-        "cpu_displacement": [0.3, 0.4],
-        "regression": {"tolerance": 0.005, "heading_tolerance_deg": 2.0},
-    }
+    record = with_regression(0.010, (0.3, 0.4), tolerance=0.005, heading_tolerance_deg=2.0)
     assert C.compare_velocity(record, 0.01004, 0.008).ok
     assert not C.compare_velocity(record, 0.01006, 0.008).ok
     assert not C.compare_velocity(record, 0.010, 0.011).ok
     assert not C.compare_velocity(record, float("nan")).ok
-    assert not C.compare_velocity({**record, "regression": {"tolerance": 0.2}}, 0.010).ok
+    assert not C.compare_velocity(with_regression(0.010, (0.3, 0.4), tolerance=0.2), 0.010).ok
     assert C.compare_velocity(record, C.Measurement(0.010, (0.3, 0.4))).ok
     assert not C.compare_velocity(record, C.Measurement(0.010, (-0.3, -0.4))).ok  # same speed, backwards
     assert not C.compare_velocity(record, C.Measurement(0.010, (0.4, 0.3))).ok  # 16° off
@@ -127,23 +152,23 @@ def test_comparison_tolerance_heading_and_floor():
 def test_world_spread_sets_the_tolerances():
     ref = C.Measurement(1.0, (1.0, 0.0))
     quiet = C.world_spread(ref, [ref, C.Measurement(1.0001, (1.0, 1e-4))])
-    assert quiet["tolerance"] == C.MIN_TOLERANCE and quiet["heading_tolerance_deg"] == C.MIN_HEADING_DEG
+    assert quiet.tolerance == C.MIN_TOLERANCE and quiet.heading_tolerance_deg == C.MIN_HEADING_DEG
     loud = C.world_spread(ref, [ref, C.Measurement(0.99, (0.99, 0.0)), C.Measurement(1.0, (1.0, 0.0349))])
-    assert loud["tolerance"] == pytest.approx(0.04) and loud["heading_tolerance_deg"] == pytest.approx(8.0, rel=1e-3)
+    assert loud.tolerance == pytest.approx(0.04) and loud.heading_tolerance_deg == pytest.approx(8.0, rel=1e-3)
 
 
 def test_host_spread_widens_the_tolerances_and_keeps_the_world_rule():
     ref = C.Measurement(1.0, (1.0, 0.0))
     world = C.world_spread(ref, [ref, C.Measurement(1.001, (1.0, 0.0))])  # 0.1 %: the 0.5 % floor
     host = C.host_spread(ref, {"native": C.Measurement(0.997, (1.0, 0.0349)), "generic": ref}, "a CPU")
-    assert host["spread"] == pytest.approx(0.003) and host["heading_spread_deg"] == pytest.approx(2.0, rel=1e-3)
+    assert host.spread == pytest.approx(0.003) and host.heading_spread_deg == pytest.approx(2.0, rel=1e-3)
     wider = C.with_host_spread(world, host)
-    assert wider["tolerance"] == pytest.approx(0.012) and wider["heading_tolerance_deg"] == pytest.approx(8.0, rel=1e-3)
-    assert wider["host"] == host and wider["spread"] == world["spread"]  # the world's own spread is kept
+    assert wider.tolerance == pytest.approx(0.012) and wider.heading_tolerance_deg == pytest.approx(8.0, rel=1e-3)
+    assert wider.host == host and wider.spread == world.spread  # the world's own spread is kept
     assert C.with_host_spread(wider, host) == wider  # applying it again changes nothing
     quiet = C.with_host_spread(world, C.host_spread(ref, {"native": ref}, "a CPU"))
-    assert quiet["tolerance"] == C.MIN_TOLERANCE and quiet["heading_tolerance_deg"] == C.MIN_HEADING_DEG
-    ok = {"robot": "r", "cpu_velocity": 1.0, "cpu_displacement": [1.0, 0.0], "regression": wider}
+    assert quiet.tolerance == C.MIN_TOLERANCE and quiet.heading_tolerance_deg == C.MIN_HEADING_DEG
+    ok = dataclasses.replace(with_regression(1.0, (1.0, 0.0)), regression=wider)
     assert C.compare_velocity(ok, C.Measurement(0.99, (1.0, 0.10))).ok  # 1 %, 5.7°: inside
     assert not C.compare_velocity(ok, C.Measurement(0.985, (1.0, 0.0))).ok  # 1.5 %: outside
     assert not C.compare_velocity(ok, C.Measurement(1.0, (1.0, 0.16))).ok  # 9.1°: outside
@@ -167,7 +192,7 @@ def _fake_run_folder(path, robot: str):
         "valid": True,
         "born": 0,
         "seed": 1,
-        "genome": champion(FAULT_ROBOT)["genome"],
+        "genome": champion(FAULT_ROBOT).genome.to_dict(),
     }
     (path / "run-00" / "best.json").write_text(json.dumps(best))
     return path
@@ -192,40 +217,39 @@ def test_cli_bad_input_is_exit_2_and_writes_nothing(tmp_path, capsys):
 def test_a_champion_is_evaluated_under_its_recorded_rules(warp_cpu):
     from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
 
-    record = dict(champion(FAULT_ROBOT))
-    record["fgrn"] = {"behavioural_ct_check": False, "command_threshold": 0.2}
+    record = champion(FAULT_ROBOT)
+    record = dataclasses.replace(record, fgrn=FgrnOptions(False, 0.2))
     assert C.record_evaluator(record).options == FgrnOptions(False, 0.2)
-    del record["fgrn"]  # a champion file from before the options: the first rules
-    assert C.record_evaluator(record).options == FIRST_RULES
-    record["fgrn"] = {"command_threshold": 3}
-    with pytest.raises(C.ChampionError, match="'fgrn.command_threshold' must be in"):
-        C.record_evaluator(record)
+    data = {k: v for k, v in record.to_dict().items() if k != "fgrn"}  # a file from before the options
+    assert C.record_evaluator(C.ChampionRecord.from_dict(data)).options == FIRST_RULES
 
 
 def test_candidates_take_the_fastest_sound_genome_and_refuse_if_none(tmp_path, monkeypatch):
     """--candidates N re-evaluates the N best and takes the fastest sound one: here the
     best recorded run walks slower here, the second is chaotic, the third is taken."""
     folder = _fake_run_folder(tmp_path / "runs", FAULT_ROBOT)
-    genome = champion(FAULT_ROBOT)["genome"]
+    genome = champion(FAULT_ROBOT).genome.to_dict()
     for run, recorded in ((1, 0.009), (2, 0.008)):
         (folder / f"run-0{run}").mkdir()
         best = {"run": run, "robot": FAULT_ROBOT, "velocity": recorded, "valid": True, "born": 0, "seed": 1}
         (folder / f"run-0{run}" / "best.json").write_text(json.dumps({**best, "genome": genome}))
     # What each candidate walks here, in recorded order (0.01, 0.009, 0.008): world 0 alone, then 8 worlds.
     walks = iter([[0.02], [0.02] * 8, [0.05], [0.05, 0.09] * 4, [0.03], [0.03] * 8])
-    monkeypatch.setattr(C, "champion_evaluator", lambda *a, **k: None)
-    monkeypatch.setattr(C, "run_session", lambda f, born: {"device": "cpu", "host": "h", "git": None, "packages": {}})
+    monkeypatch.setattr(making, "champion_evaluator", lambda *a, **k: None)
     monkeypatch.setattr(
-        C, "measure_champion", lambda record, evaluator, n: [C.Measurement(v, (v * 50, 0.0)) for v in next(walks)]
+        making, "run_session", lambda f, born: {"device": "cpu", "host": "h", "git": None, "packages": {}}
+    )
+    monkeypatch.setattr(
+        making, "measure", lambda genome, robot, evaluator, n: [C.Measurement(v, (v * 50, 0.0)) for v in next(walks)]
     )
     record = C.make_champion([folder], log=lambda *a: None, candidates=3)
-    assert (record["source"]["run"], record["cpu_velocity"]) == (2, 0.03)
-    assert record["source"]["backend"] == "mujoco_warp" == record["simulation"]["backend"]
+    assert (record.source.run, record.cpu_velocity) == (2, 0.03)
+    assert record.source.backend == "mujoco_warp" == record.simulation["backend"]
     walks = iter([[0.05], [0.05, 0.09] * 4] * 2)
     with pytest.raises(C.ChampionError, match="none of the 2 best genomes"):
         C.make_champion([folder], log=lambda *a: None, candidates=2)
     walks = iter([[0.05], [0.05] * 8])
     record = C.make_champion([folder], log=lambda *a: None, backend="mujoco_cpu")
-    assert record["simulation"]["backend"] == "mujoco_cpu" and record["source"]["run"] == 0
+    assert record.simulation["backend"] == "mujoco_cpu" and record.source.run == 0
     with pytest.raises(C.ChampionError, match="at least 1"):
         C.make_champion([folder], candidates=0)

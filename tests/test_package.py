@@ -31,7 +31,7 @@ def test_packaged_files_are_the_top_level_assets_found_through_importlib_resourc
         assert files.asset_names(kind) == sorted(p.stem for p in (ROOT / "assets" / kind).glob(f"*{suffix}"))
     assert available_robots() == ["crawler", "crawler_both_arms_down", "quadruped", "two_wheeler"]
     assert available_experiments() == ["crawler", "crawler_both_arms_down", "quadruped", "two_wheeler"]
-    assert files.asset_names("champions") == sorted(ROBOTS)
+    assert ROBOTS == tuple(files.asset_names("champions")) == ("crawler", "quadruped", "two_wheeler")
     for robot in available_robots():
         assert resolve_robot_path(robot) == files.asset_dir("robots") / f"{robot}.yaml"
     for robot in ROBOTS:

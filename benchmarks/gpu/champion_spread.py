@@ -13,7 +13,6 @@ import numpy as np
 
 from fgrn_warp import champions as C
 from fgrn_warp.devices import device_description, init_warp
-from fgrn_warp.fgrn.genome import Genome
 
 
 def main(argv=None):
@@ -29,14 +28,14 @@ def main(argv=None):
     for robot in args.robots.split(","):
         record = C.load_champion(C.champion_path(robot))
         ev = C.record_evaluator(record, device=device)
-        genome = Genome.from_dict(record["genome"], source=robot)
+        genome = record.genome
         velocities, valid = [], []
         for _ in range(2):
             result = ev.run([genome] * args.worlds)
             velocities += [float(v) for v in result.velocity]
             valid += [bool(v) for v in result.valid]
         v = np.array(velocities)
-        ref = record["cpu_velocity"]
+        ref = record.cpu_velocity
         row = {
             "robot": robot,
             "cpu_velocity": ref,

@@ -1,6 +1,6 @@
 """`python -m fgrn_warp champion RUN_DIR [RUN_DIR…] --out assets/champions/ROBOT.json`:
 the best genome of the run folders, re-evaluated on the CPU, as a champion file
-(fgrn_warp.champions, docs/champions.md). Bad input is exit 2 and writes nothing."""
+(fgrn_warp.champions.making, docs/champions.md). Bad input is exit 2 and writes nothing."""
 
 from __future__ import annotations
 
@@ -42,14 +42,8 @@ def add_parser(subparsers) -> None:
 
 
 def cmd_champion(args) -> int:
-    from fgrn_warp.champions import (
-        ChampionError,
-        check_out_path,
-        make_champion,
-        pick_best,
-        read_candidates,
-        write_champion,
-    )
+    from fgrn_warp.champions.making import make_champion, pick_best, read_candidates
+    from fgrn_warp.champions.record import ChampionError, check_out_path, write_champion
     from fgrn_warp.devices import init_warp
 
     check_out_path(args.out)
@@ -64,8 +58,8 @@ def cmd_champion(args) -> int:
     )
     path = write_champion(record, args.out)
     print(
-        f"wrote {path}: {record['robot']}, cpu velocity {record['cpu_velocity']:.6f} m/s "
-        f"(run recorded {record['source']['velocity']:.6f} m/s on {record['source']['device']}), "
-        f"tolerance ±{100 * record['regression']['tolerance']:.2f} %"
+        f"wrote {path}: {record.robot}, cpu velocity {record.cpu_velocity:.6f} m/s "
+        f"(run recorded {record.source.velocity:.6f} m/s on {record.source.device}), "
+        f"tolerance ±{100 * record.regression.tolerance:.2f} %"
     )
     return 0
