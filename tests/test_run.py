@@ -26,6 +26,7 @@ from fgrn_warp.evo.state import state_digest
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
 from fgrn_warp.experiments.migrate import migrate
 from fgrn_warp.fgrn.genome import load_genome
+from fgrn_warp.report import cli as report_cli
 
 SMALL = {"runs": 2, "ga.population": 8, "ga.children": 6, "ga.generations": 6}
 # Files whose whole content an interrupted-and-resumed run must share with an uninterrupted one.
@@ -72,7 +73,9 @@ def edit_json(path, change, sign=False):
 
 def parse(argv):
     parser = argparse.ArgumentParser()
-    cli.add_parser(parser.add_subparsers(dest="command", required=True))
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    cli.add_parser(subparsers)
+    report_cli.add_parser(subparsers)
     return parser.parse_args(argv)
 
 
@@ -368,8 +371,6 @@ def test_non_finite_velocities_are_invalid():
 def test_the_main_command_line_runs_these_commands(tmp_path, monkeypatch):
     import fgrn_warp.cli as main_cli
 
-    if "fgrn_warp.evo.cli" not in main_cli._EXTENSIONS:
-        monkeypatch.setattr(main_cli, "_EXTENSIONS", (*main_cli._EXTENSIONS, "fgrn_warp.evo.cli"))
     monkeypatch.setattr(evaluators, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
     argv = ["evolve", "quadruped", "--runs", "1", "--pop", "5", "--generations", "2", "--out", str(tmp_path), "--quiet"]
     assert main_cli.main(argv) == 0

@@ -32,7 +32,7 @@ from fgrn_warp.evo.listeners import Listener, notify_finished, notify_generation
 from fgrn_warp.evo.state import accept, propose
 
 # What must agree for evolutions to share one episode (the robot and its trial).
-SHARED_FIELDS = ("robot", "device", "failed_modules", "trial", "simulation", "genome")
+SHARED_FIELDS = ("robot", "device", "failed_modules", "trial", "simulation", "genome", "sensors")
 
 
 class CohortError(FgrnError):
