@@ -1,4 +1,4 @@
-# Resolved from /work/main/assets/experiments/crawler_both_arms_down.yaml (with overrides device=cpu, evaluation.workers=1); this file is what the run used.
+# Resolved from assets/experiments/crawler_both_arms_down.yaml (with overrides device=cpu, evaluation.workers=2); this file is what the run used.
 format: fgrn-experiment/1
 name: crawler_both_arms_down
 robot: crawler_both_arms_down
@@ -18,6 +18,8 @@ ga:
 genome:
   environmental_genes: 10
   tilt_input: true
+sensors:
+  tilt: initial
 fgrn:
   behavioural_ct_check: false
   command_threshold: 0.0
@@ -28,7 +30,8 @@ trial:
   duration_s: 50.0
 simulation:
   backend: newton_featherstone
+  mass_matrix_every: 5
 evaluation:
-  workers: 1
+  workers: 2
   threads: null
 continue_from: null
