@@ -62,7 +62,9 @@ class GAParams:
 
 @dataclass(frozen=True)
 class GenomeSettings:
-    environmental_genes: int = field(default=9, metadata={"ge": 0})  # at birth (Table 1: 10 for the crawler)
+    # At birth; left out (None), one per input of the cells: 9, and one more per sensor
+    # input (`sensors`, docs/model.md §6). Table 1 states 9, and 10 for the crawler.
+    environmental_genes: int | None = field(default=None, metadata={"ge": 0})
     # Whether the cells get input 9: `sensors.tilt` says it (`ExperimentConfig.from_dict`
     # sets this from it). Configs from before the sensors section, every run folder
     # made so far among them, say it here; the readers of those keep reading it here.
@@ -86,6 +88,12 @@ class SensorSettings:
     def tilt_input(self) -> bool:
         """Whether the cells get input 9."""
         return self.tilt is not Tilt.OFF
+
+    @property
+    def inputs(self) -> int:
+        """The number of inputs of each cell: 9 (the constant and the 8 connectors), and
+        the tilt input."""
+        return 9 + int(self.tilt_input)
 
 
 @dataclass(frozen=True)
@@ -214,6 +222,8 @@ class ExperimentConfig:
         genome = _section(GenomeSettings, data.get("genome", {}), source, "genome")
         sensors = _sensors(data.get("sensors"), data.get("genome"), genome, source)
         genome = replace(genome, tilt_input=sensors.tilt_input)
+        if genome.environmental_genes is None:
+            genome = replace(genome, environmental_genes=sensors.inputs)
         _check_ga(ga, source)
         try:  # no section (or null): the first rules, as in a config from before the options existed
             fgrn = options_of_record(data.get("fgrn"))

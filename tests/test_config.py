@@ -212,3 +212,12 @@ def test_fgrn_options_from_the_command_line():
     assert config.fgrn == FgrnOptions(True, 0.1)
     with pytest.raises(ConfigError, match="'fgrn.command_threshold' must be in"):
         load_experiment("two_wheeler", ["fgrn.command_threshold=2"])
+
+
+def test_the_snake_experiment_is_table1_on_the_default_backend():
+    config = load_experiment("snake7")
+    assert (config.robot, config.name, config.runs, config.ga) == ("snake7", "snake7", 10, GAParams())
+    assert config.sensors.tilt == "off" and config.simulation == {}
+    # No environmental_genes stated: one per input.
+    assert config.genome.environmental_genes == 9
+    assert load_experiment("snake7", ["sensors.tilt=initial"]).genome.environmental_genes == 10

@@ -258,3 +258,17 @@ def test_morphology_imports_no_simulator():
         "bad=[k for k in ('warp','newton','mujoco','mujoco_warp') if k in sys.modules]; assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_the_snake_is_a_chain_of_seven_modules_lying_on_the_floor():
+    """snake7 (docs/robots.md, "The snake"): each module north-mated to the one before and
+    south-mated to the one after, every hinge axis horizontal, eight bodies in a row."""
+    morph = analyse(load_robot("snake7"))
+    names = morph.module_names
+    assert names == [f"m{k}" for k in range(1, 8)]
+    assert len(morph.connections) == 6
+    for a, ka, b, kb in morph.connections:
+        assert names.index(b) == names.index(a) + 1
+        assert ka >= 4 and kb < 4, (a, ka, b, kb)  # the earlier module's south meets the later one's north
+    np.testing.assert_allclose(morph.axes[:, 2], 0.0, atol=1e-12)
+    assert morph.n_groups == 8 and [len(g) for g in morph.rigid_groups].count(2) == 6

@@ -29,8 +29,14 @@ def test_packaged_files_are_the_top_level_assets_found_through_importlib_resourc
         assert folder == Path(str(resources.files("fgrn_warp") / "assets" / kind)).resolve()
         assert folder == (ROOT / "assets" / kind).resolve()  # in a clone: the top-level assets/ itself
         assert files.asset_names(kind) == sorted(p.stem for p in (ROOT / "assets" / kind).glob(f"*{suffix}"))
-    assert available_robots() == ["crawler", "crawler_both_arms_down", "quadruped", "two_wheeler"]
-    assert available_experiments() == ["crawler", "crawler_both_arms_down", "quadruped", "two_wheeler"]
+    assert available_robots() == ["crawler", "crawler_both_arms_down", "quadruped", "snake7", "two_wheeler"]
+    assert available_experiments() == [
+        "crawler",
+        "crawler_both_arms_down",
+        "quadruped",
+        "snake7",
+        "two_wheeler",
+    ]
     assert ROBOTS == tuple(files.asset_names("champions")) == ("crawler", "quadruped", "two_wheeler")
     for robot in available_robots():
         assert resolve_robot_path(robot) == files.asset_dir("robots") / f"{robot}.yaml"
@@ -63,10 +69,13 @@ def test_a_packaged_name_is_no_path_and_a_path_beats_a_name(tmp_path, monkeypatc
 @pytest.mark.parametrize(
     "argv, names",
     [
-        (["robot", "show", "hexapod"], "packaged robots: crawler, crawler_both_arms_down, quadruped, two_wheeler"),
+        (
+            ["robot", "show", "hexapod"],
+            "packaged robots: crawler, crawler_both_arms_down, quadruped, snake7, two_wheeler",
+        ),
         (
             ["evolve", "hexapod", "--quiet"],
-            "packaged experiments: crawler, crawler_both_arms_down, quadruped, two_wheeler",
+            "packaged experiments: crawler, crawler_both_arms_down, quadruped, snake7, two_wheeler",
         ),
         (["evaluate", "hexapod", "--robot", "two_wheeler"], "packaged champions: crawler, quadruped, two_wheeler"),
         (["replay", "hexapod"], "packaged champions: crawler, quadruped, two_wheeler"),

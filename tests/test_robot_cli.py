@@ -30,7 +30,7 @@ def test_show_lists_modules_groups_and_features(capsys):
 def test_show_bad_robot(capsys, tmp_path):
     assert _run(["robot", "show", "no_such_robot"]) == 2
     err = capsys.readouterr().err
-    assert "packaged robots: crawler, crawler_both_arms_down, quadruped, two_wheeler" in err and "path" in err
+    assert "packaged robots: crawler, crawler_both_arms_down, quadruped, snake7, two_wheeler" in err and "path" in err
     bad = tmp_path / "bad.yaml"
     bad.write_text("modules:\n  - {name: a, lattice: [0, 0, 0], orientation: '+z/0', colour: red}\n")
     assert _run(["robot", "show", str(bad)]) == 2
