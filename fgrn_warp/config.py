@@ -13,7 +13,6 @@ GA owns is validated strictly at load time; errors name the file and the field.
 
 from __future__ import annotations
 
-import enum
 import math
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -25,7 +24,7 @@ from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 from fgrn_warp.fields import check_fields
 from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
-from fgrn_warp.robot.morphology import RobotError, load_robot
+from fgrn_warp.robot.morphology import TILT_MODES, RobotError, Sensing, load_robot
 from fgrn_warp.sim.config import SimConfig, SimConfigError
 from fgrn_warp.sim.trial import Trial, TrialError, decisions_for
 
@@ -71,29 +70,9 @@ class GenomeSettings:
     tilt_input: bool = False
 
 
-class Tilt(enum.StrEnum):
-    """The tilt input an experiment gives the cells (`sensors.tilt`, docs/model.md §6)."""
-
-    OFF = "off"  # 9 inputs
-    INITIAL = "initial"  # input 9: each module's tilt at assembly, (1 - a_z) / 2 (the crawler's)
-
-
-@dataclass(frozen=True)
-class SensorSettings:
-    """What the cells sense besides their connectors (docs/model.md §6)."""
-
-    tilt: Tilt = Tilt.OFF
-
-    @property
-    def tilt_input(self) -> bool:
-        """Whether the cells get input 9."""
-        return self.tilt is not Tilt.OFF
-
-    @property
-    def inputs(self) -> int:
-        """The number of inputs of each cell: 9 (the constant and the 8 connectors), and
-        the tilt input."""
-        return 9 + int(self.tilt_input)
+# What the cells sense besides their connectors (docs/model.md §6): the `sensors`
+# section, `tilt: off | initial | every_step` and `tilt_axes`, the robot's `Sensing`.
+SensorSettings = Sensing
 
 
 @dataclass(frozen=True)
@@ -150,7 +129,7 @@ class ExperimentConfig:
             "failed_modules": list(self.failed_modules),
             "ga": asdict(self.ga),
             "genome": asdict(self.genome),
-            "sensors": {"tilt": str(self.sensors.tilt)},
+            "sensors": self.sensors.to_dict(),
             "fgrn": self.fgrn.to_dict(),
             "trial": self.trial.to_dict(),
             "simulation": dict(self.simulation),
@@ -287,9 +266,10 @@ def _sensors(data, genome_data, genome: GenomeSettings, source: str) -> SensorSe
     says the tilt input as `genome.tilt_input`, resolved here once: true is `initial`,
     false or absent `off`, what those runs evolved with; a config that states both
     must have them agree."""
-    if isinstance(data, dict) and data.get("tilt") is False:
-        data = {**data, "tilt": "off"}  # YAML 1.1 reads a bare `off` as false; the file means the word
-    sensors = _section(SensorSettings, data, source, "sensors")
+    try:
+        sensors = Sensing.from_dict({} if data is None else data, source)
+    except RobotError as exc:
+        raise ConfigError(str(exc)) from None
     old = isinstance(genome_data, dict) and "tilt_input" in genome_data
     if not old:
         return sensors
@@ -297,11 +277,11 @@ def _sensors(data, genome_data, genome: GenomeSettings, source: str) -> SensorSe
         if sensors.tilt_input != genome.tilt_input:
             raise ConfigError(
                 f"{source}: field 'genome.tilt_input' ({str(genome.tilt_input).lower()}) disagrees with field "
-                f"'sensors.tilt' ({str(sensors.tilt)!r}); genome.tilt_input is the old spelling of sensors.tilt: "
-                f"give sensors.tilt alone ({', '.join(repr(t.value) for t in Tilt)})"
+                f"'sensors.tilt' ({sensors.tilt!r}); genome.tilt_input is the old spelling of sensors.tilt: "
+                f"give sensors.tilt alone ({', '.join(repr(t) for t in TILT_MODES)})"
             )
         return sensors
-    return replace(sensors, tilt=Tilt.INITIAL if genome.tilt_input else Tilt.OFF)
+    return Sensing.of_tilt_input(genome.tilt_input)
 
 
 def packaged_sensors(robot: str | Path) -> SensorSettings:
@@ -316,6 +296,8 @@ def packaged_sensors(robot: str | Path) -> SensorSettings:
         data = read_config_mapping(path)
         if isinstance(data.get("robot"), str) and Path(data["robot"]).stem == name:
             found[experiment] = ExperimentConfig.from_dict(data, source=str(path)).sensors
+    if name in found:  # the robot's own experiment (snake7 beside snake7_tilt)
+        return found[name]
     if len(set(found.values())) > 1:
         listing = ", ".join(f"{e}: sensors.tilt {s.tilt}" for e, s in found.items())
         raise ConfigError(f"the packaged experiments of robot {name!r} sense differently ({listing}); say --tilt")

@@ -133,6 +133,7 @@ class EvaluatorSpec:
     failed_modules: tuple[str, ...] = ()
     options: dict | None = None
     threads: int | None = None  # native threads of a threaded backend; None: this machine's cores
+    sensors: dict | None = None  # the `sensors` section (docs/model.md §6); None: `tilt_input` says it
 
     @classmethod
     def of_config(cls, config, device: str | None = None) -> EvaluatorSpec:
@@ -146,6 +147,7 @@ class EvaluatorSpec:
             failed_modules=tuple(config.failed_modules),
             options=config.fgrn.to_dict(),
             threads=config.evaluation.threads,
+            sensors=config.sensors.to_dict(),
         )
 
     def key(self) -> str:

@@ -155,3 +155,20 @@ def test_a_cpu_only_backend_on_a_gpu_is_refused(tmp_path, capsys):
     )
     refused(capsys, ["evolve", str(config), "--out", str(tmp_path / "runs")], str(config), "runs on the CPU only")
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize(
+    "settings, needles",
+    [
+        (["sensors.tilt=every_step", "sensors.tilt_axes=[x, w]"], ["field 'sensors.tilt_axes'", "'w' is not an axis"]),
+        (["sensors.tilt=sometimes"], ["field 'sensors.tilt'", "'every_step'"]),
+        (["sensors.tilt_axes=[z]"], ["field 'sensors.tilt_axes' is given but field 'sensors.tilt' is 'off'"]),
+    ],
+)
+def test_bad_sensor_settings(tmp_path, capsys, settings, needles):
+    argv = ["evolve", "snake7", "--out", str(tmp_path / "runs")]
+    for setting in settings:
+        argv += ["--set", setting]
+    err = refused(capsys, argv, *needles)
+    assert len(err.strip().splitlines()) == 1 and err.startswith("error: ")
+    assert not (tmp_path / "runs").exists()

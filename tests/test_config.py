@@ -12,6 +12,7 @@ from fgrn_warp.config import (
     available_experiments,
     load_config,
     load_experiment,
+    packaged_sensors,
     with_trial_seconds,
 )
 from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
@@ -93,9 +94,20 @@ def test_resolved_config_round_trips():
         (lambda d: d["ga"].update(mutation_rate=1.5), r"'ga.mutation_rate' must be in \[0, 1\]"),
         (lambda d: d["ga"].update(children=21), "'ga.children'"),
         (lambda d: d["genome"].update(tilt_input="yes"), "'genome.tilt_input' must be true or false"),
-        (lambda d: d["sensors"].update(tilt="every_step"), "'sensors.tilt' must be one of 'off', 'initial'"),
-        (lambda d: d["sensors"].update(tilt=True), "'sensors.tilt' must be one of 'off', 'initial', got True"),
-        (lambda d: d["sensors"].update(tilt_axes=[0]), "'sensors.tilt_axes'"),
+        (lambda d: d["sensors"].update(tilt="always"), "'sensors.tilt' must be one of 'off', 'initial', 'every_step'"),
+        (
+            lambda d: d["sensors"].update(tilt=True),
+            "'sensors.tilt' must be one of 'off', 'initial', 'every_step', got True",
+        ),
+        (
+            lambda d: d["sensors"].update(tilt_axes=["z"]),
+            "'sensors.tilt_axes' is given but field 'sensors.tilt' is 'off'",
+        ),
+        (lambda d: d["sensors"].update(tilt="initial", tilt_axes=[0]), "'sensors.tilt_axes': 0 is not an axis"),
+        (lambda d: d["sensors"].update(tilt="every_step", tilt_axes=["w"]), "'sensors.tilt_axes': 'w' is not an axis"),
+        (lambda d: d["sensors"].update(tilt="every_step", tilt_axes=["z", "x"]), "in the order x, y, z"),
+        (lambda d: d["sensors"].update(tilt="every_step", tilt_axes=[]), "'sensors.tilt_axes' must be a list"),
+        (lambda d: d["sensors"].update(range=3), "'sensors.range'"),
         (lambda d: d.update(sensors=["tilt"]), "'sensors' must be a mapping"),
         (
             lambda d: d["genome"].update(tilt_input=True),
@@ -221,3 +233,25 @@ def test_the_snake_experiment_is_table1_on_the_default_backend():
     # No environmental_genes stated: one per input.
     assert config.genome.environmental_genes == 9
     assert load_experiment("snake7", ["sensors.tilt=initial"]).genome.environmental_genes == 10
+
+
+def test_the_snakes_tilt_experiment_senses_gravity_before_every_step():
+    config = load_experiment("snake7_tilt")
+    assert (config.robot, config.name, config.sensors.tilt, config.sensors.tilt_axes) == (
+        "snake7",
+        "snake7_tilt",
+        "every_step",
+        ("x", "y", "z"),
+    )
+    assert config.genome.environmental_genes == 12  # 9 + 3 tilt inputs
+    assert load_experiment("snake7", ["sensors.tilt=every_step"]).sensors == config.sensors
+    two = load_experiment("snake7", ["sensors.tilt=every_step", "sensors.tilt_axes=[x, z]"])
+    assert two.genome.environmental_genes == 11 and two.to_dict()["sensors"] == {
+        "tilt": "every_step",
+        "tilt_axes": ["x", "z"],
+    }
+    assert ExperimentConfig.from_dict(yaml.safe_load(yaml.safe_dump(two.to_dict()))) == two
+    # The crawler's config still says it as it always did.
+    assert load_experiment("crawler").to_dict()["sensors"] == {"tilt": "initial"}
+    # A robot whose own experiment exists gets it for a bare genome file, beside the others.
+    assert packaged_sensors("snake7").tilt == "off"

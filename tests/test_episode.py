@@ -36,7 +36,7 @@ def test_logged_commands_are_the_cells_own_ticks(crawler):
     rng = np.random.default_rng(3)
     genomes = [rotate_where(1), rotate_where(0, +1)] + [G.random_genome(rng, 10) for _ in range(4)]
     result = crawler.run(genomes)
-    inputs = module_inputs(crawler.morph, tilt=True)
+    inputs = module_inputs(crawler.morph, True)
     for w, genome in enumerate(genomes):
         for m in range(crawler.morph.n_modules):
             ticks = trace_reference(genome, inputs[m], SHORT["decisions"])

@@ -76,7 +76,7 @@ def test_articulation_is_tree(robot):
 
 def test_module_inputs():
     morph = analyse(load_robot("crawler"))
-    x = module_inputs(morph, tilt=True)
+    x = module_inputs(morph, True)
     assert x.dtype == np.float32 and x.shape == (5, 10)
     assert np.all(x[:, 0] == 1)
     np.testing.assert_array_equal(x[:, 1:9], morph.mated.astype(np.float32))
@@ -84,7 +84,7 @@ def test_module_inputs():
     np.testing.assert_allclose(x[:, 9], [0.5, 0.5, 0.5, 0.0, 0.0], atol=1e-6)
     fl2 = morph.module_index("fl2")
     np.testing.assert_array_equal(x[fl2, 1:9], [1, 0, 0, 0, 0, 0, 0, 0])
-    assert module_inputs(morph, tilt=False).shape == (5, 9)
+    assert module_inputs(morph, False).shape == (5, 9)
 
 
 def test_named_orientations_are_distinct_lattice_rotations():

@@ -35,6 +35,7 @@ def test_packaged_files_are_the_top_level_assets_found_through_importlib_resourc
         "crawler_both_arms_down",
         "quadruped",
         "snake7",
+        "snake7_tilt",
         "two_wheeler",
     ]
     assert ROBOTS == tuple(files.asset_names("champions")) == ("crawler", "quadruped", "two_wheeler")
@@ -75,7 +76,7 @@ def test_a_packaged_name_is_no_path_and_a_path_beats_a_name(tmp_path, monkeypatc
         ),
         (
             ["evolve", "hexapod", "--quiet"],
-            "packaged experiments: crawler, crawler_both_arms_down, quadruped, snake7, two_wheeler",
+            "packaged experiments: crawler, crawler_both_arms_down, quadruped, snake7, snake7_tilt, two_wheeler",
         ),
         (["evaluate", "hexapod", "--robot", "two_wheeler"], "packaged champions: crawler, quadruped, two_wheeler"),
         (["replay", "hexapod"], "packaged champions: crawler, quadruped, two_wheeler"),

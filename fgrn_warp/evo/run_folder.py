@@ -97,6 +97,9 @@ class BestOfRun:
     failed_modules: tuple[str, ...]
     fgrn: FgrnOptions
     genome: Genome
+    # The `sensors` section where `tilt_input` does not say it all (docs/model.md §6);
+    # None: `tilt_input` does (every file written before the section grew).
+    sensors: dict | None = None
 
     KIND = "best-of-run"
     REQUIRED = ("robot", "run", "seed", "velocity", "born", "genome")
@@ -113,6 +116,7 @@ class BestOfRun:
         ("trial", dict, {}),
         ("tilt_input", bool, False),
         ("failed_modules", tuple, ()),
+        ("sensors", dict, None),
     )
 
     def to_dict(self) -> dict:
@@ -121,6 +125,8 @@ class BestOfRun:
         data |= {k: getattr(self, k) for k in ("experiment", "robot", "run", "seed")} | {"spawn_key": [self.run]}
         data |= {k: getattr(self, k) for k in ("velocity", "valid", "born", "generations_done", "generations")}
         data |= {"trial": dict(self.trial), "tilt_input": self.tilt_input, "failed_modules": list(self.failed_modules)}
+        if self.sensors is not None:
+            data["sensors"] = dict(self.sensors)
         return data | {"fgrn": self.fgrn.to_dict(), "genome": self.genome.to_dict()}
 
     def write(self, path: Path) -> None:

@@ -192,6 +192,7 @@ class EvolutionState:
             failed_modules=tuple(config.failed_modules),
             fgrn=config.fgrn,
             genome=best.genome,
+            sensors=None if config.sensors.legacy else config.sensors.to_dict(),
         )
 
     @classmethod

@@ -133,7 +133,7 @@ def _settings_key(config: ExperimentConfig) -> str:
             config.robot,
             config.simulation,
             config.trial.to_dict(),
-            config.sensors.tilt_input,
+            config.sensors.to_dict(),
             config.device,
             config.fgrn.to_dict(),
         ],

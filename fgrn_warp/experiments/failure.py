@@ -327,7 +327,7 @@ def final_results(record: Experiment2, folder: Path, device: str | None, evaluat
     for child in (c for c in record.children if c["kind"] == "continuation"):
         best = read_best_controllers(folder / child["folder"])
         config = best.config if device is None else replace(best.config, device=device)
-        key = [config.robot, config.simulation, config.trial.to_dict(), config.genome.tilt_input, config.device]
+        key = [config.robot, config.simulation, config.trial.to_dict(), config.sensors.to_dict(), config.device]
         groups.setdefault(json.dumps(key, sort_keys=True), []).append((child, best, config))
     continued = []
     for group in groups.values():

@@ -51,6 +51,7 @@ class ReplaySource:
     failed_modules: tuple[str, ...] = ()
     recorded_velocity: float | None = None  # the velocity the run folder recorded, if any
     options: FgrnOptions = field(default_factory=FgrnOptions)  # the FGRN rules the cells run under
+    sensors: dict | None = None  # the `sensors` section (docs/model.md §6); None: `tilt_input` says it
 
 
 def run_folder_best(folder: Path, run: int | None = None) -> BestOfRun:
@@ -106,6 +107,7 @@ def replay_source(
             ),
             sim=dict(config.simulation),
             tilt_input=config.sensors.tilt_input if tilt is None else tilt,
+            sensors=config.sensors.to_dict() if tilt is None else None,
             failed_modules=tuple(config.failed_modules if failed is None else failed),
             recorded_velocity=None
             if seconds is not None or failed is not None or options(config.fgrn) != config.fgrn
@@ -132,7 +134,11 @@ def replay_source(
         raise ReplayError(
             f"{path}: a genome file needs --robot ROBOT (a packaged robot or the path of a robot .yaml file)"
         )
+    sensors = None
     if tilt is None:
+        sensors = meta.get("sensors") if isinstance(meta.get("sensors"), dict) else None
+        if "tilt_input" not in meta:
+            sensors = packaged_sensors(robot).to_dict()
         tilt = bool(meta["tilt_input"]) if "tilt_input" in meta else packaged_sensors(robot).tilt_input
     if failed is None and champion:
         failed = list(meta.get("failed_modules") or ())
@@ -155,6 +161,7 @@ def replay_source(
         trial=trial or lasting_section(50.0 if seconds is None else seconds),
         sim=dict(meta["simulation"]) if champion and isinstance(meta.get("simulation"), dict) else {},
         tilt_input=tilt,
+        sensors=sensors,
         failed_modules=tuple(failed or ()),
         recorded_velocity=meta.get("cpu_velocity") if same else None,
         options=options(recorded),
@@ -197,7 +204,7 @@ class Replay:
     morph: object  # fgrn_warp.robot.morphology.Morphology
     trial: object  # fgrn_warp.sim.trial.Trial
     failed: np.ndarray  # bool (M,)
-    inputs: np.ndarray  # float (M, 9 or 10): each module's FGRN inputs
+    inputs: np.ndarray  # float (M, n_inputs): each module's FGRN inputs at assembly (docs/model.md §6)
     velocity: float
     valid: bool
     reason: str | None
@@ -258,6 +265,7 @@ def record(
                 tilt_input=source.tilt_input,
                 failed_modules=tuple(source.failed_modules),
                 options=source.options.to_dict(),
+                sensors=None if source.sensors is None else dict(source.sensors),
             ),
             workers=1,
         )
@@ -275,7 +283,7 @@ def record(
         morph=morph,
         trial=trial,
         failed=np.asarray(evaluator.failed, bool).copy(),
-        inputs=module_inputs(morph, evaluator.tilt_input).astype(np.float64),
+        inputs=module_inputs(morph, evaluator.sensing).astype(np.float64),
         velocity=float(result.velocity[0]),
         valid=bool(result.valid[0]),
         reason=result.reasons[0],

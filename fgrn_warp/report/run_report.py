@@ -42,7 +42,7 @@ def summary_markdown(record: RunFolderRecord) -> str:
         f" (P = {config.ga.population}, K = {config.ga.children}), {evaluations} evaluations, {invalid} invalid{why}",
         f"- trial: {config.trial.duration_s:g} s, {config.trial.decisions} decisions every "
         f"{config.trial.control_period_s:g} s"
-        f" after {config.trial.settle_s:g} s settling; tilt input {'on' if config.sensors.tilt_input else 'off'}"
+        f" after {config.trial.settle_s:g} s settling; {_sensing(config.sensors)}"
         + (f"; failed modules: {', '.join(config.failed_modules)}" if config.failed_modules else ""),
         f"- FGRN rules: {config.fgrn.describe()} (`fgrn.behavioural_ct_check: "
         f"{str(config.fgrn.behavioural_ct_check).lower()}`, `fgrn.command_threshold: "
@@ -146,3 +146,10 @@ def write_report(
 
 
 __all__ = ["write_run_report", "write_report", "summary_markdown", "report_markdown"]
+
+
+def _sensing(sensors) -> str:
+    """What the cells sense, in words; the old switch's words where it says all of it."""
+    if sensors.legacy:
+        return f"tilt input {'on' if sensors.tilt_input else 'off'}"
+    return f"sensors: {sensors.describe()}"

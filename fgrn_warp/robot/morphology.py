@@ -500,25 +500,145 @@ def analyse(spec: RobotSpec) -> Morphology:
     )
 
 
-def module_inputs(morph: Morphology, tilt: bool) -> np.ndarray:
-    """FGRN inputs per module (docs/model.md §6): float32 (M, 9), or (M, 10) with tilt.
+# --- what the cells sense (docs/model.md §6) -------------------------------------------
+CONNECTOR_INPUTS = 1 + N_CONNECTORS  # input 0 (the constant) and one per connector
+TILT_AXES = ("x", "y", "z")  # the tilt inputs' axes, in this order
+TILT_MODES = ("off", "initial", "every_step")
+DEFAULT_TILT_AXES = {"off": (), "initial": ("z",), "every_step": TILT_AXES}
 
-    input 0 = 1; inputs 1..8 = connector 0..7 mated; input 9 = (1 - a_z)/2 with a_z the
-    world-z component of the module axis (north -> south) at assembly.
-    """
+
+@dataclass(frozen=True)
+class Sensing:
+    """What each module's cell senses besides its connectors (docs/model.md §6).
+
+    `tilt`: `off`; `initial`, the gravity direction in the module frame at assembly;
+    `every_step`, the same measured from the physics state before every developmental
+    cycle. `tilt_axes`: the components given, each g as (1 + g) / 2, inputs 9, 10, … in
+    the order x, y, z. An experiment config's `sensors` section is one
+    (`fgrn_warp.config`); `from_dict` reads it from a record."""
+
+    tilt: str = "off"
+    tilt_axes: tuple[str, ...] = ()
+
+    @classmethod
+    def of_tilt_input(cls, tilt_input: bool) -> Sensing:
+        """The old switch (`tilt_input`): true is the crawler's one initial input, (1 − a_z)/2."""
+        return cls("initial", ("z",)) if tilt_input else cls()
+
+    @classmethod
+    def from_dict(cls, data, source: str = "sensors", tilt_input: bool = False) -> Sensing:
+        """The `sensors` mapping of a config or record (`tilt`, `tilt_axes`); None: the old
+        switch `tilt_input`. Errors name `source` and the field (`sensors.tilt_axes`)."""
+        if data is None:
+            return cls.of_tilt_input(tilt_input)
+        if not isinstance(data, dict):
+            raise RobotError(f"{source}: field 'sensors' must be a mapping, got {type(data).__name__}")
+        unknown = sorted(set(map(str, data)) - {"tilt", "tilt_axes"})
+        if unknown:
+            raise RobotError(
+                f"{source}: unknown field(s) {', '.join(repr('sensors.' + k) for k in unknown)} in section "
+                "'sensors'; allowed: tilt, tilt_axes"
+            )
+        tilt = data.get("tilt", "off")
+        if tilt is False:
+            tilt = "off"  # YAML 1.1 reads a bare `off` as false; the file means the word
+        if tilt not in TILT_MODES:
+            raise RobotError(
+                f"{source}: field 'sensors.tilt' must be one of {', '.join(repr(t) for t in TILT_MODES)}, got {tilt!r}"
+            )
+        axes = data.get("tilt_axes")
+        if axes is None:
+            return cls(str(tilt), DEFAULT_TILT_AXES[tilt])
+        if tilt == "off":
+            raise RobotError(
+                f"{source}: field 'sensors.tilt_axes' is given but field 'sensors.tilt' is 'off'; "
+                "set sensors.tilt to initial or every_step, or leave tilt_axes out"
+            )
+        if isinstance(axes, str):
+            axes = [axes]
+        if not isinstance(axes, (list, tuple)) or not axes:
+            raise RobotError(f"{source}: field 'sensors.tilt_axes' must be a list of axes (x, y, z), got {axes!r}")
+        bad = [a for a in axes if a not in TILT_AXES]
+        if bad:
+            raise RobotError(
+                f"{source}: field 'sensors.tilt_axes': {bad[0]!r} is not an axis; name a subset of x, y, z"
+            )
+        ordered = tuple(a for a in TILT_AXES if a in axes)
+        if list(ordered) != list(axes):
+            raise RobotError(
+                f"{source}: field 'sensors.tilt_axes' must name each axis once, in the order x, y, z "
+                f"(e.g. {list(ordered)}), got {list(axes)}"
+            )
+        return cls(str(tilt), ordered)
+
+    def to_dict(self) -> dict:
+        """The `sensors` mapping: `tilt_axes` only where it is not the mode's default."""
+        data = {"tilt": self.tilt}
+        if self.tilt_axes != DEFAULT_TILT_AXES[self.tilt]:
+            data["tilt_axes"] = list(self.tilt_axes)
+        return data
+
+    @property
+    def tilt_input(self) -> bool:
+        """Whether the cells get any tilt input (the old switch's meaning)."""
+        return self.tilt != "off"
+
+    @property
+    def legacy(self) -> bool:
+        """Whether the old switch `tilt_input` says all of it (off, or initial z alone)."""
+        return self == Sensing.of_tilt_input(self.tilt_input)
+
+    @property
+    def every_step(self) -> bool:
+        """Whether the tilt inputs are measured before every developmental cycle."""
+        return self.tilt == "every_step"
+
+    @property
+    def axis_indices(self) -> tuple[int, ...]:
+        return tuple(TILT_AXES.index(a) for a in self.tilt_axes)
+
+    @property
+    def inputs(self) -> int:
+        """Inputs per cell: the constant, the 8 connectors, then the tilt inputs."""
+        return CONNECTOR_INPUTS + len(self.tilt_axes)
+
+    def describe(self) -> str:
+        """In words, e.g. "tilt every_step (x, y, z)"."""
+        if not self.tilt_input:
+            return "tilt off"
+        return f"tilt {self.tilt} ({', '.join(self.tilt_axes)})"
+
+    def input_names(self) -> list[str]:
+        """One short name per input, for traces: const, conn0..conn7, tilt_x…"""
+        return ["const"] + [f"conn{k}" for k in range(N_CONNECTORS)] + [f"tilt_{a}" for a in self.tilt_axes]
+
+
+def module_inputs(morph: Morphology, sensing: Sensing | bool) -> np.ndarray:
+    """FGRN inputs per module (docs/model.md §6), float32 (M, `sensing.inputs`).
+
+    input 0 = 1; inputs 1..8 = connector 0..7 mated; then one per tilt axis, (1 + g)/2
+    with g the gravity direction's component in the module frame at assembly: for z that
+    is (1 - a_z)/2, a_z the world-z component of the module axis (north -> south). With
+    `every_step` these are the values the episode overwrites before every tick. A bool is
+    the old switch (`Sensing.of_tilt_input`)."""
+    if isinstance(sensing, bool):
+        sensing = Sensing.of_tilt_input(sensing)
     m = morph.n_modules
-    out = np.zeros((m, 10 if tilt else 9), dtype=np.float32)
+    out = np.zeros((m, sensing.inputs), dtype=np.float32)
     out[:, 0] = 1.0
-    out[:, 1:9] = morph.mated.astype(np.float32)
-    if tilt:
-        out[:, 9] = (1.0 - morph.axes[:, 2]) / 2.0
+    out[:, 1:CONNECTOR_INPUTS] = morph.mated.astype(np.float32)
+    rots = np.array([quat_to_matrix(q) for q in morph.quats]).reshape(m, 3, 3)
+    for k, axis in enumerate(sensing.axis_indices):
+        # g = R^T (0, 0, -1): its component a is -R[2, a]; for z the module axis' a_z.
+        world_z = morph.axes[:, 2] if axis == 2 else rots[:, 2, axis]
+        out[:, CONNECTOR_INPUTS + k] = (1.0 - world_z) / 2.0
     return out
 
 
 def describe(morph: Morphology, tilt: bool = False) -> str:
     """Human-readable summary: modules, connections, rigid groups, features."""
     lines = [f"robot {morph.spec.name}  ({morph.spec.source})", f"{morph.n_modules} modules:"]
-    feats = module_inputs(morph, tilt=True)
+    feats = module_inputs(morph, True)
     for i, m in enumerate(morph.spec.modules):
         ax = morph.axes[i]
         oname = orientation_name(m.quat_wxyz) or "quat " + str(np.round(m.quat_wxyz, 6).tolist())

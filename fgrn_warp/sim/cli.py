@@ -48,16 +48,19 @@ def cmd_evaluate(args) -> int:
     trace = Path(args.trace) if args.trace else None
     if trace and not trace.parent.is_dir():
         raise UsageError(f"--trace {trace}: folder {trace.parent} does not exist")
-    tilt = args.tilt
+    tilt, sensors = args.tilt, None
     if tilt is None and record and "tilt_input" in record:  # a champion's or best.json's: what it evolved with
         tilt = bool(record["tilt_input"])
+        sensors = record.get("sensors") if isinstance(record.get("sensors"), dict) else None
     elif tilt is None:
-        tilt = packaged_sensors(args.robot).tilt_input
+        packaged = packaged_sensors(args.robot)
+        tilt, sensors = packaged.tilt_input, packaged.to_dict()
     evaluator = EpisodeEvaluator(
         args.robot,
         trial=lasting_section(args.seconds),
         device=args.device,
-        tilt_input=tilt,
+        tilt_input=bool(tilt),
+        sensors=sensors,
         failed_modules=args.failed,
         options=options,
     )

@@ -32,10 +32,11 @@ from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.kernels import load_genomes, put_genomes, tick
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.fgrn.types import CellState, GenomeBatch
-from fgrn_warp.robot.morphology import Morphology, analyse, load_robot, module_inputs
+from fgrn_warp.robot.morphology import CONNECTOR_INPUTS, Morphology, Sensing, analyse, load_robot, module_inputs
 from fgrn_warp.sim.backends import WORLDS, robot_worlds
 from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.physics import InvalidReason, RobotWorlds
+from fgrn_warp.sim.sensors import TiltFrames, tilt_inputs
 from fgrn_warp.sim.trial import Trial, TrialSteps, run_trial
 
 
@@ -149,8 +150,11 @@ class Episode:
         options: FgrnOptions | None = None,
         stream=None,
         threads: int | None = None,
+        sensing: Sensing | None = None,
     ):
         self.morph = morph
+        # What the cells sense (docs/model.md §6); `tilt_input` is the old switch.
+        self.sensing = Sensing.of_tilt_input(tilt_input) if sensing is None else sensing
         self.options = FgrnOptions() if options is None else options  # the default rules of `run`
         self.stream = stream  # a wp.Stream of a CUDA device, or None: the device's current stream
         self.trial = trial or Trial()
@@ -161,7 +165,11 @@ class Episode:
         self.worlds = robot_worlds(morph, self.n_worlds, self.sim, self.trial, device=self.device, threads=threads)
         self.steps: TrialSteps = self.worlds.steps
         w, m, d = self.n_worlds, self.n_modules, self.trial.decisions
-        inputs = np.tile(module_inputs(morph, tilt_input).astype(np.float64), (w, 1))
+        inputs = np.tile(module_inputs(morph, self.sensing).astype(np.float64), (w, 1))
+        self._tilt = None  # the tilt sensors measured before every tick (sensors.tilt: every_step)
+        if self.sensing.every_step:
+            assembled = self.worlds.body_q.numpy().reshape(w, self.worlds.bodies_per_world, 7)[0]
+            self._tilt = TiltFrames.of(morph, self.worlds.layout, assembled, self.sensing, self.device)
         with wp.ScopedDevice(self.device):
             self.inputs = wp.array(inputs, dtype=wp.float64)
             self.decision = wp.zeros(1, dtype=wp.int32)
@@ -188,8 +196,10 @@ class Episode:
         tick(genomes, cells, self.inputs)
 
     def _decide(self, genomes: GenomeBatch, cells: CellState):
-        """One decision: FGRN tick of every cell, commands for the servo, log."""
+        """One decision: the sensors, FGRN tick of every cell, commands for the servo, log."""
         worlds = self.worlds
+        if self._tilt is not None:
+            tilt_inputs(self._tilt, worlds.body_q, self.n_worlds, CONNECTOR_INPUTS, self.inputs)
         self._tick(genomes, cells)
         wp.launch(
             _issue_commands,
@@ -441,14 +451,20 @@ class EpisodeEvaluator:
         failed_modules=(),
         options: FgrnOptions | None = None,
         threads: int | None = None,
+        sensors: dict | Sensing | None = None,
     ):
+        """`sensors`: the `sensors` section (docs/model.md §6), a mapping or a `Sensing`;
+        None: the old switch `tilt_input`."""
         from fgrn_warp.devices import device_description, init_warp
 
         self.options = FgrnOptions() if options is None else options
         self.morph = analyse(load_robot(robot))
         self.trial = Trial.from_dict(trial)
         self.sim = sim_config(sim, self.trial)
-        self.tilt_input = tilt_input
+        if not isinstance(sensors, Sensing):
+            sensors = Sensing.from_dict(sensors, tilt_input=tilt_input)
+        self.sensing = sensors
+        self.tilt_input = sensors.tilt_input
         self.failed = failure_mask(self.morph, failed_modules)
         self.device = init_warp(device)
         self.sim.backend.check_device(self.device)
@@ -482,10 +498,10 @@ class EpisodeEvaluator:
                 self.sim,
                 self.trial,
                 self.device,
-                tilt_input=self.tilt_input,
                 options=self.options,
                 stream=self.stream,
                 threads=self.threads,
+                sensing=self.sensing,
             )
         return self._episodes[n_worlds]
 
@@ -513,6 +529,7 @@ class EpisodeEvaluator:
             failed_modules=list(spec.failed_modules),
             options=None if spec.options is None else FgrnOptions(**spec.options),
             threads=spec.threads,
+            sensors=None if spec.sensors is None else dict(spec.sensors),
         )
 
     def evaluate(self, genomes: list[Genome], failed=None, options=None) -> EvaluationResult:

@@ -18,6 +18,8 @@ ga:
 genome:
   environmental_genes: 9
   tilt_input: false
+sensors:
+  tilt: 'off'
 fgrn:
   behavioural_ct_check: false
   command_threshold: 0.0

@@ -18,6 +18,8 @@ ga:
 genome:
   environmental_genes: 10
   tilt_input: true
+sensors:
+  tilt: initial
 fgrn:
   behavioural_ct_check: true
   command_threshold: 0.3333333333333333

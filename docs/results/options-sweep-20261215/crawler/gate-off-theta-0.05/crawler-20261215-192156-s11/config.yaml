@@ -18,6 +18,8 @@ ga:
 genome:
   environmental_genes: 10
   tilt_input: true
+sensors:
+  tilt: initial
 fgrn:
   behavioural_ct_check: false
   command_threshold: 0.05

@@ -1,0 +1,87 @@
+"""What the cells sense (docs/model.md §6): the tilt sensors measured from the physics
+state before every developmental cycle, on every backend, inside the captured trial."""
+
+import numpy as np
+import pytest
+from handmade import rotate_where
+
+from fgrn_warp.fgrn import genome as G
+from fgrn_warp.robot.morphology import TILT_AXES, RobotError, Sensing, analyse, load_robot, module_inputs
+from fgrn_warp.sim.config import SimConfig
+from fgrn_warp.sim.episode import Episode, EpisodeEvaluator
+from fgrn_warp.sim.sensors import tilt_inputs, tilt_reference
+from fgrn_warp.sim.trial import Trial
+
+EVERY_STEP = Sensing("every_step", TILT_AXES)
+SHORT = {"settle_s": 1.0, "control_period_s": 1.5, "decisions": 3, "duration_s": 4.5}
+
+
+def test_the_sensors_section_and_its_defaults():
+    assert Sensing.from_dict({"tilt": "initial"}) == Sensing("initial", ("z",))  # the crawler's one input
+    assert Sensing.from_dict({"tilt": "every_step"}) == EVERY_STEP
+    assert Sensing.from_dict({"tilt": "every_step", "tilt_axes": ["x", "z"]}).inputs == 11
+    assert Sensing.from_dict(None, tilt_input=True) == Sensing.of_tilt_input(True) == Sensing("initial", ("z",))
+    assert Sensing.from_dict({"tilt": False}) == Sensing()  # YAML's bare off
+    for sensing in (Sensing(), Sensing("initial", ("z",)), EVERY_STEP, Sensing("initial", ("x", "y"))):
+        assert Sensing.from_dict(sensing.to_dict()) == sensing
+    assert Sensing("initial", ("z",)).to_dict() == {"tilt": "initial"}  # what every run folder says
+    assert Sensing("initial", ("z",)).legacy and not EVERY_STEP.legacy
+    with pytest.raises(RobotError, match="'sensors.tilt_axes': 'up' is not an axis; name a subset of x, y, z"):
+        Sensing.from_dict({"tilt": "every_step", "tilt_axes": ["up"]})
+
+
+@pytest.mark.parametrize("robot", ["crawler", "crawler_both_arms_down", "snake7"])
+def test_the_initial_tilt_is_the_gravity_direction_in_the_module_frame(robot):
+    morph = analyse(load_robot(robot))
+    tilt = module_inputs(morph, EVERY_STEP)[:, 9:]
+    rots = [np.array(G) for G in _rotations(morph)]
+    gravity = np.array([r.T @ [0.0, 0.0, -1.0] for r in rots])
+    np.testing.assert_allclose(tilt, (1 + gravity) / 2, atol=1e-7)
+    # The crawler's one initial input, (1 - a_z)/2, is the z component, bit for bit.
+    assert module_inputs(morph, True)[:, 9].tobytes() == tilt[:, 2].tobytes()
+
+
+def _rotations(morph):
+    from fgrn_warp.robot.morphology import quat_to_matrix
+
+    return [quat_to_matrix(q) for q in morph.quats]
+
+
+@pytest.mark.parametrize("backend", ["mujoco_batch", "mujoco_cpu", "mujoco_warp", "newton_featherstone"])
+def test_the_tilt_kernel_reads_the_bodies_on_every_backend(warp_cpu, backend):
+    """At the assembled pose the kernel gives the assembly's values; after a period of
+    driving, what the NumPy twin computes from the same body poses."""
+    morph = analyse(load_robot("snake7"))
+    episode = Episode(
+        morph, 2, SimConfig.from_dict({"backend": backend}), Trial.from_dict(SHORT), "cpu", sensing=EVERY_STEP
+    )
+    worlds, frames = episode.worlds, episode._tilt
+    tilt_inputs(frames, worlds.body_q, 2, 9, episode.inputs)
+    assembled = module_inputs(morph, EVERY_STEP)[:, 9:]
+    np.testing.assert_allclose(episode.inputs.numpy().reshape(2, 7, 12)[:, :, 9:], [assembled] * 2, atol=1e-6)
+    worlds.set_commands(np.array([1, 0, 1, 0, 1, 0, 1]))
+    worlds.step_control_period(100)
+    tilt_inputs(frames, worlds.body_q, 2, 9, episode.inputs)
+    got = episode.inputs.numpy().reshape(2, 7, 12)[:, :, 9:]
+    body_q = worlds.body_q.numpy().reshape(2, worlds.bodies_per_world, 7)
+    want = tilt_reference(body_q, frames.north_body.numpy(), frames.module_in_body.numpy(), frames.axes.numpy())
+    np.testing.assert_allclose(got, want, atol=2e-6)
+    assert np.abs(got - assembled).max() > 0.2  # the turning modules tilted
+
+
+def test_every_step_tilt_changes_the_trial_and_runs_captured_as_eager(warp_cpu):
+    """On MuJoCo-Warp the trial is captured graphs; the tilt kernel inside them gives what
+    the eager trial (frames recorded, no graphs) gives, and the cells see it: a genome
+    whose behaviour hangs on the tilt inputs turns differently from the initial tilt's."""
+    rng = np.random.default_rng(5)
+    genomes = [rotate_where(1)] + [G.random_genome(rng, 12) for _ in range(5)]
+    sim = {"backend": "mujoco_warp"}
+    every = EpisodeEvaluator("snake7", sim=sim, trial=SHORT, device="cpu", sensors={"tilt": "every_step"})
+    captured = every.run(genomes)
+    eager = every.run(genomes, frame_every=50)
+    np.testing.assert_array_equal(captured.commands, eager.commands)
+    np.testing.assert_array_equal(captured.velocity, eager.velocity)
+    initial = EpisodeEvaluator(
+        "snake7", sim=sim, trial=SHORT, device="cpu", sensors={"tilt": "initial", "tilt_axes": list(TILT_AXES)}
+    )
+    assert not np.array_equal(initial.run(genomes).outputs, captured.outputs)
