@@ -44,10 +44,10 @@ def test_the_committed_folders_are_found():
 
 @pytest.mark.parametrize("folder", RUN_FOLDERS, ids=str)
 def test_a_committed_run_folder_reads_and_checks(folder, tmp_path):
-    path = ROOT / folder
+    # On a copy: the checks write the derived files again, never into the clone.
+    shutil.copytree(ROOT / folder, tmp_path / folder)
+    path = tmp_path / folder
     if older(path):
-        shutil.copytree(path, tmp_path / folder)
-        path = tmp_path / folder
         migrate([path])
         assert not [p for p in path.rglob("*") if p.is_file() and ABSOLUTE.search(p.read_text(errors="replace"))]
     done = load_evolution(path)
