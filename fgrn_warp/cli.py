@@ -13,7 +13,7 @@ import sys
 import threading
 
 from fgrn_warp.champions import cli as champions_cli
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import FgrnError, WorkerError
 from fgrn_warp.evo import cli as evo_cli
 from fgrn_warp.experiments import cli as experiments_cli
 from fgrn_warp.fgrn import cli as fgrn_cli
@@ -83,7 +83,6 @@ def _interrupt(signum, frame):
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from fgrn_warp.workers import WorkerError
 
     # SIGTERM (a cluster scheduler's stop, `timeout`, `kill`) ends a command as Ctrl-C does:
     # a run stops with its last checkpoint whole and says how to resume.

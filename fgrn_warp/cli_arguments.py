@@ -1,20 +1,16 @@
-"""What several commands of the command line share: argument types, `--set fgrn.…`,
-`--workers`, and `UsageError`. The root `fgrn_warp.cli` and each package's `cli`
-import these from here; no command module imports `fgrn_warp.cli`, which only
-composes them."""
+"""What several commands of the command line share: argument types, `--set fgrn.…`
+and `--workers` (a bad value is a `fgrn_warp.errors.ConfigError`). The root
+`fgrn_warp.cli` and each package's `cli` import these from here; no command module
+imports `fgrn_warp.cli`, which only composes them."""
 
 from __future__ import annotations
 
 import argparse
 import math
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import parse_workers
-from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
-
-
-class UsageError(FgrnError):
-    """Bad command-line input, reported as `error: …` with exit status 2."""
+from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
 
 
 def argument_type(name: str, parse, accept, expected: str):
@@ -60,13 +56,13 @@ def add_fgrn_set(p, what: str = "the cells") -> None:
 
 def fgrn_options(sets, base: FgrnOptions | None = None) -> FgrnOptions:
     """`base` (default: the project's rules) with `--set fgrn.KEY=VALUE` applied; a key
-    outside `fgrn.` or a bad value is a UsageError naming it."""
+    outside `fgrn.` or a bad value is a ConfigError naming it."""
     from fgrn_warp.config import apply_override
 
     data = {"fgrn": (base or FgrnOptions()).to_dict()}
     for item in sets:
         if not item.startswith("fgrn."):
-            raise UsageError(
+            raise ConfigError(
                 f"--set {item}: this command takes only FGRN rules, fgrn.KEY=VALUE "
                 "(fgrn.behavioural_ct_check, fgrn.command_threshold)"
             )
@@ -74,15 +70,12 @@ def fgrn_options(sets, base: FgrnOptions | None = None) -> FgrnOptions:
     return FgrnOptions.from_dict(data["fgrn"], source=f"--set {' '.join(sets)}" if sets else "fgrn")
 
 
-def recorded_options(record: dict | None) -> FgrnOptions | None:
-    """The rules a champion or best-of-run record was evolved under (the first rules for
-    one written before the options existed); None for a bare genome."""
+def recorded_options(record: dict | None, source: str = "the genome file's record") -> FgrnOptions | None:
+    """The rules a champion or best-of-run record (read from `source`) was evolved under
+    (the first rules for one written before the options existed); None for a bare genome."""
     if record is None:
         return None
-    try:
-        return options_of_record(record.get("fgrn"))
-    except FgrnOptionsError as exc:
-        raise UsageError(f"the genome file's record: {exc}") from None
+    return options_of_record(record.get("fgrn"), source)
 
 
 def workers_arg(text: str):

@@ -20,21 +20,17 @@ from pathlib import Path
 
 import yaml
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import parse_workers
-from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
 from fgrn_warp.fields import check_fields
 from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
-from fgrn_warp.robot.morphology import RobotError, load_robot
-from fgrn_warp.sim.config import SimConfig, SimConfigError
-from fgrn_warp.sim.trial import Trial, TrialError, decisions_for
+from fgrn_warp.robot.morphology import load_robot
+from fgrn_warp.sim.config import SimConfig
+from fgrn_warp.sim.trial import Trial, decisions_for
 
 FORMAT = "fgrn-experiment/1"
 EXPERIMENTS_DIR = asset_dir("experiments")  # the packaged experiments (fgrn_warp.files)
-
-
-class ConfigError(FgrnError):
-    """An experiment config (file, override or run folder) that cannot be used."""
 
 
 PROBABILITY = {"ge": 0.0, "le": 1.0}
@@ -94,10 +90,18 @@ class EvaluationSettings:
 
     # None: 1 with the CPU's default backend (threads do the work) and on a GPU, one per
     # core with the other CPU backends; N; 'ray' or 'ray://HOST:PORT'
-    workers: int | str | None = None
+    workers: int | str | None = field(default=None, metadata={"parse": parse_workers})
     # Native threads of each evaluator (the MuJoCo C batch backend; the others ignore it).
     # None: the cores of the machine over the workers on it (docs/runs.md, "Threads and workers").
     threads: int | None = field(default=None, metadata={"ge": 1})
+
+
+def _not_empty(text: str) -> str | None:
+    return None if text else "must not be empty"
+
+
+def _run_indices(runs: tuple[int, ...]) -> str | None:
+    return None if all(r >= 0 for r in runs) else "must be a list of run indices (0, 1, …) or null"
 
 
 @dataclass(frozen=True)
@@ -105,11 +109,49 @@ class ContinueFrom:
     """Generation 0 is another run folder's final populations, re-evaluated here
     (e.g. with a module failed: docs/experiments.md, experiment 2, step 3)."""
 
-    run_folder: str
-    runs: tuple[int, ...] | None = None  # the source runs to continue, one new run each; None = all
+    run_folder: str = field(metadata={"check": _not_empty})  # the path of a run folder
+    # the source runs to continue, one new run each; None = all
+    runs: tuple[int, ...] | None = field(default=None, metadata={"check": _run_indices})
 
     def to_dict(self) -> dict:
         return {"run_folder": self.run_folder, "runs": None if self.runs is None else list(self.runs)}
+
+
+def _run_name(name: str) -> str | None:
+    if not name:
+        return "must not be empty"
+    if not all(c.isalnum() or c in "_-" for c in name):
+        return "may hold only letters, digits, '_' and '-' (it names run folders)"
+    return None
+
+
+def _module_names(names: tuple[str, ...]) -> str | None:
+    if not all(names):
+        return "must be a list of module names"
+    twice = sorted({m for m in names if names.count(m) > 1})
+    return f"names {twice[0]!r} twice" if twice else None
+
+
+@dataclass(frozen=True)
+class _ConfigFile:
+    """The top level of a config file: its fields and their types (each section a
+    mapping, read by its own dataclass)."""
+
+    format: str = field(metadata={"choices": (FORMAT,)})
+    name: str = field(metadata={"check": _run_name})
+    robot: str = field(metadata={"check": _not_empty})
+    seed: int = field(default=1, metadata={"ge": 0})
+    runs: int = field(default=10, metadata={"ge": 1})
+    device: str | None = None
+    failed_modules: tuple[str, ...] = field(default=(), metadata={"check": _module_names})
+    ga: dict | None = None
+    genome: dict | None = None
+    sensors: dict | None = None
+    fgrn: dict | None = None  # none (or null): the first rules, as in a config from before the options existed
+    trial: dict | None = None
+    simulation: dict | None = None  # passed to fgrn_warp.sim.config
+    evaluation: dict | None = None
+    continue_from: dict | None = None
 
 
 @dataclass(frozen=True)
@@ -153,81 +195,25 @@ class ExperimentConfig:
     @classmethod
     def from_dict(cls, data, source: str = "<config>") -> ExperimentConfig:
         """Validate a `fgrn-experiment/1` mapping; errors name `source` and the field."""
-        if not isinstance(data, dict):
-            raise ConfigError(f"{source}: expected a mapping of config fields, got {type(data).__name__}")
-        top = {
-            "format",
-            "name",
-            "robot",
-            "seed",
-            "runs",
-            "device",
-            "failed_modules",
-            "ga",
-            "genome",
-            "sensors",
-            "fgrn",
-            "trial",
-            "simulation",
-            "evaluation",
-            "continue_from",
-        }
-        _no_unknown(data, top, source, "")
-        if data.get("format") != FORMAT:
-            raise ConfigError(f"{source}: field 'format' must be {FORMAT!r}, got {data.get('format')!r}")
-        for key in ("name", "robot"):
-            if key not in data:
-                raise ConfigError(f"{source}: missing field {key!r}")
-            _check_type(data[key], str, source, key)
-            if not data[key]:
-                raise ConfigError(f"{source}: field {key!r} is empty")
-        if not all(c.isalnum() or c in "_-" for c in data["name"]):
-            raise ConfigError(
-                f"{source}: field 'name' may hold only letters, digits, '_' and '-' (it names run folders), got "
-                f"{data['name']!r}"
-            )
-        seed = _int(data.get("seed", 1), source, "seed", minimum=0)
-        runs = _int(data.get("runs", 10), source, "runs", minimum=1)
-        device = data.get("device")
-        if device is not None:
-            _check_type(device, str, source, "device")
-        failed = data.get("failed_modules", [])
-        if not isinstance(failed, list) or not all(isinstance(m, str) and m for m in failed):
-            raise ConfigError(f"{source}: field 'failed_modules' must be a list of module names, got {failed!r}")
-        twice = sorted({m for m in failed if failed.count(m) > 1})
-        if twice:
-            raise ConfigError(f"{source}: field 'failed_modules' names {twice[0]!r} twice")
-        simulation = data.get("simulation", {})
-        if simulation is None:
-            simulation = {}
-        if not isinstance(simulation, dict):
-            raise ConfigError(
-                f"{source}: field 'simulation' must be a mapping (passed to fgrn_warp.sim.config), got "
-                f"{type(simulation).__name__}"
-            )
-        try:  # every section's error is the config's (ConfigError), naming the file and the field
-            trial = Trial.from_dict(data.get("trial"), source)
-        except TrialError as exc:
-            raise ConfigError(str(exc)) from None
-        _check_simulation(simulation, trial, source, data.get("device"))
-        ga = _section(GAParams, data.get("ga", {}), source, "ga")
-        genome = _section(GenomeSettings, data.get("genome", {}), source, "genome")
-        sensors = _sensors(data.get("sensors"), data.get("genome"), genome, source)
+        top = _ConfigFile(**check_fields(_ConfigFile, data, source))
+        simulation = top.simulation or {}
+        trial = Trial.from_dict(top.trial, source)
+        _check_simulation(simulation, trial, source, top.device)
+        ga = _section(GAParams, top.ga, source, "ga")
+        genome = _section(GenomeSettings, top.genome, source, "genome")
+        sensors = _sensors(top.sensors, top.genome, genome, source)
         genome = replace(genome, tilt_input=sensors.tilt_input)
         _check_ga(ga, source)
-        try:  # no section (or null): the first rules, as in a config from before the options existed
-            fgrn = options_of_record(data.get("fgrn"))
-        except FgrnOptionsError as exc:
-            raise ConfigError(f"{source}: {exc}") from None
-        continue_from = _continue_from(data.get("continue_from"), source, runs)
-        evaluation = _evaluation(data.get("evaluation"), source)
+        fgrn = options_of_record(top.fgrn, source)
+        continue_from = _continue_from(top.continue_from, source, top.runs)
+        evaluation = _section(EvaluationSettings, top.evaluation, source, "evaluation")
         return cls(
-            name=data["name"],
-            robot=data["robot"],
-            seed=seed,
-            runs=runs,
-            device=device,
-            failed_modules=tuple(failed),
+            name=top.name,
+            robot=top.robot,
+            seed=top.seed,
+            runs=top.runs,
+            device=top.device,
+            failed_modules=top.failed_modules,
             ga=ga,
             genome=genome,
             sensors=sensors,
@@ -238,33 +224,6 @@ class ExperimentConfig:
             continue_from=continue_from,
             source=source,
         )
-
-
-def _no_unknown(data: dict, allowed: set[str], source: str, prefix: str) -> None:
-    unknown = sorted(set(map(str, data)) - allowed)
-    if unknown:
-        where = f"section '{prefix}'" if prefix else "the top level"
-        raise ConfigError(
-            f"{source}: unknown field(s) {', '.join(_field_name(prefix, k) for k in unknown)} in {where}; "
-            f"allowed: {', '.join(sorted(allowed))}"
-        )
-
-
-def _field_name(prefix: str, key: str) -> str:
-    return f"'{prefix}.{key}'" if prefix else f"'{key}'"
-
-
-def _check_type(value, kind, source: str, key: str) -> None:
-    if not isinstance(value, kind):
-        raise ConfigError(f"{source}: field '{key}' must be a {kind.__name__}, got {value!r}")
-
-
-def _int(value, source: str, key: str, minimum: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(f"{source}: field '{key}' must be an integer, got {value!r}")
-    if minimum is not None and value < minimum:
-        raise ConfigError(f"{source}: field '{key}' must be ≥ {minimum}, got {value}")
-    return value
 
 
 def _section(cls, data, source: str, name: str):
@@ -312,19 +271,6 @@ def packaged_sensors(robot: str | Path) -> SensorSettings:
     return next(iter(found.values()), SensorSettings())
 
 
-def _evaluation(data, source: str) -> EvaluationSettings:
-    if data is None:
-        return EvaluationSettings()
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: field 'evaluation' must be a mapping, got {type(data).__name__}")
-    _no_unknown(data, {"workers", "threads"}, source, "evaluation")
-    threads = check_fields(EvaluationSettings, {"threads": data.get("threads")}, source, "evaluation", ConfigError)
-    try:
-        return EvaluationSettings(workers=parse_workers(data.get("workers")), **threads)
-    except ValueError as exc:
-        raise ConfigError(f"{source}: field 'evaluation.workers' {exc}") from None
-
-
 # What a run folder's simulation section without a backend (or with `auto`) ran on: it
 # was written when `auto`, the default, meant MuJoCo-Warp on every device.
 FOLDER_DEFAULT_BACKEND = "mujoco_warp"
@@ -356,40 +302,21 @@ def _check_simulation(simulation: dict, trial: Trial, source: str, device=None) 
     """The `simulation` section is the simulator's (fgrn_warp.sim.config, a plain
     dataclass module): checked here too, so a bad value stops before anything is
     written or built, a backend that cannot run on the stated device included."""
-    try:
-        sim = SimConfig.from_dict(simulation, source="simulation", trial=trial)
-        if isinstance(device, str):
-            sim.backend.check_device(device)
-    except SimConfigError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
+    sim = SimConfig.from_dict(simulation, source=f"{source}: simulation", trial=trial)
+    if device is not None:
+        sim.backend.check_device(device, source=f"{source}: simulation")
 
 
 def _continue_from(data, source: str, runs: int) -> ContinueFrom | None:
     if data is None:
         return None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: field 'continue_from' must be a mapping with 'run_folder' (and 'runs'), or null")
-    _no_unknown(data, {"run_folder", "runs"}, source, "continue_from")
-    folder = data.get("run_folder")
-    if not isinstance(folder, str) or not folder:
+    values = check_fields(ContinueFrom, data, source, "continue_from")
+    if values.get("runs") is not None and len(values["runs"]) != runs:
         raise ConfigError(
-            f"{source}: field 'continue_from.run_folder' must be the path of a run folder, got {folder!r}"
+            f"{source}: field 'continue_from.runs' lists {len(values['runs'])} source runs but field 'runs' is "
+            f"{runs}; one new run continues each"
         )
-    chosen = data.get("runs")
-    if chosen is not None:
-        if not isinstance(chosen, list) or not all(
-            isinstance(r, int) and not isinstance(r, bool) and r >= 0 for r in chosen
-        ):
-            raise ConfigError(
-                f"{source}: field 'continue_from.runs' must be a list of run indices (0, 1, …) or null, got {chosen!r}"
-            )
-        if len(chosen) != runs:
-            raise ConfigError(
-                f"{source}: field 'continue_from.runs' lists {len(chosen)} source runs but field 'runs' is {runs}; "
-                "one new run continues each"
-            )
-        chosen = tuple(chosen)
-    return ContinueFrom(folder, chosen)
+    return ContinueFrom(**values)
 
 
 def _check_ga(ga: GAParams, source: str) -> None:
@@ -451,8 +378,8 @@ def check_robot(config: ExperimentConfig) -> None:
     """The robot exists and every failed module is one of its modules."""
     try:
         robot = load_robot(config.robot)
-    except RobotError as exc:
-        raise ConfigError(f"{config.source}: field 'robot': {exc}") from None
+    except ConfigError as exc:  # the robot's own error, after the config that names it
+        raise ConfigError(f"{config.source}: field 'robot': {exc}") from exc
     names = [m.name for m in robot.modules]
     unknown = [m for m in config.failed_modules if m not in names]
     if unknown:

@@ -8,16 +8,12 @@ import tempfile
 
 import warp as wp
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError
 
 # What Warp's native library prints on a machine without the NVIDIA driver. It is a plain
 # fprintf to stderr inside `wp.init()`, which no Warp setting (`wp.config.log_level`,
 # `verbose`) reaches, so `init_warp` drops this one line and passes everything else on.
 NO_DRIVER_WARNING = "Warp CUDA warning: Could not find or load the NVIDIA CUDA driver"
-
-
-class DeviceError(FgrnError):
-    """A device that was asked for and is not there."""
 
 
 def init_warp(device: str | None = None) -> str:
@@ -30,11 +26,11 @@ def init_warp(device: str | None = None) -> str:
     if device is None:
         return "cuda:0" if wp.is_cuda_available() else "cpu"
     if device.startswith("cuda") and not wp.is_cuda_available():
-        raise DeviceError(f"device {device!r} was asked for but no CUDA device is available; use --device cpu")
+        raise ConfigError(f"device {device!r} was asked for but no CUDA device is available; use --device cpu")
     try:
         return str(wp.get_device(device))
     except (RuntimeError, ValueError) as exc:
-        raise DeviceError(f"unknown device {device!r}: {exc}") from None
+        raise ConfigError(f"unknown device {device!r}: {exc}") from None
 
 
 def _init_without_driver_warning() -> None:

@@ -1,28 +1,41 @@
-"""One validator for every settings dataclass: a mapping read from a file, checked
-against the dataclass's own fields.
+"""One validator for every mapping read from a file: its fields checked against a
+dataclass that describes them (a settings dataclass, or a private one that says what a
+file's item holds).
 
-Each field's annotation gives its type (bool, int, float, str, an `Enum`, or one of
-them `| None`); `field(metadata={...})` gives its limits:
+Each field's annotation gives its type:
+
+- bool, int, float, str, an `Enum`, or one of them `| None`;
+- `dict` (a mapping, read further by the caller), `typing.Any` (anything: the caller
+  reads it);
+- `list[X]` or `tuple[X, ...]` (a list whose items are each an X; a tuple field gets a
+  tuple), `tuple[X, Y, Z]` (a list of exactly those).
+
+A field without a default must be given. `field(metadata={...})` gives its limits:
 
 - `ge`, `gt`, `le`, `lt`: bounds of a number (≥, >, ≤, <);
-- `choices`: the values a string may take (an `Enum` field takes its members' values).
+- `choices`: the values a string may take (an `Enum` field takes its members' values);
+- `check`: a function of the (typed) value that returns what is wrong with it, a phrase
+  such as "must not be empty", or None where it is fine;
+- `parse`: a function that reads the value itself (in place of its type), raising a
+  `ValueError` that says what it expects and what it got (`evaluation.workers`).
 
-`check_fields(cls, data, source, section)` rejects unknown keys, wrong types and
-values out of bounds with one error naming the file (`source`), the field as the
-file spells it (`section.field`) and what it expects. A leaf module: it imports only
-`fgrn_warp.errors`.
+`check_fields(cls, data, source, section)` rejects unknown keys, missing ones, wrong
+types and values out of bounds with one error naming the file or item (`source`), the
+field as the file spells it (`section.field`, `field[2]` for an item of a list) and
+what it expects. A leaf module: it imports only `fgrn_warp.errors`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 import types
 import typing
 from collections.abc import Mapping
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError
 
 
 def is_finite_number(value) -> bool:
@@ -31,49 +44,70 @@ def is_finite_number(value) -> bool:
     return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
 
 
-class FieldError(FgrnError):
-    """A settings mapping with an unknown field, a value of the wrong type or one out of bounds."""
-
-
 def check_fields(
-    cls, data: Mapping | None, source: str, section: str = "", error: type[Exception] = FieldError
+    cls, data: Mapping | None, source: str, section: str = "", error: type[Exception] = ConfigError
 ) -> dict:
     """The values of `data` for `cls(**values)`: every key a field of dataclass `cls`,
-    every value of its field's type (an int where a float is expected becomes a float, a
-    string an `Enum` member) and inside its limits. Fields missing from `data` are left
-    out (they keep their defaults). Raises `error` (a `FieldError` unless the caller
-    names its own class), with `source`, and `section.field` for a field of a section."""
+    every field without a default given, every value of its field's type (an int where a
+    float is expected becomes a float, a string an `Enum` member, a list a tuple where the
+    field is one) and inside its limits. Fields missing from `data` that have a default
+    are left out (they keep it). Raises `error` (a `ConfigError` unless the caller names
+    its own class, e.g. `RunFolderError`), after `source` (where not empty), naming
+    `section.field` for a field of a section."""
     if data is None:
         data = {}
     if not isinstance(data, Mapping):
         what = f"field '{section}' must be a mapping" if section else "expected a mapping of fields"
-        raise error(f"{source}: {what}, got {type(data).__name__}")
+        raise error(_at(source, f"{what}, got {type(data).__name__}"))
     known = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(map(str, data)) - set(known))
     if unknown:
         where = f" in section '{section}'" if section else ""
         raise error(
-            f"{source}: unknown field(s) {[_name(section, k) for k in unknown]}{where}; "
-            f"allowed: {', '.join(sorted(known))}"
+            _at(
+                source,
+                f"unknown field(s) {[_name(section, k) for k in unknown]}{where}; allowed: {', '.join(sorted(known))}",
+            )
         )
-    hints = typing.get_type_hints(cls)
-    values = {}
-    for name, value in data.items():
-        key = _name(section, name)
-        values[name] = _checked(value, hints[name], known[name].metadata, f"{source}: field '{key}'", error)
-    return values
+    missing = [name for name, f in known.items() if name not in data and _required(f)]
+    if missing:
+        raise error(_at(source, f"missing field {_name(section, missing[0])!r}"))
+    hints = _hints(cls)
+    return {
+        name: _checked(value, hints[name], known[name].metadata, source, _name(section, name), error)
+        for name, value in data.items()
+    }
+
+
+def _at(source: str, text: str) -> str:
+    return f"{source}: {text}" if source else text
 
 
 def _name(section: str, key: str) -> str:
     return f"{section}.{key}" if section else key
 
 
-def _checked(value, kind, limits: Mapping, where: str, error: type[Exception]):
-    """`value` as a `kind` within `limits`, or raise `error` saying so after `where`."""
+def _required(f: dataclasses.Field) -> bool:
+    return f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+
+
+@functools.cache
+def _hints(cls) -> dict:
+    return typing.get_type_hints(cls)
+
+
+def _checked(value, kind, limits: Mapping, source: str, name: str, error: type[Exception]):
+    """`value` as a `kind` within `limits`, or raise `error` saying so of field `name` after `source`."""
 
     def bad(why: str) -> Exception:
-        return error(f"{where} {why}")
+        return error(_at(source, f"field '{name}' {why}, got {value!r}"))
 
+    parse = limits.get("parse")
+    if parse is not None:
+        try:
+            return parse(value)
+        except ValueError as exc:  # its message says what is expected and what was given
+            raise error(_at(source, f"field '{name}' {exc}")) from None
     if typing.get_origin(kind) in (typing.Union, types.UnionType):
         others = [a for a in typing.get_args(kind) if a is not type(None)]
         if len(others) != 1:
@@ -81,35 +115,64 @@ def _checked(value, kind, limits: Mapping, where: str, error: type[Exception]):
         if value is None:
             return None
         kind = others[0]
+    origin, args = typing.get_origin(kind) or kind, typing.get_args(kind)
+    if kind is typing.Any:
+        return value
     if kind is bool:
         if not isinstance(value, bool):
-            raise bad(f"must be true or false, got {value!r}")
+            raise bad("must be true or false")
     elif kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise bad(f"must be an integer, got {value!r}")
+            raise bad("must be an integer")
     elif kind is float:
         if not is_finite_number(value):
-            raise bad(f"must be a finite number, got {value!r}")
+            raise bad("must be a finite number")
         value = float(value)
     elif isinstance(kind, type) and issubclass(kind, enum.Enum):
         allowed = [m.value for m in kind]
         if isinstance(value, bool) or value not in allowed:
-            raise bad(f"must be one of {', '.join(map(repr, allowed))}, got {value!r}")
-        return kind(value)
+            raise bad(f"must be one of {', '.join(map(repr, allowed))}")
+        value = kind(value)
     elif kind is str:
         if not isinstance(value, str):
-            raise bad(f"must be a string, got {value!r}")
+            raise bad("must be a string")
+    elif kind is dict:
+        if not isinstance(value, Mapping):
+            raise bad("must be a mapping")
+        value = dict(value)
+    elif origin in (list, tuple):
+        value = _items(value, origin, args, source, name, bad, error)
     else:
         raise TypeError(f"check_fields cannot check a field of type {kind!r}")
     choices = limits.get("choices")
     if choices is not None and value not in choices:
-        raise bad(f"must be one of {', '.join(map(repr, choices))}, got {value!r}")
+        raise bad(f"must be one of {', '.join(map(repr, choices))}")
     if not _within(value, limits):
-        raise bad(f"must be {_bounds(limits)}, got {value!r}")
+        raise bad(f"must be {_bounds(limits)}")
+    check = limits.get("check")
+    why = None if check is None else check(value)
+    if why:
+        raise bad(why)
     return value
 
 
+def _items(value, origin, args: tuple, source: str, name: str, bad, error):
+    """A list field's value: `list[X]`, `tuple[X, ...]` or `tuple[X, Y, Z]`, each item checked."""
+    if not isinstance(value, (list, tuple)):
+        raise bad("must be a list")
+    if origin is tuple and args and args[-1] is not Ellipsis:
+        if len(value) != len(args):
+            raise bad(f"must be a list of {len(args)}")
+        kinds = args
+    else:
+        kinds = [args[0] if args else typing.Any] * len(value)
+    items = [_checked(v, k, {}, source, f"{name}[{i}]", error) for i, (v, k) in enumerate(zip(value, kinds))]
+    return tuple(items) if origin is tuple else items
+
+
 def _within(value, limits: Mapping) -> bool:
+    if not any(k in limits for k in ("ge", "gt", "le", "lt")):
+        return True
     return (
         ("ge" not in limits or value >= limits["ge"])
         and ("gt" not in limits or value > limits["gt"])

@@ -20,6 +20,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from fgrn_warp.errors import RunFolderError
 from fgrn_warp.evaluators import close_evaluators, make_evaluator
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.sim.config import Backend, SimConfig
@@ -27,7 +28,7 @@ from fgrn_warp.sim.config import Backend, SimConfig
 
 def _config(folder: Path, backend: str | None):
     """The folder's experiment config, its simulation section with `backend` where given,
-    and the resolved SimConfig (a bad backend is a SimConfigError naming the folder)."""
+    and the resolved SimConfig (a bad backend is a ConfigError naming the folder)."""
     config = rf.read_config(folder)
     if backend is not None:
         config = replace(config, simulation={**config.simulation, "backend": backend})
@@ -50,7 +51,7 @@ def reevaluate(folder: str | Path, device: str = "cpu", workers=None, backend: s
     bests = [b for _, b in rf.read_bests(folder)]
     missing = sorted(set(range(config.runs)) - {b.run for b in bests})
     if missing:
-        raise rf.RunFolderError(f"{folder}: no best.json for run(s) {missing} yet; nothing to re-evaluate")
+        raise RunFolderError(f"{folder}: no best.json for run(s) {missing} yet; nothing to re-evaluate")
     config = replace(config, device=device)
     evaluator = make_evaluator(config, workers=workers)
     try:

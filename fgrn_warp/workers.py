@@ -23,13 +23,10 @@ from multiprocessing import get_context
 
 import numpy as np
 
+from fgrn_warp.errors import WorkerError
 from fgrn_warp.evaluation import EvaluationResult, EvaluatorSpec
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions
-
-
-class WorkerError(RuntimeError):
-    """A worker process died or raised while evaluating a batch."""
 
 
 def slices(n: int, parts: int) -> list[tuple[int, int]]:

@@ -1,11 +1,13 @@
 """Bad input from the command line and in files is refused before anything runs, with
 one line naming the file (or flag), the item and the field, exit status 2, and nothing
 written: non-finite durations, negative generations, files that are not UTF-8, YAML
-that gives a key twice, a module named twice."""
+that gives a key twice, a module named twice, a robot file's bad field, a folder that
+is no run folder."""
 
 from __future__ import annotations
 
 import pytest
+import yaml
 
 from fgrn_warp.cli import main
 from fgrn_warp.config import EXPERIMENTS_DIR
@@ -155,3 +157,30 @@ def test_a_cpu_only_backend_on_a_gpu_is_refused(tmp_path, capsys):
     )
     refused(capsys, ["evolve", str(config), "--out", str(tmp_path / "runs")], str(config), "runs on the CPU only")
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize(
+    "change, needles",
+    [
+        (lambda d: d["modules"][0].update(wheel="yes"), ["module 'axle'", "field 'wheel' must be true or false"]),
+        (lambda d: d["modules"][1].update(lattice=[1, -1]), ["module 'wheel1'", "field 'lattice' must be a list of 3"]),
+        (lambda d: d["modules"][2].pop("orientation"), ["module 'wheel2'", "missing field 'orientation'"]),
+        (lambda d: d.update(overrides={"torque": 0}), ["overrides", "field 'torque' must be > 0"]),
+        (lambda d: d.update(colour="red"), ["robot", "unknown field(s) ['colour']"]),
+        (lambda d: d.update(modules=[]), ["robot", "field 'modules' must not be empty"]),
+    ],
+)
+def test_a_bad_field_of_a_robot_file(tmp_path, capsys, change, needles):
+    data = yaml.safe_load((ROBOTS_DIR / "two_wheeler.yaml").read_text())
+    change(data)
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(yaml.safe_dump(data))
+    err = refused(capsys, ["robot", "show", str(robot)], str(robot), *needles)
+    assert err.count("\n") == 1 and err.startswith("error: ")
+
+
+def test_a_folder_that_is_no_run_folder(tmp_path, capsys):
+    refused(capsys, ["resume", str(tmp_path / "nowhere")], "no such run folder")
+    refused(capsys, ["resume", str(tmp_path)], "checkpoint.json is missing")
+    refused(capsys, ["report", str(tmp_path), "--out", str(tmp_path / "report")], "config.yaml is missing")
+    assert sorted(tmp_path.iterdir()) == []

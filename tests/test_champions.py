@@ -16,6 +16,7 @@ import yaml
 
 from fgrn_warp import champions as C
 from fgrn_warp.champions import making
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.sim.episode import Trial
 
 FAULT_ROBOT = "two_wheeler"  # the cheapest trial; the servo faults below move it by >= 4x the tolerance
@@ -99,13 +100,13 @@ def test_simulation_change_is_reported():
     record = champion(FAULT_ROBOT)
     # A champion made before SimConfig had servo_kd: today's config has a field it lacks.
     older = {k: v for k, v in record.simulation.items() if k != "servo_kd"}
-    with pytest.raises(C.ChampionError, match=r"simulation changed \(SimConfig has new field\(s\) \['servo_kd'\]"):
+    with pytest.raises(ConfigError, match=r"simulation changed \(SimConfig has new field\(s\) \['servo_kd'\]"):
         C.check_simulation(dataclasses.replace(record, simulation=older, simulation_sha256=C.simulation_hash(older)))
     edited = dataclasses.replace(record, simulation={**record.simulation, "servo_kp": 31.0})
-    with pytest.raises(C.ChampionError, match="does not match its hash"):
+    with pytest.raises(ConfigError, match="does not match its hash"):
         C.check_simulation(edited)
     extra = dataclasses.replace(record, simulation={**record.simulation, "retired_option": 1})
-    with pytest.raises(C.ChampionError, match="simulation changed.*retired_option"):
+    with pytest.raises(ConfigError, match="simulation changed.*retired_option"):
         C.check_simulation(extra)
 
 
@@ -121,7 +122,7 @@ def test_a_champion_file_reads_back_as_it_was_written():
         ({**data, "fgrn": {"command_threshold": 3}}, "'fgrn.command_threshold' must be in"),
         ({**data, "regression": {"tolerance": 0.01}}, "a section is malformed"),
     ):
-        with pytest.raises(C.ChampionError, match=message):
+        with pytest.raises(ConfigError, match=message):
             C.ChampionRecord.from_dict(broken, source="probe.json")
 
 
@@ -246,10 +247,10 @@ def test_candidates_take_the_fastest_sound_genome_and_refuse_if_none(tmp_path, m
     assert (record.source.run, record.cpu_velocity) == (2, 0.03)
     assert record.source.backend == "mujoco_warp" == record.simulation["backend"]
     walks = iter([[0.05], [0.05, 0.09] * 4] * 2)
-    with pytest.raises(C.ChampionError, match="none of the 2 best genomes"):
+    with pytest.raises(ConfigError, match="none of the 2 best genomes"):
         C.make_champion([folder], log=lambda *a: None, candidates=2)
     walks = iter([[0.05], [0.05] * 8])
     record = C.make_champion([folder], log=lambda *a: None, backend="mujoco_cpu")
     assert record.simulation["backend"] == "mujoco_cpu" and record.source.run == 0
-    with pytest.raises(C.ChampionError, match="at least 1"):
+    with pytest.raises(ConfigError, match="at least 1"):
         C.make_champion([folder], candidates=0)

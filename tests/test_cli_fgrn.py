@@ -89,7 +89,7 @@ def test_trace_rejects_bad_fgrn_settings(trace_vector):
     for item, message in (
         ("fgrn.command_threshold=1.5", "'fgrn.command_threshold' must be in [0, 1)"),
         ("fgrn.behavioural_ct_check=maybe", "'fgrn.behavioural_ct_check' must be true or false"),
-        ("fgrn.theta=0.1", "unknown field(s) 'fgrn.theta'"),
+        ("fgrn.theta=0.1", "unknown field(s) ['fgrn.theta'] in section 'fgrn'"),
         ("ga.population=3", "takes only FGRN rules"),
     ):
         out = subprocess.run(

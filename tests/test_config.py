@@ -6,7 +6,6 @@ import yaml
 
 from fgrn_warp.config import (
     EXPERIMENTS_DIR,
-    ConfigError,
     ExperimentConfig,
     GAParams,
     available_experiments,
@@ -14,6 +13,7 @@ from fgrn_warp.config import (
     load_experiment,
     with_trial_seconds,
 )
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
 
 
@@ -122,7 +122,7 @@ def test_resolved_config_round_trips():
         ),
         (lambda d: d["fgrn"].update(command_threshold=1.0), "'fgrn.command_threshold' must be in \\[0, 1\\)"),
         (lambda d: d["fgrn"].update(command_threshold=-0.1), "'fgrn.command_threshold' must be in"),
-        (lambda d: d["fgrn"].update(command_threshold="low"), "'fgrn.command_threshold' must be a number"),
+        (lambda d: d["fgrn"].update(command_threshold="low"), "'fgrn.command_threshold' must be a finite number"),
         (lambda d: d["fgrn"].update(behavioural_ct_check="no"), "'fgrn.behavioural_ct_check' must be true or false"),
         (lambda d: d["fgrn"].update(theta=0.1), "'fgrn.theta'"),
         (lambda d: d.update(fgrn=[0.1]), "'fgrn' must be a mapping"),

@@ -9,14 +9,14 @@ import pytest
 from conftest import cuda_devices
 from handmade import rotate_where
 
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn.genome import save_genome
 from fgrn_warp.fgrn.trace import trace_reference
 from fgrn_warp.robot.morphology import module_inputs
 from fgrn_warp.sim import testing
-from fgrn_warp.sim.config import SimConfigError
-from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
-from fgrn_warp.sim.trial import Trial, TrialError
+from fgrn_warp.sim.episode import EpisodeEvaluator
+from fgrn_warp.sim.trial import Trial
 
 SHORT = {"settle_s": 1.0, "control_period_s": 1.5, "decisions": 4, "duration_s": 6.0}
 SHORT_LAST_STEPS = 300  # 6.0 - 3 x 1.5 = 1.5 s at 5 ms
@@ -141,15 +141,15 @@ def test_launched_robot_is_invalid_with_a_reason(warp_cpu):
 
 
 def test_bad_settings_are_errors_before_any_simulation(warp_cpu):
-    with pytest.raises(EpisodeError, match="no module 'arm9'.*fl1"):
+    with pytest.raises(ConfigError, match="no module 'arm9'.*fl1"):
         EpisodeEvaluator("crawler", trial=SHORT, device="cpu", failed_modules=["arm9"])
-    with pytest.raises(SimConfigError, match="'control_period' = 2 disagrees with the trial's control_period_s"):
+    with pytest.raises(ConfigError, match="'control_period' = 2 disagrees with the trial's control_period_s"):
         EpisodeEvaluator("crawler", sim={"control_period": 2.0}, trial=SHORT, device="cpu")
-    with pytest.raises(TrialError, match=r"unknown field\(s\) \['trial.length'\]"):
+    with pytest.raises(ConfigError, match=r"unknown field\(s\) \['trial.length'\]"):
         Trial.from_dict({"decisions": 3, "length": 4})
-    with pytest.raises(TrialError, match="'trial.decisions' is 3, but a 50 s trial .* set trial.decisions to 34"):
+    with pytest.raises(ConfigError, match="'trial.decisions' is 3, but a 50 s trial .* set trial.decisions to 34"):
         Trial.from_dict({"decisions": 3, "duration_s": 50.0})
-    with pytest.raises(TrialError, match="'trial.control_period_s' must be > 0, got 0"):
+    with pytest.raises(ConfigError, match="'trial.control_period_s' must be > 0, got 0"):
         Trial.from_dict({"control_period_s": 0})
 
 

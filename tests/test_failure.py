@@ -13,6 +13,7 @@ from evolving import run_to_end
 
 from fgrn_warp.cli import main
 from fgrn_warp.config import load_experiment
+from fgrn_warp.errors import ConfigError, RunFolderError
 from fgrn_warp.evaluation import EvaluationResult
 from fgrn_warp.evo.evolution import start_evolution
 from fgrn_warp.evo.listeners import Checkpointer
@@ -239,7 +240,7 @@ def test_migrate_converts_an_old_experiment2_folder_and_it_continues_to_the_same
     shutil.copytree(Path(__file__).parent / "data" / "legacy" / "exp2", tmp_path / "exp2")
     (source,) = (tmp_path / "exp2" / "runs").iterdir()
     (old,) = (tmp_path / "exp2" / "out").iterdir()
-    with pytest.raises(record.ExperimentError, match="convert it once: python -m fgrn_warp migrate"):
+    with pytest.raises(RunFolderError, match="convert it once: python -m fgrn_warp migrate"):
         record.read_state(old)
     migrate([source, old])
     texts = [p.read_text() for p in tmp_path.rglob("*") if p.is_file()]
@@ -411,7 +412,7 @@ def test_an_unknown_selection_is_refused_by_the_parser_and_writes_nothing(source
         main(["failure", str(sources[0]), "--out", str(out), "--select", "arms"])
     assert stop.value.code == 2
     assert "argument --select: invalid choice: 'arms' (choose from 'arm-users', 'all')" in capsys.readouterr().err
-    with pytest.raises(record.ExperimentError, match="--select must be one of arm-users, all, got 'arms'"):
+    with pytest.raises(ConfigError, match="--select must be one of arm-users, all, got 'arms'"):
         settings_for(sources, select="arms")
     assert not out.exists()
 
@@ -434,7 +435,7 @@ def test_a_source_extended_after_the_experiment_was_recorded_is_refused(tmp_path
     ]
     assert changed  # the longer run found better bests
     text = (folder / record.STATE).read_text()
-    with pytest.raises(record.ExperimentError, match=rf"run {changed[0]} with best velocity .* but its best.json now"):
+    with pytest.raises(RunFolderError, match=rf"run {changed[0]} with best velocity .* but its best.json now"):
         run_failure(settings, out, evaluator_for=MaskedSynthetic, log=lambda _: None)
     assert (folder / record.STATE).read_text() == text
 
@@ -467,7 +468,7 @@ def test_a_corrupt_experiment_record_is_refused_and_left_alone(whole, tmp_path, 
     damage(state)
     path.write_text(json.dumps(state))
     before = {p: p.read_bytes() for p in copy.rglob("*") if p.is_file()}
-    with pytest.raises(record.ExperimentError, match=re.escape(message)):
+    with pytest.raises(RunFolderError, match=re.escape(message)):
         record.read_state(copy)
     assert {p: p.read_bytes() for p in copy.rglob("*") if p.is_file()} == before
 

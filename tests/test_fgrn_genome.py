@@ -6,8 +6,9 @@ import json
 import numpy as np
 import pytest
 
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.fgrn import genome as G
-from fgrn_warp.fgrn.genome import Genome, GenomeError, load_genome, save_genome
+from fgrn_warp.fgrn.genome import Genome, load_genome, save_genome
 
 GENE = {
     "type": "regulatory",
@@ -61,19 +62,19 @@ def test_every_genome_error_names_gene_and_field(tmp_path, mutate, message):
     mutate(d)
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(d))
-    with pytest.raises(GenomeError) as err:
+    with pytest.raises(ConfigError) as err:
         load_genome(path)
     assert str(path) in str(err.value) and message in str(err.value)
 
 
 def test_unreadable_and_unparsable_files(tmp_path):
-    with pytest.raises(GenomeError, match="cannot read"):
+    with pytest.raises(ConfigError, match="cannot read"):
         load_genome(tmp_path / "missing.json")
     (tmp_path / "bad.json").write_text("{not json")
-    with pytest.raises(GenomeError, match="not valid JSON"):
+    with pytest.raises(ConfigError, match="not valid JSON"):
         load_genome(tmp_path / "bad.json")
     (tmp_path / "bad.yaml").write_text("genes: [a: b: c")
-    with pytest.raises(GenomeError, match="not valid YAML"):
+    with pytest.raises(ConfigError, match="not valid YAML"):
         load_genome(tmp_path / "bad.yaml")
 
 

@@ -6,6 +6,7 @@ import pytest
 from evolving import run_to_end
 
 from fgrn_warp.config import GAParams, load_experiment
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evo.evolution import run_seed_sequence, start_evolution
 from fgrn_warp.evo.ga import Individual, make_children, next_population, parent_pool_size, rank, select_parent
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
@@ -137,7 +138,6 @@ def test_one_generation_is_the_initial_population(tmp_path):
 
 @pytest.mark.parametrize("bad", [{"ga.children": 11}, {"ga.population": 1}])
 def test_ga_sizes_are_checked(bad):
-    from fgrn_warp.config import ConfigError
 
     with pytest.raises(ConfigError, match="ga\\."):
         small_config(**bad)

@@ -14,10 +14,10 @@ import pytest
 import yaml
 from conftest import data_json
 
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.robot.morphology import (
     ORIENTATION_NAMES,
     ROBOTS_DIR,
-    RobotError,
     analyse,
     available_robots,
     load_robot,
@@ -109,7 +109,7 @@ def _module(d: dict, name: str) -> dict:
 def _raises(d: dict, *fragments: str, tmp_path: Path):
     path = tmp_path / "bad_robot.yaml"
     path.write_text(yaml.safe_dump(d))
-    with pytest.raises(RobotError) as exc:
+    with pytest.raises(ConfigError) as exc:
         load_robot(path)
     msg = str(exc.value)
     assert str(path) in msg
@@ -207,7 +207,9 @@ def test_error_unknown_orientation_name(tmp_path):
 def test_error_bad_lattice_and_duplicate(tmp_path):
     d = _quadruped()
     _module(d, "x2")["lattice"] = [1.5, 1, 0]
-    _raises(d, "'x2'", "lattice", "three integers", tmp_path=tmp_path)
+    _raises(d, "'x2'", "field 'lattice[0]' must be an integer, got 1.5", tmp_path=tmp_path)
+    _module(d, "x2")["lattice"] = [1, 0]
+    _raises(d, "'x2'", "field 'lattice' must be a list of 3, got [1, 0]", tmp_path=tmp_path)
     d = _quadruped()
     _module(d, "x2")["name"] = "x1"
     _raises(d, "'x1'", "duplicate", tmp_path=tmp_path)
@@ -235,7 +237,7 @@ def test_error_kinematic_loop(tmp_path):
 def test_error_bad_override(tmp_path):
     d = _quadruped()
     d["overrides"] = {"torque": -1}
-    _raises(d, "overrides", "torque", "positive", tmp_path=tmp_path)
+    _raises(d, "overrides", "field 'torque' must be > 0", tmp_path=tmp_path)
 
 
 def test_overrides_applied():
@@ -246,7 +248,7 @@ def test_overrides_applied():
 
 
 def test_unknown_robot_name():
-    with pytest.raises(RobotError, match="packaged robots"):
+    with pytest.raises(ConfigError, match="packaged robots"):
         load_robot("no_such_robot")
 
 

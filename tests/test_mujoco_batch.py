@@ -15,12 +15,13 @@ import numpy as np
 import pytest
 from driving import drive
 
-from fgrn_warp.config import ConfigError, load_experiment, with_trial_seconds
+from fgrn_warp.config import load_experiment, with_trial_seconds
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.robot.morphology import analyse, load_robot
 from fgrn_warp.sim.backends import robot_worlds
-from fgrn_warp.sim.config import SimConfig, SimConfigError
+from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.episode import EpisodeEvaluator
 from fgrn_warp.sim.physics import InvalidReason, MujocoBatchWorlds
 
@@ -166,7 +167,7 @@ def test_bad_threads_are_refused_naming_the_field(threads):
 
 
 def test_the_backend_runs_on_the_cpu_only(warp_cpu):
-    with pytest.raises(SimConfigError, match="runs on the CPU only"):
+    with pytest.raises(ConfigError, match="runs on the CPU only"):
         SimConfig(**BATCH).backend.check_device("cuda:0")
 
 

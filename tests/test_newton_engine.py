@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 from driving import drive
 
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.robot.morphology import analyse, load_robot
 from fgrn_warp.robot.newton_model import build_model, tyre_mu
 from fgrn_warp.sim.backends import WORLDS, robot_worlds
-from fgrn_warp.sim.config import Backend, SimConfig, SimConfigError, simulation_record
+from fgrn_warp.sim.config import Backend, SimConfig, simulation_record
 from fgrn_warp.sim.newton_solvers import FeatherstoneWorlds
 from fgrn_warp.sim.trial import Trial
 
@@ -135,11 +136,11 @@ def test_engine_settings_belong_to_their_engine():
     # Another engine's setting at its default is accepted (a config written for either
     # engine reads on both); changed, it is an error naming the field and the settings.
     SimConfig.from_dict({"backend": "newton_featherstone", "cone": "elliptic"}, source="x.yaml")
-    with pytest.raises(SimConfigError, match=r"x.yaml: field 'cone' is a MuJoCo setting.*contact_ke"):
+    with pytest.raises(ConfigError, match=r"x.yaml: field 'cone' is a MuJoCo setting.*contact_ke"):
         SimConfig.from_dict({"backend": "newton_featherstone", "cone": "pyramidal"}, source="x.yaml")
-    with pytest.raises(SimConfigError, match=r"x.yaml: field 'contact_ke' is a Newton setting.*impratio"):
+    with pytest.raises(ConfigError, match=r"x.yaml: field 'contact_ke' is a Newton setting.*impratio"):
         SimConfig.from_dict({"contact_ke": 1.0e3}, source="x.yaml")
-    with pytest.raises(SimConfigError, match=r"field 'backend' must be one of .*newton_featherstone"):
+    with pytest.raises(ConfigError, match=r"field 'backend' must be one of .*newton_featherstone"):
         SimConfig.from_dict({"backend": "ode"}, source="x.yaml")
     # A MuJoCo config's record (the champions' hash) holds no Newton setting, and back.
     record = simulation_record(SimConfig(), Trial())
@@ -157,7 +158,7 @@ def test_featherstone_mass_matrix_and_contacts_once_per_physics_step():
     d = {cfg: np.linalg.norm(c[-1, 0] - c[0, 0]) for cfg, c in com.items()}
     assert d[fast] != d[FEATHERSTONE]
     assert d[fast] == pytest.approx(d[FEATHERSTONE], rel=0.05)
-    with pytest.raises(SimConfigError, match=r"x.yaml: field 'collide_every' = 2 must divide solver_substeps = 5"):
+    with pytest.raises(ConfigError, match=r"x.yaml: field 'collide_every' = 2 must divide solver_substeps = 5"):
         SimConfig.from_dict({"backend": "newton_featherstone", "collide_every": 2}, source="x.yaml")
 
 

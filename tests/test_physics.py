@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 from driving import drive
 
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.robot.morphology import analyse, load_robot, robot_from_dict
 from fgrn_warp.sim.backends import robot_worlds
-from fgrn_warp.sim.config import Backend, SimConfig, SimConfigError, simulation_record
+from fgrn_warp.sim.config import Backend, SimConfig, simulation_record
 from fgrn_warp.sim.physics import InvalidReason, MujocoBatchWorlds, MujocoCWorlds, MujocoWarpWorlds, RobotWorlds
 from fgrn_warp.sim.trial import Trial
 
@@ -253,22 +254,22 @@ def test_the_trial_times_the_physics():
 def test_sim_config_validation(tmp_path):
     assert Trial().steps(SimConfig().substeps).dt == pytest.approx(0.005)
     assert SimConfig.from_dict({"dt": 0.005}).substeps == 300
-    with pytest.raises(SimConfigError, match="unknown field"):
+    with pytest.raises(ConfigError, match="unknown field"):
         SimConfig.from_dict({"dtt": 0.01})
-    with pytest.raises(SimConfigError, match="does not divide"):
+    with pytest.raises(ConfigError, match="does not divide"):
         SimConfig.from_dict({"dt": 0.007})
-    with pytest.raises(SimConfigError, match="'cone' must be one of 'pyramidal', 'elliptic', got 'round'"):
+    with pytest.raises(ConfigError, match="'cone' must be one of 'pyramidal', 'elliptic', got 'round'"):
         SimConfig.from_dict({"cone": "round"})
-    with pytest.raises(SimConfigError, match="'iterations' must be an integer"):
+    with pytest.raises(ConfigError, match="'iterations' must be an integer"):
         SimConfig.from_dict({"iterations": 2.5})
-    with pytest.raises(SimConfigError, match=r"'tyre_width' must be in \(0, 0.05\], got 0.1"):
+    with pytest.raises(ConfigError, match=r"'tyre_width' must be in \(0, 0.05\], got 0.1"):
         SimConfig.from_dict({"tyre_width": 0.1})
     p = tmp_path / "sim.yaml"
     p.write_text("substeps: 75\nbackend: mujoco_warp\n")
     cfg = SimConfig.from_yaml(p)
     assert Trial().steps(cfg.substeps).dt == pytest.approx(0.02) and cfg.backend is Backend.MUJOCO_WARP
     p.write_text("backend: gpu\n")
-    with pytest.raises(SimConfigError, match=str(p)):
+    with pytest.raises(ConfigError, match=str(p)):
         SimConfig.from_yaml(p)
     assert SimConfig().replace(backend="mujoco_cpu").backend is Backend.MUJOCO_CPU
     assert SimConfig().to_dict()["backend"] == "auto" and type(SimConfig().to_dict()["backend"]) is str
@@ -281,11 +282,11 @@ def test_the_trial_timing_a_simulation_section_states_must_agree_with_the_trial(
     assert SimConfig.from_dict(stated, trial=slow).substeps == 200
     assert SimConfig.from_dict({"dt": 0.01}, trial=slow).substeps == 200  # dt divides the trial's period
     assert SimConfig.from_dict(stated).substeps == 200  # no trial: the stated period
-    with pytest.raises(SimConfigError, match="'control_period' = 2 disagrees with the trial's control_period_s = 1.5"):
+    with pytest.raises(ConfigError, match="'control_period' = 2 disagrees with the trial's control_period_s = 1.5"):
         SimConfig.from_dict(stated, source="simulation", trial=Trial())
-    with pytest.raises(SimConfigError, match="'settle_time' must be ≥ 0"):
+    with pytest.raises(ConfigError, match="'settle_time' must be ≥ 0"):
         SimConfig.from_dict({"settle_time": -1})
-    with pytest.raises(SimConfigError, match="unknown field"):  # a SimConfig has no timing of its own
+    with pytest.raises(ConfigError, match="unknown field"):  # a SimConfig has no timing of its own
         SimConfig().replace(control_period=2.0)
     record = simulation_record(SimConfig(), Trial())
     assert list(record)[:3] == ["control_period", "substeps", "settle_time"]

@@ -12,6 +12,7 @@ from evolving import physics, run_to_end
 
 from fgrn_warp.cli import main
 from fgrn_warp.config import load_experiment
+from fgrn_warp.errors import RunFolderError
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.reevaluation import reevaluate
 from fgrn_warp.report.records import load_run_folder
@@ -71,7 +72,7 @@ def test_the_command_skips_a_current_record_and_refuses_a_non_run_folder(run_dir
     reevaluate(run_dir, workers=1)
     assert main(["reevaluate", str(run_dir), "--workers", "1"]) == 0
     assert "re-evaluated already" in capsys.readouterr().out
-    with pytest.raises(rf.RunFolderError, match="not a run folder"):
+    with pytest.raises(RunFolderError, match="not a run folder"):
         reevaluate(tmp_path)
     assert main(["reevaluate", str(tmp_path)]) == 2
     assert "config.yaml is missing" in capsys.readouterr().err
@@ -88,13 +89,13 @@ def test_a_corrupt_record_is_an_error_naming_the_file(run_dir, tmp_path):
     folder = tmp_path / "copy"
     folder.mkdir()
     (folder / rf.REEVALUATED).write_text('{"format": "fgrn-reevaluation/1", "runs": [{"run": 0}]}')
-    with pytest.raises(rf.RunFolderError, match=r"reevaluated.json: corrupt re-evaluation record"):
+    with pytest.raises(RunFolderError, match=r"reevaluated.json: corrupt re-evaluation record"):
         rf.Reevaluation.read(folder)
     (folder / rf.REEVALUATED).write_text("[1, 2")
-    with pytest.raises(rf.RunFolderError, match=r"reevaluated.json: unreadable"):
+    with pytest.raises(RunFolderError, match=r"reevaluated.json: unreadable"):
         rf.Reevaluation.read(folder)
     (folder / rf.REEVALUATED).write_text('{"format": "other/1"}')
-    with pytest.raises(rf.RunFolderError, match=r"format 'other/1'"):
+    with pytest.raises(RunFolderError, match=r"format 'other/1'"):
         rf.Reevaluation.read(folder)
 
 

@@ -7,8 +7,9 @@ import pytest
 from evolving import run_to_end
 
 from fgrn_warp.config import load_experiment
+from fgrn_warp.errors import RunFolderError
 from fgrn_warp.evo.evolution import start_evolution
-from fgrn_warp.evo.run_folder import RunFolderError, read_generations
+from fgrn_warp.evo.run_folder import read_generations
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
 from fgrn_warp.report.figures import figure_fig7
 from fgrn_warp.report.records import group_by_experiment, load_run_folder

@@ -7,8 +7,8 @@ import re
 
 import pytest
 
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.robot import cli
-from fgrn_warp.robot.morphology import RobotError
 
 
 def _run(argv: list[str]) -> int:
@@ -42,11 +42,11 @@ def test_parse_commands():
     names = ["axle", "wheel1", "wheel2"]
     assert cli.parse_commands("wheel1=left,wheel2=right", names) == [0, -1, 1]
     assert cli.parse_commands("axle=stop, wheel2=-1", names) == [0, 0, -1]
-    with pytest.raises(RobotError, match="no module named 'wheel3'"):
+    with pytest.raises(ConfigError, match="no module named 'wheel3'"):
         cli.parse_commands("wheel3=left", names)
-    with pytest.raises(RobotError, match="unknown command"):
+    with pytest.raises(ConfigError, match="unknown command"):
         cli.parse_commands("wheel1=forward", names)
-    with pytest.raises(RobotError, match="MODULE="):
+    with pytest.raises(ConfigError, match="MODULE="):
         cli.parse_commands("wheel1", names)
 
 

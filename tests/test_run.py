@@ -18,10 +18,10 @@ from evolving import run_to_end
 
 from fgrn_warp import evaluators
 from fgrn_warp.config import load_experiment
+from fgrn_warp.errors import ConfigError, RunFolderError
 from fgrn_warp.evo import cli
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import load_evolution, resume_evolution, start_evolution
-from fgrn_warp.evo.run_folder import RunFolderError
 from fgrn_warp.evo.state import state_digest
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
 from fgrn_warp.experiments.migrate import migrate
@@ -268,14 +268,14 @@ def sign(change):
             r"checkpoint.json: field 'digest' does not match the state it holds",
         ),
         # A state that fgrn_warp would never write, its digest made again: the item and the field.
-        (sign(lambda d: d.update(runs={})), r"checkpoint.json: field 'runs' is dict, expected a list"),
+        (sign(lambda d: d.update(runs={})), r"checkpoint.json: field 'runs' must be a list, got \{\}"),
         (sign(lambda d: d["runs"][1]["population"][0]["genome"].update(genes=[])), "run 1 individual 0"),
         (sign(lambda d: d["runs"][1]["rng"]["state"].update(state=-1)), r"run 1: field 'rng' is not a PCG64 state"),
         (
             sign(lambda d: d["runs"][0]["population"][0].update(velocity=None)),
             r"run 0 individual 0: field 'velocity' must be a finite number, got None",
         ),
-        (sign(lambda d: d["runs"][0]["population"][1].pop("valid")), r"run 0 individual 1: field 'valid' is missing"),
+        (sign(lambda d: d["runs"][0]["population"][1].pop("valid")), r"run 0 individual 1: missing field 'valid'"),
         (sign(lambda d: d["runs"][0].update(invalid=-1)), r"run 0: field 'invalid' must be ≥ 0, got -1"),
         (sign(lambda d: d.update(bogus=1)), r"unknown field\(s\) \['bogus'\]"),
         (sign(lambda d: d["history"][3].update(best="fast")), r"field 'history' row 3: field 'best' must be a finite"),
@@ -436,7 +436,7 @@ def test_continue_from_errors(tmp_path, uninterrupted, stopped):
 def test_a_cohort_equals_its_evolutions_run_alone(tmp_path):
     # Several experiments in one batch per generation (an options sweep): each run
     # folder ends as it would alone, and the batches hold every experiment's children.
-    from fgrn_warp.evo.cohort import CohortError, run_cohort
+    from fgrn_warp.evo.cohort import run_cohort
     from fgrn_warp.evo.listeners import Checkpointer
     from fgrn_warp.report.run_report import RunReport
 
@@ -453,7 +453,7 @@ def test_a_cohort_equals_its_evolutions_run_alone(tmp_path):
     for a, t in zip(alone, together):
         assert_same_run(t.folder, a)
     other = start_evolution(load_experiment("quadruped", values=SMALL), tmp_path / "other", evaluator)
-    with pytest.raises(CohortError, match="robot"):
+    with pytest.raises(ConfigError, match="robot"):
         run_cohort([together[0], other], evaluator)
 
 
@@ -493,7 +493,7 @@ def test_a_non_finite_number_in_generations_csv_is_refused_naming_row_and_column
 def test_resume_refuses_a_stop_before_the_generations_done_and_writes_nothing(stopped):
     before = snapshot(stopped)
     args = parse(["resume", str(stopped), "--stop-after", "1", "--quiet"])
-    with pytest.raises(cli.EvolveError, match=r"--stop-after 1, but generations 0..2 are done already"):
+    with pytest.raises(ConfigError, match=r"--stop-after 1, but generations 0..2 are done already"):
         cli.cmd_resume(args, evaluator=SyntheticEvaluator())
     assert snapshot(stopped) == before
 
@@ -501,7 +501,9 @@ def test_resume_refuses_a_stop_before_the_generations_done_and_writes_nothing(st
 def test_a_best_file_with_a_non_finite_velocity_is_corrupt(stopped):
     path = rf.best_path(stopped, 0)
     edit_json(path, lambda d: d.update(velocity=float("nan")))
-    with pytest.raises(RunFolderError, match=r"best.json: corrupt best-of-run file: field 'velocity' is nan"):
+    with pytest.raises(
+        RunFolderError, match=r"best.json: corrupt best-of-run file: field 'velocity' must be a finite number, got nan"
+    ):
         rf.BestOfRun.read(path)
 
 

@@ -14,11 +14,12 @@ from evolving import physics, run_to_end
 from fgrn_warp import evaluation as E
 from fgrn_warp.cli import build_parser, main
 from fgrn_warp.config import EXPERIMENTS_DIR, load_experiment
-from fgrn_warp.evo.cli import EvolveError, all_experiments, config_from_args, experiment_names
-from fgrn_warp.evo.cohort import CohortError, run_side_by_side
+from fgrn_warp.errors import ConfigError, RunFolderError
+from fgrn_warp.evo.cli import all_experiments, config_from_args, experiment_names
+from fgrn_warp.evo.cohort import run_side_by_side
 from fgrn_warp.evo.evolution import start_evolution
 from fgrn_warp.evo.listeners import Checkpointer
-from fgrn_warp.sim.episode import EpisodeError, EpisodeEvaluator
+from fgrn_warp.sim.episode import EpisodeEvaluator
 
 TINY = ["--runs", "2", "--pop", "3", "--children", "2", "--generations", "2", "--seed", "5", "--trial-seconds", "2"]
 
@@ -36,7 +37,7 @@ def test_experiment_names_expand_all_and_refuse_repeats():
     # Experiment 1's robots, read from assets/: the packaged experiments with a packaged champion.
     assert experiment_names(["all"]) == all_experiments() == ["crawler", "quadruped", "two_wheeler"]
     assert experiment_names(["crawler", "two_wheeler"]) == ["crawler", "two_wheeler"]
-    with pytest.raises(EvolveError, match="'crawler' given twice"):
+    with pytest.raises(ConfigError, match="'crawler' given twice"):
         experiment_names(["crawler", "all"])
 
 
@@ -75,7 +76,7 @@ def test_every_batch_starts_before_any_result_is_read_and_each_run_equals_its_ow
     for config, evolution in zip(configs, together):
         alone = run_to_end(start_evolution(config, tmp_path / "alone", Recording(config.name, []))).folder
         assert evolution.complete and rows(evolution.folder) == rows(alone)
-    with pytest.raises(CohortError, match="given twice"):
+    with pytest.raises(ConfigError, match="given twice"):
         run_side_by_side([together[0], together[0]])
 
 
@@ -102,7 +103,7 @@ def test_a_trial_read_after_the_next_one_started_is_an_error(warp_cpu):
     genomes = initial_genomes(np.random.default_rng(0), champion.ga, champion.genome.environmental_genes)[:2]
     first = evaluator.episode(2).start(genomes)
     second = evaluator.episode(2).start(genomes)
-    with pytest.raises(EpisodeError, match="overwritten by a later trial"):
+    with pytest.raises(RuntimeError, match="overwritten by a later trial"):
         first.result()
     assert np.array_equal(second.result().velocity, evaluator.run(genomes).velocity)
 
@@ -180,7 +181,6 @@ def test_evolve_several_stop_and_resume_them_side_by_side(tmp_path, monkeypatch)
     as its uninterrupted run; a complete folder among them stops the resume before any
     manifest is touched."""
     from fgrn_warp import evaluators
-    from fgrn_warp.evo.run_folder import RunFolderError
     from fgrn_warp.evo.synthetic import SyntheticEvaluator
 
     monkeypatch.setattr(evaluators, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())

@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 
 import pytest
 
-from fgrn_warp.errors import FgrnError
-from fgrn_warp.fields import FieldError, check_fields
-from fgrn_warp.sim.trial import Trial, TrialError, TrialSteps, decisions_for, run_trial
+from fgrn_warp.errors import ConfigError, FgrnError
+from fgrn_warp.fields import check_fields
+from fgrn_warp.sim.trial import Trial, TrialSteps, decisions_for, run_trial
 
 
 class Colour(enum.StrEnum):
@@ -53,14 +53,14 @@ def test_check_fields_converts_and_keeps_only_what_was_given():
     ],
 )
 def test_check_fields_names_the_file_the_field_and_what_it_expects(data, message):
-    with pytest.raises(FieldError, match=message) as err:
+    with pytest.raises(ConfigError, match=message) as err:
         check_fields(Settings, data, "f.yaml", section="s")
     assert isinstance(err.value, FgrnError)
 
 
 def test_check_fields_raises_the_callers_error():
-    with pytest.raises(TrialError, match=r"^f: unknown field\(s\) \['x'\]; allowed"):
-        check_fields(Settings, {"x": 1}, "f", error=TrialError)
+    with pytest.raises(ConfigError, match=r"^f: unknown field\(s\) \['x'\]; allowed"):
+        check_fields(Settings, {"x": 1}, "f", error=ConfigError)
 
 
 def test_the_papers_trial_in_seconds_and_in_steps():

@@ -14,6 +14,7 @@ from evolving import physics, run_to_end
 from fgrn_warp import evaluation as E
 from fgrn_warp import workers as W
 from fgrn_warp.config import load_experiment, with_trial_seconds
+from fgrn_warp.errors import WorkerError
 from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo.evolution import resume_evolution, start_evolution
 
@@ -69,7 +70,7 @@ def test_a_failing_worker_is_a_clear_error_and_the_folder_resumes(one_worker, tm
     evolution = start_evolution(tiny(2), tmp_path, evaluator)
     run_to_end(evolution, stop_after=0)
     monkeypatch.setattr(W.PoolEvaluator, "submit", lambda self, g, f, o: self._pool().submit(fault, self.spec, g, f, o))
-    with pytest.raises(W.WorkerError, match=message) as info:
+    with pytest.raises(WorkerError, match=message) as info:
         run_to_end(evolution)
     assert "resumes from its last checkpoint" in str(info.value)
     evaluator.close()

@@ -14,7 +14,6 @@
 from fgrn_warp.champions.making import make_champion, pick_best, read_candidates
 from fgrn_warp.champions.record import (
     ROBOTS,
-    ChampionError,
     ChampionRecord,
     HostSpread,
     Regression,
@@ -44,7 +43,6 @@ __all__ = [
     "MIN_TOLERANCE",
     "ROBOTS",
     "VELOCITY_FLOORS",
-    "ChampionError",
     "ChampionRecord",
     "HostSpread",
     "Measurement",

@@ -5,6 +5,7 @@ the best genome of the run folders, re-evaluated on the CPU, as a champion file
 from __future__ import annotations
 
 from fgrn_warp.cli_arguments import add_fgrn_set, fgrn_options
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.sim.config import Backend
 
 
@@ -43,12 +44,12 @@ def add_parser(subparsers) -> None:
 
 def cmd_champion(args) -> int:
     from fgrn_warp.champions.making import make_champion, pick_best, read_candidates
-    from fgrn_warp.champions.record import ChampionError, check_out_path, write_champion
+    from fgrn_warp.champions.record import check_out_path, write_champion
     from fgrn_warp.devices import init_warp
 
     check_out_path(args.out)
     if args.candidates < 1:
-        raise ChampionError(f"--candidates must be at least 1, got {args.candidates}")
+        raise ConfigError(f"--candidates must be at least 1, got {args.candidates}")
     options = None
     if args.fgrn_set:  # on the rules of the run folder the champion comes from
         options = fgrn_options(args.fgrn_set, pick_best(read_candidates(args.run_dirs)).config.fgrn)

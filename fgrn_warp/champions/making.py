@@ -15,14 +15,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from fgrn_warp.champions.record import (
-    ChampionError,
-    ChampionRecord,
-    Regression,
-    Source,
-    resolved_simulation,
-    simulation_hash,
-)
+from fgrn_warp.champions.record import ChampionRecord, Regression, Source, resolved_simulation, simulation_hash
 from fgrn_warp.champions.regression import (
     MAX_HEADING_DEG,
     MAX_TOLERANCE,
@@ -32,9 +25,10 @@ from fgrn_warp.champions.regression import (
     sound,
     world_spread,
 )
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evo.run_folder import MANIFEST, BestOfRun, best_paths, package_versions, read_config, read_json
 from fgrn_warp.fgrn.options import FgrnOptions
-from fgrn_warp.sim.config import SimConfig, SimConfigError
+from fgrn_warp.sim.config import SimConfig
 
 # ---- the candidates -------------------------------------------------------------------------
 
@@ -60,28 +54,28 @@ def read_candidates(folders: list[str | Path]) -> list[Candidate]:
     """Every run's best.json of the given run folders, all checked before any evaluation:
     each must be a run folder with at least one best.json, all of one robot."""
     if not folders:
-        raise ChampionError("no run folder given")
+        raise ConfigError("no run folder given")
     candidates: list[Candidate] = []
     robot_of: dict[str, str] = {}
     for item in folders:
         folder = Path(item)
         if not folder.is_dir():
             what = "a file, not a directory" if folder.exists() else "no such directory"
-            raise ChampionError(f"{folder}: not a run folder ({what})")
+            raise ConfigError(f"{folder}: not a run folder ({what})")
         config = read_config(folder)
         robot_of[str(folder)] = config.robot
         paths = best_paths(folder)
         if not paths:
-            raise ChampionError(f"{folder}: no run-NN/best.json (the run folder has not finished generation 0)")
+            raise ConfigError(f"{folder}: no run-NN/best.json (the run folder has not finished generation 0)")
         for _, path in paths:
             best = BestOfRun.read(path)
             if best.robot != config.robot:
-                raise ChampionError(f"{path}: robot {best.robot!r} differs from its folder's config ({config.robot!r})")
+                raise ConfigError(f"{path}: robot {best.robot!r} differs from its folder's config ({config.robot!r})")
             candidates.append(Candidate(folder, best, config))
     robots = sorted(set(robot_of.values()))
     if len(robots) > 1:
         listing = "; ".join(f"{f}: {r}" for f, r in robot_of.items())
-        raise ChampionError(f"the run folders evolved different robots ({listing}); give folders of one robot")
+        raise ConfigError(f"the run folders evolved different robots ({listing}); give folders of one robot")
     return candidates
 
 
@@ -89,7 +83,7 @@ def rank_candidates(candidates: list[Candidate]) -> list[Candidate]:
     """The valid candidates, highest recorded velocity first (`pick_best` order)."""
     valid = [c for c in candidates if c.best.valid and math.isfinite(c.velocity)]
     if not valid:
-        raise ChampionError(f"{candidates[0].folder}: no run has a valid best individual")
+        raise ConfigError(f"{candidates[0].folder}: no run has a valid best individual")
     return sorted(valid, key=lambda c: -c.velocity)  # stable: ties keep the folder and run order
 
 
@@ -104,7 +98,7 @@ def run_session(folder: Path, born: int) -> dict:
     manifest = read_json(folder / MANIFEST, "manifest")
     sessions = manifest.get("sessions") or []
     if not sessions:
-        raise ChampionError(f"{folder / MANIFEST}: no sessions recorded")
+        raise ConfigError(f"{folder / MANIFEST}: no sessions recorded")
     earlier = [s for s in sessions if int(s.get("start_generation", 0)) <= born] or sessions[:1]
     session = earlier[-1]
     return {
@@ -137,7 +131,7 @@ def make_champion(
     MuJoCo C batch need not be the one it walks here. If none is sound, it is an error
     and nothing is made. With 1, the best is taken, with a warning if it is not sound."""
     if candidates < 1:
-        raise ChampionError(f"--candidates must be at least 1, got {candidates}")
+        raise ConfigError(f"--candidates must be at least 1, got {candidates}")
     ranked = rank_candidates(read_candidates(folders))[:candidates]
     tried = [_evaluate_candidate(best, folders, provenance, log, options, backend) for best in ranked]
     if len(tried) == 1:
@@ -150,7 +144,7 @@ def make_champion(
         return record
     fit = [record for record in tried if sound(record.regression)]
     if not fit:
-        raise ChampionError(
+        raise ConfigError(
             f"none of the {len(ranked)} best genomes of {', '.join(str(f) for f in folders)} is sound as a "
             f"reference (world spread within {MAX_TOLERANCE:.0%} and {MAX_HEADING_DEG:g}°); try more --candidates"
         )
@@ -171,10 +165,7 @@ def _evaluate_candidate(best: Candidate, folders, provenance, log, options, back
     section = dict(config.simulation)
     if backend is not None:
         section["backend"] = backend
-    try:
-        simulation = resolved_simulation(section, trial)
-    except SimConfigError as exc:
-        raise ChampionError(f"--backend {backend}: {exc}") from None
+    simulation = resolved_simulation(section, trial, source=f"--backend {backend}: simulation")
     tilt, failed = config.sensors.tilt_input, tuple(config.failed_modules)
     born = best.best.born
     session = run_session(best.folder, born)

@@ -16,21 +16,17 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evo.run_folder import atomic_write_json
 from fgrn_warp.fgrn.genome import Genome
-from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions, options_of_record
 from fgrn_warp.files import asset_dir, asset_names
-from fgrn_warp.sim.config import SimConfig, SimConfigError, simulation_record
-from fgrn_warp.sim.trial import Trial, TrialError
+from fgrn_warp.sim.config import SimConfig, simulation_record
+from fgrn_warp.sim.trial import Trial
 
 FORMAT = "fgrn-champion/1"
 CHAMPIONS_DIR = asset_dir("champions")  # the packaged champions (fgrn_warp.files)
 ROBOTS = tuple(asset_names("champions"))  # the robots with a packaged champion, read from assets/
-
-
-class ChampionError(FgrnError):
-    """A champion asked for from bad input, or a champion file that cannot be used."""
 
 
 # ---- the sections -------------------------------------------------------------------------------
@@ -177,16 +173,17 @@ class ChampionRecord:
     @classmethod
     def from_dict(cls, data, source: str = "champion") -> ChampionRecord:
         """A champion record, checked: format, every field, the trial, the FGRN rules, the
-        genome; a ChampionError naming `source` and the field otherwise."""
+        genome; a ConfigError naming `source` and the field otherwise."""
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             found = data.get("format") if isinstance(data, dict) else type(data).__name__
-            raise ChampionError(f"{source}: format {found!r}, expected {FORMAT!r}")
+            raise ConfigError(f"{source}: format {found!r}, expected {FORMAT!r}")
         missing = [k for k in RECORD_FIELDS if k not in data]
         if missing:
-            raise ChampionError(f"{source}: missing field(s) {missing}")
+            raise ConfigError(f"{source}: missing field(s) {missing}")
+        trial = Trial.from_dict(data["trial"], source=source)
+        fgrn = None if data.get("fgrn") is None else options_of_record(data["fgrn"], source)
+        genome = Genome.from_dict(data["genome"], source=f"{source}: genome")
         try:
-            trial = Trial.from_dict(data["trial"], source=f"{source}: trial")
-            fgrn = None if data.get("fgrn") is None else options_of_record(data["fgrn"])
             return cls(
                 robot=data["robot"],
                 provenance=data["provenance"],
@@ -202,12 +199,10 @@ class ChampionRecord:
                 fgrn=fgrn,
                 packages=data["packages"],
                 created=data["created"],
-                genome=Genome.from_dict(data["genome"], source=f"{source}: genome"),
+                genome=genome,
             )
-        except (TrialError, FgrnOptionsError) as exc:
-            raise ChampionError(f"{source}: {exc}") from None
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ChampionError(f"{source}: a section is malformed ({type(exc).__name__}: {exc})") from None
+        except (KeyError, TypeError, ValueError) as exc:  # the cause says which value of which section
+            raise ConfigError(f"{source}: a section is malformed ({type(exc).__name__}: {exc})") from exc
 
 
 RECORD_FIELDS = (
@@ -238,13 +233,13 @@ def load_champion(path: str | Path) -> ChampionRecord:
     """The champion record of `path`, checked (`ChampionRecord.from_dict`)."""
     path = Path(path)
     if not path.is_file():
-        raise ChampionError(
+        raise ConfigError(
             f"{path}: champion file missing; make it with python -m fgrn_warp champion RUN_DIR… --out {path}"
         )
     try:
         data = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
-        raise ChampionError(f"{path}: not a readable JSON file ({exc})") from None
+        raise ConfigError(f"{path}: not a readable JSON file ({exc})") from None
     return ChampionRecord.from_dict(data, source=str(path))
 
 
@@ -252,9 +247,9 @@ def check_out_path(out: str | Path) -> Path:
     """Where the champion goes; its folder must exist (checked before any evaluation)."""
     out = Path(out)
     if out.is_dir():
-        raise ChampionError(f"--out {out}: is a directory; give a file name, e.g. {out / 'ROBOT.json'}")
+        raise ConfigError(f"--out {out}: is a directory; give a file name, e.g. {out / 'ROBOT.json'}")
     if not out.parent.is_dir():
-        raise ChampionError(f"--out {out}: the folder {out.parent} does not exist")
+        raise ConfigError(f"--out {out}: the folder {out.parent} does not exist")
     return out
 
 
@@ -273,11 +268,11 @@ def simulation_hash(sim: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def resolved_simulation(simulation: dict, trial: dict) -> dict:
+def resolved_simulation(simulation: dict, trial: dict, source: str = "simulation") -> dict:
     """The full SimConfig (every field, and the trial's timing under its old names) an
-    episode of this config runs with."""
+    episode of this config runs with; a bad setting is a ConfigError naming `source`."""
     t = Trial.from_dict(trial)
-    return simulation_record(SimConfig.from_dict(simulation, source="simulation", trial=t), t)
+    return simulation_record(SimConfig.from_dict(simulation, source=source, trial=t), t)
 
 
 def check_simulation(record: ChampionRecord, source: str = "champion") -> dict:
@@ -288,20 +283,17 @@ def check_simulation(record: ChampionRecord, source: str = "champion") -> dict:
     current = simulation_record(SimConfig(), record.trial)
     gone = sorted(set(recorded) - set(current))
     if gone:
-        raise ChampionError(
+        raise ConfigError(
             f"{source}: the simulation changed: SimConfig no longer has field(s) {gone}; "
             "re-make the champion (python -m fgrn_warp champion …)"
         )
     merged = {**current, **recorded}
-    try:
-        SimConfig.from_dict(merged, source=f"{source}: simulation", trial=record.trial)
-    except SimConfigError as exc:
-        raise ChampionError(f"{source}: the simulation changed: {exc}") from None
+    SimConfig.from_dict(merged, source=f"{source}: the simulation changed: simulation", trial=record.trial)
     digest = simulation_hash(merged)
     if digest != record.simulation_sha256:
         new = sorted(set(current) - set(recorded))
         why = f"SimConfig has new field(s) {new}" if new else "the recorded simulation does not match its hash"
-        raise ChampionError(
+        raise ConfigError(
             f"{source}: the simulation changed ({why}): sha256 {digest[:12]}… != recorded "
             f"{record.simulation_sha256[:12]}…; re-make the champion if the change is intended"
         )

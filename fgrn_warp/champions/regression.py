@@ -9,7 +9,8 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from fgrn_warp.champions.record import ChampionError, ChampionRecord, HostSpread, Regression
+from fgrn_warp.champions.record import ChampionRecord, HostSpread, Regression
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import EvaluatorSpec
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions
@@ -86,7 +87,7 @@ def measure(genome: Genome, robot: str, evaluator, n_worlds: int = 1) -> list[Me
     result = evaluator.run([genome] * n_worlds)
     for w, (ok, reason) in enumerate(zip(result.valid, result.reasons)):
         if not ok:
-            raise ChampionError(f"champion {robot}: world {w} of {n_worlds} is invalid ({reason})")
+            raise ConfigError(f"champion {robot}: world {w} of {n_worlds} is invalid ({reason})")
     moved = result.com[:, -1, :2].astype(float) - result.com[:, 0, :2].astype(float)
     return [Measurement(float(v), (float(d[0]), float(d[1]))) for v, d in zip(result.velocity, moved)]
 

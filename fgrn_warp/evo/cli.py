@@ -14,7 +14,7 @@ import time
 
 from fgrn_warp.cli_arguments import add_workers, generation_arg, seconds_arg
 from fgrn_warp.config import experiment_path, load_config, read_config_mapping, with_trial_seconds
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError, WorkerError
 from fgrn_warp.evo.listeners import Checkpointer, Listener
 from fgrn_warp.files import asset_names
 
@@ -90,12 +90,8 @@ def experiment_names(names: list[str]) -> list[str]:
     expanded = [n for name in names for n in (all_experiments() if name == "all" else (name,))]
     twice = sorted({n for n in expanded if expanded.count(n) > 1})
     if twice:
-        raise EvolveError(f"evolve: experiment {twice[0]!r} given twice; each experiment runs once per command")
+        raise ConfigError(f"evolve: experiment {twice[0]!r} given twice; each experiment runs once per command")
     return expanded
-
-
-class EvolveError(FgrnError):
-    """Bad `evolve` arguments (named in the message)."""
 
 
 def config_from_args(args, experiment: str):
@@ -163,12 +159,12 @@ def cmd_resume(args, evaluator=None) -> int:
     generations = getattr(args, "generations", None)
     read = [resume_evolution(folder, generations=generations) for folder in args.run_dirs]
     if len({e.folder.resolve() for e in read}) != len(read):
-        raise EvolveError("resume: a run folder was given twice")
+        raise ConfigError("resume: a run folder was given twice")
     stop = getattr(args, "stop_after", None)
     for evolution in read:
         last = evolution.config.ga.generations
         if stop is not None and evolution.generation < last and stop < evolution.generation:
-            raise EvolveError(
+            raise ConfigError(
                 f"{evolution.folder}: --stop-after {stop}, but generations 0..{evolution.generation - 1} are done "
                 f"already; give a generation of {evolution.generation}..{last - 1}"
             )
@@ -198,7 +194,6 @@ def _run(evolutions: list, args) -> int:
     its report."""
     from fgrn_warp.evo.cohort import run_side_by_side
     from fgrn_warp.evo.progress import EvolutionProgress
-    from fgrn_warp.workers import WorkerError
 
     for e in evolutions:
         if e.complete:

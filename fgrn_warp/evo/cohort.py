@@ -25,7 +25,7 @@ import time
 from collections.abc import Iterable
 from dataclasses import replace
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import EvaluationResult, check_result, start_evaluation
 from fgrn_warp.evo.evolution import Evolution
 from fgrn_warp.evo.listeners import Listener, notify_finished, notify_generation
@@ -35,21 +35,17 @@ from fgrn_warp.evo.state import accept, propose
 SHARED_FIELDS = ("robot", "device", "failed_modules", "trial", "simulation", "genome", "sensors")
 
 
-class CohortError(FgrnError):
-    """Evolutions that cannot share a batch (named in the message)."""
-
-
 def check_cohort(evolutions: list[Evolution]) -> None:
     """All evolutions simulate the same robot in the same trial; only their GA, seeds
     and FGRN rules may differ."""
     if not evolutions:
-        raise CohortError("a cohort needs at least one evolution")
+        raise ConfigError("a cohort needs at least one evolution")
     first = evolutions[0].config.to_dict()
     for e in evolutions[1:]:
         other = e.config.to_dict()
         differ = [k for k in SHARED_FIELDS if other[k] != first[k]]
         if differ:
-            raise CohortError(
+            raise ConfigError(
                 f"{e.folder}: differs from {evolutions[0].folder} in {', '.join(differ)}; "
                 "a cohort's evolutions share one robot, trial and simulation"
             )
@@ -102,10 +98,10 @@ def run_side_by_side(
     evolution's `evaluations_per_s` is its batch over the whole generation's wall time
     (the batches share the device)."""
     if not evolutions:
-        raise CohortError("side by side needs at least one evolution")
+        raise ConfigError("side by side needs at least one evolution")
     folders = [e.folder for e in evolutions]
     if len(set(folders)) != len(folders):
-        raise CohortError("an evolution was given twice; each needs its own run folder")
+        raise ConfigError("an evolution was given twice; each needs its own run folder")
     listeners = list(listeners)
     for e in evolutions:
         if e.complete:  # resumed after its last generation, without its report
@@ -134,4 +130,4 @@ def _slice(result: EvaluationResult, start: int, stop: int) -> EvaluationResult:
     )
 
 
-__all__ = ["CohortError", "check_cohort", "run_cohort", "run_side_by_side"]
+__all__ = ["check_cohort", "run_cohort", "run_side_by_side"]

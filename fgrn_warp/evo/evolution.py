@@ -17,6 +17,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from fgrn_warp.config import ExperimentConfig, with_backend
+from fgrn_warp.errors import RunFolderError
 from fgrn_warp.evaluation import Evaluator, check_result
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.ga import GenerationStats
@@ -86,28 +87,28 @@ def source_populations(config: ExperimentConfig) -> list[list[Genome]]:
     where = f"{config.source}: field 'continue_from.run_folder'"
     try:
         done = load_evolution(source.run_folder)
-    except rf.RunFolderError as exc:
-        raise rf.RunFolderError(f"{where}: {exc}") from None
+    except RunFolderError as exc:  # the source folder's own error, after the field that names it
+        raise RunFolderError(f"{where}: {exc}") from exc
     if not done.complete:
-        raise rf.RunFolderError(
+        raise RunFolderError(
             f"{where}: {source.run_folder} stopped at generation {done.generation} of {done.config.ga.generations}; "
             "resume it first"
         )
     chosen = list(range(done.config.runs)) if source.runs is None else list(source.runs)
     missing = [r for r in chosen if r >= done.config.runs]
     if missing:
-        raise rf.RunFolderError(
+        raise RunFolderError(
             f"{config.source}: field 'continue_from.runs' names run(s) {missing}, but {source.run_folder} has runs "
             f"0..{done.config.runs - 1}"
         )
     if len(chosen) != config.runs:
-        raise rf.RunFolderError(
+        raise RunFolderError(
             f"{config.source}: field 'runs' is {config.runs} but {source.run_folder} has {len(chosen)} runs to "
             "continue; set runs or continue_from.runs"
         )
     populations = [[ind.genome for ind in done.runs[r].population] for r in chosen]
     if any(len(p) != config.ga.population for p in populations):
-        raise rf.RunFolderError(
+        raise RunFolderError(
             f"{config.source}: field 'ga.population' is {config.ga.population}, but the populations of "
             f"{source.run_folder} hold {len(populations[0])}"
         )
@@ -135,12 +136,12 @@ def resume_evolution(
     evolution = load_evolution(folder)
     state, configured, extended = evolution.state, evolution.config.ga.generations, {}
     if generations is not None and (evolution.folder.parent / "experiment2.json").is_file():
-        raise rf.RunFolderError(
+        raise RunFolderError(
             f"{evolution.folder}: a child run of the Experiment 2 folder {evolution.folder.parent}; its generations "
             "are the experiment's (failure --generations), not extended here"
         )
     if generations is not None and generations < configured:
-        raise rf.RunFolderError(
+        raise RunFolderError(
             f"{evolution.folder}: --generations {generations} is below the {configured} generations configured; "
             "a run is extended, never cut"
         )
@@ -148,7 +149,7 @@ def resume_evolution(
         state = replace(state, config=replace(state.config, ga=replace(state.config.ga, generations=generations)))
         extended = {"generations": [configured, generations]}
     if state.complete and (evolution.folder / rf.SUMMARY).exists():
-        raise rf.RunFolderError(
+        raise RunFolderError(
             f"{evolution.folder}: the run is complete ({state.generation} of {configured} generations); "
             "nothing to resume"
         )

@@ -14,6 +14,7 @@ to the folder that holds them (`portable`): a committed folder reads the same fr
 from __future__ import annotations
 
 import csv
+import dataclasses
 import hashlib
 import io
 import json
@@ -27,13 +28,15 @@ import time
 from dataclasses import dataclass
 from importlib import metadata, resources
 from pathlib import Path
+from typing import Any
 
 import yaml
 
-from fgrn_warp.config import ConfigError, ExperimentConfig, read_config_mapping, recorded_simulation
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.config import ExperimentConfig, read_config_mapping, recorded_simulation
+from fgrn_warp.errors import ConfigError, RunFolderError
 from fgrn_warp.fgrn.genome import Genome
-from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
+from fgrn_warp.fields import check_fields
 from fgrn_warp.files import asset_dir
 
 RUN_FORMAT = "fgrn-run/1"  # of manifest.json and best.json (the state has its own: fgrn_warp.evo.state)
@@ -46,10 +49,6 @@ SUMMARY = "summary.md"
 REEVALUATED = "reevaluated.json"  # written by `reevaluate`, not by evolution
 REEVALUATION_FORMAT = "fgrn-reevaluation/1"
 PACKAGES = ("fgrn_warp", "numpy", "warp-lang", "newton", "mujoco", "mujoco-warp", "pyyaml", "matplotlib", "rich")
-
-
-class RunFolderError(FgrnError):
-    """A run folder that is missing, incomplete, corrupt or from another version."""
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -99,21 +98,6 @@ class BestOfRun:
     genome: Genome
 
     KIND = "best-of-run"
-    REQUIRED = ("robot", "run", "seed", "velocity", "born", "genome")
-    FIELDS = (  # (key, type, default where an older file lacks it)
-        ("experiment", str, ""),
-        ("robot", str, None),
-        ("run", int, None),
-        ("seed", int, None),
-        ("velocity", float, None),
-        ("valid", bool, True),
-        ("born", int, None),
-        ("generations_done", int, 0),
-        ("generations", int, 0),
-        ("trial", dict, {}),
-        ("tilt_input", bool, False),
-        ("failed_modules", tuple, ()),
-    )
 
     def to_dict(self) -> dict:
         """Metadata first, then the genome (`fgrn_warp.fgrn.genome.load_genome` reads it)."""
@@ -135,27 +119,34 @@ class BestOfRun:
         if not path.is_file():
             raise RunFolderError(f"{path}: missing best-of-run file")
         data = json_object(path, "best-of-run file")
-        missing = [key for key in cls.REQUIRED if key not in data]
-        if missing:
-            raise RunFolderError(f"{path}: corrupt best-of-run file: field(s) {missing} missing")
-        genome = Genome.from_dict(data["genome"], source=f"{path}: genome")
-        try:
-            fgrn = options_of_record(data.get("fgrn"))
-        except FgrnOptionsError as exc:
-            raise RunFolderError(f"{path}: {exc}") from None
-        values = {}
-        for key, kind, default in cls.FIELDS:
-            try:
-                values[key] = kind(data[key]) if key in data else default
-            except (TypeError, ValueError):
-                raise RunFolderError(
-                    f"{path}: corrupt best-of-run file: field {key!r} must be {kind.__name__}, got {data[key]!r}"
-                ) from None
-        if not math.isfinite(values["velocity"]):
-            raise RunFolderError(
-                f"{path}: corrupt best-of-run file: field 'velocity' is {values['velocity']!r}, not a finite number"
-            )
+        item = _BestFile(**check_fields(_BestFile, data, f"{path}: corrupt best-of-run file", error=RunFolderError))
+        genome = Genome.from_dict(item.genome, source=f"{path}: genome")
+        fgrn = options_of_record(item.fgrn, str(path), RunFolderError)
+        values = {f.name: getattr(item, f.name) for f in dataclasses.fields(cls) if f.name not in ("fgrn", "genome")}
         return cls(**values, fgrn=fgrn, genome=genome)
+
+
+@dataclass(frozen=True, kw_only=True)
+class _BestFile:
+    """What a best.json holds; a default is what a file written before its field existed means."""
+
+    kind: str = BestOfRun.KIND
+    run_format: str = RUN_FORMAT
+    experiment: str = ""
+    robot: str
+    run: int
+    seed: int
+    spawn_key: list = dataclasses.field(default_factory=list)
+    velocity: float
+    valid: bool = True
+    born: int
+    generations_done: int = 0
+    generations: int = 0
+    trial: dict = dataclasses.field(default_factory=dict)
+    tilt_input: bool = False
+    failed_modules: tuple[str, ...] = ()
+    fgrn: dict | None = None  # none: the first rules (`options_of_record`)
+    genome: Any  # read by Genome.from_dict
 
 
 def read_bests(folder: Path) -> list[tuple[int, BestOfRun]]:
@@ -203,11 +194,13 @@ class Reevaluation:
         data = json_object(path, "re-evaluation record")
         if data.get("format") != REEVALUATION_FORMAT:
             raise RunFolderError(f"{path}: format {data.get('format')!r}, expected {REEVALUATION_FORMAT!r}")
-        try:
-            runs = tuple({k: r[k] for k in cls.RUN_KEYS} for r in data["runs"])
-            return cls(str(data["device"]), str(data["backend"]), str(data["created"]), runs)
-        except (KeyError, TypeError) as exc:
-            raise RunFolderError(f"{path}: corrupt re-evaluation record: {exc!r} missing or malformed") from None
+        where = f"{path}: corrupt re-evaluation record"
+        values = check_fields(_ReevaluationFile, data, where, error=RunFolderError)
+        runs = tuple(
+            check_fields(_ReevaluatedRun, r, f"{where}: run {i}", error=RunFolderError)
+            for i, r in enumerate(values["runs"])
+        )
+        return cls(values["device"], values["backend"], values["created"], runs)
 
     @classmethod
     def current(cls, folder: str | Path, bests: list[BestOfRun]) -> Reevaluation | None:
@@ -225,6 +218,25 @@ class Reevaluation:
     def velocities(self) -> list[float]:
         """Each run's re-evaluated velocity (0 for an invalid trial), by run."""
         return [float(r["velocity"]) if r["valid"] else 0.0 for r in sorted(self.runs, key=lambda r: r["run"])]
+
+
+@dataclass(frozen=True)
+class _ReevaluationFile:
+    format: str
+    device: str
+    backend: str
+    created: str
+    runs: list
+
+
+@dataclass(frozen=True)
+class _ReevaluatedRun:
+    run: int
+    genome_sha256: str
+    recorded: float
+    velocity: float
+    valid: bool
+    reason: str | None
 
 
 def new_run_folder(parent: str | Path, config: ExperimentConfig) -> Path:
@@ -253,8 +265,8 @@ def read_config(folder: Path) -> ExperimentConfig:
         raise RunFolderError(f"{folder}: not a run folder, or an incomplete one: {CONFIG} is missing")
     try:
         return ExperimentConfig.from_dict(recorded_simulation(read_config_mapping(path)), source=str(path))
-    except ConfigError as exc:
-        raise RunFolderError(f"{exc} (a corrupt run folder, or one written by another version)") from None
+    except ConfigError as exc:  # a config that cannot be read is a run folder that cannot
+        raise RunFolderError(f"{exc} (a corrupt run folder, or one written by another version)") from exc
 
 
 # ---- what the records say of the machine, relative to the folder --------------------------

@@ -18,7 +18,6 @@ share the batch nor on where it was interrupted.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 from dataclasses import dataclass, field, replace
@@ -26,7 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.config import ConfigError, ExperimentConfig, recorded_simulation
+from fgrn_warp.config import ExperimentConfig, recorded_simulation
+from fgrn_warp.errors import ConfigError, RunFolderError
 from fgrn_warp.evaluation import EvaluationResult
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.ga import (
@@ -39,7 +39,7 @@ from fgrn_warp.evo.ga import (
     population_stats,
     rank,
 )
-from fgrn_warp.fgrn.genome import Genome, GenomeError
+from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fields import check_fields
 
 STATE_FORMAT = "fgrn-state/1"
@@ -107,31 +107,31 @@ class EvolutionState:
         """The state `to_dict` gave; a missing, unknown or mistyped field of any item is a
         RunFolderError naming `where`, the item and the field. What holds between the
         items (counts, ages, ranking) is the GA's doing, kept by the digest (`read`)."""
-        top = _fields(_Top, data, where, ("config", "provenance", "sessions", "runs", "initial", "history"))
+        top = _read(_Top, data, where)
         try:
-            config = ExperimentConfig.from_dict(recorded_simulation(top["config"]), source=f"{where}: field 'config'")
-        except ConfigError as exc:
-            raise rf.RunFolderError(str(exc)) from None
-        initial, sessions = top["initial"], _list(top["sessions"], where, "sessions")
-        if not all(isinstance(x, dict) for x in (top["provenance"], *sessions)):
-            raise rf.RunFolderError(f"{where}: fields 'provenance' and 'sessions' hold mappings")
+            config = ExperimentConfig.from_dict(recorded_simulation(top.config), source=f"{where}: field 'config'")
+        except ConfigError as exc:  # a config the state cannot hold is a state that cannot be read
+            raise RunFolderError(str(exc)) from exc
         return cls(
             config=config,
-            runs=tuple(_run(entry, f"{where}: run {i}") for i, entry in enumerate(_list(top["runs"], where, "runs"))),
-            generation=top["generation"],
+            runs=tuple(_run(entry, f"{where}: run {i}") for i, entry in enumerate(top.runs)),
+            generation=top.generation,
             initial=None
-            if initial is None
+            if top.initial is None
             else tuple(
-                tuple(_genome(g, f"{where}: field 'initial' run {i} genome {k}") for k, g in enumerate(p))
-                for i, p in enumerate(_list(initial, where, "initial"))
+                tuple(
+                    Genome.from_dict(g, f"{where}: field 'initial' run {i} genome {k}", RunFolderError)
+                    for k, g in enumerate(p)
+                )
+                for i, p in enumerate(top.initial)
             ),
             history=tuple(
-                _fields(GenerationStats, row, f"{where}: field 'history' row {j}")
-                for j, row in enumerate(_list(top["history"], where, "history"))
+                check_fields(GenerationStats, row, f"{where}: field 'history' row {j}", error=RunFolderError)
+                for j, row in enumerate(top.history)
             ),
-            resolved_from=top["resolved_from"],
-            provenance=top["provenance"],
-            sessions=tuple(sessions),
+            resolved_from=top.resolved_from,
+            provenance=top.provenance,
+            sessions=top.sessions,
         )
 
     def write(self, folder: Path) -> None:
@@ -201,20 +201,20 @@ class EvolutionState:
         folder = Path(folder)
         path = folder / rf.CHECKPOINT
         if not folder.is_dir():
-            raise rf.RunFolderError(f"{folder}: no such run folder")
+            raise RunFolderError(f"{folder}: no such run folder")
         if not path.is_file():
-            raise rf.RunFolderError(
+            raise RunFolderError(
                 f"{folder}: not a run folder, or one made before its first write: {rf.CHECKPOINT} is missing"
             )
         data = rf.json_object(path, "checkpoint")
         if data.get("format") != STATE_FORMAT:
             older = data.get("format") == rf.RUN_FORMAT  # the checkpoint before the state was one file
-            raise rf.RunFolderError(
+            raise RunFolderError(
                 f"{path}: field 'format' is {data.get('format')!r}; this fgrn_warp reads {STATE_FORMAT!r}"
                 + (f" (convert it once: python -m fgrn_warp migrate {folder})" if older else " (another version)")
             )
         if data.get("digest") != state_digest(data):
-            raise rf.RunFolderError(
+            raise RunFolderError(
                 f"{path}: field 'digest' does not match the state it holds: the file was changed or damaged after "
                 "it was written (fgrn_warp alone writes it; restore it from a copy)"
             )
@@ -312,72 +312,71 @@ def accept(
 # ---- reading the parts of a state ---------------------------------------------------------
 
 
+# What each item of checkpoint.json holds (`check_fields` checks an item against them).
+
+
 @dataclass(frozen=True)
 class _Top:
     format: str
     generation: int = field(metadata={"ge": 0})
+    config: dict
+    provenance: dict
+    sessions: tuple[dict, ...]
+    runs: list
+    initial: list[list] | None
+    history: list
     resolved_from: str = ""
 
 
 @dataclass(frozen=True)
 class _Run:
     run: int
+    rng: dict
     evaluations: int = field(metadata={"ge": 0})
     invalid: int = field(metadata={"ge": 0})
+    best: dict | None
+    population: list
 
 
-def _fields(cls, data, where: str, nested: tuple[str, ...] = ()) -> dict:
-    """`data`'s fields: those of dataclass `cls` checked (`check_fields`), the `nested`
-    ones passed on; a missing one is a RunFolderError naming it, like an unknown one."""
-    if not isinstance(data, dict):
-        raise rf.RunFolderError(f"{where}: expected a mapping, got {type(data).__name__}")
-    missing = [k for k in (*(f.name for f in dataclasses.fields(cls)), *nested) if k not in data]
-    if missing:
-        raise rf.RunFolderError(f"{where}: field {missing[0]!r} is missing")
-    scalars = {k: v for k, v in data.items() if k not in nested}
-    return {**check_fields(cls, scalars, where, error=rf.RunFolderError), **{k: data[k] for k in nested}}
+@dataclass(frozen=True)
+class _Individual:  # an Individual (fgrn_warp.evo.ga) as the state holds it
+    genome: dict
+    velocity: float
+    valid: bool
+    reason: str | None
+    born: int
+    age: int
+
+    KEYS = ("velocity", "valid", "reason", "born", "age")  # and the genome, last
 
 
-def _list(value, where: str, name: str) -> list:
-    if not isinstance(value, list):
-        raise rf.RunFolderError(f"{where}: field {name!r} is {type(value).__name__}, expected a list")
-    return value
-
-
-def _genome(data, where: str) -> Genome:
-    try:
-        return Genome.from_dict(data, source=where)
-    except GenomeError as exc:
-        raise rf.RunFolderError(str(exc)) from None
+def _read(cls, data, where: str):
+    """Item `data` as a `cls`, its fields checked (`check_fields`): a RunFolderError naming `where` otherwise."""
+    return cls(**check_fields(cls, data, where, error=RunFolderError))
 
 
 def _individual_to_dict(ind: Individual) -> dict:
-    return {
-        **{k: getattr(ind, k) for k in ("velocity", "valid", "reason", "born", "age")},
-        "genome": ind.genome.to_dict(),
-    }
+    return {**{k: getattr(ind, k) for k in _Individual.KEYS}, "genome": ind.genome.to_dict()}
 
 
 def _individual(data, where: str) -> Individual:
-    values = _fields(Individual, data, where, ("genome",))  # its scalars checked, the genome read
-    return Individual(**{**values, "genome": _genome(values["genome"], f"{where}: field 'genome'")})
+    item = _read(_Individual, data, where)
+    values = {k: getattr(item, k) for k in _Individual.KEYS}
+    return Individual(**values, genome=Genome.from_dict(item.genome, f"{where}: field 'genome'", RunFolderError))
 
 
 def _generator(state: dict, where: str = "") -> np.random.Generator:
     rng = np.random.Generator(np.random.PCG64())
     try:
         rng.bit_generator.state = state
-    except (KeyError, TypeError, ValueError, OverflowError) as exc:
-        raise rf.RunFolderError(f"{where}: field 'rng' is not a PCG64 state ({exc})") from None
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:  # numpy's words: what it found wrong
+        raise RunFolderError(f"{where}: field 'rng' is not a PCG64 state ({exc})") from exc
     return rng
 
 
 def _run(data, where: str) -> RunState:
-    values = _fields(_Run, data, where, ("rng", "best", "population"))
-    _generator(values["rng"], where)
-    population = tuple(
-        _individual(d, f"{where} individual {k}")
-        for k, d in enumerate(_list(values["population"], where, "population"))
-    )
-    best = None if values["best"] is None else _individual(values["best"], f"{where} best")
-    return RunState(values["run"], values["rng"], population, best, values["evaluations"], values["invalid"])
+    run = _read(_Run, data, where)
+    _generator(run.rng, where)
+    population = tuple(_individual(d, f"{where} individual {k}") for k, d in enumerate(run.population))
+    best = None if run.best is None else _individual(run.best, f"{where} best")
+    return RunState(run.run, run.rng, population, best, run.evaluations, run.invalid)

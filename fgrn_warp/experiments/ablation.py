@@ -24,19 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.config import ExperimentConfig
+from fgrn_warp.errors import ConfigError, RunFolderError
 from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.experiments.record import (
-    MAINLY_ARMS,
-    MAINLY_SHOULDERS,
-    NEITHER,
-    RULE,
-    Classification,
-    ExperimentError,
-    RunAblation,
-)
+from fgrn_warp.experiments.record import MAINLY_ARMS, MAINLY_SHOULDERS, NEITHER, RULE, Classification, RunAblation
 from fgrn_warp.fgrn.genome import Genome
-from fgrn_warp.robot.morphology import RobotError, load_robot
+from fgrn_warp.robot.morphology import load_robot
 
 FORMAT = "fgrn-ablation/1"
 
@@ -52,14 +45,14 @@ class ModuleRoles:
 
     def check_module(self, name: str, where: str) -> None:
         if name not in self.names:
-            raise ExperimentError(
+            raise ConfigError(
                 f"{where}: robot {self.robot!r} has no module {name!r}; its modules: {', '.join(self.names)}"
             )
 
     def check_arm(self, name: str, where: str) -> None:
         self.check_module(name, where)
         if name not in self.arms:
-            raise ExperimentError(
+            raise ConfigError(
                 f"{where}: module {name!r} of robot {self.robot!r} is not an arm; its arms: {', '.join(self.arms)}"
             )
 
@@ -69,14 +62,14 @@ def module_roles(robot: str, where: str) -> ModuleRoles:
     a robot without both is an error naming `where` (a run folder)."""
     try:
         spec = load_robot(robot)
-    except RobotError as exc:
-        raise ExperimentError(f"{where}: robot {robot!r}: {exc}") from None
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: robot {robot!r}: {exc}") from exc
     first = {m.name: (m.role.split() or [""])[0].lower() for m in spec.modules}
     shoulders = tuple(n for n, r in first.items() if r == "shoulder")
     arms = tuple(n for n, r in first.items() if r == "arm")
     if not shoulders or not arms:
         roles = ", ".join(f"{m.name}: {m.role or '-'}" for m in spec.modules)
-        raise ExperimentError(
+        raise ConfigError(
             f"{where}: robot {robot!r} has no modules with role 'shoulder' and 'arm' ({roles}); "
             f"the ablation classifies crawler gaits, give crawler run folders"
         )
@@ -99,14 +92,14 @@ def read_best_controllers(folder: str | Path) -> BestControllers:
     simulating; errors name the folder or the file."""
     folder = Path(folder)
     if not folder.is_dir():
-        raise ExperimentError(f"{folder}: no such run folder")
+        raise RunFolderError(f"{folder}: no such run folder")
     config = rf.read_config(folder)
     roles = module_roles(config.robot, f"{folder} (robot {config.robot!r})")
     recorded, genomes = [], []
     for run in range(config.runs):
         path = rf.best_path(folder, run)
         if not path.exists():
-            raise ExperimentError(
+            raise RunFolderError(
                 f"{path}: missing; the run folder has {config.runs} runs but run {run} has no best controller yet "
                 "(resume it)"
             )

@@ -10,8 +10,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from fgrn_warp.cli_arguments import add_fgrn_set, add_workers, fgrn_options, generation_arg
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evo import run_folder as rf
-from fgrn_warp.experiments.record import ExperimentError
 
 
 def add_parser(subparsers) -> None:
@@ -111,7 +111,7 @@ def cmd_ablate(args, evaluator_for=None) -> int:
         source.config = replace(source.config, fgrn=fgrn_options(args.fgrn_set, source.config.fgrn))
     out = None if args.out is None else Path(args.out)
     if out is not None and out.exists() and not out.is_dir():
-        raise ExperimentError(f"--out {out}: exists and is not a folder")
+        raise ConfigError(f"--out {out}: exists and is not a folder")
     try:
         ablations = ablate(sources, args.modules, args.device, evaluator_for)
     finally:

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.config import ExperimentConfig, check_robot
+from fgrn_warp.errors import ConfigError, RunFolderError
 from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import Evolution, load_evolution, resume_evolution, start_evolution
@@ -47,7 +48,6 @@ from fgrn_warp.experiments.record import (
     SELECT_ARM_USERS,
     STATE,
     Experiment2,
-    ExperimentError,
     RunAblation,
     table3_numbers,
 )
@@ -92,12 +92,12 @@ def settings_for(
     select: str = SELECT_ARM_USERS,
 ) -> FailureSettings:
     if not folders:
-        raise ExperimentError("failure: give the crawler run folders of Experiment 1 (e.g. runs/crawler-*)")
+        raise ConfigError("failure: give the crawler run folders of Experiment 1 (e.g. runs/crawler-*)")
     for name, value, least in (("--generations", generations, 1), ("--runs", runs, 0), ("--seed", seed, 0)):
         if value is not None and value < least:
-            raise ExperimentError(f"failure: {name} must be ≥ {least}, got {value}")
+            raise ConfigError(f"failure: {name} must be ≥ {least}, got {value}")
     if select not in SELECTIONS:
-        raise ExperimentError(f"failure: --select must be one of {', '.join(SELECTIONS)}, got {select!r}")
+        raise ConfigError(f"failure: --select must be one of {', '.join(SELECTIONS)}, got {select!r}")
     sources = sorted(dict.fromkeys(str(Path(f).resolve()) for f in folders))
     seed = None if runs == 0 else seed  # no run from scratch: its seed defines nothing
     return FailureSettings(tuple(sources), generations, runs, seed, arm, select)
@@ -116,20 +116,20 @@ def check_sources(settings: FailureSettings) -> list[BestControllers]:
     for folder in settings.sources:
         controllers = read_best_controllers(folder)
         if controllers.config.failed_modules:
-            raise ExperimentError(
+            raise ConfigError(
                 f"{folder}: its runs had modules {list(controllers.config.failed_modules)} failed; experiment 2 "
                 "starts from Experiment 1 folders (no failed modules)"
             )
         done = load_evolution(folder)
         if not done.complete:
-            raise ExperimentError(
+            raise RunFolderError(
                 f"{folder}: stopped at generation {done.generation} of {done.config.ga.generations}; finish it first "
                 f"(python -m fgrn_warp resume {folder})"
             )
         sources.append(controllers)
     robots = {s.config.robot for s in sources}
     if len(robots) > 1:
-        raise ExperimentError(
+        raise ConfigError(
             f"failure: the run folders are of different robots ({', '.join(sorted(robots))}); give the folders of "
             "one crawler experiment"
         )
@@ -303,8 +303,8 @@ def child_evolution(
         if load_evolution(child_folder).complete and (child_folder / rf.SUMMARY).exists():
             return None
         return resume_evolution(child_folder, evaluator_for, device=device, argv=argv)
-    except rf.RunFolderError as exc:
-        raise ExperimentError(f"{folder / STATE}: child run folder {child['folder']}: {exc}") from None
+    except RunFolderError as exc:
+        raise RunFolderError(f"{folder / STATE}: child run folder {child['folder']}: {exc}") from exc
 
 
 def check_recorded(record: Experiment2, by_name: dict[str, BestControllers], path: Path) -> None:
@@ -314,7 +314,7 @@ def check_recorded(record: Experiment2, by_name: dict[str, BestControllers], pat
         source = by_name.get(Path(entry["folder"]).name)
         now = None if source is None or entry["run"] >= len(source.recorded) else source.recorded[entry["run"]]
         if now != entry["recorded"]:
-            raise ExperimentError(
+            raise RunFolderError(
                 f"{path}: recorded for {entry['folder']} run {entry['run']} with best velocity {entry['recorded']}, "
                 f"but its best.json now holds {now}; the source changed since (extended?): use another --out"
             )

@@ -19,20 +19,13 @@ import re
 from dataclasses import fields
 from pathlib import Path
 
-from fgrn_warp.config import ConfigError, ExperimentConfig, recorded_simulation
+from fgrn_warp.config import ExperimentConfig, recorded_simulation
+from fgrn_warp.errors import ConfigError, RunFolderError
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import source_populations
 from fgrn_warp.evo.state import STATE_FORMAT, EvolutionState, new_state
-from fgrn_warp.experiments.record import (
-    FORMAT,
-    OLD_FORMAT,
-    STATE,
-    Experiment2,
-    ExperimentError,
-    check_record,
-    moved_paths,
-)
-from fgrn_warp.fgrn.genome import Genome, GenomeError
+from fgrn_warp.experiments.record import FORMAT, OLD_FORMAT, STATE, Experiment2, check_record, moved_paths
+from fgrn_warp.fgrn.genome import Genome
 
 INITIAL_POPULATION = "initial_population.json"  # generation 0 of a continuation, before the state held it
 HEADER = re.compile(r"# Resolved from (.*?); this file is what the run used\.")
@@ -79,7 +72,7 @@ def _plan_run_folder(folder: Path):
         state = EvolutionState.read(folder)
         return lambda: _write(folder, state, f"{folder}: in today's format already; its derived files made again")
     if old is not None and (old.get("format"), old.get("kind")) != (rf.RUN_FORMAT, "checkpoint"):
-        raise rf.RunFolderError(
+        raise RunFolderError(
             f"{path}: fields 'format', 'kind' are {old.get('format')!r}, {old.get('kind')!r}; migrate converts "
             f"{rf.RUN_FORMAT!r} checkpoints"
         )
@@ -88,9 +81,7 @@ def _plan_run_folder(folder: Path):
     manifest = rf.read_json(folder / rf.MANIFEST, "manifest") if (folder / rf.MANIFEST).is_file() else {}
     sessions = manifest.get("sessions", [])
     if not isinstance(sessions, list) or not all(isinstance(s, dict) for s in sessions):
-        raise rf.RunFolderError(
-            f"{folder / rf.MANIFEST}: field 'sessions' is {sessions!r}, expected a list of mappings"
-        )
+        raise RunFolderError(f"{folder / rf.MANIFEST}: field 'sessions' is {sessions!r}, expected a list of mappings")
     sessions = [{**s, "command": [relocated(str(a), folder) for a in s.get("command", [])]} for s in sessions]
     done = (folder / rf.GENERATIONS).is_file() or rf.best_paths(folder)
     if old is None and done:
@@ -108,7 +99,7 @@ def _plan_run_folder(folder: Path):
     if old is not None:
         missing = [k for k in ("generation", "runs", "history") if k not in old]
         if missing:
-            raise rf.RunFolderError(f"{path}: field {missing[0]!r} is missing")
+            raise RunFolderError(f"{path}: field {missing[0]!r} is missing")
         config = _checkpoint_config(old, config, path)
     match = HEADER.match(lines[0]) if lines else None
     resolved_from = relocated(match.group(1) if match else config.source, folder)
@@ -143,14 +134,14 @@ def _checkpoint_config(old: dict, config: ExperimentConfig, path: Path) -> Exper
     `resume --generations` stopped between the two (the checkpoint says `extends`)."""
     try:
         saved = ExperimentConfig.from_dict(recorded_simulation(old.get("config")), source=f"{path}: field 'config'")
-    except ConfigError as exc:
-        raise rf.RunFolderError(str(exc)) from None
+    except ConfigError as exc:  # a checkpoint's config that cannot be read is a folder that cannot be migrated
+        raise RunFolderError(str(exc)) from exc
     shorter = ExperimentConfig.from_dict(
         {**saved.to_dict(), "ga": {**saved.to_dict()["ga"], "generations": config.ga.generations}}, source=str(path)
     )
     if saved != config and not (old.get("extends") == config.ga.generations and shorter == config):
         field, ours, theirs = _first_difference(saved.to_dict(), config.to_dict())
-        raise rf.RunFolderError(
+        raise RunFolderError(
             f"{path}: the checkpoint's config differs from {path.parent / rf.CONFIG} in field {field!r} ({ours!r} "
             f"in the checkpoint, {theirs!r} in {rf.CONFIG}); set {rf.CONFIG} back to what the run used"
         )
@@ -173,13 +164,12 @@ def _initial_populations(folder: Path, config: ExperimentConfig):
     if not path.is_file():
         return source_populations(config)
     runs = rf.json_object(path, path.name).get("runs")
-    try:
-        return [
-            [Genome.from_dict(g, source=f"{path}: run {i} genome {k}") for k, g in enumerate(p)]
-            for i, p in enumerate(runs)
-        ]
-    except (TypeError, GenomeError) as exc:
-        raise rf.RunFolderError(f"{path}: field 'runs': {exc}") from None
+    if not isinstance(runs, list) or not all(isinstance(p, list) for p in runs):
+        raise RunFolderError(f"{path}: field 'runs' must be a list of populations (lists of genomes), got {runs!r}")
+    return [
+        [Genome.from_dict(g, f"{path}: field 'runs': run {i} genome {k}", RunFolderError) for k, g in enumerate(p)]
+        for i, p in enumerate(runs)
+    ]
 
 
 def _plan_experiment2(folder: Path):
@@ -189,13 +179,13 @@ def _plan_experiment2(folder: Path):
     if data.get("format") == FORMAT:
         record = Experiment2.read(folder)
     elif data.get("format") != OLD_FORMAT:
-        raise ExperimentError(f"{path}: field 'format' is {data.get('format')!r}; migrate converts {OLD_FORMAT!r}")
+        raise RunFolderError(f"{path}: field 'format' is {data.get('format')!r}; migrate converts {OLD_FORMAT!r}")
     else:
         check_record(data, path)
         data = moved_paths(data, lambda p: os.path.abspath(folder / relocated(p, folder)))
         record = Experiment2(**{f.name: data[f.name] for f in fields(Experiment2)})
         if any(c.get("folder") is None for c in record.children):
-            raise ExperimentError(
+            raise RunFolderError(
                 f"{path}: field 'children': a child not begun yet (its 'folder' is null); finish the experiment with "
                 "the fgrn_warp that began it, or begin it again"
             )

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import RunFolderError
 from fgrn_warp.fields import is_finite_number
 
 MAINLY_SHOULDERS, MAINLY_ARMS, NEITHER = "mainly shoulders", "mainly arms", "neither"
@@ -25,10 +25,6 @@ SELECT_ARM_USERS, SELECT_ALL = "arm-users", "all"
 STATE = "experiment2.json"
 BEFORE_KEYS = ("all runs", "before failure (selected)", "after failure (selected)")
 AFTER_KEYS = ("after 30 more generations, broken", "same controllers, repaired", "from scratch, broken (all runs)")
-
-
-class ExperimentError(FgrnError):
-    """Bad input for an experiment (folder, robot, module); the message names it."""
 
 
 @dataclass(frozen=True)
@@ -103,22 +99,22 @@ class Experiment2:
     @classmethod
     def read(cls, folder: str | Path) -> Experiment2 | None:
         """The experiment folder's record, None where it has none; a corrupt, changed or
-        old one is an ExperimentError naming the file and the field."""
+        old one is a RunFolderError naming the file and the field."""
         path = Path(folder) / STATE
         if not path.exists():
             return None
         try:
             data = json.loads(path.read_text())
         except (OSError, ValueError) as exc:
-            raise ExperimentError(f"{path}: corrupt experiment record: {exc}") from None
+            raise RunFolderError(f"{path}: corrupt experiment record: {exc}") from None
         found = data.get("format") if isinstance(data, dict) else None
         if found != FORMAT:
             how = f"convert it once: python -m fgrn_warp migrate {folder}" if found == OLD_FORMAT else "another version"
-            raise ExperimentError(f"{path}: format {found!r}, this fgrn_warp reads {FORMAT!r} ({how})")
+            raise RunFolderError(f"{path}: format {found!r}, this fgrn_warp reads {FORMAT!r} ({how})")
         digest = data.pop("digest", None)
         check_record(data, path)
         if digest != record_digest(data):
-            raise ExperimentError(
+            raise RunFolderError(
                 f"{path}: field 'digest' does not match the record it holds: the file was changed or damaged after "
                 "it was written"
             )
@@ -159,10 +155,10 @@ ABLATION_KEYS = frozenset({"classification", "folder", "frozen", "intact", "inva
 
 def check_record(state: dict, path: Path) -> None:
     """The record's fields and the numbers it was computed from: an unknown or missing
-    field, or a velocity that is not a finite number, is an ExperimentError naming it."""
+    field, or a velocity that is not a finite number, is a RunFolderError naming it."""
 
     def corrupt(where: str, problem: str):
-        return ExperimentError(f"{path}: corrupt experiment record: {where}{problem}")
+        return RunFolderError(f"{path}: corrupt experiment record: {where}{problem}")
 
     unknown, missing = sorted(state.keys() - STATE_KEYS), sorted(STATE_KEYS - state.keys())
     if unknown or missing:

@@ -7,14 +7,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from fgrn_warp.cli_arguments import (
-    UsageError,
-    add_fgrn_set,
-    fgrn_options,
-    finite_arg,
-    positive_arg,
-    recorded_options,
-)
+from fgrn_warp.cli_arguments import add_fgrn_set, fgrn_options, finite_arg, positive_arg, recorded_options
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.fgrn.genome import load_genome_record
 
 
@@ -51,7 +45,7 @@ def add_parser(subparsers) -> None:
 
 def cmd_trace(args) -> int:
     genome, record = load_genome_record(args.genome)
-    options = fgrn_options(args.fgrn_set, recorded_options(record))
+    options = fgrn_options(args.fgrn_set, recorded_options(record, args.genome))
     if args.reference:
         from fgrn_warp.fgrn.trace import trace_reference
 
@@ -92,7 +86,7 @@ def cmd_raster(args) -> int:
         try:
             plt.imsave(args.png, pixels, cmap="gray", vmin=0, vmax=ITERATIONS, origin="lower")
         except (OSError, ValueError) as exc:
-            raise UsageError(f"--png {args.png}: cannot write image ({exc})") from None
+            raise ConfigError(f"--png {args.png}: cannot write image ({exc})") from exc
         print(f"wrote {args.png}")
         return 0
     for row in pixels:

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.files import asset_names, packaged_file, parse_yaml, read_text
 
 FORMAT = "fgrn-genome/1"
@@ -61,10 +61,6 @@ PRE_EVOLVED_WINDOWS = np.array(
 )
 
 GENE_FIELDS = ("type", "promoter", "coding", "affinity", "conc_threshold")
-
-
-class GenomeError(FgrnError):
-    """A genome file or mapping that does not follow `fgrn-genome/1`."""
 
 
 @dataclass
@@ -127,20 +123,21 @@ class Genome:
         return {"format": FORMAT, "genes": genes}
 
     @classmethod
-    def from_dict(cls, data, source: str = "genome") -> Genome:
-        """Validate a `fgrn-genome/1` mapping; errors name the source, gene and field."""
+    def from_dict(cls, data, source: str = "genome", error: type[Exception] = ConfigError) -> Genome:
+        """Validate a `fgrn-genome/1` mapping; an `error` (a ConfigError unless the caller
+        names its own class, e.g. `RunFolderError`) names the source, gene and field."""
         if not isinstance(data, dict):
-            raise GenomeError(f"{source}: expected a mapping with 'format' and 'genes', got {type(data).__name__}")
+            raise error(f"{source}: expected a mapping with 'format' and 'genes', got {type(data).__name__}")
         unknown = set(data) - {"format", "genes"}
         if unknown:
-            raise GenomeError(f"{source}: unknown top-level field(s) {sorted(unknown)}; allowed: 'format', 'genes'")
+            raise error(f"{source}: unknown top-level field(s) {sorted(unknown)}; allowed: 'format', 'genes'")
         if data.get("format") != FORMAT:
-            raise GenomeError(f"{source}: field 'format' must be {FORMAT!r}, got {data.get('format')!r}")
+            raise error(f"{source}: field 'format' must be {FORMAT!r}, got {data.get('format')!r}")
         genes = data.get("genes")
         if not isinstance(genes, list):
-            raise GenomeError(f"{source}: field 'genes' must be a list of genes")
+            raise error(f"{source}: field 'genes' must be a list of genes")
         if not genes:
-            raise GenomeError(f"{source}: field 'genes' is empty; a genome needs at least one gene")
+            raise error(f"{source}: field 'genes' is empty; a genome needs at least one gene")
         n = len(genes)
         types = np.zeros(n, np.int8)
         promoter = np.zeros((n, 3))
@@ -150,36 +147,36 @@ class Genome:
         for i, gene in enumerate(genes):
             where = f"{source}: gene {i}"
             if not isinstance(gene, dict):
-                raise GenomeError(f"{where}: expected a mapping, got {type(gene).__name__}")
+                raise error(f"{where}: expected a mapping, got {type(gene).__name__}")
             unknown = set(gene) - set(GENE_FIELDS)
             if unknown:
-                raise GenomeError(f"{where}: unknown field(s) {sorted(unknown)}; allowed: {', '.join(GENE_FIELDS)}")
+                raise error(f"{where}: unknown field(s) {sorted(unknown)}; allowed: {', '.join(GENE_FIELDS)}")
             missing = [f for f in GENE_FIELDS if f not in gene]
             if missing:
-                raise GenomeError(f"{where}: missing field(s) {missing}")
+                raise error(f"{where}: missing field(s) {missing}")
             t = gene["type"]
             if t not in TYPE_NAMES:
-                raise GenomeError(f"{where}: field 'type' is {t!r}; expected one of {', '.join(TYPE_NAMES)}")
+                raise error(f"{where}: field 'type' is {t!r}; expected one of {', '.join(TYPE_NAMES)}")
             types[i] = TYPE_NAMES.index(t)
-            promoter[i] = _triple(gene["promoter"], f"{where}: field 'promoter'")
-            coding[i] = _triple(gene["coding"], f"{where}: field 'coding'")
-            affinity[i] = _real(gene["affinity"], f"{where}: field 'affinity'")
-            conc[i] = _real(gene["conc_threshold"], f"{where}: field 'conc_threshold'")
+            promoter[i] = _triple(gene["promoter"], f"{where}: field 'promoter'", error)
+            coding[i] = _triple(gene["coding"], f"{where}: field 'coding'", error)
+            affinity[i] = _real(gene["affinity"], f"{where}: field 'affinity'", error)
+            conc[i] = _real(gene["conc_threshold"], f"{where}: field 'conc_threshold'", error)
         return cls(types, promoter, coding, affinity, conc)
 
 
-def _real(value, where: str) -> float:
+def _real(value, where: str, error: type[Exception]) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise GenomeError(f"{where} must be a real number, got {value!r}")
+        raise error(f"{where} must be a real number, got {value!r}")
     if not math.isfinite(value):
-        raise GenomeError(f"{where} must be finite, got {value!r}")
+        raise error(f"{where} must be finite, got {value!r}")
     return float(value)
 
 
-def _triple(value, where: str) -> list[float]:
+def _triple(value, where: str, error: type[Exception]) -> list[float]:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
-        raise GenomeError(f"{where} must be a list of 3 reals [x, y, z], got {value!r}")
-    return [_real(v, f"{where}[{k}]") for k, v in enumerate(value)]
+        raise error(f"{where} must be a list of 3 reals [x, y, z], got {value!r}")
+    return [_real(v, f"{where}[{k}]", error) for k, v in enumerate(value)]
 
 
 def load_genome(path: str | Path) -> Genome:
@@ -196,7 +193,7 @@ def genome_path(name_or_path: str | Path) -> Path:
     packaged = packaged_file("champions", str(name_or_path))
     if packaged is not None:
         return packaged
-    raise GenomeError(
+    raise ConfigError(
         f"{name_or_path}: no such genome file, and no packaged champion of that name; packaged champions: "
         f"{', '.join(asset_names('champions')) or 'none'} (or give a path to a genome, champion or best.json file)"
     )
@@ -207,14 +204,14 @@ def load_genome_record(path: str | Path) -> tuple[Genome, dict | None]:
     name), and the wrapping record (its metadata: robot, trial, FGRN rules …) where there
     is one, else None."""
     path = genome_path(path)
-    text = read_text(path, "genome file", GenomeError)
+    text = read_text(path, "genome file", ConfigError)
     if path.suffix == ".json":
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
-            raise GenomeError(f"{path}: not valid JSON: {exc}") from None
+            raise ConfigError(f"{path}: not valid JSON: {exc}") from None
     else:
-        data = parse_yaml(text, path, GenomeError)
+        data = parse_yaml(text, path, ConfigError)
     # Champion and best-of-run files wrap the genome with metadata under "genome".
     record = None
     if isinstance(data, dict) and "genome" in data and data.get("format") != FORMAT:

@@ -15,56 +15,30 @@ the measurement in docs/options.md.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field
 
-from fgrn_warp.errors import FgrnError
-from fgrn_warp.fields import is_finite_number
-
-
-class FgrnOptionsError(FgrnError):
-    """An `fgrn:` section with an unknown field or a value out of range."""
+from fgrn_warp.errors import ConfigError
+from fgrn_warp.fields import check_fields
 
 
 @dataclass(frozen=True)
 class FgrnOptions:
     behavioural_ct_check: bool = False
-    command_threshold: float = 0.0
+    command_threshold: float = field(default=0.0, metadata={"ge": 0.0, "lt": 1.0})
 
-    def __post_init__(self):
-        if not isinstance(self.behavioural_ct_check, bool):
-            raise FgrnOptionsError(
-                f"field 'fgrn.behavioural_ct_check' must be true or false, got {self.behavioural_ct_check!r}"
-            )
-        theta = self.command_threshold
-        if not is_finite_number(theta):
-            raise FgrnOptionsError(f"field 'fgrn.command_threshold' must be a number in [0, 1), got {theta!r}")
-        if not 0.0 <= theta < 1.0:
-            raise FgrnOptionsError(f"field 'fgrn.command_threshold' must be in [0, 1), got {theta!r}")
-        object.__setattr__(self, "command_threshold", float(theta))
+    def __post_init__(self):  # FgrnOptions(...) is checked as an `fgrn:` section is
+        values = check_fields(FgrnOptions, asdict(self), "", section="fgrn")
+        object.__setattr__(self, "command_threshold", values["command_threshold"])
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data, source: str | None = None) -> FgrnOptions:
-        """An `fgrn:` mapping; a missing key takes the project default. Errors name the
-        field, after `source` where given."""
-        where = f"{source}: " if source else ""
-        if data is None:
-            data = {}
-        if not isinstance(data, dict):
-            raise FgrnOptionsError(f"{where}field 'fgrn' must be a mapping, got {type(data).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(map(str, data)) - known)
-        if unknown:
-            raise FgrnOptionsError(
-                f"{where}unknown field(s) {', '.join(repr('fgrn.' + k) for k in unknown)}; "
-                f"allowed: {', '.join(sorted(known))}"
-            )
-        try:
-            return cls(**data)
-        except FgrnOptionsError as exc:
-            raise FgrnOptionsError(f"{where}{exc}") from None
+    def from_dict(cls, data, source: str = "", error: type[Exception] = ConfigError) -> FgrnOptions:
+        """An `fgrn:` mapping; a missing key takes the project default. An unknown field
+        or a bad value is an `error` naming the field (`fgrn.command_threshold`), after
+        `source` where given."""
+        return cls(**check_fields(cls, data, source, section="fgrn", error=error))
 
     def short(self) -> str:
         """A few characters for table cells: `gate off, θ 0.05`."""
@@ -80,9 +54,10 @@ class FgrnOptions:
 FIRST_RULES = FgrnOptions(behavioural_ct_check=True, command_threshold=1.0 / 3.0)
 
 
-def options_of_record(data) -> FgrnOptions:
+def options_of_record(data, source: str = "", error: type[Exception] = ConfigError) -> FgrnOptions:
     """The options a stored config or champion was made under: its `fgrn` mapping, or
-    the first rules where it has none (it was made before the options existed)."""
+    the first rules where it has none (it was made before the options existed). A bad
+    mapping is an `error` naming `source` and the field."""
     if data is None:
         return FIRST_RULES
-    return FgrnOptions.from_dict(data)
+    return FgrnOptions.from_dict(data, source, error)

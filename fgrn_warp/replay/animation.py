@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.replay.frames import frame_title, module_colours, travel_axis
-from fgrn_warp.replay.record import Replay, ReplayError, hemisphere_positions, temporary_beside
+from fgrn_warp.replay.record import Replay, hemisphere_positions, temporary_beside
 
 FLAT_WIDTH, FLAT_HEIGHT = 480, 240  # px of every frame of the flat (2-D) fallback
 DPI = 100
@@ -30,7 +31,7 @@ def ffmpeg_path() -> str | None:
 
 def check_mp4_support() -> None:
     if ffmpeg_path() is None:
-        raise ReplayError(
+        raise ConfigError(
             "--mp4 needs ffmpeg on PATH (e.g. apt-get install ffmpeg, or conda install ffmpeg); "
             "--gif writes an animation without it"
         )
@@ -175,7 +176,7 @@ def write_animation(
         if encoder is not None:
             encoder.stdin.close()
             if encoder.wait() != 0:
-                raise ReplayError(
+                raise ConfigError(
                     f"--mp4 {mp4}: ffmpeg failed: {encoder.stderr.read().decode(errors='replace').strip()}"
                 )
             os.replace(tmp_mp4, mp4)

@@ -9,6 +9,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from fgrn_warp.errors import ConfigError
+
 OUTPUT_SUFFIXES = {
     "gif": (".gif",),
     "mp4": (".mp4",),
@@ -95,9 +97,7 @@ def cmd_replay(args) -> int:
     outputs["still"] = check_output(movie.with_suffix(".png"), "--gif/--mp4", (".png",)) if movie else None
     paths = [p for p in outputs.values() if p is not None]
     if len(set(paths)) != len(paths):
-        from fgrn_warp.replay.record import ReplayError
-
-        raise ReplayError(
+        raise ConfigError(
             "two outputs name the same file (the animation's still is FILE.png beside FILE.gif/.mp4); give each its own"
         )
     if outputs["mp4"]:

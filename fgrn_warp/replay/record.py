@@ -18,12 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.config import packaged_sensors
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import EvaluatorSpec
 from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo.run_folder import BestOfRun, best_path, best_paths, read_bests, read_config
 from fgrn_warp.fgrn.genome import Genome, load_genome
-from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
+from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
 from fgrn_warp.files import asset_names, packaged_file
 from fgrn_warp.sim.trial import lasting_section
 
@@ -32,10 +32,6 @@ from fgrn_warp.sim.trial import lasting_section
 CONNECTOR_0 = np.array([0.0283, 0.0283, -0.04])
 MAX_FRAMES = 200  # animation frames at most (GIFs stay small)
 FPS = 10  # animation frames per second of playback
-
-
-class ReplayError(FgrnError):
-    """A replay asked for with a bad source or bad settings (named in the message)."""
 
 
 @dataclass
@@ -58,14 +54,14 @@ def run_folder_best(folder: Path, run: int | None = None) -> BestOfRun:
     if run is not None:
         path = best_path(folder, run)
         if not path.is_file():
-            raise ReplayError(
+            raise ConfigError(
                 f"{folder}: run {run} has no best.json ({path} is missing); runs with one: "
                 f"{', '.join(str(n) for n, _ in best_paths(folder)) or 'none'}"
             )
         return BestOfRun.read(path)
     bests = read_bests(folder)
     if not bests:
-        raise ReplayError(f"{folder}: no run-NN/best.json yet (the run folder has not finished generation 0)")
+        raise ConfigError(f"{folder}: no run-NN/best.json yet (the run folder has not finished generation 0)")
     return max((best for _, best in bests), key=lambda best: best.velocity)
 
 
@@ -90,7 +86,7 @@ def replay_source(
     if path.is_dir():
         config = read_config(path)
         if robot is not None and Path(robot).stem != Path(config.robot).stem:
-            raise ReplayError(
+            raise ConfigError(
                 f"--robot {robot}: the run folder {path} evolved robot {config.robot!r}; "
                 "leave --robot out for a run folder"
             )
@@ -115,13 +111,13 @@ def replay_source(
     if not path.exists():
         packaged = packaged_file("champions", str(path))
         if packaged is None:
-            raise ReplayError(
+            raise ConfigError(
                 f"{path}: no such genome file or run folder, and no packaged champion of that name; packaged "
                 f"champions: {', '.join(asset_names('champions')) or 'none'} (or give a path to a genome file)"
             )
         path = packaged
     if run is not None:
-        raise ReplayError(f"--run {run}: {path} is a genome file, not a run folder")
+        raise ConfigError(f"--run {run}: {path} is a genome file, not a run folder")
     genome = load_genome(path)
     meta = _metadata(path)
     # A champion file (fgrn-champion/1) names its robot, simulation and trial: replayed as recorded.
@@ -129,7 +125,7 @@ def replay_source(
     if robot is None:
         robot = meta.get("robot") if isinstance(meta.get("robot"), str) else None
     if robot is None:
-        raise ReplayError(
+        raise ConfigError(
             f"{path}: a genome file needs --robot ROBOT (a packaged robot or the path of a robot .yaml file)"
         )
     if tilt is None:
@@ -143,10 +139,8 @@ def replay_source(
         and list(failed or ()) == list(meta.get("failed_modules") or ())
     )
     trial = meta.get("trial") if champion and seconds is None and isinstance(meta.get("trial"), dict) else None
-    try:  # a champion or best-of-run file carries the rules it evolved under (none: the first rules)
-        recorded = options_of_record(meta.get("fgrn")) if meta else FgrnOptions()
-    except FgrnOptionsError as exc:
-        raise ReplayError(f"{path}: {exc}") from None  # names the file, which the options cannot
+    # a champion or best-of-run file carries the rules it evolved under (none: the first rules)
+    recorded = options_of_record(meta.get("fgrn"), str(path)) if meta else FgrnOptions()
     same = same and options(recorded) == recorded
     return ReplaySource(
         genome=genome,
@@ -241,7 +235,7 @@ def record(
 ) -> Replay:
     """Run the source's trial once with pose frames (at most `max_frames`).
 
-    Bad settings (robot, trial, failed module names) raise ReplayError before any
+    Bad settings (robot, trial, failed module names) raise ConfigError before any
     simulation; `evaluator` reuses an EpisodeEvaluator built for the same settings."""
     import warnings
 
@@ -347,19 +341,19 @@ def hemisphere_positions(replay: Replay, markers: bool = False) -> np.ndarray:
 
 def check_output(path: str | Path | None, option: str, suffixes: tuple[str, ...]) -> Path | None:
     """`path` as an output file: its folder exists and is writable, the name ends in one
-    of `suffixes`; raises ReplayError naming the option otherwise (before anything runs)."""
+    of `suffixes`; raises ConfigError naming the option otherwise (before anything runs)."""
     if path is None:
         return None
     path = Path(path)
     if path.suffix.lower() not in suffixes:
-        raise ReplayError(f"{option} {path}: the file name must end in {' or '.join(suffixes)}")
+        raise ConfigError(f"{option} {path}: the file name must end in {' or '.join(suffixes)}")
     folder = path.parent
     if not folder.is_dir():
-        raise ReplayError(f"{option} {path}: folder {folder} does not exist; create it first")
+        raise ConfigError(f"{option} {path}: folder {folder} does not exist; create it first")
     if path.is_dir():
-        raise ReplayError(f"{option} {path}: is a folder; give a file name")
+        raise ConfigError(f"{option} {path}: is a folder; give a file name")
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise ReplayError(f"{option} {path}: folder {folder} is not writable")
+        raise ConfigError(f"{option} {path}: folder {folder} is not writable")
     return path
 
 

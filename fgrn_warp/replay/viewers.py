@@ -10,7 +10,8 @@ import os
 import sys
 from pathlib import Path
 
-from fgrn_warp.replay.record import Replay, ReplayError, temporary_beside
+from fgrn_warp.errors import ConfigError
+from fgrn_warp.replay.record import Replay, temporary_beside
 
 USD_MISSING = "--usd needs usd-core: pip install usd-core (or pip install -e .[usd])"
 
@@ -25,13 +26,13 @@ def usd_available() -> bool:
 
 def check_usd_support() -> None:
     if not usd_available():
-        raise ReplayError(USD_MISSING)
+        raise ConfigError(USD_MISSING)
 
 
 def check_gl_support() -> None:
     """A clear error where no window can open (before anything runs)."""
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise ReplayError(
+        raise ConfigError(
             "--viewer gl needs a display (DISPLAY or WAYLAND_DISPLAY is not set); "
             "write --usd, --gif or --mp4 instead on a headless machine"
         )
@@ -81,7 +82,7 @@ def open_gl(replay: Replay) -> None:
     try:
         viewer = newton.viewer.ViewerGL()
     except Exception as exc:  # no GL context, no pyglet: say so instead of a traceback
-        raise ReplayError(f"--viewer gl: cannot open Newton's GL viewer ({type(exc).__name__}: {exc})") from None
+        raise ConfigError(f"--viewer gl: cannot open Newton's GL viewer ({type(exc).__name__}: {exc})") from exc
     try:
         while viewer.is_running():
             _play(viewer, replay)

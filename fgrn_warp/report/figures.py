@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.errors import RunFolderError
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.report import paper
 from fgrn_warp.report.records import FailureRecord, RunFolderRecord, group_by_experiment, load_run_folder, pooled
@@ -109,7 +110,7 @@ def _missing_sources(records: list[RunFolderRecord], failures: list[FailureRecor
             try:
                 extra.append(load_run_folder(source))
                 given.add(source.resolve())
-            except rf.RunFolderError:
+            except RunFolderError:
                 pass
     return extra
 
@@ -117,5 +118,5 @@ def _missing_sources(records: list[RunFolderRecord], failures: list[FailureRecor
 def _source_generations(failure: FailureRecord) -> int:
     try:
         return rf.read_config(failure.sources[0]).ga.generations
-    except (rf.RunFolderError, IndexError):
+    except (RunFolderError, IndexError):
         return 0

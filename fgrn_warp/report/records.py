@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.config import ExperimentConfig
+from fgrn_warp.errors import RunFolderError
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.experiments.record import AFTER_KEYS, SELECT_ALL, STATE, read_state, table3_numbers
 
@@ -47,13 +48,13 @@ def load_run_folder(folder: str | Path) -> RunFolderRecord:
     """A run folder, complete or not; errors name the folder and the file."""
     folder = Path(folder)
     if not folder.is_dir():
-        raise rf.RunFolderError(f"{folder}: no such run folder")
+        raise RunFolderError(f"{folder}: no such run folder")
     config = rf.read_config(folder)
     rf.read_json(folder / rf.MANIFEST, "manifest")
     rows = rf.read_generations(folder)
     done = 1 + max((r["generation"] for r in rows), default=-1)
     if len(rows) != done * config.runs:
-        raise rf.RunFolderError(
+        raise RunFolderError(
             f"{folder / rf.GENERATIONS}: {len(rows)} rows for {done} generations of {config.runs} runs"
         )
     best = [rf.BestOfRun.read(rf.best_path(folder, run)) for run in range(config.runs)]
@@ -137,7 +138,7 @@ def load_failure_record(folder: str | Path) -> FailureRecord:
     folder = Path(folder)
     state = read_state(folder)
     if state is None:
-        raise rf.RunFolderError(f"{folder}: not an Experiment 2 folder (no experiment2.json)")
+        raise RunFolderError(f"{folder}: not an Experiment 2 folder (no experiment2.json)")
     continuations, scratch = [], None
     try:
         for child in state["children"]:
@@ -152,5 +153,5 @@ def load_failure_record(folder: str | Path) -> FailureRecord:
                 scratch = record
         sources = [Path(p) for p in state["settings"]["sources"]]
     except (KeyError, TypeError) as exc:
-        raise rf.RunFolderError(f"{folder / 'experiment2.json'}: corrupt experiment record: {exc}") from None
+        raise RunFolderError(f"{folder / 'experiment2.json'}: corrupt experiment record: {exc}") from None
     return FailureRecord(folder, state, continuations, scratch, sources)

@@ -9,7 +9,7 @@ from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import FgrnError, RunFolderError
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.listeners import Listener
 from fgrn_warp.report import paper
@@ -136,7 +136,7 @@ def write_report(
                 raise
             skip_unreadable(exc)
     if not records and not failures:
-        raise rf.RunFolderError(f"report: no readable run folder among {len(run_dirs)} given")
+        raise RunFolderError(f"report: no readable run folder among {len(run_dirs)} given")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     plot_fig7(records, out / rf.FIGURE, failures)

@@ -10,7 +10,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from fgrn_warp.robot.morphology import RobotError, analyse, available_robots, describe, load_robot
+from fgrn_warp.errors import ConfigError
+from fgrn_warp.robot.morphology import analyse, available_robots, describe, load_robot
 from fgrn_warp.sim.trial import TrialSteps
 
 COMMAND_WORDS = {"right": 1, "left": -1, "stop": 0, "+1": 1, "1": 1, "-1": -1, "0": 0}
@@ -19,7 +20,7 @@ COMMAND_WORDS = {"right": 1, "left": -1, "stop": 0, "+1": 1, "1": 1, "-1": -1, "
 def parse_commands(text: str, module_names: list[str]) -> list[int]:
     """'wheel1=left,wheel2=right' -> one command per module (unlisted modules stop).
 
-    Raises RobotError naming the module or word that is wrong.
+    Raises ConfigError naming the module or word that is wrong.
     """
     commands = [0] * len(module_names)
     given = set()
@@ -28,14 +29,14 @@ def parse_commands(text: str, module_names: list[str]) -> list[int]:
             continue
         name, sep, word = item.partition("=")
         if not sep:
-            raise RobotError(f"--commands: '{item}' must look like MODULE=left|right|stop")
+            raise ConfigError(f"--commands: '{item}' must look like MODULE=left|right|stop")
         if name not in module_names:
-            raise RobotError(f"--commands: no module named {name!r}; modules: {', '.join(module_names)}")
+            raise ConfigError(f"--commands: no module named {name!r}; modules: {', '.join(module_names)}")
         if name in given:
-            raise RobotError(f"--commands: module {name!r} is given twice")
+            raise ConfigError(f"--commands: module {name!r} is given twice")
         given.add(name)
         if word.strip().lower() not in COMMAND_WORDS:
-            raise RobotError(f"--commands: module {name!r}: unknown command {word!r}; use left, right or stop")
+            raise ConfigError(f"--commands: module {name!r}: unknown command {word!r}; use left, right or stop")
         commands[module_names.index(name)] = COMMAND_WORDS[word.strip().lower()]
     return commands
 
@@ -57,7 +58,6 @@ def _usd_viewer(path: str, fps: int):
 
 
 def cmd_drive(args) -> int:
-    from fgrn_warp.cli_arguments import UsageError
 
     morph = analyse(load_robot(args.robot))
     commands = parse_commands(args.commands, morph.module_names)
@@ -75,7 +75,7 @@ def cmd_drive(args) -> int:
     sets = {"simulation": dict(data)}
     for item in args.sim_set:
         if not item.startswith("simulation."):
-            raise UsageError(f"--set {item}: robot drive takes only simulation settings, simulation.KEY=VALUE")
+            raise ConfigError(f"--set {item}: robot drive takes only simulation settings, simulation.KEY=VALUE")
         apply_override(sets, item, "--set")
     source = " ".join([str(args.sim_config)] * bool(args.sim_config) + [f"--set {s}" for s in args.sim_set])
     cfg = SimConfig.from_dict(sets["simulation"], source=source or "simulation")
@@ -85,7 +85,7 @@ def cmd_drive(args) -> int:
     if args.usd:
         viewer = _usd_viewer(args.usd, fps=30)
         if viewer is None:
-            raise UsageError("--usd needs usd-core: pip install usd-core (or pip install -e .[usd])")
+            raise ConfigError("--usd needs usd-core: pip install usd-core (or pip install -e .[usd])")
     import warnings
 
     warnings.filterwarnings("ignore", module="newton")  # solver set-up notes, not errors

@@ -5,19 +5,20 @@ modules with a lattice position and an orientation; everything else — which
 connectors are mated, which hemispheres are welded into one rigid body, the
 articulation tree and the FGRN inputs of each module — is derived from the geometry.
 
-Bad input raises `RobotError` at load time, naming the file, the module and the field.
+Bad input raises `ConfigError` at load time, naming the file, the module and the field.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from fgrn_warp.errors import FgrnError
-from fgrn_warp.fields import is_finite_number
+from fgrn_warp.errors import ConfigError
+from fgrn_warp.fields import check_fields, is_finite_number
 from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
 
 # --- ATRON constants (docs/atron.md §1, §2) -------------------------------------------
@@ -53,15 +54,6 @@ SOUTH = 1
 HEMISPHERE_SUFFIX = ("N", "S")
 
 ROBOTS_DIR = asset_dir("robots")  # the packaged robots (fgrn_warp.files)
-
-ROBOT_FIELDS = {"name", "description", "modules", "overrides"}
-MODULE_FIELDS = {"name", "role", "lattice", "orientation", "wheel"}
-MODULE_REQUIRED = ("name", "lattice", "orientation")
-OVERRIDE_FIELDS = {"mass", "radius", "torque", "speed", "tyre_scale"}
-
-
-class RobotError(FgrnError):
-    """A robot description that cannot be assembled; the message names file, module, field."""
 
 
 def connector_is_male(k: int) -> bool:
@@ -179,8 +171,8 @@ class RobotSpec:
     tyre_scale: float = TYRE_SCALE
 
 
-def _err(source: str, where: str, msg: str) -> RobotError:
-    return RobotError(f"{source}: {where}: {msg}")
+def _err(source: str, where: str, msg: str) -> ConfigError:
+    return ConfigError(f"{source}: {where}: {msg}")
 
 
 def _number(value, source, where, fieldname) -> float:
@@ -210,72 +202,70 @@ def _parse_orientation(value, source: str, where: str) -> np.ndarray:
     return q / n
 
 
-def robot_from_dict(data, source: str = "<dict>") -> RobotSpec:
-    """Build and validate a RobotSpec from a parsed robot file; raises RobotError."""
-    if not isinstance(data, dict):
-        raise _err(source, "robot", "the file must be a mapping with a 'modules' list")
-    unknown = set(data) - ROBOT_FIELDS
-    if unknown:
-        raise _err(source, "robot", f"unknown field(s) {sorted(unknown)}; allowed: {sorted(ROBOT_FIELDS)}")
-    if "modules" not in data:
-        raise _err(source, "robot", "missing field 'modules'")
-    mods_raw = data["modules"]
-    if not isinstance(mods_raw, list) or not mods_raw:
-        raise _err(source, "robot", "field 'modules' must be a non-empty list")
-    name = str(data.get("name", Path(source).stem if source != "<dict>" else "robot"))
+# ---- the file's fields (checked by fgrn_warp.fields.check_fields) -------------------------
 
-    kwargs = {}
-    overrides = data.get("overrides") or {}
-    if not isinstance(overrides, dict):
-        raise _err(source, "overrides", "field 'overrides' must be a mapping")
-    unknown = set(overrides) - OVERRIDE_FIELDS
-    if unknown:
-        raise _err(source, "overrides", f"unknown field(s) {sorted(unknown)}; allowed: {sorted(OVERRIDE_FIELDS)}")
-    for key, val in overrides.items():
-        v = _number(val, source, "overrides", key)
-        if v <= 0:
-            raise _err(source, "overrides", f"field '{key}' must be positive, got {v}")
-        kwargs[key] = v
+
+def _not_empty(items: list) -> str | None:
+    return None if items else "must not be empty"
+
+
+def _module_name(name: str) -> str | None:
+    if not name or any(c.isspace() for c in name) or "=" in name or "," in name:
+        return "must be a non-empty string without spaces, '=' or ','"
+    return None
+
+
+@dataclass(frozen=True, kw_only=True)
+class _RobotFile:
+    name: str | None = None  # None: the file's name
+    description: str = ""
+    modules: list = field(metadata={"check": _not_empty})  # of module mappings (`_ModuleEntry`)
+    overrides: dict | None = None  # `_Overrides`
+
+
+@dataclass(frozen=True, kw_only=True)
+class _ModuleEntry:
+    name: str = field(metadata={"check": _module_name})
+    role: str = ""
+    lattice: tuple[int, int, int]
+    orientation: Any  # a name like '+x/90' or a quaternion [w, x, y, z] (`_parse_orientation`)
+    wheel: bool = False
+
+
+_POSITIVE = {"gt": 0}
+
+
+@dataclass(frozen=True)
+class _Overrides:
+    """The physical parameters a robot file may change (those of `RobotSpec`)."""
+
+    mass: float = field(default=MODULE_MASS, metadata=_POSITIVE)
+    radius: float = field(default=MODULE_RADIUS, metadata=_POSITIVE)
+    torque: float = field(default=MOTOR_MAX_TORQUE, metadata=_POSITIVE)
+    speed: float = field(default=MOTOR_MAX_SPEED, metadata=_POSITIVE)
+    tyre_scale: float = field(default=TYRE_SCALE, metadata=_POSITIVE)
+
+
+def robot_from_dict(data, source: str = "<dict>") -> RobotSpec:
+    """Build and validate a RobotSpec from a parsed robot file; raises ConfigError."""
+    robot = _RobotFile(**check_fields(_RobotFile, data, f"{source}: robot"))
+    overrides = check_fields(_Overrides, robot.overrides, f"{source}: overrides")
+    name = robot.name if robot.name is not None else Path(source).stem if source != "<dict>" else "robot"
 
     modules: list[ModuleSpec] = []
     seen: set[str] = set()
-    for i, m in enumerate(mods_raw):
-        where = f"module #{i}"
-        if not isinstance(m, dict):
-            raise _err(source, where, "each module must be a mapping")
-        if isinstance(m.get("name"), str):
-            where = f"module '{m['name']}'"
-        unknown = set(m) - MODULE_FIELDS
-        if unknown:
-            raise _err(source, where, f"unknown field(s) {sorted(unknown)}; allowed: {sorted(MODULE_FIELDS)}")
-        for req in MODULE_REQUIRED:
-            if req not in m:
-                raise _err(source, where, f"missing field '{req}'")
-        mname = m["name"]
-        if not isinstance(mname, str) or not mname or any(c.isspace() for c in mname) or "=" in mname or "," in mname:
-            raise _err(
-                source, where, f"field 'name' must be a non-empty string without spaces, '=' or ',', got {mname!r}"
-            )
-        if mname in seen:
+    for i, m in enumerate(robot.modules):
+        where = f"module '{m['name']}'" if isinstance(m, dict) and isinstance(m.get("name"), str) else f"module #{i}"
+        entry = _ModuleEntry(**check_fields(_ModuleEntry, m, f"{source}: {where}"))
+        if entry.name in seen:
             raise _err(source, where, "field 'name': duplicate module name")
-        seen.add(mname)
-        lat = m["lattice"]
-        if (
-            not isinstance(lat, (list, tuple))
-            or len(lat) != 3
-            or not all(isinstance(v, int) and not isinstance(v, bool) for v in lat)
-        ):
-            raise _err(source, where, f"field 'lattice' must be three integers [x, y, z], got {lat!r}")
-        q = _parse_orientation(m["orientation"], source, where)
-        wheel = m.get("wheel", False)
-        if not isinstance(wheel, bool):
-            raise _err(source, where, f"field 'wheel' must be true or false, got {wheel!r}")
-        role = m.get("role", "")
-        if not isinstance(role, str):
-            raise _err(source, where, f"field 'role' must be a string, got {role!r}")
-        modules.append(ModuleSpec(name=mname, role=role, lattice=tuple(lat), quat_wxyz=q, wheel=wheel))
+        seen.add(entry.name)
+        q = _parse_orientation(entry.orientation, source, where)
+        modules.append(
+            ModuleSpec(name=entry.name, role=entry.role, lattice=entry.lattice, quat_wxyz=q, wheel=entry.wheel)
+        )
 
-    spec = RobotSpec(name=name, modules=modules, source=source, description=str(data.get("description", "")), **kwargs)
+    spec = RobotSpec(name=name, modules=modules, source=source, description=robot.description, **overrides)
     analyse(spec)  # geometry errors (overlap, gender, pieces, loops) surface at load time
     return spec
 
@@ -286,12 +276,12 @@ def resolve_robot_path(name_or_path: str | Path) -> Path:
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.exists():
         if not p.exists():
-            raise RobotError(f"{p}: robot file not found")
+            raise ConfigError(f"{p}: robot file not found")
         return p
     packaged = packaged_file("robots", str(name_or_path))
     if packaged is not None:
         return packaged
-    raise RobotError(
+    raise ConfigError(
         f"{name_or_path}: no such robot; packaged robots: {', '.join(available_robots()) or 'none'} "
         "(or give a path to a .yaml file)"
     )
@@ -303,9 +293,9 @@ def available_robots() -> list[str]:
 
 
 def load_robot(name_or_path: str | Path) -> RobotSpec:
-    """Load and validate a robot file; raises RobotError naming file, module and field."""
+    """Load and validate a robot file; raises ConfigError naming file, module and field."""
     path = resolve_robot_path(name_or_path)
-    data = parse_yaml(read_text(path, "robot file", RobotError), path, RobotError)
+    data = parse_yaml(read_text(path, "robot file", ConfigError), path, ConfigError)
     return robot_from_dict(data, source=str(path))
 
 
@@ -342,11 +332,11 @@ class Morphology:
         return len(self.rigid_groups)
 
     def module_index(self, name: str) -> int:
-        """Index of module `name`; RobotError listing the names if unknown."""
+        """Index of module `name`; ConfigError listing the names if unknown."""
         try:
             return self.module_names.index(name)
         except ValueError:
-            raise RobotError(
+            raise ConfigError(
                 f"{self.spec.source}: no module named {name!r}; modules: {', '.join(self.module_names)}"
             ) from None
 
@@ -354,7 +344,7 @@ class Morphology:
 def analyse(spec: RobotSpec) -> Morphology:
     """Derive connections, rigid groups and the articulation tree from the geometry.
 
-    Raises RobotError for overlapping modules, male-male / female-female contacts,
+    Raises ConfigError for overlapping modules, male-male / female-female contacts,
     a robot in pieces and closed kinematic loops.
     """
     src = spec.source

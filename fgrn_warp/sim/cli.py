@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.cli_arguments import add_fgrn_set, optional_bool, seconds_arg
+from fgrn_warp.errors import ConfigError
 
 COMMAND_NAMES = {1: "R", -1: "L", 0: "."}
 
@@ -37,17 +38,17 @@ def add_parser(subparsers) -> None:
 
 
 def cmd_evaluate(args) -> int:
-    from fgrn_warp.cli_arguments import UsageError, fgrn_options, recorded_options
+    from fgrn_warp.cli_arguments import fgrn_options, recorded_options
     from fgrn_warp.config import packaged_sensors
     from fgrn_warp.fgrn.genome import load_genome_record
     from fgrn_warp.sim.episode import EpisodeEvaluator
     from fgrn_warp.sim.trial import lasting_section
 
     genome, record = load_genome_record(args.genome)
-    options = fgrn_options(args.fgrn_set, recorded_options(record))
+    options = fgrn_options(args.fgrn_set, recorded_options(record, args.genome))
     trace = Path(args.trace) if args.trace else None
     if trace and not trace.parent.is_dir():
-        raise UsageError(f"--trace {trace}: folder {trace.parent} does not exist")
+        raise ConfigError(f"--trace {trace}: folder {trace.parent} does not exist")
     tilt = args.tilt
     if tilt is None and record and "tilt_input" in record:  # a champion's or best.json's: what it evolved with
         tilt = bool(record["tilt_input"])

@@ -2,7 +2,7 @@
 
 The trial's timing (settle time, control period) is the trial's (`fgrn_warp.sim.trial.Trial`);
 the physics step is `control_period_s / substeps`. `SimConfig.from_dict` / `from_yaml`
-validate every field (`fgrn_warp.fields.check_fields`) and raise `SimConfigError`
+validate every field (`fgrn_warp.fields.check_fields`) and raise `ConfigError`
 naming the source and the field.
 """
 
@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.fields import check_fields, is_finite_number
 from fgrn_warp.files import parse_yaml, read_text
 from fgrn_warp.robot.model_config import PenaltyContact, RobotModelConfig
@@ -25,10 +25,6 @@ from fgrn_warp.sim.trial import Trial
 # it: older configs and every champion record still state them. Each is accepted where
 # it agrees with the trial (a clash is an error), and says nothing the trial does not.
 TRIAL_KEYS = {"control_period": "control_period_s", "settle_time": "settle_s"}
-
-
-class SimConfigError(FgrnError):
-    """A simulation config with an unknown field or a value out of range."""
 
 
 class Backend(enum.StrEnum):
@@ -48,12 +44,13 @@ class Backend(enum.StrEnum):
             return self
         return Backend.MUJOCO_WARP if str(getattr(device, "alias", device)).startswith("cuda") else Backend.MUJOCO_BATCH
 
-    def check_device(self, device) -> None:
-        """A SimConfigError where this engine cannot run on `device` (MuJoCo C runs on the CPU only)."""
+    def check_device(self, device, source: str = "simulation") -> None:
+        """A ConfigError, naming `source` and the field, where this engine cannot run on
+        `device` (MuJoCo C runs on the CPU only)."""
         name = str(getattr(device, "alias", device))
         if self.on(name) in (Backend.MUJOCO_CPU, Backend.MUJOCO_BATCH) and name.startswith("cuda"):
-            raise SimConfigError(
-                f"simulation: field 'backend' {self.value!r} runs on the CPU only, not on {name}; "
+            raise ConfigError(
+                f"{source}: field 'backend' {self.value!r} runs on the CPU only, not on {name}; "
                 "on a GPU use 'mujoco_warp' or 'auto'"
             )
 
@@ -181,31 +178,12 @@ class SimConfig:
 
     def __post_init__(self):
         object.__setattr__(self, "backend", Backend(self.backend))  # SimConfig(backend="mujoco_cpu") too
-        self.check_engine("SimConfig")
-        for name in ("mass_matrix_every", "collide_every"):
-            if self.solver_substeps % getattr(self, name):
-                raise SimConfigError(
-                    f"SimConfig: field {name!r} = {getattr(self, name)} must divide "
-                    f"solver_substeps = {self.solver_substeps}"
-                )
+        _check_together(dataclasses.asdict(self), "SimConfig")
 
     @property
     def engine(self) -> str:
         """The engine family of the backend: MUJOCO or NEWTON (the fields' "engine")."""
         return MUJOCO if self.backend.is_mujoco else NEWTON
-
-    def check_engine(self, source: str) -> None:
-        """Raise SimConfigError, naming `source` and the field, where a setting of
-        another engine than the backend's differs from its default."""
-        for f in dataclasses.fields(self):
-            engine = f.metadata.get("engine")
-            if engine is None or engine == self.engine or getattr(self, f.name) == f.default:
-                continue
-            supported = sorted(g.name for g in dataclasses.fields(self) if g.metadata.get("engine") == self.engine)
-            raise SimConfigError(
-                f"{source}: field {f.name!r} is a {engine} setting, which backend {str(self.backend)!r} does not "
-                f"support; its own settings: {', '.join(supported)} (backends: {', '.join(b.value for b in Backend)})"
-            )
 
     def robot_model(self) -> RobotModelConfig:
         """What the robot's Newton model is built with (`fgrn_warp.robot.newton_model`):
@@ -240,49 +218,47 @@ class SimConfig:
     def replace(self, **changes) -> SimConfig:
         """A copy with some fields changed (validated; the trial's timing is no field here)."""
         merged = {**self.to_dict(), **changes}
-        return SimConfig(**check_fields(SimConfig, merged, "SimConfig.replace", error=SimConfigError))
+        return SimConfig(**check_fields(SimConfig, merged, "SimConfig.replace"))
 
     @classmethod
     def from_dict(cls, data: Mapping | None, source: str = "<dict>", trial: Trial | None = None) -> SimConfig:
         """A config from a `simulation:` mapping; unknown fields and bad values raise
-        SimConfigError naming `source` and the field.
+        ConfigError naming `source` and the field.
 
         The mapping may also hold the trial's timing under its old names (`TRIAL_KEYS`),
         which must agree with `trial` where one is given, and `dt`, the physics step,
         which must divide the control period (the trial's, else the stated or the
         paper's) evenly and becomes `substeps`."""
         if data is not None and not isinstance(data, Mapping):
-            raise SimConfigError(f"{source}: a simulation config must be a mapping, got {type(data).__name__}")
+            raise ConfigError(f"{source}: a simulation config must be a mapping, got {type(data).__name__}")
         data = dict(data or {})
         stated = {}
         for key, name in TRIAL_KEYS.items():
             if key in data:
                 stated[name] = _number(data.pop(key), source, key)
                 if trial is not None and not math.isclose(stated[name], getattr(trial, name)):
-                    raise SimConfigError(
+                    raise ConfigError(
                         f"{source}: field {key!r} = {stated[name]:g} disagrees with the trial's "
                         f"{name} = {getattr(trial, name):g} (the trial holds the timing: set trial.{name})"
                     )
         if stated.get("control_period_s", 1.0) <= 0:
-            raise SimConfigError(f"{source}: field 'control_period' must be > 0, got {stated['control_period_s']:g}")
+            raise ConfigError(f"{source}: field 'control_period' must be > 0, got {stated['control_period_s']:g}")
         if stated.get("settle_s", 0.0) < 0:
-            raise SimConfigError(f"{source}: field 'settle_time' must be ≥ 0, got {stated['settle_s']:g}")
+            raise ConfigError(f"{source}: field 'settle_time' must be ≥ 0, got {stated['settle_s']:g}")
         if "dt" in data:
             period = stated.get("control_period_s", Trial.control_period_s) if trial is None else trial.control_period_s
             dt = data.pop("dt")
             if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not dt > 0:
-                raise SimConfigError(f"{source}: field 'dt' must be a positive number, got {dt!r}")
+                raise ConfigError(f"{source}: field 'dt' must be a positive number, got {dt!r}")
             n = round(period / dt)
             if n < 1 or abs(n * dt - period) > 1e-9 * max(1.0, period):
-                raise SimConfigError(f"{source}: field 'dt' = {dt} does not divide the control period {period} evenly")
+                raise ConfigError(f"{source}: field 'dt' = {dt} does not divide the control period {period} evenly")
             if "substeps" in data and data["substeps"] != n:
-                raise SimConfigError(f"{source}: fields 'dt' and 'substeps' disagree")
+                raise ConfigError(f"{source}: fields 'dt' and 'substeps' disagree")
             data["substeps"] = n
-        values = check_fields(cls, data, source, error=SimConfigError)
-        try:
-            return cls(**values)
-        except SimConfigError as exc:
-            raise SimConfigError(str(exc).replace("SimConfig:", f"{source}:", 1)) from None
+        values = check_fields(cls, data, source)
+        _check_together({f.name: f.default for f in dataclasses.fields(cls)} | values, source)
+        return cls(**values)
 
     @classmethod
     def from_yaml(cls, path: str | Path, trial: Trial | None = None) -> SimConfig:
@@ -290,12 +266,34 @@ class SimConfig:
         return cls.from_dict(read_yaml(path), source=str(path), trial=trial)
 
 
+def _check_together(values: Mapping, source: str) -> None:
+    """What a simulation's fields (all of them, by name) cannot say alone, a ConfigError
+    naming `source` and the field: a setting of another engine than the backend's that
+    differs from its default, a solver step count that another does not divide."""
+    backend = Backend(values["backend"])
+    engine = MUJOCO if backend.is_mujoco else NEWTON
+    for f in dataclasses.fields(SimConfig):
+        other = f.metadata.get("engine")
+        if other is None or other == engine or values[f.name] == f.default:
+            continue
+        supported = sorted(g.name for g in dataclasses.fields(SimConfig) if g.metadata.get("engine") == engine)
+        raise ConfigError(
+            f"{source}: field {f.name!r} is a {other} setting, which backend {str(backend)!r} does not "
+            f"support; its own settings: {', '.join(supported)} (backends: {', '.join(b.value for b in Backend)})"
+        )
+    for name in ("mass_matrix_every", "collide_every"):
+        if values["solver_substeps"] % values[name]:
+            raise ConfigError(
+                f"{source}: field {name!r} = {values[name]} must divide solver_substeps = {values['solver_substeps']}"
+            )
+
+
 def read_yaml(path: str | Path) -> dict:
     """The mapping of a simulation config file."""
     path = Path(path)
-    data = parse_yaml(read_text(path, "simulation config", SimConfigError), path, SimConfigError) or {}
+    data = parse_yaml(read_text(path, "simulation config", ConfigError), path, ConfigError) or {}
     if not isinstance(data, dict):
-        raise SimConfigError(f"{path}: a simulation config must be a mapping")
+        raise ConfigError(f"{path}: a simulation config must be a mapping")
     return data
 
 
@@ -316,5 +314,5 @@ def simulation_record(sim: SimConfig, trial: Trial) -> dict:
 
 def _number(value, source: str, key: str) -> float:
     if not is_finite_number(value):
-        raise SimConfigError(f"{source}: field {key!r} must be a finite number, got {value!r}")
+        raise ConfigError(f"{source}: field {key!r} must be a finite number, got {value!r}")
     return float(value)

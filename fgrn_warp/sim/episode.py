@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import EvaluationResult, EvaluatorSpec
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.kernels import load_genomes, put_genomes, tick
@@ -37,10 +37,6 @@ from fgrn_warp.sim.backends import WORLDS, robot_worlds
 from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.physics import InvalidReason, RobotWorlds
 from fgrn_warp.sim.trial import Trial, TrialSteps, run_trial
-
-
-class EpisodeError(FgrnError):
-    """An episode asked for with inconsistent settings (named in the message)."""
 
 
 @dataclass
@@ -299,11 +295,11 @@ class Episode:
         the worlds back to the start; returns the number of genomes."""
         n = len(genomes)
         if not 1 <= n <= self.n_worlds:
-            raise EpisodeError(f"an episode of {self.n_worlds} worlds takes 1..{self.n_worlds} genomes, got {n}")
+            raise ConfigError(f"an episode of {self.n_worlds} worlds takes 1..{self.n_worlds} genomes, got {n}")
         if options is None or isinstance(options, FgrnOptions):
             options = [options or self.options] * n
         if len(options) != n:
-            raise EpisodeError(f"{n} genomes need as many FGRN options, got {len(options)}")
+            raise ConfigError(f"{n} genomes need as many FGRN options, got {len(options)}")
         padded = list(genomes) + [genomes[0]] * (self.n_worlds - n)
         padded_options = list(options) + [options[0]] * (self.n_worlds - n)
         mask = np.zeros((self.n_worlds, self.n_modules), np.int32)
@@ -343,7 +339,7 @@ class PendingTrial:
     def result(self) -> EpisodeResult:
         episode = self.episode
         if episode._started != self.number:
-            raise EpisodeError("this trial's results were overwritten by a later trial of the same episode")
+            raise RuntimeError("this trial's results were overwritten by a later trial of the same episode")
         if episode.stream is not None:
             wp.synchronize_stream(episode.stream)
         return episode._read(self.n)
@@ -366,7 +362,7 @@ class _FrameRecorder:
 
     def __init__(self, worlds: RobotWorlds, every: int):
         if every < 1:
-            raise EpisodeError(f"frame_every must be at least 1 physics step, got {every}")
+            raise ConfigError(f"frame_every must be at least 1 physics step, got {every}")
         self.worlds, self.every = worlds, every
         self.body_q, self.hinge, self.com = [], [], []
         self.settle_frames = 0
@@ -409,12 +405,12 @@ def failure_mask(morph: Morphology, failed_modules, source: str = "failed module
     mask = np.zeros(morph.n_modules, bool)
     for name in failed_modules or ():
         if name not in morph.module_names:
-            raise EpisodeError(
+            raise ConfigError(
                 f"{source}: robot {morph.spec.name!r} has no module {name!r}; its modules are "
                 f"{', '.join(morph.module_names)}"
             )
         if mask[morph.module_names.index(name)]:
-            raise EpisodeError(f"{source}: module {name!r} is named twice")
+            raise ConfigError(f"{source}: module {name!r} is named twice")
         mask[morph.module_names.index(name)] = True
     return mask
 

@@ -22,10 +22,11 @@ import newton
 import numpy as np
 import warp as wp
 
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.robot.morphology import Morphology
 from fgrn_warp.robot.newton_model import RobotLayout, build_model, robot_offsets
 from fgrn_warp.sim import servo as servo_mod
-from fgrn_warp.sim.config import Backend, SimConfig, SimConfigError
+from fgrn_warp.sim.config import Backend, SimConfig
 from fgrn_warp.sim.trial import Trial
 
 
@@ -482,7 +483,7 @@ class MujocoBatchWorlds(RobotWorlds):
         self.n_worlds, self.n_modules = int(n_worlds), morph.n_modules
         self.device = wp.get_device(device)
         if not self.device.is_cpu:
-            raise SimConfigError(
+            raise ConfigError(
                 f"simulation: field 'backend' {self.backend.value!r} runs on the CPU, not on {self.device.alias}; "
                 "on a GPU use mujoco_warp (or auto)"
             )

@@ -19,7 +19,7 @@ import warp as wp
 
 from fgrn_warp.fgrn.kernels import tick
 from fgrn_warp.fgrn.types import CellState, GenomeBatch
-from fgrn_warp.sim.episode import Episode, EpisodeError
+from fgrn_warp.sim.episode import Episode
 
 
 @wp.kernel
@@ -61,7 +61,7 @@ def fgrn_tick(episode: Episode) -> None:
     """One FGRN tick of every cell of the batch the episode's last `run` loaded, nothing
     else (it advances those cells)."""
     if episode._batch is None:
-        raise EpisodeError("fgrn_tick needs a batch: call run() first")
+        raise RuntimeError("fgrn_tick needs a batch: call run() first")
     tick(episode._batch, episode._cells, episode.inputs)
 
 

@@ -18,15 +18,11 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from fgrn_warp.errors import FgrnError
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.fields import check_fields
 
 if TYPE_CHECKING:
     from fgrn_warp.sim.physics import RobotWorlds
-
-
-class TrialError(FgrnError):
-    """A trial section with an unknown field, a bad value or timing that does not fit together."""
 
 
 def decisions_for(duration_s: float, control_period_s: float) -> int:
@@ -69,10 +65,10 @@ class Trial:
     def from_dict(cls, data: Mapping | None, source: str = "trial") -> Trial:
         """A `trial:` mapping (missing keys take the paper's values); errors name `source`
         and the field (`trial.decisions`)."""
-        trial = cls(**check_fields(cls, data, source, section="trial", error=TrialError))
+        trial = cls(**check_fields(cls, data, source, section="trial", error=ConfigError))
         expected = decisions_for(trial.duration_s, trial.control_period_s)
         if trial.decisions != expected:
-            raise TrialError(
+            raise ConfigError(
                 f"{source}: field 'trial.decisions' is {trial.decisions}, but a {trial.duration_s:g} s trial with "
                 f"control period {trial.control_period_s:g} s has {expected} decisions (t = 0, "
                 f"{trial.control_period_s:g}, …); set trial.decisions to {expected}"
@@ -97,7 +93,7 @@ def lasting_section(seconds: float, period: float = 1.5, settle: float = 1.0) ->
     """The `trial:` section of a trial of `seconds` (a command's `--seconds`) with
     decisions every `period` strictly before its end (`Trial.lasting`)."""
     if not seconds > 0:
-        raise TrialError(f"--seconds must be positive, got {seconds}")
+        raise ConfigError(f"--seconds must be positive, got {seconds}")
     return Trial.lasting(float(seconds), period, settle).to_dict()
 
 
