@@ -59,8 +59,8 @@ def check_fields(
     if not isinstance(data, Mapping):
         what = f"field '{section}' must be a mapping" if section else "expected a mapping of fields"
         raise error(_at(source, f"{what}, got {type(data).__name__}"))
-    known = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(map(str, data)) - set(known))
+    known, hints = _fields(cls)
+    unknown = sorted(set(map(str, data)) - known.keys())
     if unknown:
         where = f" in section '{section}'" if section else ""
         raise error(
@@ -72,7 +72,6 @@ def check_fields(
     missing = [name for name, f in known.items() if name not in data and _required(f)]
     if missing:
         raise error(_at(source, f"missing field {_name(section, missing[0])!r}"))
-    hints = _hints(cls)
     return {
         name: _checked(value, hints[name], known[name].metadata, source, _name(section, name), error)
         for name, value in data.items()
@@ -92,8 +91,9 @@ def _required(f: dataclasses.Field) -> bool:
 
 
 @functools.cache
-def _hints(cls) -> dict:
-    return typing.get_type_hints(cls)
+def _fields(cls) -> tuple[dict, dict]:
+    """The fields of dataclass `cls` by name, and their types."""
+    return {f.name: f for f in dataclasses.fields(cls)}, typing.get_type_hints(cls)
 
 
 def _checked(value, kind, limits: Mapping, source: str, name: str, error: type[Exception]):

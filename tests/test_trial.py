@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from typing import Any
 
 import pytest
 
-from fgrn_warp.errors import ConfigError, FgrnError
+from fgrn_warp.errors import ConfigError, FgrnError, RunFolderError
 from fgrn_warp.fields import check_fields
 from fgrn_warp.sim.trial import Trial, TrialSteps, decisions_for, run_trial
 
@@ -59,8 +60,59 @@ def test_check_fields_names_the_file_the_field_and_what_it_expects(data, message
 
 
 def test_check_fields_raises_the_callers_error():
-    with pytest.raises(ConfigError, match=r"^f: unknown field\(s\) \['x'\]; allowed"):
-        check_fields(Settings, {"x": 1}, "f", error=ConfigError)
+    with pytest.raises(RunFolderError, match=r"^f: unknown field\(s\) \['x'\]; allowed"):
+        check_fields(Settings, {"x": 1}, "f", error=RunFolderError)
+
+
+def _even(n: int) -> str | None:
+    return None if n % 2 == 0 else "must be even"
+
+
+def _number(text):
+    if text != "one":
+        raise ValueError(f"must be 'one', got {text!r}")
+    return 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class Item:
+    """A file's item: required fields, lists, a mapping, a check and a parse hook."""
+
+    name: str
+    at: tuple[int, int, int]
+    tags: list[str] = field(default_factory=list)
+    extra: dict | None = None
+    anything: Any = None
+    pair: tuple[float, ...] = ()
+    even: int = field(default=0, metadata={"check": _even})
+    count: int = field(default=1, metadata={"parse": _number})
+
+
+def test_check_fields_reads_items_of_a_file():
+    values = check_fields(Item, {"name": "a", "at": [1, 2, 3], "tags": ["x"], "pair": [1, 2.5], "count": "one"}, "f")
+    assert values == {"name": "a", "at": (1, 2, 3), "tags": ["x"], "pair": (1.0, 2.5), "count": 1}
+    assert check_fields(Item, {"name": "a", "at": [0, 0, 0], "extra": {"k": 1}, "anything": [None]}, "")["extra"] == {
+        "k": 1
+    }
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ({"at": [0, 0, 0]}, "^f: missing field 'name'$"),
+        ({"name": "a", "at": [0, 0]}, r"^f: field 'at' must be a list of 3, got \[0, 0\]$"),
+        ({"name": "a", "at": [0, 0, 0.5]}, r"^f: field 'at\[2\]' must be an integer, got 0.5$"),
+        ({"name": "a", "at": "0,0,0"}, "field 'at' must be a list, got '0,0,0'"),
+        ({"name": "a", "at": [0, 0, 0], "tags": [1]}, r"field 'tags\[0\]' must be a string, got 1"),
+        ({"name": "a", "at": [0, 0, 0], "extra": [1]}, r"field 'extra' must be a mapping, got \[1\]"),
+        ({"name": "a", "at": [0, 0, 0], "pair": [1, "x"]}, r"field 'pair\[1\]' must be a finite number, got 'x'"),
+        ({"name": "a", "at": [0, 0, 0], "even": 3}, "^f: field 'even' must be even, got 3$"),
+        ({"name": "a", "at": [0, 0, 0], "count": 2}, "^f: field 'count' must be 'one', got 2$"),
+    ],
+)
+def test_check_fields_names_the_item_of_a_list_and_what_a_hook_says(data, message):
+    with pytest.raises(ConfigError, match=message):
+        check_fields(Item, data, "f")
 
 
 def test_the_papers_trial_in_seconds_and_in_steps():

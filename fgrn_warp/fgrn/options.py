@@ -27,7 +27,8 @@ class FgrnOptions:
     command_threshold: float = field(default=0.0, metadata={"ge": 0.0, "lt": 1.0})
 
     def __post_init__(self):  # FgrnOptions(...) is checked as an `fgrn:` section is
-        values = check_fields(FgrnOptions, asdict(self), "", section="fgrn")
+        given = {"behavioural_ct_check": self.behavioural_ct_check, "command_threshold": self.command_threshold}
+        values = check_fields(FgrnOptions, given, "", section="fgrn")
         object.__setattr__(self, "command_threshold", values["command_threshold"])
 
     def to_dict(self) -> dict:
