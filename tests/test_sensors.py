@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 from handmade import rotate_where
 
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.fgrn import genome as G
-from fgrn_warp.robot.morphology import TILT_AXES, RobotError, Sensing, analyse, load_robot, module_inputs
+from fgrn_warp.robot.morphology import TILT_AXES, Sensing, analyse, load_robot, module_inputs
 from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.episode import Episode, EpisodeEvaluator
 from fgrn_warp.sim.sensors import tilt_inputs, tilt_reference
@@ -26,7 +27,7 @@ def test_the_sensors_section_and_its_defaults():
         assert Sensing.from_dict(sensing.to_dict()) == sensing
     assert Sensing("initial", ("z",)).to_dict() == {"tilt": "initial"}  # what every run folder says
     assert Sensing("initial", ("z",)).legacy and not EVERY_STEP.legacy
-    with pytest.raises(RobotError, match="'sensors.tilt_axes': 'up' is not an axis; name a subset of x, y, z"):
+    with pytest.raises(ConfigError, match="'sensors.tilt_axes': 'up' is not an axis; name a subset of x, y, z"):
         Sensing.from_dict({"tilt": "every_step", "tilt_axes": ["up"]})
 
 
