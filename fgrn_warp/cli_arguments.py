@@ -38,6 +38,20 @@ positive_arg = argument_type("positive_arg", int, lambda v: v > 0, "a positive i
 finite_arg = argument_type("finite_arg", float, math.isfinite, "a finite number")
 seconds_arg = argument_type("seconds_arg", float, lambda v: math.isfinite(v) and v > 0, "a positive number of seconds")
 generation_arg = argument_type("generation_arg", int, lambda v: v >= 0, "a generation number ≥ 0")
+failure_time_arg = argument_type(
+    "failure_time_arg", float, lambda v: math.isfinite(v) and v >= 0, "a time ≥ 0 in seconds after the first decision"
+)
+
+
+def add_failure_time(p) -> None:
+    """`--failed-at-s T`: the failed modules fail T seconds into the trial (docs/atron.md §6)."""
+    p.add_argument(
+        "--failed-at-s",
+        type=failure_time_arg,
+        metavar="T",
+        help="the failed modules fail T s after the first decision, in the middle of the trial (their hinges hold "
+        "where they are, their cells stop); default: from the start",
+    )
 
 
 def optional_bool():

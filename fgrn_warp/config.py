@@ -76,6 +76,14 @@ SensorSettings = Sensing
 
 
 @dataclass(frozen=True)
+class FailureSettings:
+    """When the failed modules fail (docs/atron.md §6): `at_s` seconds after the first
+    decision, in the middle of the trial; None (the default), from the start."""
+
+    at_s: float | None = field(default=None, metadata={"ge": 0})
+
+
+@dataclass(frozen=True)
 class EvaluationSettings:
     """How batches are evaluated; never what they give (results do not depend on it)."""
 
@@ -106,7 +114,8 @@ class ExperimentConfig:
     seed: int = 1
     runs: int = 10  # independent runs, evaluated together
     device: str | None = None  # Warp device; None = the default device
-    failed_modules: tuple[str, ...] = ()  # modules disabled for the whole run (docs/atron.md §6)
+    failed_modules: tuple[str, ...] = ()  # modules disabled in every trial (docs/atron.md §6)
+    failure: FailureSettings = field(default_factory=FailureSettings)  # when they fail: from the start, or at_s
     ga: GAParams = field(default_factory=GAParams)
     genome: GenomeSettings = field(default_factory=GenomeSettings)
     sensors: SensorSettings = field(default_factory=SensorSettings)
@@ -127,6 +136,7 @@ class ExperimentConfig:
             "runs": self.runs,
             "device": self.device,
             "failed_modules": list(self.failed_modules),
+            **({} if self.failure.at_s is None else {"failure": asdict(self.failure)}),
             "ga": asdict(self.ga),
             "genome": asdict(self.genome),
             "sensors": self.sensors.to_dict(),
@@ -150,6 +160,7 @@ class ExperimentConfig:
             "runs",
             "device",
             "failed_modules",
+            "failure",
             "ga",
             "genome",
             "sensors",
@@ -197,6 +208,7 @@ class ExperimentConfig:
         except TrialError as exc:
             raise ConfigError(str(exc)) from None
         _check_simulation(simulation, trial, source, data.get("device"))
+        failure = _failure(data.get("failure"), trial, failed, source)
         ga = _section(GAParams, data.get("ga", {}), source, "ga")
         genome = _section(GenomeSettings, data.get("genome", {}), source, "genome")
         sensors = _sensors(data.get("sensors"), data.get("genome"), genome, source)
@@ -217,6 +229,7 @@ class ExperimentConfig:
             runs=runs,
             device=device,
             failed_modules=tuple(failed),
+            failure=failure,
             ga=ga,
             genome=genome,
             sensors=sensors,
@@ -259,6 +272,24 @@ def _int(value, source: str, key: str, minimum: int | None = None) -> int:
 def _section(cls, data, source: str, name: str):
     """A frozen dataclass from a mapping, checked by its fields (fgrn_warp.fields)."""
     return cls(**check_fields(cls, data, source, section=name, error=ConfigError))
+
+
+def _failure(data, trial: Trial, failed: list, source: str) -> FailureSettings:
+    """The `failure` section: a time inside the trial, for the modules `failed_modules` names."""
+    failure = _section(FailureSettings, data, source, "failure")
+    if failure.at_s is None:
+        return failure
+    if not failure.at_s < trial.duration_s:
+        raise ConfigError(
+            f"{source}: field 'failure.at_s' is {failure.at_s:g} s, outside the trial: it must be ≥ 0 and less than "
+            f"trial.duration_s ({trial.duration_s:g} s)"
+        )
+    if not failed:
+        raise ConfigError(
+            f"{source}: field 'failure.at_s' is set but field 'failed_modules' is empty; name the modules that fail "
+            "at that time (failed_modules: [...])"
+        )
+    return failure
 
 
 def _sensors(data, genome_data, genome: GenomeSettings, source: str) -> SensorSettings:

@@ -134,6 +134,7 @@ class EvaluatorSpec:
     options: dict | None = None
     threads: int | None = None  # native threads of a threaded backend; None: this machine's cores
     sensors: dict | None = None  # the `sensors` section (docs/model.md §6); None: `tilt_input` says it
+    failure_at_s: float | None = None  # the failed modules fail then, s after the first decision (None: from the start)
 
     @classmethod
     def of_config(cls, config, device: str | None = None) -> EvaluatorSpec:
@@ -148,6 +149,7 @@ class EvaluatorSpec:
             options=config.fgrn.to_dict(),
             threads=config.evaluation.threads,
             sensors=config.sensors.to_dict(),
+            failure_at_s=config.failure.at_s,
         )
 
     def key(self) -> str:

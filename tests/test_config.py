@@ -255,3 +255,14 @@ def test_the_snakes_tilt_experiment_senses_gravity_before_every_step():
     assert load_experiment("crawler").to_dict()["sensors"] == {"tilt": "initial"}
     # A robot whose own experiment exists gets it for a bare genome file, beside the others.
     assert packaged_sensors("snake7").tilt == "off"
+
+
+def test_a_failure_in_the_middle_of_the_trial():
+    from fgrn_warp.evaluation import EvaluatorSpec
+
+    config = load_experiment("snake7", ["failed_modules=[m3]", "failure.at_s=25"])
+    assert config.failure.at_s == 25.0 and config.to_dict()["failure"] == {"at_s": 25.0}
+    assert ExperimentConfig.from_dict(yaml.safe_load(yaml.safe_dump(config.to_dict()))) == config
+    assert EvaluatorSpec.of_config(config).failure_at_s == 25.0
+    # None (the default) is from the start, and a config without it says nothing of it.
+    assert load_experiment("crawler").failure.at_s is None and "failure" not in load_experiment("crawler").to_dict()

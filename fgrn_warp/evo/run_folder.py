@@ -100,6 +100,7 @@ class BestOfRun:
     # The `sensors` section where `tilt_input` does not say it all (docs/model.md §6);
     # None: `tilt_input` does (every file written before the section grew).
     sensors: dict | None = None
+    failure_at_s: float | None = None  # the failed modules failed then (None: from the start)
 
     KIND = "best-of-run"
     REQUIRED = ("robot", "run", "seed", "velocity", "born", "genome")
@@ -117,6 +118,7 @@ class BestOfRun:
         ("tilt_input", bool, False),
         ("failed_modules", tuple, ()),
         ("sensors", dict, None),
+        ("failure_at_s", float, None),
     )
 
     def to_dict(self) -> dict:
@@ -127,6 +129,8 @@ class BestOfRun:
         data |= {"trial": dict(self.trial), "tilt_input": self.tilt_input, "failed_modules": list(self.failed_modules)}
         if self.sensors is not None:
             data["sensors"] = dict(self.sensors)
+        if self.failure_at_s is not None:
+            data["failure_at_s"] = self.failure_at_s
         return data | {"fgrn": self.fgrn.to_dict(), "genome": self.genome.to_dict()}
 
     def write(self, path: Path) -> None:

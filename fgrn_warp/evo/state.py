@@ -193,6 +193,7 @@ class EvolutionState:
             fgrn=config.fgrn,
             genome=best.genome,
             sensors=None if config.sensors.legacy else config.sensors.to_dict(),
+            failure_at_s=config.failure.at_s,
         )
 
     @classmethod

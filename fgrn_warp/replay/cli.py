@@ -19,7 +19,7 @@ OUTPUT_SUFFIXES = {
 
 
 def add_parser(subparsers) -> None:
-    from fgrn_warp.cli_arguments import add_fgrn_set, optional_bool, seconds_arg
+    from fgrn_warp.cli_arguments import add_failure_time, add_fgrn_set, optional_bool, seconds_arg
 
     p = subparsers.add_parser("replay", help="replay one evaluation: animation, USD, gait diagram, FGRN picture")
     p.add_argument(
@@ -39,6 +39,7 @@ def add_parser(subparsers) -> None:
         help="replay run N's best.json of a run folder (default: the best run)",
     )
     p.add_argument("--failed", nargs="+", metavar="MODULE", help="modules that fail (default: the run folder's)")
+    add_failure_time(p)
     p.add_argument("--seconds", type=seconds_arg, help="trial length (default: the run folder's trial, else 50)")
     p.add_argument(
         "--tilt",
@@ -116,6 +117,7 @@ def cmd_replay(args) -> int:
         failed=args.failed,
         tilt=args.tilt,
         options=lambda recorded: fgrn_options(args.fgrn_set, recorded),
+        failure_at_s=args.failed_at_s,
     )
     start = time.perf_counter()
     replay = record(source, device=args.device)

@@ -52,6 +52,7 @@ class ReplaySource:
     recorded_velocity: float | None = None  # the velocity the run folder recorded, if any
     options: FgrnOptions = field(default_factory=FgrnOptions)  # the FGRN rules the cells run under
     sensors: dict | None = None  # the `sensors` section (docs/model.md §6); None: `tilt_input` says it
+    failure_at_s: float | None = None  # the failed modules fail then, s after the first decision (None: from the start)
 
 
 def run_folder_best(folder: Path, run: int | None = None) -> BestOfRun:
@@ -78,13 +79,14 @@ def replay_source(
     failed: list[str] | None = None,
     tilt: bool | None = None,
     options: Callable[[FgrnOptions], FgrnOptions] | None = None,
+    failure_at_s: float | None = None,
 ) -> ReplaySource:
     """The genome and settings named by `path`: a run folder (its best run's best.json,
     or run `run`'s, under the folder's config), a champion file or a packaged champion's
     name (its robot, simulation,
     trial and FGRN rules) or a genome file (then `robot` is needed; the project's rules).
 
-    `seconds`, `failed` and `tilt` override what the folder or file says; `options`
+    `seconds`, `failed`, `failure_at_s` and `tilt` override what the folder or file says; `options`
     maps the recorded FGRN rules to the ones to run (the command line's `--set fgrn.…`)."""
     options = options or (lambda recorded: recorded)
     path = Path(path)
@@ -109,8 +111,12 @@ def replay_source(
             tilt_input=config.sensors.tilt_input if tilt is None else tilt,
             sensors=config.sensors.to_dict() if tilt is None else None,
             failed_modules=tuple(config.failed_modules if failed is None else failed),
+            failure_at_s=config.failure.at_s if failure_at_s is None else failure_at_s,
             recorded_velocity=None
-            if seconds is not None or failed is not None or options(config.fgrn) != config.fgrn
+            if seconds is not None
+            or failed is not None
+            or failure_at_s is not None
+            or options(config.fgrn) != config.fgrn
             else best.velocity,
             options=options(config.fgrn),
         )
@@ -147,6 +153,7 @@ def replay_source(
         and seconds is None
         and tilt == bool(meta.get("tilt_input", tilt))
         and list(failed or ()) == list(meta.get("failed_modules") or ())
+        and failure_at_s is None
     )
     trial = meta.get("trial") if champion and seconds is None and isinstance(meta.get("trial"), dict) else None
     try:  # a champion or best-of-run file carries the rules it evolved under (none: the first rules)
@@ -163,6 +170,7 @@ def replay_source(
         tilt_input=tilt,
         sensors=sensors,
         failed_modules=tuple(failed or ()),
+        failure_at_s=meta.get("failure_at_s") if failure_at_s is None else failure_at_s,
         recorded_velocity=meta.get("cpu_velocity") if same else None,
         options=options(recorded),
     )
@@ -266,6 +274,7 @@ def record(
                 failed_modules=tuple(source.failed_modules),
                 options=source.options.to_dict(),
                 sensors=None if source.sensors is None else dict(source.sensors),
+                failure_at_s=source.failure_at_s,
             ),
             workers=1,
         )

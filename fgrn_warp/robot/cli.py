@@ -63,6 +63,16 @@ def cmd_drive(args) -> int:
     commands = parse_commands(args.commands, morph.module_names)
     import numpy as np
 
+    failed = np.zeros(morph.n_modules, bool)
+    for name in args.failed:
+        if failed[morph.module_index(name)]:
+            raise RobotError(f"--failed: module {name!r} is named twice")
+        failed[morph.module_index(name)] = True
+    if args.failed_at_s is not None and not args.failed:
+        raise UsageError("--failed-at-s needs --failed MODULE…: the modules that fail at that time")
+    if args.failed_at_s is not None and not args.failed_at_s < args.seconds:
+        raise UsageError(f"--failed-at-s {args.failed_at_s:g}: outside the drive, 0 ≤ T < --seconds ({args.seconds:g})")
+
     from fgrn_warp.config import apply_override
     from fgrn_warp.devices import init_warp
     from fgrn_warp.sim.backends import robot_worlds
@@ -91,6 +101,11 @@ def cmd_drive(args) -> int:
     warnings.filterwarnings("ignore", module="newton")  # solver set-up notes, not errors
     rw = robot_worlds(morph, 1, cfg, trial, device=device)
     steps = drive_steps(rw.steps, args.seconds)
+    if args.failed_at_s is None:
+        rw.set_failed(failed)
+    else:  # docs/atron.md §6: they fail that many seconds after settling
+        rw.set_failing(failed)
+        rw.schedule_failure(steps.settle + round(args.failed_at_s / steps.dt))
     frame_steps = max(1, round(1.0 / 30 / steps.dt))
     sim_time = 0.0
     start = None
@@ -128,6 +143,9 @@ def cmd_drive(args) -> int:
     names = {1: "right", -1: "left", 0: "stop"}
     print(f"robot {morph.spec.name} on {device} ({rw.backend}), dt {steps.dt * 1000:g} ms")
     print("commands: " + ", ".join(f"{n}={names[c]}" for n, c in zip(morph.module_names, commands)))
+    if args.failed:
+        when = "from the start" if args.failed_at_s is None else f"at {args.failed_at_s:g} s"
+        print(f"failed {when}: {', '.join(args.failed)}")
     print(
         f"drove {drive_time:g} s after settling {trial.settle_s:g} s; COM moved "
         f"({end[0] - start[0]:+.4f}, {end[1] - start[1]:+.4f}) m"
@@ -154,7 +172,7 @@ def drive_steps(trial_steps: TrialSteps, seconds: float) -> TrialSteps:
 
 def add_parser(subparsers) -> None:
     """Register `robot show` and `robot drive` on an argparse sub-parsers object."""
-    from fgrn_warp.cli_arguments import seconds_arg
+    from fgrn_warp.cli_arguments import add_failure_time, seconds_arg
 
     robot_help = f"a packaged robot ({', '.join(available_robots())}) or the path of a robot .yaml file"
 
@@ -174,6 +192,8 @@ def add_parser(subparsers) -> None:
         help="MODULE=left|right|stop,... re-issued every control period; unlisted modules stop",
     )
     p.add_argument("--seconds", type=seconds_arg, default=10.0, help="driving time in seconds (default 10)")
+    p.add_argument("--failed", nargs="+", default=[], metavar="MODULE", help="modules that fail (docs/atron.md §6)")
+    add_failure_time(p)
     p.add_argument("--usd", metavar="FILE", help="record the run to a USD file (needs usd-core)")
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
     p.add_argument("--sim-config", metavar="YAML", help="simulation settings (fields of SimConfig)")

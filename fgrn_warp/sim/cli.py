@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.cli_arguments import add_fgrn_set, optional_bool, seconds_arg
+from fgrn_warp.cli_arguments import add_failure_time, add_fgrn_set, optional_bool, seconds_arg
 
 COMMAND_NAMES = {1: "R", -1: "L", 0: "."}
 
@@ -21,6 +21,7 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("--robot", required=True, help="a packaged robot (e.g. quadruped) or the path of a robot .yaml file")
     p.add_argument("--failed", nargs="+", default=[], metavar="MODULE", help="modules that fail (docs/atron.md §6)")
+    add_failure_time(p)
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
     p.add_argument("--seconds", type=seconds_arg, default=50.0, help="trial length after settling (default 50)")
     p.add_argument(
@@ -45,6 +46,8 @@ def cmd_evaluate(args) -> int:
 
     genome, record = load_genome_record(args.genome)
     options = fgrn_options(args.fgrn_set, recorded_options(record))
+    if args.failed_at_s is not None and not args.failed:
+        raise UsageError("--failed-at-s needs --failed MODULE…: the modules that fail at that time")
     trace = Path(args.trace) if args.trace else None
     if trace and not trace.parent.is_dir():
         raise UsageError(f"--trace {trace}: folder {trace.parent} does not exist")
@@ -63,6 +66,7 @@ def cmd_evaluate(args) -> int:
         sensors=sensors,
         failed_modules=args.failed,
         options=options,
+        failure_at_s=args.failed_at_s,
     )
     result = evaluator.run([genome])
     names = evaluator.morph.module_names
@@ -93,7 +97,9 @@ def cmd_evaluate(args) -> int:
         return 0
     print(
         f"robot {evaluator.morph.spec.name}, {len(genome)} genes, device {evaluator.device_name}, "
-        f"FGRN rules: {options.describe()}" + (f", failed: {', '.join(args.failed)}" if args.failed else "")
+        f"FGRN rules: {options.describe()}"
+        + (f", failed: {', '.join(args.failed)}" if args.failed else "")
+        + (f" at {args.failed_at_s:g} s" if args.failed_at_s is not None else "")
     )
     width = max(len(n) for n in names)
     print(f"{'decision':>{width}}  " + "".join(str(d % 10) for d in range(result.commands.shape[1])))

@@ -151,6 +151,7 @@ class Episode:
         stream=None,
         threads: int | None = None,
         sensing: Sensing | None = None,
+        failure_at_s: float | None = None,
     ):
         self.morph = morph
         # What the cells sense (docs/model.md §6); `tilt_input` is the old switch.
@@ -164,6 +165,10 @@ class Episode:
         self.device = wp.get_device(device)
         self.worlds = robot_worlds(morph, self.n_worlds, self.sim, self.trial, device=self.device, threads=threads)
         self.steps: TrialSteps = self.worlds.steps
+        # The failed modules fail `failure_at_s` into the trial (None: from the start), docs/atron.md §6.
+        self.failure_at_s = None if failure_at_s is None else check_failure_time(failure_at_s, self.trial)
+        if self.failure_at_s is not None:
+            self.worlds.schedule_failure(self.steps.settle + round(self.failure_at_s / self.steps.dt))
         w, m, d = self.n_worlds, self.n_modules, self.trial.decisions
         inputs = np.tile(module_inputs(morph, self.sensing).astype(np.float64), (w, 1))
         self._tilt = None  # the tilt sensors measured before every tick (sensors.tilt: every_step)
@@ -320,7 +325,11 @@ class Episode:
         if failed is not None:
             mask[:n] = np.broadcast_to(np.asarray(failed, dtype=bool), (n, self.n_modules))
         self._loaded = self._load(padded, padded_options)
-        self.worlds.set_failed(mask)
+        if self.failure_at_s is None:
+            self.worlds.set_failed(mask)
+        else:  # they fail in the middle of the trial (the worlds' timed failure)
+            self.worlds.set_failed(np.zeros_like(mask))
+            self.worlds.set_failing(mask)
         self.worlds.reset()
         self.decision.zero_()
         return n
@@ -429,6 +438,16 @@ def failure_mask(morph: Morphology, failed_modules, source: str = "failed module
     return mask
 
 
+def check_failure_time(at_s: float, trial: Trial, source: str = "failure") -> float:
+    """A failure time in seconds after the first decision: inside the trial, [0, duration)."""
+    if isinstance(at_s, bool) or not isinstance(at_s, (int, float)) or not 0 <= at_s < trial.duration_s:
+        raise EpisodeError(
+            f"{source}: field 'failure.at_s' must be a time inside the trial, 0 ≤ at_s < {trial.duration_s:g} s "
+            f"(trial.duration_s), got {at_s!r}"
+        )
+    return float(at_s)
+
+
 def sim_config(sim: dict | None, trial: Trial, source: str = "simulation") -> SimConfig:
     """The simulation section of a config read against its trial: the timing it may
     state under its old names must agree with the trial's (`SimConfig.from_dict`)."""
@@ -452,9 +471,12 @@ class EpisodeEvaluator:
         options: FgrnOptions | None = None,
         threads: int | None = None,
         sensors: dict | Sensing | None = None,
+        failure_at_s: float | None = None,
     ):
         """`sensors`: the `sensors` section (docs/model.md §6), a mapping or a `Sensing`;
-        None: the old switch `tilt_input`."""
+        None: the old switch `tilt_input`. `failure_at_s`: the failed modules (the
+        default mask and any given to `evaluate`) fail that many seconds after the first
+        decision instead of from the start (docs/atron.md §6)."""
         from fgrn_warp.devices import device_description, init_warp
 
         self.options = FgrnOptions() if options is None else options
@@ -466,6 +488,7 @@ class EpisodeEvaluator:
         self.sensing = sensors
         self.tilt_input = sensors.tilt_input
         self.failed = failure_mask(self.morph, failed_modules)
+        self.failure_at_s = None if failure_at_s is None else check_failure_time(failure_at_s, self.trial)
         self.device = init_warp(device)
         self.sim.backend.check_device(self.device)
         self.threads = threads  # of a threaded backend (None: this machine's cores)
@@ -502,6 +525,7 @@ class EpisodeEvaluator:
                 stream=self.stream,
                 threads=self.threads,
                 sensing=self.sensing,
+                failure_at_s=self.failure_at_s,
             )
         return self._episodes[n_worlds]
 
@@ -530,6 +554,7 @@ class EpisodeEvaluator:
             options=None if spec.options is None else FgrnOptions(**spec.options),
             threads=spec.threads,
             sensors=None if spec.sensors is None else dict(spec.sensors),
+            failure_at_s=spec.failure_at_s,
         )
 
     def evaluate(self, genomes: list[Genome], failed=None, options=None) -> EvaluationResult:

@@ -151,6 +151,7 @@ class MujocoBatch:
         was = self._was_failed[ids]
         if (failed != was).any():  # a module failed or was repaired since the last step
             self._hold[ids] = np.where(failed & ~was, measured, self._hold[ids])
+            self._ref[ids] = np.where(failed & ~was, measured, self._ref[ids])  # frozen where the hinge is
             self._goal[ids] = np.where(~failed & was, self._hold[ids], self._goal[ids])
             self._was_failed[ids] = failed
             self._target[ids] = np.where(failed, self._hold[ids], self._goal[ids])

@@ -134,6 +134,25 @@ def _quarantine(
         joint_qd[w * dofs_per_world + i] = 0.0
 
 
+@wp.kernel
+def _timed_failure(
+    step_count: wp.array(dtype=wp.int32),
+    fail_step: int,
+    failing: wp.array2d(dtype=wp.int32),
+    failed: wp.array2d(dtype=wp.int32),
+):
+    # A failure in the middle of a trial (docs/atron.md §6): the modules of `failing` join
+    # `failed` at physics step `fail_step`, counted on the device so a captured graph does it.
+    w, m = wp.tid()
+    if step_count[0] == fail_step and failing[w, m] != 0:
+        failed[w, m] = 1
+
+
+@wp.kernel
+def _count_step(step_count: wp.array(dtype=wp.int32)):
+    step_count[0] = step_count[0] + 1
+
+
 def capacity_overflow_bits() -> int:
     """The bits of the solver's overflow observable that mean a buffer was too small
     (contacts or constraint rows dropped: the step is wrong). A solver or line search
@@ -156,6 +175,9 @@ class RobotWorlds(ABC):
     Device arrays for the trial loop (all on `device`):
     - `commands`: int32 (W, M), read once per control period (+1 right, -1 left, 0 stop);
     - `failed`: int32 (W, M), nonzero = module failed (holds its angle, ignores commands);
+    - `failing`: int32 (W, M), modules that join `failed` at physics step `fail_step`
+      (counted from `reset`, settling included; `schedule_failure`), a failure in the
+      middle of a trial;
     - `invalid`: int32 (W,), 0 valid, else an `InvalidReason` (sticky until `reset()`;
       an invalid robot is frozen at its assembled pose from then on);
     - `hinge_angles`: float32 (W, M), measured hinge angles after the latest step;
@@ -165,6 +187,7 @@ class RobotWorlds(ABC):
     """
 
     backend: Backend
+    fail_step: int | None = None  # the physics step at which `failing` fails (None: never)
     captures: bool  # whether its stages can be captured as graphs and replayed
     separate_worlds: bool  # one Newton world per robot (else all in one, at grid offsets)
 
@@ -212,6 +235,8 @@ class RobotWorlds(ABC):
             self._sign = wp.array(lay.module_sign.astype(np.float32), dtype=wp.float32)
             self.commands = wp.zeros((w, m), dtype=wp.int32)
             self.failed = wp.zeros((w, m), dtype=wp.int32)
+            self.failing = wp.zeros((w, m), dtype=wp.int32)
+            self._step_count = wp.zeros(1, dtype=wp.int32)
             self.invalid = wp.zeros(w, dtype=wp.int32)
             self._overflow_seen = wp.zeros(w, dtype=wp.int32)
             self.servo = servo_mod.ServoState.zeros(w, m, self.device)
@@ -287,6 +312,7 @@ class RobotWorlds(ABC):
                 newton.eval_fk(self.model, st.joint_q, st.joint_qd, st)
             self._reset_solver()
             self.commands.zero_()
+            self._step_count.zero_()
             self.invalid.zero_()
             self._overflow_seen.zero_()
             servo_mod.reset_servo(
@@ -295,8 +321,17 @@ class RobotWorlds(ABC):
             self._update_com()
 
     def substep(self) -> None:
-        """One physics step: servo kernel, solver step, validity check."""
+        """One physics step: a failure due now, servo kernel, solver step, validity check."""
         cfg = self.cfg
+        if self.fail_step is not None:
+            wp.launch(
+                _timed_failure,
+                dim=(self.n_worlds, self.n_modules),
+                inputs=[self._step_count, int(self.fail_step), self.failing],
+                outputs=[self.failed],
+                device=self.device,
+            )
+            wp.launch(_count_step, dim=1, inputs=[self._step_count], device=self.device)
         servo_mod.servo_step(
             self.servo,
             self.state_0.joint_q,
@@ -407,6 +442,20 @@ class RobotWorlds(ABC):
         f = np.broadcast_to(np.asarray(failed, dtype=np.int32), (self.n_worlds, self.n_modules))
         self.failed.assign(np.ascontiguousarray(f))
 
+    def set_failing(self, failing: np.ndarray) -> None:
+        """Host convenience: copy a bool/int (W, M) or (M,) mask into `failing`, the
+        modules that fail at `fail_step`."""
+        f = np.broadcast_to(np.asarray(failing, dtype=np.int32), (self.n_worlds, self.n_modules))
+        self.failing.assign(np.ascontiguousarray(f))
+
+    def schedule_failure(self, step: int | None) -> None:
+        """`failing` fails at physics step `step` of every trial (counted from `reset`,
+        settling included; None: never). Call it before any stage is captured: a graph
+        holds the failure's kernels, or not."""
+        if step is not None and step < 0:
+            raise ValueError(f"a failure's physics step must be >= 0, got {step}")
+        self.fail_step = None if step is None else int(step)
+
 
 class MujocoWarpWorlds(RobotWorlds):
     """MuJoCo-Warp: one Newton world per robot, all at the origin, so a robot's result
@@ -494,6 +543,7 @@ class MujocoBatchWorlds(RobotWorlds):
             self.solver = self._solver()
             self.commands = wp.zeros((w, m), dtype=wp.int32)
             self.failed = wp.zeros((w, m), dtype=wp.int32)
+            self.failing = wp.zeros((w, m), dtype=wp.int32)
             self.invalid = wp.zeros(w, dtype=wp.int32)
             self._hinge = wp.zeros((w, m), dtype=wp.float32)
             self._com = wp.zeros(w, dtype=wp.vec3)
@@ -522,6 +572,7 @@ class MujocoBatchWorlds(RobotWorlds):
             threads,
             {name: a.numpy() for name, a in arrays.items()},
         )
+        self._steps_done = 0  # physics steps since `reset` (the host counts them: the state is the host's)
 
     @property
     def threads(self) -> int:
@@ -549,13 +600,26 @@ class MujocoBatchWorlds(RobotWorlds):
 
     def reset(self) -> None:
         self.commands.zero_()
+        self._steps_done = 0
         self.batch.reset()
 
     def substep(self) -> None:
-        self.batch.run_steps(1)
+        self.run_steps(1)
 
     def run_steps(self, n: int) -> None:
-        self.batch.run_steps(n)
+        # A failure due within these steps: the steps before it, then `failing` joins
+        # `failed`, which the batch's servo sees at its next step (the failure's step).
+        due = self.fail_step is not None and self._steps_done <= self.fail_step < self._steps_done + n
+        if due:
+            before = self.fail_step - self._steps_done
+            if before:
+                self.batch.run_steps(before)
+            failed = self.failed.numpy()
+            failed[:] = np.where(self.failing.numpy() != 0, 1, failed)
+            self.batch.run_steps(n - before)
+        else:
+            self.batch.run_steps(n)
+        self._steps_done += n
 
     def apply_commands(self) -> None:
         self.batch.apply_commands()

@@ -4,8 +4,10 @@ Commands: +1 = rotate right (goal -= pi/2), -1 = rotate left (goal += pi/2), 0 =
 Goals accumulate. Each physics step the reference moves toward the goal at no more
 than the motor speed and never leads the measured hinge angle by more than the
 windup limit; the joint's position drive (torque-limited in MuJoCo) tracks it.
-A failed module holds the angle it had when it failed and ignores commands; when
-the mask is cleared it resumes from that angle.
+A failed module holds the angle it had when it failed and ignores commands: its
+reference freezes at the measured angle of that step (at the start of a trial, where a
+module fails from the first step, the reference is that angle already); when the mask
+is cleared it resumes from that angle.
 
 `ServoState` holds the per-(world, module) arrays; `apply_commands` and `servo_step`
 are the two public stages. `servo_step_reference` is the NumPy twin used by tests.
@@ -78,8 +80,10 @@ def _servo_step(
     measured = s * joint_q[q_index[w, m]]
     hinge[w, m] = measured
     f = failed[w, m]
+    r = ref[w, m]
     if f != 0 and was_failed[w, m] == 0:
         hold[w, m] = measured
+        r = measured  # the reference freezes where the hinge is
     if f == 0 and was_failed[w, m] != 0:
         # Repaired: restart from the held angle instead of the stale goal.
         goal[w, m] = hold[w, m]
@@ -87,7 +91,6 @@ def _servo_step(
     target = goal[w, m]
     if f != 0:
         target = hold[w, m]
-    r = ref[w, m]
     r = r + wp.clamp(target - r, -max_step, max_step)
     r = wp.clamp(r, measured - windup, measured + windup)
     ref[w, m] = r
@@ -161,6 +164,7 @@ def servo_step_reference(goal, ref, hold, was_failed, measured, failed, max_step
     failed = np.asarray(failed) != 0
     newly = failed & (was_failed == 0)
     hold = np.where(newly, measured, hold)
+    ref = np.where(newly, measured, ref)
     repaired = ~failed & (was_failed != 0)
     goal = np.where(repaired, hold, goal)
     target = np.where(failed, hold, goal)
