@@ -24,7 +24,7 @@ from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.fgrn.options import FgrnOptions, FgrnOptionsError, options_of_record
 from fgrn_warp.fields import check_fields
 from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
-from fgrn_warp.robot.morphology import TILT_MODES, RobotError, Sensing, load_robot
+from fgrn_warp.robot.morphology import TILT_MODES, RobotError, Sensing, analyse, load_robot
 from fgrn_warp.sim.config import SimConfig, SimConfigError
 from fgrn_warp.sim.trial import Trial, TrialError, decisions_for
 
@@ -476,6 +476,10 @@ def check_robot(config: ExperimentConfig) -> None:
         robot = load_robot(config.robot)
     except RobotError as exc:
         raise ConfigError(f"{config.source}: field 'robot': {exc}") from None
+    try:
+        config.sensors.check(analyse(robot), config.source)
+    except RobotError as exc:
+        raise ConfigError(str(exc)) from None
     names = [m.name for m in robot.modules]
     unknown = [m for m in config.failed_modules if m not in names]
     if unknown:

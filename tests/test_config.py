@@ -266,3 +266,13 @@ def test_a_failure_in_the_middle_of_the_trial():
     assert EvaluatorSpec.of_config(config).failure_at_s == 25.0
     # None (the default) is from the start, and a config without it says nothing of it.
     assert load_experiment("crawler").failure.at_s is None and "failure" not in load_experiment("crawler").to_dict()
+
+
+def test_cells_that_hear_their_neighbours_get_one_input_per_connector():
+    config = load_experiment("snake7_tilt", ["sensors.neighbours=output"])
+    assert config.sensors.neighbours and config.sensors.inputs == 20 and config.genome.environmental_genes == 20
+    assert config.to_dict()["sensors"] == {"tilt": "every_step", "neighbours": "output"}
+    assert ExperimentConfig.from_dict(yaml.safe_load(yaml.safe_dump(config.to_dict()))) == config
+    assert not load_experiment("snake7", ["sensors.neighbours=off"]).sensors.neighbours
+    with pytest.raises(ConfigError, match="'sensors.neighbours' must be one of 'off', 'output', got 'all'"):
+        load_experiment("snake7", ["sensors.neighbours=all"])

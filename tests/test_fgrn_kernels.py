@@ -14,7 +14,7 @@ from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn import kernels as K
 from fgrn_warp.fgrn import types as T
 from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
-from fgrn_warp.fgrn.reference import ReferenceCell, rasterise
+from fgrn_warp.fgrn.reference import ReferenceCell, neighbour_inputs, rasterise, robot_ticks
 from fgrn_warp.fgrn.trace import trace_cells, trace_reference
 
 
@@ -436,3 +436,83 @@ def _late(conc_out: wp.array(dtype=float), conc_in: wp.array(dtype=float)):
         "_k: passes conc_in as _set's x_out",
         "_late: parameters out of order (model, data in, data out): ['conc_out', 'conc_in']",
     ]
+
+
+# ---- cells that sense and talk (docs/model.md §6) ----------------------------------------
+
+
+def _snake_table():
+    from fgrn_warp.robot.morphology import analyse, load_robot, neighbour_table
+
+    return neighbour_table(analyse(load_robot("snake7")))
+
+
+def test_the_neighbour_inputs_are_the_references_bit_for_bit(warp_cpu):
+    rng = np.random.default_rng(36)
+    table, robots = _snake_table(), 6
+    modules = table.shape[0]
+    outputs = rng.uniform(-200.0, 200.0, robots * modules)
+    outputs[::5], outputs[1], outputs[2] = 0.0, 200.0, -200.0
+    silent = rng.random((robots, modules)) < 0.3
+    batch = K.put_genomes([G.random_genome(rng, 9)])
+    cells = T.CellState.create(batch, np.zeros(robots * modules, np.int32))
+    cells.output.assign(outputs)
+    inputs = wp.array(np.full((robots * modules, 20), -1.0), dtype=wp.float64)
+    K.neighbour_inputs(cells, wp.array(table, dtype=wp.int32), wp.array(silent.astype(np.int32)), 12, inputs)
+    got = inputs.numpy().reshape(robots, modules, 20)
+    assert (got[..., :12] == -1.0).all()  # the other inputs are left alone
+    for r in range(robots):
+        want = neighbour_inputs(outputs[r * modules : (r + 1) * modules], table, silent[r])
+        assert got[r, :, 12:].tobytes() == want.tobytes(), r
+    assert (got[..., 12:][..., table < 0] == 0).all() and set(np.unique(want)) > {0.0}
+
+
+def test_cells_that_talk_tick_as_the_reference_robot(warp_cpu):
+    """Robots of the snake's shape whose cells hear their neighbours' outputs every tick:
+    the kernels (neighbour inputs, then the tick) against `reference.robot_ticks`, each
+    robot its own genome with some modules silent."""
+    rng = np.random.default_rng(3636)
+    table, ticks = _snake_table(), 10
+    modules = table.shape[0]
+    genomes = [G.random_genome(rng, 17) for _ in range(24)]
+    static = rng.choice([0.0, 1.0, 0.5], size=(modules, 9))
+    silent = rng.random((len(genomes), modules)) < 0.15
+    batch = K.put_genomes(genomes)
+    cells = T.CellState.create(batch, np.repeat(np.arange(len(genomes)), modules))
+    inputs = wp.array(np.tile(np.concatenate([static, np.zeros((modules, 8))], axis=1), (len(genomes), 1)))
+    neighbour, quiet = wp.array(table, dtype=wp.int32), wp.array(silent.astype(np.int32))
+    history = []
+    for _ in range(ticks):
+        K.neighbour_inputs(cells, neighbour, quiet, 9, inputs)
+        K.tick(batch, cells, inputs)
+        history.append(
+            (cells.output.numpy().reshape(-1, modules).copy(), cells.command.numpy().reshape(-1, modules).copy())
+        )
+    talked = 0
+    for r, genome in enumerate(genomes):
+        reference = robot_ticks(genome, static, table, ticks, silent=silent[r])
+        for t, (outputs, commands) in enumerate(reference):
+            assert history[t][1][r].tolist() == commands.tolist(), (r, t)
+            np.testing.assert_allclose(history[t][0][r], outputs, atol=1e-9, err_msg=f"robot {r} tick {t}")
+        alone = robot_ticks(genome, static, np.full_like(table, -1), ticks)
+        talked += any(not np.array_equal(a[1], b[1]) for a, b in zip(alone, reference))
+    assert talked >= 1  # hearing the neighbours changes what some robots do
+
+
+def test_inputs_that_change_every_tick_tick_as_the_reference(warp_cpu):
+    """The tilt sensors rewrite the inputs before every tick: new random inputs each tick."""
+    rng = np.random.default_rng(12)
+    genomes = [G.random_genome(rng, 12) for _ in range(60)]
+    batch = K.put_genomes(genomes)
+    cells = T.CellState.create(batch, np.arange(len(genomes)))
+    refs = [ReferenceCell(g) for g in genomes]
+    inputs = wp.zeros((len(genomes), 12), dtype=wp.float64)
+    for t in range(10):
+        x = np.concatenate([np.ones((len(genomes), 1)), rng.choice([0.0, 1.0], (len(genomes), 8))], axis=1)
+        x = np.concatenate([x, rng.uniform(0.0, 1.0, (len(genomes), 3))], axis=1)
+        inputs.assign(x)
+        K.tick(batch, cells, inputs)
+        for c, ref in enumerate(refs):
+            output, command = ref.tick(x[c])
+            assert cells.command.numpy()[c] == command, (c, t)
+            assert cells.output.numpy()[c] == pytest.approx(output, abs=1e-9), (c, t)

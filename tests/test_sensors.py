@@ -85,3 +85,36 @@ def test_every_step_tilt_changes_the_trial_and_runs_captured_as_eager(warp_cpu):
         "snake7", sim=sim, trial=SHORT, device="cpu", sensors={"tilt": "initial", "tilt_axes": list(TILT_AXES)}
     )
     assert not np.array_equal(initial.run(genomes).outputs, captured.outputs)
+
+
+def test_the_snakes_cells_hear_their_neighbours_in_the_trial(warp_cpu):
+    """With `sensors.neighbours: output` and no tilt the cells' inputs do not depend on the
+    physics: the trial's commands are the reference robot's (fgrn.reference.robot_ticks),
+    a failed module's cell silent (it sends 0) and stopped."""
+    from fgrn_warp.fgrn.reference import robot_ticks
+    from fgrn_warp.robot.morphology import neighbour_table
+
+    rng = np.random.default_rng(17)
+    genomes = [G.random_genome(rng, 17) for _ in range(3)]
+    talk = EpisodeEvaluator("snake7", trial=SHORT, device="cpu", sensors={"tilt": "off", "neighbours": "output"})
+    assert talk.sensing.inputs == 17 and talk.sensing.to_dict() == {"tilt": "off", "neighbours": "output"}
+    morph, failed = talk.morph, np.array([False, False, True, False, False, False, False])
+    result = talk.run(genomes, failed=failed)
+    static = module_inputs(morph, Sensing())
+    for w, genome in enumerate(genomes):
+        reference = robot_ticks(genome, static, neighbour_table(morph), SHORT["decisions"], silent=failed)
+        commands = np.array([c for _, c in reference])
+        commands[:, failed] = 0  # its cell has no influence
+        np.testing.assert_array_equal(result.commands[w], commands)
+
+
+def test_neighbours_on_a_robot_without_connections_is_refused(tmp_path):
+    from fgrn_warp.config import EXPERIMENTS_DIR, ConfigError, load_config
+
+    robot = tmp_path / "lone.yaml"
+    robot.write_text("modules:\n  - {name: solo, lattice: [0, 0, 0], orientation: '+z/0'}\n")
+    config = tmp_path / "lone_exp.yaml"
+    config.write_text((EXPERIMENTS_DIR / "snake7.yaml").read_text().replace("robot: snake7 ", f"robot: {robot} "))
+    load_config(config)  # fine without neighbours
+    with pytest.raises(ConfigError, match="'sensors.neighbours' is 'output' but robot 'lone' has no connections"):
+        load_config(config, ["sensors.neighbours=output"])

@@ -20,6 +20,7 @@ ga:                  # docs/experiments.md: steady-state GA with lifespan limits
 genome: {}           # environmental_genes left out: one per input (9 here; docs/model.md §6)
 sensors:             # what the cells sense besides their connectors (docs/model.md §6)
   tilt: off              # off | initial | every_step
+  neighbours: off        # off | output: one input per connector, the mated module's last output
 fgrn:                # the FGRN rules that are options (docs/model.md; chosen in docs/options.md)
   behavioural_ct_check: false   # a behavioural gene is active whenever it binds (first rules: true)
   command_threshold: 0          # θ: |o|/200 above it turns the module (first rules: 1/3; docs/options.md)

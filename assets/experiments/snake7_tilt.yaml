@@ -21,6 +21,7 @@ genome: {}           # environmental_genes left out: one per input (9 + 3 tilt =
 sensors:             # what the cells sense besides their connectors (docs/model.md §6)
   tilt: every_step       # off | initial | every_step
   tilt_axes: [x, y, z]   # the gravity direction in the module frame, each component g as (1 + g) / 2
+  neighbours: off        # off | output: one input per connector, the mated module's last output
 fgrn:                # the FGRN rules that are options (docs/model.md; chosen in docs/options.md)
   behavioural_ct_check: false   # a behavioural gene is active whenever it binds (first rules: true)
   command_threshold: 0          # θ: |o|/200 above it turns the module (first rules: 1/3; docs/options.md)

@@ -538,6 +538,40 @@ def _cell_output(
     )
 
 
+# ---- cells that talk (docs/model.md §6) ------------------------------------------------------
+
+
+@wp.func
+def neighbour_signal(output: wp.float64) -> wp.float64:
+    """What a cell's output o is to the module mated to it: (1 + o/200)/2 (reference.neighbour_signal)."""
+    return (wp.float64(1.0) + output / wp.float64(MAX_CONC)) / wp.float64(2.0)
+
+
+@wp.kernel
+def _neighbour_inputs(
+    # Model:
+    neighbour: wp.array2d(dtype=wp.int32),
+    column: int,
+    # Data in:
+    output_in: wp.array(dtype=wp.float64),
+    silent_in: wp.array2d(dtype=wp.int32),
+    # Data out:
+    inputs_out: wp.array2d(dtype=wp.float64),
+):
+    # Cell c = r * M + m is module m of robot r; its input column + k is what it hears at
+    # connector k: the output (of the last tick) of the module mated there, 0 where none
+    # is or that module is silent (failed).
+    c, k = wp.tid()
+    n_modules = neighbour.shape[0]
+    r = c // n_modules
+    other = neighbour[c - r * n_modules, k]
+    heard = wp.float64(0.0)
+    if other >= 0:
+        if silent_in[r, other] == 0:
+            heard = neighbour_signal(output_in[r * n_modules + other])
+    inputs_out[c, column + k] = heard
+
+
 # ---- host functions ----------------------------------------------------------------------
 
 
@@ -695,4 +729,19 @@ def tick(
         ],
         outputs=[cells.ticks, cells.output, cells.command],
         device=device,
+    )
+
+
+def neighbour_inputs(cells: CellState, neighbour: wp.array, silent: wp.array, column: int, inputs: wp.array) -> None:
+    """Before a tick: each cell's neighbour inputs (docs/model.md §6) into `inputs`
+    (float64 (C, n_inputs)) from `column` on, from the outputs of the tick before.
+    The cells are robots of M modules in a row (cell r·M + m); `neighbour` (M, K) int32
+    is the module mated at each connector (-1: none); `silent` (R, M) int32, nonzero
+    where a module sends nothing (failed). `reference.neighbour_inputs` is the rule."""
+    wp.launch(
+        _neighbour_inputs,
+        dim=(cells.n_cells, neighbour.shape[1]),
+        inputs=[neighbour, int(column), cells.output, silent],
+        outputs=[inputs],
+        device=inputs.device,
     )

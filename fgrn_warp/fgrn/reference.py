@@ -139,3 +139,39 @@ def command_of(output: float, threshold: float) -> int:
     """+1 rotate right, -1 rotate left, 0 stop: `u = output / 200` against ±θ (docs/model.md §5.9)."""
     u = output / MAX_CONC
     return 1 if u > threshold else (-1 if u < -threshold else 0)
+
+
+def neighbour_signal(output: float) -> float:
+    """What a cell's output `o` is to the module mated to it (docs/model.md §6): (1 + o/200)/2 in [0, 1]."""
+    return (1.0 + output / MAX_CONC) / 2.0
+
+
+def neighbour_inputs(outputs, neighbour, silent=None) -> np.ndarray:
+    """One robot's neighbour inputs (docs/model.md §6), (M, K): connector k of module m
+    hears the last output of the module `neighbour[m, k]` mated there, as
+    `neighbour_signal`; 0 where nothing is mated (-1) or that module is `silent` (failed)."""
+    neighbour = np.asarray(neighbour)
+    silent = np.zeros(len(outputs), bool) if silent is None else np.asarray(silent, bool)
+    out = np.zeros(neighbour.shape, np.float64)
+    for m, k in np.ndindex(*neighbour.shape):
+        other = neighbour[m, k]
+        if other >= 0 and not silent[other]:
+            out[m, k] = neighbour_signal(float(outputs[other]))
+    return out
+
+
+def robot_ticks(genome: Genome, inputs, neighbour, ticks: int, options: FgrnOptions | None = None, silent=None):
+    """The cells of one robot that talk (docs/model.md §6), one `ReferenceCell` per module:
+    each tick every cell's inputs are its row of `inputs` (M, n) followed by its
+    neighbour inputs from the outputs of the tick before (0 at birth). Returns the
+    (outputs, commands) of every tick, each (M,)."""
+    inputs = np.asarray(inputs, np.float64)
+    cells = [ReferenceCell(genome, options=options) for _ in range(inputs.shape[0])]
+    outputs = np.zeros(len(cells))
+    history = []
+    for _ in range(ticks):
+        heard = neighbour_inputs(outputs, neighbour, silent)
+        ticked = [cell.tick(np.concatenate([inputs[m], heard[m]])) for m, cell in enumerate(cells)]
+        outputs = np.array([o for o, _ in ticked])
+        history.append((outputs, np.array([c for _, c in ticked], np.int32)))
+    return history

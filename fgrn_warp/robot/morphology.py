@@ -505,6 +505,7 @@ CONNECTOR_INPUTS = 1 + N_CONNECTORS  # input 0 (the constant) and one per connec
 TILT_AXES = ("x", "y", "z")  # the tilt inputs' axes, in this order
 TILT_MODES = ("off", "initial", "every_step")
 DEFAULT_TILT_AXES = {"off": (), "initial": ("z",), "every_step": TILT_AXES}
+NEIGHBOUR_MODES = ("off", "output")
 
 
 @dataclass(frozen=True)
@@ -514,11 +515,14 @@ class Sensing:
     `tilt`: `off`; `initial`, the gravity direction in the module frame at assembly;
     `every_step`, the same measured from the physics state before every developmental
     cycle. `tilt_axes`: the components given, each g as (1 + g) / 2, inputs 9, 10, … in
-    the order x, y, z. An experiment config's `sensors` section is one
-    (`fgrn_warp.config`); `from_dict` reads it from a record."""
+    the order x, y, z. `neighbours` (`sensors.neighbours: output`): then one input per
+    connector, what the module mated there last output (docs/model.md §6). An experiment
+    config's `sensors` section is one (`fgrn_warp.config`); `from_dict` reads it from a
+    record."""
 
     tilt: str = "off"
     tilt_axes: tuple[str, ...] = ()
+    neighbours: bool = False
 
     @classmethod
     def of_tilt_input(cls, tilt_input: bool) -> Sensing:
@@ -533,12 +537,21 @@ class Sensing:
             return cls.of_tilt_input(tilt_input)
         if not isinstance(data, dict):
             raise RobotError(f"{source}: field 'sensors' must be a mapping, got {type(data).__name__}")
-        unknown = sorted(set(map(str, data)) - {"tilt", "tilt_axes"})
+        unknown = sorted(set(map(str, data)) - {"tilt", "tilt_axes", "neighbours"})
         if unknown:
             raise RobotError(
                 f"{source}: unknown field(s) {', '.join(repr('sensors.' + k) for k in unknown)} in section "
-                "'sensors'; allowed: tilt, tilt_axes"
+                "'sensors'; allowed: neighbours, tilt, tilt_axes"
             )
+        neighbours = data.get("neighbours", "off")
+        if neighbours is False:
+            neighbours = "off"  # YAML's bare off, as for tilt
+        if neighbours not in NEIGHBOUR_MODES:
+            raise RobotError(
+                f"{source}: field 'sensors.neighbours' must be one of {', '.join(map(repr, NEIGHBOUR_MODES))}, "
+                f"got {neighbours!r}"
+            )
+        heard = neighbours == "output"
         tilt = data.get("tilt", "off")
         if tilt is False:
             tilt = "off"  # YAML 1.1 reads a bare `off` as false; the file means the word
@@ -548,7 +561,7 @@ class Sensing:
             )
         axes = data.get("tilt_axes")
         if axes is None:
-            return cls(str(tilt), DEFAULT_TILT_AXES[tilt])
+            return cls(str(tilt), DEFAULT_TILT_AXES[tilt], heard)
         if tilt == "off":
             raise RobotError(
                 f"{source}: field 'sensors.tilt_axes' is given but field 'sensors.tilt' is 'off'; "
@@ -569,14 +582,26 @@ class Sensing:
                 f"{source}: field 'sensors.tilt_axes' must name each axis once, in the order x, y, z "
                 f"(e.g. {list(ordered)}), got {list(axes)}"
             )
-        return cls(str(tilt), ordered)
+        return cls(str(tilt), ordered, heard)
 
     def to_dict(self) -> dict:
-        """The `sensors` mapping: `tilt_axes` only where it is not the mode's default."""
+        """The `sensors` mapping: `tilt_axes` only where it is not the mode's default,
+        `neighbours` only where it is on (so every older record reads the same)."""
         data = {"tilt": self.tilt}
         if self.tilt_axes != DEFAULT_TILT_AXES[self.tilt]:
             data["tilt_axes"] = list(self.tilt_axes)
+        if self.neighbours:
+            data["neighbours"] = "output"
         return data
+
+    def check(self, morph: Morphology, source: str = "sensors") -> None:
+        """A RobotError where robot `morph` cannot give what this asks for: neighbours on a
+        robot whose modules are mated to none."""
+        if self.neighbours and not morph.connections:
+            raise RobotError(
+                f"{source}: field 'sensors.neighbours' is 'output' but robot {morph.spec.name!r} has no connections, "
+                "so no module has a neighbour to hear; set sensors.neighbours to off"
+            )
 
     @property
     def tilt_input(self) -> bool:
@@ -598,19 +623,25 @@ class Sensing:
         return tuple(TILT_AXES.index(a) for a in self.tilt_axes)
 
     @property
-    def inputs(self) -> int:
-        """Inputs per cell: the constant, the 8 connectors, then the tilt inputs."""
+    def neighbour_column(self) -> int:
+        """The first neighbour input (after the tilt inputs)."""
         return CONNECTOR_INPUTS + len(self.tilt_axes)
+
+    @property
+    def inputs(self) -> int:
+        """Inputs per cell: the constant, the 8 connectors, the tilt inputs, then one per
+        connector from the neighbours."""
+        return self.neighbour_column + (N_CONNECTORS if self.neighbours else 0)
 
     def describe(self) -> str:
         """In words, e.g. "tilt every_step (x, y, z)"."""
-        if not self.tilt_input:
-            return "tilt off"
-        return f"tilt {self.tilt} ({', '.join(self.tilt_axes)})"
+        words = f"tilt {self.tilt} ({', '.join(self.tilt_axes)})" if self.tilt_input else "tilt off"
+        return words + (", neighbours' outputs" if self.neighbours else "")
 
     def input_names(self) -> list[str]:
         """One short name per input, for traces: const, conn0..conn7, tilt_x…"""
-        return ["const"] + [f"conn{k}" for k in range(N_CONNECTORS)] + [f"tilt_{a}" for a in self.tilt_axes]
+        names = ["const"] + [f"conn{k}" for k in range(N_CONNECTORS)] + [f"tilt_{a}" for a in self.tilt_axes]
+        return names + ([f"heard{k}" for k in range(N_CONNECTORS)] if self.neighbours else [])
 
 
 def module_inputs(morph: Morphology, sensing: Sensing | bool) -> np.ndarray:
@@ -619,7 +650,8 @@ def module_inputs(morph: Morphology, sensing: Sensing | bool) -> np.ndarray:
     input 0 = 1; inputs 1..8 = connector 0..7 mated; then one per tilt axis, (1 + g)/2
     with g the gravity direction's component in the module frame at assembly: for z that
     is (1 - a_z)/2, a_z the world-z component of the module axis (north -> south). With
-    `every_step` these are the values the episode overwrites before every tick. A bool is
+    `every_step` these are the values the episode overwrites before every tick; the
+    neighbour inputs are 0 here (the episode writes them before every tick). A bool is
     the old switch (`Sensing.of_tilt_input`)."""
     if isinstance(sensing, bool):
         sensing = Sensing.of_tilt_input(sensing)
@@ -633,6 +665,16 @@ def module_inputs(morph: Morphology, sensing: Sensing | bool) -> np.ndarray:
         world_z = morph.axes[:, 2] if axis == 2 else rots[:, 2, axis]
         out[:, CONNECTOR_INPUTS + k] = (1.0 - world_z) / 2.0
     return out
+
+
+def neighbour_table(morph: Morphology) -> np.ndarray:
+    """int32 (M, 8): the module mated at each connector of each module, -1 where none is
+    (docs/model.md §6, the neighbour inputs)."""
+    table = np.full((morph.n_modules, N_CONNECTORS), -1, dtype=np.int32)
+    for ma, ka, mb, kb in morph.connections:
+        a, b = morph.module_names.index(ma), morph.module_names.index(mb)
+        table[a, ka], table[b, kb] = b, a
+    return table
 
 
 def describe(morph: Morphology, tilt: bool = False) -> str:

@@ -29,10 +29,18 @@ import warp as wp
 from fgrn_warp.errors import FgrnError
 from fgrn_warp.evaluation import EvaluationResult, EvaluatorSpec
 from fgrn_warp.fgrn.genome import Genome
-from fgrn_warp.fgrn.kernels import load_genomes, put_genomes, tick
+from fgrn_warp.fgrn.kernels import load_genomes, neighbour_inputs, put_genomes, tick
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.fgrn.types import CellState, GenomeBatch
-from fgrn_warp.robot.morphology import CONNECTOR_INPUTS, Morphology, Sensing, analyse, load_robot, module_inputs
+from fgrn_warp.robot.morphology import (
+    CONNECTOR_INPUTS,
+    Morphology,
+    Sensing,
+    analyse,
+    load_robot,
+    module_inputs,
+    neighbour_table,
+)
 from fgrn_warp.sim.backends import WORLDS, robot_worlds
 from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.physics import InvalidReason, RobotWorlds
@@ -175,6 +183,8 @@ class Episode:
         if self.sensing.every_step:
             assembled = self.worlds.body_q.numpy().reshape(w, self.worlds.bodies_per_world, 7)[0]
             self._tilt = TiltFrames.of(morph, self.worlds.layout, assembled, self.sensing, self.device)
+        # Who each connector hears (sensors.neighbours), -1 where nothing is mated.
+        self._neighbour = wp.array(neighbour_table(morph), dtype=wp.int32, device=self.device)
         with wp.ScopedDevice(self.device):
             self.inputs = wp.array(inputs, dtype=wp.float64)
             self.decision = wp.zeros(1, dtype=wp.int32)
@@ -205,6 +215,8 @@ class Episode:
         worlds = self.worlds
         if self._tilt is not None:
             tilt_inputs(self._tilt, worlds.body_q, self.n_worlds, CONNECTOR_INPUTS, self.inputs)
+        if self.sensing.neighbours:  # the outputs of the last tick; a failed module sends nothing
+            neighbour_inputs(cells, self._neighbour, worlds.failed, self.sensing.neighbour_column, self.inputs)
         self._tick(genomes, cells)
         wp.launch(
             _issue_commands,
@@ -485,6 +497,7 @@ class EpisodeEvaluator:
         self.sim = sim_config(sim, self.trial)
         if not isinstance(sensors, Sensing):
             sensors = Sensing.from_dict(sensors, tilt_input=tilt_input)
+        sensors.check(self.morph)
         self.sensing = sensors
         self.tilt_input = sensors.tilt_input
         self.failed = failure_mask(self.morph, failed_modules)
