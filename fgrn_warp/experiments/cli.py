@@ -1,6 +1,6 @@
-"""The `ablate`, `failure` and `migrate` commands (docs/experiments.md, docs/runs.md). `add_parser(subparsers)`
-registers them (`fgrn_warp.cli` lists this module in `COMMANDS`); bad input rises
-as an `FgrnError` naming the folder, module or option (`fgrn_warp.cli.main`: exit 2)."""
+"""The `ablate`, `robustness`, `failure` and `migrate` commands (docs/experiments.md,
+docs/runs.md). `add_parser(subparsers)` registers them (`fgrn_warp.cli` lists this module
+in `COMMANDS`); bad input rises as an `FgrnError` naming the folder, module or option (`fgrn_warp.cli.main`: exit 2)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from fgrn_warp.cli_arguments import add_fgrn_set, add_workers, fgrn_options, generation_arg
+from fgrn_warp.cli_arguments import add_fgrn_set, add_workers, failure_time_arg, fgrn_options, generation_arg
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.experiments.record import ExperimentError
 
@@ -28,6 +28,23 @@ def add_parser(subparsers) -> None:
     add_fgrn_set(p, "every trial (default: the rules each folder evolved under)")
     add_workers(p)
     p.set_defaults(run=cmd_ablate)
+
+    p = subparsers.add_parser(
+        "robustness",
+        help="each run's best with each module failed in the middle of the trial, against intact: a table and a "
+        "heat map in RUN_DIR/report/",
+    )
+    p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+", help="run folders (any robot)")
+    p.add_argument(
+        "--at-s",
+        type=failure_time_arg,
+        default=None,
+        metavar="T",
+        help="the module fails T s after the first decision (default 25)",
+    )
+    p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0 (default: each folder's config)")
+    add_workers(p)
+    p.set_defaults(run=cmd_robustness)
 
     p = subparsers.add_parser(
         "failure", help="Experiment 2 (Table 3, Fig. 7): an arm fails; continue evolution and evolve from scratch"
@@ -128,6 +145,21 @@ def cmd_ablate(args, evaluator_for=None) -> int:
         print_ablation(ablations)
         if out is not None:
             print(f"wrote {out / 'ablation.json'}")
+    return 0
+
+
+def cmd_robustness(args) -> int:
+    from fgrn_warp.experiments.robustness import DEFAULT_AT_S, check_folder, measure_robustness
+    from fgrn_warp.report.robustness import write_robustness
+
+    at_s = DEFAULT_AT_S if args.at_s is None else args.at_s
+    for folder in args.run_dirs:  # every folder checked before any simulation
+        check_folder(folder, at_s)
+    for folder in args.run_dirs:
+        record = measure_robustness(folder, at_s, args.device, args.workers)
+        path = write_robustness(record, folder)
+        print(path.read_text())
+        print(f"wrote {path}, {path.with_suffix('.png').name} and {path.with_suffix('.json').name}")
     return 0
 
 

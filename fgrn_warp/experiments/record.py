@@ -61,6 +61,42 @@ class RunAblation:
         return cls(**{**data, "classification": Classification(**data["classification"])})
 
 
+@dataclass(frozen=True)
+class Robustness:
+    """One run folder's bests, each intact and with each module failed in turn `at_s`
+    seconds into the trial (docs/atron.md §6): `python -m fgrn_warp robustness`'s record,
+    `report/robustness.json` of the folder (format `fgrn-robustness/1`)."""
+
+    folder: str  # the run folder, as given
+    experiment: str
+    robot: str
+    at_s: float
+    modules: tuple[str, ...]  # the robot's, in file order
+    device: str
+    runs: tuple[dict, ...]  # {run, recorded, intact, failed: {module: velocity}, invalid: {"intact"|module: why}}
+
+    FORMAT = "fgrn-robustness/1"
+
+    def retained(self) -> np.ndarray:
+        """(modules, runs): velocity with the module failed over the intact velocity (nan where intact is 0)."""
+        out = np.full((len(self.modules), len(self.runs)), np.nan)
+        for r, run in enumerate(self.runs):
+            if run["intact"] > 0:
+                out[:, r] = [run["failed"][m] / run["intact"] for m in self.modules]
+        return out
+
+    def to_dict(self) -> dict:
+        data = {"format": self.FORMAT} | asdict(self)
+        return data | {"modules": list(self.modules), "runs": [dict(r) for r in self.runs]}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Robustness:
+        if not isinstance(data, dict) or data.get("format") != cls.FORMAT:
+            raise ExperimentError(f"not a {cls.FORMAT} record")
+        values = {f.name: data[f.name] for f in fields(cls)}
+        return cls(**values | {"modules": tuple(values["modules"]), "runs": tuple(values["runs"])})
+
+
 RULE = (
     "loss(m) = max(0, v_intact - v_frozen(m)); shoulder/arm loss = mean loss of the modules of that role; "
     "mainly arms if arm loss > shoulder loss, mainly shoulders if shoulder loss > arm loss, else neither; "
