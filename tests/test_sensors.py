@@ -118,3 +118,49 @@ def test_neighbours_on_a_robot_without_connections_is_refused(tmp_path):
     load_config(config)  # fine without neighbours
     with pytest.raises(ConfigError, match="'sensors.neighbours' is 'output' but robot 'lone' has no connections"):
         load_config(config, ["sensors.neighbours=output"])
+
+
+def _tilt_record(tmp_path, genome):
+    import json
+
+    path = tmp_path / "tilted.json"
+    record = {"kind": "best-of-run", "robot": "snake7", "tilt_input": True, "sensors": {"tilt": "every_step"}}
+    path.write_text(json.dumps(record | {"genome": genome.to_dict()}))
+    return path
+
+
+def test_evaluate_trace_records_what_the_cells_sensed(tmp_path, capsys, warp_cpu):
+    from fgrn_warp.cli import main
+
+    genome = rotate_where(0, +1)  # every module turns: the modules tilt
+    trace = tmp_path / "t.npz"
+    assert (
+        main(
+            ["evaluate", str(_tilt_record(tmp_path, genome)), "--robot", "snake7", "--seconds", "3"]
+            + ["--trace", str(trace)]
+        )
+        == 0
+    )
+    capsys.readouterr()
+    data = np.load(trace)
+    assert data["inputs"].shape == (2, 7, 12)
+    assert list(data["input_names"]) == ["const", *[f"conn{k}" for k in range(8)], "tilt_x", "tilt_y", "tilt_z"]
+    morph = analyse(load_robot("snake7"))
+    np.testing.assert_array_equal(data["inputs"][:, :, :9], [module_inputs(morph, False)] * 2)
+    assert np.abs(data["inputs"][1, :, 9:] - data["inputs"][0, :, 9:]).max() > 1e-3  # measured every step
+    assert ((data["inputs"][..., 9:] >= 0) & (data["inputs"][..., 9:] <= 1)).all()
+
+
+def test_replay_fgrn_runs_the_reference_on_the_recorded_sensor_inputs(tmp_path, warp_cpu):
+    from fgrn_warp.replay.fgrn_picture import trace_cell, write_fgrn_picture
+    from fgrn_warp.replay.record import record, replay_source
+
+    genome = G.random_genome(np.random.default_rng(4), 12)
+    source = replay_source(_tilt_record(tmp_path, genome), seconds=4.5)
+    assert source.sensors == {"tilt": "every_step"}
+    replay = record(source, device="cpu", max_frames=20)
+    assert replay.tick_inputs.shape == (3, 7, 12) and replay.input_names[-1] == "tilt_z"
+    for m in range(7):  # the episode's cells saw these inputs: the reference given them agrees
+        traced = trace_cell(genome, replay.tick_inputs[:, m], 3, options=source.options)
+        np.testing.assert_array_equal(traced.command, replay.commands[:, m])
+    assert write_fgrn_picture(replay, tmp_path / "fgrn.png").stat().st_size > 10_000

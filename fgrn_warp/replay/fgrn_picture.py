@@ -2,8 +2,11 @@
 which genes were active and the regulatory concentrations.
 
 The cells are re-run with the NumPy reference (`fgrn_warp.fgrn.reference.ReferenceCell`),
-driven by each module's own inputs, one tick per decision, exactly as the episode's
-cells were; the commands it gives are checked against the episode's.
+driven by each module's own inputs at each decision as the episode recorded them (the
+sensors' too, docs/model.md §6), one tick per decision, exactly as the episode's cells
+were; the commands it gives are checked against the episode's. Inputs that change
+during the trial (tilt every step, neighbours) are drawn beside the regulatory
+concentrations, as the environmental proteins' concentrations (200 × input).
 """
 
 from __future__ import annotations
@@ -37,8 +40,8 @@ class CellTrace:
 
 
 def trace_cell(genome: Genome, inputs, ticks: int, rasters=None, options=None) -> CellTrace:
-    """Tick a reference cell `ticks` times with constant `inputs` under the FGRN rules
-    `options` (default: the project's).
+    """Tick a reference cell `ticks` times with `inputs`, one vector for every tick or one
+    row per tick (T, n), under the FGRN rules `options` (default: the project's).
 
     ReferenceCell does not report which genes bound, so activity is read off its state:
     a regulatory gene is active when its concentration rose above the decayed value
@@ -53,7 +56,9 @@ def trace_cell(genome: Genome, inputs, ticks: int, rasters=None, options=None) -
     conc = np.zeros((ticks, int(regulatory.sum())))
     output = np.zeros(ticks)
     command = np.zeros(ticks, np.int32)
+    per_tick = np.broadcast_to(np.asarray(inputs, np.float64), (ticks, np.shape(inputs)[-1]))
     for t in range(ticks):
+        inputs = per_tick[t]
         decayed = cell.conc if cell.ticks == 0 else np.maximum(0.8 * cell.conc - 0.2, 0.0)
         probe = copy.copy(cell)
         probe.conc, probe.behaviour = cell.conc.copy(), cell.behaviour.copy()
@@ -91,7 +96,9 @@ def write_fgrn_picture(replay: Replay, path: Path, width: int = WIDTH) -> Path:
     names = replay.module_names
     m = len(names)
     traces = [
-        None if replay.failed[i] else trace_cell(genome, replay.inputs[i], ticks, rasters, replay.source.options)
+        None
+        if replay.failed[i]
+        else trace_cell(genome, replay.tick_inputs[:, i], ticks, rasters, replay.source.options)
         for i in range(m)
     ]
 
@@ -207,14 +214,17 @@ def write_fgrn_picture(replay: Replay, path: Path, width: int = WIDTH) -> Path:
         )
         for k, g in enumerate(reg):
             ax_c.plot(times, tr.regulatory[:, k], lw=1.0, label=f"g{g}")
+        sensed = replay.tick_inputs[:, i]
+        for k in np.flatnonzero(np.ptp(sensed, axis=0) > 0):  # the sensors, as environmental concentrations
+            ax_c.plot(times, MAX_CONC * sensed[:, k], lw=0.8, ls="--", label=replay.input_names[k])
         if not len(reg):
             ax_c.text(0.5, 0.5, "no regulatory genes", ha="center", va="center", transform=ax_c.transAxes, fontsize=7)
         ax_c.set_xlim(times[0] - 0.5 * replay.trial.control_period_s, times[-1] + 0.5 * replay.trial.control_period_s)
         ax_c.set_ylim(-5, MAX_CONC * 1.05)
         ax_c.tick_params(labelsize=6)
-        ax_c.set_title("regulatory concentrations", fontsize=7)
-        if len(reg):
-            ax_c.legend(fontsize=5, ncol=min(4, len(reg)), loc="upper right", frameon=False)
+        ax_c.set_title("regulatory concentrations; dashed: sensors × 200", fontsize=7)
+        if len(reg) or np.ptp(sensed, axis=0).any():
+            ax_c.legend(fontsize=5, ncol=4, loc="upper right", frameon=False)
         if row == module_rows - 1:
             ax_a.set_xlabel("gene activity (dark = active) over time (s)", fontsize=6)
             ax_c.set_xlabel("time (s)", fontsize=6)

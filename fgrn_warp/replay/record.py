@@ -213,6 +213,8 @@ class Replay:
     trial: object  # fgrn_warp.sim.trial.Trial
     failed: np.ndarray  # bool (M,)
     inputs: np.ndarray  # float (M, n_inputs): each module's FGRN inputs at assembly (docs/model.md §6)
+    tick_inputs: np.ndarray  # float (D, M, n_inputs): what each cell sensed at each decision (sensors included)
+    input_names: list[str]  # one per input: const, conn0..7, tilt_x…, heard0…
     velocity: float
     valid: bool
     reason: str | None
@@ -293,6 +295,8 @@ def record(
         trial=trial,
         failed=np.asarray(evaluator.failed, bool).copy(),
         inputs=module_inputs(morph, evaluator.sensing).astype(np.float64),
+        tick_inputs=result.inputs[0],
+        input_names=evaluator.sensing.input_names(),
         velocity=float(result.velocity[0]),
         valid=bool(result.valid[0]),
         reason=result.reasons[0],

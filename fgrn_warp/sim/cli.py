@@ -31,7 +31,11 @@ def add_parser(subparsers) -> None:
         help="give the cells the tilt input (default: the genome file's record, else the sensors.tilt of the "
         "robot's packaged experiment: on for crawlers)",
     )
-    p.add_argument("--trace", metavar="FILE.npz", help="save commands, outputs, COM and hinge angles per decision")
+    p.add_argument(
+        "--trace",
+        metavar="FILE.npz",
+        help="save commands, outputs, the cells' inputs (sensors included), COM and hinge angles per decision",
+    )
     p.add_argument("--json", action="store_true", help="print {velocity, valid, commands} as JSON")
     add_fgrn_set(p)
     p.set_defaults(run=cmd_evaluate)
@@ -77,6 +81,8 @@ def cmd_evaluate(args) -> int:
             modules=np.array(names),
             commands=result.commands[0],
             outputs=result.outputs[0],
+            inputs=result.inputs[0],  # (decisions, modules, inputs): what each cell sensed, docs/model.md §6
+            input_names=np.array(evaluator.sensing.input_names()),
             com=result.com[0],
             hinge=result.hinge[0],
             velocity=result.velocity[0],

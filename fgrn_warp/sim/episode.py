@@ -64,6 +64,7 @@ class EpisodeResult:
     com: np.ndarray  # float32 (W, D + 1, 3): centre of mass at each decision and at the end
     hinge: np.ndarray  # float32 (W, D + 1, M): hinge angles at the same instants
     frames: Frames | None = None  # poses over time, when asked for (Episode.run(frame_every=…))
+    inputs: np.ndarray | None = None  # float64 (W, D, M, n_inputs): what each cell sensed at each decision
 
 
 # ---- kernels -----------------------------------------------------------------------------
@@ -73,6 +74,7 @@ class EpisodeResult:
 def _issue_commands(
     cell_command: wp.array(dtype=wp.int32),
     cell_output: wp.array(dtype=wp.float64),
+    cell_inputs: wp.array2d(dtype=wp.float64),
     failed: wp.array2d(dtype=wp.int32),
     com: wp.array(dtype=wp.vec3),
     hinge: wp.array2d(dtype=wp.float32),
@@ -80,6 +82,7 @@ def _issue_commands(
     commands: wp.array2d(dtype=wp.int32),
     command_log: wp.array3d(dtype=wp.int32),
     output_log: wp.array3d(dtype=wp.float64),
+    input_log: wp.array4d(dtype=wp.float64),
     com_log: wp.array2d(dtype=wp.vec3),
     hinge_log: wp.array3d(dtype=wp.float32),
 ):
@@ -95,6 +98,8 @@ def _issue_commands(
     commands[w, m] = cmd
     command_log[w, d, m] = cmd
     output_log[w, d, m] = cell_output[c]
+    for k in range(cell_inputs.shape[1]):  # what the cell sensed for this tick (docs/model.md §6)
+        input_log[w, d, m, k] = cell_inputs[c, k]
     hinge_log[w, d, m] = hinge[w, m]
     if m == 0:
         com_log[w, d] = com[w]
@@ -190,6 +195,7 @@ class Episode:
             self.decision = wp.zeros(1, dtype=wp.int32)
             self.command_log = wp.zeros((w, d, m), dtype=wp.int32)
             self.output_log = wp.zeros((w, d, m), dtype=wp.float64)
+            self.input_log = wp.zeros((w, d, m, self.sensing.inputs), dtype=wp.float64)
             self.com_log = wp.zeros((w, d + 1), dtype=wp.vec3)
             self.hinge_log = wp.zeros((w, d + 1, m), dtype=wp.float32)
             self.velocity = wp.zeros(w, dtype=wp.float64)
@@ -221,8 +227,16 @@ class Episode:
         wp.launch(
             _issue_commands,
             dim=(self.n_worlds, self.n_modules),
-            inputs=[cells.command, cells.output, worlds.failed, worlds.com(), worlds.hinge_angles, self.decision],
-            outputs=[worlds.commands, self.command_log, self.output_log, self.com_log, self.hinge_log],
+            inputs=[
+                cells.command,
+                cells.output,
+                self.inputs,
+                worlds.failed,
+                worlds.com(),
+                worlds.hinge_angles,
+                self.decision,
+            ],
+            outputs=[worlds.commands, self.command_log, self.output_log, self.input_log, self.com_log, self.hinge_log],
             device=self.device,
         )
         wp.launch(_next_decision, dim=1, inputs=[self.decision], device=self.device)
@@ -361,6 +375,7 @@ class Episode:
             com=self.com_log.numpy()[:n].copy(),
             hinge=self.hinge_log.numpy()[:n].copy(),
             frames=frames,
+            inputs=self.input_log.numpy()[:n].copy(),
         )
 
 
