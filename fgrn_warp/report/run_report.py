@@ -43,7 +43,8 @@ def summary_markdown(record: RunFolderRecord) -> str:
         f"- trial: {config.trial.duration_s:g} s, {config.trial.decisions} decisions every "
         f"{config.trial.control_period_s:g} s"
         f" after {config.trial.settle_s:g} s settling; {_sensing(config.sensors)}"
-        + (f"; failed modules: {', '.join(config.failed_modules)}" if config.failed_modules else ""),
+        + (f"; failed modules: {', '.join(config.failed_modules)}" if config.failed_modules else "")
+        + (f" at {config.failure.at_s:g} s" if config.failure.at_s is not None else ""),
         f"- FGRN rules: {config.fgrn.describe()} (`fgrn.behavioural_ct_check: "
         f"{str(config.fgrn.behavioural_ct_check).lower()}`, `fgrn.command_threshold: "
         f"{config.fgrn.command_threshold:g}`)",
