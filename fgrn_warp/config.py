@@ -24,7 +24,7 @@ from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
 from fgrn_warp.fields import check_fields
 from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
-from fgrn_warp.robot.morphology import TILT_MODES, Sensing, load_robot
+from fgrn_warp.robot.morphology import TILT_MODES, Sensing, analyse, load_robot
 from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.trial import Trial, decisions_for
 
@@ -69,6 +69,14 @@ class GenomeSettings:
 # What the cells sense besides their connectors (docs/model.md §6): the `sensors`
 # section, `tilt: off | initial | every_step` and `tilt_axes`, the robot's `Sensing`.
 SensorSettings = Sensing
+
+
+@dataclass(frozen=True)
+class FailureSettings:
+    """When the failed modules fail (docs/atron.md §6): `at_s` seconds after the first
+    decision, in the middle of the trial; None (the default), from the start."""
+
+    at_s: float | None = field(default=None, metadata={"ge": 0})
 
 
 @dataclass(frozen=True)
@@ -131,6 +139,7 @@ class _ConfigFile:
     runs: int = field(default=10, metadata={"ge": 1})
     device: str | None = None
     failed_modules: tuple[str, ...] = field(default=(), metadata={"check": _module_names})
+    failure: dict | None = None
     ga: dict | None = None
     genome: dict | None = None
     sensors: dict | None = None
@@ -148,7 +157,8 @@ class ExperimentConfig:
     seed: int = 1
     runs: int = 10  # independent runs, evaluated together
     device: str | None = None  # Warp device; None = the default device
-    failed_modules: tuple[str, ...] = ()  # modules disabled for the whole run (docs/atron.md §6)
+    failed_modules: tuple[str, ...] = ()  # modules disabled in every trial (docs/atron.md §6)
+    failure: FailureSettings = field(default_factory=FailureSettings)  # when they fail: from the start, or at_s
     ga: GAParams = field(default_factory=GAParams)
     genome: GenomeSettings = field(default_factory=GenomeSettings)
     sensors: SensorSettings = field(default_factory=SensorSettings)
@@ -169,6 +179,7 @@ class ExperimentConfig:
             "runs": self.runs,
             "device": self.device,
             "failed_modules": list(self.failed_modules),
+            **({} if self.failure.at_s is None else {"failure": asdict(self.failure)}),
             "ga": asdict(self.ga),
             "genome": asdict(self.genome),
             "sensors": self.sensors.to_dict(),
@@ -186,6 +197,7 @@ class ExperimentConfig:
         simulation = top.simulation or {}
         trial = Trial.from_dict(top.trial, source)
         _check_simulation(simulation, trial, source, top.device)
+        failure = _failure(top.failure, trial, top.failed_modules, source)
         ga = _section(GAParams, top.ga, source, "ga")
         genome = _section(GenomeSettings, top.genome, source, "genome")
         sensors = _sensors(top.sensors, top.genome, genome, source)
@@ -203,6 +215,7 @@ class ExperimentConfig:
             runs=top.runs,
             device=top.device,
             failed_modules=top.failed_modules,
+            failure=failure,
             ga=ga,
             genome=genome,
             sensors=sensors,
@@ -218,6 +231,24 @@ class ExperimentConfig:
 def _section(cls, data, source: str, name: str):
     """A frozen dataclass from a mapping, checked by its fields (fgrn_warp.fields)."""
     return cls(**check_fields(cls, data, source, section=name, error=ConfigError))
+
+
+def _failure(data, trial: Trial, failed: list, source: str) -> FailureSettings:
+    """The `failure` section: a time inside the trial, for the modules `failed_modules` names."""
+    failure = _section(FailureSettings, data, source, "failure")
+    if failure.at_s is None:
+        return failure
+    if not failure.at_s < trial.duration_s:
+        raise ConfigError(
+            f"{source}: field 'failure.at_s' is {failure.at_s:g} s, outside the trial: it must be ≥ 0 and less than "
+            f"trial.duration_s ({trial.duration_s:g} s)"
+        )
+    if not failed:
+        raise ConfigError(
+            f"{source}: field 'failure.at_s' is set but field 'failed_modules' is empty; name the modules that fail "
+            "at that time (failed_modules: [...])"
+        )
+    return failure
 
 
 def _sensors(data, genome_data, genome: GenomeSettings, source: str) -> SensorSettings:
@@ -369,6 +400,7 @@ def check_robot(config: ExperimentConfig) -> None:
         robot = load_robot(config.robot)
     except ConfigError as exc:  # the robot's own error, after the config that names it
         raise ConfigError(f"{config.source}: field 'robot': {exc}") from exc
+    config.sensors.check(analyse(robot), config.source)
     names = [m.name for m in robot.modules]
     unknown = [m for m in config.failed_modules if m not in names]
     if unknown:

@@ -99,6 +99,7 @@ class BestOfRun:
     # The `sensors` section where `tilt_input` does not say it all (docs/model.md §6);
     # None: `tilt_input` does (every file written before the section grew).
     sensors: dict | None = None
+    failure_at_s: float | None = None  # the failed modules failed then (None: from the start)
 
     KIND = "best-of-run"
 
@@ -110,6 +111,8 @@ class BestOfRun:
         data |= {"trial": dict(self.trial), "tilt_input": self.tilt_input, "failed_modules": list(self.failed_modules)}
         if self.sensors is not None:
             data["sensors"] = dict(self.sensors)
+        if self.failure_at_s is not None:
+            data["failure_at_s"] = self.failure_at_s
         return data | {"fgrn": self.fgrn.to_dict(), "genome": self.genome.to_dict()}
 
     def write(self, path: Path) -> None:
@@ -151,6 +154,7 @@ class _BestFile:
     tilt_input: bool = False
     failed_modules: tuple[str, ...] = ()
     sensors: dict | None = None  # none: `tilt_input` says it all (docs/model.md §6)
+    failure_at_s: float | None = None  # none: the failed modules failed from the start
     fgrn: dict | None = None  # none: the first rules (`options_of_record`)
     genome: Any  # read by Genome.from_dict
 

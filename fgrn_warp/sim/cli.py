@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.cli_arguments import add_fgrn_set, optional_bool, seconds_arg
+from fgrn_warp.cli_arguments import add_failure_time, add_fgrn_set, optional_bool, seconds_arg
 from fgrn_warp.errors import ConfigError
 
 COMMAND_NAMES = {1: "R", -1: "L", 0: "."}
@@ -22,6 +22,7 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("--robot", required=True, help="a packaged robot (e.g. quadruped) or the path of a robot .yaml file")
     p.add_argument("--failed", nargs="+", default=[], metavar="MODULE", help="modules that fail (docs/atron.md §6)")
+    add_failure_time(p)
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
     p.add_argument("--seconds", type=seconds_arg, default=50.0, help="trial length after settling (default 50)")
     p.add_argument(
@@ -31,7 +32,11 @@ def add_parser(subparsers) -> None:
         help="give the cells the tilt input (default: the genome file's record, else the sensors.tilt of the "
         "robot's packaged experiment: on for crawlers)",
     )
-    p.add_argument("--trace", metavar="FILE.npz", help="save commands, outputs, COM and hinge angles per decision")
+    p.add_argument(
+        "--trace",
+        metavar="FILE.npz",
+        help="save commands, outputs, the cells' inputs (sensors included), COM and hinge angles per decision",
+    )
     p.add_argument("--json", action="store_true", help="print {velocity, valid, commands} as JSON")
     add_fgrn_set(p)
     p.set_defaults(run=cmd_evaluate)
@@ -46,6 +51,8 @@ def cmd_evaluate(args) -> int:
 
     genome, record = load_genome_record(args.genome)
     options = fgrn_options(args.fgrn_set, recorded_options(record, args.genome))
+    if args.failed_at_s is not None and not args.failed:
+        raise ConfigError("--failed-at-s needs --failed MODULE…: the modules that fail at that time")
     trace = Path(args.trace) if args.trace else None
     if trace and not trace.parent.is_dir():
         raise ConfigError(f"--trace {trace}: folder {trace.parent} does not exist")
@@ -64,6 +71,7 @@ def cmd_evaluate(args) -> int:
         sensors=sensors,
         failed_modules=args.failed,
         options=options,
+        failure_at_s=args.failed_at_s,
     )
     result = evaluator.run([genome])
     names = evaluator.morph.module_names
@@ -74,6 +82,8 @@ def cmd_evaluate(args) -> int:
             modules=np.array(names),
             commands=result.commands[0],
             outputs=result.outputs[0],
+            inputs=result.inputs[0],  # (decisions, modules, inputs): what each cell sensed, docs/model.md §6
+            input_names=np.array(evaluator.sensing.input_names()),
             com=result.com[0],
             hinge=result.hinge[0],
             velocity=result.velocity[0],
@@ -94,7 +104,9 @@ def cmd_evaluate(args) -> int:
         return 0
     print(
         f"robot {evaluator.morph.spec.name}, {len(genome)} genes, device {evaluator.device_name}, "
-        f"FGRN rules: {options.describe()}" + (f", failed: {', '.join(args.failed)}" if args.failed else "")
+        f"FGRN rules: {options.describe()}"
+        + (f", failed: {', '.join(args.failed)}" if args.failed else "")
+        + (f" at {args.failed_at_s:g} s" if args.failed_at_s is not None else "")
     )
     width = max(len(n) for n in names)
     print(f"{'decision':>{width}}  " + "".join(str(d % 10) for d in range(result.commands.shape[1])))

@@ -29,10 +29,18 @@ import warp as wp
 from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import EvaluationResult, EvaluatorSpec
 from fgrn_warp.fgrn.genome import Genome
-from fgrn_warp.fgrn.kernels import load_genomes, put_genomes, tick
+from fgrn_warp.fgrn.kernels import load_genomes, neighbour_inputs, put_genomes, tick
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.fgrn.types import CellState, GenomeBatch
-from fgrn_warp.robot.morphology import CONNECTOR_INPUTS, Morphology, Sensing, analyse, load_robot, module_inputs
+from fgrn_warp.robot.morphology import (
+    CONNECTOR_INPUTS,
+    Morphology,
+    Sensing,
+    analyse,
+    load_robot,
+    module_inputs,
+    neighbour_table,
+)
 from fgrn_warp.sim.backends import WORLDS, robot_worlds
 from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.physics import InvalidReason, RobotWorlds
@@ -52,6 +60,7 @@ class EpisodeResult:
     com: np.ndarray  # float32 (W, D + 1, 3): centre of mass at each decision and at the end
     hinge: np.ndarray  # float32 (W, D + 1, M): hinge angles at the same instants
     frames: Frames | None = None  # poses over time, when asked for (Episode.run(frame_every=…))
+    inputs: np.ndarray | None = None  # float64 (W, D, M, n_inputs): what each cell sensed at each decision
 
 
 # ---- kernels -----------------------------------------------------------------------------
@@ -61,6 +70,7 @@ class EpisodeResult:
 def _issue_commands(
     cell_command: wp.array(dtype=wp.int32),
     cell_output: wp.array(dtype=wp.float64),
+    cell_inputs: wp.array2d(dtype=wp.float64),
     failed: wp.array2d(dtype=wp.int32),
     com: wp.array(dtype=wp.vec3),
     hinge: wp.array2d(dtype=wp.float32),
@@ -68,6 +78,7 @@ def _issue_commands(
     commands: wp.array2d(dtype=wp.int32),
     command_log: wp.array3d(dtype=wp.int32),
     output_log: wp.array3d(dtype=wp.float64),
+    input_log: wp.array4d(dtype=wp.float64),
     com_log: wp.array2d(dtype=wp.vec3),
     hinge_log: wp.array3d(dtype=wp.float32),
 ):
@@ -83,6 +94,8 @@ def _issue_commands(
     commands[w, m] = cmd
     command_log[w, d, m] = cmd
     output_log[w, d, m] = cell_output[c]
+    for k in range(cell_inputs.shape[1]):  # what the cell sensed for this tick (docs/model.md §6)
+        input_log[w, d, m, k] = cell_inputs[c, k]
     hinge_log[w, d, m] = hinge[w, m]
     if m == 0:
         com_log[w, d] = com[w]
@@ -147,6 +160,7 @@ class Episode:
         stream=None,
         threads: int | None = None,
         sensing: Sensing | None = None,
+        failure_at_s: float | None = None,
     ):
         self.morph = morph
         # What the cells sense (docs/model.md §6); `tilt_input` is the old switch.
@@ -160,17 +174,24 @@ class Episode:
         self.device = wp.get_device(device)
         self.worlds = robot_worlds(morph, self.n_worlds, self.sim, self.trial, device=self.device, threads=threads)
         self.steps: TrialSteps = self.worlds.steps
+        # The failed modules fail `failure_at_s` into the trial (None: from the start), docs/atron.md §6.
+        self.failure_at_s = None if failure_at_s is None else check_failure_time(failure_at_s, self.trial)
+        if self.failure_at_s is not None:
+            self.worlds.schedule_failure(self.steps.settle + round(self.failure_at_s / self.steps.dt))
         w, m, d = self.n_worlds, self.n_modules, self.trial.decisions
         inputs = np.tile(module_inputs(morph, self.sensing).astype(np.float64), (w, 1))
         self._tilt = None  # the tilt sensors measured before every tick (sensors.tilt: every_step)
         if self.sensing.every_step:
             assembled = self.worlds.body_q.numpy().reshape(w, self.worlds.bodies_per_world, 7)[0]
             self._tilt = TiltFrames.of(morph, self.worlds.layout, assembled, self.sensing, self.device)
+        # Who each connector hears (sensors.neighbours), -1 where nothing is mated.
+        self._neighbour = wp.array(neighbour_table(morph), dtype=wp.int32, device=self.device)
         with wp.ScopedDevice(self.device):
             self.inputs = wp.array(inputs, dtype=wp.float64)
             self.decision = wp.zeros(1, dtype=wp.int32)
             self.command_log = wp.zeros((w, d, m), dtype=wp.int32)
             self.output_log = wp.zeros((w, d, m), dtype=wp.float64)
+            self.input_log = wp.zeros((w, d, m, self.sensing.inputs), dtype=wp.float64)
             self.com_log = wp.zeros((w, d + 1), dtype=wp.vec3)
             self.hinge_log = wp.zeros((w, d + 1, m), dtype=wp.float32)
             self.velocity = wp.zeros(w, dtype=wp.float64)
@@ -196,12 +217,22 @@ class Episode:
         worlds = self.worlds
         if self._tilt is not None:
             tilt_inputs(self._tilt, worlds.body_q, self.n_worlds, CONNECTOR_INPUTS, self.inputs)
+        if self.sensing.neighbours:  # the outputs of the last tick; a failed module sends nothing
+            neighbour_inputs(cells, self._neighbour, worlds.failed, self.sensing.neighbour_column, self.inputs)
         self._tick(genomes, cells)
         wp.launch(
             _issue_commands,
             dim=(self.n_worlds, self.n_modules),
-            inputs=[cells.command, cells.output, worlds.failed, worlds.com(), worlds.hinge_angles, self.decision],
-            outputs=[worlds.commands, self.command_log, self.output_log, self.com_log, self.hinge_log],
+            inputs=[
+                cells.command,
+                cells.output,
+                self.inputs,
+                worlds.failed,
+                worlds.com(),
+                worlds.hinge_angles,
+                self.decision,
+            ],
+            outputs=[worlds.commands, self.command_log, self.output_log, self.input_log, self.com_log, self.hinge_log],
             device=self.device,
         )
         wp.launch(_next_decision, dim=1, inputs=[self.decision], device=self.device)
@@ -316,7 +347,11 @@ class Episode:
         if failed is not None:
             mask[:n] = np.broadcast_to(np.asarray(failed, dtype=bool), (n, self.n_modules))
         self._loaded = self._load(padded, padded_options)
-        self.worlds.set_failed(mask)
+        if self.failure_at_s is None:
+            self.worlds.set_failed(mask)
+        else:  # they fail in the middle of the trial (the worlds' timed failure)
+            self.worlds.set_failed(np.zeros_like(mask))
+            self.worlds.set_failing(mask)
         self.worlds.reset()
         self.decision.zero_()
         return n
@@ -336,6 +371,7 @@ class Episode:
             com=self.com_log.numpy()[:n].copy(),
             hinge=self.hinge_log.numpy()[:n].copy(),
             frames=frames,
+            inputs=self.input_log.numpy()[:n].copy(),
         )
 
 
@@ -425,6 +461,16 @@ def failure_mask(morph: Morphology, failed_modules, source: str = "failed module
     return mask
 
 
+def check_failure_time(at_s: float, trial: Trial, source: str = "failure") -> float:
+    """A failure time in seconds after the first decision: inside the trial, [0, duration)."""
+    if isinstance(at_s, bool) or not isinstance(at_s, (int, float)) or not 0 <= at_s < trial.duration_s:
+        raise ConfigError(
+            f"{source}: field 'failure.at_s' must be a time inside the trial, 0 ≤ at_s < {trial.duration_s:g} s "
+            f"(trial.duration_s), got {at_s!r}"
+        )
+    return float(at_s)
+
+
 def sim_config(sim: dict | None, trial: Trial, source: str = "simulation") -> SimConfig:
     """The simulation section of a config read against its trial: the timing it may
     state under its old names must agree with the trial's (`SimConfig.from_dict`)."""
@@ -448,9 +494,12 @@ class EpisodeEvaluator:
         options: FgrnOptions | None = None,
         threads: int | None = None,
         sensors: dict | Sensing | None = None,
+        failure_at_s: float | None = None,
     ):
         """`sensors`: the `sensors` section (docs/model.md §6), a mapping or a `Sensing`;
-        None: the old switch `tilt_input`."""
+        None: the old switch `tilt_input`. `failure_at_s`: the failed modules (the
+        default mask and any given to `evaluate`) fail that many seconds after the first
+        decision instead of from the start (docs/atron.md §6)."""
         from fgrn_warp.devices import device_description, init_warp
 
         self.options = FgrnOptions() if options is None else options
@@ -459,9 +508,11 @@ class EpisodeEvaluator:
         self.sim = sim_config(sim, self.trial)
         if not isinstance(sensors, Sensing):
             sensors = Sensing.from_dict(sensors, tilt_input=tilt_input)
+        sensors.check(self.morph)
         self.sensing = sensors
         self.tilt_input = sensors.tilt_input
         self.failed = failure_mask(self.morph, failed_modules)
+        self.failure_at_s = None if failure_at_s is None else check_failure_time(failure_at_s, self.trial)
         self.device = init_warp(device)
         self.sim.backend.check_device(self.device)
         self.threads = threads  # of a threaded backend (None: this machine's cores)
@@ -498,6 +549,7 @@ class EpisodeEvaluator:
                 stream=self.stream,
                 threads=self.threads,
                 sensing=self.sensing,
+                failure_at_s=self.failure_at_s,
             )
         return self._episodes[n_worlds]
 
@@ -526,6 +578,7 @@ class EpisodeEvaluator:
             options=None if spec.options is None else FgrnOptions(**spec.options),
             threads=spec.threads,
             sensors=None if spec.sensors is None else dict(spec.sensors),
+            failure_at_s=spec.failure_at_s,
         )
 
     def evaluate(self, genomes: list[Genome], failed=None, options=None) -> EvaluationResult:
