@@ -276,3 +276,28 @@ def test_cells_that_hear_their_neighbours_get_one_input_per_connector():
     assert not load_experiment("snake7", ["sensors.neighbours=off"]).sensors.neighbours
     with pytest.raises(ConfigError, match="'sensors.neighbours' must be one of 'off', 'output', got 'all'"):
         load_experiment("snake7", ["sensors.neighbours=all"])
+
+
+@pytest.mark.parametrize(
+    "name, robot, sensing, genes",
+    [
+        ("snake7_tilt", "snake7", ("every_step", ("x", "y", "z"), False), 12),
+        ("snake7_tilt_z", "snake7", ("every_step", ("z",), False), 10),
+        ("quadruped_tilt", "quadruped", ("every_step", ("x", "y", "z"), False), 12),
+        ("crawler_neighbours", "crawler", ("initial", ("z",), True), 18),
+    ],
+)
+def test_each_sensing_experiment_is_its_blind_robot_but_for_the_sensors(name, robot, sensing, genes):
+    """Issue 36's experiments are compared with the same robot blind: the same GA, trial,
+    rules and physics; only the inputs (and so the environmental genes) differ."""
+    config, blind = load_experiment(name), load_experiment(robot)
+    assert config.name == name and config.robot == robot
+    assert (config.sensors.tilt, config.sensors.tilt_axes, config.sensors.neighbours) == sensing
+    assert config.genome.environmental_genes == genes == config.sensors.inputs
+    assert (config.ga, config.trial, config.fgrn, config.simulation) == (
+        blind.ga,
+        blind.trial,
+        blind.fgrn,
+        blind.simulation,
+    )
+    assert (config.seed, config.runs, config.failed_modules) == (blind.seed, blind.runs, blind.failed_modules)
