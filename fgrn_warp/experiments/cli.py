@@ -1,4 +1,4 @@
-"""The `ablate`, `robustness`, `failure` and `migrate` commands (docs/experiments.md,
+"""The `ablate`, `robustness`, `sensor-map`, `failure` and `migrate` commands (docs/experiments.md,
 docs/runs.md). `add_parser(subparsers)` registers them (`fgrn_warp.cli` lists this module
 in `COMMANDS`); bad input rises as an `FgrnError` naming the folder, module or option (`fgrn_warp.cli.main`: exit 2)."""
 
@@ -45,6 +45,15 @@ def add_parser(subparsers) -> None:
     p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0 (default: each folder's config)")
     add_workers(p)
     p.set_defaults(run=cmd_robustness)
+
+    p = subparsers.add_parser(
+        "sensor-map",
+        help="how well each run's best output follows each tilt input, linearly, from a recorded trace: a table in "
+        "RUN_DIR/report/",
+    )
+    p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+", help="run folders with sensors.tilt: every_step")
+    p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0 (default: each folder's config)")
+    p.set_defaults(run=cmd_sensor_map)
 
     p = subparsers.add_parser(
         "failure", help="Experiment 2 (Table 3, Fig. 7): an arm fails; continue evolution and evolve from scratch"
@@ -160,6 +169,19 @@ def cmd_robustness(args) -> int:
         path = write_robustness(record, folder)
         print(path.read_text())
         print(f"wrote {path}, {path.with_suffix('.png').name} and {path.with_suffix('.json').name}")
+    return 0
+
+
+def cmd_sensor_map(args) -> int:
+    from fgrn_warp.experiments.sensor_map import check_folder, measure_sensor_map
+    from fgrn_warp.report.sensor_map import write_sensor_map
+
+    for folder in args.run_dirs:  # every folder checked before any simulation
+        check_folder(folder)
+    for folder in args.run_dirs:
+        path = write_sensor_map(measure_sensor_map(folder, args.device), folder)
+        print(path.read_text())
+        print(f"wrote {path} and {path.with_suffix('.json').name}")
     return 0
 
 

@@ -93,6 +93,37 @@ class Robustness:
         return cls(**values | {"modules": tuple(values["modules"]), "runs": tuple(values["runs"])})
 
 
+@dataclass(frozen=True)
+class SensorMap:
+    """How well each run's best output follows its tilt inputs, linearly
+    (`fgrn_warp.experiments.sensor_map`): `python -m fgrn_warp sensor-map`'s record,
+    `report/sensor_map.json` of the folder (format `fgrn-sensor-map/1`)."""
+
+    folder: str  # the run folder's name: no path in a record
+    experiment: str
+    robot: str
+    axes: tuple[str, ...]  # the tilt axes sensed, in input order
+    modules: tuple[str, ...]
+    threshold: float  # a run follows one sensor when its mean best single-axis R² is at least this
+    device: str
+    # {run, recorded, velocity, moving, mean_best_r2, mean_r2_all, axis, follows_one_sensor,
+    #  modules: {module: None (still) | {r2: {axis: R²}, r2_all, best_axis, best_r2}}}
+    runs: tuple[dict, ...]
+
+    FORMAT = "fgrn-sensor-map/1"
+
+    def to_dict(self) -> dict:
+        data = {"format": self.FORMAT} | asdict(self)
+        return data | {"axes": list(self.axes), "modules": list(self.modules), "runs": [dict(r) for r in self.runs]}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> SensorMap:
+        if not isinstance(data, dict) or data.get("format") != cls.FORMAT:
+            raise RunFolderError(f"not a {cls.FORMAT} record")
+        values = {f.name: data[f.name] for f in fields(cls)}
+        return cls(**values | {k: tuple(values[k]) for k in ("axes", "modules", "runs")})
+
+
 RULE = (
     "loss(m) = max(0, v_intact - v_frozen(m)); shoulder/arm loss = mean loss of the modules of that role; "
     "mainly arms if arm loss > shoulder loss, mainly shoulders if shoulder loss > arm loss, else neither; "
