@@ -46,7 +46,7 @@ VERSION_STACK = (
 
 def version_text() -> str:
     """`fgrn_warp 0.1.0, Warp 1.19.0, …`: the versions the manifest of a run records (one source)."""
-    from fgrn_warp.evo.run_folder import package_versions
+    from fgrn_warp.provenance import package_versions
 
     versions = package_versions()
     return ", ".join(f"{name} {versions[dist] or 'not installed'}" for name, dist in VERSION_STACK)

@@ -59,3 +59,13 @@ def make_evaluator(source, workers=None, device: str | None = None):
             spec, address, device_name=local.device_name, backend_name=local.backend_name, local=local
         )
     return W.PoolEvaluator(spec, chosen, device_name=local.device_name, backend_name=local.backend_name, local=local)
+
+
+def record_trials(spec: EvaluatorSpec, genomes):
+    """The whole record of one batch of `genomes` in this process
+    (`fgrn_warp.sim.episode.EpisodeResult`: commands, outputs, what each cell sensed,
+    COM and hinge angles per decision), for analyses that read the traces."""
+    from fgrn_warp.sim.episode import EpisodeEvaluator
+
+    evaluator = EpisodeEvaluator.from_spec(spec)
+    return evaluator.run(list(genomes)), str(evaluator.device_name)

@@ -16,7 +16,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "fgrn_warp"
 # names; a part may always import itself). Command-line modules (`cli`, `*.cli`,
 # `cli_arguments`, `__main__`) compose everything and may import anything; no other
 # module may import them.
-BASE = ("fgrn_warp.errors", "fgrn_warp.fields", "fgrn_warp.files", "fgrn_warp.devices")
+BASE = ("fgrn_warp.errors", "fgrn_warp.fields", "fgrn_warp.files", "fgrn_warp.devices", "fgrn_warp.provenance")
 RECORD_EVALUATION = (
     "fgrn_warp.evaluation",
     "fgrn_warp.evaluators",
@@ -30,6 +30,7 @@ ALLOWED = {
     "fgrn_warp.fields": ("fgrn_warp.errors",),
     "fgrn_warp.files": ("fgrn_warp.errors",),
     "fgrn_warp.devices": ("fgrn_warp.errors",),
+    "fgrn_warp.provenance": (),
     "fgrn_warp.evaluation": BASE,
     "fgrn_warp.fgrn": BASE,
     "fgrn_warp.robot": BASE,

@@ -16,8 +16,8 @@ from fgrn_warp import files
 from fgrn_warp.champions import ROBOTS, champion_path
 from fgrn_warp.cli import main
 from fgrn_warp.config import available_experiments, experiment_path
-from fgrn_warp.evo.run_folder import package_versions
 from fgrn_warp.fgrn.genome import load_genome_record
+from fgrn_warp.provenance import package_versions
 from fgrn_warp.robot.morphology import available_robots, resolve_robot_path
 
 ROOT = Path(__file__).resolve().parents[1]  # the checkout (the tests run from a clone)
@@ -33,9 +33,12 @@ def test_packaged_files_are_the_top_level_assets_found_through_importlib_resourc
     assert available_experiments() == [
         "crawler",
         "crawler_both_arms_down",
+        "crawler_neighbours",
         "quadruped",
+        "quadruped_tilt",
         "snake7",
         "snake7_tilt",
+        "snake7_tilt_z",
         "two_wheeler",
     ]
     assert ROBOTS == tuple(files.asset_names("champions")) == ("crawler", "quadruped", "two_wheeler")
@@ -76,7 +79,8 @@ def test_a_packaged_name_is_no_path_and_a_path_beats_a_name(tmp_path, monkeypatc
         ),
         (
             ["evolve", "hexapod", "--quiet"],
-            "packaged experiments: crawler, crawler_both_arms_down, quadruped, snake7, snake7_tilt, two_wheeler",
+            "packaged experiments: crawler, crawler_both_arms_down, crawler_neighbours, quadruped, quadruped_tilt, snake7, "
+            "snake7_tilt, snake7_tilt_z, two_wheeler",
         ),
         (["evaluate", "hexapod", "--robot", "two_wheeler"], "packaged champions: crawler, quadruped, two_wheeler"),
         (["replay", "hexapod"], "packaged champions: crawler, quadruped, two_wheeler"),

@@ -26,8 +26,9 @@ from fgrn_warp.champions.regression import (
     world_spread,
 )
 from fgrn_warp.errors import ConfigError
-from fgrn_warp.evo.run_folder import MANIFEST, BestOfRun, best_paths, package_versions, read_config, read_json
+from fgrn_warp.evo.run_folder import MANIFEST, BestOfRun, best_paths, read_config, read_json
 from fgrn_warp.fgrn.options import FgrnOptions
+from fgrn_warp.provenance import package_versions
 from fgrn_warp.sim.config import SimConfig
 
 # ---- the candidates -------------------------------------------------------------------------

@@ -23,6 +23,7 @@ from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.ga import GenerationStats
 from fgrn_warp.evo.state import EvolutionState, accept, new_state, propose, run_seed_sequence
 from fgrn_warp.fgrn.genome import Genome
+from fgrn_warp.provenance import provenance
 
 __all__ = ["Evolution", "load_evolution", "resume_evolution", "run_seed_sequence", "start_evolution"]
 
@@ -76,7 +77,7 @@ def start_evolution(
         source = os.path.relpath(Path(config.continue_from.run_folder).resolve(), folder.resolve())
         config = replace(config, continue_from=replace(config.continue_from, run_folder=source))
     session = rf.session_record(evaluator.device_name, 0, argv, folder)
-    state = new_state(config, initial, rf.portable(config.source, folder), rf.provenance(), (session,))
+    state = new_state(config, initial, rf.portable(config.source, folder), provenance(), (session,))
     state.write(folder)
     return Evolution(folder, state, evaluator)
 

@@ -22,11 +22,10 @@ import math
 import os
 import platform
 import re
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
-from importlib import metadata, resources
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +37,7 @@ from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
 from fgrn_warp.fields import check_fields
 from fgrn_warp.files import asset_dir
+from fgrn_warp.provenance import package_versions
 
 RUN_FORMAT = "fgrn-run/1"  # of manifest.json and best.json (the state has its own: fgrn_warp.evo.state)
 CONFIG = "config.yaml"
@@ -48,7 +48,6 @@ FIGURE = "fig7.png"
 SUMMARY = "summary.md"
 REEVALUATED = "reevaluated.json"  # written by `reevaluate`, not by evolution
 REEVALUATION_FORMAT = "fgrn-reevaluation/1"
-PACKAGES = ("fgrn_warp", "numpy", "warp-lang", "newton", "mujoco", "mujoco-warp", "pyyaml", "matplotlib", "rich")
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -300,45 +299,6 @@ def portable(text: str, folder: Path) -> str:
         return inside or os.path.relpath(path, Path(folder).resolve())
 
     return ABSOLUTE_PATH.sub(relative, text)
-
-
-def package_versions() -> dict[str, str | None]:
-    """Python's version and each of PACKAGES' (None where one is not installed): what the
-    manifest records and `fgrn-warp --version` prints. fgrn_warp's is the imported code's."""
-    import fgrn_warp
-
-    versions = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            versions[name] = fgrn_warp.__version__ if name == "fgrn_warp" else metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
-    return versions
-
-
-def provenance() -> dict:
-    """What the manifest records of the code and machine that made a run folder."""
-    return {"packages": package_versions(), "git": git_commit(), "platform": platform.platform()}
-
-
-def git_commit() -> dict:
-    """The commit of the fgrn_warp checkout and whether it had uncommitted changes; none
-    for a package installed from a wheel (its folder is no checkout's top-level package)."""
-    package = Path(str(resources.files("fgrn_warp"))).resolve()  # in a checkout or in site-packages
-
-    def git(*args):
-        return subprocess.run(["git", *args], cwd=package, capture_output=True, text=True, timeout=10)
-
-    try:
-        queries = ("rev-parse --show-toplevel", "rev-parse HEAD", "status --porcelain --untracked-files=no")
-        top, commit, status = (git(*query.split()) for query in queries)
-    except (OSError, subprocess.TimeoutExpired):
-        commit = None
-    if commit is None or commit.returncode != 0 or Path(top.stdout.strip()).resolve() != package.parent:
-        # A copy of the tree without .git (the GPU machine): the commit it was copied from, if given;
-        # an installed wheel inside some other repository (a venv in a checkout) is not that repository's.
-        return {"commit": os.environ.get("FGRN_WARP_GIT_COMMIT"), "dirty": None}
-    return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip())}
 
 
 def session_record(device_name: str, start_generation: int, argv: list[str] | None, folder: Path) -> dict:

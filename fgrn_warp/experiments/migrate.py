@@ -26,6 +26,7 @@ from fgrn_warp.evo.evolution import source_populations
 from fgrn_warp.evo.state import STATE_FORMAT, EvolutionState, new_state
 from fgrn_warp.experiments.record import FORMAT, OLD_FORMAT, STATE, Experiment2, check_record, moved_paths
 from fgrn_warp.fgrn.genome import Genome
+from fgrn_warp.provenance import provenance as current_provenance
 
 INITIAL_POPULATION = "initial_population.json"  # generation 0 of a continuation, before the state held it
 HEADER = re.compile(r"# Resolved from (.*?); this file is what the run used\.")
@@ -109,7 +110,7 @@ def _plan_run_folder(folder: Path):
             {**config.to_dict(), "continue_from": {**config.continue_from.to_dict(), "run_folder": source}},
             source=config.source,
         )
-    provenance = {k: manifest[k] for k in ("packages", "git", "platform") if k in manifest} or rf.provenance()
+    provenance = {k: manifest[k] for k in ("packages", "git", "platform") if k in manifest} or current_provenance()
     if old is None:  # stopped before generation 0 was done: the state it began with
         initial = None if config.continue_from is None else _initial_populations(folder, config)
         state = new_state(config, initial, resolved_from, provenance, tuple(sessions))

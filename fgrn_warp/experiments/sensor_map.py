@@ -20,8 +20,10 @@ import numpy as np
 
 from fgrn_warp.errors import ConfigError, RunFolderError
 from fgrn_warp.evaluation import EvaluatorSpec
+from fgrn_warp.evaluators import record_trials
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.experiments.record import SensorMap
+from fgrn_warp.robot.morphology import load_robot
 
 FOLLOWS_R2 = 0.8
 
@@ -108,13 +110,10 @@ def sensor_map_of(outputs: np.ndarray, inputs: np.ndarray, names: list[str], mod
 def measure_sensor_map(folder: str | Path, device=None) -> SensorMap:
     """The record of one run folder (`check_folder` first, so bad input stops before
     any simulation): every run's best traced in one batch under the folder's settings."""
-    from fgrn_warp.sim.episode import EpisodeEvaluator
-
     config, bests = check_folder(folder)
-    evaluator = EpisodeEvaluator.from_spec(EvaluatorSpec.of_config(config, device=device))
-    result = evaluator.run([best.genome for best in bests])
-    modules = tuple(evaluator.morph.module_names)
-    runs = sensor_map_of(result.outputs, result.inputs, evaluator.sensing.input_names(), modules)
+    result, device_name = record_trials(EvaluatorSpec.of_config(config, device=device), [b.genome for b in bests])
+    modules = tuple(m.name for m in load_robot(config.robot).modules)
+    runs = sensor_map_of(result.outputs, result.inputs, config.sensors.input_names(), modules)
     for entry, best in zip(runs, bests):
         entry["recorded"] = best.velocity
     for entry, v in zip(runs, result.velocity.tolist()):
@@ -126,6 +125,6 @@ def measure_sensor_map(folder: str | Path, device=None) -> SensorMap:
         axes=tuple(config.sensors.tilt_axes),
         modules=modules,
         threshold=FOLLOWS_R2,
-        device=str(evaluator.device_name),
+        device=device_name,
         runs=tuple(runs),
     )
