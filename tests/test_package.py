@@ -79,8 +79,8 @@ def test_a_packaged_name_is_no_path_and_a_path_beats_a_name(tmp_path, monkeypatc
         ),
         (
             ["evolve", "hexapod", "--quiet"],
-            "packaged experiments: crawler, crawler_both_arms_down, crawler_neighbours, quadruped, quadruped_tilt, snake7, "
-            "snake7_tilt, snake7_tilt_z, two_wheeler",
+            "packaged experiments: crawler, crawler_both_arms_down, crawler_neighbours, quadruped, quadruped_tilt, "
+            "snake7, snake7_tilt, snake7_tilt_z, two_wheeler",
         ),
         (["evaluate", "hexapod", "--robot", "two_wheeler"], "packaged champions: crawler, quadruped, two_wheeler"),
         (["replay", "hexapod"], "packaged champions: crawler, quadruped, two_wheeler"),
