@@ -254,3 +254,32 @@ def test_candidates_take_the_fastest_sound_genome_and_refuse_if_none(tmp_path, m
     assert record.simulation["backend"] == "mujoco_cpu" and record.source.run == 0
     with pytest.raises(ConfigError, match="at least 1"):
         C.make_champion([folder], candidates=0)
+
+
+def test_a_champion_of_a_sensing_run_keeps_its_sensors(tmp_path, warp_cpu):
+    """A champion made from a run with tilt every step records the `sensors` section and
+    is evaluated with it; its velocity is the best's own under those settings."""
+    from evolving import physics, run_to_end
+
+    from fgrn_warp.config import load_experiment, with_trial_seconds
+    from fgrn_warp.evo import run_folder as rf
+    from fgrn_warp.sim.episode import EpisodeEvaluator
+
+    tiny = {"runs": 1, "ga.population": 3, "ga.children": 2, "ga.generations": 1, "device": "cpu"}
+    config = with_trial_seconds(load_experiment("snake7_tilt", values=tiny), 3.0)
+    evolution = physics(config, tmp_path)
+    run_to_end(evolution)
+    record = C.make_champion([evolution.folder], log=lambda *a: None)
+    assert record.sensors == config.sensors.to_dict() == {"tilt": "every_step"}
+    again = C.ChampionRecord.from_dict(json.loads(json.dumps(record.to_dict())))
+    assert again.sensors == record.sensors
+    assert C.record_evaluator(again).sensing == config.sensors
+    best = rf.BestOfRun.read(rf.best_path(evolution.folder, 0))
+    alone = EpisodeEvaluator(
+        "snake7", trial=config.trial.to_dict(), device="cpu", sensors=config.sensors.to_dict(), options=config.fgrn
+    ).run([best.genome])
+    assert record.cpu_velocity == float(alone.velocity[0])
+    blind = C.record_evaluator(dataclasses.replace(again, sensors=None))
+    assert blind.sensing != config.sensors  # without the section: the old switch alone (no tilt)
+    with pytest.raises(ConfigError, match="sensors.tilt"):
+        C.ChampionRecord.from_dict({**record.to_dict(), "sensors": {"tilt": "sometimes"}}, source="probe.json")

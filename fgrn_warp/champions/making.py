@@ -168,6 +168,7 @@ def _evaluate_candidate(best: Candidate, folders, provenance, log, options, back
         section["backend"] = backend
     simulation = resolved_simulation(section, trial, source=f"--backend {backend}: simulation")
     tilt, failed = config.sensors.tilt_input, tuple(config.failed_modules)
+    sensors = None if config.sensors.legacy else config.sensors.to_dict()
     born = best.best.born
     session = run_session(best.folder, born)
     source = Source(
@@ -189,7 +190,7 @@ def _evaluate_candidate(best: Candidate, folders, provenance, log, options, back
         f"re-evaluating on the CPU ({trial['duration_s']:g} s trial; FGRN rules: {options.describe()}; "
         f"backend {simulation['backend']})"
     )
-    evaluator = champion_evaluator(config.robot, simulation, trial, tilt, failed, options=options)
+    evaluator = champion_evaluator(config.robot, simulation, trial, tilt, failed, options=options, sensors=sensors)
     genome = best.best.genome
     start = time.perf_counter()
     reference = measure(genome, config.robot, evaluator, 1)[0]
@@ -217,4 +218,5 @@ def _evaluate_candidate(best: Candidate, folders, provenance, log, options, back
         packages=package_versions(),
         created=time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
         genome=genome,
+        sensors=sensors,
     )

@@ -16,6 +16,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from fgrn_warp.config import SensorSettings
 from fgrn_warp.errors import ConfigError
 from fgrn_warp.evo.run_folder import atomic_write_json
 from fgrn_warp.fgrn.genome import Genome
@@ -145,6 +146,9 @@ class ChampionRecord:
     packages: dict
     created: str
     genome: Genome
+    # The `sensors` section where `tilt_input` does not say it all (docs/model.md §6);
+    # None: `tilt_input` does (every champion made before the section grew).
+    sensors: dict | None = None
 
     @property
     def options(self) -> FgrnOptions:
@@ -168,6 +172,8 @@ class ChampionRecord:
         }
         if self.fgrn is not None:
             data["fgrn"] = self.fgrn.to_dict()
+        if self.sensors is not None:
+            data["sensors"] = dict(self.sensors)
         return {**data, "packages": self.packages, "created": self.created, "genome": self.genome.to_dict()}
 
     @classmethod
@@ -183,6 +189,9 @@ class ChampionRecord:
         trial = Trial.from_dict(data["trial"], source=source)
         fgrn = None if data.get("fgrn") is None else options_of_record(data["fgrn"], source)
         genome = Genome.from_dict(data["genome"], source=f"{source}: genome")
+        sensors = data.get("sensors")
+        if sensors is not None:  # checked as a config's section is; kept as written
+            SensorSettings.from_dict(sensors, source)
         try:
             return cls(
                 robot=data["robot"],
@@ -200,6 +209,7 @@ class ChampionRecord:
                 packages=data["packages"],
                 created=data["created"],
                 genome=genome,
+                sensors=None if sensors is None else dict(sensors),
             )
         except (KeyError, TypeError, ValueError) as exc:  # the cause says which value of which section
             raise ConfigError(f"{source}: a section is malformed ({type(exc).__name__}: {exc})") from exc

@@ -38,8 +38,10 @@ def champion_evaluator(
     failed_modules=(),
     device="cpu",
     options: FgrnOptions | None = None,
+    sensors: dict | None = None,
 ):
-    """The episode evaluator of a champion's settings, in this process."""
+    """The episode evaluator of a champion's settings, in this process (`sensors`: the
+    section where `tilt_input` does not say it all)."""
     from fgrn_warp.evaluators import make_evaluator  # the simulator, imported only when a trial runs
 
     spec = EvaluatorSpec(
@@ -50,6 +52,7 @@ def champion_evaluator(
         tilt_input=bool(tilt_input),
         failed_modules=tuple(failed_modules),
         options=None if options is None else options.to_dict(),
+        sensors=None if sensors is None else dict(sensors),
     )
     return make_evaluator(spec, workers=1)
 
@@ -65,6 +68,7 @@ def record_evaluator(record: ChampionRecord, robot: str | None = None, device: s
         record.failed_modules,
         device=device,
         options=record.options,
+        sensors=record.sensors,
     )
 
 
