@@ -93,7 +93,7 @@ def recorded_options(record: dict | None, source: str = "the genome file's recor
 
 
 def workers_arg(text: str):
-    """--workers: N, 'ray' or 'ray://HOST:PORT' (fgrn_warp.workers)."""
+    """--workers: N, 'gpus', 'ray' or 'ray://HOST:PORT' (fgrn_warp.workers)."""
     try:
         return parse_workers(text)
     except ValueError as exc:
@@ -104,8 +104,10 @@ def add_workers(p) -> None:
     p.add_argument(
         "--workers",
         type=workers_arg,
-        metavar="N|ray|ray://HOST:PORT",
+        metavar="N|gpus|ray|ray://HOST:PORT",
         help="evaluate each batch over N worker processes or a Ray cluster (default: the config's "
         "evaluation.workers, else 1: on a CPU the default backend steps on evaluation.threads threads, the "
-        "cores // workers by default; one per core with the other CPU backends); results do not depend on it",
+        "cores // workers by default; one per core with the other CPU backends). With --device cuda, N > 1 "
+        "puts worker i on card i mod the visible cards, 'gpus' one worker on each card, 'ray' one Ray actor "
+        "per GPU of the cluster; the runs are dealt to the cards whole. Results do not depend on it",
     )

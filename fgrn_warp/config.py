@@ -84,7 +84,7 @@ class EvaluationSettings:
     """How batches are evaluated; never what they give (results do not depend on it)."""
 
     # None: 1 with the CPU's default backend (threads do the work) and on a GPU, one per
-    # core with the other CPU backends; N; 'ray' or 'ray://HOST:PORT'
+    # core with the other CPU backends; N; 'gpus' (one a card); 'ray' or 'ray://HOST:PORT'
     workers: int | str | None = field(default=None, metadata={"parse": parse_workers})
     # Native threads of each evaluator (the MuJoCo C batch backend; the others ignore it).
     # None: the cores of the machine over the workers on it (docs/runs.md, "Threads and workers").

@@ -159,18 +159,19 @@ class EvaluatorSpec:
 
 
 def parse_workers(value) -> int | str | None:
-    """`--workers`/`evaluation.workers`: None (automatic), a positive integer, 'ray' or
-    'ray://HOST:PORT'; anything else is a ValueError naming what is expected."""
+    """`--workers`/`evaluation.workers`: None (automatic), a positive integer, 'gpus' (one
+    worker per visible card), 'ray' or 'ray://HOST:PORT'; anything else is a ValueError
+    naming what is expected."""
     if value is None or value == "auto":
         return None
-    if isinstance(value, str) and (value == "ray" or value.startswith("ray://")):
+    if isinstance(value, str) and (value in ("ray", "gpus") or value.startswith("ray://")):
         return value
     try:
         number = int(value)
     except (TypeError, ValueError):
         number = 0
     if isinstance(value, bool) or number < 1 or (isinstance(value, float) and value != number):
-        raise ValueError(f"must be a positive integer, 'ray' or 'ray://HOST:PORT', got {value!r}")
+        raise ValueError(f"must be a positive integer, 'gpus', 'ray' or 'ray://HOST:PORT', got {value!r}")
     return number
 
 

@@ -9,8 +9,10 @@ written), and, for more than one worker, wraps it in a process pool or a Ray clu
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import EvaluatorSpec, default_workers, parse_workers
 
 
@@ -22,12 +24,60 @@ def close_evaluators(evaluators) -> None:
             close()
 
 
+def card_workers(workers, device: str | None, runs: int = 1, worlds_per_run: int = 0) -> list[str] | None:
+    """The card of each GPU worker that `workers` (parsed: an integer, 'gpus', …) asks
+    for on `device` (None: cuda where a card is visible, else cpu), or None where the
+    evaluation stays in this process or goes to CPU workers or Ray.
+
+    `--device cuda` with N > 1 workers: worker i on cuda:(i mod the visible cards);
+    'gpus': one worker a visible card; an explicit card (`cuda:1`): every worker on it.
+    Bad input is a ConfigError naming the flag, raised before anything starts: 'gpus'
+    off CUDA, CUDA without a visible card, a card that is not there, and more workers on
+    a card than its free memory holds (`fgrn_warp.devices.check_card_memory`, each
+    worker holding its share of `runs` runs of `worlds_per_run` worlds)."""
+    from fgrn_warp import devices as D
+
+    if device is None:
+        device = "cuda" if D.visible_cards() else "cpu"
+    device = str(device)
+    on_cuda = device.startswith("cuda")
+    if workers == "gpus" and not on_cuda:
+        raise ConfigError(
+            f"--workers gpus: the device is {device}, and one worker per card needs --device cuda; "
+            "on a CPU give --workers N"
+        )
+    if not on_cuda or not (workers == "gpus" or (isinstance(workers, int) and workers > 1)):
+        return None
+    cards = D.visible_cards()
+    if cards == 0:
+        raise ConfigError(
+            f"--device {device}: no CUDA card is visible (no driver, or CUDA_VISIBLE_DEVICES hides them all); "
+            "use --device cpu"
+        )
+    if device == "cuda":
+        count = cards if workers == "gpus" else workers
+        devices = [D.card_of_worker(i, cards) for i in range(count)]
+    else:
+        ordinal = device.partition(":")[2]
+        if not ordinal.isdigit() or int(ordinal) >= cards:
+            raise ConfigError(f"--device {device}: {cards} cards are visible, cuda:0..cuda:{cards - 1}")
+        devices = [device] * (1 if workers == "gpus" else workers)
+    if len(devices) == 1:
+        return None
+    worlds = math.ceil(runs / len(devices)) * worlds_per_run
+    D.check_card_memory(devices, worlds, flag=f"--workers {workers}")
+    return devices
+
+
 def make_evaluator(source, workers=None, device: str | None = None):
     """An `Evaluator` (fgrn_warp.evaluation) for `source`: an `EvaluatorSpec` or an
     experiment config (`fgrn_warp.config.ExperimentConfig`), over `workers`
     processes (default: the config's `evaluation.workers`; else one per core on a CPU
-    and 1 on a GPU, and 1 with the threaded MuJoCo C batch backend), or 'ray' /
-    'ray://HOST:PORT'. `device` overrides the source's.
+    and 1 on a GPU, and 1 with the threaded MuJoCo C batch backend), 'gpus' (one worker
+    per visible card), or 'ray' / 'ray://HOST:PORT' (on CUDA one Ray actor per GPU).
+    `device` overrides the source's. On CUDA, N > 1 workers are GPU workers on the
+    cards (`card_workers`, `fgrn_warp.workers.CardEvaluator`), shared by every
+    evaluator of the command.
 
     With the threaded backend each evaluator steps its robots on `threads` native
     threads (the spec's `threads`, the config's `evaluation.threads`); by default the
@@ -37,14 +87,36 @@ def make_evaluator(source, workers=None, device: str | None = None):
     from fgrn_warp import workers as W
     from fgrn_warp.sim.episode import EpisodeEvaluator
 
+    runs, worlds_per_run = 1, 0
     if isinstance(source, EvaluatorSpec):
         spec = source if device is None else replace(source, device=device)
     else:
         spec = EvaluatorSpec.of_config(source, device=device)
         if workers is None:
             workers = source.evaluation.workers
-    local = EpisodeEvaluator.from_spec(spec)
+        # A worker keeps an episode for each batch size: P genomes a run, then K.
+        runs, worlds_per_run = source.runs, source.ga.population + source.ga.children
     chosen = parse_workers(workers)
+    cards = card_workers(chosen, spec.device, runs, worlds_per_run)  # bad input: before anything starts
+    local = EpisodeEvaluator.from_spec(spec)
+    if cards is not None:
+        pool = W.card_pool(cards)
+        return W.CardEvaluator(
+            spec, pool, runs, device_name=local.device_name, backend_name=local.backend_name, local=local
+        )
+    if chosen == "gpus":  # one visible card, or an explicit one: this process evaluates on it
+        chosen = 1
+    if isinstance(chosen, str) and local.device.startswith("cuda"):
+        address = None if chosen == "ray" else chosen
+        spec = replace(spec, device=local.device)
+        return W.CardEvaluator(
+            spec,
+            W.ray_cards(address),
+            runs,
+            device_name=local.device_name,
+            backend_name=local.backend_name,
+            local=local,
+        )
     if chosen is None:
         chosen = 1 if local.threaded else default_workers(local.device)
     if local.threaded and spec.threads is None and isinstance(chosen, int):

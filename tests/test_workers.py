@@ -42,7 +42,7 @@ def test_slices_cover_the_batch_in_order():
     assert sum(b - a for a, b in W.slices(160, 7)) == 160
     assert E.default_workers("cuda:0") == 1 and E.default_workers("cpu") >= 1
     for bad in ("0", "-2", "x", "1.5", True):
-        with pytest.raises(ValueError, match="positive integer, 'ray'"):
+        with pytest.raises(ValueError, match="positive integer, 'gpus', 'ray'"):
             E.parse_workers(bad)
     assert E.parse_workers("ray://head:10001") == "ray://head:10001" and E.parse_workers(None) is None
 
@@ -110,9 +110,8 @@ def test_a_bad_workers_value_is_a_usage_error(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         main(["evolve", "two_wheeler", "--workers", "0", "--out", str(tmp_path)])
     assert info.value.code == 2
-    assert (
-        "argument --workers: must be a positive integer, 'ray' or 'ray://HOST:PORT', got '0'" in capsys.readouterr().err
-    )
+    expected = "argument --workers: must be a positive integer, 'gpus', 'ray' or 'ray://HOST:PORT', got '0'"
+    assert expected in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
 
 
