@@ -86,9 +86,9 @@ def check_card_memory(devices: list[str], worlds: int, flag: str = "--workers") 
     for card in sorted(set(devices)):
         count, free, each = devices.count(card), card_free_bytes(card), worker_bytes(worlds)
         if count * each > free:
-            fit = free // each
+            fit, workers = free // each, f"{count} worker{'s' if count > 1 else ''}"
             raise ConfigError(
-                f"{flag}: {count} workers on {card} need about {count * each / 2**30:.1f} GiB ({each / 2**30:.2f} "
+                f"{flag}: {workers} on {card} need about {count * each / 2**30:.1f} GiB ({each / 2**30:.2f} "
                 f"GiB each: a worker process and {worlds} worlds), but the card has {free / 2**30:.1f} GiB free; "
                 + (
                     f"give at most {fit} workers a card (--workers {fit * len(set(devices))})"

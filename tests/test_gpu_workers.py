@@ -6,6 +6,8 @@ these tests stub to pretend 0, 1, 2 or 8 cards."""
 from __future__ import annotations
 
 import csv
+import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -101,7 +103,7 @@ def test_runs_are_dealt_whole():
         (0, 80, ["--workers", "gpus"], "error: --workers gpus: the device is cpu"),
         (2, 80, ["--device", "cuda:2", "--workers", "2"], "error: --device cuda:2: 2 cards are visible"),
         (1, 8, ["--device", "cuda", "--workers", "16"], "error: --workers 16: 16 workers on cuda:0 need about"),
-        (2, 0.5, ["--device", "cuda", "--workers", "gpus"], "error: --workers gpus: 1 workers on cuda:0 need"),
+        (2, 0.5, ["--device", "cuda", "--workers", "gpus"], "error: --workers gpus: 1 worker on cuda:0 need"),
     ],
 )
 def test_bad_gpu_input_is_one_error_line_and_writes_nothing(tmp_path, monkeypatch, capsys, n, free, flags, message):
@@ -185,6 +187,62 @@ def test_experiments_spread_over_cards_give_the_one_device_folders(alone, tmp_pa
         for run in ("run-00", "run-01"):
             best = (evolution.folder / run / "best.json").read_text()
             assert best == (alone[seed] / run / "best.json").read_text()
+
+
+class _FakeRay:
+    """Just what RayCards calls of Ray: a cluster of `gpus` GPUs whose actors run here."""
+
+    class exceptions:
+        class RayTaskError(Exception):
+            pass
+
+        class WorkerCrashedError(Exception):
+            pass
+
+    def __init__(self, gpus: int):
+        self.gpus, self.asked = gpus, []
+
+    def is_initialized(self):
+        return True
+
+    def cluster_resources(self):
+        return {"CPU": 4.0, **({"GPU": float(self.gpus)} if self.gpus else {})}
+
+    def remote(self, **resources):
+        self.asked.append(resources)
+
+        def actor_class(cls):
+            class Method:
+                def remote(self, items):
+                    assert all(item[0].device == "cuda:0" for item in items)  # the card Ray gives the actor
+                    return W.evaluate_slices([(replace(item[0], device="cpu"), *item[1:]) for item in items])
+
+            class Handle:
+                evaluate_slices = Method()
+
+            return type("ActorClass", (), {"remote": staticmethod(Handle)})
+
+        return actor_class
+
+    def get(self, ref):
+        return ref
+
+
+def test_ray_on_gpus_is_one_actor_a_gpu(monkeypatch, warp_cpu):
+    from fgrn_warp.evo.ga import initial_genomes
+
+    monkeypatch.setitem(sys.modules, "ray", _FakeRay(0))
+    with pytest.raises(ConfigError, match="--workers ray with --device cuda: the Ray cluster has no GPUs"):
+        W.RayCards()
+    fake = _FakeRay(2)
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    cards = W.RayCards()
+    assert cards.workers == 2 and fake.asked == [{"num_gpus": 1, "num_cpus": 1}]
+    config = tiny(6)
+    local = make_evaluator(config)
+    genomes = initial_genomes(np.random.default_rng(2), config.ga, config.genome.environmental_genes)[:2] * 2
+    spread = W.CardEvaluator(EvaluatorSpec.of_config(config), cards, runs=2, local=local).evaluate(genomes)
+    assert np.array_equal(spread.velocity, local.evaluate(genomes).velocity)
 
 
 def test_cpu_workers_are_unchanged(monkeypatch):
