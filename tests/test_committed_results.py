@@ -57,6 +57,9 @@ def test_a_committed_run_folder_reads_and_checks(folder, tmp_path):
     before = {p: p.read_bytes() for p in path.rglob("*") if p.name in ("generations.csv", "best.json")}
     done.state.write_derived(path)  # the derived files are the state's
     assert {p: p.read_bytes() for p in path.rglob("*") if p.name in ("generations.csv", "best.json")} == before
+    # `report` of the folder, copied away from the clone, reads nothing of the clone's.
+    report = write_report([path], tmp_path / "report").read_text()
+    assert done.state.config.name in report and (tmp_path / "report" / "fig7.png").is_file()
 
 
 def test_no_committed_record_holds_an_absolute_path():
