@@ -263,6 +263,18 @@ class _PendingSlices:
         return out
 
 
+def _connect_ray(address: str | None):
+    """The `ray` module, connected to the cluster at `address` (None: a local one) unless
+    this process already is."""
+    try:
+        import ray
+    except ImportError:
+        raise WorkerError("--workers ray needs the optional extra: pip install 'fgrn_warp[ray]'") from None
+    if not ray.is_initialized():
+        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    return ray
+
+
 class RayEvaluator(PoolEvaluator):
     """The same slices as Ray tasks on a cluster (`address`: "auto"/None for a local
     instance, or ray://HOST:PORT); `workers` slices per batch (default: the cluster's CPUs)."""
@@ -276,13 +288,7 @@ class RayEvaluator(PoolEvaluator):
         backend_name: str | None = None,
         local=None,
     ):
-        try:
-            import ray
-        except ImportError:
-            raise WorkerError("--workers ray needs the optional extra: pip install 'fgrn_warp[ray]'") from None
-        if not ray.is_initialized():
-            ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
-        self._ray = ray
+        self._ray = ray = _connect_ray(address)
         threads = 1
         if local is not None and local.threaded:
             # Each task steps its slice on `threads` native threads and reserves as many
@@ -454,13 +460,7 @@ class RayCards:
     cluster's GPUs)."""
 
     def __init__(self, address: str | None = None, workers: int | None = None):
-        try:
-            import ray
-        except ImportError:
-            raise WorkerError("--workers ray needs the optional extra: pip install 'fgrn_warp[ray]'") from None
-        if not ray.is_initialized():
-            ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
-        self._ray = ray
+        self._ray = ray = _connect_ray(address)
         n = workers or int(ray.cluster_resources().get("GPU", 0))
         if n < 1:
             raise ConfigError(

@@ -26,18 +26,13 @@ from fgrn_warp.robot.morphology import load_robot
 DEFAULT_AT_S = 25.0  # half of the paper's 50 s trial
 
 
-def check_folder(folder: str | Path, at_s: float):
-    """The folder's config and its bests, checked without simulating: a best.json for
-    every run, and `at_s` inside its trial; errors name the folder and the field."""
+def folder_bests(folder: str | Path):
+    """A run folder's config and the best of every one of its runs (`run-NN/best.json`),
+    read without simulating; a missing folder or best is a RunFolderError naming it."""
     folder = Path(folder)
     if not folder.is_dir():
         raise RunFolderError(f"{folder}: no such run folder")
     config = rf.read_config(folder)
-    if not 0 <= at_s < config.trial.duration_s:
-        raise ConfigError(
-            f"--at-s {at_s:g}: outside the trial of {folder} (field 'failure.at_s' must be ≥ 0 and less than its "
-            f"trial.duration_s, {config.trial.duration_s:g} s)"
-        )
     bests = dict(rf.read_bests(folder))
     missing = [run for run in range(config.runs) if run not in bests]
     if missing:
@@ -46,6 +41,18 @@ def check_folder(folder: str | Path, at_s: float):
             "measure a folder once every run has finished generation 0"
         )
     return config, [bests[run] for run in range(config.runs)]
+
+
+def check_folder(folder: str | Path, at_s: float):
+    """The folder's config and its bests (`folder_bests`), and `at_s` inside its trial;
+    errors name the folder and the field."""
+    config, bests = folder_bests(folder)
+    if not 0 <= at_s < config.trial.duration_s:
+        raise ConfigError(
+            f"--at-s {at_s:g}: outside the trial of {folder} (field 'failure.at_s' must be ≥ 0 and less than its "
+            f"trial.duration_s, {config.trial.duration_s:g} s)"
+        )
+    return config, bests
 
 
 def measure_robustness(folder: str | Path, at_s: float = DEFAULT_AT_S, device=None, workers=None) -> Robustness:

@@ -18,35 +18,26 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.errors import ConfigError, RunFolderError
+from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import EvaluatorSpec
 from fgrn_warp.evaluators import record_trials
-from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.experiments.record import SensorMap
+from fgrn_warp.experiments.robustness import folder_bests
 from fgrn_warp.robot.morphology import load_robot
 
 FOLLOWS_R2 = 0.8
 
 
 def check_folder(folder: str | Path):
-    """The folder's config and its bests, checked without simulating: tilt every step,
-    and a best.json for every run; errors name the folder and the field."""
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise RunFolderError(f"{folder}: no such run folder")
-    config = rf.read_config(folder)
+    """The folder's config and its bests (`robustness.folder_bests`), checked without
+    simulating, and tilt read every step; errors name the folder and the field."""
+    config, bests = folder_bests(folder)
     if config.sensors.tilt != "every_step":
         raise ConfigError(
             f"{folder}: field 'sensors.tilt' is {config.sensors.tilt!r}; a sensor map needs tilt sensors read every "
             "step (sensors.tilt: every_step)"
         )
-    bests = dict(rf.read_bests(folder))
-    missing = [run for run in range(config.runs) if run not in bests]
-    if missing:
-        raise RunFolderError(
-            f"{folder}: run {missing[0]} has no best.json yet ({rf.best_path(folder, missing[0])} is missing)"
-        )
-    return config, [bests[run] for run in range(config.runs)]
+    return config, bests
 
 
 def fit_module(output: np.ndarray, sensors: np.ndarray) -> tuple[list[float], float] | None:
