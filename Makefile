@@ -6,6 +6,11 @@ STAMP := $(VENV)/.installed
 
 # ROBOT: two_wheeler, quadruped, crawler, several ("two_wheeler crawler") or all: side by side in one process.
 ROBOT ?= quadruped
+# The crawler's experiment: USSR's both-arms-down crawler on Newton's Featherstone, the one
+# whose arms can propel it (docs/fidelity.md, "Decision"); CRAWLER=crawler gives the spec's
+# fl2-up crawler on MuJoCo.
+CRAWLER ?= crawler_both_arms_down
+experiments = $(patsubst crawler,$(CRAWLER),$(patsubst all,two_wheeler quadruped crawler,$(ROBOT)))
 DEVICE ?=
 SEED ?=
 RUNS ?=
@@ -13,9 +18,9 @@ GENERATIONS ?=
 POP ?=
 OUT ?=
 # The crawler run folders of Experiment 1 that `make failure` starts from.
-FAILURE_FROM ?= $(wildcard runs/crawler-*)
+FAILURE_FROM ?= $(wildcard runs/$(CRAWLER)-*)
 
-evolve_args = $(ROBOT) \
+evolve_args = $(experiments) \
 	$(if $(SEED),--seed $(SEED)) $(if $(RUNS),--runs $(RUNS)) \
 	$(if $(GENERATIONS),--generations $(GENERATIONS)) $(if $(POP),--pop $(POP)) \
 	$(if $(DEVICE),--device $(DEVICE)) $(if $(OUT),--out $(OUT))
@@ -73,7 +78,7 @@ report: $(STAMP)
 	$(PY) -m fgrn_warp report --reevaluate runs/*/
 
 failure: $(STAMP)
-	@test -n "$(strip $(FAILURE_FROM))" || { echo "error: make failure needs the crawler run folders of Experiment 1: none match runs/crawler-*; run 'make evolve ROBOT=crawler' first, or set FAILURE_FROM=DIR..." >&2; exit 2; }
+	@test -n "$(strip $(FAILURE_FROM))" || { echo "error: make failure needs the crawler run folders of Experiment 1: none match runs/$(CRAWLER)-*; run 'make evolve ROBOT=crawler' first, or set FAILURE_FROM=DIR..." >&2; exit 2; }
 	$(PY) -m fgrn_warp failure $(FAILURE_FROM) $(if $(DEVICE),--device $(DEVICE)) $(if $(OUT),--out $(OUT))
 
 clean-venv:

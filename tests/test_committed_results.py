@@ -30,6 +30,16 @@ REPORTED = [
     *sorted(str(p.relative_to(ROOT)) for p in (RESULTS / "experiment1-20261215").glob("*-s1")),
     *sorted(str(p.relative_to(ROOT)) for p in (RESULTS / "experiment2-20261217").glob("experiment2-*")),
 ]
+# The default crawler's report, of its two experiments (docs/results/crawler-newton-20261221/README.md).
+CRAWLER = RESULTS / "crawler-newton-20261221"
+REPORTS = {
+    "report-20261217": (REPORT, ("experiment1-20261215", "experiment2-20261217"), REPORTED),
+    "crawler-newton-20261221": (
+        CRAWLER / "report",
+        ("crawler-newton-20261221",),
+        [str(p.relative_to(ROOT)) for p in (*CRAWLER.glob("crawler_both_arms_down-*"), *CRAWLER.glob("experiment2-*"))],
+    ),
+}
 ABSOLUTE = re.compile(r'(^|["\s=(])/(work|home|tmp|root|Users|mnt|scratch)/')
 
 
@@ -89,15 +99,18 @@ def test_a_committed_experiment2_record_gives_its_table3(folder):
         assert best["velocity"] == c["recorded"] and best["failed_modules"] == [c["arm"]]
 
 
+@pytest.mark.parametrize("report", REPORTS)
 @pytest.mark.parametrize("where", ["this clone", "a copy elsewhere"])
-def test_the_committed_report_is_what_report_makes_of_the_committed_folders(tmp_path, monkeypatch, where):
+def test_the_committed_report_is_what_report_makes_of_the_committed_folders(tmp_path, monkeypatch, where, report):
+    committed, copied, reported = REPORTS[report]
+    assert len(reported) >= 2
     root = ROOT
     if where == "a copy elsewhere":  # the records' paths are relative: nothing reads this clone's
         root = tmp_path / "clone"
-        for name in ("experiment1-20261215", "experiment2-20261217"):
+        for name in copied:
             shutil.copytree(RESULTS / name, root / "docs" / "results" / name)
     monkeypatch.chdir(root)  # the report names the folders as given, relative to the root
-    made = write_report(REPORTED, tmp_path / "report").read_text()
-    assert made == (REPORT / "report.md").read_text(), (
-        "regenerate it: python -m fgrn_warp report " + " ".join(REPORTED) + f" --out {REPORT.relative_to(ROOT)}"
+    made = write_report(reported, tmp_path / "report").read_text()
+    assert made == (committed / "report.md").read_text(), (
+        "regenerate it: python -m fgrn_warp report " + " ".join(reported) + f" --out {committed.relative_to(ROOT)}"
     )
