@@ -110,6 +110,27 @@ GAITS: dict[str, list[Gait]] = {
 GAITS["crawler_both_arms_down"] = GAITS["crawler"]
 
 
+def _phase_gaits() -> list[Gait]:
+    """The crawler's shoulders turning the same senses as `shoulders_only`, but with fa1
+    starting one or two decisions after fa2 (90 or 180 deg behind); the spine and the
+    arms as named. Not in the fidelity table's rows (`--phase`, docs/fidelity.md)."""
+    late = lambda on, n: tuple({m: c for m, c in on.items() if m != "fa1"} for _ in range(n))  # noqa: E731
+    shoulders, spine, arms = {"fa1": 1, "fa2": -1}, {"Spline": 1}, {"fl1": 1, "fl2": -1}
+    gaits = []
+    for name, on in (
+        ("shoulders", shoulders),
+        ("spine_shoulders", {**spine, **shoulders}),
+        ("every_module", {**spine, **shoulders, **arms}),
+    ):
+        for n, when in ((0, "in_phase"), (1, "fa1_90_late"), (2, "fa1_180_late")):
+            cycles = {m: (on.get(m, 0),) for m in _CRAWLER}
+            gaits.append(Gait(f"{name}_{when}", cycles, prefix=late(on, n), note=f"{name}, fa1 {n} decisions late"))
+    return gaits
+
+
+PHASE_GAITS: dict[str, list[Gait]] = {"crawler": _phase_gaits(), "crawler_both_arms_down": _phase_gaits()}
+
+
 TURN_DONE = math.radians(2.0)  # rad: a turn has ended within this of its goal…
 AT_REST = 0.05  # rad/s: …with the hinge this slow
 CHUNK_S = 0.075  # s between the turn_end checks
@@ -221,6 +242,9 @@ def main(argv=None) -> int:
     parser.add_argument("--robot-file", help="a robot file to run the gaits on instead of the robot's own")
     parser.add_argument("--decide", choices=("period", "turn_end"), default="period")
     parser.add_argument("--gaits", help="comma-separated gait names (default: all of the robot's)")
+    parser.add_argument(
+        "--phase", action="store_true", help="the crawler's shoulder-phase gaits instead (PHASE_GAITS, not the table's)"
+    )
     args = parser.parse_args(argv)
     import warp as wp
     import yaml
@@ -228,7 +252,9 @@ def main(argv=None) -> int:
     wp.config.quiet = True
     warnings.filterwarnings("ignore", module="newton")
     changes = {k: yaml.safe_load(v) for k, _, v in (s.partition("=") for s in args.set)}
-    gaits = GAITS[args.robot]
+    if args.phase and args.robot not in PHASE_GAITS:
+        parser.error(f"--phase: only for {', '.join(PHASE_GAITS)}")
+    gaits = (PHASE_GAITS if args.phase else GAITS)[args.robot]
     if args.gaits:
         wanted = args.gaits.split(",")
         gaits = [g for g in gaits if g.name in wanted]
