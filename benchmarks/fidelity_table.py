@@ -30,7 +30,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent))
 
-from gaits import GAITS, run_gaits  # noqa: E402
+from gaits import GAITS, PHASE_GAITS, run_gaits  # noqa: E402
 
 RESULTS = HERE / "results" / "fidelity-table"
 ROBOT_FILES = {
@@ -253,6 +253,9 @@ def main(argv=None) -> int:
     p.add_argument("run_dirs", nargs="+", type=Path)
     sub.add_parser("table")
     sub.add_parser("columns")
+    p = sub.add_parser("phase", help="the crawler shoulder-phase gaits (PHASE_GAITS) per column, printed")
+    p.add_argument("columns", nargs="+", choices=[c.name for c in COLUMNS if c.morphology != "crawler_arms_forward"])
+    p.add_argument("--seconds", type=float, default=50.0)
     args = parser.parse_args(argv)
     import warp as wp
 
@@ -264,6 +267,15 @@ def main(argv=None) -> int:
             print(f"{c.name:<14} {c.backend:<20} {json.dumps(c.changes):<48} {c.decide:<9} {c.note}")
     elif args.what == "table":
         print(markdown())
+    elif args.what == "phase":
+        for name in args.columns:
+            c = BY_NAME[name]
+            rows = run_gaits("crawler", PHASE_GAITS["crawler"], args.seconds, c.backend, c.changes,
+                             ROBOT_FILES.get(c.morphology), c.decide)  # fmt: skip
+            if name == args.columns[0]:
+                print("| column | " + " | ".join(r["gait"] for r in rows) + " |")
+                print("|---|" + "---:|" * len(rows))
+            print(f"| {name} | " + " | ".join(_cell(r["velocity"]) for r in rows) + " |", flush=True)
     elif args.what == "gaits":
         column = BY_NAME[args.column]
         cells = measure_gaits(column, args.seconds)
