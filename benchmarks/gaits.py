@@ -114,7 +114,11 @@ def _phase_gaits() -> list[Gait]:
     """The crawler's shoulders turning the same senses as `shoulders_only`, but with fa1
     starting one or two decisions after fa2 (90 or 180 deg behind); the spine and the
     arms as named. Not in the fidelity table's rows (`--phase`, docs/fidelity.md)."""
-    late = lambda on, n: tuple({m: c for m, c in on.items() if m != "fa1"} for _ in range(n))  # noqa: E731
+
+    def late(on: dict[str, int], n: int) -> tuple[dict[str, int], ...]:
+        """n decisions with every module of `on` turning but fa1."""
+        return tuple({m: c for m, c in on.items() if m != "fa1"} for _ in range(n))
+
     shoulders, spine, arms = {"fa1": 1, "fa2": -1}, {"Spline": 1}, {"fl1": 1, "fl2": -1}
     gaits = []
     for name, on in (
