@@ -254,7 +254,7 @@ def main(argv=None) -> int:
     sub.add_parser("table")
     sub.add_parser("columns")
     p = sub.add_parser("phase", help="the crawler shoulder-phase gaits (PHASE_GAITS) per column, printed")
-    p.add_argument("columns", nargs="+", choices=[c.name for c in COLUMNS if c.morphology != "crawler_arms_forward"])
+    p.add_argument("columns", nargs="+", choices=list(BY_NAME))
     p.add_argument("--seconds", type=float, default=50.0)
     args = parser.parse_args(argv)
     import warp as wp

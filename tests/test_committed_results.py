@@ -30,14 +30,26 @@ REPORTED = [
     *sorted(str(p.relative_to(ROOT)) for p in (RESULTS / "experiment1-20261215").glob("*-s1")),
     *sorted(str(p.relative_to(ROOT)) for p in (RESULTS / "experiment2-20261217").glob("experiment2-*")),
 ]
-# The default crawler's report, of its two experiments (docs/results/crawler-newton-20261221/README.md).
-CRAWLER = RESULTS / "crawler-newton-20261221"
+
+
+def _reported(folder: str, *patterns: str) -> list[str]:
+    """The folders under docs/results/`folder` that its report/ was made of, in the order given."""
+    return [str(p.relative_to(ROOT)) for pattern in patterns for p in sorted((RESULTS / folder).glob(pattern))]
+
+
+# Every committed report: (its folder, the result folders a copy elsewhere needs, what made it); the
+# commands are in docs/results/{crawler-newton,sensing}-20261221/README.md.
 REPORTS = {
     "report-20261217": (REPORT, ("experiment1-20261215", "experiment2-20261217"), REPORTED),
     "crawler-newton-20261221": (
-        CRAWLER / "report",
+        RESULTS / "crawler-newton-20261221" / "report",
         ("crawler-newton-20261221",),
-        [str(p.relative_to(ROOT)) for p in (*CRAWLER.glob("crawler_both_arms_down-*"), *CRAWLER.glob("experiment2-*"))],
+        _reported("crawler-newton-20261221", "crawler_both_arms_down-*", "experiment2-*"),
+    ),
+    "sensing-20261221": (
+        RESULTS / "sensing-20261221" / "report",
+        ("sensing-20261221",),
+        _reported("sensing-20261221", "snake7-*", "snake7_tilt-*"),
     ),
 }
 ABSOLUTE = re.compile(r'(^|["\s=(])/(work|home|tmp|root|Users|mnt|scratch)/')
