@@ -32,9 +32,9 @@ REPORTED = [
 ]
 
 
-def _reported(folder: str, *patterns: str) -> list[str]:
-    """The folders under docs/results/`folder` that its report/ was made of, in the order given."""
-    return [str(p.relative_to(ROOT)) for pattern in patterns for p in sorted((RESULTS / folder).glob(pattern))]
+def _reported(*patterns: str) -> list[str]:
+    """The folders under docs/results that a report was made of (patterns relative to it), in the order given."""
+    return [str(p.relative_to(ROOT)) for pattern in patterns for p in sorted(RESULTS.glob(pattern))]
 
 
 # Every committed report: (its folder, the result folders a copy elsewhere needs, what made it); the
@@ -44,12 +44,12 @@ REPORTS = {
     "crawler-newton-20261221": (
         RESULTS / "crawler-newton-20261221" / "report",
         ("crawler-newton-20261221",),
-        _reported("crawler-newton-20261221", "crawler_both_arms_down-*", "experiment2-*"),
+        _reported("crawler-newton-20261221/crawler_both_arms_down-*", "crawler-newton-20261221/experiment2-*"),
     ),
     "sensing-20261221": (
         RESULTS / "sensing-20261221" / "report",
         ("sensing-20261221",),
-        _reported("sensing-20261221", "snake7-*", "snake7_tilt-*"),
+        _reported("sensing-20261221/snake7-*", "sensing-20261221/snake7_tilt-*"),
     ),
 }
 ABSOLUTE = re.compile(r'(^|["\s=(])/(work|home|tmp|root|Users|mnt|scratch)/')
