@@ -48,8 +48,12 @@ REPORTS = {
     ),
     "sensing-20261221": (
         RESULTS / "sensing-20261221" / "report",
-        ("sensing-20261221",),
-        _reported("sensing-20261221/snake7-*", "sensing-20261221/snake7_tilt-*"),
+        ("sensing-20261221", "cpu-20261220"),  # the blind quadruped is the one of cpu-20261220
+        _reported(
+            *(f"sensing-20261221/{name}-*" for name in ("snake7", "snake7_tilt", "snake7_tilt_z")),
+            "cpu-20261220/quadruped-*",
+            *(f"sensing-20261221/{name}-*" for name in ("quadruped_tilt", "crawler", "crawler_neighbours")),
+        ),
     ),
 }
 ABSOLUTE = re.compile(r'(^|["\s=(])/(work|home|tmp|root|Users|mnt|scratch)/')
@@ -62,6 +66,7 @@ def older(folder: Path) -> bool:
 
 def test_the_committed_folders_are_found():
     assert len(RUN_FOLDERS) >= 18 and len(EXPERIMENT2) >= 3 and len(REPORTED) == 5
+    assert len(REPORTS["sensing-20261221"][2]) == 7  # the four experiments and their three blind twins
 
 
 @pytest.mark.parametrize("folder", RUN_FOLDERS, ids=str)
