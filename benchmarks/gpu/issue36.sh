@@ -8,6 +8,10 @@
 # stays checkpointed) after LIMIT seconds; a later call with the folders in place
 # (the same warm machine, or carrying runs/i36) resumes every unfinished one.
 # Run folders come back as $OUT/runs-i36.tgz.
+# The CPU backend compiles Warp kernels for the CPU: stage Warp's warp-clang.so too (xz
+# makes ~19 MiB of it) into /tmp/site/warp/bin/, or every experiment stops at its first
+# kernel ('NoneType' object has no attribute 'wp_compile_cpp'). Run on 2026-12-21 on an
+# H200 host's 16 cores (docs/results/sensing-20261221/xeon-replicate/).
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT" runs/i36
