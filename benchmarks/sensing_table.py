@@ -18,7 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.errors import FgrnError
 from fgrn_warp.experiments.record import Robustness, SensorMap
+from fgrn_warp.report.records import RunFolderRecord, load_run_folder
 
 COLUMNS = (
     "experiment",
@@ -32,63 +34,65 @@ COLUMNS = (
 )
 
 
-def reevaluated(folder: Path) -> np.ndarray:
-    runs = json.loads((folder / "reevaluated.json").read_text())["runs"]
-    return np.array([r["velocity"] for r in runs])
-
-
 def robustness(folder: Path) -> str:
     path = folder / "report" / "robustness.json"
     if not path.exists():
         return "–"
-    record = Robustness.from_dict(json.loads(path.read_text()))
-    kept = np.nanmean(record.retained(), axis=1)  # per module, over runs (robustness.md's last row)
+    robust = Robustness.from_dict(json.loads(path.read_text()))
+    kept = np.nanmean(robust.retained(), axis=1)  # per module, over runs (robustness.md's last row)
     weakest = int(np.argmin(kept))
-    return f"{kept.mean():.2f} ({record.modules[weakest]} {kept[weakest]:.2f})"
+    return f"{kept.mean():.2f} ({robust.modules[weakest]} {kept[weakest]:.2f})"
 
 
 def follows(folder: Path) -> str:
     path = folder / "report" / "sensor_map.json"
     if not path.exists():
         return "–"
-    record = SensorMap.from_dict(json.loads(path.read_text()))
-    axes = sorted({r["axis"] for r in record.runs if r["follows_one_sensor"]})
-    n = sum(r["follows_one_sensor"] for r in record.runs)
-    return f"{n} of {len(record.runs)}" + (f" ({', '.join(axes)})" if axes else "")
+    smap = SensorMap.from_dict(json.loads(path.read_text()))
+    axes = sorted({r["axis"] for r in smap.runs if r["follows_one_sensor"]})
+    n = sum(r["follows_one_sensor"] for r in smap.runs)
+    return f"{n} of {len(smap.runs)}" + (f" ({', '.join(axes)})" if axes else "")
 
 
-def row(blind: Path, sensing: Path) -> list[str]:
-    a, b = reevaluated(blind), reevaluated(sensing)
+def row(blind: RunFolderRecord, sensing: RunFolderRecord) -> list[str]:
+    a, b = (np.array(r.reevaluation.velocities()) for r in (blind, sensing))
     t = (b.mean() - a.mean()) / np.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size)
-    name = json.loads((sensing / "manifest.json").read_text())["experiment"]
     return [
-        f"`{name}`",
+        f"`{sensing.config.name}`",
         f"{a.mean():.4f} ± {a.std(ddof=1):.4f}",
         f"{b.mean():.4f} ± {b.std(ddof=1):.4f}",
         f"{b.mean() / a.mean():.2f}",
         f"{t:.1f}",
-        robustness(blind),
-        robustness(sensing),
-        follows(sensing),
+        robustness(blind.folder),
+        robustness(sensing.folder),
+        follows(sensing.folder),
     ]
 
 
-def table(pairs: list[tuple[Path, Path]]) -> str:
+def table(pairs: list[tuple[RunFolderRecord, RunFolderRecord]]) -> str:
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + " --- |" * len(COLUMNS)]
     lines += ["| " + " | ".join(row(blind, sensing)) + " |" for blind, sensing in pairs]
     return "\n".join(lines)
 
 
-def pair(text: str) -> tuple[Path, Path]:
+def record(folder: str) -> RunFolderRecord:
+    """The run folder with a re-evaluation of its current bests (the report's reader)."""
+    try:
+        found = load_run_folder(folder)
+    except FgrnError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    if found.reevaluation is None:
+        raise argparse.ArgumentTypeError(
+            f"{folder}: no current reevaluated.json (python -m fgrn_warp report --reevaluate {folder} makes it)"
+        )
+    return found
+
+
+def pair(text: str) -> tuple[RunFolderRecord, RunFolderRecord]:
     blind, sep, sensing = text.partition(":")
     if not sep or not blind or not sensing:
         raise argparse.ArgumentTypeError(f"{text!r}: expected BLIND:SENSING, two run folders")
-    for folder in (blind, sensing):
-        if not (Path(folder) / "reevaluated.json").exists():
-            raise argparse.ArgumentTypeError(
-                f"{folder}: no reevaluated.json (python -m fgrn_warp report --reevaluate {folder} makes it)"
-            )
-    return Path(blind), Path(sensing)
+    return record(blind), record(sensing)
 
 
 def main(argv=None) -> None:

@@ -22,7 +22,7 @@ def sensing_table():
 
 
 def test_a_row_is_the_records_figures(sensing_table):
-    cells = sensing_table.row(BLIND, TILT)
+    cells = sensing_table.row(sensing_table.record(BLIND), sensing_table.record(TILT))
     blind = [r["velocity"] for r in json.loads((BLIND / "reevaluated.json").read_text())["runs"]]
     assert cells[0] == "`snake7_tilt`"
     assert cells[1] == f"{np.mean(blind):.4f} ± {np.std(blind, ddof=1):.4f}"
@@ -37,7 +37,8 @@ def test_a_row_is_the_records_figures(sensing_table):
 
 
 def test_the_table_has_a_row_per_pair(sensing_table):
-    lines = sensing_table.table([(BLIND, TILT), (BLIND, BLIND)]).splitlines()
+    blind, tilt = sensing_table.record(BLIND), sensing_table.record(TILT)
+    lines = sensing_table.table([(blind, tilt), (blind, blind)]).splitlines()
     assert len(lines) == 4 and lines[0].count("|") == len(sensing_table.COLUMNS) + 1
     assert "| 1.00 | 0.0 |" in lines[3]  # a folder against itself
 

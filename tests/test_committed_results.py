@@ -25,16 +25,15 @@ RESULTS = ROOT / "docs" / "results"
 RUN_FOLDERS = sorted(p.parent.relative_to(ROOT) for p in RESULTS.rglob("checkpoint.json"))
 EXPERIMENT2 = sorted(p.parent.relative_to(ROOT) for p in RESULTS.rglob("experiment2.json"))
 REPORT = RESULTS / "report-20261217"
-# What made REPORT (the command in docs/results/experiment1-20261215/README.md).
-REPORTED = [
-    *sorted(str(p.relative_to(ROOT)) for p in (RESULTS / "experiment1-20261215").glob("*-s1")),
-    *sorted(str(p.relative_to(ROOT)) for p in (RESULTS / "experiment2-20261217").glob("experiment2-*")),
-]
 
 
 def _reported(*patterns: str) -> list[str]:
     """The folders under docs/results that a report was made of (patterns relative to it), in the order given."""
     return [str(p.relative_to(ROOT)) for pattern in patterns for p in sorted(RESULTS.glob(pattern))]
+
+
+# What made REPORT (the command in docs/results/experiment1-20261215/README.md).
+REPORTED = _reported("experiment1-20261215/*-s1", "experiment2-20261217/experiment2-*")
 
 
 # Every committed report: (its folder, the result folders a copy elsewhere needs, what made it); the
