@@ -83,6 +83,12 @@ COLUMNS = [
         {"mass_matrix_every": 5, "collide_every": 5},
         note="Featherstone, mass matrix and contacts once per 5 ms physics step (5x cheaper)",
     ),
+    Column(
+        "fs_tile",
+        FS,
+        {"mass_matrix_every": 5, "tile_gemm": True},
+        note="fs_mm5 with the mass matrix and its Cholesky factor by Warp's Tile API (Newton's use_tile_gemm)",
+    ),
     Column("mj_both_down", MJ, morphology="crawler_both_arms_down", note="crawler_both_arms_down (USSR's other)"),
     Column("fs_both_down", FS, morphology="crawler_both_arms_down", note="crawler_both_arms_down on Featherstone"),
     Column(
@@ -133,6 +139,13 @@ COLUMNS = [
         {"mass_matrix_every": 5, "collide_every": 5},
         morphology="crawler_both_arms_down",
         note="crawler_both_arms_down, mass matrix and contacts once per physics step",
+    ),
+    Column(
+        "fs_both_down_tile",
+        FS,
+        {"mass_matrix_every": 5, "tile_gemm": True},
+        morphology="crawler_both_arms_down",
+        note="crawler_both_arms_down, the crawler experiment's settings with the mass matrix by Warp's Tile API",
     ),
     Column("xpbd_both_down", XP, morphology="crawler_both_arms_down", note="crawler_both_arms_down on XPBD"),
     Column("mj_forward", MJ, morphology="crawler_arms_forward", note="arms ahead, axes along y (a Fig. 6 reading)"),

@@ -181,3 +181,50 @@ def test_the_robot_model_takes_its_settings_from_the_simulation_config():
     mujoco, newton = SimConfig(tyre_width=0.008, servo_kp=25.0).robot_model(), FEATHERSTONE.robot_model()
     assert (mujoco.tyre_width, mujoco.servo_kp, mujoco.penalty, mujoco.mean_friction) == (0.008, 25.0, None, False)
     assert newton.mean_friction and newton.penalty.ke == FEATHERSTONE.contact_ke
+
+
+def test_featherstone_contacts_on_the_cpu_need_no_sort(monkeypatch):
+    # A CPU launch runs its threads in order, so the contacts come in one order and Newton's
+    # contact sort (`deterministic`, 10 % of a CPU step) is off there; sorted, every bit is the same.
+    import newton
+
+    morph = analyse(load_robot("crawler_both_arms_down"))
+    commands = np.array([[0, 1, -1, 1, 1], [1, 0, 0, -1, 1]])
+    unsorted = robot_worlds(morph, 2, FEATHERSTONE, device="cpu")
+    assert unsorted.collision.deterministic is False
+    original = newton.CollisionPipeline.__init__
+    monkeypatch.setattr(
+        newton.CollisionPipeline,
+        "__init__",
+        lambda self, model, **kw: original(self, model, **kw | {"deterministic": True}),
+    )
+    sorted_ = robot_worlds(morph, 2, FEATHERSTONE, device="cpu")
+    assert sorted_.collision.deterministic is True
+    a, b = drive(unsorted, commands, 2), drive(sorted_, commands, 2)
+    assert np.linalg.norm(a[-1] - a[0], axis=1).min() > 0.005  # they moved, and touched the floor doing it
+    np.testing.assert_array_equal(a, b)
+
+
+def test_featherstone_mass_matrix_by_the_tile_api():
+    # `tile_gemm` (Newton's use_tile_gemm): another summation order, the same gait to its
+    # last digits (docs/fidelity.md, "Cost"); a Featherstone setting only.
+    morph = analyse(load_robot("crawler_both_arms_down"))
+    base = FEATHERSTONE.replace(mass_matrix_every=5)
+    tile = base.replace(tile_gemm=True)
+    worlds = {cfg: robot_worlds(morph, 1, cfg, device="cpu") for cfg in (base, tile)}
+    assert worlds[tile].solver.use_tile_gemm and not worlds[base].solver.use_tile_gemm
+    com = {cfg: drive(rw, [0, 0, 0, 1, 1], 3) for cfg, rw in worlds.items()}
+    d = {cfg: np.linalg.norm(c[-1, 0] - c[0, 0]) for cfg, c in com.items()}
+    assert d[base] > 0.01 and d[tile] == pytest.approx(d[base], rel=1e-3)
+    for backend, field in (
+        ("newton_xpbd", "tile_gemm"),
+        ("newton_xpbd", "mass_matrix_every"),
+        ("newton_featherstone", "xpbd_iterations"),
+    ):
+        value = {"tile_gemm": True, "mass_matrix_every": 5, "xpbd_iterations": 8}[field]
+        with pytest.raises(
+            ConfigError, match=rf"x.yaml: field '{field}' is a setting of backend 'newton_\w+' only, which '{backend}'"
+        ):
+            SimConfig.from_dict({"backend": backend, field: value}, source="x.yaml")
+    with pytest.raises(ConfigError, match=r"x.yaml: field 'tile_gemm' must be true or false"):
+        SimConfig.from_dict({"backend": "newton_featherstone", "tile_gemm": 1}, source="x.yaml")

@@ -290,7 +290,9 @@ def check_simulation(record: ChampionRecord, source: str = "champion") -> dict:
     must equal the recorded one, else the simulation changed (a field added, removed or
     renamed) and the recorded velocity no longer applies."""
     recorded = record.simulation
-    current = simulation_record(SimConfig(), record.trial)
+    # The defaults of the recorded engine: each engine has settings of its own (SimConfig.to_dict).
+    engine = SimConfig.from_dict({"backend": recorded.get("backend", "auto")}, source=f"{source}: simulation")
+    current = simulation_record(engine, record.trial)
     gone = sorted(set(recorded) - set(current))
     if gone:
         raise ConfigError(

@@ -80,7 +80,8 @@ _LABELS = {
 
 
 # The engine a setting belongs to (a field's metadata "engine"); a field without one is
-# every engine's. A config states another engine's setting only at its default.
+# every engine's. A config states another engine's setting only at its default, and a
+# setting of one solver (metadata "solver", a backend's value) likewise.
 MUJOCO = "MuJoCo"
 NEWTON = "Newton"
 
@@ -141,14 +142,21 @@ class SimConfig:
     contact_ke: float = field(default=2.0e4, metadata={"engine": NEWTON, "gt": 0})  # N/m
     contact_kd: float = field(default=200.0, metadata={"engine": NEWTON, "ge": 0})  # N s/m
     contact_kf: float = field(default=200.0, metadata={"engine": NEWTON, "ge": 0})  # N s/m
-    xpbd_iterations: int = field(default=4, metadata={"engine": NEWTON, "ge": 1})
+    xpbd_iterations: int = field(default=4, metadata={"engine": NEWTON, "solver": "newton_xpbd", "ge": 1})
     # Solver steps per physics step: penalty contacts need a step of about 1 ms.
     solver_substeps: int = field(default=5, metadata={"engine": NEWTON, "ge": 1, "le": 100})
     # Featherstone's joint-space mass matrix (Newton's update_mass_matrix_interval) and
     # the contacts are recomputed every n-th solver step; each n divides solver_substeps,
     # so every physics step starts with both fresh (docs/fidelity.md, "Cost").
-    mass_matrix_every: int = field(default=1, metadata={"engine": NEWTON, "ge": 1, "le": 100})
+    mass_matrix_every: int = field(
+        default=1, metadata={"engine": NEWTON, "solver": "newton_featherstone", "ge": 1, "le": 100}
+    )
     collide_every: int = field(default=1, metadata={"engine": NEWTON, "ge": 1, "le": 100})
+    # Featherstone's joint-space mass matrix H = J^T M J and its Cholesky factor by Warp's
+    # Tile API, one block per articulation (Newton's use_tile_gemm), in place of one thread
+    # per articulation (docs/fidelity.md, "Cost"): a different summation order, so a
+    # trial moves in its last bits.
+    tile_gemm: bool = field(default=False, metadata={"engine": NEWTON, "solver": "newton_featherstone"})
     # Contact materials (docs/atron.md §4 lets shells and tyres differ; docs/robots.md,
     # "Contact model"). MuJoCo gives a contact the larger friction of its two geoms, so
     # the floor gets the smaller of the two values and each pair takes its module
@@ -280,6 +288,14 @@ def _check_together(values: Mapping, source: str) -> None:
         raise ConfigError(
             f"{source}: field {f.name!r} is a {other} setting, which backend {str(backend)!r} does not "
             f"support; its own settings: {', '.join(supported)} (backends: {', '.join(b.value for b in Backend)})"
+        )
+    for f in dataclasses.fields(SimConfig):
+        solver = f.metadata.get("solver")
+        if solver is None or solver == backend.resolved or values[f.name] == f.default:
+            continue
+        raise ConfigError(
+            f"{source}: field {f.name!r} is a setting of backend {solver!r} only, which {str(backend)!r} does "
+            f"not honour (leave it at its default, {f.default!r})"
         )
     for name in ("mass_matrix_every", "collide_every"):
         if values["solver_substeps"] % values[name]:

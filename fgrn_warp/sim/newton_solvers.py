@@ -81,7 +81,11 @@ class NewtonWorlds(RobotWorlds):
         # The drive is `_drive_torque`: the solver's own PD target term stays off.
         model.joint_target_ke.zero_()
         model.joint_target_kd.zero_()
-        self.collision = newton.CollisionPipeline(model, broad_phase="explicit", deterministic=True)
+        # A GPU's threads write contacts in any order, so there they are sorted (Newton's
+        # `deterministic`: a radix sort and a gather each collision, 10 % of a CPU step).
+        # A CPU launch runs its threads one after another, so its contacts come in the same
+        # order every time and the sort changes no bit (tests/test_newton_engine.py).
+        self.collision = newton.CollisionPipeline(model, broad_phase="explicit", deterministic=self.device.is_cuda)
         self.contacts = self.collision.contacts()
         lay = self.layout
         w = self.n_worlds
@@ -152,7 +156,10 @@ class FeatherstoneWorlds(NewtonWorlds):
 
     def _make_solver(self, model):
         return newton.solvers.SolverFeatherstone(
-            model, angular_damping=0.0, update_mass_matrix_interval=self.cfg.mass_matrix_every
+            model,
+            angular_damping=0.0,
+            update_mass_matrix_interval=self.cfg.mass_matrix_every,
+            use_tile_gemm=self.cfg.tile_gemm,
         )
 
 
