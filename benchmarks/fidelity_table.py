@@ -154,21 +154,22 @@ COLUMNS = [
 BY_NAME = {c.name: c for c in COLUMNS}
 
 
-def measure_gaits(column: Column, seconds: float) -> dict:
+def measure_gaits(column: Column, seconds: float, device: str = "cpu") -> dict:
     cells = {}
     for robot in column.robots:
         robot_file = ROBOT_FILES[column.morphology] if column.morphology else None
-        for r in run_gaits(robot, GAITS[robot], seconds, column.backend, column.changes, robot_file, column.decide):
+        gaits = GAITS[robot]
+        for r in run_gaits(robot, gaits, seconds, column.backend, column.changes, robot_file, column.decide, device):
             cells[f"{robot}/{r['gait']}"] = r["velocity"]
     return cells
 
 
-def measure_bests(column: Column, run_dirs: list[Path]) -> dict:
+def measure_bests(column: Column, run_dirs: list[Path], device: str = "cpu") -> dict:
     from fgrn_warp.devices import init_warp
     from fgrn_warp.evo.run_folder import read_bests, read_config
     from fgrn_warp.sim.episode import EpisodeEvaluator
 
-    init_warp("cpu")
+    init_warp(device)
     cells = {}
     for run_dir in run_dirs:
         config = read_config(run_dir)
@@ -178,7 +179,7 @@ def measure_bests(column: Column, run_dirs: list[Path]) -> dict:
             config.robot,
             sim=sim,
             trial=config.trial.to_dict(),
-            device="cpu",
+            device=device,
             tilt_input=config.sensors.tilt_input,
             failed_modules=list(config.failed_modules),
         )
@@ -189,9 +190,12 @@ def measure_bests(column: Column, run_dirs: list[Path]) -> dict:
     return cells
 
 
-def write(kind: str, column: Column, cells: dict, command: str) -> Path:
+def write(kind: str, column: Column, cells: dict, command: str, device: str = "cpu") -> Path:
+    """The cells as RESULTS/KIND-COLUMN.json; measured on another device than the CPU,
+    KIND-COLUMN@DEVICE.json (beside the table, which is the CPU's)."""
     RESULTS.mkdir(parents=True, exist_ok=True)
-    out = RESULTS / f"{kind}-{column.name}.json"
+    where = "" if device == "cpu" else "@" + device.replace(":", "")
+    out = RESULTS / f"{kind}-{column.name}{where}.json"
     record = {
         "column": column.name,
         "backend": column.backend,
@@ -200,6 +204,7 @@ def write(kind: str, column: Column, cells: dict, command: str) -> Path:
         "morphology": column.morphology,
         "note": column.note,
         "command": command,
+        "device": device,
         "cells": cells,
     }
     out.write_text(json.dumps(record, indent=1) + "\n")
@@ -261,9 +266,11 @@ def main(argv=None) -> int:
     p = sub.add_parser("gaits")
     p.add_argument("column", choices=list(BY_NAME))
     p.add_argument("--seconds", type=float, default=30.0)
+    p.add_argument("--device", default="cpu", help="Warp device (default cpu; cuda:0 writes KIND-COLUMN@cuda0.json)")
     p = sub.add_parser("bests")
     p.add_argument("column", choices=list(BY_NAME))
     p.add_argument("run_dirs", nargs="+", type=Path)
+    p.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     sub.add_parser("table")
     sub.add_parser("columns")
     p = sub.add_parser("phase", help="the crawler shoulder-phase gaits (PHASE_GAITS) per column, printed")
@@ -291,12 +298,12 @@ def main(argv=None) -> int:
             print(f"| {name} | " + " | ".join(_cell(r["velocity"]) for r in rows) + " |", flush=True)
     elif args.what == "gaits":
         column = BY_NAME[args.column]
-        cells = measure_gaits(column, args.seconds)
-        print(f"wrote {write('gaits', column, cells, command)}")
+        cells = measure_gaits(column, args.seconds, args.device)
+        print(f"wrote {write('gaits', column, cells, command, args.device)}")
     else:
         column = BY_NAME[args.column]
-        cells = measure_bests(column, args.run_dirs)
-        print(f"wrote {write('bests', column, cells, command)}")
+        cells = measure_bests(column, args.run_dirs, args.device)
+        print(f"wrote {write('bests', column, cells, command, args.device)}")
     return 0
 
 

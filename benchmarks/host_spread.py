@@ -9,7 +9,8 @@ host; on an AMD EPYC all four gave the same trials bit for bit (Warp's generated
 contracts no multiply-add), so what another CPU model changes lies outside Warp's
 kernels, and the spread against the record measures it (docs/champions.md).
 
-    python benchmarks/host_spread.py [--targets native,x86-64-v3,no-fma,generic] [--out FILE] [--write]
+    python benchmarks/host_spread.py [--targets native,x86-64-v3,no-fma,generic] [--champions A,B]
+        [--out FILE] [--write]
 """
 
 import argparse
@@ -43,20 +44,28 @@ def compiler_flags(default: str, target: str) -> str:
     raise SystemExit(f"--targets: unknown target {target!r}; known: {', '.join(TARGETS)}")
 
 
-def champion_files() -> list[tuple[str, Path]]:
+def champion_files(only: str | None = None) -> list[tuple[str, Path]]:
+    """(name, file) of every champion and the merge probe, or of the comma-separated `only`."""
     from fgrn_warp import champions as C
 
-    return [*((r, C.champion_path(r)) for r in C.ROBOTS), ("merge_probe", PROBE)]
+    files = [*((r, C.champion_path(r)) for r in C.ROBOTS), ("merge_probe", PROBE)]
+    if only is None:
+        return files
+    wanted = only.split(",")
+    unknown = sorted(set(wanted) - {name for name, _ in files})
+    if unknown:
+        raise SystemExit(f"--champions: unknown {unknown}; known: {', '.join(name for name, _ in files)}")
+    return [(name, path) for name, path in files if name in wanted]
 
 
-def write_host_spread(rows: list[dict]) -> None:
+def write_host_spread(rows: list[dict], only: str | None = None) -> None:
     """Each champion file's `regression.host` from these rows, and its tolerances by the
     larger of its world spread and its host spread (fgrn_warp.champions.with_host_spread)."""
     import dataclasses
 
     from fgrn_warp import champions as C
 
-    for name, path in champion_files():
+    for name, path in champion_files(only):
         record = C.load_champion(path)
         mine = [r for r in rows if r["champion"] == name]
         builds = {r["target"]: C.Measurement(r["measured"], tuple(r["displacement"])) for r in mine}
@@ -71,7 +80,7 @@ def write_host_spread(rows: list[dict]) -> None:
         )
 
 
-def measure(target: str) -> list[dict]:
+def measure(target: str, only: str | None = None) -> list[dict]:
     """In this process: every champion's trial with Warp's CPU kernels built for `target`."""
     import warp as wp
 
@@ -80,7 +89,7 @@ def measure(target: str) -> list[dict]:
     from fgrn_warp.devices import cpu_model
 
     rows = []
-    for name, path in champion_files():
+    for name, path in champion_files(only):
         record = C.load_champion(path)
         m = C.measure_champion(record)[0]
         rows.append(
@@ -106,16 +115,22 @@ def main(argv=None):
     parser.add_argument(
         "--write", action="store_true", help="record the host spread and its tolerances in the champion files"
     )
+    parser.add_argument("--champions", help="comma-separated champions to measure (default: all and the merge probe)")
     parser.add_argument("--one", help=argparse.SUPPRESS)  # a child process: this target only
     args = parser.parse_args(argv)
     if args.one:
-        print(json.dumps(measure(args.one)))
+        print(json.dumps(measure(args.one, args.champions)))
         return 0
+    champion_files(args.champions)  # an unknown champion is an error before anything runs
     rows = []
     for target in args.targets.split(","):
         compiler_flags("", target)  # an unknown target is an error before anything runs
         done = subprocess.run(
-            [sys.executable, __file__, "--one", target], capture_output=True, text=True, cwd=ROOT, check=False
+            [sys.executable, __file__, "--one", target, *(["--champions", args.champions] if args.champions else [])],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+            check=False,
         )
         if done.returncode != 0:
             print(done.stderr[-2000:], file=sys.stderr)
@@ -135,7 +150,7 @@ def main(argv=None):
         args.out.write_text(json.dumps(rows, indent=1) + "\n")
         print(f"wrote {args.out}")
     if args.write:
-        write_host_spread(rows)
+        write_host_spread(rows, args.champions)
     return 0
 
 

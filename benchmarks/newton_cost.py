@@ -2,7 +2,10 @@
 scripted gait, the period captured as a graph (as the episode does) and replayed.
 
     .venv/bin/python benchmarks/newton_cost.py [--device cpu] [--robot crawler_both_arms_down]
-        [--backend newton_featherstone] [--worlds 1,16,160] [--set FIELD=VALUE ...]
+        [--backend newton_featherstone] [--worlds 1,16,160] [--experiment NAME] [--set FIELD=VALUE ...]
+
+The settings are the engine's defaults, or with `--experiment` that experiment's
+`simulation` section (e.g. `--experiment crawler_both_arms_down`: the crawler's own), then `--set`.
 
 Prints per W the wall seconds of one period and of one Experiment 1 generation at that
 rate (34 periods and the 1 s settling of the paper's 51 s trial).
@@ -27,12 +30,18 @@ def main(argv=None) -> int:
     parser.add_argument("--robot", default="crawler_both_arms_down")
     parser.add_argument("--backend", default="newton_featherstone")
     parser.add_argument("--worlds", default="1,16,160")
+    parser.add_argument("--experiment", default=None, help="whose simulation settings (default: the engine's)")
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="SimConfig override")
     args = parser.parse_args(argv)
     import yaml
 
     changes = {key: yaml.safe_load(value) for key, _, value in (item.partition("=") for item in args.set)}
     import warp as wp
+
+    from fgrn_warp.config import load_experiment
+
+    base = dict(load_experiment(args.experiment).simulation) if args.experiment else {}
+    changes = {**base, **changes}
 
     wp.config.quiet = True
     warnings.filterwarnings("ignore", module="newton")
@@ -54,7 +63,8 @@ def main(argv=None) -> int:
         period = time.perf_counter() - t0
         generation = period * (rw.trial.decisions + rw.trial.settle_s / rw.trial.control_period_s)
         print(
-            f"{args.robot} {args.backend} {' '.join(args.set)} on {rw.device} W={w}: {period:.3f} s a period, "
+            f"{args.robot} {args.backend} {args.experiment or ''} {' '.join(args.set)} on {rw.device} W={w}: "
+            f"{period:.3f} s a period, "
             f"{generation:.0f} s a 51 s generation, {w * rw.steps.period / period:.0f} world-steps/s",
             flush=True,
         )

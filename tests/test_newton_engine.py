@@ -11,6 +11,7 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import cuda_devices
 from driving import drive
 
 from fgrn_warp.errors import ConfigError
@@ -76,6 +77,7 @@ def test_featherstone_world_results_do_not_depend_on_the_batch():
         ("newton_xpbd", {}),
         # The mass matrix's host-side step counter is baked into the graph at capture.
         ("newton_featherstone", {"mass_matrix_every": 5, "collide_every": 5}),
+        ("newton_featherstone", {"mass_matrix_every": 5, "tile_gemm": True}),  # the crawler experiment's
     ],
 )
 def test_a_captured_period_replays_the_launched_one_bit_for_bit(backend, changes):
@@ -192,6 +194,10 @@ def test_featherstone_contacts_on_the_cpu_need_no_sort(monkeypatch):
     commands = np.array([[0, 1, -1, 1, 1], [1, 0, 0, -1, 1]])
     unsorted = robot_worlds(morph, 2, FEATHERSTONE, device="cpu")
     assert unsorted.collision.deterministic is False
+    # `deterministic` asks a GPU for what a CPU does anyway: on the CPU it sorts nothing.
+    assert (
+        robot_worlds(morph, 1, FEATHERSTONE.replace(deterministic=True), device="cpu").collision.deterministic is False
+    )
     original = newton.CollisionPipeline.__init__
     monkeypatch.setattr(
         newton.CollisionPipeline,
@@ -228,3 +234,19 @@ def test_featherstone_mass_matrix_by_the_tile_api():
             SimConfig.from_dict({"backend": backend, field: value}, source="x.yaml")
     with pytest.raises(ConfigError, match=r"x.yaml: field 'tile_gemm' must be true or false"):
         SimConfig.from_dict({"backend": "newton_featherstone", "tile_gemm": 1}, source="x.yaml")
+
+
+@pytest.mark.parametrize("device", cuda_devices())
+def test_featherstone_on_a_gpu_repeats_bit_for_bit_when_deterministic(device):
+    # Contacts sorted and atomic sums ordered (SimConfig.deterministic): two builds of the
+    # same worlds step to the same bits on one card.
+    morph = analyse(load_robot("crawler_both_arms_down"))
+    cfg = FEATHERSTONE.replace(mass_matrix_every=5, tile_gemm=True, deterministic=True)
+    commands = np.array([[0, 1, -1, 1, 1], [1, 0, 0, -1, 1], [0, 0, 0, 1, 1]])
+    runs = []
+    for _ in range(2):
+        rw = robot_worlds(morph, 3, cfg, device=device)
+        assert rw.collision.deterministic is True
+        runs.append(drive(rw, commands, 2))
+    assert np.linalg.norm(runs[0][-1] - runs[0][0], axis=1).min() > 0.005
+    np.testing.assert_array_equal(runs[0], runs[1])

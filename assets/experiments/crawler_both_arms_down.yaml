@@ -32,3 +32,4 @@ trial:               # docs/atron.md §4
 simulation:          # passed unchanged to fgrn_warp.sim.config (docs/fidelity.md: the engine on which arms propel)
   backend: newton_featherstone
   mass_matrix_every: 5  # Featherstone's mass matrix once per 5 ms physics step: 2.6x cheaper, gaits within 1 % (docs/fidelity.md, "Cost")
+  tile_gemm: true       # that mass matrix by Warp's Tile API: the committed bests within 0.11 % (docs/fidelity.md, "Cost")

@@ -23,8 +23,8 @@ MAX_TOLERANCE = 0.05  # a champion more chaotic than this is no use as a referen
 MAX_HEADING_DEG = 30.0  # likewise for the heading
 
 # Absolute floors (m/s) of the CPU velocity, ~80 % of the shipped champions
-# (docs/champions.md): all three evolved under the default rules (gate off, θ = 0).
-VELOCITY_FLOORS = {"two_wheeler": 0.048, "quadruped": 0.027, "crawler": 0.043}
+# (docs/champions.md): all evolved under the default rules (gate off, θ = 0).
+VELOCITY_FLOORS = {"two_wheeler": 0.048, "quadruped": 0.027, "crawler": 0.043, "crawler_both_arms_down": 0.042}
 
 
 # ---- a champion's trial ----------------------------------------------------------------------

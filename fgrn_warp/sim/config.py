@@ -157,6 +157,11 @@ class SimConfig:
     # per articulation (docs/fidelity.md, "Cost"): a different summation order, so a
     # trial moves in its last bits.
     tile_gemm: bool = field(default=False, metadata={"engine": NEWTON, "solver": "newton_featherstone"})
+    # On a GPU: contacts sorted after the narrow phase and the solver's atomic sums in a
+    # fixed order (Newton's `deterministic`, Warp's RUN_TO_RUN), so a trial repeats bit
+    # for bit on one card, at a cost (docs/benchmarks.md). Without it a GPU's threads
+    # write contacts and sum forces in any order. The CPU is deterministic either way.
+    deterministic: bool = field(default=False, metadata={"engine": NEWTON})
     # Contact materials (docs/atron.md §4 lets shells and tyres differ; docs/robots.md,
     # "Contact model"). MuJoCo gives a contact the larger friction of its two geoms, so
     # the floor gets the smaller of the two values and each pair takes its module

@@ -81,11 +81,12 @@ class NewtonWorlds(RobotWorlds):
         # The drive is `_drive_torque`: the solver's own PD target term stays off.
         model.joint_target_ke.zero_()
         model.joint_target_kd.zero_()
-        # A GPU's threads write contacts in any order, so there they are sorted (Newton's
-        # `deterministic`: a radix sort and a gather each collision, 10 % of a CPU step).
-        # A CPU launch runs its threads one after another, so its contacts come in the same
-        # order every time and the sort changes no bit (tests/test_newton_engine.py).
-        self.collision = newton.CollisionPipeline(model, broad_phase="explicit", deterministic=self.device.is_cuda)
+        # A CPU launch runs its threads one after another, so its contacts come in one
+        # order and its atomic sums add in one order: Newton's contact sort (a radix sort
+        # and a gather each collision, 10 % of a CPU step) changes no bit there
+        # (tests/test_newton_engine.py). A GPU's threads run in any order, so there the
+        # sort and ordered atomics are what `deterministic` asks for.
+        self.collision = newton.CollisionPipeline(model, broad_phase="explicit", deterministic=self._deterministic)
         self.contacts = self.collision.contacts()
         lay = self.layout
         w = self.n_worlds
@@ -95,6 +96,16 @@ class NewtonWorlds(RobotWorlds):
         self._initial_body_q = wp.clone(self.model.body_q)
         self._scratch = model.state()
         return self._make_solver(model)
+
+    @property
+    def _deterministic(self) -> bool:
+        """Whether contacts are sorted and atomic sums ordered (`SimConfig.deterministic`, a GPU's)."""
+        return self.cfg.deterministic and self.device.is_cuda
+
+    @property
+    def _atomics(self) -> wp.DeterministicMode | None:
+        """The solver's atomic mode: Warp's RUN_TO_RUN where `_deterministic`, else Warp's default."""
+        return wp.DeterministicMode.RUN_TO_RUN if self._deterministic else None
 
     @abstractmethod
     def _make_solver(self, model: newton.Model) -> newton.solvers.SolverBase:
@@ -160,6 +171,7 @@ class FeatherstoneWorlds(NewtonWorlds):
             angular_damping=0.0,
             update_mass_matrix_interval=self.cfg.mass_matrix_every,
             use_tile_gemm=self.cfg.tile_gemm,
+            deterministic=self._atomics,
         )
 
 
@@ -170,4 +182,4 @@ class XpbdWorlds(NewtonWorlds):
     reduced = False
 
     def _make_solver(self, model):
-        return newton.solvers.SolverXPBD(model, iterations=self.cfg.xpbd_iterations)
+        return newton.solvers.SolverXPBD(model, iterations=self.cfg.xpbd_iterations, deterministic=self._atomics)
