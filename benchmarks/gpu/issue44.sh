@@ -5,7 +5,8 @@
 #           ordered atomics, no tile; each option alone; the experiment's settings; deterministic)
 #           beside MuJoCo-Warp on the same card, W = 1, 16, 160, 1600; the per-kernel
 #           profile at W = 160; the committed crawler bests and the both-arms-down gaits on
-#           the card, with and without the Tile API; the CUDA tests of the Newton engine
+#           the card, with and without the Tile API; the CUDA tests of the Newton engine;
+#           the default crawler's champion on the host's CPU (its host spread)
 #   PART=2: Experiment 1 of the three default robots side by side (make evolve ROBOT=all, as
 #           python -m fgrn_warp evolve: the GPU machine has no package index for make's .venv),
 #           resumed where a run folder is there already; its light files come back as
@@ -33,8 +34,11 @@ if [ "${PART:-1}" = 1 ]; then
   run python3 -m pytest -q -p no:cacheprovider tests/test_newton_engine.py -k cuda
   run python3 benchmarks/fidelity_table.py bests fs_both_down_tile "$BEST" --device cuda:0
   run python3 benchmarks/fidelity_table.py bests fs_both_down_mm5 "$BEST" --device cuda:0
-  run python3 benchmarks/fidelity_table.py gaits fs_both_down_tile --device cuda:0
   cp benchmarks/results/fidelity-table/*@cuda0.json "$OUT"/ 2>/dev/null
+  # The default crawler's champion on this host's CPU, another CPU model than the one it
+  # was made on (docs/champions.md); needs warp-clang.so in /tmp/site/warp/bin.
+  [ -f /tmp/site/warp/bin/warp-clang.so ] && run python3 benchmarks/host_spread.py --champions crawler_both_arms_down \
+    --targets native --out "$OUT/host-spread-crawler_both_arms_down.json"
 else
   mkdir -p runs/gpu44
   if [ -z "$(ls -d runs/gpu44/*/ 2>/dev/null)" ]; then
