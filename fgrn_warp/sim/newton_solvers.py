@@ -64,6 +64,20 @@ def _quarantine_bodies(
     body_qd[b] = wp.spatial_vector()
 
 
+@wp.kernel
+def _unwrap_hinges(
+    q_index: wp.array2d(dtype=wp.int32),
+    previous_q: wp.array(dtype=wp.float32),
+    joint_q: wp.array(dtype=wp.float32),
+):
+    # A hinge turns far less than half a turn in one solver step: the angle nearest the
+    # previous one, of those equal to the inverse kinematics' modulo 2 pi.
+    w, m = wp.tid()
+    qi = q_index[w, m]
+    d = joint_q[qi] - previous_q[qi]
+    joint_q[qi] = previous_q[qi] + d - 6.283185307179586 * wp.floor(d / 6.283185307179586 + 0.5)
+
+
 class NewtonWorlds(RobotWorlds):
     """Newton's own solver and collision pipeline, one Newton world per robot, all at
     the origin (docs/fidelity.md). Its stages are captured as graphs, as MuJoCo-Warp's
@@ -123,7 +137,7 @@ class NewtonWorlds(RobotWorlds):
                 self.collision.collide(src, self.contacts)
             self.solver.step(src, dst, self.control, self.contacts, h)
             if not self.reduced:
-                newton.eval_ik(self.model, dst, dst.joint_q, dst.joint_qd)
+                self._joint_coordinates(src, dst)
             src = dst
 
     def _drive(self, st) -> None:
@@ -164,3 +178,23 @@ class XpbdWorlds(NewtonWorlds):
 
     def _make_solver(self, model):
         return newton.solvers.SolverXPBD(model, iterations=self.cfg.xpbd_iterations)
+
+    def _joint_coordinates(self, src, dst) -> None:
+        """`dst`'s joint coordinates from its bodies (inverse kinematics), each hinge
+        angle continued from `src`'s.
+
+        `newton.eval_ik` gives a hinge angle as twice the twist angle of the relative
+        rotation's quaternion, in (-2 pi, 2 pi]; the servo and the drive need the
+        continuous angle that the reduced-coordinate engines integrate (a wheel turns
+        many times). Left so, a wheel passing 2 pi read a jump of 4 pi: the drive
+        saturated, the servo set its reference the windup limit ahead of the hinge, and
+        the goal stood 4 pi ahead of the angle read (docs/fidelity.md, "XPBD and the
+        rolling limit")."""
+        newton.eval_ik(self.model, dst, dst.joint_q, dst.joint_qd)
+        wp.launch(
+            _unwrap_hinges,
+            dim=(self.n_worlds, self.n_modules),
+            inputs=[self._q_index, src.joint_q],
+            outputs=[dst.joint_q],
+            device=self.device,
+        )
