@@ -17,7 +17,7 @@ collision pipeline's contacts and the bodies' poses are read instead). Per wheel
   need not be the joint coordinate the servo reads (`newton.eval_ik`).
 
 For the axle (the skid) it prints the ground contacts' normal load and friction drag
-(N), and for the robot the velocity and the heading drift over the drive.
+(N; MuJoCo only), and for the robot the velocity and the heading drift over the drive.
 
     .venv/bin/python benchmarks/rolling.py [--seconds 20] [--backend mujoco_warp] [--set cone=pyramidal ...]
     .venv/bin/python benchmarks/rolling.py --backend newton_xpbd [--device cuda:0]
