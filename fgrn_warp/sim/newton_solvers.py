@@ -176,9 +176,6 @@ class XpbdWorlds(NewtonWorlds):
     backend = Backend.NEWTON_XPBD
     reduced = False
 
-    def _make_solver(self, model):
-        return newton.solvers.SolverXPBD(model, iterations=self.cfg.xpbd_iterations)
-
     def _joint_coordinates(self, src, dst) -> None:
         """`dst`'s joint coordinates from its bodies (inverse kinematics), each hinge
         angle continued from `src`'s.
@@ -198,3 +195,6 @@ class XpbdWorlds(NewtonWorlds):
             outputs=[dst.joint_q],
             device=self.device,
         )
+
+    def _make_solver(self, model):
+        return newton.solvers.SolverXPBD(model, iterations=self.cfg.xpbd_iterations)
