@@ -32,6 +32,10 @@ if [ "${PART:-1}" = 1 ]; then
   run python3 benchmarks/newton_profile.py --device cuda:0 --worlds 160 --top 20
   run python3 benchmarks/newton_profile.py --device cuda:0 --worlds 160 --top 12 --set tile_gemm=false --set deterministic=true
   run python3 -m pytest -q -p no:cacheprovider tests/test_newton_engine.py -k cuda
+  for b in newton_xpbd newton_featherstone; do  # the rolling limit on the card (0.0605 m/s)
+    run python3 -m fgrn_warp robot drive two_wheeler --commands wheel1=left,wheel2=right --seconds 10 \
+      --device cuda:0 --set simulation.backend=$b
+  done
   run python3 benchmarks/fidelity_table.py bests fs_both_down_tile "$BEST" --device cuda:0
   run python3 benchmarks/fidelity_table.py bests fs_both_down_mm5 "$BEST" --device cuda:0
   cp benchmarks/results/fidelity-table/*@cuda0.json "$OUT"/ 2>/dev/null
