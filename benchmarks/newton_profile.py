@@ -5,8 +5,9 @@ summed by name.
     .venv/bin/python benchmarks/newton_profile.py [--device cpu|cuda:0] [--robot crawler_both_arms_down]
         [--worlds 160] [--experiment crawler_both_arms_down] [--set FIELD=VALUE ...] [--top 15]
 
-On a GPU the period is captured as a graph (as the episode runs it) and replayed under
-Warp's kernel timing (`wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)`). On the CPU, where a
+On a GPU one period is launched under Warp's kernel timing
+(`wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)`, which records launches, not a graph's
+nodes), and the wall time is the captured period's (as the episode runs it). On the CPU, where a
 kernel launch returns when the kernel is done, every `wp.launch` and `wp.launch_tiled` of
 one uncaptured period is timed on the host; what is left of the period (array clears and
 copies, Python) is the row "(outside kernels)". The simulation settings are the
@@ -65,8 +66,9 @@ def profile_cuda(rw) -> tuple[dict, float]:
     wp.capture_launch(capture.graph)
     wp.synchronize_device(rw.device)
     wall = (time.perf_counter() - t0) * 1e3
+    # Warp's activity timing records launches, not a graph's nodes: one period launched.
     wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
-    wp.capture_launch(capture.graph)
+    rw.step_control_period()
     results = wp.timing_end()
     table = defaultdict(lambda: [0, 0.0])
     for r in results:
