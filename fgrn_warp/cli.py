@@ -8,15 +8,18 @@ share is in `fgrn_warp.cli_arguments`."""
 from __future__ import annotations
 
 import argparse
+import errno
 import signal
 import sys
 import threading
+from pathlib import Path
 
 from fgrn_warp.champions import cli as champions_cli
 from fgrn_warp.errors import FgrnError, WorkerError
 from fgrn_warp.evo import cli as evo_cli
 from fgrn_warp.experiments import cli as experiments_cli
 from fgrn_warp.fgrn import cli as fgrn_cli
+from fgrn_warp.folders import write_failure
 from fgrn_warp.replay import cli as replay_cli
 from fgrn_warp.report import cli as report_cli
 from fgrn_warp.robot import cli as robot_cli
@@ -61,8 +64,22 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse's parser (each command's too: subparsers are of their parent's class) whose
+    errors take the project's one-line form, `error: PROG: MESSAGE (see PROG --help)` and
+    exit status 2; the usage is for `--help` only."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {self.prog}: {one_line(message)} (see {self.prog} --help)\n")
+
+
+def one_line(message: str) -> str:
+    """`message` on one line: its line breaks made spaces."""
+    return " ".join(message.split("\n"))
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="python -m fgrn_warp", description="Fractal gene regulatory networks for ATRON modular robots."
     )
     parser.add_argument(
@@ -74,6 +91,10 @@ def build_parser() -> argparse.ArgumentParser:
     for commands in COMMANDS:
         commands.add_parser(sub)
     return parser
+
+
+# What a write meets on a full disk or in a folder it may not write.
+WRITE_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EPERM, errno.EROFS)
 
 
 def _interrupt(signum, frame):
@@ -91,7 +112,13 @@ def main(argv=None) -> int:
     try:
         return args.run(args)
     except FgrnError as exc:  # the one place a user error becomes exit status 2
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(str(exc))}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if exc.errno not in WRITE_ERRORS:
+            raise
+        # A write no writer of the package guards (a figure, a report): one line too.
+        print(f"error: {write_failure(exc, Path(exc.filename or '.'))}", file=sys.stderr)
         return 2
     except WorkerError as exc:  # a worker process died or raised: not the input's fault
         print(f"error: {exc}", file=sys.stderr)

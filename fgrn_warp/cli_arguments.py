@@ -11,6 +11,7 @@ import math
 from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
+from fgrn_warp.fields import shown
 
 
 def argument_type(name: str, parse, accept, expected: str):
@@ -23,19 +24,33 @@ def argument_type(name: str, parse, accept, expected: str):
         except ValueError:
             value = None
         if value is None or not accept(value):
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {shown(text)}")
         return value
 
     convert.__name__ = name
     return convert
 
 
-positive_arg = argument_type("positive_arg", int, lambda v: v > 0, "a positive integer")
+# The largest values a command takes: past them a run would not end, or not fit in memory.
+MAX_SECONDS = 3600.0  # a trial, a drive, a replay (the paper's trials are 50 s)
+MAX_COUNT = 1_000_000  # ticks, generations, runs, a population
+
+positive_arg = argument_type("positive_arg", int, lambda v: 0 < v <= MAX_COUNT, f"a positive integer ≤ {MAX_COUNT}")
+count_arg = argument_type("count_arg", int, lambda v: 0 <= v <= MAX_COUNT, f"an integer in 0..{MAX_COUNT}")
+seed_arg = argument_type("seed_arg", int, lambda v: v >= 0, "an integer ≥ 0")
 finite_arg = argument_type("finite_arg", float, math.isfinite, "a finite number")
-seconds_arg = argument_type("seconds_arg", float, lambda v: math.isfinite(v) and v > 0, "a positive number of seconds")
+seconds_arg = argument_type(
+    "seconds_arg",
+    float,
+    lambda v: math.isfinite(v) and 0 < v <= MAX_SECONDS,
+    f"a positive number of seconds ≤ {MAX_SECONDS:g}",
+)
 generation_arg = argument_type("generation_arg", int, lambda v: v >= 0, "a generation number ≥ 0")
 failure_time_arg = argument_type(
-    "failure_time_arg", float, lambda v: math.isfinite(v) and v >= 0, "a time ≥ 0 in seconds after the first decision"
+    "failure_time_arg",
+    float,
+    lambda v: math.isfinite(v) and 0 <= v <= MAX_SECONDS,
+    f"a time in [0, {MAX_SECONDS:g}] seconds after the first decision",
 )
 
 

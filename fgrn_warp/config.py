@@ -22,7 +22,7 @@ import yaml
 from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
-from fgrn_warp.fields import check_fields
+from fgrn_warp.fields import check_fields, shown
 from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
 from fgrn_warp.robot.morphology import TILT_MODES, Sensing, analyse, load_robot
 from fgrn_warp.sim.config import SimConfig
@@ -124,7 +124,7 @@ def _module_names(names: tuple[str, ...]) -> str | None:
     if not all(names):
         return "must be a list of module names"
     twice = sorted({m for m in names if names.count(m) > 1})
-    return f"names {twice[0]!r} twice" if twice else None
+    return f"names {shown(twice[0])} twice" if twice else None
 
 
 @dataclass(frozen=True)
@@ -264,7 +264,7 @@ def _sensors(data, genome_data, genome: GenomeSettings, source: str) -> SensorSe
         if sensors.tilt_input != genome.tilt_input:
             raise ConfigError(
                 f"{source}: field 'genome.tilt_input' ({str(genome.tilt_input).lower()}) disagrees with field "
-                f"'sensors.tilt' ({sensors.tilt!r}); genome.tilt_input is the old spelling of sensors.tilt: "
+                f"'sensors.tilt' ({shown(sensors.tilt)}); genome.tilt_input is the old spelling of sensors.tilt: "
                 f"give sensors.tilt alone ({', '.join(repr(t) for t in TILT_MODES)})"
             )
         return sensors

@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
+from fgrn_warp.fields import shown
+
 if TYPE_CHECKING:
     from fgrn_warp.fgrn.genome import Genome
     from fgrn_warp.fgrn.options import FgrnOptions
@@ -158,6 +160,9 @@ class EvaluatorSpec:
         return json.dumps(asdict(self), sort_keys=True)
 
 
+MAX_WORKERS = 100_000  # the most --workers takes (fewer start: `fgrn_warp.evaluators.useful_workers`)
+
+
 def parse_workers(value) -> int | str | None:
     """`--workers`/`evaluation.workers`: None (automatic), a positive integer, 'gpus' (one
     worker per visible card), 'ray' or 'ray://HOST:PORT'; anything else is a ValueError
@@ -171,7 +176,9 @@ def parse_workers(value) -> int | str | None:
     except (TypeError, ValueError):
         number = 0
     if isinstance(value, bool) or number < 1 or (isinstance(value, float) and value != number):
-        raise ValueError(f"must be a positive integer, 'gpus', 'ray' or 'ray://HOST:PORT', got {value!r}")
+        raise ValueError(f"must be a positive integer, 'gpus', 'ray' or 'ray://HOST:PORT', got {shown(value)}")
+    if number > MAX_WORKERS:
+        raise ValueError(f"must be at most {MAX_WORKERS} worker processes, got {shown(value)}")
     return number
 
 

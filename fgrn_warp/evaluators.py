@@ -10,6 +10,7 @@ written), and, for more than one worker, wraps it in a process pool or a Ray clu
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import replace
 
 from fgrn_warp.errors import ConfigError
@@ -119,6 +120,10 @@ def make_evaluator(source, workers=None, device: str | None = None):
         )
     if chosen is None:
         chosen = 1 if local.threaded else default_workers(local.device)
+    # A config's largest batch: generation 0, P genomes a run.
+    chosen, note = useful_workers(
+        chosen, default_workers(local.device), runs * source.ga.population if worlds_per_run else 0
+    )
     if local.threaded and spec.threads is None and isinstance(chosen, int):
         spec = replace(spec, threads=max(1, default_workers(local.device) // chosen))
         local.threads = spec.threads
@@ -130,7 +135,23 @@ def make_evaluator(source, workers=None, device: str | None = None):
         return W.RayEvaluator(
             spec, address, device_name=local.device_name, backend_name=local.backend_name, local=local
         )
-    return W.PoolEvaluator(spec, chosen, device_name=local.device_name, backend_name=local.backend_name, local=local)
+    pool = W.PoolEvaluator(spec, chosen, device_name=local.device_name, backend_name=local.backend_name, local=local)
+    pool.note = note
+    return pool
+
+
+def useful_workers(chosen, cores: int, largest_batch: int = 0) -> tuple[object, str | None]:
+    """`chosen` CPU worker processes, at most one per core and one per genome of the
+    largest batch (0: not known), and the note that says so where that is fewer (the
+    run's session records it, and the command prints it): a process beyond those would
+    wait for a core, or get no genome."""
+    useful = min(cores, largest_batch or cores)
+    if not isinstance(chosen, int) or chosen <= useful:
+        return chosen, None
+    batch = f" and one per genome of the largest batch ({largest_batch})" if largest_batch else ""
+    note = f"--workers {chosen}: {useful} worker processes run, one per core ({cores}){batch}"
+    print(f"note: {note}", file=sys.stderr)
+    return useful, note
 
 
 def record_trials(spec: EvaluatorSpec, genomes):

@@ -31,6 +31,7 @@ import dataclasses
 import enum
 import functools
 import math
+import reprlib
 import types
 import typing
 from collections.abc import Mapping
@@ -42,6 +43,22 @@ def is_finite_number(value) -> bool:
     """An int or float (not a bool) that is neither NaN nor infinite: what every
     numeric field of a file must be."""
     return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+
+
+# What an error shows of a bad value: at most SHOWN characters, read as a bounded repr
+# (`reprlib`: a few items of each list and mapping, a few levels), so that a value of
+# millions of items, or a YAML anchor bomb, costs no time or memory to name.
+SHOWN = 80
+_REPR = reprlib.Repr()  # Python 3.11's takes no arguments
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict, _REPR.maxset = 3, 4, 4, 4, 4
+_REPR.maxstring = _REPR.maxother = SHOWN
+
+
+def shown(value) -> str:
+    """`repr(value)`, cut to at most `SHOWN` characters (an ellipsis says so): what an error
+    message shows of a value read from a file."""
+    text = _REPR.repr(value)
+    return text if len(text) <= SHOWN else text[: SHOWN - 1] + "…"
 
 
 def check_fields(
@@ -100,7 +117,7 @@ def _checked(value, kind, limits: Mapping, source: str, name: str, error: type[E
     """`value` as a `kind` within `limits`, or raise `error` saying so of field `name` after `source`."""
 
     def bad(why: str) -> Exception:
-        return error(_at(source, f"field '{name}' {why}, got {value!r}"))
+        return error(_at(source, f"field '{name}' {why}, got {shown(value)}"))
 
     parse = limits.get("parse")
     if parse is not None:

@@ -1,26 +1,42 @@
 """Reading the project's input files (configs, robots, genomes, simulation settings):
 text that must be UTF-8, and YAML whose mappings may not repeat a key (PyYAML keeps
 the last of two equal keys without a word, so `seed: 1` then `seed: 2` would run seed
-2). Errors name the file and rise as the caller's error class. The packaged files
+2). Every file is read within limits, checked before it is parsed: its size
+(`MAX_BYTES`, `MAX_RECORD_BYTES`), its nesting (`MAX_DEPTH`) and, in YAML, the nodes its
+aliases add (`MAX_ALIAS_NODES`).
+Errors name the file and the limit and rise as the caller's error class. The packaged files
 (robots, experiments, champions) are found here, the one place, with
 `importlib.resources`. A leaf module: it imports only `fgrn_warp.errors`."""
 
 from __future__ import annotations
 
+import json
+import re
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import yaml
 from yaml.constructor import ConstructorError
 from yaml.resolver import BaseResolver
 
 from fgrn_warp.errors import FgrnError
 
+# The limits of what a file may hold (issue 46): a file past one is refused, naming it.
+MAX_BYTES = 16 * 2**20  # an input file: robot, config, genome, champion (a genome of MAX_GENES genes is ~8 MB)
+MAX_RECORD_BYTES = 256 * 2**20  # a record fgrn_warp writes: checkpoint.json (~1.4 MB for 10 runs × 50 generations)
+MAX_DEPTH = 64  # lists and mappings inside each other (a checkpoint nests 8 deep)
+MAX_ALIAS_NODES = 100_000  # the nodes YAML aliases may add to a document (a "billion laughs" adds billions)
 
-def read_text(path: str | Path, what: str, error: type[FgrnError]) -> str:
-    """The UTF-8 text of `path`; an unreadable or non-UTF-8 file is an `error` naming it."""
+
+def read_text(path: str | Path, what: str, error: type[FgrnError], limit: int = MAX_BYTES) -> str:
+    """The UTF-8 text of `path`, at most `limit` bytes; an unreadable, larger or non-UTF-8
+    file is an `error` naming it."""
     path = Path(path)
     try:
+        size = path.stat().st_size
+        if size > limit:
+            raise error(f"{path}: the {what} is {size} bytes, over the limit of {limit} bytes")
         return path.read_text(encoding="utf-8")
     except OSError as exc:
         raise error(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
@@ -50,9 +66,10 @@ _UniqueKeyLoader.add_constructor(BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
 
 
 def parse_yaml(text: str, source: str | Path, error: type[FgrnError]):
-    """The YAML document in `text` (safe types only, no repeated keys); an `error`
-    naming `source` otherwise."""
+    """The YAML document in `text` (safe types only, no repeated keys, within `MAX_DEPTH`
+    and `MAX_ALIAS_NODES`); an `error` naming `source` otherwise."""
     try:
+        _check_yaml_shape(text, source, error)
         return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass: safe types only
     except yaml.MarkedYAMLError as exc:  # one line: where, then what
         mark = exc.problem_mark or exc.context_mark
@@ -61,6 +78,73 @@ def parse_yaml(text: str, source: str | Path, error: type[FgrnError]):
         raise error(f"{source}: not valid YAML: {where}{what}") from None
     except yaml.YAMLError as exc:
         raise error(f"{source}: not valid YAML: {exc}") from None
+    except FgrnError:
+        raise
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise error(f"{source}: not valid YAML: {exc}") from None
+
+
+def _check_yaml_shape(text: str, source, error: type[FgrnError]) -> None:
+    """Refuse a document nested deeper than `MAX_DEPTH` or whose aliases add more than
+    `MAX_ALIAS_NODES` nodes, from PyYAML's event stream (its parser keeps a stack, so a
+    deep document cannot exhaust Python's recursion here, as composing it would)."""
+    depth, count, added = 0, 0, 0
+    sizes: dict[str, int] = {}  # each anchor's node count, aliases expanded
+    opened: list[tuple[str | None, int]] = []  # the open collections: their anchor and the count before them
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            depth, count = depth + 1, count + 1
+            if depth > MAX_DEPTH:
+                raise error(
+                    f"{source}: nested more than {MAX_DEPTH} deep (the limit of lists and mappings inside each other)"
+                )
+            opened.append((event.anchor, count - 1))
+        elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            depth -= 1
+            anchor, before = opened.pop()
+            if anchor is not None:
+                sizes[anchor] = count - before
+        elif isinstance(event, yaml.ScalarEvent):
+            count += 1
+            if event.anchor is not None:
+                sizes[event.anchor] = 1
+        elif isinstance(event, yaml.AliasEvent):
+            size = sizes.get(event.anchor, 1)  # an undefined alias: loading says so
+            count, added = count + size, added + size
+            if added > MAX_ALIAS_NODES:
+                raise error(f"{source}: its aliases expand to more than {MAX_ALIAS_NODES} nodes (the limit)")
+
+
+# A JSON string (its escapes included), and the brackets that nest.
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.DOTALL)
+_OPENING, _CLOSING = b"[{", b"]}"
+
+
+def parse_json(text: str, source: str | Path, error: type[FgrnError]):
+    """The JSON document in `text`, nested at most `MAX_DEPTH` deep; an `error` naming
+    `source` otherwise. NaN and infinities are read as Python reads them, for the reader's
+    field checks to name the field (`fgrn_warp.fields`: a number of a file is finite)."""
+    _check_json_depth(text, source, error)
+    try:
+        return json.loads(text)
+    except ValueError as exc:  # json.JSONDecodeError, or an integer of more digits than Python converts
+        raise error(f"{source}: not valid JSON: {exc}") from None
+
+
+def _check_json_depth(text: str, source, error: type[FgrnError]) -> None:
+    """Refuse JSON nested deeper than `MAX_DEPTH` (json's decoder recurses: 100 000 deep
+    is a RecursionError), counting the brackets outside strings."""
+    brackets = np.frombuffer(_JSON_STRING.sub("", text).encode("utf-8", "replace"), dtype=np.uint8)
+    opening = np.isin(brackets, np.frombuffer(_OPENING, np.uint8))
+    closing = np.isin(brackets, np.frombuffer(_CLOSING, np.uint8))
+    depth = np.cumsum(opening.astype(np.int64) - closing)
+    if depth.size and depth.max() > MAX_DEPTH:
+        raise error(f"{source}: nested more than {MAX_DEPTH} deep (the limit of lists and objects in each other)")
+
+
+def read_json_file(path: str | Path, what: str, error: type[FgrnError], limit: int = MAX_BYTES):
+    """The JSON document of file `path` (`read_text`, then `parse_json`)."""
+    return parse_json(read_text(path, what, error, limit), path, error)
 
 
 # ---- the packaged files ------------------------------------------------------------------
@@ -93,4 +177,17 @@ def packaged_file(kind: str, name: str) -> Path | None:
     return path if path.is_file() else None
 
 
-__all__ = ["ASSET_KINDS", "asset_dir", "asset_names", "packaged_file", "parse_yaml", "read_text"]
+__all__ = [
+    "ASSET_KINDS",
+    "MAX_ALIAS_NODES",
+    "MAX_BYTES",
+    "MAX_DEPTH",
+    "MAX_RECORD_BYTES",
+    "asset_dir",
+    "asset_names",
+    "packaged_file",
+    "parse_json",
+    "parse_yaml",
+    "read_json_file",
+    "read_text",
+]

@@ -123,6 +123,7 @@ class PoolEvaluator:
         self.local = local  # an evaluator of the same spec in this process (morph, trial, …; media)
         self.device_name = f"{device_name}, {self.workers} worker processes"
         self.backend_name = backend_name
+        self.note: str | None = None  # where fewer processes run than were asked for (the session records it)
         self._executor: ProcessPoolExecutor | None = None
 
     def __getattr__(self, name):

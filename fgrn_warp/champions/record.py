@@ -21,7 +21,7 @@ from fgrn_warp.errors import ConfigError
 from fgrn_warp.evo.run_folder import atomic_write_json
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions, options_of_record
-from fgrn_warp.files import asset_dir, asset_names
+from fgrn_warp.files import asset_dir, asset_names, read_json_file
 from fgrn_warp.sim.config import SimConfig, simulation_record
 from fgrn_warp.sim.trial import Trial
 
@@ -246,10 +246,7 @@ def load_champion(path: str | Path) -> ChampionRecord:
         raise ConfigError(
             f"{path}: champion file missing; make it with python -m fgrn_warp champion RUN_DIR… --out {path}"
         )
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"{path}: not a readable JSON file ({exc})") from None
+    data = read_json_file(path, "champion file", ConfigError)
     return ChampionRecord.from_dict(data, source=str(path))
 
 

@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import sys
 import time
+from contextlib import ExitStack
+from pathlib import Path
 
-from fgrn_warp.cli_arguments import add_workers, generation_arg, seconds_arg
+from fgrn_warp.cli_arguments import add_workers, generation_arg, positive_arg, seconds_arg, seed_arg
 from fgrn_warp.config import experiment_path, load_config, read_config_mapping, with_trial_seconds
-from fgrn_warp.errors import ConfigError, WorkerError
+from fgrn_warp.errors import ConfigError, FgrnError, WorkerError
 from fgrn_warp.evo.listeners import Checkpointer, Listener
 from fgrn_warp.files import asset_names
+from fgrn_warp.folders import check_out_folder, check_writable, hold
 
 
 def add_parser(subparsers) -> None:
@@ -32,11 +35,13 @@ def add_parser(subparsers) -> None:
         "config file (relative to the current directory); several run side by side in one process (on a GPU "
         "each robot's batches on its own CUDA stream), each in its own run folder with the result it gives alone",
     )
-    p.add_argument("--seed", type=int, help="base seed; run i uses SeedSequence(seed, spawn_key=(i,))")
-    p.add_argument("--runs", type=int, help="independent runs, evaluated together")
-    p.add_argument("--generations", type=int, help="generations including the initial population (paper: 50)")
-    p.add_argument("--pop", type=int, help="population size P (children scale with it unless --children is given)")
-    p.add_argument("--children", type=int, help="children per generation K")
+    p.add_argument("--seed", type=seed_arg, help="base seed; run i uses SeedSequence(seed, spawn_key=(i,))")
+    p.add_argument("--runs", type=positive_arg, help="independent runs, evaluated together")
+    p.add_argument("--generations", type=positive_arg, help="generations including the initial population (paper: 50)")
+    p.add_argument(
+        "--pop", type=positive_arg, help="population size P (children scale with it unless --children is given)"
+    )
+    p.add_argument("--children", type=positive_arg, help="children per generation K")
     p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0")
     p.add_argument(
         "--out",
@@ -110,7 +115,8 @@ def config_from_args(args, experiment: str):
         values["evaluation.workers"] = args.workers
     if args.pop is not None and args.children is None:
         # Keep the file's K/P ratio (16/20), so `make evolve POP=10` is a valid GA.
-        ga = read_config_mapping(path).get("ga") or {}
+        ga = read_config_mapping(path).get("ga")
+        ga = ga if isinstance(ga, dict) else {}  # not a section: the config's check says so
         population, children = ga.get("population", 20), ga.get("children", 16)
         if isinstance(population, int) and isinstance(children, int) and population > 0:
             values["ga.children"] = max(1, min(args.pop, round(args.pop * children / population)))
@@ -126,24 +132,27 @@ def cmd_evolve(args, evaluator=None) -> int:
     from fgrn_warp.evo.evolution import start_evolution
 
     names = experiment_names(args.experiments)
-    # Every config and evaluator is checked and built before any run folder is written.
+    # Every config and evaluator is checked and built, and --out found writable, before any
+    # run folder is written; each folder is held (fgrn_warp.folders) while the run writes it.
     configs = [config_from_args(args, name) for name in names]
+    check_out_folder(args.out)
     if evaluator is None:
         from fgrn_warp.evaluators import make_evaluator
 
         evaluators = [make_evaluator(config) for config in configs]
     else:
         evaluators = [evaluator(config) if callable(evaluator) else evaluator for config in configs]
-    evolutions = [start_evolution(config, args.out, ev, argv=sys.argv) for config, ev in zip(configs, evaluators)]
-    if len(evolutions) == 1:
-        args.experiment = names[0]  # for the quick-look hint
-    return _run(evolutions, args)
+    with ExitStack() as held:
+        evolutions = []
+        for config, ev in zip(configs, evaluators):
+            evolutions.append(start_evolution(config, args.out, ev, argv=sys.argv))
+            held.enter_context(hold(evolutions[-1].folder))
+        if len(evolutions) == 1:
+            args.experiment = names[0]  # for the quick-look hint
+        return _run(evolutions, args)
 
 
 def cmd_resume(args, evaluator=None) -> int:
-    from fgrn_warp.evaluators import close_evaluators
-    from fgrn_warp.evo.evolution import resume_evolution
-
     if evaluator is None:
         from fgrn_warp.evaluators import make_evaluator
 
@@ -154,12 +163,28 @@ def cmd_resume(args, evaluator=None) -> int:
         def build(config):
             return evaluator
 
-    # Every folder is read and checked before any evaluator is built; nothing is
-    # written before the first generation is done.
+    # Every folder is held (and an Experiment 2 folder around one), read, checked and found
+    # writable before any evaluator is built; nothing is written before the first
+    # generation is done.
+    with hold(*args.run_dirs, *experiment_folders(args.run_dirs)):
+        return _resume(args, build)
+
+
+def experiment_folders(run_dirs) -> list[Path]:
+    """The Experiment 2 folders that hold any of `run_dirs` (its child runs)."""
+    return [Path(d).parent for d in run_dirs if (Path(d).parent / "experiment2.json").is_file()]
+
+
+def _resume(args, build) -> int:
+    from fgrn_warp.evaluators import close_evaluators
+    from fgrn_warp.evo.evolution import resume_evolution
+
     generations = getattr(args, "generations", None)
     read = [resume_evolution(folder, generations=generations) for folder in args.run_dirs]
     if len({e.folder.resolve() for e in read}) != len(read):
         raise ConfigError("resume: a run folder was given twice")
+    for evolution in read:
+        check_writable(evolution.folder)
     stop = getattr(args, "stop_after", None)
     for evolution in read:
         last = evolution.config.ga.generations
@@ -214,6 +239,11 @@ def _run(evolutions: list, args) -> int:
     except WorkerError as exc:
         print(f"error: {exc}; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}", file=sys.stderr)
         return 1
+    except FgrnError as exc:  # a write that failed (a full disk, …): each last checkpoint is whole
+        folders = _open_folders(evolutions)
+        hint = f"; continue with: python -m fgrn_warp resume {folders}" if folders else ""
+        print(f"error: {exc}{hint}", file=sys.stderr)
+        return 2
     finally:
         from fgrn_warp.evaluators import close_evaluators
 

@@ -76,7 +76,7 @@ def start_evolution(
     if config.continue_from is not None:  # the source, relative to this folder (not needed again)
         source = os.path.relpath(Path(config.continue_from.run_folder).resolve(), folder.resolve())
         config = replace(config, continue_from=replace(config.continue_from, run_folder=source))
-    session = rf.session_record(evaluator.device_name, 0, argv, folder)
+    session = rf.session_record(evaluator.device_name, 0, argv, folder, getattr(evaluator, "note", None))
     state = new_state(config, initial, rf.portable(config.source, folder), provenance(), (session,))
     state.write(folder)
     return Evolution(folder, state, evaluator)
@@ -156,7 +156,9 @@ def resume_evolution(
         )
     if make_evaluator is not None and not state.complete:
         evolution.evaluator = make_evaluator(state.config if device is None else replace(state.config, device=device))
-        session = rf.session_record(evolution.evaluator.device_name, state.generation, argv, evolution.folder)
+        evaluator = evolution.evaluator
+        note = getattr(evaluator, "note", None)
+        session = rf.session_record(evaluator.device_name, state.generation, argv, evolution.folder, note)
         state = replace(state, sessions=(*state.sessions, session | extended))
     evolution.state = state
     return evolution

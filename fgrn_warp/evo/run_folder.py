@@ -36,7 +36,8 @@ from fgrn_warp.errors import ConfigError, RunFolderError
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
 from fgrn_warp.fields import check_fields
-from fgrn_warp.files import asset_dir
+from fgrn_warp.files import MAX_RECORD_BYTES, asset_dir, read_json_file
+from fgrn_warp.folders import replacing
 from fgrn_warp.provenance import package_versions
 
 RUN_FORMAT = "fgrn-run/1"  # of manifest.json and best.json (the state has its own: fgrn_warp.evo.state)
@@ -51,12 +52,13 @@ REEVALUATION_FORMAT = "fgrn-reevaluation/1"
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w", encoding="utf-8", newline="") as f:
+    """`path` replaced whole by `text`, or left as it was: a write that fails (a full disk,
+    a folder made read-only) removes its temporary file and is a RunFolderError saying
+    what to free or fix."""
+    with replacing(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as f:
         f.write(text)
         f.flush()
         os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def atomic_write_json(path: Path, data, indent: int | None = 1) -> None:
@@ -301,9 +303,12 @@ def portable(text: str, folder: Path) -> str:
     return ABSOLUTE_PATH.sub(relative, text)
 
 
-def session_record(device_name: str, start_generation: int, argv: list[str] | None, folder: Path) -> dict:
+def session_record(
+    device_name: str, start_generation: int, argv: list[str] | None, folder: Path, note: str | None = None
+) -> dict:
     """One `evolve` or `resume`: its command line (paths relative to `folder`), package
-    versions (a resume may run on another stack than the first evolve), device, host."""
+    versions (a resume may run on another stack than the first evolve), device, host, and
+    the evaluator's `note` where it has one (fewer workers ran than were asked for)."""
     return {
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime()),
         "command": [portable(arg, folder) for arg in (sys.argv if argv is None else argv)],
@@ -311,15 +316,12 @@ def session_record(device_name: str, start_generation: int, argv: list[str] | No
         "device": device_name,
         "start_generation": start_generation,
         "host": platform.node(),
-    }
+    } | ({"note": note} if note else {})
 
 
 def json_object(path: Path, what: str) -> dict:
     """A JSON file's object; a file that is none is a RunFolderError naming it and `what` it is."""
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise RunFolderError(f"{path}: unreadable {what}, not valid JSON: {exc}") from None
+    data = read_json_file(path, what, RunFolderError, MAX_RECORD_BYTES)
     if not isinstance(data, dict):
         raise RunFolderError(f"{path}: corrupt {what}: expected a JSON object")
     return data

@@ -215,12 +215,75 @@ class EvolutionState:
                 f"{path}: field 'format' is {data.get('format')!r}; this fgrn_warp reads {STATE_FORMAT!r}"
                 + (f" (convert it once: python -m fgrn_warp migrate {folder})" if older else " (another version)")
             )
-        if data.get("digest") != state_digest(data):
+        try:
+            digest = state_digest(data)
+        except ValueError:  # a NaN or an infinity, which fgrn_warp never writes: the field's check names it
+            cls.from_dict({k: v for k, v in data.items() if k != "digest"}, str(path))
+            raise RunFolderError(
+                f"{path}: holds a number that is not finite (NaN or an infinity), which fgrn_warp never writes; "
+                "restore it from a copy"
+            ) from None
+        if data.get("digest") != digest:
             raise RunFolderError(
                 f"{path}: field 'digest' does not match the state it holds: the file was changed or damaged after "
                 "it was written (fgrn_warp alone writes it; restore it from a copy)"
             )
-        return cls.from_dict({k: v for k, v in data.items() if k != "digest"}, str(path))
+        state = cls.from_dict({k: v for k, v in data.items() if k != "digest"}, str(path))
+        check_state(state, str(path))
+        return state
+
+
+def check_state(state: EvolutionState, where: str) -> None:
+    """What the GA keeps true of a state it wrote, checked again where a state is read:
+    a state whose digest was recomputed over a hand-made change is refused here, with a
+    RunFolderError naming `where` and the field, not halfway through a generation."""
+    config, ga, g = state.config, state.config.ga, state.generation
+
+    def bad(field_name: str, why: str) -> RunFolderError:
+        return RunFolderError(f"{where}: field {field_name!r} {why} (a state the GA does not make; restore the file)")
+
+    if g > ga.generations:
+        raise bad("generation", f"is {g}, past the {ga.generations} generations configured")
+    if len(state.runs) != config.runs or any(r.index != i for i, r in enumerate(state.runs)):
+        raise bad("runs", f"must hold runs 0..{config.runs - 1} in order, as field 'config.runs' says")
+    if len(state.history) != g * config.runs:
+        raise bad(
+            "history", f"holds {len(state.history)} rows; {g} generations of {config.runs} runs make {g * config.runs}"
+        )
+    order = [(row["generation"], row["run"]) for row in state.history]
+    if order != [(k, r) for k in range(g) for r in range(config.runs)]:
+        raise bad("history", "must hold one row per generation and run, in order")
+    if g == 0:
+        _check_initial(state, bad)
+    for run in state.runs:
+        _check_run(run, g, ga, bad)
+
+
+def _check_initial(state: EvolutionState, bad) -> None:
+    """Before generation 0: the P genomes of each run to evaluate."""
+    population, runs = state.config.ga.population, state.config.runs
+    if state.initial is None or len(state.initial) != runs or any(len(p) != population for p in state.initial):
+        raise bad("initial", f"must hold {population} genomes for each of the {runs} runs before generation 0")
+
+
+def _check_run(run: RunState, g: int, ga, bad) -> None:
+    """One run after `g` generations: a population of K..P (P after generation 0), none
+    born later or older than the lifespan, its best."""
+    where = f"runs[{run.index}]"
+    size = len(run.population)
+    if g == 0 and (size or run.best is not None or run.evaluations):
+        raise bad(where, "has a population, a best or evaluations before generation 0")
+    if g > 0 and not (ga.children <= size <= ga.population and (g > 1 or size == ga.population)):
+        raise bad(f"{where}.population", f"holds {size} individuals; ga.population is {ga.population}")
+    if g > 0 and run.best is None:
+        raise bad(f"{where}.best", "is missing after a generation")
+    if run.invalid > run.evaluations:
+        raise bad(f"{where}.invalid", f"is {run.invalid}, more than its {run.evaluations} evaluations")
+    for k, ind in enumerate(run.population):
+        if not 0 <= ind.born < g:
+            raise bad(f"{where}.population[{k}].born", f"is {ind.born}; generations 0..{g - 1} are done")
+        if not 0 <= ind.age < ga.lifespan:
+            raise bad(f"{where}.population[{k}].age", f"is {ind.age}, outside the lifespan 0..{ga.lifespan - 1}")
 
 
 def state_digest(data: dict) -> str:

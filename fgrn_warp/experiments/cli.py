@@ -9,9 +9,18 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from fgrn_warp.cli_arguments import add_fgrn_set, add_workers, failure_time_arg, fgrn_options, generation_arg
-from fgrn_warp.errors import ConfigError
+from fgrn_warp.cli_arguments import (
+    add_fgrn_set,
+    add_workers,
+    count_arg,
+    failure_time_arg,
+    fgrn_options,
+    generation_arg,
+    positive_arg,
+    seed_arg,
+)
 from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.folders import check_out_folder, check_writable, hold
 
 
 def add_parser(subparsers) -> None:
@@ -68,14 +77,14 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument(
         "--generations",
-        type=int,
+        type=positive_arg,
         default=31,
         help="generations of the continuation, generation 0 included (default 31 = 30 more)",
     )
     p.add_argument(
-        "--runs", type=int, default=10, help="runs evolved from scratch with the arm failed (default 10; 0: none)"
+        "--runs", type=count_arg, default=10, help="runs evolved from scratch with the arm failed (default 10; 0: none)"
     )
-    p.add_argument("--seed", type=int, help="seed of the runs from scratch (default: the first folder's seed + 1)")
+    p.add_argument("--seed", type=seed_arg, help="seed of the runs from scratch (default: the first folder's seed + 1)")
     p.add_argument(
         "--arm", metavar="MODULE", help="fail this arm everywhere (default: each selected run's more important arm)"
     )
@@ -106,8 +115,9 @@ def add_parser(subparsers) -> None:
 def cmd_migrate(args) -> int:
     from fgrn_warp.experiments.migrate import migrate
 
-    for line in migrate(args.folders):
-        print(line)
+    with hold(*args.folders):
+        for line in migrate(args.folders):
+            print(line)
     return 0
 
 
@@ -136,8 +146,8 @@ def cmd_ablate(args, evaluator_for=None) -> int:
     for source in sources:  # --set fgrn.KEY=VALUE on each folder's own rules
         source.config = replace(source.config, fgrn=fgrn_options(args.fgrn_set, source.config.fgrn))
     out = None if args.out is None else Path(args.out)
-    if out is not None and out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out}: exists and is not a folder")
+    if out is not None:
+        check_out_folder(out)
     try:
         ablations = ablate(sources, args.modules, args.device, evaluator_for)
     finally:
@@ -162,13 +172,15 @@ def cmd_robustness(args) -> int:
     from fgrn_warp.report.robustness import write_robustness
 
     at_s = DEFAULT_AT_S if args.at_s is None else args.at_s
-    for folder in args.run_dirs:  # every folder checked before any simulation
-        check_folder(folder, at_s)
-    for folder in args.run_dirs:
-        record = measure_robustness(folder, at_s, args.device, args.workers)
-        path = write_robustness(record, folder)
-        print(path.read_text())
-        print(f"wrote {path}, {path.with_suffix('.png').name} and {path.with_suffix('.json').name}")
+    with hold(*args.run_dirs):
+        for folder in args.run_dirs:  # every folder checked, and found writable, before any simulation
+            check_folder(folder, at_s)
+            check_writable(folder)
+        for folder in args.run_dirs:
+            record = measure_robustness(folder, at_s, args.device, args.workers)
+            path = write_robustness(record, folder)
+            print(path.read_text())
+            print(f"wrote {path}, {path.with_suffix('.png').name} and {path.with_suffix('.json').name}")
     return 0
 
 
@@ -176,12 +188,14 @@ def cmd_sensor_map(args) -> int:
     from fgrn_warp.experiments.sensor_map import check_folder, measure_sensor_map
     from fgrn_warp.report.sensor_map import write_sensor_map
 
-    for folder in args.run_dirs:  # every folder checked before any simulation
-        check_folder(folder)
-    for folder in args.run_dirs:
-        path = write_sensor_map(measure_sensor_map(folder, args.device), folder)
-        print(path.read_text())
-        print(f"wrote {path} and {path.with_suffix('.json').name}")
+    with hold(*args.run_dirs):
+        for folder in args.run_dirs:  # every folder checked, and found writable, before any simulation
+            check_folder(folder)
+            check_writable(folder)
+        for folder in args.run_dirs:
+            path = write_sensor_map(measure_sensor_map(folder, args.device), folder)
+            print(path.read_text())
+            print(f"wrote {path} and {path.with_suffix('.json').name}")
     return 0
 
 
@@ -239,6 +253,7 @@ def cmd_failure(args, evaluator_for=None) -> int:
 
         progress = EvolutionProgress
     settings = settings_for(args.run_dirs, args.generations, args.runs, args.seed, args.arm, args.select)
+    check_out_folder(args.out)
     try:
         folder = run_failure(
             settings,

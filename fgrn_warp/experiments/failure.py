@@ -28,7 +28,7 @@ import json
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
-from contextlib import nullcontext
+from contextlib import ExitStack, nullcontext
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -51,6 +51,7 @@ from fgrn_warp.experiments.record import (
     RunAblation,
     table3_numbers,
 )
+from fgrn_warp.folders import check_writable, hold
 
 SELECTIONS = {
     SELECT_ARM_USERS: "selected = mainly-arms runs whose intact velocity is above the average of all runs",
@@ -243,52 +244,67 @@ def run_failure(
     by_name = {s.folder.name: s for s in sources}
     folder = experiment_folder(out, settings)
     path = folder / STATE
-    record = Experiment2.read(folder)
-    if record is None:
-        ablations = ablate(sources, device=device, evaluator_for=evaluator_for)
-        average, selected, arms = select_runs(ablations, settings.arm, settings.select)
-        scratch = scratch_arm(ablations, arms, sources[0].roles.arms, settings.arm)
-        record = Experiment2(
-            settings=settings.to_dict(),
-            rule=RULE,
-            selection_rule=SELECTIONS[settings.select],
-            ablation=tuple(a.to_dict() for a in ablations),
-            average=average,
-            selected=tuple({"folder": a.folder, "run": a.run, "arm": arms[(a.folder, a.run)]} for a in selected),
-            children=tuple(plan_children(sources, selected, arms, scratch, settings, device)),
-        )
-        folder.mkdir(parents=True, exist_ok=True)
-        rf.atomic_write_json(path, record.to_file(folder))
-        log(f"experiment 2 folder: {folder}")
-        rule = "every run" if settings.select == SELECT_ALL else f"mainly arms, above the average {average:.4f} m/s"
-        log(
-            f"{len(selected)} of {len(ablations)} runs selected ({rule}); "
-            + (f"from scratch with {scratch} failed" if settings.runs else "none from scratch (--runs 0)")
-        )
-    else:
-        check_recorded(record, by_name, path)
-        log(f"experiment 2 folder: {folder} (continuing)")
+    with ExitStack() as held:  # the experiment's folder, held while it is written (from its making on)
+        held.enter_context(hold(folder))
+        if folder.is_dir():
+            check_writable(folder)
+        record = Experiment2.read(folder)
+        if record is None:
+            record = _begin(folder, settings, sources, device, evaluator_for, log)
+            held.enter_context(hold(folder))
+        else:
+            check_recorded(record, by_name, path)
+            log(f"experiment 2 folder: {folder} (continuing)")
 
-    complete = True
-    for child in record.children:
-        label = f"{child['kind']} with {child['arm']} failed"
-        evolution = child_evolution(folder, child, by_name, settings, device, evaluator_for, argv)
-        if evolution is None:
-            log(f"{label}: {folder / child['folder']} complete")
-            continue
-        if not evolution.complete:
-            log(f"{label}: {evolution.folder}, generation {evolution.generation} of {evolution.config.ga.generations}")
-        with nullcontext() if progress is None or evolution.complete else progress(evolution) as display:
-            drive(evolution, [*listeners, *([display] if display is not None else [])], stop_after)
-        complete = complete and evolution.complete
+        complete = True
+        for child in record.children:
+            label = f"{child['kind']} with {child['arm']} failed"
+            evolution = child_evolution(folder, child, by_name, settings, device, evaluator_for, argv)
+            if evolution is None:
+                log(f"{label}: {folder / child['folder']} complete")
+                continue
+            if not evolution.complete:
+                log(
+                    f"{label}: {evolution.folder}, generation {evolution.generation} of "
+                    f"{evolution.config.ga.generations}"
+                )
+            with nullcontext() if progress is None or evolution.complete else progress(evolution) as display:
+                drive(evolution, [*listeners, *([display] if display is not None else [])], stop_after)
+            complete = complete and evolution.complete
 
-    if not complete:
-        log(f"stopped; run the same command again to continue ({path})")
-    elif record.results is None:
-        record = replace(record, results=final_results(record, folder, device, evaluator_for))
-        record = replace(record, table3=table3_numbers(record.to_dict()))
-        rf.atomic_write_json(path, record.to_file(folder))
+        if not complete:
+            log(f"stopped; run the same command again to continue ({path})")
+        elif record.results is None:
+            record = replace(record, results=final_results(record, folder, device, evaluator_for))
+            record = replace(record, table3=table3_numbers(record.to_dict()))
+            rf.atomic_write_json(path, record.to_file(folder))
     return folder
+
+
+def _begin(folder: Path, settings: FailureSettings, sources, device, evaluator_for, log) -> Experiment2:
+    """A new experiment: the sources' ablation, the runs selected and the children planned,
+    recorded in a new `folder`."""
+    ablations = ablate(sources, device=device, evaluator_for=evaluator_for)
+    average, selected, arms = select_runs(ablations, settings.arm, settings.select)
+    scratch = scratch_arm(ablations, arms, sources[0].roles.arms, settings.arm)
+    record = Experiment2(
+        settings=settings.to_dict(),
+        rule=RULE,
+        selection_rule=SELECTIONS[settings.select],
+        ablation=tuple(a.to_dict() for a in ablations),
+        average=average,
+        selected=tuple({"folder": a.folder, "run": a.run, "arm": arms[(a.folder, a.run)]} for a in selected),
+        children=tuple(plan_children(sources, selected, arms, scratch, settings, device)),
+    )
+    folder.mkdir(parents=True, exist_ok=True)
+    rf.atomic_write_json(folder / STATE, record.to_file(folder))
+    log(f"experiment 2 folder: {folder}")
+    rule = "every run" if settings.select == SELECT_ALL else f"mainly arms, above the average {average:.4f} m/s"
+    log(
+        f"{len(selected)} of {len(ablations)} runs selected ({rule}); "
+        + (f"from scratch with {scratch} failed" if settings.runs else "none from scratch (--runs 0)")
+    )
+    return record
 
 
 def child_evolution(

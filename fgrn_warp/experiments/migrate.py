@@ -26,6 +26,7 @@ from fgrn_warp.evo.evolution import source_populations
 from fgrn_warp.evo.state import STATE_FORMAT, EvolutionState, new_state
 from fgrn_warp.experiments.record import FORMAT, OLD_FORMAT, STATE, Experiment2, check_record, moved_paths
 from fgrn_warp.fgrn.genome import Genome
+from fgrn_warp.fields import shown
 from fgrn_warp.provenance import provenance as current_provenance
 
 INITIAL_POPULATION = "initial_population.json"  # generation 0 of a continuation, before the state held it
@@ -82,7 +83,9 @@ def _plan_run_folder(folder: Path):
     manifest = rf.read_json(folder / rf.MANIFEST, "manifest") if (folder / rf.MANIFEST).is_file() else {}
     sessions = manifest.get("sessions", [])
     if not isinstance(sessions, list) or not all(isinstance(s, dict) for s in sessions):
-        raise RunFolderError(f"{folder / rf.MANIFEST}: field 'sessions' is {sessions!r}, expected a list of mappings")
+        raise RunFolderError(
+            f"{folder / rf.MANIFEST}: field 'sessions' is {shown(sessions)}, expected a list of mappings"
+        )
     sessions = [{**s, "command": [relocated(str(a), folder) for a in s.get("command", [])]} for s in sessions]
     done = (folder / rf.GENERATIONS).is_file() or rf.best_paths(folder)
     if old is None and done:

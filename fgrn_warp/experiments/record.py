@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.errors import RunFolderError
-from fgrn_warp.fields import is_finite_number
+from fgrn_warp.fields import is_finite_number, shown
+from fgrn_warp.files import MAX_RECORD_BYTES, read_json_file
 
 MAINLY_SHOULDERS, MAINLY_ARMS, NEITHER = "mainly shoulders", "mainly arms", "neither"
 FORMAT = "fgrn-experiment2/2"
@@ -170,10 +171,7 @@ class Experiment2:
         path = Path(folder) / STATE
         if not path.exists():
             return None
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            raise RunFolderError(f"{path}: corrupt experiment record: {exc}") from None
+        data = read_json_file(path, "experiment record", RunFolderError, MAX_RECORD_BYTES)
         found = data.get("format") if isinstance(data, dict) else None
         if found != FORMAT:
             how = f"convert it once: python -m fgrn_warp migrate {folder}" if found == OLD_FORMAT else "another version"
@@ -239,7 +237,7 @@ def check_record(state: dict, path: Path) -> None:
         )
     sources = settings.get("sources")
     if not isinstance(sources, list) or not all(isinstance(p, str) for p in sources):
-        raise corrupt("", f"field 'settings.sources' is {sources!r}, expected a list of run folders")
+        raise corrupt("", f"field 'settings.sources' is {shown(sources)}, expected a list of run folders")
     for name, keys in (
         ("selected", {"folder", "run", "arm"}),
         ("children", {"kind", "source", "arm", "runs", "folder"}),

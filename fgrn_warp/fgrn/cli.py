@@ -10,6 +10,7 @@ import json
 from fgrn_warp.cli_arguments import add_fgrn_set, fgrn_options, finite_arg, positive_arg, recorded_options
 from fgrn_warp.errors import ConfigError
 from fgrn_warp.fgrn.genome import load_genome_record
+from fgrn_warp.fields import shown
 
 
 def _inputs(text: str) -> list[float]:
@@ -18,7 +19,7 @@ def _inputs(text: str) -> list[float]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"--inputs must be comma-separated numbers, got {text!r}") from None
     if not values or any(not 0.0 <= v <= 1.0 for v in values):
-        raise argparse.ArgumentTypeError(f"--inputs needs at least one value, each in [0, 1]; got {text!r}")
+        raise argparse.ArgumentTypeError(f"--inputs needs at least one value, each in [0, 1]; got {shown(text)}")
     return values
 
 

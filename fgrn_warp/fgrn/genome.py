@@ -17,7 +17,8 @@ import numpy as np
 import yaml
 
 from fgrn_warp.errors import ConfigError
-from fgrn_warp.files import asset_names, packaged_file, parse_yaml, read_text
+from fgrn_warp.fields import shown
+from fgrn_warp.files import asset_names, packaged_file, parse_json, parse_yaml, read_text
 
 FORMAT = "fgrn-genome/1"
 
@@ -59,6 +60,10 @@ PRE_EVOLVED_WINDOWS = np.array(
     ],
     dtype=np.float64,
 )
+
+# The longest genome: the most genes the kernels' merge keys can order (fgrn_warp.fgrn.types),
+# checked as a genome is read.
+MAX_GENES = 32767
 
 GENE_FIELDS = ("type", "promoter", "coding", "affinity", "conc_threshold")
 
@@ -132,12 +137,14 @@ class Genome:
         if unknown:
             raise error(f"{source}: unknown top-level field(s) {sorted(unknown)}; allowed: 'format', 'genes'")
         if data.get("format") != FORMAT:
-            raise error(f"{source}: field 'format' must be {FORMAT!r}, got {data.get('format')!r}")
+            raise error(f"{source}: field 'format' must be {FORMAT!r}, got {shown(data.get('format'))}")
         genes = data.get("genes")
         if not isinstance(genes, list):
             raise error(f"{source}: field 'genes' must be a list of genes")
         if not genes:
             raise error(f"{source}: field 'genes' is empty; a genome needs at least one gene")
+        if len(genes) > MAX_GENES:
+            raise error(f"{source}: field 'genes' holds {len(genes)} genes, over the limit of {MAX_GENES} genes")
         n = len(genes)
         types = np.zeros(n, np.int8)
         promoter = np.zeros((n, 3))
@@ -156,7 +163,7 @@ class Genome:
                 raise error(f"{where}: missing field(s) {missing}")
             t = gene["type"]
             if t not in TYPE_NAMES:
-                raise error(f"{where}: field 'type' is {t!r}; expected one of {', '.join(TYPE_NAMES)}")
+                raise error(f"{where}: field 'type' is {shown(t)}; expected one of {', '.join(TYPE_NAMES)}")
             types[i] = TYPE_NAMES.index(t)
             promoter[i] = _triple(gene["promoter"], f"{where}: field 'promoter'", error)
             coding[i] = _triple(gene["coding"], f"{where}: field 'coding'", error)
@@ -167,15 +174,15 @@ class Genome:
 
 def _real(value, where: str, error: type[Exception]) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise error(f"{where} must be a real number, got {value!r}")
+        raise error(f"{where} must be a real number, got {shown(value)}")
     if not math.isfinite(value):
-        raise error(f"{where} must be finite, got {value!r}")
+        raise error(f"{where} must be finite, got {shown(value)}")
     return float(value)
 
 
 def _triple(value, where: str, error: type[Exception]) -> list[float]:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
-        raise error(f"{where} must be a list of 3 reals [x, y, z], got {value!r}")
+        raise error(f"{where} must be a list of 3 reals [x, y, z], got {shown(value)}")
     return [_real(v, f"{where}[{k}]", error) for k, v in enumerate(value)]
 
 
@@ -206,10 +213,7 @@ def load_genome_record(path: str | Path) -> tuple[Genome, dict | None]:
     path = genome_path(path)
     text = read_text(path, "genome file", ConfigError)
     if path.suffix == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ConfigError(f"{path}: not valid JSON: {exc}") from None
+        data = parse_json(text, path, ConfigError)
     else:
         data = parse_yaml(text, path, ConfigError)
     # Champion and best-of-run files wrap the genome with metadata under "genome".

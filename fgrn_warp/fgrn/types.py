@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from fgrn_warp.fgrn.genome import GeneType, Genome
+from fgrn_warp.fgrn.genome import MAX_GENES, GeneType, Genome
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.fgrn.reference import ITERATIONS, SIDE
 
@@ -32,7 +32,6 @@ RECEPTOR = wp.constant(int(GeneType.RECEPTOR))
 ENVIRONMENTAL = wp.constant(int(GeneType.ENVIRONMENTAL))
 PADDING = -1  # gene type of the unused slots of a padded genome
 KEY_SHIFT = 65536  # merge key = value * KEY_SHIFT + priority (fgrn_warp.fgrn.kernels)
-MAX_GENES = 32767  # longest genome the merge keys can order
 CHUNK = 16  # pixels per vector in the CPU merge (rows of keys are padded to a multiple)
 key_chunk = wp.types.vector(length=CHUNK, dtype=wp.int32)
 conc_chunk = wp.types.vector(length=CHUNK, dtype=wp.float64)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.errors import ConfigError
+from fgrn_warp.folders import replacing
 from fgrn_warp.replay.frames import frame_title, module_colours, travel_axis
 from fgrn_warp.replay.record import Replay, hemisphere_positions, temporary_beside
 
@@ -181,23 +182,21 @@ def write_animation(
                 )
             os.replace(tmp_mp4, mp4)
         if gif is not None:
-            tmp = temporary_beside(gif)
             # disposal 1 and no optimisation: every frame stays a whole frame of its own.
-            images[0].save(
-                tmp,
-                format="GIF",
-                save_all=True,
-                append_images=images[1:],
-                duration=round(1000 / fps),
-                loop=0,
-                optimize=False,
-                disposal=1,
-            )
-            os.replace(tmp, gif)
+            with replacing(gif, temporary_beside(gif)) as tmp:
+                images[0].save(
+                    tmp,
+                    format="GIF",
+                    save_all=True,
+                    append_images=images[1:],
+                    duration=round(1000 / fps),
+                    loop=0,
+                    optimize=False,
+                    disposal=1,
+                )
         if still is not None and rgb is not None:
-            tmp = temporary_beside(still)
-            Image.fromarray(rgb).save(tmp, format="PNG", optimize=True)
-            os.replace(tmp, still)
+            with replacing(still, temporary_beside(still)) as tmp:
+                Image.fromarray(rgb).save(tmp, format="PNG", optimize=True)
     finally:
         if encoder is not None and encoder.poll() is None:
             encoder.kill()

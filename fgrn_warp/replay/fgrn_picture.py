@@ -12,7 +12,6 @@ concentrations, as the environmental proteins' concentrations (200 × input).
 from __future__ import annotations
 
 import copy
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import numpy as np
 
 from fgrn_warp.fgrn.genome import BEHAVIOURAL, ENVIRONMENTAL, RECEPTOR, REGULATORY, TYPE_NAMES, Genome
 from fgrn_warp.fgrn.reference import ITERATIONS, MAX_CONC, SIDE, ReferenceCell
+from fgrn_warp.folders import replacing
 from fgrn_warp.replay.record import Replay, temporary_beside
 
 DPI = 100
@@ -228,7 +228,6 @@ def write_fgrn_picture(replay: Replay, path: Path, width: int = WIDTH) -> Path:
         if row == module_rows - 1:
             ax_a.set_xlabel("gene activity (dark = active) over time (s)", fontsize=6)
             ax_c.set_xlabel("time (s)", fontsize=6)
-    tmp = temporary_beside(path)
-    fig.savefig(tmp, format="png", dpi=DPI)
-    os.replace(tmp, path)
+    with replacing(path, temporary_beside(path)) as tmp:
+        fig.savefig(tmp, format="png", dpi=DPI)
     return path

@@ -3,11 +3,11 @@ hinge angle over time, and the centre-of-mass path seen from above."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.folders import replacing
 from fgrn_warp.replay.frames import module_colours
 from fgrn_warp.replay.record import Replay, temporary_beside
 
@@ -113,7 +113,6 @@ def write_gait(replay: Replay, path: Path, size: tuple[int, int] = GAIT_SIZE) ->
     ax_com.legend(fontsize=7, loc="best", frameon=False)
     ax_com.grid(alpha=0.3)
 
-    tmp = temporary_beside(path)
-    fig.savefig(tmp, format="png", dpi=DPI)
-    os.replace(tmp, path)
+    with replacing(path, temporary_beside(path)) as tmp:
+        fig.savefig(tmp, format="png", dpi=DPI)
     return path

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from fgrn_warp.cli_arguments import workers_arg
 from fgrn_warp.errors import FgrnError
+from fgrn_warp.folders import check_out_folder, check_writable, hold
 
 
 def add_parser(subparsers) -> None:
@@ -100,7 +101,11 @@ def reevaluate_folders(folders, device: str, workers, force: bool, backend: str 
 
 
 def cmd_reevaluate(args) -> int:
-    reevaluate_folders(run_folders(args.run_dirs), args.device, args.workers, args.force, args.backend)
+    folders = run_folders(args.run_dirs)
+    with hold(*folders):  # each folder it writes, held and found writable before any simulation
+        for folder in folders:
+            check_writable(folder)
+        reevaluate_folders(folders, args.device, args.workers, args.force, args.backend)
     return 0
 
 
@@ -110,9 +115,16 @@ def cmd_report(args) -> int:
     def skip(exc):
         print(f"warning: skipped: {exc}", file=sys.stderr)
 
-    if args.reevaluate:
-        reevaluate_folders(run_folders(args.run_dirs, skip_unreadable=lambda exc: None), "cpu", args.workers, False)
-    path = write_report(args.run_dirs, args.out, skip_unreadable=skip)
+    # Every folder it writes (the run folders re-evaluated, --out) is held and found
+    # writable before any simulation.
+    check_out_folder(args.out)
+    folders = run_folders(args.run_dirs, skip_unreadable=lambda exc: None) if args.reevaluate else []
+    with hold(*folders, args.out):
+        for folder in folders:
+            check_writable(folder)
+        if args.reevaluate:
+            reevaluate_folders(folders, "cpu", args.workers, False)
+        path = write_report(args.run_dirs, args.out, skip_unreadable=skip)
     print(path.read_text())
     print(f"wrote {path} and {path.with_name('fig7.png')}")
     return 0

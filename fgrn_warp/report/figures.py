@@ -12,6 +12,7 @@ import numpy as np
 
 from fgrn_warp.errors import RunFolderError
 from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.folders import replacing
 from fgrn_warp.report import paper
 from fgrn_warp.report.records import FailureRecord, RunFolderRecord, group_by_experiment, load_run_folder, pooled
 
@@ -26,8 +27,11 @@ def plot_fig7(records: list[RunFolderRecord], path: str | Path, failures: list[F
 
     fig = figure_fig7(records, failures)
     path = Path(path)
-    fig.savefig(path, dpi=120, metadata={"Software": None})
-    plt.close(fig)
+    try:
+        with replacing(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=120, metadata={"Software": None})
+    finally:
+        plt.close(fig)
     return path
 
 

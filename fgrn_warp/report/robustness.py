@@ -12,6 +12,7 @@ import numpy as np
 
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.experiments.record import Robustness
+from fgrn_warp.folders import replacing
 from fgrn_warp.report.tables import velocity
 
 REPORT_DIR = "report"  # a run folder's report folder: what listener-side commands write into it
@@ -72,8 +73,11 @@ def plot_robustness(record: Robustness, path: str | Path) -> Path:
     ax.set_title(f"{record.experiment}: velocity with the module\nfailed at {record.at_s:g} s / intact", fontsize=9)
     fig.colorbar(image, ax=ax, shrink=0.8)
     path = Path(path)
-    fig.savefig(path, dpi=120, metadata={"Software": None})
-    plt.close(fig)
+    try:
+        with replacing(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=120, metadata={"Software": None})
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from fgrn_warp.errors import ConfigError
-from fgrn_warp.fields import check_fields, is_finite_number
+from fgrn_warp.fields import check_fields, is_finite_number, shown
 from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
 
 # --- ATRON constants (docs/atron.md §1, §2) -------------------------------------------
@@ -177,7 +177,7 @@ def _err(source: str, where: str, msg: str) -> ConfigError:
 
 def _number(value, source, where, fieldname) -> float:
     if not is_finite_number(value):
-        raise _err(source, where, f"field '{fieldname}' must be a finite number, got {value!r}")
+        raise _err(source, where, f"field '{fieldname}' must be a finite number, got {shown(value)}")
     return float(value)
 
 
@@ -189,11 +189,13 @@ def _parse_orientation(value, source: str, where: str) -> np.ndarray:
             raise _err(
                 source,
                 where,
-                f"field 'orientation': unknown lattice orientation {value!r}; "
+                f"field 'orientation': unknown lattice orientation {shown(value)}; "
                 f"use one of {', '.join(ORIENTATION_NAMES)} or a quaternion [w, x, y, z]",
             ) from None
     if not isinstance(value, (list, tuple)) or len(value) != 4:
-        raise _err(source, where, f"field 'orientation' must be a name like '+x/90' or [w, x, y, z], got {value!r}")
+        raise _err(
+            source, where, f"field 'orientation' must be a name like '+x/90' or [w, x, y, z], got {shown(value)}"
+        )
     q = np.array([_number(v, source, where, "orientation") for v in value], dtype=np.float64)
     n = float(np.linalg.norm(q))
     # 1e-3 admits quaternions printed with 6 decimals; anything further off is a typo.
@@ -539,7 +541,7 @@ class Sensing:
         if neighbours not in NEIGHBOUR_MODES:
             raise ConfigError(
                 f"{source}: field 'sensors.neighbours' must be one of {', '.join(map(repr, NEIGHBOUR_MODES))}, "
-                f"got {neighbours!r}"
+                f"got {shown(neighbours)}"
             )
         heard = neighbours == "output"
         tilt = data.get("tilt", "off")
@@ -547,7 +549,8 @@ class Sensing:
             tilt = "off"  # YAML 1.1 reads a bare `off` as false; the file means the word
         if tilt not in TILT_MODES:
             raise ConfigError(
-                f"{source}: field 'sensors.tilt' must be one of {', '.join(repr(t) for t in TILT_MODES)}, got {tilt!r}"
+                f"{source}: field 'sensors.tilt' must be one of {', '.join(repr(t) for t in TILT_MODES)}, "
+                f"got {shown(tilt)}"
             )
         axes = data.get("tilt_axes")
         if axes is None:
@@ -560,11 +563,13 @@ class Sensing:
         if isinstance(axes, str):
             axes = [axes]
         if not isinstance(axes, (list, tuple)) or not axes:
-            raise ConfigError(f"{source}: field 'sensors.tilt_axes' must be a list of axes (x, y, z), got {axes!r}")
+            raise ConfigError(
+                f"{source}: field 'sensors.tilt_axes' must be a list of axes (x, y, z), got {shown(axes)}"
+            )
         bad = [a for a in axes if a not in TILT_AXES]
         if bad:
             raise ConfigError(
-                f"{source}: field 'sensors.tilt_axes': {bad[0]!r} is not an axis; name a subset of x, y, z"
+                f"{source}: field 'sensors.tilt_axes': {shown(bad[0])} is not an axis; name a subset of x, y, z"
             )
         ordered = tuple(a for a in TILT_AXES if a in axes)
         if list(ordered) != list(axes):

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fgrn_warp.errors import ConfigError
-from fgrn_warp.fields import check_fields, is_finite_number
+from fgrn_warp.fields import check_fields, is_finite_number, shown
 from fgrn_warp.files import parse_yaml, read_text
 from fgrn_warp.robot.model_config import PenaltyContact, RobotModelConfig
 from fgrn_warp.sim.trial import Trial
@@ -249,7 +249,7 @@ class SimConfig:
             period = stated.get("control_period_s", Trial.control_period_s) if trial is None else trial.control_period_s
             dt = data.pop("dt")
             if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not dt > 0:
-                raise ConfigError(f"{source}: field 'dt' must be a positive number, got {dt!r}")
+                raise ConfigError(f"{source}: field 'dt' must be a positive number, got {shown(dt)}")
             n = round(period / dt)
             if n < 1 or abs(n * dt - period) > 1e-9 * max(1.0, period):
                 raise ConfigError(f"{source}: field 'dt' = {dt} does not divide the control period {period} evenly")
@@ -314,5 +314,5 @@ def simulation_record(sim: SimConfig, trial: Trial) -> dict:
 
 def _number(value, source: str, key: str) -> float:
     if not is_finite_number(value):
-        raise ConfigError(f"{source}: field {key!r} must be a finite number, got {value!r}")
+        raise ConfigError(f"{source}: field {key!r} must be a finite number, got {shown(value)}")
     return float(value)
