@@ -2,7 +2,7 @@
 text that must be UTF-8, and YAML whose mappings may not repeat a key (PyYAML keeps
 the last of two equal keys without a word, so `seed: 1` then `seed: 2` would run seed
 2). Every file is read within limits, checked before it is parsed: its size
-(`MAX_BYTES`, `MAX_RECORD_BYTES`), its nesting (`MAX_DEPTH`) and, in YAML, the nodes its
+(`MAX_BYTES`, `MAX_YAML_CHARS`, `MAX_RECORD_BYTES`), its nesting (`MAX_DEPTH`) and, in YAML, the nodes its
 aliases add (`MAX_ALIAS_NODES`).
 Errors name the file and the limit and rise as the caller's error class. The packaged files
 (robots, experiments, champions) are found here, the one place, with
@@ -24,6 +24,7 @@ from fgrn_warp.errors import FgrnError
 
 # The limits of what a file may hold (issue 46): a file past one is refused, naming it.
 MAX_BYTES = 16 * 2**20  # an input file: robot, config, genome, champion (a genome of MAX_GENES genes is ~8 MB)
+MAX_YAML_CHARS = 2 * 2**20  # a YAML file (PyYAML's safe loader reads ~100 kB/s; a big genome is JSON)
 MAX_RECORD_BYTES = 256 * 2**20  # a record fgrn_warp writes: checkpoint.json (~1.4 MB for 10 runs × 50 generations)
 MAX_DEPTH = 64  # lists and mappings inside each other (a checkpoint nests 8 deep)
 MAX_ALIAS_NODES = 100_000  # the nodes YAML aliases may add to a document (a "billion laughs" adds billions)
@@ -68,6 +69,11 @@ _UniqueKeyLoader.add_constructor(BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
 def parse_yaml(text: str, source: str | Path, error: type[FgrnError]):
     """The YAML document in `text` (safe types only, no repeated keys, within `MAX_DEPTH`
     and `MAX_ALIAS_NODES`); an `error` naming `source` otherwise."""
+    if len(text) > MAX_YAML_CHARS:
+        raise error(
+            f"{source}: {len(text)} characters of YAML, over the limit of {MAX_YAML_CHARS} (a genome that long: "
+            "write it as JSON)"
+        )
     try:
         _check_yaml_shape(text, source, error)
         return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass: safe types only
@@ -86,12 +92,24 @@ def parse_yaml(text: str, source: str | Path, error: type[FgrnError]):
 
 def _check_yaml_shape(text: str, source, error: type[FgrnError]) -> None:
     """Refuse a document nested deeper than `MAX_DEPTH` or whose aliases add more than
-    `MAX_ALIAS_NODES` nodes, from PyYAML's event stream (its parser keeps a stack, so a
-    deep document cannot exhaust Python's recursion here, as composing it would)."""
+    `MAX_ALIAS_NODES` nodes, from the event stream of libyaml's parser where PyYAML has it
+    (25× faster than its own), which keeps a stack: a deep document cannot exhaust Python's
+    recursion here, as composing it would. A document libyaml cannot parse (it refuses
+    some deep ones itself) is checked again by PyYAML's parser; one neither parses is left
+    to the loader, whose error says where."""
+    for loader in dict.fromkeys((getattr(yaml, "CSafeLoader", yaml.SafeLoader), yaml.SafeLoader)):
+        try:
+            _check_yaml_events(yaml.parse(text, Loader=loader), source, error)
+            return
+        except yaml.YAMLError:
+            continue
+
+
+def _check_yaml_events(events, source, error: type[FgrnError]) -> None:
     depth, count, added = 0, 0, 0
     sizes: dict[str, int] = {}  # each anchor's node count, aliases expanded
     opened: list[tuple[str | None, int]] = []  # the open collections: their anchor and the count before them
-    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+    for event in events:
         if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
             depth, count = depth + 1, count + 1
             if depth > MAX_DEPTH:
@@ -183,6 +201,7 @@ __all__ = [
     "MAX_BYTES",
     "MAX_DEPTH",
     "MAX_RECORD_BYTES",
+    "MAX_YAML_CHARS",
     "asset_dir",
     "asset_names",
     "packaged_file",

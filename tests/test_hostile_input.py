@@ -26,7 +26,7 @@ from fgrn_warp.evo.state import state_digest
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
 from fgrn_warp.fgrn.genome import MAX_GENES
 from fgrn_warp.fields import SHOWN
-from fgrn_warp.files import MAX_ALIAS_NODES, MAX_DEPTH
+from fgrn_warp.files import MAX_ALIAS_NODES, MAX_BYTES, MAX_DEPTH, MAX_YAML_CHARS
 from fgrn_warp.folders import LOCK
 from fgrn_warp.robot.morphology import ROBOTS_DIR
 
@@ -145,6 +145,15 @@ def test_2_a_bad_value_is_shown_in_80_characters(tmp_path, capsys):
     path.write_text(json.dumps(genome))
     line = one_error(capsys, ["evaluate", str(path), "--robot", "two_wheeler"], "gene 0: field 'promoter'")
     assert len(line.partition(", got ")[2]) <= SHOWN
+
+
+def test_2_files_over_the_size_limits(tmp_path, capsys, no_simulation):
+    robot = tmp_path / "big.yaml"
+    robot.write_text((ROBOTS_DIR / "two_wheeler.yaml").read_text() + "# " + "x" * MAX_YAML_CHARS + "\n")
+    one_error(capsys, ["robot", "show", str(robot)], str(robot), f"over the limit of {MAX_YAML_CHARS}")
+    genome = tmp_path / "big.json"
+    genome.write_text(" " * MAX_BYTES + Path(CHAMPION).read_text())
+    one_error(capsys, ["evaluate", str(genome), "--robot", "two_wheeler"], str(genome), f"limit of {MAX_BYTES} bytes")
 
 
 # ---- 3. genome size -------------------------------------------------------------------------
