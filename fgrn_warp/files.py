@@ -114,7 +114,7 @@ def _check_yaml_events(events, source, error: type[FgrnError]) -> None:
             depth, count = depth + 1, count + 1
             if depth > MAX_DEPTH:
                 raise error(
-                    f"{source}: nested more than {MAX_DEPTH} deep (the limit of lists and mappings inside each other)"
+                    f"{source}: nested more than {MAX_DEPTH} deep (the limit of lists and mappings in each other)"
                 )
             opened.append((event.anchor, count - 1))
         elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):

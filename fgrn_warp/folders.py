@@ -83,11 +83,22 @@ def _take(folder: Path) -> int:
                 "end (or stop it), then run this again"
             ) from None
         if _same_file(fd, path):
-            os.ftruncate(fd, 0)
-            os.write(fd, f"{os.getpid()}\n".encode())
-            return fd
+            return _signed(fd, path, folder)
         os.close(fd)  # its holder removed it as it let go: take the new one
     raise RunFolderError(f"{folder}: cannot take its lock {LOCK}: it changes under us")
+
+
+def _signed(fd: int, path: Path, folder: Path) -> int:
+    """The lock `fd`, this process's pid written in it; a folder that cannot take even
+    that (a full disk) is let go of, its lock file removed, and refused."""
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        return fd
+    except OSError as exc:
+        os.unlink(path)
+        os.close(fd)
+        raise RunFolderError(f"{folder}: cannot write there ({_why(exc)}); {_advice(exc, folder)}") from None
 
 
 def _holder(fd: int) -> str:

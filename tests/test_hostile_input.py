@@ -293,6 +293,18 @@ def test_7_a_full_disk_before_the_run_is_found_by_the_probe(tmp_path, capsys, mo
     assert not list(folder.glob(".fgrn-warp-probe-*"))
 
 
+def test_7_a_disk_too_full_for_the_lock_leaves_no_lock_file(tmp_path, capsys, monkeypatch, synthetic):
+    folder = synthetic_run(tmp_path)
+    before = snapshot(folder)
+
+    def full(fd, data):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(os, "write", full)
+    one_error(capsys, ["resume", str(folder), "--quiet"], f"{folder}: cannot write there", "free space on its disk")
+    assert snapshot(folder) == before and not (folder / LOCK).exists()
+
+
 # ---- 8.–10. checkpoints that are intact but not meaningful ----------------------------------
 
 
