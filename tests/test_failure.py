@@ -507,3 +507,46 @@ def test_failure_and_ablate_close_their_worker_pools_when_interrupted(sources, t
         with pytest.raises(KeyboardInterrupt):
             main(argv)
     assert made and closed == made
+
+
+HOLDER = """import sys
+from fgrn_warp.folders import hold
+with hold(sys.argv[1]):
+    print("held", flush=True)
+    sys.stdin.read()
+"""
+
+
+def test_one_writer_per_experiment_folder(sources, whole, tmp_path, capsys):
+    """A second `failure` on the same experiment, or a `resume` of one of its child runs,
+    is refused while another command holds the experiment's folder (issue 46)."""
+    import subprocess
+    import sys
+
+    from fgrn_warp.experiments.failure import experiment_folder
+
+    settings = settings_for(sources, generations=4, runs=2)
+    folder = experiment_folder(tmp_path, settings)
+    folder.mkdir(parents=True)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLDER, str(folder)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout.readline() == "held\n"
+        with pytest.raises(RunFolderError, match=rf"in use by another fgrn_warp command \(pid {holder.pid}\)"):
+            run_failure(settings, tmp_path, evaluator_for=MaskedSynthetic, log=lambda _: None, listeners=LISTENERS)
+        assert list(folder.iterdir()) == [folder / ".fgrn-warp.lock"]
+    finally:
+        holder.kill()
+        holder.wait()
+    child = next(p for p in whole.iterdir() if (p / "checkpoint.json").is_file())
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLDER, str(whole)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout.readline() == "held\n"
+        assert main(["resume", str(child)]) == 2
+        assert f"{whole.resolve()}: in use by another fgrn_warp command (pid {holder.pid})" in capsys.readouterr().err
+    finally:
+        holder.kill()
+        holder.wait()
