@@ -8,6 +8,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -113,30 +114,32 @@ def test_1_a_genome_nested_100000_deep(tmp_path, capsys):
 
 
 def anchor_bomb(levels: int) -> str:
-    lines = ["a0: &a0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]"]
-    lines += [f"a{k}: &a{k} [" + ", ".join([f"*a{k - 1}"] * 9) + "]" for k in range(1, levels)]
-    return "\n".join(lines)
+    """A list of `levels` lists, each of 9 aliases of the one before: 9**levels strings."""
+    items = ["&a0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]"]
+    items += [f"&a{k} [" + ", ".join([f"*a{k - 1}"] * 9) + "]" for k in range(1, levels)]
+    return "[" + ", ".join(items) + "]"
+
+
+def with_description(value: str) -> str:
+    """The two-wheeler's robot file, its description `value` (YAML)."""
+    text = (ROBOTS_DIR / "two_wheeler.yaml").read_text()
+    return re.sub(r"^description: .*$", lambda _: f"description: {value}", text, count=1, flags=re.M)
 
 
 @pytest.mark.parametrize("levels", [6, 10])
 def test_2_an_anchor_bomb_in_a_description(tmp_path, capsys, levels):
     robot = tmp_path / "bomb.yaml"
-    text = (ROBOTS_DIR / "two_wheeler.yaml").read_text()
-    body = anchor_bomb(levels).replace("\n", "\n  ")
-    robot.write_text(text.replace("description: ", f"bombs:\n  {body}\ndescription: *a{levels - 1}\nx: ", 1))
+    robot.write_text(with_description(anchor_bomb(levels)))
     began = time.monotonic()
     one_error(capsys, ["robot", "show", str(robot)], str(robot), f"more than {MAX_ALIAS_NODES} nodes")
     assert time.monotonic() - began < 10
 
 
 def test_2_a_bad_value_is_shown_in_80_characters(tmp_path, capsys):
-    """A bad value within the limits (a 5 000-node anchor expansion, a 2 000 000-element
+    """A bad value within the limits (a 5 500-node anchor expansion, a 2 000 000-element
     promoter) is named, and shown in at most `SHOWN` characters."""
     robot = tmp_path / "lists.yaml"
-    text = (ROBOTS_DIR / "two_wheeler.yaml").read_text()
-    robot.write_text(
-        text.replace("description: ", "bomb: &b [" + ", ".join(["x" * 50] * 500) + "]\ndescription: *b\nx: ", 1)
-    )
+    robot.write_text(with_description("[&b [" + ", ".join(["x" * 50] * 10) + "], " + ", ".join(["*b"] * 500) + "]"))
     line = one_error(capsys, ["robot", "show", str(robot)], str(robot), "description")
     assert len(line) < len(str(robot)) + 200
     genome = json.loads(Path(CHAMPION).read_text())["genome"]
