@@ -36,7 +36,6 @@ MAX_SECONDS = 3600.0  # a trial, a drive, a replay (the paper's trials are 50 s)
 MAX_COUNT = 1_000_000  # ticks, generations, runs, a population
 
 positive_arg = argument_type("positive_arg", int, lambda v: 0 < v <= MAX_COUNT, f"a positive integer ≤ {MAX_COUNT}")
-count_arg = argument_type("count_arg", int, lambda v: 0 <= v <= MAX_COUNT, f"an integer in 0..{MAX_COUNT}")
 seed_arg = argument_type("seed_arg", int, lambda v: v >= 0, "an integer ≥ 0")
 finite_arg = argument_type("finite_arg", float, math.isfinite, "a finite number")
 seconds_arg = argument_type(

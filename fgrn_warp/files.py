@@ -138,7 +138,7 @@ _JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.DOTALL)
 _OPENING, _CLOSING = b"[{", b"]}"
 
 
-def parse_json(text: str, source: str | Path, error: type[FgrnError]):
+def parse_json(text: str, source: str | Path, error: type[FgrnError], what: str = ""):
     """The JSON document in `text`, nested at most `MAX_DEPTH` deep; an `error` naming
     `source` otherwise. NaN and infinities are read as Python reads them, for the reader's
     field checks to name the field (`fgrn_warp.fields`: a number of a file is finite)."""
@@ -146,7 +146,7 @@ def parse_json(text: str, source: str | Path, error: type[FgrnError]):
     try:
         return json.loads(text)
     except ValueError as exc:  # json.JSONDecodeError, or an integer of more digits than Python converts
-        raise error(f"{source}: not valid JSON: {exc}") from None
+        raise error(f"{source}: {f'unreadable {what}, ' if what else ''}not valid JSON: {exc}") from None
 
 
 def _check_json_depth(text: str, source, error: type[FgrnError]) -> None:
@@ -162,7 +162,7 @@ def _check_json_depth(text: str, source, error: type[FgrnError]) -> None:
 
 def read_json_file(path: str | Path, what: str, error: type[FgrnError], limit: int = MAX_BYTES):
     """The JSON document of file `path` (`read_text`, then `parse_json`)."""
-    return parse_json(read_text(path, what, error, limit), path, error)
+    return parse_json(read_text(path, what, error, limit), path, error, what)
 
 
 # ---- the packaged files ------------------------------------------------------------------

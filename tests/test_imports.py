@@ -16,7 +16,14 @@ PACKAGE = Path(__file__).resolve().parents[1] / "fgrn_warp"
 # names; a part may always import itself). Command-line modules (`cli`, `*.cli`,
 # `cli_arguments`, `__main__`) compose everything and may import anything; no other
 # module may import them.
-BASE = ("fgrn_warp.errors", "fgrn_warp.fields", "fgrn_warp.files", "fgrn_warp.devices", "fgrn_warp.provenance")
+BASE = (
+    "fgrn_warp.errors",
+    "fgrn_warp.fields",
+    "fgrn_warp.files",
+    "fgrn_warp.folders",
+    "fgrn_warp.devices",
+    "fgrn_warp.provenance",
+)
 RECORD_EVALUATION = (
     "fgrn_warp.evaluation",
     "fgrn_warp.evaluators",
@@ -29,6 +36,7 @@ ALLOWED = {
     "fgrn_warp.errors": (),
     "fgrn_warp.fields": ("fgrn_warp.errors",),
     "fgrn_warp.files": ("fgrn_warp.errors",),
+    "fgrn_warp.folders": ("fgrn_warp.errors",),
     "fgrn_warp.devices": ("fgrn_warp.errors",),
     "fgrn_warp.provenance": (),
     "fgrn_warp.evaluation": BASE,

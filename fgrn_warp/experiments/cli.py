@@ -12,12 +12,9 @@ from pathlib import Path
 from fgrn_warp.cli_arguments import (
     add_fgrn_set,
     add_workers,
-    count_arg,
     failure_time_arg,
     fgrn_options,
     generation_arg,
-    positive_arg,
-    seed_arg,
 )
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.folders import check_out_folder, check_writable, hold
@@ -77,14 +74,14 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument(
         "--generations",
-        type=positive_arg,
+        type=int,
         default=31,
         help="generations of the continuation, generation 0 included (default 31 = 30 more)",
     )
     p.add_argument(
-        "--runs", type=count_arg, default=10, help="runs evolved from scratch with the arm failed (default 10; 0: none)"
+        "--runs", type=int, default=10, help="runs evolved from scratch with the arm failed (default 10; 0: none)"
     )
-    p.add_argument("--seed", type=seed_arg, help="seed of the runs from scratch (default: the first folder's seed + 1)")
+    p.add_argument("--seed", type=int, help="seed of the runs from scratch (default: the first folder's seed + 1)")
     p.add_argument(
         "--arm", metavar="MODULE", help="fail this arm everywhere (default: each selected run's more important arm)"
     )
