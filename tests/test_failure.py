@@ -518,8 +518,8 @@ with hold(sys.argv[1]):
 
 
 def test_one_writer_per_experiment_folder(sources, whole, tmp_path, capsys):
-    """A second `failure` on the same experiment, or a `resume` of one of its child runs,
-    is refused while another command holds the experiment's folder (issue 46)."""
+    """A second `failure` on the same experiment, or a `resume` or `reevaluate` of one of
+    its child runs, is refused while another command holds the experiment's folder (issue 46)."""
     import subprocess
     import sys
 
@@ -545,8 +545,10 @@ def test_one_writer_per_experiment_folder(sources, whole, tmp_path, capsys):
     )
     try:
         assert holder.stdout.readline() == "held\n"
-        assert main(["resume", str(child)]) == 2
-        assert f"{whole.resolve()}: in use by another fgrn_warp command (pid {holder.pid})" in capsys.readouterr().err
+        for command in ("resume", "reevaluate"):
+            assert main([command, str(child)]) == 2
+            err = capsys.readouterr().err
+            assert f"{whole.resolve()}: in use by another fgrn_warp command (pid {holder.pid})" in err
     finally:
         holder.kill()
         holder.wait()

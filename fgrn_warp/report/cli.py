@@ -11,6 +11,7 @@ from pathlib import Path
 
 from fgrn_warp.cli_arguments import workers_arg
 from fgrn_warp.errors import FgrnError
+from fgrn_warp.evo.cli import experiment_folders
 from fgrn_warp.folders import check_out_folder, check_writable, hold
 
 
@@ -102,7 +103,8 @@ def reevaluate_folders(folders, device: str, workers, force: bool, backend: str 
 
 def cmd_reevaluate(args) -> int:
     folders = run_folders(args.run_dirs)
-    with hold(*folders):  # each folder it writes, held and found writable before any simulation
+    # Each folder it writes (and an Experiment 2 folder around one), held and found writable before any simulation.
+    with hold(*folders, *experiment_folders(folders)):
         for folder in folders:
             check_writable(folder)
         reevaluate_folders(folders, args.device, args.workers, args.force, args.backend)
@@ -119,7 +121,7 @@ def cmd_report(args) -> int:
     # writable before any simulation.
     check_out_folder(args.out)
     folders = run_folders(args.run_dirs, skip_unreadable=lambda exc: None) if args.reevaluate else []
-    with hold(*folders, args.out):
+    with hold(*folders, *experiment_folders(folders), args.out):
         for folder in folders:
             check_writable(folder)
         if args.reevaluate:
