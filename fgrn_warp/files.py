@@ -35,10 +35,13 @@ def read_text(path: str | Path, what: str, error: type[FgrnError], limit: int = 
     file is an `error` naming it."""
     path = Path(path)
     try:
-        size = path.stat().st_size
-        if size > limit:
-            raise error(f"{path}: the {what} is {size} bytes, over the limit of {limit} bytes")
-        return path.read_text(encoding="utf-8")
+        with open(path, "rb") as f:  # at most one byte past the limit: /dev/zero has no size to stat
+            data = f.read(limit + 1)
+        if len(data) > limit:
+            size = path.stat().st_size
+            known = f" ({size} bytes)" if size > limit else ""
+            raise error(f"{path}: the {what} is over the limit of {limit} bytes{known}")
+        return data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")  # as open() in text mode reads it
     except OSError as exc:
         raise error(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
     except UnicodeDecodeError as exc:

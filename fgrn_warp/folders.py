@@ -187,7 +187,7 @@ def _advice(exc: OSError, place: Path) -> str:
         return f"make {place} writable (or give another folder)"
     if exc.errno == errno.ENOTDIR:
         return f"a part of {place} is a file, not a folder"
-    return f"fix {place}, then run this again"
+    return f"fix {place}"
 
 
 __all__ = ["LOCK", "check_out_folder", "check_writable", "hold", "replacing", "write_failure"]

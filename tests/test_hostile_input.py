@@ -157,6 +157,7 @@ def test_2_files_over_the_size_limits(tmp_path, capsys, no_simulation):
     genome = tmp_path / "big.json"
     genome.write_text(" " * MAX_BYTES + Path(CHAMPION).read_text())
     one_error(capsys, ["evaluate", str(genome), "--robot", "two_wheeler"], str(genome), f"limit of {MAX_BYTES} bytes")
+    one_error(capsys, ["robot", "show", "/dev/zero"], "/dev/zero: the robot file is over the limit")  # no size to stat
 
 
 # ---- 3. genome size -------------------------------------------------------------------------
