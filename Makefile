@@ -4,13 +4,11 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-# ROBOT: two_wheeler, quadruped, crawler, several ("two_wheeler crawler") or all: side by side in one process.
+# ROBOT: a packaged experiment (`fgrn-warp list`), several ("two_wheeler crawler") or all: side by
+# side in one process. Passed to `fgrn-warp evolve` as it is, so a name means here what it means
+# there: crawler is USSR's both-arms-down crawler on Newton's Featherstone, the one whose arms can
+# propel it (docs/fidelity.md, "Decision"); crawler_fl2_up the spec's fl2-up crawler on MuJoCo.
 ROBOT ?= quadruped
-# The crawler's experiment: USSR's both-arms-down crawler on Newton's Featherstone, the one
-# whose arms can propel it (docs/fidelity.md, "Decision"); CRAWLER=crawler gives the spec's
-# fl2-up crawler on MuJoCo.
-CRAWLER ?= crawler_both_arms_down
-experiments = $(patsubst crawler,$(CRAWLER),$(patsubst all,two_wheeler quadruped crawler,$(ROBOT)))
 DEVICE ?=
 SEED ?=
 RUNS ?=
@@ -18,9 +16,9 @@ GENERATIONS ?=
 POP ?=
 OUT ?=
 # The crawler run folders of Experiment 1 that `make failure` starts from.
-FAILURE_FROM ?= $(wildcard runs/$(CRAWLER)-*)
+FAILURE_FROM ?= $(wildcard runs/crawler-*)
 
-evolve_args = $(experiments) \
+evolve_args = $(ROBOT) \
 	$(if $(SEED),--seed $(SEED)) $(if $(RUNS),--runs $(RUNS)) \
 	$(if $(GENERATIONS),--generations $(GENERATIONS)) $(if $(POP),--pop $(POP)) \
 	$(if $(DEVICE),--device $(DEVICE)) $(if $(OUT),--out $(OUT))
@@ -78,7 +76,7 @@ report: $(STAMP)
 	$(PY) -m fgrn_warp report --reevaluate runs/*/
 
 failure: $(STAMP)
-	@test -n "$(strip $(FAILURE_FROM))" || { echo "error: make failure needs the crawler run folders of Experiment 1: none match runs/$(CRAWLER)-*; run 'make evolve ROBOT=crawler' first, or set FAILURE_FROM=DIR..." >&2; exit 2; }
+	@test -n "$(strip $(FAILURE_FROM))" || { echo "error: make failure needs the crawler run folders of Experiment 1: none match runs/crawler-*; run 'make evolve ROBOT=crawler' first, or set FAILURE_FROM=DIR..." >&2; exit 2; }
 	$(PY) -m fgrn_warp failure $(FAILURE_FROM) $(if $(DEVICE),--device $(DEVICE)) $(if $(OUT),--out $(OUT))
 
 clean-venv:

@@ -283,8 +283,9 @@ def packaged_sensors(robot: str | Path) -> SensorSettings:
         data = read_config_mapping(path)
         if isinstance(data.get("robot"), str) and Path(data["robot"]).stem == name:
             found[experiment] = ExperimentConfig.from_dict(data, source=str(path)).sensors
-    if name in found:  # the robot's own experiment (snake7 beside snake7_tilt)
-        return found[name]
+    own = [e for e in found if all(other.startswith(e) for other in found)]
+    if own:  # the robot's own experiment, the others' stem (snake7 beside snake7_tilt)
+        return found[own[0]]
     if len(set(found.values())) > 1:
         listing = ", ".join(f"{e}: sensors.tilt {s.tilt}" for e, s in found.items())
         raise ConfigError(f"the packaged experiments of robot {name!r} sense differently ({listing}); say --tilt")
@@ -351,17 +352,24 @@ def _check_ga(ga: GAParams, source: str) -> None:
 # ---- finding, loading and overriding -----------------------------------------------------
 
 
+# The names of packaged experiments before 0.2.0 (CHANGELOG.md), each the packaged experiment
+# it is now: run folders made then record them. `crawler` itself then meant what is now
+# crawler_fl2_up; a folder's config.yaml says its robot and engine, so it reads the same.
+RENAMED_EXPERIMENTS = {"crawler_both_arms_down": "crawler", "crawler_neighbours": "crawler_fl2_up_neighbours"}
+
+
 def available_experiments() -> list[str]:
     return asset_names("experiments")
 
 
 def experiment_path(robot_or_config: str | Path) -> Path:
     """A config file path (relative to the current directory), or the name of a packaged
-    experiment (assets/experiments/)."""
+    experiment (assets/experiments/), its name before 0.2.0 included."""
     path = Path(robot_or_config)
     if path.is_file():
         return path
-    named = packaged_file("experiments", str(robot_or_config))
+    name = str(robot_or_config)
+    named = packaged_file("experiments", RENAMED_EXPERIMENTS.get(name, name))
     if named is not None:
         return named
     raise ConfigError(

@@ -87,7 +87,7 @@ def test_masks_are_per_world(tmp_path):
             )()
 
     recorder = Recorder()
-    config = load_experiment("crawler", values={**SHORT, "runs": 2})
+    config = load_experiment("crawler_fl2_up", values={**SHORT, "runs": 2})
     folders = [run_to_end(start_evolution(config, tmp_path / str(k), SyntheticEvaluator())).folder for k in range(2)]
     sources = [read_best_controllers(f) for f in folders]
     ablations = ablate(sources, evaluator_for=lambda config: recorder)
@@ -120,7 +120,7 @@ def test_each_folder_is_ablated_under_its_own_fgrn_rules(tmp_path, monkeypatch):
     folders = [
         run_to_end(
             start_evolution(
-                load_experiment("crawler", [f"fgrn.command_threshold={t}"], {**SHORT, "runs": 1}),
+                load_experiment("crawler_fl2_up", [f"fgrn.command_threshold={t}"], {**SHORT, "runs": 1}),
                 tmp_path / str(t),
                 SyntheticEvaluator(),
             )

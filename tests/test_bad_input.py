@@ -118,13 +118,13 @@ def test_an_unknown_backend_or_another_engines_setting(tmp_path, capsys):
     )
     refused(
         capsys,
-        ["evolve", "crawler", "--set", "simulation.backend=newton_xpbd", "--set", "simulation.impratio=1", *out],
+        ["evolve", "crawler_fl2_up", "--set", "simulation.backend=newton_xpbd", "--set", "simulation.impratio=1", *out],
         "field 'impratio' is a MuJoCo setting",
         "contact_ke",
     )
     refused(
         capsys,
-        ["evolve", "crawler", "--set", "simulation.contact_kf=1000", *out],
+        ["evolve", "crawler_fl2_up", "--set", "simulation.contact_kf=1000", *out],
         "field 'contact_kf' is a Newton setting",
         "mujoco_warp",
     )

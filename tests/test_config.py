@@ -28,10 +28,12 @@ def write(tmp_path, change=None, name="exp.yaml"):
 
 
 def test_the_three_experiments_have_table1_settings():
-    assert {"two_wheeler", "quadruped", "crawler"} <= set(available_experiments())
-    for robot in ("two_wheeler", "quadruped", "crawler"):
-        config = load_experiment(robot)
-        assert config.robot == robot and config.name == robot
+    assert {"two_wheeler", "quadruped", "crawler", "crawler_fl2_up"} <= set(available_experiments())
+    robots = {"crawler": "crawler_both_arms_down", "crawler_fl2_up": "crawler"}  # the others: their own robot
+    for name in ("two_wheeler", "quadruped", "crawler", "crawler_fl2_up"):
+        config = load_experiment(name)
+        robot = robots.get(name, name)
+        assert config.robot == robot and config.name == name
         assert config.runs == 10 and config.ga == GAParams()
         assert (config.ga.population, config.ga.children, config.ga.generations) == (20, 16, 50)
         assert (config.ga.crossover_rate, config.ga.mutation_rate, config.ga.lifespan) == (0.4, 0.01, 10)
@@ -41,7 +43,7 @@ def test_the_three_experiments_have_table1_settings():
             config.trial.control_period_s,
             config.trial.duration_s,
         ) == (1.0, 34, 1.5, 50.0)
-        crawler = robot == "crawler"
+        crawler = name.startswith("crawler")
         assert config.genome.environmental_genes == (10 if crawler else 9)
         assert config.sensors.tilt == ("initial" if crawler else "off")
         assert config.genome.tilt_input is crawler
@@ -54,7 +56,7 @@ def test_the_tilt_input_is_the_configs_sensors_tilt(tmp_path):
     path.write_text((EXPERIMENTS_DIR / "crawler.yaml").read_text().replace("tilt: initial", "tilt: off"))
     config = load_config(path)
     assert (config.sensors.tilt, config.genome.tilt_input) == ("off", False)
-    assert load_experiment("crawler", ["sensors.tilt=off"]).sensors.tilt == "off"
+    assert load_experiment("crawler_fl2_up", ["sensors.tilt=off"]).sensors.tilt == "off"
     # A config (run folder) from before the sensors section says it as genome.tilt_input: resolved at load.
     for old, tilt in ((True, "initial"), (False, "off")):
         change = lambda d, old=old: (d.pop("sensors"), d["genome"].update(tilt_input=old))  # noqa: E731
@@ -78,7 +80,7 @@ def test_a_genome_without_a_record_gets_its_robots_packaged_tilt():
 
 
 def test_resolved_config_round_trips():
-    config = load_experiment("crawler")
+    config = load_experiment("crawler_fl2_up")
     again = ExperimentConfig.from_dict(yaml.safe_load(yaml.safe_dump(config.to_dict())))
     assert again == config
 
@@ -152,7 +154,7 @@ def test_robot_and_failed_modules_are_checked(tmp_path):
         load_config(write(tmp_path, lambda d: d.update(robot="hexapod")))
     with pytest.raises(ConfigError, match=r"field 'failed_modules' names \['fl1'\].*its modules: x1"):
         load_config(write(tmp_path, lambda d: d.update(failed_modules=["x1", "fl1"])))
-    assert load_experiment("crawler", ["failed_modules=[fl1]"]).failed_modules == ("fl1",)
+    assert load_experiment("crawler_fl2_up", ["failed_modules=[fl1]"]).failed_modules == ("fl1",)
 
 
 def test_the_simulation_section_is_passed_through_and_checked_at_load(tmp_path):
@@ -194,7 +196,7 @@ def test_overrides():
 
 
 def test_trial_seconds():
-    config = with_trial_seconds(load_experiment("crawler"), 6)
+    config = with_trial_seconds(load_experiment("crawler_fl2_up"), 6)
     assert (config.trial.duration_s, config.trial.decisions) == (6.0, 4)
     assert with_trial_seconds(config, 49.5).trial.decisions == 33
     assert with_trial_seconds(config, 50).trial.decisions == 34
@@ -252,7 +254,7 @@ def test_the_snakes_tilt_experiment_senses_gravity_before_every_step():
     }
     assert ExperimentConfig.from_dict(yaml.safe_load(yaml.safe_dump(two.to_dict()))) == two
     # The crawler's config still says it as it always did.
-    assert load_experiment("crawler").to_dict()["sensors"] == {"tilt": "initial"}
+    assert load_experiment("crawler_fl2_up").to_dict()["sensors"] == {"tilt": "initial"}
     # A robot whose own experiment exists gets it for a bare genome file, beside the others.
     assert packaged_sensors("snake7").tilt == "off"
 
@@ -265,7 +267,10 @@ def test_a_failure_in_the_middle_of_the_trial():
     assert ExperimentConfig.from_dict(yaml.safe_load(yaml.safe_dump(config.to_dict()))) == config
     assert EvaluatorSpec.of_config(config).failure_at_s == 25.0
     # None (the default) is from the start, and a config without it says nothing of it.
-    assert load_experiment("crawler").failure.at_s is None and "failure" not in load_experiment("crawler").to_dict()
+    assert (
+        load_experiment("crawler_fl2_up").failure.at_s is None
+        and "failure" not in load_experiment("crawler_fl2_up").to_dict()
+    )
 
 
 def test_cells_that_hear_their_neighbours_get_one_input_per_connector():
@@ -279,18 +284,18 @@ def test_cells_that_hear_their_neighbours_get_one_input_per_connector():
 
 
 @pytest.mark.parametrize(
-    "name, robot, sensing, genes",
+    "name, blind, robot, sensing, genes",
     [
-        ("snake7_tilt", "snake7", ("every_step", ("x", "y", "z"), False), 12),
-        ("snake7_tilt_z", "snake7", ("every_step", ("z",), False), 10),
-        ("quadruped_tilt", "quadruped", ("every_step", ("x", "y", "z"), False), 12),
-        ("crawler_neighbours", "crawler", ("initial", ("z",), True), 18),
+        ("snake7_tilt", "snake7", "snake7", ("every_step", ("x", "y", "z"), False), 12),
+        ("snake7_tilt_z", "snake7", "snake7", ("every_step", ("z",), False), 10),
+        ("quadruped_tilt", "quadruped", "quadruped", ("every_step", ("x", "y", "z"), False), 12),
+        ("crawler_fl2_up_neighbours", "crawler_fl2_up", "crawler", ("initial", ("z",), True), 18),
     ],
 )
-def test_each_sensing_experiment_is_its_blind_robot_but_for_the_sensors(name, robot, sensing, genes):
+def test_each_sensing_experiment_is_its_blind_robot_but_for_the_sensors(name, blind, robot, sensing, genes):
     """Issue 36's experiments are compared with the same robot blind: the same GA, trial,
     rules and physics; only the inputs (and so the environmental genes) differ."""
-    config, blind = load_experiment(name), load_experiment(robot)
+    config, blind = load_experiment(name), load_experiment(blind)
     assert config.name == name and config.robot == robot
     assert (config.sensors.tilt, config.sensors.tilt_axes, config.sensors.neighbours) == sensing
     assert config.genome.environmental_genes == genes == config.sensors.inputs

@@ -54,7 +54,7 @@ class MaskedSynthetic:
 
 
 def experiment1(out, **values):
-    config = load_experiment("crawler", values={**TINY, **values})
+    config = load_experiment("crawler_fl2_up", values={**TINY, **values})
     return run_to_end(start_evolution(config, out, SyntheticEvaluator())).folder
 
 
@@ -389,7 +389,7 @@ def test_bad_input_names_the_folder_or_module_and_writes_nothing(sources, tmp_pa
     elif case == "runs":
         extra, expected = ["--runs", "-1"], ["--runs must be ≥ 0, got -1"]
     elif case == "incomplete":
-        config = load_experiment("crawler", values=TINY)
+        config = load_experiment("crawler_fl2_up", values=TINY)
         folder = run_to_end(start_evolution(config, tmp_path / "cut", SyntheticEvaluator()), stop_after=0).folder
         given.append(str(folder))
         expected = [str(folder), "stopped at generation 1 of 3", "resume"]
@@ -490,7 +490,7 @@ def test_failure_and_ablate_close_their_worker_pools_when_interrupted(sources, t
         return made[-1]
 
     def interrupted(settings, out, device, stop_after, evaluator_for, **_):
-        evaluator_for(load_experiment("crawler"))
+        evaluator_for(load_experiment("crawler_fl2_up"))
         raise KeyboardInterrupt
 
     def interrupted_ablation(sources, modules, device, evaluator_for):

@@ -32,8 +32,8 @@ def test_packaged_files_are_the_top_level_assets_found_through_importlib_resourc
     assert available_robots() == ["crawler", "crawler_both_arms_down", "quadruped", "snake7", "two_wheeler"]
     assert available_experiments() == [
         "crawler",
-        "crawler_both_arms_down",
-        "crawler_neighbours",
+        "crawler_fl2_up",
+        "crawler_fl2_up_neighbours",
         "quadruped",
         "quadruped_tilt",
         "snake7",
@@ -47,6 +47,14 @@ def test_packaged_files_are_the_top_level_assets_found_through_importlib_resourc
     for robot in ROBOTS:
         assert experiment_path(robot) == files.asset_dir("experiments") / f"{robot}.yaml"
         assert champion_path(robot).is_file()
+
+
+def test_an_experiments_name_before_the_renaming_finds_the_experiment_it_is_now():
+    """Run folders and notes made before 0.2.0 name the both-arms-down crawler
+    crawler_both_arms_down; the name still finds it (and `crawler` is that experiment now)."""
+    folder = files.asset_dir("experiments")
+    assert experiment_path("crawler_both_arms_down") == experiment_path("crawler") == folder / "crawler.yaml"
+    assert experiment_path("crawler_neighbours") == folder / "crawler_fl2_up_neighbours.yaml"
 
 
 def test_the_wheel_carries_every_file_of_assets():
@@ -79,7 +87,7 @@ def test_a_packaged_name_is_no_path_and_a_path_beats_a_name(tmp_path, monkeypatc
         ),
         (
             ["evolve", "hexapod", "--quiet"],
-            "packaged experiments: crawler, crawler_both_arms_down, crawler_neighbours, quadruped, quadruped_tilt, "
+            "packaged experiments: crawler, crawler_fl2_up, crawler_fl2_up_neighbours, quadruped, quadruped_tilt, "
             "snake7, snake7_tilt, snake7_tilt_z, two_wheeler",
         ),
         (["evaluate", "hexapod", "--robot", "two_wheeler"], "packaged champions: crawler, quadruped, two_wheeler"),

@@ -255,7 +255,7 @@ def _run_folder(tmp_path, genome_file, velocities=(0.01, 0.02)):
     folder = tmp_path / "crawler-run"
     folder.mkdir()
     config = with_trial_seconds(
-        load_experiment("crawler", values={"runs": len(velocities), "evaluation.workers": 1}), float(SECONDS)
+        load_experiment("crawler_fl2_up", values={"runs": len(velocities), "evaluation.workers": 1}), float(SECONDS)
     )
     write_config(folder, config)
     genome = json.loads(genome_file.read_text())
@@ -316,7 +316,7 @@ def test_replay_of_a_run_folder_uses_its_settings(tmp_path, genome_file, capsys)
 def test_evolve_with_physics_leaves_the_champion_media(tmp_path, capsys):
     argv = [
         "evolve",
-        "crawler",
+        "crawler_fl2_up",
         "--runs",
         "1",
         "--pop",

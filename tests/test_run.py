@@ -35,7 +35,7 @@ LEGACY = Path(__file__).resolve().parent / "data" / "legacy"  # folders written 
 
 
 def small_config(**values):
-    return load_experiment("crawler", values={**SMALL, **values})
+    return load_experiment("crawler_fl2_up", values={**SMALL, **values})
 
 
 def csv_without_timing(folder):
@@ -213,7 +213,7 @@ class Slow(SyntheticEvaluator):
         time.sleep(0.02)
         return super().evaluate(genomes)
 
-config = load_experiment("crawler", values={values!r})
+config = load_experiment("crawler_fl2_up", values={values!r})
 run_to_end(start_evolution(config, {out!r}, Slow()))
 """
 

@@ -34,8 +34,8 @@ def folders(parent):
 
 
 def test_experiment_names_expand_all_and_refuse_repeats():
-    # Experiment 1's robots, read from assets/: the packaged experiments with a packaged champion.
-    assert experiment_names(["all"]) == all_experiments() == ["crawler", "quadruped", "two_wheeler"]
+    # Experiment 1's robots, the crawler the project's (as `make evolve ROBOT=all` runs them).
+    assert experiment_names(["all"]) == all_experiments() == ["two_wheeler", "quadruped", "crawler"]
     assert experiment_names(["crawler", "two_wheeler"]) == ["crawler", "two_wheeler"]
     with pytest.raises(ConfigError, match="'crawler' given twice"):
         experiment_names(["crawler", "all"])
@@ -67,11 +67,16 @@ class Recording:
 
 def test_every_batch_starts_before_any_result_is_read_and_each_run_equals_its_own(tmp_path):
     values = {"runs": 2, "seed": 4, "ga.population": 4, "ga.children": 2, "ga.generations": 3}
-    configs = [load_experiment(name, values=values) for name in ("two_wheeler", "crawler")]
+    configs = [load_experiment(name, values=values) for name in ("two_wheeler", "crawler_fl2_up")]
     log: list = []
     together = [start_evolution(c, tmp_path / "together", Recording(c.name, log)) for c in configs]
     run_side_by_side(together, [Checkpointer()])
-    assert log[:4] == [("start", "two_wheeler"), ("start", "crawler"), ("result", "two_wheeler"), ("result", "crawler")]
+    assert log[:4] == [
+        ("start", "two_wheeler"),
+        ("start", "crawler_fl2_up"),
+        ("result", "two_wheeler"),
+        ("result", "crawler_fl2_up"),
+    ]
     assert len(log) == 4 * 3  # 3 generations, 2 evaluators, a start and a result each
     for config, evolution in zip(configs, together):
         alone = run_to_end(start_evolution(config, tmp_path / "alone", Recording(config.name, []))).folder
@@ -151,12 +156,12 @@ def test_evolve_several_robots_gives_each_the_run_it_gives_alone(tmp_path, warp_
     """The command with two worker pools, their slices in flight at once, against each
     experiment's config run alone in one process (no media: the same numbers)."""
     together = tmp_path / "together"
-    argv = ["evolve", "two_wheeler", "crawler", "--out", str(together), "--quiet", *TINY]
+    argv = ["evolve", "two_wheeler", "crawler_fl2_up", "--out", str(together), "--quiet", *TINY]
     assert main([*argv, "--workers", "2"]) == 0
     args = build_parser().parse_args(argv)
     got = folders(together)
-    assert sorted(got) == ["crawler", "two_wheeler"]
-    for name in ("two_wheeler", "crawler"):
+    assert sorted(got) == ["crawler_fl2_up", "two_wheeler"]
+    for name in ("two_wheeler", "crawler_fl2_up"):
         alone = run_to_end(physics(config_from_args(args, name), tmp_path / "alone")).folder
         assert (got[name] / "summary.md").is_file()
         assert rows(got[name]) == rows(alone)
@@ -188,7 +193,7 @@ def test_evolve_several_stop_and_resume_them_side_by_side(tmp_path, monkeypatch)
     assert main(["evolve", "all", "--out", str(tmp_path / "cut"), "--stop-after", "0", *argv]) == 0
     assert main(["evolve", "all", "--out", str(tmp_path / "whole"), *argv]) == 0
     cut, whole = folders(tmp_path / "cut"), folders(tmp_path / "whole")
-    assert sorted(cut) == all_experiments() and not any((f / "summary.md").exists() for f in cut.values())
+    assert sorted(cut) == sorted(all_experiments()) and not any((f / "summary.md").exists() for f in cut.values())
     assert main(["resume", *map(str, cut.values()), "--quiet"]) == 0
     for name in all_experiments():
         assert rows(cut[name]) == rows(whole[name]) and (cut[name] / "summary.md").is_file()

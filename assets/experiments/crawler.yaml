@@ -1,8 +1,11 @@
-# Experiment 1 of Zahadat et al. (SAB 2010) for the crawler (docs/experiments.md, Table 1).
-# Run it with: make evolve ROBOT=crawler   (or: python -m fgrn_warp evolve crawler)
+# Experiment 1 of Zahadat et al. (SAB 2010) for the crawler as docs/fidelity.md reads it: USSR's
+# crawler with both arms down, on Newton's Featherstone solver (docs/fidelity.md, "Decision").
+# The project's crawler: `make evolve ROBOT=crawler` and `fgrn-warp evolve crawler` both run it
+# (a GPU makes it fast: docs/fidelity.md). Run folders made before 0.2.0 name it crawler_both_arms_down.
+# The spec's crawler with fl2 up, on MuJoCo, is crawler_fl2_up.yaml.
 format: fgrn-experiment/1
 name: crawler
-robot: crawler            # a robot of data/atron/robots.json (docs/atron.md §5)
+robot: crawler_both_arms_down   # docs/atron.md §5, docs/fidelity.md
 seed: 1              # run i draws from SeedSequence(seed, spawn_key=(i,))
 runs: 10             # independent runs, evaluated together in one batch
 device: null         # Warp device (cpu, cuda:0); null = Warp's default
@@ -28,4 +31,6 @@ trial:               # docs/atron.md §4
   control_period_s: 1.5
   decisions: 34      # at t = 0, 1.5, ..., 49.5 s
   duration_s: 50.0   # velocity = distance / duration_s
-simulation: {}       # passed unchanged to fgrn_warp.sim.config (its defaults when empty)
+simulation:          # passed unchanged to fgrn_warp.sim.config (docs/fidelity.md: the engine on which arms propel)
+  backend: newton_featherstone
+  mass_matrix_every: 5  # Featherstone's mass matrix once per 5 ms physics step: 2.6x cheaper, gaits within 1 % (docs/fidelity.md, "Cost")

@@ -13,10 +13,15 @@ import sys
 import time
 
 from fgrn_warp.cli_arguments import add_workers, generation_arg, seconds_arg
-from fgrn_warp.config import experiment_path, load_config, read_config_mapping, with_trial_seconds
+from fgrn_warp.config import (
+    available_experiments,
+    experiment_path,
+    load_config,
+    read_config_mapping,
+    with_trial_seconds,
+)
 from fgrn_warp.errors import ConfigError, WorkerError
 from fgrn_warp.evo.listeners import Checkpointer, Listener
-from fgrn_warp.files import asset_names
 
 
 def add_parser(subparsers) -> None:
@@ -28,9 +33,10 @@ def add_parser(subparsers) -> None:
         "experiments",
         metavar="ROBOT_OR_CONFIG",
         nargs="+",
-        help="a packaged experiment (two_wheeler, quadruped, crawler), 'all' for the three, or the path of a "
-        "config file (relative to the current directory); several run side by side in one process (on a GPU "
-        "each robot's batches on its own CUDA stream), each in its own run folder with the result it gives alone",
+        help=f"a packaged experiment ({', '.join(available_experiments())}; `fgrn-warp list` says what each "
+        f"is), 'all' for {', '.join(ALL_EXPERIMENTS)}, or the path of a config file (relative to the current "
+        "directory); several run side by side in one process (on a GPU each robot's batches on its own CUDA "
+        "stream), each in its own run folder with the result it gives alone",
     )
     p.add_argument("--seed", type=int, help="base seed; run i uses SeedSequence(seed, spawn_key=(i,))")
     p.add_argument("--runs", type=int, help="independent runs, evaluated together")
@@ -79,10 +85,14 @@ def _run_options(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress display")
 
 
+# What `evolve all` (and `make evolve ROBOT=all`, which passes `all` on) runs: Experiment 1's
+# three robots, the crawler the project's (both arms down, on Newton's Featherstone).
+ALL_EXPERIMENTS = ("two_wheeler", "quadruped", "crawler")
+
+
 def all_experiments() -> list[str]:
-    """What `evolve all` (and `make evolve ROBOT=all`) runs: Experiment 1's robots, the
-    packaged experiments with a packaged champion (assets/experiments, assets/champions)."""
-    return [name for name in asset_names("experiments") if name in asset_names("champions")]
+    """The experiments of `evolve all`, in the order they run."""
+    return list(ALL_EXPERIMENTS)
 
 
 def experiment_names(names: list[str]) -> list[str]:

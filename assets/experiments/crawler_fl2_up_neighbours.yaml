@@ -1,8 +1,9 @@
-# The crawler of Experiment 1 (docs/experiments.md, Table 1) whose cells also hear their neighbours:
-# one input per connector, the last output of the module mated there (docs/model.md §6), against crawler.yaml.
-# Run it with: python -m fgrn_warp evolve crawler_neighbours
+# The fl2-up crawler of Experiment 1 (docs/experiments.md, Table 1) whose cells also hear their neighbours:
+# one input per connector, the last output of the module mated there (docs/model.md §6), against
+# crawler_fl2_up.yaml. Run it with: fgrn-warp evolve crawler_fl2_up_neighbours
+# (run folders made before 0.2.0 name it crawler_neighbours).
 format: fgrn-experiment/1
-name: crawler_neighbours
+name: crawler_fl2_up_neighbours
 robot: crawler            # a robot of data/atron/robots.json (docs/atron.md §5)
 seed: 1              # run i draws from SeedSequence(seed, spawn_key=(i,))
 runs: 10             # independent runs, evaluated together in one batch
