@@ -12,6 +12,7 @@ import signal
 import sys
 import threading
 
+from fgrn_warp.catalogue import cli as catalogue_cli
 from fgrn_warp.champions import cli as champions_cli
 from fgrn_warp.errors import FgrnError, WorkerError
 from fgrn_warp.evo import cli as evo_cli
@@ -24,6 +25,7 @@ from fgrn_warp.sim import cli as sim_cli
 
 # The packages' commands, in the order `--help` lists them.
 COMMANDS = (
+    catalogue_cli,  # list
     fgrn_cli,  # trace, raster
     robot_cli,  # robot show, robot drive
     sim_cli,  # evaluate
@@ -45,7 +47,7 @@ VERSION_STACK = (
 
 
 def version_text() -> str:
-    """`fgrn_warp 0.1.0, Warp 1.19.0, …`: the versions the manifest of a run records (one source)."""
+    """`fgrn_warp 0.2.0, Warp 1.19.0, …`: the versions the manifest of a run records (one source)."""
     from fgrn_warp.provenance import package_versions
 
     versions = package_versions()
@@ -62,13 +64,33 @@ class _VersionAction(argparse.Action):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from fgrn_warp.config import available_experiments
+
     parser = argparse.ArgumentParser(
-        prog="python -m fgrn_warp", description="Fractal gene regulatory networks for ATRON modular robots."
+        prog="python -m fgrn_warp",
+        description="Fractal gene regulatory networks for ATRON modular robots.",
+        epilog=f"packaged experiments: {', '.join(available_experiments())}; `fgrn-warp list` says what each "
+        "packaged robot, experiment and champion is",
     )
     parser.add_argument(
         "--version",
         action=_VersionAction,
         help="print the versions of fgrn_warp, Warp, Newton, MuJoCo and MuJoCo-Warp (as a run's manifest records them)",
+    )
+    parser.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="more of the log on the terminal: -v adds each generation's line (a run folder's log.txt has it all)",
+    )
+    parser.add_argument(
+        "-q",
+        "--quiet",
+        dest="log_quiet",
+        action="count",
+        default=0,
+        help="less of the log: warnings and errors only, no progress display (a command's results still print)",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for commands in COMMANDS:
@@ -81,8 +103,11 @@ def _interrupt(signum, frame):
 
 
 def main(argv=None) -> int:
+    from fgrn_warp.logs import console_logging, level_of
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    console_logging(level_of(getattr(args, "verbose", 0), getattr(args, "log_quiet", 0)))
 
     # SIGTERM (a cluster scheduler's stop, `timeout`, `kill`) ends a command as Ctrl-C does:
     # a run stops with its last checkpoint whole and says how to resume.

@@ -92,6 +92,25 @@ def recorded_options(record: dict | None, source: str = "the genome file's recor
     return options_of_record(record.get("fgrn"), source)
 
 
+def engines() -> list[str]:
+    """The physics engines `--backend` names (fgrn_warp.sim.config.Backend, `auto` aside)."""
+    from fgrn_warp.sim.config import Backend
+
+    return [b.value for b in Backend if b is not Backend.AUTO]
+
+
+def add_backend(p, default: str = "the engine the genome's record was measured on") -> None:
+    """`--backend ENGINE`: the one flag, the same on every command that runs a recorded
+    genome again, for an engine other than the record's (fgrn_warp.engines)."""
+    p.add_argument(
+        "--backend",
+        choices=engines(),
+        metavar="ENGINE",
+        help=f"the physics engine, one of {', '.join(engines())} (default: {default}); the output names the "
+        "engine used",
+    )
+
+
 def workers_arg(text: str):
     """--workers: N, 'gpus', 'ray' or 'ray://HOST:PORT' (fgrn_warp.workers)."""
     try:

@@ -24,6 +24,7 @@ from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
 from fgrn_warp.fields import check_fields
 from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
+from fgrn_warp.fitness import VELOCITY, unknown_fitness
 from fgrn_warp.robot.morphology import TILT_MODES, Sensing, analyse, load_robot
 from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.trial import Trial, decisions_for
@@ -112,6 +113,10 @@ class ContinueFrom:
         return {"run_folder": self.run_folder, "runs": None if self.runs is None else list(self.runs)}
 
 
+def _fitness(name: str) -> str | None:
+    return unknown_fitness(name)
+
+
 def _run_name(name: str) -> str | None:
     if not name:
         return "must not be empty"
@@ -148,6 +153,7 @@ class _ConfigFile:
     simulation: dict | None = None  # passed to fgrn_warp.sim.config
     evaluation: dict | None = None
     continue_from: dict | None = None
+    fitness: str = field(default=VELOCITY, metadata={"check": _fitness})  # fgrn_warp.fitness
 
 
 @dataclass(frozen=True)
@@ -167,6 +173,7 @@ class ExperimentConfig:
     simulation: dict = field(default_factory=dict)  # passed through to fgrn_warp.sim.config
     evaluation: EvaluationSettings = field(default_factory=EvaluationSettings)
     continue_from: ContinueFrom | None = None  # None: generation 0 is random genomes
+    fitness: str = VELOCITY  # what the GA maximises, by name (fgrn_warp.fitness); best.json's `velocity` holds it
     source: str = field(default="<config>", compare=False)  # where it was read, for errors
 
     def to_dict(self) -> dict:
@@ -188,6 +195,7 @@ class ExperimentConfig:
             "simulation": dict(self.simulation),
             "evaluation": asdict(self.evaluation),
             "continue_from": None if self.continue_from is None else self.continue_from.to_dict(),
+            "fitness": self.fitness,
         }
 
     @classmethod
@@ -224,6 +232,7 @@ class ExperimentConfig:
             simulation=dict(simulation),
             evaluation=evaluation,
             continue_from=continue_from,
+            fitness=top.fitness,
             source=source,
         )
 
@@ -396,10 +405,23 @@ def load_config(path: str | Path, overrides: list[str] = (), values: dict | None
     for item in overrides:
         apply_override(data, item, str(path))
     changes += list(overrides)
+    _derive_decisions(data, [change.partition("=")[0] for change in changes])
     source = str(path) if not changes else f"{path} (with overrides {', '.join(changes)})"
     config = ExperimentConfig.from_dict(data, source=source)
     check_robot(config)
     return config
+
+
+# The fields of `trial` that the number of decisions follows (fgrn_warp.sim.trial.decisions_for).
+DECISIONS_FOLLOW = ("trial.duration_s", "trial.control_period_s")
+
+
+def _derive_decisions(data: dict, changed: list[str]) -> None:
+    """Where the overrides change the trial's duration or period but not its decisions,
+    the file's `trial.decisions` is dropped, so the trial derives them (`Trial.from_dict`)."""
+    trial = data.get("trial")
+    if isinstance(trial, dict) and "trial.decisions" not in changed and set(changed) & set(DECISIONS_FOLLOW):
+        trial.pop("decisions", None)
 
 
 def check_robot(config: ExperimentConfig) -> None:

@@ -135,6 +135,7 @@ class EvaluatorSpec:
     threads: int | None = None  # native threads of a threaded backend; None: this machine's cores
     sensors: dict | None = None  # the `sensors` section (docs/model.md §6); None: `tilt_input` says it
     failure_at_s: float | None = None  # the failed modules fail then, s after the first decision (None: from the start)
+    fitness: str = "velocity"  # fgrn_warp.fitness: what `velocity` of the result holds
 
     @classmethod
     def of_config(cls, config, device: str | None = None) -> EvaluatorSpec:
@@ -150,6 +151,7 @@ class EvaluatorSpec:
             threads=config.evaluation.threads,
             sensors=config.sensors.to_dict(),
             failure_at_s=config.failure.at_s,
+            fitness=config.fitness,
         )
 
     def key(self) -> str:

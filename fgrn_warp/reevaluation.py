@@ -20,6 +20,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from fgrn_warp.engines import on_backend
 from fgrn_warp.errors import RunFolderError
 from fgrn_warp.evaluators import close_evaluators, make_evaluator
 from fgrn_warp.evo import run_folder as rf
@@ -31,7 +32,7 @@ def _config(folder: Path, backend: str | None):
     and the resolved SimConfig (a bad backend is a ConfigError naming the folder)."""
     config = rf.read_config(folder)
     if backend is not None:
-        config = replace(config, simulation={**config.simulation, "backend": backend})
+        config = replace(config, simulation=on_backend(config.simulation, backend))
     source = f"{folder / rf.CONFIG}: simulation" + (f" with backend {backend!r}" if backend is not None else "")
     return config, SimConfig.from_dict(config.simulation, source=source, trial=config.trial)
 

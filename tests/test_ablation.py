@@ -27,7 +27,7 @@ SHORT = {
 }
 
 
-def run_folder_with(out, genomes, robot="crawler"):
+def run_folder_with(out, genomes, robot="crawler_fl2_up"):
     """A finished run folder whose run-NN/best.json holds genomes[NN]."""
     config = load_experiment(robot, values={**SHORT, "runs": len(genomes)})
     folder = run_to_end(start_evolution(config, out, SyntheticEvaluator())).folder

@@ -16,6 +16,7 @@ from fgrn_warp.config import (
 )
 from fgrn_warp.errors import ConfigError
 from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions
+from fgrn_warp.sim.trial import Trial
 
 
 def write(tmp_path, change=None, name="exp.yaml"):
@@ -25,6 +26,15 @@ def write(tmp_path, change=None, name="exp.yaml"):
     path = tmp_path / name
     path.write_text(yaml.safe_dump(data))
     return path
+
+
+def test_a_trials_decisions_follow_its_duration_unless_given():
+    assert load_experiment("quadruped", ["trial.duration_s=10"]).trial.decisions == 7
+    assert load_experiment("quadruped", values={"trial.control_period_s": 2.0}).trial.decisions == 25
+    with pytest.raises(ConfigError, match="'trial.decisions' is 34.*set trial.decisions to 7"):
+        load_experiment("quadruped", ["trial.duration_s=10", "trial.decisions=34"])  # given: checked, not derived
+    assert Trial.from_dict({"duration_s": 10.0}).decisions == 7
+    assert Trial.from_dict(None).decisions == 34
 
 
 def test_the_three_experiments_have_table1_settings():

@@ -16,7 +16,15 @@ PACKAGE = Path(__file__).resolve().parents[1] / "fgrn_warp"
 # names; a part may always import itself). Command-line modules (`cli`, `*.cli`,
 # `cli_arguments`, `__main__`) compose everything and may import anything; no other
 # module may import them.
-BASE = ("fgrn_warp.errors", "fgrn_warp.fields", "fgrn_warp.files", "fgrn_warp.devices", "fgrn_warp.provenance")
+BASE = (
+    "fgrn_warp.errors",
+    "fgrn_warp.fields",
+    "fgrn_warp.files",
+    "fgrn_warp.devices",
+    "fgrn_warp.provenance",
+    "fgrn_warp.fitness",
+    "fgrn_warp.logs",
+)
 RECORD_EVALUATION = (
     "fgrn_warp.evaluation",
     "fgrn_warp.evaluators",
@@ -24,6 +32,7 @@ RECORD_EVALUATION = (
     "fgrn_warp.sim",
     "fgrn_warp.config",
     "fgrn_warp.evo.run_folder",
+    "fgrn_warp.engines",
 )
 ALLOWED = {
     "fgrn_warp.errors": (),
@@ -31,6 +40,8 @@ ALLOWED = {
     "fgrn_warp.files": ("fgrn_warp.errors",),
     "fgrn_warp.devices": ("fgrn_warp.errors",),
     "fgrn_warp.provenance": (),
+    "fgrn_warp.fitness": ("fgrn_warp.errors",),
+    "fgrn_warp.logs": (),
     "fgrn_warp.evaluation": BASE,
     "fgrn_warp.fgrn": BASE,
     "fgrn_warp.robot": BASE,
@@ -43,11 +54,14 @@ ALLOWED = {
         "fgrn_warp.sim.config",
         "fgrn_warp.sim.trial",
     ),
+    # What a record holding a genome says it was measured on (its simulation settings).
+    "fgrn_warp.engines": (*BASE, "fgrn_warp.config", "fgrn_warp.sim.config"),
     # The GA: genomes in, velocities out, through the evaluation protocol only.
     "fgrn_warp.evo": (*BASE, "fgrn_warp.evaluation", "fgrn_warp.fgrn", "fgrn_warp.config"),
     "fgrn_warp.workers": (*BASE, "fgrn_warp.evaluation", "fgrn_warp.fgrn", "fgrn_warp.sim"),
     "fgrn_warp.evaluators": (*BASE, "fgrn_warp.evaluation", "fgrn_warp.workers", "fgrn_warp.sim"),
     "fgrn_warp.experiments.record": BASE,
+    "fgrn_warp.catalogue": BASE,  # its cli lists the packaged files
     "fgrn_warp.experiments": (
         *BASE,
         "fgrn_warp.evaluation",
@@ -55,6 +69,7 @@ ALLOWED = {
         "fgrn_warp.fgrn",
         "fgrn_warp.robot.morphology",
         "fgrn_warp.config",
+        "fgrn_warp.engines",
         "fgrn_warp.evo",
     ),
     "fgrn_warp.report": (
@@ -72,12 +87,24 @@ ALLOWED = {
         "fgrn_warp.robot",
         "fgrn_warp.sim",
         "fgrn_warp.config",
+        "fgrn_warp.engines",
         "fgrn_warp.evo.run_folder",
         "fgrn_warp.evo.listeners",
     ),
     # Champion files and re-evaluations: the evaluator on the records of run folders.
     "fgrn_warp.champions": (*BASE, *RECORD_EVALUATION),
     "fgrn_warp.reevaluation": (*BASE, *RECORD_EVALUATION),
+    # The Python front door (fgrn_warp.__init__ finds its names here): loads, evaluates, evolves.
+    "fgrn_warp.api": (
+        *BASE,
+        "fgrn_warp.config",
+        "fgrn_warp.evaluation",
+        "fgrn_warp.evaluators",
+        "fgrn_warp.evo",
+        "fgrn_warp.fgrn",
+        "fgrn_warp.robot.morphology",
+        "fgrn_warp.sim",
+    ),
 }
 
 

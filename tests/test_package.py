@@ -129,3 +129,22 @@ def test_version_names_the_stack_as_the_manifest_records_it(capsys):
         assert recorded[dist] and recorded[dist] == metadata.version(dist)
     pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
     assert recorded["fgrn_warp"] == pyproject["project"]["version"]  # __version__ follows pyproject
+
+
+def test_the_citation_and_the_changelog_name_this_version_and_the_paper():
+    """CITATION.cff cites this version and the paper it reproduces; the changelog has a
+    section for this version; the wheel marks the package typed (py.typed)."""
+    import yaml
+
+    import fgrn_warp
+
+    citation = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert citation["cff-version"] == "1.2.0" and citation["type"] == "software"
+    assert citation["version"] == version == fgrn_warp.__version__
+    paper = citation["preferred-citation"]
+    assert paper["year"] == 2010 and paper["authors"][0]["family-names"] == "Zahadat" and "SAB 2010" in str(paper)
+    assert f"## {version} (" in (ROOT / "CHANGELOG.md").read_text()
+    assert (ROOT / "fgrn_warp" / "py.typed").is_file()
+    patterns = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["fgrn_warp"]
+    assert "py.typed" in patterns

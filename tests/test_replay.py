@@ -340,6 +340,29 @@ def test_evolve_with_physics_leaves_the_champion_media(tmp_path, capsys):
         assert (folder / name).stat().st_size > 0, name
     assert "champion (" in capsys.readouterr().out
 
+    # --no-media: the same run folder but the media, which replay makes later.
+    bare = tmp_path / "bare"
+    argv[argv.index("--out") + 1] = str(bare)
+    assert main([*argv, "--no-media"]) == 0
+    (folder,) = bare.iterdir()
+    assert (folder / "summary.md").is_file() and not any((folder / name).exists() for name in CHAMPION_FILES)
+    assert "champion (" not in capsys.readouterr().out
+    assert main(["replay", str(folder), "--gait", str(folder / "gait.png")]) == 0
+    assert (folder / "gait.png").stat().st_size > 0
+
+
+def test_no_media_is_an_option_of_evolve_and_resume():
+    from fgrn_warp.cli import build_parser
+    from fgrn_warp.evo.cli import run_listeners
+    from fgrn_warp.replay.champion import ChampionMedia
+
+    parser = build_parser()
+    assert not parser.parse_args(["evolve", "quadruped", "--no-media"]).media
+    assert not parser.parse_args(["resume", "runs/x", "--no-media"]).media
+    assert parser.parse_args(["resume", "runs/x"]).media
+    assert any(isinstance(listener, ChampionMedia) for listener in run_listeners())
+    assert not any(isinstance(listener, ChampionMedia) for listener in run_listeners(media=False))
+
 
 def test_recorded_poses_are_each_frames_own(genome_file):
     """Every frame holds the bodies' pose of its own instant: the centre of mass computed

@@ -71,6 +71,10 @@ def test_report_table2_and_fig7(tmp_path):
                 table = [row for f in robot_folders for row in read_generations(f)]
                 expected = [np.mean([row[column] for row in table if row["generation"] == g]) for g in range(3)]
                 assert np.allclose(lines[name].get_ydata(), expected, rtol=0, atol=1e-15)
+            assert list(lines["best"].get_xdata()) == [0, 1, 2]  # 0-based, as generations.csv counts
+        for ax in fig.axes:  # integer generation ticks, even over three generations
+            ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+            assert ticks and all(float(t).is_integer() for t in ticks), ticks
     finally:
         import matplotlib.pyplot as plt
 

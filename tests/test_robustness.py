@@ -28,6 +28,7 @@ def folder(tmp_path_factory, warp_cpu):
 def test_robustness_writes_the_table_the_heat_map_and_the_record(folder, capsys):
     assert main(["robustness", str(folder), "--at-s", "2", "--device", "cpu"]) == 0
     out = capsys.readouterr().out
+    assert f"{folder}: engine mujoco_batch (MuJoCo C batch, as recorded)" in out  # the folder's engine, named
     report = folder / "report"
     assert {p.name for p in report.iterdir()} == {"robustness.md", "robustness.json", "robustness.png"}
     table = (report / "robustness.md").read_text()

@@ -35,7 +35,8 @@ LEGACY = Path(__file__).resolve().parent / "data" / "legacy"  # folders written 
 
 
 def small_config(**values):
-    return load_experiment("crawler_fl2_up", values={**SMALL, **values})
+    # The fl2-up crawler under its name of 0.1.0, as the folders of LEGACY record it.
+    return load_experiment("crawler_fl2_up", values={**SMALL, **values, "name": "crawler"})
 
 
 def csv_without_timing(folder):
@@ -132,9 +133,8 @@ def test_the_checkpoint_at_creation_holds_the_whole_state(tmp_path):
     state = json.loads((folder / "checkpoint.json").read_text())
     assert state["generation"] == 0 and [len(p) for p in state["initial"]] == [8, 8]
     assert state["config"] == load_experiment(folder / "config.yaml").to_dict()
-    assert (
-        "Resolved from assets/experiments/crawler.yaml (with overrides runs=2" in (folder / "config.yaml").read_text()
-    )
+    resolved = "Resolved from assets/experiments/crawler_fl2_up.yaml (with overrides runs=2"
+    assert resolved in (folder / "config.yaml").read_text()
     assert not [p for p in folder.rglob("*") if p.is_file() and re.search(r'[" ]/(tmp|work|home)/', p.read_text())]
     run_to_end(resume_evolution(folder, synthetic))
     assert csv_without_timing(folder)[0]["generation"] == "0"
@@ -221,7 +221,7 @@ run_to_end(start_evolution(config, {out!r}, Slow()))
 def test_sigkill_at_random_moments_then_resume_gives_the_uninterrupted_run(tmp_path):
     import random
 
-    values = {**SMALL, "ga.generations": 12}
+    values = {**SMALL, "ga.generations": 12, "name": "crawler"}  # the child's config is small_config's
     whole = run_to_end(start_evolution(small_config(**values), tmp_path / "whole", SyntheticEvaluator())).folder
     env = {
         **os.environ,
@@ -391,7 +391,7 @@ class RecordingEvaluator(SyntheticEvaluator):
 
 def continuing(source, tmp_path, **values):
     return load_experiment(
-        "crawler",
+        "crawler_fl2_up",
         [f"continue_from.run_folder={source}"],
         {**SMALL, "runs": 1, "failed_modules": ["fl1"], "continue_from.runs": [1], **values},
     )

@@ -4,9 +4,8 @@ the best genome of the run folders, re-evaluated on the CPU, as a champion file
 
 from __future__ import annotations
 
-from fgrn_warp.cli_arguments import add_fgrn_set, fgrn_options
+from fgrn_warp.cli_arguments import add_backend, add_fgrn_set, fgrn_options
 from fgrn_warp.errors import ConfigError
-from fgrn_warp.sim.config import Backend
 
 
 def add_parser(subparsers) -> None:
@@ -33,12 +32,7 @@ def add_parser(subparsers) -> None:
         help="try the N best genomes in order and take the first sound as a reference (world spread within 5 %% "
         "and 30°); none sound is an error (default 1: the best, with a warning if it is not sound)",
     )
-    p.add_argument(
-        "--backend",
-        choices=[b.value for b in Backend if b is not Backend.AUTO],
-        help="physics backend of the re-evaluation (default: the run folder's), e.g. mujoco_warp for a genome "
-        "evolved with mujoco_cpu",
-    )
+    add_backend(p, "the run folder's")
     p.set_defaults(run=cmd_champion)
 
 

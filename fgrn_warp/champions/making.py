@@ -25,6 +25,7 @@ from fgrn_warp.champions.regression import (
     sound,
     world_spread,
 )
+from fgrn_warp.engines import on_backend
 from fgrn_warp.errors import ConfigError
 from fgrn_warp.evo.run_folder import MANIFEST, BestOfRun, best_paths, read_config, read_json
 from fgrn_warp.fgrn.options import FgrnOptions
@@ -163,9 +164,7 @@ def _evaluate_candidate(best: Candidate, folders, provenance, log, options, back
     config = best.config
     options = config.fgrn if options is None else options
     trial = config.trial.to_dict()
-    section = dict(config.simulation)
-    if backend is not None:
-        section["backend"] = backend
+    section = on_backend(config.simulation, backend)
     simulation = resolved_simulation(section, trial, source=f"--backend {backend}: simulation")
     tilt, failed = config.sensors.tilt_input, tuple(config.failed_modules)
     sensors = None if config.sensors.legacy else config.sensors.to_dict()

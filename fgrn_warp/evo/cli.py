@@ -22,6 +22,7 @@ from fgrn_warp.config import (
 )
 from fgrn_warp.errors import ConfigError, WorkerError
 from fgrn_warp.evo.listeners import Checkpointer, Listener
+from fgrn_warp.logs import log
 
 
 def add_parser(subparsers) -> None:
@@ -83,6 +84,13 @@ def _run_options(p) -> None:
         "--stop-after", type=generation_arg, metavar="GEN", help="stop after generation GEN (resume continues)"
     )
     p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.add_argument(
+        "--no-media",
+        dest="media",
+        action="store_false",
+        help="leave out the champion's gait diagram, FGRN picture and animation at the end (a third of a quick "
+        "run's time); make them later with: fgrn-warp replay RUN_DIR --gait … --fgrn … --gif …",
+    )
 
 
 # What `evolve all` (and `make evolve ROBOT=all`, which passes `all` on) runs: Experiment 1's
@@ -188,14 +196,15 @@ def cmd_resume(args, evaluator=None) -> int:
     return _run(evolutions, args)
 
 
-def run_listeners(progress=None) -> list[Listener]:
+def run_listeners(progress=None, media: bool = True) -> list[Listener]:
     """What an `evolve` or `resume` does around the evolution: the checkpoint after each
-    generation, the progress display (if any), and at the end the run's report and the
-    champion's media."""
+    generation, the progress display (if any), and at the end the run's report and,
+    unless `media` is off (`--no-media`), the champion's media."""
     from fgrn_warp.replay.champion import ChampionMedia
     from fgrn_warp.report.run_report import RunReport
 
-    return [Checkpointer(), *([progress] if progress is not None else []), RunReport(), ChampionMedia()]
+    listeners = [Checkpointer(), *([progress] if progress is not None else []), RunReport()]
+    return listeners + ([ChampionMedia()] if media else [])
 
 
 def _run(evolutions: list, args) -> int:
@@ -204,25 +213,43 @@ def _run(evolutions: list, args) -> int:
     its report."""
     from fgrn_warp.evo.cohort import run_side_by_side
     from fgrn_warp.evo.progress import EvolutionProgress
+    from fgrn_warp.logs import close_folder_log, ensure_console, folder_log
 
+    ensure_console()
+    from fgrn_warp.evo.run_folder import portable
+
+    # Each run folder's log.txt for this sitting, its paths relative to the folder as in every record.
+    logs = [folder_log(e.folder, lambda text, folder=e.folder: portable(text, folder)) for e in evolutions]
+    try:
+        return _run_logged(evolutions, args, EvolutionProgress, run_side_by_side)
+    finally:
+        for handler in logs:
+            close_folder_log(handler)
+
+
+def _run_logged(evolutions: list, args, progress_display, run_side_by_side) -> int:
     for e in evolutions:
         if e.complete:
-            print(f"{e.config.name}: already complete; writing its report ({e.folder})")
+            log.info(f"{e.config.name}: already complete; writing its report ({e.folder})", extra={"folder": e.folder})
         else:
-            print(_describe(e))
+            log.info(_describe(e), extra={"folder": e.folder})
     running = [e for e in evolutions if not e.complete]
+    shown = not args.quiet and not getattr(args, "log_quiet", 0) and bool(running)
     try:
-        with EvolutionProgress(running, enabled=not args.quiet and bool(running)) as progress:
+        with progress_display(running, enabled=shown) as progress:
             look = _quick_look(args, running[0].evaluator) if len(running) == 1 else None
             estimates = {e.folder: WallTimeEstimate(e, quick_look=look) for e in running}
             progress.estimate = lambda e: estimates[e.folder]
-            run_side_by_side(evolutions, run_listeners(progress), stop_after=args.stop_after)
+            listeners = [*run_listeners(progress, getattr(args, "media", True)), GenerationLog()]
+            run_side_by_side(evolutions, listeners, stop_after=args.stop_after)
     except KeyboardInterrupt:
         # The checkpoint of each evolution's last finished generation is on disk, whole.
         print(f"interrupted; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}", file=sys.stderr)
+        log.debug(f"interrupted; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}")
         return 130
     except WorkerError as exc:
         print(f"error: {exc}; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}", file=sys.stderr)
+        log.debug(f"error: {exc}")
         return 1
     finally:
         from fgrn_warp.evaluators import close_evaluators
@@ -230,13 +257,32 @@ def _run(evolutions: list, args) -> int:
         close_evaluators(e.evaluator for e in evolutions)
     for e in evolutions:
         if e.complete:
-            print(f"done: {e.folder / 'summary.md'}")
+            log.info(f"done: {e.folder / 'summary.md'}", extra={"folder": e.folder})
         else:
-            print(
+            log.info(
                 f"{e.config.name}: stopped after generation {e.generation - 1}; continue with: python -m fgrn_warp "
-                f"resume {e.folder}"
+                f"resume {e.folder}",
+                extra={"folder": e.folder},
             )
     return 0
+
+
+class GenerationLog(Listener):
+    """Each generation's line into the log (a run folder's log.txt; the terminal with -v)."""
+
+    def generation(self, evolution, stats) -> None:
+        from fgrn_warp.evo.progress import generation_words
+
+        best = max(s.best for s in stats)
+        mean = sum(s.mean for s in stats) / len(stats)
+        log.debug(
+            f"{evolution.config.name} {generation_words(evolution)}: best {best:.4f}, mean {mean:.4f}, "
+            f"{stats[0].evaluations_per_s:,.1f} eval/s",
+            extra={"folder": evolution.folder},
+        )
+
+    def finished(self, evolution) -> None:
+        log.debug(f"{evolution.config.name}: finished; report and media next", extra={"folder": evolution.folder})
 
 
 def _open_folders(evolutions) -> str:

@@ -1,5 +1,6 @@
 """The `rich` progress display of one evolution or of several side by side (one bar
-each): generation, best and mean velocity, evaluations per second, ETA. A listener
+each): the last generation done (0-based, as generations.csv counts), best and mean
+velocity, evaluations per second, elapsed time and ETA, in 80 columns. A listener
 (`fgrn_warp.evo.listeners`); `estimate`, if given, adds its lines (e.g. the estimated
 wall time) above the bars: a function of the evolution giving its estimate."""
 
@@ -8,13 +9,23 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from fgrn_warp.evo.listeners import Listener
+from fgrn_warp.logs import log
+
+WIDTH = 80  # the columns the line fits (a terminal's default)
+BAR = 8  # the bar's width: the numbers beside it matter more
+
+
+def generation_words(evolution, word: str = "generation") -> str:
+    """`generation 3/49`: the last generation done of 0 … the last, '–' before any."""
+    done, last = evolution.generation - 1, evolution.config.ga.generations - 1
+    return f"{word} {done if done >= 0 else '–'}/{last}"
 
 
 class EvolutionProgress(Listener):
-    def __init__(self, evolutions, enabled: bool = True, estimate=None):
+    def __init__(self, evolutions, enabled: bool = True, estimate=None, console=None):
         # `estimate`: a function of an evolution giving its estimate (the same object
         # each time), whose .update(evolution) gives lines to print
         self.evolutions = list(evolutions) if isinstance(evolutions, list | tuple) else [evolutions]
@@ -23,10 +34,11 @@ class EvolutionProgress(Listener):
         self.began = time.monotonic()
         self._tasks: dict[int, int] = {}
         several = len(self.evolutions) > 1
+        # Side by side, each line names its experiment and leaves the mean out, to fit.
         self.progress = Progress(
-            TextColumn("[bold]{task.description}" if several else "[bold]generation"),
-            MofNCompleteColumn(),
-            BarColumn(),
+            *([TextColumn("[bold]{task.description}")] if several else []),
+            TextColumn("{task.fields[generation]}"),
+            BarColumn(bar_width=BAR),
             TextColumn("{task.fields[velocity]}"),
             TextColumn("{task.fields[rate]}"),
             TimeElapsedColumn(),
@@ -34,25 +46,38 @@ class EvolutionProgress(Listener):
             TimeRemainingColumn(),
             disable=not enabled,
             redirect_stdout=False,
+            console=console,
         )
+        self.mean = not several
 
     def __enter__(self):
         self.progress.__enter__()
+        self.add_tasks()
+        return self
+
+    def add_tasks(self) -> None:
+        """One line per evolution (`__enter__` adds them, once the display is live)."""
         for e in self.evolutions:
             self._tasks[id(e)] = self.progress.add_task(
-                e.config.name, total=e.config.ga.generations, completed=e.generation, velocity="", rate=""
+                e.config.name,
+                total=e.config.ga.generations,
+                completed=e.generation,
+                generation=generation_words(e, "gen"),
+                velocity="",
+                rate="",
             )
-        return self
 
     def __exit__(self, *exc):
         return self.progress.__exit__(*exc)
 
     def note(self, text: str) -> None:
-        """A line above the progress bars (or a plain line where they are off)."""
+        """A line above the progress bars (or a log line where they are off); the run
+        folders' log.txt has it either way."""
         if self.enabled:
             self.progress.console.print(text, markup=False, highlight=False)
+            log.info(text, extra={"file_only": True})
         else:
-            print(text, flush=True)
+            log.info(text)
 
     def generation(self, evolution, stats) -> None:
         self.update(evolution, stats)
@@ -65,12 +90,11 @@ class EvolutionProgress(Listener):
         best = max(s.best for s in stats)
         mean = float(np.mean([s.mean for s in stats]))
         rate = stats[0].evaluations_per_s
-        total = evolution.config.ga.generations
         if self.enabled and not self.progress.console.is_terminal:
             # A log file, not a terminal: one plain line per generation.
             prefix = f"{evolution.config.name} " if len(self.evolutions) > 1 else ""
             print(
-                f"{prefix}generation {evolution.generation}/{total}: best {best:.4f} m/s, mean {mean:.4f} m/s, "
+                f"{prefix}{generation_words(evolution)}: best {best:.4f} m/s, mean {mean:.4f} m/s, "
                 f"{rate:,.1f} eval/s, {time.monotonic() - self.began:,.0f} s",
                 flush=True,
             )
@@ -80,6 +104,7 @@ class EvolutionProgress(Listener):
         self.progress.update(
             task,
             completed=evolution.generation,
-            velocity=f"best {best:.4f} m/s, mean {mean:.4f} m/s",
-            rate=f"{rate:,.0f} eval/s",
+            generation=generation_words(evolution, "gen"),
+            velocity=f"best {best:.4f}" + (f" mean {mean:.4f}" if self.mean else "") + " m/s",
+            rate=f"{rate:,.0f}/s",
         )

@@ -37,6 +37,7 @@ from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
 from fgrn_warp.fields import check_fields
 from fgrn_warp.files import asset_dir
+from fgrn_warp.fitness import VELOCITY, unknown_fitness
 from fgrn_warp.provenance import package_versions
 
 RUN_FORMAT = "fgrn-run/1"  # of manifest.json and best.json (the state has its own: fgrn_warp.evo.state)
@@ -99,6 +100,9 @@ class BestOfRun:
     # None: `tilt_input` does (every file written before the section grew).
     sensors: dict | None = None
     failure_at_s: float | None = None  # the failed modules failed then (None: from the start)
+    # The simulation section the velocity was measured with (the config's, its backend
+    # resolved); None in a file from before 0.2.0: its run folder's config.yaml says it.
+    simulation: dict | None = None
 
     KIND = "best-of-run"
 
@@ -112,6 +116,8 @@ class BestOfRun:
             data["sensors"] = dict(self.sensors)
         if self.failure_at_s is not None:
             data["failure_at_s"] = self.failure_at_s
+        if self.simulation is not None:
+            data["simulation"] = dict(self.simulation)
         return data | {"fgrn": self.fgrn.to_dict(), "genome": self.genome.to_dict()}
 
     def write(self, path: Path) -> None:
@@ -154,6 +160,7 @@ class _BestFile:
     failed_modules: tuple[str, ...] = ()
     sensors: dict | None = None  # none: `tilt_input` says it all (docs/model.md §6)
     failure_at_s: float | None = None  # none: the failed modules failed from the start
+    simulation: dict | None = None  # none: the run folder's config.yaml says it (before 0.2.0)
     fgrn: dict | None = None  # none: the first rules (`options_of_record`)
     genome: Any  # read by Genome.from_dict
 
@@ -272,8 +279,13 @@ def read_config(folder: Path) -> ExperimentConfig:
     path = folder / CONFIG
     if not path.is_file():
         raise RunFolderError(f"{folder}: not a run folder, or an incomplete one: {CONFIG} is missing")
+    data = recorded_simulation(read_config_mapping(path))
+    fitness = data.get("fitness", VELOCITY)
+    why = unknown_fitness(fitness) if isinstance(fitness, str) else None
+    if why is not None:  # a run folder of a fitness this process lacks: not a corrupt one
+        raise RunFolderError(f"{path}: field 'fitness' is {fitness!r}, which {why}")
     try:
-        return ExperimentConfig.from_dict(recorded_simulation(read_config_mapping(path)), source=str(path))
+        return ExperimentConfig.from_dict(data, source=str(path))
     except ConfigError as exc:  # a config that cannot be read is a run folder that cannot
         raise RunFolderError(f"{exc} (a corrupt run folder, or one written by another version)") from exc
 

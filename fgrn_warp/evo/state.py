@@ -74,6 +74,9 @@ class EvolutionState:
     resolved_from: str = ""  # where the config was read (config.yaml's first line), paths relative to the folder
     provenance: dict = field(default_factory=dict)  # package versions, git commit, platform: the manifest's
     sessions: tuple[dict, ...] = ()  # one per `evolve` or `resume` (the manifest's)
+    # Whether each best.json records the simulation (from 0.2.0): a folder begun before
+    # keeps its best.json files as they were, and its config.yaml says their simulation.
+    best_records_simulation: bool = False
 
     @property
     def complete(self) -> bool:
@@ -100,6 +103,7 @@ class EvolutionState:
             ],
             "initial": None if self.initial is None else [[g.to_dict() for g in p] for p in self.initial],
             "history": list(self.history),
+            **({"best_records_simulation": True} if self.best_records_simulation else {}),
         }
 
     @classmethod
@@ -132,6 +136,7 @@ class EvolutionState:
             resolved_from=top.resolved_from,
             provenance=top.provenance,
             sessions=top.sessions,
+            best_records_simulation=top.best_records_simulation,
         )
 
     def write(self, folder: Path) -> None:
@@ -194,6 +199,7 @@ class EvolutionState:
             genome=best.genome,
             sensors=None if config.sensors.legacy else config.sensors.to_dict(),
             failure_at_s=config.failure.at_s,
+            simulation=dict(config.simulation) if self.best_records_simulation else None,
         )
 
     @classmethod
@@ -249,6 +255,7 @@ def new_state(
         resolved_from=resolved_from,
         provenance=dict(provenance or {}),
         sessions=tuple(sessions),
+        best_records_simulation=True,
     )
 
 
@@ -328,6 +335,7 @@ class _Top:
     initial: list[list] | None
     history: list
     resolved_from: str = ""
+    best_records_simulation: bool = False  # absent: a state begun before 0.2.0
 
 
 @dataclass(frozen=True)

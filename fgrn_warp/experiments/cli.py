@@ -9,7 +9,15 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from fgrn_warp.cli_arguments import add_fgrn_set, add_workers, failure_time_arg, fgrn_options, generation_arg
+from fgrn_warp.cli_arguments import (
+    add_backend,
+    add_fgrn_set,
+    add_workers,
+    failure_time_arg,
+    fgrn_options,
+    generation_arg,
+)
+from fgrn_warp.engines import folder_engine, on_backend
 from fgrn_warp.errors import ConfigError
 from fgrn_warp.evo import run_folder as rf
 
@@ -27,6 +35,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print the ablation as JSON instead of a table")
     add_fgrn_set(p, "every trial (default: the rules each folder evolved under)")
     add_workers(p)
+    add_backend(p, "each run folder's")
     p.set_defaults(run=cmd_ablate)
 
     p = subparsers.add_parser(
@@ -44,6 +53,7 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("--device", help="Warp device, e.g. cpu or cuda:0 (default: each folder's config)")
     add_workers(p)
+    add_backend(p, "each run folder's")
     p.set_defaults(run=cmd_robustness)
 
     p = subparsers.add_parser(
@@ -133,8 +143,11 @@ def cmd_ablate(args, evaluator_for=None) -> int:
     made = []
     evaluator_for = _with_workers(args, evaluator_for, made)
     sources = [read_best_controllers(folder) for folder in args.run_dirs]
-    for source in sources:  # --set fgrn.KEY=VALUE on each folder's own rules
-        source.config = replace(source.config, fgrn=fgrn_options(args.fgrn_set, source.config.fgrn))
+    for source in sources:  # --set fgrn.KEY=VALUE on each folder's own rules, --backend on its simulation
+        simulation = on_backend(source.config.simulation, args.backend)
+        source.config = replace(
+            source.config, fgrn=fgrn_options(args.fgrn_set, source.config.fgrn), simulation=simulation
+        )
     out = None if args.out is None else Path(args.out)
     if out is not None and out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out}: exists and is not a folder")
@@ -151,6 +164,10 @@ def cmd_ablate(args, evaluator_for=None) -> int:
     if args.json:
         print(json.dumps(record, indent=1))
     else:
+        for source in sources:
+            config = source.config
+            engine = folder_engine(config.simulation, config.trial, args.device or config.device, args.backend)
+            print(f"{source.folder}: {engine}")
         print_ablation(ablations)
         if out is not None:
             print(f"wrote {out / 'ablation.json'}")
@@ -162,10 +179,11 @@ def cmd_robustness(args) -> int:
     from fgrn_warp.report.robustness import write_robustness
 
     at_s = DEFAULT_AT_S if args.at_s is None else args.at_s
-    for folder in args.run_dirs:  # every folder checked before any simulation
-        check_folder(folder, at_s)
-    for folder in args.run_dirs:
-        record = measure_robustness(folder, at_s, args.device, args.workers)
+    configs = [check_folder(folder, at_s)[0] for folder in args.run_dirs]  # every folder before any simulation
+    for folder, config in zip(args.run_dirs, configs):
+        simulation = on_backend(config.simulation, args.backend)
+        print(f"{folder}: {folder_engine(simulation, config.trial, args.device or config.device, args.backend)}")
+        record = measure_robustness(folder, at_s, args.device, args.workers, args.backend)
         path = write_robustness(record, folder)
         print(path.read_text())
         print(f"wrote {path}, {path.with_suffix('.png').name} and {path.with_suffix('.json').name}")

@@ -118,6 +118,7 @@ def _plan_run_folder(folder: Path):
         data = {k: old[k] for k in ("generation", "runs", "history")}
         data |= {"format": STATE_FORMAT, "config": config.to_dict(), "resolved_from": resolved_from}
         data |= {"provenance": provenance, "sessions": sessions, "initial": None}
+        data |= {"best_records_simulation": True}  # today's format: each best.json says its simulation
         state = EvolutionState.from_dict(data, str(path))
     return lambda: _write(
         folder, state, f"{folder}: converted (generation {state.generation} of {state.config.ga.generations} done)"

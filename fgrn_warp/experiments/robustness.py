@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fgrn_warp.engines import on_backend
 from fgrn_warp.errors import ConfigError, RunFolderError
 from fgrn_warp.evaluation import EvaluatorSpec
 from fgrn_warp.evaluators import close_evaluators, make_evaluator
@@ -55,10 +56,13 @@ def check_folder(folder: str | Path, at_s: float):
     return config, bests
 
 
-def measure_robustness(folder: str | Path, at_s: float = DEFAULT_AT_S, device=None, workers=None) -> Robustness:
+def measure_robustness(
+    folder: str | Path, at_s: float = DEFAULT_AT_S, device=None, workers=None, backend: str | None = None
+) -> Robustness:
     """The record of one run folder (`check_folder` first, so bad input stops before
-    any simulation)."""
+    any simulation), on the folder's engine or `backend`."""
     config, bests = check_folder(folder, at_s)
+    config = replace(config, simulation=on_backend(config.simulation, backend))
     modules = tuple(m.name for m in load_robot(config.robot).modules)
     spec = replace(EvaluatorSpec.of_config(config, device=device), failed_modules=(), failure_at_s=float(at_s))
     evaluator = make_evaluator(spec, workers)

@@ -21,7 +21,7 @@ OUTPUT_SUFFIXES = {
 
 
 def add_parser(subparsers) -> None:
-    from fgrn_warp.cli_arguments import add_failure_time, add_fgrn_set, optional_bool, seconds_arg
+    from fgrn_warp.cli_arguments import add_backend, add_failure_time, add_fgrn_set, optional_bool, seconds_arg
 
     p = subparsers.add_parser("replay", help="replay one evaluation: animation, USD, gait diagram, FGRN picture")
     p.add_argument(
@@ -76,6 +76,7 @@ def add_parser(subparsers) -> None:
         "--viewer", choices=("gl",), help="play the replay in Newton's interactive GL viewer (needs a display)"
     )
     add_fgrn_set(p, "the replay (default: the rules the run folder or champion evolved under)")
+    add_backend(p, "the simulation the run folder, champion or best.json records, else the device's default")
     p.set_defaults(run=cmd_replay)
 
 
@@ -118,6 +119,7 @@ def cmd_replay(args) -> int:
         tilt=args.tilt,
         options=lambda recorded: fgrn_options(args.fgrn_set, recorded),
         failure_at_s=args.failed_at_s,
+        backend=args.backend,
     )
     start = time.perf_counter()
     replay = record(source, device=args.device)
@@ -160,7 +162,9 @@ def _print_summary(replay, seconds: float) -> None:
     failed = [n for n, f in zip(replay.module_names, replay.failed) if f]
     print(
         f"{src.label}: robot {replay.morph.spec.name}, {len(src.genome)} genes, {replay.trial.decisions} decisions, "
-        f"device {replay.device}" + (f", failed: {', '.join(failed)}" if failed else "") + f" ({seconds:.1f} s)"
+        f"device {replay.device}, {replay.engine}"
+        + (f", failed: {', '.join(failed)}" if failed else "")
+        + f" ({seconds:.1f} s)"
     )
     width = max(len(n) for n in replay.module_names)
     for m, name in enumerate(replay.module_names):

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.config import packaged_sensors
+from fgrn_warp.engines import engine_words, on_backend, record_simulation
 from fgrn_warp.errors import ConfigError
 from fgrn_warp.evaluation import EvaluatorSpec
 from fgrn_warp.evaluators import make_evaluator
@@ -49,6 +50,8 @@ class ReplaySource:
     options: FgrnOptions = field(default_factory=FgrnOptions)  # the FGRN rules the cells run under
     sensors: dict | None = None  # the `sensors` section (docs/model.md §6); None: `tilt_input` says it
     failure_at_s: float | None = None  # the failed modules fail then, s after the first decision (None: from the start)
+    backend: str | None = None  # the engine asked for (`--backend`); None: `sim`'s, as recorded
+    recorded_sim: bool = True  # whether `sim` is what the run folder or file records (else the default engine's)
 
 
 def run_folder_best(folder: Path, run: int | None = None) -> BestOfRun:
@@ -76,14 +79,16 @@ def replay_source(
     tilt: bool | None = None,
     options: Callable[[FgrnOptions], FgrnOptions] | None = None,
     failure_at_s: float | None = None,
+    backend: str | None = None,
 ) -> ReplaySource:
     """The genome and settings named by `path`: a run folder (its best run's best.json,
     or run `run`'s, under the folder's config), a champion file or a packaged champion's
     name (its robot, simulation,
     trial and FGRN rules) or a genome file (then `robot` is needed; the project's rules).
 
-    `seconds`, `failed`, `failure_at_s` and `tilt` override what the folder or file says; `options`
-    maps the recorded FGRN rules to the ones to run (the command line's `--set fgrn.…`)."""
+    `seconds`, `failed`, `failure_at_s`, `tilt` and `backend` (an engine, fgrn_warp.engines)
+    override what the folder or file says; `options` maps the recorded FGRN rules to the ones
+    to run (the command line's `--set fgrn.…`)."""
     options = options or (lambda recorded: recorded)
     path = Path(path)
     if path.is_dir():
@@ -103,7 +108,8 @@ def replay_source(
                 if seconds is None
                 else lasting_section(seconds, config.trial.control_period_s, config.trial.settle_s)
             ),
-            sim=dict(config.simulation),
+            sim=on_backend(config.simulation, backend),
+            backend=backend,
             tilt_input=config.sensors.tilt_input if tilt is None else tilt,
             sensors=config.sensors.to_dict() if tilt is None else None,
             failed_modules=tuple(config.failed_modules if failed is None else failed),
@@ -112,6 +118,7 @@ def replay_source(
             if seconds is not None
             or failed is not None
             or failure_at_s is not None
+            or backend is not None
             or options(config.fgrn) != config.fgrn
             else best.velocity,
             options=options(config.fgrn),
@@ -130,6 +137,9 @@ def replay_source(
     meta = _metadata(path)
     # A champion file (fgrn-champion/1) names its robot, simulation and trial: replayed as recorded.
     champion = meta.get("format") == "fgrn-champion/1" and (robot is None or Path(robot).stem == meta.get("robot"))
+    # A champion's or a best.json's simulation, on its own robot (fgrn_warp.engines).
+    own_robot = robot is None or Path(robot).stem == Path(str(meta.get("robot"))).stem
+    recorded_sim = record_simulation(meta, path) if own_robot else None
     if robot is None:
         robot = meta.get("robot") if isinstance(meta.get("robot"), str) else None
     if robot is None:
@@ -150,6 +160,7 @@ def replay_source(
         and tilt == bool(meta.get("tilt_input", tilt))
         and list(failed or ()) == list(meta.get("failed_modules") or ())
         and failure_at_s is None
+        and backend is None
     )
     trial = meta.get("trial") if champion and seconds is None and isinstance(meta.get("trial"), dict) else None
     # a champion or best-of-run file carries the rules it evolved under (none: the first rules)
@@ -160,7 +171,9 @@ def replay_source(
         robot=robot,
         label=path.name,
         trial=trial or lasting_section(50.0 if seconds is None else seconds),
-        sim=dict(meta["simulation"]) if champion and isinstance(meta.get("simulation"), dict) else {},
+        sim=on_backend(recorded_sim, backend),
+        backend=backend,
+        recorded_sim=recorded_sim is not None,
         tilt_input=tilt,
         sensors=sensors,
         failed_modules=tuple(failed or ()),
@@ -224,6 +237,7 @@ class Replay:
     hemispheres: Hemispheres
     model: object = None  # the Newton model (for USD and the GL viewer)
     device: str = "cpu"
+    engine: str = ""  # the engine it ran on, and why that one (fgrn_warp.engines.engine_words)
 
     @property
     def module_names(self) -> list[str]:
@@ -306,6 +320,9 @@ def record(
         hemispheres=hemispheres(worlds.model, morph),
         model=worlds.model,
         device=evaluator.device_name,
+        engine=engine_words(
+            evaluator.backend, evaluator.backend_name, source.backend, source.sim if source.recorded_sim else None
+        ),
     )
 
 

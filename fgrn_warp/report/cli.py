@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from fgrn_warp.cli_arguments import workers_arg
+from fgrn_warp.cli_arguments import add_backend, workers_arg
 from fgrn_warp.errors import FgrnError
 
 
@@ -38,12 +38,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--device", default="cpu", help="Warp device (default: cpu, where the physics is deterministic)")
     p.add_argument("--workers", type=workers_arg, help="worker processes (default: as evolve's)")
     p.add_argument("--force", action="store_true", help="re-evaluate even where a current record exists")
-    p.add_argument(
-        "--backend",
-        choices=["mujoco_warp", "mujoco_cpu"],
-        help="physics backend of the re-evaluation (default: the run folder's), e.g. mujoco_warp for the bests of "
-        "a mujoco_cpu run; a record made on another backend is not current",
-    )
+    add_backend(p, "the run folder's; a record made on another engine is not current")
     p.set_defaults(run=cmd_reevaluate)
 
 

@@ -88,8 +88,11 @@ def _failure_curves(ax, failure: FailureRecord, offset: int) -> None:
 
 
 def _labels(ax, title: str) -> None:
+    from matplotlib.ticker import MaxNLocator
+
     ax.set_title(title)
     ax.set_xlabel("generation")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # generations are 0, 1, 2 …, never 0.5
     ax.set_ylabel("velocity (m/s)")
     ax.grid(alpha=0.3)
 

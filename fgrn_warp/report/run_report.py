@@ -12,6 +12,7 @@ from pathlib import Path
 from fgrn_warp.errors import FgrnError, RunFolderError
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.listeners import Listener
+from fgrn_warp.fitness import VELOCITY
 from fgrn_warp.report import paper
 from fgrn_warp.report.figures import plot_fig7
 from fgrn_warp.report.records import (
@@ -49,6 +50,7 @@ def summary_markdown(record: RunFolderRecord) -> str:
         f"{str(config.fgrn.behavioural_ct_check).lower()}`, `fgrn.command_threshold: "
         f"{config.fgrn.command_threshold:g}`)",
         f"- final best velocity: mean {velocity(mean)} m/s, std {velocity(std)} m/s over runs" + _paper_note(config),
+        *_fitness_note(config),
         "",
         "| run | best velocity (m/s) | born in generation | best file |",
         "| --- | --- | --- | --- |",
@@ -60,9 +62,19 @@ def summary_markdown(record: RunFolderRecord) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _fitness_note(config) -> list[str]:
+    """A line where the experiment's fitness is not the velocity: the columns then hold it."""
+    if config.fitness == VELOCITY:
+        return []
+    return [
+        f"- fitness: `{config.fitness}` (`fitness:` in config.yaml): the velocity columns here and in best.json hold "
+        "its values, which are not m/s and have no paper figure"
+    ]
+
+
 def _paper_note(config) -> str:
     ref = paper.TABLE2.get(config.robot)
-    if ref is None or config.failed_modules:
+    if ref is None or config.failed_modules or config.fitness != VELOCITY:
         return ""
     return f" (paper, Table 2: {velocity(ref.fgrn_mean)} ± {velocity(ref.fgrn_std)} m/s)"
 

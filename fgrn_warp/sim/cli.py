@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.cli_arguments import add_failure_time, add_fgrn_set, optional_bool, seconds_arg
+from fgrn_warp.cli_arguments import add_backend, add_failure_time, add_fgrn_set, optional_bool, seconds_arg
 from fgrn_warp.errors import ConfigError
 
 COMMAND_NAMES = {1: "R", -1: "L", 0: "."}
@@ -20,7 +20,11 @@ def add_parser(subparsers) -> None:
         help="genome file (fgrn-genome/1, or a best.json / champion file), or a packaged champion's name "
         "(e.g. two_wheeler)",
     )
-    p.add_argument("--robot", required=True, help="a packaged robot (e.g. quadruped) or the path of a robot .yaml file")
+    p.add_argument(
+        "--robot",
+        help="a packaged robot (e.g. quadruped) or the path of a robot .yaml file (default: the robot a champion "
+        "or best.json names; a bare genome file needs it)",
+    )
     p.add_argument("--failed", nargs="+", default=[], metavar="MODULE", help="modules that fail (docs/atron.md §6)")
     add_failure_time(p)
     p.add_argument("--device", default=None, help="Warp device: cpu or cuda (default: cuda if present)")
@@ -37,7 +41,8 @@ def add_parser(subparsers) -> None:
         metavar="FILE.npz",
         help="save commands, outputs, the cells' inputs (sensors included), COM and hinge angles per decision",
     )
-    p.add_argument("--json", action="store_true", help="print {velocity, valid, commands} as JSON")
+    p.add_argument("--json", action="store_true", help="print {velocity, valid, commands, backend} as JSON")
+    add_backend(p, "the simulation a champion or best.json records, else the device's default")
     add_fgrn_set(p)
     p.set_defaults(run=cmd_evaluate)
 
@@ -45,11 +50,15 @@ def add_parser(subparsers) -> None:
 def cmd_evaluate(args) -> int:
     from fgrn_warp.cli_arguments import fgrn_options, recorded_options
     from fgrn_warp.config import packaged_sensors
-    from fgrn_warp.fgrn.genome import load_genome_record
+    from fgrn_warp.engines import engine_words, on_backend, record_simulation
+    from fgrn_warp.fgrn.genome import genome_path, load_genome_record
     from fgrn_warp.sim.episode import EpisodeEvaluator
     from fgrn_warp.sim.trial import lasting_section
 
-    genome, record = load_genome_record(args.genome)
+    path = genome_path(args.genome)
+    genome, record = load_genome_record(path)
+    robot = genome_robot(args.robot, record, path)
+    recorded = record_simulation(record, path)
     options = fgrn_options(args.fgrn_set, recorded_options(record, args.genome))
     if args.failed_at_s is not None and not args.failed:
         raise ConfigError("--failed-at-s needs --failed MODULE…: the modules that fail at that time")
@@ -61,10 +70,11 @@ def cmd_evaluate(args) -> int:
         tilt = bool(record["tilt_input"])
         sensors = record.get("sensors") if isinstance(record.get("sensors"), dict) else None
     elif tilt is None:
-        packaged = packaged_sensors(args.robot)
+        packaged = packaged_sensors(robot)
         tilt, sensors = packaged.tilt_input, packaged.to_dict()
     evaluator = EpisodeEvaluator(
-        args.robot,
+        robot,
+        sim=on_backend(recorded, args.backend) or None,
         trial=lasting_section(args.seconds),
         device=args.device,
         tilt_input=bool(tilt),
@@ -98,12 +108,14 @@ def cmd_evaluate(args) -> int:
                     "valid": bool(result.valid[0]),
                     "commands": commands,
                     "fgrn": options.to_dict(),
+                    "backend": evaluator.backend,
                 }
             )
         )
         return 0
     print(
         f"robot {evaluator.morph.spec.name}, {len(genome)} genes, device {evaluator.device_name}, "
+        f"{engine_words(evaluator.backend, evaluator.backend_name, args.backend, recorded)}, "
         f"FGRN rules: {options.describe()}"
         + (f", failed: {', '.join(args.failed)}" if args.failed else "")
         + (f" at {args.failed_at_s:g} s" if args.failed_at_s is not None else "")
@@ -119,3 +131,17 @@ def cmd_evaluate(args) -> int:
     if trace:
         print(f"wrote {trace}")
     return 0
+
+
+def genome_robot(robot: str | None, record: dict | None, path) -> str:
+    """The robot to run a genome on: `--robot`, else the one its champion or best.json
+    record names; a record's robot and another `--robot` are refused, as `replay` refuses them."""
+    named = record.get("robot") if isinstance(record, dict) and isinstance(record.get("robot"), str) else None
+    if robot is None and named is None:
+        raise ConfigError(
+            f"{path}: a bare genome file names no robot; give --robot ROBOT (a packaged robot or the path of a "
+            "robot .yaml file)"
+        )
+    if robot is not None and named is not None and Path(robot).stem != Path(named).stem:
+        raise ConfigError(f"--robot {robot}: {path} was measured on robot {named!r}; leave --robot out for it")
+    return robot or named

@@ -32,9 +32,11 @@ from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fgrn.kernels import load_genomes, neighbour_inputs, put_genomes, tick
 from fgrn_warp.fgrn.options import FgrnOptions
 from fgrn_warp.fgrn.types import CellState, GenomeBatch
+from fgrn_warp.fitness import VELOCITY, Trajectories, fitness_function, fitness_of
 from fgrn_warp.robot.morphology import (
     CONNECTOR_INPUTS,
     Morphology,
+    RobotSpec,
     Sensing,
     analyse,
     load_robot,
@@ -495,6 +497,7 @@ class EpisodeEvaluator:
         threads: int | None = None,
         sensors: dict | Sensing | None = None,
         failure_at_s: float | None = None,
+        fitness: str = VELOCITY,
     ):
         """`sensors`: the `sensors` section (docs/model.md §6), a mapping or a `Sensing`;
         None: the old switch `tilt_input`. `failure_at_s`: the failed modules (the
@@ -503,7 +506,9 @@ class EpisodeEvaluator:
         from fgrn_warp.devices import device_description, init_warp
 
         self.options = FgrnOptions() if options is None else options
-        self.morph = analyse(load_robot(robot))
+        fitness_function(fitness, "EpisodeEvaluator")  # an unknown fitness stops before anything is built
+        self.fitness = fitness
+        self.morph = analyse(robot if isinstance(robot, RobotSpec) else load_robot(robot))
         self.trial = Trial.from_dict(trial)
         self.sim = sim_config(sim, self.trial)
         if not isinstance(sensors, Sensing):
@@ -521,6 +526,13 @@ class EpisodeEvaluator:
         cuda = wp.get_device(self.device)
         self.stream = wp.Stream(cuda) if cuda.is_cuda else None
         self._episodes: dict[int, Episode] = {}
+
+    def fitness_of(self, result: EpisodeResult) -> np.ndarray:
+        """The experiment's fitness of each trial of `result` (`velocity` as the episode measured it)."""
+        trajectories = Trajectories(
+            result.velocity, result.valid, result.com, result.hinge, result.commands, self.trial.duration_s
+        )
+        return fitness_of(self.fitness, trajectories)
 
     @property
     def backend(self) -> str:
@@ -579,6 +591,7 @@ class EpisodeEvaluator:
             threads=spec.threads,
             sensors=None if spec.sensors is None else dict(spec.sensors),
             failure_at_s=spec.failure_at_s,
+            fitness=spec.fitness,
         )
 
     def evaluate(self, genomes: list[Genome], failed=None, options=None) -> EvaluationResult:
@@ -589,13 +602,13 @@ class EpisodeEvaluator:
         """`evaluate`, launched on this evaluator's stream and read later
         (`fgrn_warp.evaluation.start_evaluation`)."""
         mask = self.failed if failed is None else failed
-        return _PendingEvaluation(self.episode(len(genomes)).start(genomes, mask, options))
+        return _PendingEvaluation(self.episode(len(genomes)).start(genomes, mask, options), self)
 
 
 class _PendingEvaluation:
-    def __init__(self, trial: PendingTrial):
-        self.trial = trial
+    def __init__(self, trial: PendingTrial, evaluator: EpisodeEvaluator):
+        self.trial, self.evaluator = trial, evaluator
 
     def result(self) -> EvaluationResult:
         result = self.trial.result()
-        return EvaluationResult(result.velocity, result.valid, result.reasons)
+        return EvaluationResult(self.evaluator.fitness_of(result), result.valid, result.reasons)

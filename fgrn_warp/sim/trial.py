@@ -63,10 +63,13 @@ class Trial:
 
     @classmethod
     def from_dict(cls, data: Mapping | None, source: str = "trial") -> Trial:
-        """A `trial:` mapping (missing keys take the paper's values); errors name `source`
-        and the field (`trial.decisions`)."""
+        """A `trial:` mapping (missing keys take the paper's values, but `decisions`, which
+        the duration and period give where it is left out); errors name `source` and the
+        field (`trial.decisions`)."""
         trial = cls(**check_fields(cls, data, source, section="trial", error=ConfigError))
         expected = decisions_for(trial.duration_s, trial.control_period_s)
+        if not isinstance(data, Mapping) or "decisions" not in data:
+            return dataclasses.replace(trial, decisions=expected)
         if trial.decisions != expected:
             raise ConfigError(
                 f"{source}: field 'trial.decisions' is {trial.decisions}, but a {trial.duration_s:g} s trial with "
