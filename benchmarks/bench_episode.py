@@ -182,7 +182,7 @@ def bench_backends(device: str, setups: list[str], robots: list[str], size: int,
     set-up of `BACKEND_SETUPS`, each after a warm-up batch of the same robots (workers
     started, kernels loaded, MuJoCo-Warp's per-batch-size build and graphs made: ~20 s
     a size and a process on the CPU, `setup_s`); the same genomes on every set-up."""
-    from fgrn_warp.config import load_experiment, with_trial_seconds
+    from fgrn_warp.config import load_experiment, robot_experiment, with_trial_seconds
     from fgrn_warp.evaluators import make_evaluator
 
     rows = []
@@ -191,7 +191,7 @@ def bench_backends(device: str, setups: list[str], robots: list[str], size: int,
         for name in setups:
             backend, workers, threads = BACKEND_SETUPS[name]
             values = {"device": device, "simulation.backend": backend, "evaluation.threads": threads}
-            config = with_trial_seconds(load_experiment(robot, values=values), trial_s)
+            config = with_trial_seconds(load_experiment(robot_experiment(robot), values=values), trial_s)
             evaluator = make_evaluator(config, workers)
             t0 = time.perf_counter()
             evaluator.evaluate(genomes)  # warm-up

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.config import load_experiment, with_trial_seconds
+from fgrn_warp.config import load_experiment, robot_experiment, with_trial_seconds
 from fgrn_warp.devices import cpu_model, device_description, init_warp
 from fgrn_warp.evaluation import start_evaluation
 from fgrn_warp.evaluators import make_evaluator
@@ -46,7 +46,7 @@ def batches(robots: list[str], size: int, seed: int) -> dict[str, list]:
     """`size` genomes at birth per robot (its experiment's genome settings)."""
     out = {}
     for k, robot in enumerate(robots):
-        config = load_experiment(robot)
+        config = load_experiment(robot_experiment(robot))
         rng = np.random.default_rng([seed, k])
         genomes = []
         while len(genomes) < size:
@@ -71,7 +71,9 @@ def main(argv=None) -> int:
     robots = args.robots.split(",")
     evaluators = {}
     for robot in robots:
-        config = with_trial_seconds(load_experiment(robot, values={"device": str(device)}), args.trial_s)
+        config = with_trial_seconds(
+            load_experiment(robot_experiment(robot), values={"device": str(device)}), args.trial_s
+        )
         evaluators[robot] = make_evaluator(config, args.workers)
     genomes = batches(robots, args.batch, args.seed)
     print(

@@ -35,7 +35,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from fgrn_warp.config import load_experiment, with_trial_seconds  # noqa: E402
+from fgrn_warp.config import load_experiment, robot_experiment, with_trial_seconds  # noqa: E402
 from fgrn_warp.evo import run_folder as rf  # noqa: E402
 from fgrn_warp.fgrn.options import FIRST_RULES, FgrnOptions  # noqa: E402
 
@@ -83,7 +83,7 @@ def experiment_config(robot: str, options: FgrnOptions, args):
     values = {"runs": args.runs, "seed": args.seed, "ga.generations": args.generations}
     if args.device:
         values["device"] = args.device
-    config = load_experiment(robot, sets, values)
+    config = load_experiment(robot_experiment(robot), sets, values)
     return config if args.trial_seconds is None else with_trial_seconds(config, args.trial_seconds)
 
 

@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     import warp as wp
     from warp._src.context import alloc_tracker_report_text
 
-    from fgrn_warp.config import load_experiment
+    from fgrn_warp.config import load_experiment, robot_experiment
     from fgrn_warp.devices import device_description, init_warp
     from fgrn_warp.evaluation import EvaluatorSpec
     from fgrn_warp.evo.ga import initial_genomes
@@ -54,7 +54,7 @@ def main(argv=None) -> int:
     device = init_warp(args.device)
     rows = {}
     for robot in args.robots:
-        config = load_experiment(robot)
+        config = load_experiment(robot_experiment(robot))
         spec = EvaluatorSpec.of_config(config, device=device)
         evaluator = EpisodeEvaluator.from_spec(replace(spec, sim={**spec.sim, "backend": "mujoco_warp"}))
         sizes = {}

@@ -280,6 +280,18 @@ def _sensors(data, genome_data, genome: GenomeSettings, source: str) -> SensorSe
     return Sensing.of_tilt_input(genome.tilt_input)
 
 
+def robot_experiment(robot: str) -> str:
+    """The packaged experiment that evolves the packaged robot `robot` as Experiment 1
+    does: the one named as the robot, else the stem of the others of that robot
+    (crawler_fl2_up beside crawler_fl2_up_neighbours for the robot crawler); the robot's
+    name where none does. For benchmarks that measure a robot under its experiment's settings."""
+    found = [e for e in available_experiments() if read_config_mapping(experiment_path(e)).get("robot") == robot]
+    if robot in found:
+        return robot
+    own = [e for e in found if all(other.startswith(e) for other in found)]
+    return own[0] if own else robot
+
+
 def packaged_sensors(robot: str | Path) -> SensorSettings:
     """What the packaged experiments give `robot` to sense (a packaged robot's name, or a
     robot file, by its file name): what a genome without a record of its own gets on it

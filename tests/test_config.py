@@ -316,3 +316,16 @@ def test_each_sensing_experiment_is_its_blind_robot_but_for_the_sensors(name, bl
         blind.simulation,
     )
     assert (config.seed, config.runs, config.failed_modules) == (blind.seed, blind.runs, blind.failed_modules)
+
+
+def test_each_packaged_robot_has_its_experiment_for_the_benchmarks():
+    from fgrn_warp.config import robot_experiment
+
+    assert robot_experiment("crawler") == "crawler_fl2_up"  # the robot crawler is the fl2-up one
+    assert robot_experiment("crawler_both_arms_down") == "crawler"
+    assert [robot_experiment(r) for r in ("two_wheeler", "quadruped", "snake7")] == [
+        "two_wheeler",
+        "quadruped",
+        "snake7",
+    ]
+    assert load_experiment(robot_experiment("crawler")).robot == "crawler"

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from fgrn_warp.config import load_experiment, with_trial_seconds
+from fgrn_warp.config import load_experiment, robot_experiment, with_trial_seconds
 from fgrn_warp.devices import device_description, init_warp
 from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo.ga import initial_genomes
@@ -173,7 +173,9 @@ def main(argv=None) -> int:
     robots = args.robots.split(",")
     evaluators, genomes = {}, {}
     for k, robot in enumerate(robots):
-        config = with_trial_seconds(load_experiment(robot, values={"device": str(device)}), args.trial_s)
+        config = with_trial_seconds(
+            load_experiment(robot_experiment(robot), values={"device": str(device)}), args.trial_s
+        )
         evaluators[robot] = make_evaluator(config, 1)
         rng = np.random.default_rng([0, k])
         batch = []

@@ -16,7 +16,7 @@ set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT" runs/i36
 LIMIT=${LIMIT:-540}
-EXPS=${EXPS:-snake7 snake7_tilt snake7_tilt_z quadruped_tilt crawler crawler_neighbours}
+EXPS=${EXPS:-snake7 snake7_tilt snake7_tilt_z quadruped_tilt crawler_fl2_up crawler_fl2_up_neighbours}
 n=$(echo $EXPS | wc -w)
 THREADS=${THREADS:-$(( $(nproc) / n ))}; [ "$THREADS" -ge 1 ] || THREADS=1
 echo "cores: $(nproc), $n experiments, $THREADS threads each"; grep -m1 "model name" /proc/cpuinfo
