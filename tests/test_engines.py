@@ -71,15 +71,18 @@ def test_evaluate_of_a_bare_genome_says_its_engine_is_the_default(tmp_path, caps
     assert "engine mujoco_batch (MuJoCo C batch, the default: the genome file records no simulation)" in out
 
 
-def test_evaluate_needs_a_robot_only_for_a_bare_genome_and_refuses_another(tmp_path, capsys):
+def test_evaluate_needs_a_robot_only_for_a_bare_genome(tmp_path, capsys):
+    from fgrn_warp.sim.cli import genome_robot, own_robot
+
     path = tmp_path / "genome.json"
     save_genome(load_genome("two_wheeler"), path)
     assert main(["evaluate", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"error: {path}: a bare genome file names no robot; give --robot")
-    assert main(["evaluate", "two_wheeler", "--robot", "quadruped"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "was measured on robot 'two_wheeler'" in err[0]
+    record = {"robot": "two_wheeler", "simulation": {"backend": "mujoco_warp"}}
+    assert genome_robot(None, record, path) == "two_wheeler" and genome_robot("quadruped", record, path) == "quadruped"
+    # On another robot than its own (as replay allows), the record's simulation does not apply.
+    assert own_robot("two_wheeler", record) and not own_robot("quadruped", record) and not own_robot("x", None)
 
 
 @pytest.mark.slow

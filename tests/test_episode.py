@@ -166,7 +166,8 @@ def test_evaluate_cli_json_and_table(tmp_path):
     save_genome(rotate_where(1), path)
     out = _evaluate(path, "--seconds", "3", "--json", "--trace", str(tmp_path / "t.npz"))
     data = json.loads(out.stdout)
-    assert set(data) == {"velocity", "valid", "commands", "fgrn"} and data["valid"]
+    assert set(data) == {"velocity", "valid", "commands", "fgrn", "backend"} and data["valid"]
+    assert data["backend"] == "mujoco_batch"  # a bare genome: the CPU's default engine, named
     assert data["commands"]["fl2"] == [-1, -1] and data["commands"]["fa1"] == [0, 0]
     # The rules reach the episode: with CT = 1 the cell's output is -199 (u = -0.995), a stop at θ = 0.999.
     save_genome(rotate_where(1, ct=1.0), path)

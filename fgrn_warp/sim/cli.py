@@ -58,7 +58,7 @@ def cmd_evaluate(args) -> int:
     path = genome_path(args.genome)
     genome, record = load_genome_record(path)
     robot = genome_robot(args.robot, record, path)
-    recorded = record_simulation(record, path)
+    recorded = record_simulation(record, path) if own_robot(robot, record) else None
     options = fgrn_options(args.fgrn_set, recorded_options(record, args.genome))
     if args.failed_at_s is not None and not args.failed:
         raise ConfigError("--failed-at-s needs --failed MODULE…: the modules that fail at that time")
@@ -135,13 +135,17 @@ def cmd_evaluate(args) -> int:
 
 def genome_robot(robot: str | None, record: dict | None, path) -> str:
     """The robot to run a genome on: `--robot`, else the one its champion or best.json
-    record names; a record's robot and another `--robot` are refused, as `replay` refuses them."""
+    record names; a bare genome file needs `--robot`."""
     named = record.get("robot") if isinstance(record, dict) and isinstance(record.get("robot"), str) else None
     if robot is None and named is None:
         raise ConfigError(
             f"{path}: a bare genome file names no robot; give --robot ROBOT (a packaged robot or the path of a "
             "robot .yaml file)"
         )
-    if robot is not None and named is not None and Path(robot).stem != Path(named).stem:
-        raise ConfigError(f"--robot {robot}: {path} was measured on robot {named!r}; leave --robot out for it")
     return robot or named
+
+
+def own_robot(robot: str, record: dict | None) -> bool:
+    """Whether `robot` is the one `record` was measured on (its simulation then applies, as in `replay`)."""
+    named = record.get("robot") if isinstance(record, dict) else None
+    return isinstance(named, str) and Path(robot).stem == Path(named).stem
