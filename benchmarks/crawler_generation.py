@@ -28,7 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-EXPERIMENT = "crawler_both_arms_down"
+EXPERIMENT = "crawler"  # the default crawler: crawler_both_arms_down on Newton Featherstone
 
 
 @contextlib.contextmanager
@@ -48,14 +48,14 @@ def sorted_contacts():
         newton.CollisionPipeline.__init__ = original
 
 
-def captured_period(sim, worlds: int, device: str, sort: bool):
+def captured_period(robot: str, sim, worlds: int, device: str, sort: bool):
     """A replayable graph of one period of `worlds` crawlers driving every module, and its worlds."""
     import warp as wp
 
     from fgrn_warp.robot.morphology import analyse, load_robot
     from fgrn_warp.sim.backends import robot_worlds
 
-    morph = analyse(load_robot(EXPERIMENT))
+    morph = analyse(load_robot(robot))
     with sorted_contacts() if sort else contextlib.nullcontext():
         rw = robot_worlds(morph, worlds, sim, device=device)
     rw.set_commands(np.ones((worlds, morph.n_modules), dtype=np.int32))
@@ -86,7 +86,9 @@ def main(argv=None) -> int:
         "no sort": (sim.replace(tile_gemm=False), False),
         "no sort + tile": (sim.replace(tile_gemm=True), False),
     }
-    graphs = {name: captured_period(s, args.worlds, args.device, sort) for name, (s, sort) in variants.items()}
+    graphs = {
+        name: captured_period(config.robot, s, args.worlds, args.device, sort) for name, (s, sort) in variants.items()
+    }
     best = dict.fromkeys(variants, float("inf"))
     for _ in range(args.rounds):
         for name, (graph, rw) in graphs.items():
@@ -96,7 +98,8 @@ def main(argv=None) -> int:
             best[name] = min(best[name], time.perf_counter() - t0)
     trial = config.trial
     periods = trial.decisions + trial.settle_s / trial.control_period_s
-    print(f"{EXPERIMENT} on {args.device}, {args.worlds} robots a worker, fastest of {args.rounds} rounds:")
+    where = f"{EXPERIMENT} ({config.robot}) on {args.device}, {args.worlds} robots a worker"
+    print(f"{where}, fastest of {args.rounds} rounds:")
     print("| variant | s a period | s a generation | ratio |\n| --- | ---: | ---: | ---: |")
     for name, seconds in best.items():
         print(f"| {name} | {seconds:.3f} | {seconds * periods:.0f} | {best['before'] / seconds:.2f}x |")

@@ -12,7 +12,8 @@ kernel launch returns when the kernel is done, every `wp.launch` and `wp.launch_
 one uncaptured period is timed on the host; what is left of the period (array clears and
 copies, Python) is the row "(outside kernels)". The simulation settings are the
 experiment's (`--experiment`, default the robot's own packaged experiment where there is
-one), changed by `--set`. Prints a table: kernel, calls, ms a call, ms a period, share.
+one: `crawler` for crawler_both_arms_down), changed by `--set`. Prints a table: kernel,
+calls, ms a call, ms a period, share.
 """
 
 from __future__ import annotations
@@ -130,15 +131,16 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--robot", default="crawler_both_arms_down")
-    parser.add_argument("--experiment", default=None, help="whose simulation settings (default: the robot's name)")
+    parser.add_argument("--experiment", default=None, help="whose simulation settings (default: the robot's own)")
     parser.add_argument("--worlds", type=int, default=160)
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="SimConfig override")
     parser.add_argument("--top", type=int, default=15)
     args = parser.parse_args(argv)
     if args.experiment is None:
-        from fgrn_warp.files import asset_names
+        from fgrn_warp.config import available_experiments, robot_experiment
 
-        args.experiment = args.robot if args.robot in asset_names("experiments") else None
+        own = robot_experiment(args.robot)
+        args.experiment = own if own in available_experiments() else None
     import warp as wp
 
     wp.config.quiet = True

@@ -24,6 +24,7 @@ from fgrn_warp.evaluation import parse_workers
 from fgrn_warp.fgrn.options import FgrnOptions, options_of_record
 from fgrn_warp.fields import check_fields, shown
 from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
+from fgrn_warp.fitness import VELOCITY, unknown_fitness
 from fgrn_warp.robot.morphology import TILT_MODES, Sensing, analyse, load_robot
 from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.trial import Trial, decisions_for
@@ -112,6 +113,10 @@ class ContinueFrom:
         return {"run_folder": self.run_folder, "runs": None if self.runs is None else list(self.runs)}
 
 
+def _fitness(name: str) -> str | None:
+    return unknown_fitness(name)
+
+
 def _run_name(name: str) -> str | None:
     if not name:
         return "must not be empty"
@@ -148,6 +153,7 @@ class _ConfigFile:
     simulation: dict | None = None  # passed to fgrn_warp.sim.config
     evaluation: dict | None = None
     continue_from: dict | None = None
+    fitness: str = field(default=VELOCITY, metadata={"check": _fitness})  # fgrn_warp.fitness
 
 
 @dataclass(frozen=True)
@@ -167,6 +173,7 @@ class ExperimentConfig:
     simulation: dict = field(default_factory=dict)  # passed through to fgrn_warp.sim.config
     evaluation: EvaluationSettings = field(default_factory=EvaluationSettings)
     continue_from: ContinueFrom | None = None  # None: generation 0 is random genomes
+    fitness: str = VELOCITY  # what the GA maximises, by name (fgrn_warp.fitness); best.json's `velocity` holds it
     source: str = field(default="<config>", compare=False)  # where it was read, for errors
 
     def to_dict(self) -> dict:
@@ -188,6 +195,7 @@ class ExperimentConfig:
             "simulation": dict(self.simulation),
             "evaluation": asdict(self.evaluation),
             "continue_from": None if self.continue_from is None else self.continue_from.to_dict(),
+            "fitness": self.fitness,
         }
 
     @classmethod
@@ -224,6 +232,7 @@ class ExperimentConfig:
             simulation=dict(simulation),
             evaluation=evaluation,
             continue_from=continue_from,
+            fitness=top.fitness,
             source=source,
         )
 
@@ -271,6 +280,18 @@ def _sensors(data, genome_data, genome: GenomeSettings, source: str) -> SensorSe
     return Sensing.of_tilt_input(genome.tilt_input)
 
 
+def robot_experiment(robot: str) -> str:
+    """The packaged experiment that evolves the packaged robot `robot` as Experiment 1
+    does: the one named as the robot, else the stem of the others of that robot
+    (crawler_fl2_up beside crawler_fl2_up_neighbours for the robot crawler); the robot's
+    name where none does. For benchmarks that measure a robot under its experiment's settings."""
+    found = [e for e in available_experiments() if read_config_mapping(experiment_path(e)).get("robot") == robot]
+    if robot in found:
+        return robot
+    own = [e for e in found if all(other.startswith(e) for other in found)]
+    return own[0] if own else robot
+
+
 def packaged_sensors(robot: str | Path) -> SensorSettings:
     """What the packaged experiments give `robot` to sense (a packaged robot's name, or a
     robot file, by its file name): what a genome without a record of its own gets on it
@@ -283,8 +304,9 @@ def packaged_sensors(robot: str | Path) -> SensorSettings:
         data = read_config_mapping(path)
         if isinstance(data.get("robot"), str) and Path(data["robot"]).stem == name:
             found[experiment] = ExperimentConfig.from_dict(data, source=str(path)).sensors
-    if name in found:  # the robot's own experiment (snake7 beside snake7_tilt)
-        return found[name]
+    own = [e for e in found if all(other.startswith(e) for other in found)]
+    if own:  # the robot's own experiment, the others' stem (snake7 beside snake7_tilt)
+        return found[own[0]]
     if len(set(found.values())) > 1:
         listing = ", ".join(f"{e}: sensors.tilt {s.tilt}" for e, s in found.items())
         raise ConfigError(f"the packaged experiments of robot {name!r} sense differently ({listing}); say --tilt")
@@ -351,17 +373,24 @@ def _check_ga(ga: GAParams, source: str) -> None:
 # ---- finding, loading and overriding -----------------------------------------------------
 
 
+# The names of packaged experiments before 0.2.0 (CHANGELOG.md), each the packaged experiment
+# it is now: run folders made then record them. `crawler` itself then meant what is now
+# crawler_fl2_up; a folder's config.yaml says its robot and engine, so it reads the same.
+RENAMED_EXPERIMENTS = {"crawler_both_arms_down": "crawler", "crawler_neighbours": "crawler_fl2_up_neighbours"}
+
+
 def available_experiments() -> list[str]:
     return asset_names("experiments")
 
 
 def experiment_path(robot_or_config: str | Path) -> Path:
     """A config file path (relative to the current directory), or the name of a packaged
-    experiment (assets/experiments/)."""
+    experiment (assets/experiments/), its name before 0.2.0 included."""
     path = Path(robot_or_config)
     if path.is_file():
         return path
-    named = packaged_file("experiments", str(robot_or_config))
+    name = str(robot_or_config)
+    named = packaged_file("experiments", RENAMED_EXPERIMENTS.get(name, name))
     if named is not None:
         return named
     raise ConfigError(
@@ -388,10 +417,23 @@ def load_config(path: str | Path, overrides: list[str] = (), values: dict | None
     for item in overrides:
         apply_override(data, item, str(path))
     changes += list(overrides)
+    _derive_decisions(data, [change.partition("=")[0] for change in changes])
     source = str(path) if not changes else f"{path} (with overrides {', '.join(changes)})"
     config = ExperimentConfig.from_dict(data, source=source)
     check_robot(config)
     return config
+
+
+# The fields of `trial` that the number of decisions follows (fgrn_warp.sim.trial.decisions_for).
+DECISIONS_FOLLOW = ("trial.duration_s", "trial.control_period_s")
+
+
+def _derive_decisions(data: dict, changed: list[str]) -> None:
+    """Where the overrides change the trial's duration or period but not its decisions,
+    the file's `trial.decisions` is dropped, so the trial derives them (`Trial.from_dict`)."""
+    trial = data.get("trial")
+    if isinstance(trial, dict) and "trial.decisions" not in changed and set(changed) & set(DECISIONS_FOLLOW):
+        trial.pop("decisions", None)
 
 
 def check_robot(config: ExperimentConfig) -> None:

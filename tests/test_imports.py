@@ -23,6 +23,8 @@ BASE = (
     "fgrn_warp.folders",
     "fgrn_warp.devices",
     "fgrn_warp.provenance",
+    "fgrn_warp.fitness",
+    "fgrn_warp.logs",
 )
 RECORD_EVALUATION = (
     "fgrn_warp.evaluation",
@@ -31,6 +33,7 @@ RECORD_EVALUATION = (
     "fgrn_warp.sim",
     "fgrn_warp.config",
     "fgrn_warp.evo.run_folder",
+    "fgrn_warp.engines",
 )
 ALLOWED = {
     "fgrn_warp.errors": (),
@@ -39,6 +42,8 @@ ALLOWED = {
     "fgrn_warp.folders": ("fgrn_warp.errors",),
     "fgrn_warp.devices": ("fgrn_warp.errors",),
     "fgrn_warp.provenance": (),
+    "fgrn_warp.fitness": ("fgrn_warp.errors",),
+    "fgrn_warp.logs": (),
     "fgrn_warp.evaluation": BASE,
     "fgrn_warp.fgrn": BASE,
     "fgrn_warp.robot": BASE,
@@ -51,11 +56,14 @@ ALLOWED = {
         "fgrn_warp.sim.config",
         "fgrn_warp.sim.trial",
     ),
+    # What a record holding a genome says it was measured on (its simulation settings).
+    "fgrn_warp.engines": (*BASE, "fgrn_warp.config", "fgrn_warp.sim.config"),
     # The GA: genomes in, velocities out, through the evaluation protocol only.
     "fgrn_warp.evo": (*BASE, "fgrn_warp.evaluation", "fgrn_warp.fgrn", "fgrn_warp.config"),
     "fgrn_warp.workers": (*BASE, "fgrn_warp.evaluation", "fgrn_warp.fgrn", "fgrn_warp.sim"),
     "fgrn_warp.evaluators": (*BASE, "fgrn_warp.evaluation", "fgrn_warp.workers", "fgrn_warp.sim"),
     "fgrn_warp.experiments.record": BASE,
+    "fgrn_warp.catalogue": BASE,  # its cli lists the packaged files
     "fgrn_warp.experiments": (
         *BASE,
         "fgrn_warp.evaluation",
@@ -63,6 +71,7 @@ ALLOWED = {
         "fgrn_warp.fgrn",
         "fgrn_warp.robot.morphology",
         "fgrn_warp.config",
+        "fgrn_warp.engines",
         "fgrn_warp.evo",
     ),
     "fgrn_warp.report": (
@@ -80,12 +89,24 @@ ALLOWED = {
         "fgrn_warp.robot",
         "fgrn_warp.sim",
         "fgrn_warp.config",
+        "fgrn_warp.engines",
         "fgrn_warp.evo.run_folder",
         "fgrn_warp.evo.listeners",
     ),
     # Champion files and re-evaluations: the evaluator on the records of run folders.
     "fgrn_warp.champions": (*BASE, *RECORD_EVALUATION),
     "fgrn_warp.reevaluation": (*BASE, *RECORD_EVALUATION),
+    # The Python front door (fgrn_warp.__init__ finds its names here): loads, evaluates, evolves.
+    "fgrn_warp.api": (
+        *BASE,
+        "fgrn_warp.config",
+        "fgrn_warp.evaluation",
+        "fgrn_warp.evaluators",
+        "fgrn_warp.evo",
+        "fgrn_warp.fgrn",
+        "fgrn_warp.robot.morphology",
+        "fgrn_warp.sim",
+    ),
 }
 
 

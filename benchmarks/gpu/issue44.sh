@@ -21,7 +21,7 @@ left() { echo $(( BUDGET - ($(date +%s) - start) )); }
 run() { local t; t=$(( $(left) - 15 )); [ "$t" -gt 20 ] || { echo "skipped (no time): $*" | tee -a "$log"; return; }
         echo "\$ $*" | tee -a "$log"; timeout "$t" "$@" 2>&1 | grep -v "^Module\|^Warp\|^   \|^Warning" | tee -a "$log"; }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee -a "$log"
-FS="python3 benchmarks/newton_cost.py --device cuda:0 --experiment crawler_both_arms_down"
+FS="python3 benchmarks/newton_cost.py --device cuda:0 --experiment crawler"
 BEST=docs/results/crawler-newton-20261221/crawler_both_arms_down-20261221-114054-s1
 if [ "${PART:-1}" = 1 ]; then
   run $FS --worlds 1,16,160,1600
@@ -46,7 +46,7 @@ if [ "${PART:-1}" = 1 ]; then
 else
   mkdir -p runs/gpu44
   if [ -z "$(ls -d runs/gpu44/*/ 2>/dev/null)" ]; then
-    run python3 -m fgrn_warp evolve two_wheeler quadruped crawler_both_arms_down --device cuda:0 --out runs/gpu44
+    run python3 -m fgrn_warp evolve two_wheeler quadruped crawler --device cuda:0 --out runs/gpu44
   else
     run python3 -m fgrn_warp resume --device cuda:0 runs/gpu44/*/
   fi

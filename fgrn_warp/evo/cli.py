@@ -15,11 +15,17 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from fgrn_warp.cli_arguments import add_workers, generation_arg, positive_arg, seconds_arg, seed_arg
-from fgrn_warp.config import experiment_path, load_config, read_config_mapping, with_trial_seconds
+from fgrn_warp.config import (
+    available_experiments,
+    experiment_path,
+    load_config,
+    read_config_mapping,
+    with_trial_seconds,
+)
 from fgrn_warp.errors import ConfigError, FgrnError, WorkerError
 from fgrn_warp.evo.listeners import Checkpointer, Listener
-from fgrn_warp.files import asset_names
 from fgrn_warp.folders import check_out_folder, check_writable, hold
+from fgrn_warp.logs import log
 
 
 def add_parser(subparsers) -> None:
@@ -31,9 +37,10 @@ def add_parser(subparsers) -> None:
         "experiments",
         metavar="ROBOT_OR_CONFIG",
         nargs="+",
-        help="a packaged experiment (two_wheeler, quadruped, crawler), 'all' for the three, or the path of a "
-        "config file (relative to the current directory); several run side by side in one process (on a GPU "
-        "each robot's batches on its own CUDA stream), each in its own run folder with the result it gives alone",
+        help=f"a packaged experiment ({', '.join(available_experiments())}; `fgrn-warp list` says what each "
+        f"is), 'all' for {', '.join(ALL_EXPERIMENTS)}, or the path of a config file (relative to the current "
+        "directory); several run side by side in one process (on a GPU each robot's batches on its own CUDA "
+        "stream), each in its own run folder with the result it gives alone",
     )
     p.add_argument("--seed", type=seed_arg, help="base seed; run i uses SeedSequence(seed, spawn_key=(i,))")
     p.add_argument("--runs", type=positive_arg, help="independent runs, evaluated together")
@@ -82,12 +89,23 @@ def _run_options(p) -> None:
         "--stop-after", type=generation_arg, metavar="GEN", help="stop after generation GEN (resume continues)"
     )
     p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.add_argument(
+        "--no-media",
+        dest="media",
+        action="store_false",
+        help="leave out the champion's gait diagram, FGRN picture and animation at the end (a third of a quick "
+        "run's time); make them later with: fgrn-warp replay RUN_DIR --gait … --fgrn … --gif …",
+    )
+
+
+# What `evolve all` (and `make evolve ROBOT=all`, which passes `all` on) runs: Experiment 1's
+# three robots, the crawler the project's (both arms down, on Newton's Featherstone).
+ALL_EXPERIMENTS = ("two_wheeler", "quadruped", "crawler")
 
 
 def all_experiments() -> list[str]:
-    """What `evolve all` (and `make evolve ROBOT=all`) runs: Experiment 1's robots, the
-    packaged experiments with a packaged champion (assets/experiments, assets/champions)."""
-    return [name for name in asset_names("experiments") if name in asset_names("champions")]
+    """The experiments of `evolve all`, in the order they run."""
+    return list(ALL_EXPERIMENTS)
 
 
 def experiment_names(names: list[str]) -> list[str]:
@@ -203,14 +221,15 @@ def _resume(args, build) -> int:
     return _run(evolutions, args)
 
 
-def run_listeners(progress=None) -> list[Listener]:
+def run_listeners(progress=None, media: bool = True) -> list[Listener]:
     """What an `evolve` or `resume` does around the evolution: the checkpoint after each
-    generation, the progress display (if any), and at the end the run's report and the
-    champion's media."""
+    generation, the progress display (if any), and at the end the run's report and,
+    unless `media` is off (`--no-media`), the champion's media."""
     from fgrn_warp.replay.champion import ChampionMedia
     from fgrn_warp.report.run_report import RunReport
 
-    return [Checkpointer(), *([progress] if progress is not None else []), RunReport(), ChampionMedia()]
+    listeners = [Checkpointer(), *([progress] if progress is not None else []), RunReport()]
+    return listeners + ([ChampionMedia()] if media else [])
 
 
 def _run(evolutions: list, args) -> int:
@@ -219,25 +238,43 @@ def _run(evolutions: list, args) -> int:
     its report."""
     from fgrn_warp.evo.cohort import run_side_by_side
     from fgrn_warp.evo.progress import EvolutionProgress
+    from fgrn_warp.logs import close_folder_log, ensure_console, folder_log
 
+    ensure_console()
+    from fgrn_warp.evo.run_folder import portable
+
+    # Each run folder's log.txt for this sitting, its paths relative to the folder as in every record.
+    logs = [folder_log(e.folder, lambda text, folder=e.folder: portable(text, folder)) for e in evolutions]
+    try:
+        return _run_logged(evolutions, args, EvolutionProgress, run_side_by_side)
+    finally:
+        for handler in logs:
+            close_folder_log(handler)
+
+
+def _run_logged(evolutions: list, args, progress_display, run_side_by_side) -> int:
     for e in evolutions:
         if e.complete:
-            print(f"{e.config.name}: already complete; writing its report ({e.folder})")
+            log.info(f"{e.config.name}: already complete; writing its report ({e.folder})", extra={"folder": e.folder})
         else:
-            print(_describe(e))
+            log.info(_describe(e), extra={"folder": e.folder})
     running = [e for e in evolutions if not e.complete]
+    shown = not args.quiet and not getattr(args, "log_quiet", 0) and bool(running)
     try:
-        with EvolutionProgress(running, enabled=not args.quiet and bool(running)) as progress:
+        with progress_display(running, enabled=shown) as progress:
             look = _quick_look(args, running[0].evaluator) if len(running) == 1 else None
             estimates = {e.folder: WallTimeEstimate(e, quick_look=look) for e in running}
             progress.estimate = lambda e: estimates[e.folder]
-            run_side_by_side(evolutions, run_listeners(progress), stop_after=args.stop_after)
+            listeners = [*run_listeners(progress, getattr(args, "media", True)), GenerationLog()]
+            run_side_by_side(evolutions, listeners, stop_after=args.stop_after)
     except KeyboardInterrupt:
         # The checkpoint of each evolution's last finished generation is on disk, whole.
         print(f"interrupted; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}", file=sys.stderr)
+        log.debug(f"interrupted; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}")
         return 130
     except WorkerError as exc:
         print(f"error: {exc}; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}", file=sys.stderr)
+        log.debug(f"error: {exc}")
         return 1
     except FgrnError as exc:  # a write that failed (a full disk, …): each last checkpoint is whole
         folders = _open_folders(evolutions)
@@ -250,13 +287,32 @@ def _run(evolutions: list, args) -> int:
         close_evaluators(e.evaluator for e in evolutions)
     for e in evolutions:
         if e.complete:
-            print(f"done: {e.folder / 'summary.md'}")
+            log.info(f"done: {e.folder / 'summary.md'}", extra={"folder": e.folder})
         else:
-            print(
+            log.info(
                 f"{e.config.name}: stopped after generation {e.generation - 1}; continue with: python -m fgrn_warp "
-                f"resume {e.folder}"
+                f"resume {e.folder}",
+                extra={"folder": e.folder},
             )
     return 0
+
+
+class GenerationLog(Listener):
+    """Each generation's line into the log (a run folder's log.txt; the terminal with -v)."""
+
+    def generation(self, evolution, stats) -> None:
+        from fgrn_warp.evo.progress import generation_words
+
+        best = max(s.best for s in stats)
+        mean = sum(s.mean for s in stats) / len(stats)
+        log.debug(
+            f"{evolution.config.name} {generation_words(evolution)}: best {best:.4f}, mean {mean:.4f}, "
+            f"{stats[0].evaluations_per_s:,.1f} eval/s",
+            extra={"folder": evolution.folder},
+        )
+
+    def finished(self, evolution) -> None:
+        log.debug(f"{evolution.config.name}: finished; report and media next", extra={"folder": evolution.folder})
 
 
 def _open_folders(evolutions) -> str:
