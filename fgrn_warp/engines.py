@@ -34,14 +34,21 @@ def record_simulation(record: dict | None, path: str | Path) -> dict | None:
 
 def on_backend(simulation: dict | None, backend: str | None) -> dict:
     """`simulation` run on `backend` instead (None: as it is): the settings of the other
-    engine family (MuJoCo's or Newton's) are left out, the common ones kept."""
+    engine family (MuJoCo's or Newton's) and of another solver of the family (Featherstone's
+    or XPBD's) are left out, the common ones kept."""
     simulation = dict(simulation or {})
     if backend is None or backend == simulation.get("backend"):
         return simulation
-    engine = MUJOCO if Backend(backend).is_mujoco else NEWTON
-    engines = {f.name: f.metadata.get("engine") for f in dataclasses.fields(SimConfig)}
-    kept = {key: value for key, value in simulation.items() if engines.get(key) in (None, engine)}
-    return {**kept, "backend": backend}
+    target = Backend(backend)
+    engine = MUJOCO if target.is_mujoco else NEWTON
+    fields = {f.name: f.metadata for f in dataclasses.fields(SimConfig)}
+
+    def kept(key: str) -> bool:
+        meta = fields.get(key, {})
+        solver = meta.get("solver")
+        return meta.get("engine") in (None, engine) and (solver is None or solver == target.resolved)
+
+    return {**{k: v for k, v in simulation.items() if kept(k)}, "backend": backend}
 
 
 def engine_words(backend: str, label: str, chosen: str | None, recorded: dict | None) -> str:

@@ -35,14 +35,18 @@ def test_a_new_best_json_records_its_simulation(tmp_path, monkeypatch):
     (folder,) = tmp_path.iterdir()
     config = yaml.safe_load((folder / "config.yaml").read_text())
     best = json.loads((folder / "run-00" / "best.json").read_text())
-    assert best["simulation"] == config["simulation"] == {"backend": "newton_featherstone", "mass_matrix_every": 5}
+    crawler = {"backend": "newton_featherstone", "mass_matrix_every": 5, "tile_gemm": True}
+    assert best["simulation"] == config["simulation"] == crawler
     assert record_simulation(best, folder / "run-00" / "best.json") == config["simulation"]
 
 
 def test_another_engine_keeps_the_common_settings_and_drops_the_other_engines():
     recorded = {"backend": "newton_featherstone", "mass_matrix_every": 5, "friction": 0.7}
     assert on_backend(recorded, None) == recorded
-    assert on_backend(recorded, "newton_xpbd") == {**recorded, "backend": "newton_xpbd"}
+    # mass_matrix_every is Featherstone's own: XPBD does not honour it (SimConfig refuses it there).
+    xpbd = {"backend": "newton_xpbd", "friction": 0.7}
+    assert on_backend(recorded, "newton_xpbd") == xpbd
+    SimConfig.from_dict(xpbd, source="x")
     mujoco = on_backend(recorded, "mujoco_batch")
     assert mujoco == {"friction": 0.7, "backend": "mujoco_batch"}
     assert SimConfig.from_dict(mujoco).friction == 0.7

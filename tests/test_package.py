@@ -15,7 +15,7 @@ import pytest
 from fgrn_warp import files
 from fgrn_warp.champions import ROBOTS, champion_path
 from fgrn_warp.cli import main
-from fgrn_warp.config import available_experiments, experiment_path
+from fgrn_warp.config import available_experiments, experiment_path, read_config_mapping, robot_experiment
 from fgrn_warp.fgrn.genome import load_genome_record
 from fgrn_warp.provenance import package_versions
 from fgrn_warp.robot.morphology import available_robots, resolve_robot_path
@@ -41,11 +41,14 @@ def test_packaged_files_are_the_top_level_assets_found_through_importlib_resourc
         "snake7_tilt_z",
         "two_wheeler",
     ]
-    assert ROBOTS == tuple(files.asset_names("champions")) == ("crawler", "quadruped", "two_wheeler")
+    champions = ("crawler", "crawler_both_arms_down", "quadruped", "two_wheeler")
+    assert ROBOTS == tuple(files.asset_names("champions")) == champions
     for robot in available_robots():
         assert resolve_robot_path(robot) == files.asset_dir("robots") / f"{robot}.yaml"
-    for robot in ROBOTS:
-        assert experiment_path(robot) == files.asset_dir("experiments") / f"{robot}.yaml"
+    for robot in ROBOTS:  # a champion's robot has its packaged experiment (crawler_both_arms_down: crawler)
+        experiment = robot_experiment(robot)
+        assert experiment_path(experiment) == files.asset_dir("experiments") / f"{experiment}.yaml"
+        assert read_config_mapping(experiment_path(experiment))["robot"] == robot
         assert champion_path(robot).is_file()
 
 
@@ -90,8 +93,11 @@ def test_a_packaged_name_is_no_path_and_a_path_beats_a_name(tmp_path, monkeypatc
             "packaged experiments: crawler, crawler_fl2_up, crawler_fl2_up_neighbours, quadruped, quadruped_tilt, "
             "snake7, snake7_tilt, snake7_tilt_z, two_wheeler",
         ),
-        (["evaluate", "hexapod", "--robot", "two_wheeler"], "packaged champions: crawler, quadruped, two_wheeler"),
-        (["replay", "hexapod"], "packaged champions: crawler, quadruped, two_wheeler"),
+        (
+            ["evaluate", "hexapod", "--robot", "two_wheeler"],
+            "packaged champions: crawler, crawler_both_arms_down, quadruped, two_wheeler",
+        ),
+        (["replay", "hexapod"], "packaged champions: crawler, crawler_both_arms_down, quadruped, two_wheeler"),
     ],
 )
 def test_an_unknown_name_is_one_error_line_listing_the_packaged_names(tmp_path, monkeypatch, capsys, argv, names):
