@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
@@ -33,15 +34,10 @@ def main(argv=None) -> int:
     parser.add_argument("--experiment", default=None, help="whose simulation settings (default: the engine's)")
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="SimConfig override")
     args = parser.parse_args(argv)
-    import yaml
-
-    changes = {key: yaml.safe_load(value) for key, _, value in (item.partition("=") for item in args.set)}
     import warp as wp
+    from newton_profile import simulation_settings
 
-    from fgrn_warp.config import load_experiment
-
-    base = dict(load_experiment(args.experiment).simulation) if args.experiment else {}
-    changes = {**base, **changes}
+    changes = simulation_settings(args.experiment, args.set)
 
     wp.config.quiet = True
     warnings.filterwarnings("ignore", module="newton")

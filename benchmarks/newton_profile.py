@@ -30,7 +30,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def _settings(experiment: str | None, changes: list[str]) -> dict:
+def simulation_settings(experiment: str | None, changes: list[str]) -> dict:
+    """The `simulation` section of `experiment` (none: the engine's defaults), changed by
+    `--set FIELD=VALUE` items (YAML values); newton_cost.py reads its settings so too."""
     import yaml
 
     from fgrn_warp.config import load_experiment
@@ -47,7 +49,7 @@ def _worlds(args):
     from fgrn_warp.sim.config import SimConfig
 
     morph = analyse(load_robot(args.robot))
-    sim = SimConfig.from_dict(_settings(args.experiment, args.set), source="newton_profile")
+    sim = SimConfig.from_dict(simulation_settings(args.experiment, args.set), source="newton_profile")
     rw = robot_worlds(morph, args.worlds, sim, device=args.device)
     rw.set_commands(np.ones((args.worlds, morph.n_modules), dtype=np.int32))
     rw.step_control_period()  # warm-up: every kernel compiled and loaded
