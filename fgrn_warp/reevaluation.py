@@ -47,6 +47,16 @@ def reevaluate(folder: str | Path, device: str = "cpu", workers=None, backend: s
     """Evaluate every run's best of `folder` once more on `device` (and `backend`, default
     the folder's) and write reevaluated.json; returns the record. A folder without a
     best for every run is a RunFolderError naming it."""
+    record = evaluate_bests(folder, device, workers, backend)
+    record.write(Path(folder))
+    return record
+
+
+def evaluate_bests(
+    folder: str | Path, device: str = "cpu", workers=None, backend: str | None = None
+) -> rf.Reevaluation:
+    """What `reevaluate` records, without writing it (e.g. the bests on another engine:
+    benchmarks/transfer_table.py)."""
     folder = Path(folder)
     config, sim = _config(folder, backend)
     bests = [b for _, b in rf.read_bests(folder)]
@@ -65,7 +75,7 @@ def reevaluate(folder: str | Path, device: str = "cpu", workers=None, backend: s
             outcomes = list(zip(result.velocity, result.valid, result.reasons))
     finally:
         close_evaluators([evaluator])
-    record = rf.Reevaluation(
+    return rf.Reevaluation(
         device=str(getattr(evaluator, "device_name", device)),
         backend=str(getattr(evaluator, "backend_name", sim.backend.value)),
         created=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -81,8 +91,6 @@ def reevaluate(folder: str | Path, device: str = "cpu", workers=None, backend: s
             for b, (v, ok, why) in zip(bests, outcomes)
         ),
     )
-    record.write(folder)
-    return record
 
 
-__all__ = ["backend_label", "reevaluate"]
+__all__ = ["backend_label", "evaluate_bests", "reevaluate"]

@@ -104,7 +104,12 @@ def test_no_committed_record_holds_an_absolute_path():
 @pytest.mark.parametrize("folder", EXPERIMENT2, ids=str)
 def test_a_committed_experiment2_record_gives_its_table3(folder):
     state = read_state(ROOT / folder)
-    assert state["complete"] and state["table3"] == table3_numbers(state)
+    if not state["complete"]:  # committed part-way, to be continued: every child begun resumes
+        begun = [ROOT / folder / c["folder"] for c in state["children"] if (ROOT / folder / c["folder"]).is_dir()]
+        assert begun and state["results"] is None and state["table3"] is None, folder
+        assert all(not load_evolution(path).complete for path in begun[-1:]), folder
+    else:
+        assert state["table3"] == table3_numbers(state)
     recorded = state["settings"]
     if folder.name.startswith("experiment2-"):  # found by the digest of its settings: the same command finds it
         settings = FailureSettings(**{**recorded, "sources": tuple(recorded["sources"])})

@@ -22,6 +22,7 @@ from fgrn_warp.experiments import record
 from fgrn_warp.experiments.failure import run_failure, settings_for
 from fgrn_warp.experiments.record import FORMAT
 from fgrn_warp.report.run_report import RunReport, write_report
+from fgrn_warp.report.tables import spread
 from fgrn_warp.robot.morphology import load_robot
 
 TINY = {"runs": 4, "ga.population": 6, "ga.children": 4, "ga.generations": 3, "evaluation.workers": 1}
@@ -276,9 +277,12 @@ def test_report_prints_table3_beside_the_paper_and_extends_fig7(whole, sources, 
             "broken (all runs) |" in text
         )
         assert "| paper | 0.0245 | 0.0235 | 0.0244 |" in text
-        table = json.loads((whole / record.STATE).read_text())["table3"]
-        assert "| ours | " + " | ".join(f"{table[k]:.4f}" for k in record.BEFORE_KEYS) + " |" in text
-        assert "| ours | " + " | ".join(f"{table[k]:.4f}" for k in record.AFTER_KEYS) + " |" in text
+        state = json.loads((whole / record.STATE).read_text())
+        table, values = state["table3"], record.table3_values(state)
+        for keys in (record.BEFORE_KEYS, record.AFTER_KEYS):  # mean ± sd (n) where several runs give a number
+            assert "| ours | " + " | ".join(spread(table[k], values[k]) for k in keys) + " |" in text
+        assert any(table[k] is not None and len(values[k]) > 1 and " ± " in spread(table[k], values[k]) for k in table)
+        assert "### Table 3 (c): recovery of each selected run" in text and "Wilcoxon signed-rank" in text
         assert (tmp_path / "report" / "fig7.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert "the continuation runs' curves follow" in text
         assert "Dashed: the best of the runs evolved from scratch with the arm failed." in text
@@ -324,7 +328,8 @@ def test_select_all_continues_every_run_and_runs_0_evolves_none_from_scratch(who
     assert f"`{folder.name}`: 8 of 8 runs selected (every run, `--select all`: not the paper's rule" in text
     assert f"`{folder.name}`: 3 more generations from each selected run's final population" in text
     assert "from scratch: none (`--runs 0`)." in text
-    after = " | ".join(f"{table[k]:.4f}" for k in record.AFTER_KEYS[:2])  # from scratch: –
+    values = record.table3_values(state)
+    after = " | ".join(spread(table[k], values[k]) for k in record.AFTER_KEYS[:2])  # from scratch: –
     assert f"| ours [{folder.name}] | {after} | – |" in text
     assert f"| ours [{whole.name}] | " in text  # the paper's rule beside it, its own row
 

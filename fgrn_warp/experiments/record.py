@@ -272,18 +272,48 @@ def _mean(values) -> float | None:
     return float(np.mean(values)) if values else None
 
 
-def table3_numbers(state: dict) -> dict:
-    """Every number of Table 3 (None where no run contributes), keyed as the paper's."""
+def table3_values(state: dict) -> dict[str, list[float]]:
+    """The runs' velocities behind each number of Table 3, keyed as the paper's (an
+    empty list where no run contributes yet)."""
     ablation = [RunAblation.from_dict(a) for a in state["ablation"]]
     chosen = {(s["folder"], s["run"]): s["arm"] for s in state["selected"]}
     selected = [a for a in ablation if (a.folder, a.run) in chosen]
     results = state.get("results") or {}
     continued = results.get("continued", [])
     return {
-        "all runs": _mean(a.intact for a in ablation),
-        "before failure (selected)": _mean(a.intact for a in selected),
-        "after failure (selected)": _mean(a.frozen[chosen[a.folder, a.run]] for a in selected),
-        "after 30 more generations, broken": _mean(c["broken"] for c in continued),
-        "same controllers, repaired": _mean(c["repaired"] for c in continued),
-        "from scratch, broken (all runs)": _mean(results["scratch"]["best"]) if results.get("scratch") else None,
+        "all runs": [a.intact for a in ablation],
+        "before failure (selected)": [a.intact for a in selected],
+        "after failure (selected)": [a.frozen[chosen[a.folder, a.run]] for a in selected],
+        "after 30 more generations, broken": [c["broken"] for c in continued],
+        "same controllers, repaired": [c["repaired"] for c in continued],
+        "from scratch, broken (all runs)": list(results["scratch"]["best"]) if results.get("scratch") else [],
     }
+
+
+def table3_numbers(state: dict) -> dict:
+    """Every number of Table 3 (None where no run contributes), keyed as the paper's."""
+    return {key: _mean(values) for key, values in table3_values(state).items()}
+
+
+def recovery_rows(state: dict) -> list[dict]:
+    """Each continued run beside the run it continues: its velocity before the failure and
+    just after it (the ablation's, intact and with the arm frozen), after the continuation
+    (its new best, broken) and repaired, and the recovery ratio (after ÷ just after)."""
+    ablation = {(Path(a["folder"]).name, a["run"]): a for a in state["ablation"]}
+    rows = []
+    for c in (state.get("results") or {}).get("continued", []):
+        source = ablation[Path(c["source"]).name, c["source_run"]]
+        after_failure = source["frozen"][c["arm"]]
+        rows.append(
+            {
+                "source": Path(c["source"]).name,
+                "run": c["source_run"],
+                "arm": c["arm"],
+                "before failure": source["intact"],
+                "after failure": after_failure,
+                "after continuation": c["broken"],
+                "repaired": c["repaired"],
+                "ratio": c["broken"] / after_failure if after_failure > 0 else float("nan"),
+            }
+        )
+    return rows

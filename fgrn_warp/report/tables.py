@@ -12,9 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fgrn_warp.experiments.record import AFTER_KEYS, BEFORE_KEYS, RunAblation
+from fgrn_warp.experiments.record import AFTER_KEYS, BEFORE_KEYS, RunAblation, recovery_rows, table3_values
 from fgrn_warp.report import paper
 from fgrn_warp.report.records import FailureRecord, RunFolderRecord, group_by_experiment
+from fgrn_warp.report.stats import TIE, paired_test
 
 
 @dataclass
@@ -129,8 +130,59 @@ def _table3(
     rows = [["paper", *(velocity(ref[k]) for k in keys)]]
     for f in failures:
         label = "ours" if len(failures) == 1 else f"ours [{f.folder.name}]"
-        rows.append([label + ("" if f.complete else " (incomplete)"), *(velocity(f.table3.get(k)) for k in keys)])
+        values = table3_values(f.state)
+        rows.append(
+            [label + ("" if f.complete else " (incomplete)"), *(spread(f.table3.get(k), values[k]) for k in keys)]
+        )
     return Table(title, ["velocity (m/s)", *keys], rows, notes)
+
+
+def spread(number: float | None, values: list[float]) -> str:
+    """A Table 3 number, with the sample std and n of the runs behind it where there are several."""
+    if len(values) < 2 or number is None or not np.isclose(number, np.mean(values)):
+        return velocity(number)  # one run, or a number known so far (a run still going)
+    return f"{velocity(number)} ± {np.std(values, ddof=1):.4f} ({len(values)})"
+
+
+def table3_recovery(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -> Table | None:
+    """Each continued run's recovery (after the continuation ÷ just after the failure,
+    both broken), one row a run, and the paired test of the two over the runs."""
+    done = [(f, recovery_rows(f.state)) for f in failures if f.complete]
+    done = [(f, rows) for f, rows in done if rows]
+    if not done:
+        return None
+    keys = ("before failure", "after failure", "after continuation", "repaired")
+    ref = paper.TABLE3_BEFORE | paper.TABLE3_AFTER
+    paper_row = [ref["before failure (selected)"], ref["after failure (selected)"]]
+    paper_row += [ref["after 30 more generations, broken"], ref["same controllers, repaired"]]
+    rows = [["paper (means)", "", *(velocity(v) for v in paper_row), f"{paper_row[2] / paper_row[1]:.2f}"]]
+    notes = []
+    for f, runs in done:
+        prefix = "" if len(done) == 1 else f"[{f.folder.name}] "
+        for r in runs:
+            rows.append([f"{prefix}{r['source']} run {r['run']}", r["arm"], *(velocity(r[k]) for k in keys)])
+            rows[-1].append(f"{r['ratio']:.3f}")
+        ratios = np.array([r["ratio"] for r in runs])
+        if len(runs) > 1:
+            summary = [f"{prefix}mean ± sd ({len(runs)})", ""]
+            for k in keys:
+                column = np.array([r[k] for r in runs])
+                summary.append(f"{column.mean():.4f} ± {column.std(ddof=1):.4f}")
+            rows.append([*summary, f"{ratios.mean():.3f} ± {ratios.std(ddof=1):.3f}"])
+        test = paired_test([r["after failure"] for r in runs], [r["after continuation"] for r in runs])
+        notes.append(f"`{f.folder.name}`, after the continuation against just after the failure: {test.sentence()}.")
+    notes.append(
+        "Velocities in m/s, broken unless repaired. Before and just after the failure: the ablation's (each "
+        "selected run's best, intact and with its arm frozen); after the continuation: its new best, evaluated "
+        f"broken; recovery = after the continuation ÷ just after the failure. A pair within {TIE:.1%} counts as "
+        "unchanged and is left out of the signed-rank test."
+    )
+    notes.append(
+        f"Paper: Zahadat et al. 2010, Table 3, whose means give a recovery of {paper_row[2] / paper_row[1]:.2f} "
+        "(it gives no per-run figures)."
+    )
+    columns = ["selected run", "arm", *keys, "recovery"]
+    return Table("Table 3 (c): recovery of each selected run", columns, rows, notes)
 
 
 def table3_before(records: list[RunFolderRecord], failures: list[FailureRecord] = ()) -> Table | None:
@@ -221,7 +273,7 @@ def paper_keys(table: dict) -> tuple[str, ...]:
     return tuple(table)
 
 
-REPORT_TABLES = (table2, table3_before, table3_after)
+REPORT_TABLES = (table2, table3_before, table3_after, table3_recovery)
 
 
 def format_table3(numbers: dict) -> str:
