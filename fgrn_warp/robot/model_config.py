@@ -40,6 +40,7 @@ class RobotModelConfig:
     servo_kp: float  # N m / rad, the hinge's position gain
     servo_kd: float  # N m s / rad, its damping
     armature: float  # kg m^2, reflected motor inertia
+    yaw_deg: float  # deg, the assembled robot turned about the vertical through its centre (0: as assembled)
 
 
 __all__ = ["PenaltyContact", "RobotModelConfig"]

@@ -205,9 +205,12 @@ def build_robot(morph: Morphology, cfg: RobotModelConfig) -> tuple[newton.ModelB
     # Bodies in articulation order: root first, then children of each joint in tree order.
     body_of_group = np.full(n_groups, -1, dtype=np.int64)
     group_order = [morph.root_group] + [int(morph.joint_child[i]) for i in morph.joint_order]
+    # The whole robot turned about the vertical through its centre (`cfg.yaw_deg`): the
+    # bodies' poses alone, since shapes, inertias and joints sit in the bodies' frames.
+    turned = _turned_about_vertical(cfg.yaw_deg, np.mean(morph.centres, axis=0) + lift)
     for g in group_order:
         body = b.add_link(
-            xform=wp.transform(wp.vec3(*origins[g]), wp.quat_identity()),
+            xform=turned(origins[g]),
             com=wp.vec3(*coms[g]),
             inertia=wp.mat33(*inertias[g].reshape(-1)),
             mass=float(masses[g]),
@@ -326,6 +329,18 @@ def build_model(
     )
     model = scene.finalize(device=device)
     return model, layout
+
+
+def _turned_about_vertical(yaw_deg: float, centre: np.ndarray):
+    """The pose of a body at `position` (axes as the world's) after the robot turns by
+    `yaw_deg` about the vertical through `centre`; at 0 exactly the unturned pose."""
+    if not yaw_deg:
+        return lambda position: wp.transform(wp.vec3(*position), wp.quat_identity())
+    yaw = math.radians(yaw_deg)
+    c, s = math.cos(yaw), math.sin(yaw)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    rotation = wp.quat(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+    return lambda position: wp.transform(wp.vec3(*(centre + rz @ (np.asarray(position) - centre))), rotation)
 
 
 def _quat_xyzw_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:

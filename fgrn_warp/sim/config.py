@@ -188,6 +188,10 @@ class SimConfig:
     # Validity (docs/atron.md §4: a launched body makes the individual invalid).
     max_com_height: float = field(default=1.0, metadata={"gt": 0})  # m
     max_body_speed: float = field(default=5.0, metadata={"gt": 0})  # m/s
+    # deg, the whole assembled robot turned about the vertical through its centre before
+    # settling: a trial of a robust evaluation (`fgrn_warp.robust`); 0, the paper's pose.
+    # Left out of `to_dict` at 0, so every record made before it reads and hashes the same.
+    initial_yaw_deg: float = field(default=0.0, metadata={"ge": -180.0, "le": 180.0, "omitted_at_default": True})
 
     def __post_init__(self):
         object.__setattr__(self, "backend", Backend(self.backend))  # SimConfig(backend="mujoco_cpu") too
@@ -216,15 +220,18 @@ class SimConfig:
             servo_kp=self.servo_kp,
             servo_kd=self.servo_kd,
             armature=self.armature,
+            yaw_deg=self.initial_yaw_deg,
         )
 
     def to_dict(self) -> dict:
         """Every field of this backend's engine and of all engines, as a config file
-        spells it (the backend as its string); another engine's settings are left out."""
+        spells it (the backend as its string); another engine's settings are left out,
+        and so is a field that is left out at its default (`initial_yaw_deg`)."""
         values = {
             f.name: getattr(self, f.name)
             for f in dataclasses.fields(self)
             if f.metadata.get("engine", self.engine) == self.engine
+            and not (f.metadata.get("omitted_at_default") and getattr(self, f.name) == f.default)
         }
         return {**values, "backend": str(self.backend)}
 

@@ -185,7 +185,9 @@ class Episode:
         self._tilt = None  # the tilt sensors measured before every tick (sensors.tilt: every_step)
         if self.sensing.every_step:
             assembled = self.worlds.body_q.numpy().reshape(w, self.worlds.bodies_per_world, 7)[0]
-            self._tilt = TiltFrames.of(morph, self.worlds.layout, assembled, self.sensing, self.device)
+            self._tilt = TiltFrames.of(
+                morph, self.worlds.layout, assembled, self.sensing, self.device, yaw_deg=self.sim.initial_yaw_deg
+            )
         # Who each connector hears (sensors.neighbours), -1 where nothing is mated.
         self._neighbour = wp.array(neighbour_table(morph), dtype=wp.int32, device=self.device)
         with wp.ScopedDevice(self.device):

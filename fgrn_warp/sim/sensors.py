@@ -34,14 +34,20 @@ class TiltFrames:
     bodies_per_world: int
 
     @classmethod
-    def of(cls, morph: Morphology, layout, assembled_body_q: np.ndarray, sensing: Sensing, device) -> TiltFrames:
+    def of(
+        cls, morph: Morphology, layout, assembled_body_q: np.ndarray, sensing: Sensing, device, yaw_deg: float = 0.0
+    ) -> TiltFrames:
         """From the robot's layout (`RobotLayout.group_body`) and world 0's body poses at
-        the assembled pose, (B, 7) position and quaternion (x, y, z, w)."""
+        the assembled pose, (B, 7) position and quaternion (x, y, z, w), the robot turned
+        by `yaw_deg` about the vertical (`SimConfig.initial_yaw_deg`)."""
         north_body = np.array(
             [layout.group_body[morph.hemisphere_group[2 * m + NORTH]] for m in range(morph.n_modules)]
         )
         body = assembled_body_q[north_body, 3:7].astype(np.float64)
         module = np.concatenate([morph.quats[:, 1:4], morph.quats[:, :1]], axis=1)  # wxyz -> xyzw
+        if yaw_deg:  # the module frames as assembled, turned with the robot
+            half = np.radians(yaw_deg) / 2
+            module = quat_multiply(np.array([0.0, 0.0, np.sin(half), np.cos(half)]), module)
         relative = quat_multiply(quat_conjugate(body), module)
         return cls(
             north_body=wp.array(north_body.astype(np.int32), dtype=wp.int32, device=device),
