@@ -26,6 +26,7 @@ from fgrn_warp.fields import check_fields, shown
 from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
 from fgrn_warp.fitness import VELOCITY, unknown_fitness
 from fgrn_warp.robot.morphology import TILT_MODES, Sensing, analyse, load_robot
+from fgrn_warp.robust import RobustSettings
 from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.trial import Trial, decisions_for
 
@@ -154,6 +155,7 @@ class _ConfigFile:
     evaluation: dict | None = None
     continue_from: dict | None = None
     fitness: str = field(default=VELOCITY, metadata={"check": _fitness})  # fgrn_warp.fitness
+    robust: dict | None = None  # none: the paper's single unperturbed trial (fgrn_warp.robust)
 
 
 @dataclass(frozen=True)
@@ -174,6 +176,8 @@ class ExperimentConfig:
     evaluation: EvaluationSettings = field(default_factory=EvaluationSettings)
     continue_from: ContinueFrom | None = None  # None: generation 0 is random genomes
     fitness: str = VELOCITY  # what the GA maximises, by name (fgrn_warp.fitness); best.json's `velocity` holds it
+    # Beyond the paper: the fitness is the mean of K perturbed trials (fgrn_warp.robust); K = 1 by default.
+    robust: RobustSettings = field(default_factory=RobustSettings)
     source: str = field(default="<config>", compare=False)  # where it was read, for errors
 
     def to_dict(self) -> dict:
@@ -196,6 +200,8 @@ class ExperimentConfig:
             "evaluation": asdict(self.evaluation),
             "continue_from": None if self.continue_from is None else self.continue_from.to_dict(),
             "fitness": self.fitness,
+            # Only where it is on, so that every other config (every folder made before it) reads the same.
+            **({"robust": self.robust.to_dict()} if self.robust.on else {}),
         }
 
     @classmethod
@@ -216,6 +222,7 @@ class ExperimentConfig:
         fgrn = options_of_record(top.fgrn, source)
         continue_from = _continue_from(top.continue_from, source, top.runs)
         evaluation = _section(EvaluationSettings, top.evaluation, source, "evaluation")
+        robust = _section(RobustSettings, top.robust, source, "robust")
         return cls(
             name=top.name,
             robot=top.robot,
@@ -233,6 +240,7 @@ class ExperimentConfig:
             evaluation=evaluation,
             continue_from=continue_from,
             fitness=top.fitness,
+            robust=robust,
             source=source,
         )
 

@@ -138,6 +138,9 @@ class EvaluatorSpec:
     sensors: dict | None = None  # the `sensors` section (docs/model.md §6); None: `tilt_input` says it
     failure_at_s: float | None = None  # the failed modules fail then, s after the first decision (None: from the start)
     fitness: str = "velocity"  # fgrn_warp.fitness: what `velocity` of the result holds
+    # A robust evaluation (fgrn_warp.robust): the simulation section of each of its K
+    # perturbed trials, used in place of `sim`; () the paper's single trial of `sim`.
+    trial_simulations: tuple[dict, ...] = ()
 
     @classmethod
     def of_config(cls, config, device: str | None = None) -> EvaluatorSpec:
@@ -154,12 +157,24 @@ class EvaluatorSpec:
             sensors=config.sensors.to_dict(),
             failure_at_s=config.failure.at_s,
             fitness=config.fitness,
+            trial_simulations=robust_simulations(config),
         )
 
     def key(self) -> str:
         import json
 
         return json.dumps(asdict(self), sort_keys=True)
+
+
+def robust_simulations(config) -> tuple[dict, ...]:
+    """The simulation of each perturbed trial of an experiment config's `robust`
+    section (`fgrn_warp.robust.trial_simulations`), () where it is off."""
+    robust = getattr(config, "robust", None)
+    if robust is None or not robust.on:
+        return ()
+    from fgrn_warp.robust import trial_simulations
+
+    return trial_simulations(robust, config.seed, dict(config.simulation), config.trial)
 
 
 MAX_WORKERS = 100_000  # the most --workers takes (fewer start: `fgrn_warp.evaluators.useful_workers`)

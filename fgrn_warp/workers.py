@@ -57,9 +57,9 @@ def _evaluator(spec: EvaluatorSpec):
         from fgrn_warp.devices import init_warp
 
         init_warp(spec.device)
-        from fgrn_warp.sim.episode import EpisodeEvaluator
+        from fgrn_warp.evaluators import evaluator_of_spec
 
-        evaluator = _EVALUATORS[spec.key()] = EpisodeEvaluator.from_spec(spec)
+        evaluator = _EVALUATORS[spec.key()] = evaluator_of_spec(spec)
     return evaluator
 
 

@@ -105,6 +105,9 @@ class BestOfRun:
     # The simulation section the velocity was measured with (the config's, its backend
     # resolved); None in a file from before 0.2.0: its run folder's config.yaml says it.
     simulation: dict | None = None
+    # A robust experiment's `robust` section and its `seed` (fgrn_warp.robust): `velocity`
+    # is the mean of those perturbed trials; None: one unperturbed trial, the paper's.
+    robust: dict | None = None
 
     KIND = "best-of-run"
 
@@ -120,6 +123,8 @@ class BestOfRun:
             data["failure_at_s"] = self.failure_at_s
         if self.simulation is not None:
             data["simulation"] = dict(self.simulation)
+        if self.robust is not None:
+            data["robust"] = dict(self.robust)
         return data | {"fgrn": self.fgrn.to_dict(), "genome": self.genome.to_dict()}
 
     def write(self, path: Path) -> None:
@@ -163,6 +168,7 @@ class _BestFile:
     sensors: dict | None = None  # none: `tilt_input` says it all (docs/model.md §6)
     failure_at_s: float | None = None  # none: the failed modules failed from the start
     simulation: dict | None = None  # none: the run folder's config.yaml says it (before 0.2.0)
+    robust: dict | None = None  # none: one unperturbed trial (fgrn_warp.robust)
     fgrn: dict | None = None  # none: the first rules (`options_of_record`)
     genome: Any  # read by Genome.from_dict
 

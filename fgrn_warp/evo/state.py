@@ -200,6 +200,7 @@ class EvolutionState:
             sensors=None if config.sensors.legacy else config.sensors.to_dict(),
             failure_at_s=config.failure.at_s,
             simulation=dict(config.simulation) if self.best_records_simulation else None,
+            robust={**config.robust.to_dict(), "seed": config.seed} if config.robust.on else None,
         )
 
     @classmethod

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -84,6 +85,13 @@ def cmd_evaluate(args) -> int:
         failure_at_s=args.failed_at_s,
     )
     result = evaluator.run([genome])
+    robust = record.get("robust") if isinstance(record, dict) and isinstance(record.get("robust"), dict) else None
+    if robust is not None:  # its recorded velocity is another measure than this trial's
+        print(
+            f"note: {path} was evolved for the mean of {robust.get('trials')} perturbed trials (robust, "
+            "docs/experiments.md); this is one unperturbed trial, so its velocity is not the recorded one",
+            file=sys.stderr,
+        )
     names = evaluator.morph.module_names
     commands = {name: result.commands[0, :, m].tolist() for m, name in enumerate(names)}
     if trace:
