@@ -33,6 +33,9 @@ def test_list_names_every_packaged_robot_experiment_and_champion_once(capsys):
         assert what.startswith(f"robot {config.robot} on "), what
     assert out["experiments"]["crawler"].startswith("robot crawler_both_arms_down on newton_featherstone")
     assert "before 0.2.0: crawler_both_arms_down" in out["experiments"]["crawler"]
+    for name in ("quadruped_robust", "crawler_robust"):  # beyond the paper: robust evaluation
+        assert "fitness the mean of 4 perturbed trials" in out["experiments"][name]
+    assert "perturbed" not in out["experiments"]["quadruped"]
     assert listed(capsys, "robots") == {"robots": out["robots"]}
 
 

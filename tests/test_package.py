@@ -34,7 +34,9 @@ def test_packaged_files_are_the_top_level_assets_found_through_importlib_resourc
         "crawler",
         "crawler_fl2_up",
         "crawler_fl2_up_neighbours",
+        "crawler_robust",
         "quadruped",
+        "quadruped_robust",
         "quadruped_tilt",
         "snake7",
         "snake7_tilt",
@@ -90,7 +92,8 @@ def test_a_packaged_name_is_no_path_and_a_path_beats_a_name(tmp_path, monkeypatc
         ),
         (
             ["evolve", "hexapod", "--quiet"],
-            "packaged experiments: crawler, crawler_fl2_up, crawler_fl2_up_neighbours, quadruped, quadruped_tilt, "
+            "packaged experiments: crawler, crawler_fl2_up, crawler_fl2_up_neighbours, crawler_robust, quadruped, "
+            "quadruped_robust, quadruped_tilt, "
             "snake7, snake7_tilt, snake7_tilt_z, two_wheeler",
         ),
         (

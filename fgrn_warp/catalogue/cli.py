@@ -42,6 +42,12 @@ def experiment_lines() -> list[str]:
             f"{name}: robot {config.robot} on {engine}, {sensing}, {config.runs} runs × {config.ga.generations} "
             f"generations"
         )
+        robust = config.robust
+        if robust.on:  # beyond the paper (docs/experiments.md, "Robust evaluation")
+            line += (
+                f", fitness the mean of {robust.trials} perturbed trials (yaw ±{robust.yaw_deg:g}°, friction "
+                f"±{robust.friction:.0%}, servo gains ±{robust.servo_gains:.0%})"
+            )
         lines.append(line + (f" (before 0.2.0: {old[name]})" if name in old else ""))
     return lines
 
