@@ -8,12 +8,14 @@ import numpy as np
 import pytest
 from evolving import physics, run_to_end
 
+from fgrn_warp.champions.making import make_champion
 from fgrn_warp.cli import main
 from fgrn_warp.config import load_experiment, with_trial_seconds
 from fgrn_warp.evaluation import EvaluatorSpec
 from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo.evolution import resume_evolution
 from fgrn_warp.fgrn.genome import random_genome
+from fgrn_warp.reevaluation import reevaluate
 from fgrn_warp.robust import ROBUST_KEY, RobustEvaluator, RobustSettings, environments, trial_simulations
 from fgrn_warp.sim.episode import EpisodeEvaluator
 
@@ -184,6 +186,11 @@ def test_a_robust_evolution_resumes_exactly_and_its_records_say_so(tmp_path, war
     assert best == json.loads((resumed.folder / "run-00" / "best.json").read_text())
     assert best["robust"] == {"trials": 2, "yaw_deg": 10.0, "friction": 0.1, "servo_gains": 0.1, "seed": 1}
     assert "robust:" in (whole.folder / "config.yaml").read_text()
+    # reevaluate measures the bests on the same trials; a champion, one unperturbed trial, says so.
+    assert reevaluate(whole.folder).runs[0]["velocity"] == best["velocity"]
+    logs = []
+    make_champion([whole.folder], log=logs.append)
+    assert any("mean of 2 perturbed trials" in line and "one unperturbed trial" in line for line in logs)
 
 
 def test_a_turned_robot_senses_the_same_tilt(warp_cpu):

@@ -189,6 +189,11 @@ def _evaluate_candidate(best: Candidate, folders, provenance, log, options, back
         f"re-evaluating on the CPU ({trial['duration_s']:g} s trial; FGRN rules: {options.describe()}; "
         f"backend {simulation['backend']})"
     )
+    if config.robust.on:  # a champion is a reference of one trial; this folder's velocities are means
+        log(
+            f"  note: {best.folder.name} evolved for the mean of {config.robust.trials} perturbed trials (robust, "
+            "docs/experiments.md); the champion is measured, as every champion, on one unperturbed trial"
+        )
     evaluator = champion_evaluator(config.robot, simulation, trial, tilt, failed, options=options, sensors=sensors)
     genome = best.best.genome
     start = time.perf_counter()
