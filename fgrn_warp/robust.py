@@ -96,21 +96,6 @@ def trial_simulations(settings: RobustSettings, seed: int, simulation: dict, tri
     return tuple({**simulation, **env.simulation(sim)} for env in environments(settings, seed))
 
 
-def settings_of_record(data, source: str, error=ConfigError) -> tuple[RobustSettings, int] | None:
-    """The `robust` entry of a best.json (the section and the experiment's `seed`), or None."""
-    if data is None:
-        return None
-    from fgrn_warp.fields import check_fields
-
-    if not isinstance(data, dict) or "seed" not in data:
-        raise error(f"{source}: field 'robust' must be a mapping of the robust section and its 'seed'")
-    values = dict(data)
-    seed = values.pop("seed")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise error(f"{source}: field 'robust.seed' must be an integer ≥ 0, got {seed!r}")
-    return RobustSettings(**check_fields(RobustSettings, values, source, section="robust", error=error)), seed
-
-
 # ---- the evaluator -----------------------------------------------------------------------
 
 
