@@ -48,7 +48,7 @@ def measure(run_dir: Path, workers=None, engines=ENGINES) -> dict:
     config = read_config(run_dir)
     cells = {}
     for engine in dict.fromkeys((own, *engines)):
-        record = evaluate_bests(run_dir, "cpu", workers, engine)
+        record = evaluate_bests(run_dir, "cpu", workers, engine, single_trial=True)
         cells[engine] = [r["velocity"] if r["valid"] else None for r in record.runs]
         print(f"{engine:<20} " + " ".join("invalid" if v is None else f"{v:.4f}" for v in cells[engine]), flush=True)
     return {"folder": str(run_dir), "robot": config.robot, "runs": config.runs, "own": own, "velocities": cells}

@@ -24,6 +24,7 @@ from fgrn_warp.engines import on_backend
 from fgrn_warp.errors import RunFolderError
 from fgrn_warp.evaluators import close_evaluators, make_evaluator
 from fgrn_warp.evo import run_folder as rf
+from fgrn_warp.robust import RobustSettings
 from fgrn_warp.sim.config import Backend, SimConfig
 
 
@@ -53,12 +54,15 @@ def reevaluate(folder: str | Path, device: str = "cpu", workers=None, backend: s
 
 
 def evaluate_bests(
-    folder: str | Path, device: str = "cpu", workers=None, backend: str | None = None
+    folder: str | Path, device: str = "cpu", workers=None, backend: str | None = None, single_trial: bool = False
 ) -> rf.Reevaluation:
     """What `reevaluate` records, without writing it (e.g. the bests on another engine:
-    benchmarks/transfer_table.py)."""
+    benchmarks/transfer_table.py); `single_trial`: the paper's one unperturbed trial
+    even where the folder's fitness is the mean of perturbed ones (its `robust` section)."""
     folder = Path(folder)
     config, sim = _config(folder, backend)
+    if single_trial:
+        config = replace(config, robust=RobustSettings())
     bests = [b for _, b in rf.read_bests(folder)]
     missing = sorted(set(range(config.runs)) - {b.run for b in bests})
     if missing:

@@ -14,8 +14,8 @@ from fgrn_warp.config import load_experiment, with_trial_seconds
 from fgrn_warp.evaluation import EvaluatorSpec
 from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo.evolution import resume_evolution
-from fgrn_warp.fgrn.genome import random_genome
-from fgrn_warp.reevaluation import reevaluate
+from fgrn_warp.fgrn.genome import Genome, random_genome
+from fgrn_warp.reevaluation import evaluate_bests, reevaluate
 from fgrn_warp.robust import ROBUST_KEY, RobustEvaluator, RobustSettings, environments, trial_simulations
 from fgrn_warp.sim.episode import EpisodeEvaluator
 
@@ -188,6 +188,10 @@ def test_a_robust_evolution_resumes_exactly_and_its_records_say_so(tmp_path, war
     assert "robust:" in (whole.folder / "config.yaml").read_text()
     # reevaluate measures the bests on the same trials; a champion, one unperturbed trial, says so.
     assert reevaluate(whole.folder).runs[0]["velocity"] == best["velocity"]
+    # The transfer table's single trial: the best on the paper's one unperturbed trial.
+    plain = make_evaluator(tiny()).evaluate([Genome.from_dict(best["genome"])])
+    assert evaluate_bests(whole.folder, single_trial=True).runs[0]["velocity"] == plain.velocity[0]
+    assert plain.velocity[0] != best["velocity"]
     logs = []
     make_champion([whole.folder], log=logs.append)
     assert any("mean of 2 perturbed trials" in line and "one unperturbed trial" in line for line in logs)
