@@ -1,52 +1,68 @@
 #!/usr/bin/env bash
-# Issue 45 on one GPU, after the staging of ../shared/GPU.md (Warp, Newton, MuJoCo-Warp and
-# MuJoCo in /tmp/site): Table 3 with power (docs/experiments.md, "Table 3 with power").
-#   JOB=exp1: Experiment 1 of the default crawler with 100 runs (done 2026-12-22 on an H100,
-#             docs/results/crawler-power-20261222):
+# Issue 45 on one GPU machine, after the staging of ../shared/GPU.md (Warp, Newton, MuJoCo-Warp
+# and MuJoCo in /tmp/site): Table 3 with power and the robust bests (docs/experiments.md).
+# Experiment 1 of the default crawler with 100 runs was made by this script's first version
+# (git log) on an H100 on 2026-12-22 (docs/results/crawler-power-20261222):
 #     python3 -m fgrn_warp evolve crawler --seed 2 --runs 100 --device cuda:0 --no-media --out runs/power
-#   JOB=exp2: Experiment 2 on it, begun on the CPU and continued here from the committed folder
-#             (the same command starts and continues it):
+#   exp2:   Experiment 2 on it, begun on the CPU, continued here from the committed folder (the
+#           same command starts and continues it):
 #     python3 -m fgrn_warp failure docs/results/crawler-power-20261222/crawler-20261222-140259-s2 \
 #         --device cuda:0 --out docs/results/crawler-power-20261222
-# The job starts in its own process session (setsid), so it goes on between calls while the
-# machine stays warm; each call waits until BUDGET seconds have passed or the job has ended,
-# then packs its folder (checkpoints included, no media) into $OUT/JOB.tgz. On a fresh
-# machine a carried .gpu/power/JOB.tgz is unpacked first, and the job continues from it.
-# Usage: JOB=exp2 bash benchmarks/gpu/issue45.sh   (env: BUDGET seconds for the call, default 560)
+#   robust: Experiment 1 with robust evaluation (4 perturbed trials a genome): the default crawler
+#           on the card, the quadruped (MuJoCo C batch) on the machine's CPU cores beside it:
+#     python3 -m fgrn_warp evolve crawler_robust --device cuda:0 --no-media --out runs/robust
+#     python3 -m fgrn_warp evolve quadruped_robust --device cpu --no-media --out runs/robust
+# JOBS names those to run side by side. Each starts in its own process session (setsid), so it
+# goes on between calls while the machine stays warm; each call waits until BUDGET seconds have
+# passed or every job has ended, then packs each job's folder (checkpoints included, no media)
+# into $OUT/JOB.tgz. On a fresh machine a carried .gpu/power/JOB.tgz is unpacked first, and the
+# job continues from it.
+# Usage: JOBS="exp2 robust" bash benchmarks/gpu/issue45.sh   (env: BUDGET seconds, default 560)
 set -uo pipefail
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 FGRN_REQUIRE_CUDA=1
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
-start=$(date +%s); BUDGET=${BUDGET:-560}; JOB=${JOB:-exp1}
+start=$(date +%s); BUDGET=${BUDGET:-560}; JOBS=${JOBS:-exp2}
 POWER=docs/results/crawler-power-20261222
-case "$JOB" in
-  exp1) DIR=runs/power ;;
-  exp2) DIR=$POWER ;;
-  *) echo "JOB must be exp1 or exp2, got $JOB"; exit 2 ;;
-esac
-mkdir -p "$DIR"; log="$DIR/log-$JOB.txt"
-running() { pgrep -f "fgrn_warp (evolve|resume|failure)" >/dev/null; }
-folder() { ls -d "$DIR"/crawler-*/ 2>/dev/null | head -1; }
-[ -f ".gpu/power/$JOB.tgz" ] && [ ! -f "$DIR/.unpacked-$JOB" ] && tar -xzf ".gpu/power/$JOB.tgz" \
-  && touch "$DIR/.unpacked-$JOB" && echo "unpacked .gpu/power/$JOB.tgz"
-if ! running; then
-  if [ "$JOB" = exp2 ]; then
-    setsid nohup python3 -m fgrn_warp failure "$POWER"/crawler-20261222-140259-s2 --device cuda:0 --quiet \
-      --out "$POWER" >>"$log" 2>&1 < /dev/null &
-  elif [ -z "$(folder)" ]; then
-    setsid nohup python3 -m fgrn_warp evolve crawler --seed 2 --runs 100 --device cuda:0 --no-media \
-      --quiet --out "$DIR" >>"$log" 2>&1 < /dev/null &
-  elif python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); sys.exit(d["generation"] >= d["config"]["ga"]["generations"])' "$(folder)/checkpoint.json"; then
-    setsid nohup python3 -m fgrn_warp resume --device cuda:0 --quiet "$(folder)" >>"$log" 2>&1 < /dev/null &
-  fi
-  sleep 5
-fi
-nvidia-smi --query-gpu=name,memory.total,utilization.gpu --format=csv,noheader
-while running && [ $(( $(date +%s) - start )) -lt "$BUDGET" ]; do sleep 10; done
-grep -v "^Module\|^Warp\|^   " "$log" | tail -n 15
-for f in $(find "$DIR" -name generations.csv -newer "$log" 2>/dev/null); do echo "$f: $(tail -n 1 "$f" | cut -c1-160)"; done
-if [ "$JOB" = exp2 ]; then
-  tar -czf "$OUT/$JOB.tgz" --exclude='*.gif' --exclude='*.png' "$POWER"/experiment2-* "$log"
-else
-  tar -czf "$OUT/$JOB.tgz" --exclude='*.gif' --exclude='*.png' "$DIR"
-fi
-running && echo "still running after $(( $(date +%s) - start )) s" || echo "not running after $(( $(date +%s) - start )) s"
+dir_of() { case "$1" in exp2) echo "$POWER" ;; robust) echo runs/robust ;; esac; }
+running() { pgrep -f "fgrn_warp .*$(dir_of "$1")" >/dev/null; }
+any_running() { for j in $JOBS; do running "$j" && return 0; done; return 1; }
+finished() {  # a run folder's state says it is done (checkpoint.json.gz or, before 0.3, checkpoint.json)
+  python3 - "$1" <<'EOF'
+import sys
+from fgrn_warp.evo.run_folder import read_checkpoint
+state = read_checkpoint(sys.argv[1])
+sys.exit(0 if state["generation"] >= state["config"]["ga"]["generations"] else 1)
+EOF
+}
+begin() {  # JOB SUBCOMMAND ARGS…: start it in its own session unless it runs
+  local job=$1 log; shift; log="$(dir_of "$job")/log-$job.txt"
+  setsid nohup python3 -m fgrn_warp "$@" --quiet >>"$log" 2>&1 < /dev/null &
+}
+evolve_or_resume() {  # JOB EXPERIMENT DEVICE: a new run folder, or the one there resumed
+  local job=$1 name=$2 device=$3 dir f; dir=$(dir_of "$job"); f=$(ls -d "$dir/$name"-*/ 2>/dev/null | head -1)
+  if [ -z "$f" ]; then begin "$job" evolve "$name" --device "$device" --no-media --out "$dir"
+  elif ! finished "$f"; then begin "$job" resume --device "$device" "$f"; fi
+}
+for job in $JOBS; do
+  dir=$(dir_of "$job"); [ -n "$dir" ] || { echo "a job is exp2 or robust, got $job"; exit 2; }
+  mkdir -p "$dir"
+  [ -f ".gpu/power/$job.tgz" ] && [ ! -f "$dir/.unpacked-$job" ] && tar -xzf ".gpu/power/$job.tgz" \
+    && touch "$dir/.unpacked-$job" && echo "unpacked .gpu/power/$job.tgz"
+  running "$job" && continue
+  case "$job" in
+    exp2) begin exp2 failure "$POWER"/crawler-20261222-140259-s2 --device cuda:0 --out "$POWER" ;;
+    robust) evolve_or_resume robust crawler_robust cuda:0; evolve_or_resume robust quadruped_robust cpu ;;
+  esac
+done
+sleep 5; nvidia-smi --query-gpu=name,memory.total,utilization.gpu --format=csv,noheader
+while any_running && [ $(( $(date +%s) - start )) -lt "$BUDGET" ]; do sleep 10; done
+for job in $JOBS; do
+  dir=$(dir_of "$job"); echo "== $job"; grep -v "^Module\|^Warp\|^   " "$dir/log-$job.txt" | tail -n 8
+  for f in $(find "$dir" -name generations.csv -mmin -10 | head -4); do echo "$f: $(tail -n 1 "$f" | cut -c1-100)"; done
+  case "$job" in
+    exp2) tar -czf "$OUT/$job.tgz" --exclude='*.gif' --exclude='*.png' "$POWER"/experiment2-* "$dir/log-$job.txt" ;;
+    *) tar -czf "$OUT/$job.tgz" --exclude='*.gif' --exclude='*.png' "$dir" ;;
+  esac
+  running "$job" && echo "$job still running" || echo "$job not running"
+done
+echo "after $(( $(date +%s) - start )) s"
