@@ -26,7 +26,7 @@ from fgrn_warp.fields import check_fields, shown
 from fgrn_warp.files import asset_dir, asset_names, packaged_file, parse_yaml, read_text
 from fgrn_warp.fitness import VELOCITY, unknown_fitness
 from fgrn_warp.robot.morphology import TILT_MODES, Sensing, analyse, load_robot
-from fgrn_warp.robust import RobustSettings
+from fgrn_warp.robust import RobustSettings, trial_simulations
 from fgrn_warp.sim.config import SimConfig
 from fgrn_warp.sim.trial import Trial, decisions_for
 
@@ -179,6 +179,11 @@ class ExperimentConfig:
     # Beyond the paper: the fitness is the mean of K perturbed trials (fgrn_warp.robust); K = 1 by default.
     robust: RobustSettings = field(default_factory=RobustSettings)
     source: str = field(default="<config>", compare=False)  # where it was read, for errors
+
+    def trial_simulations(self) -> tuple[dict, ...]:
+        """The simulation section of each perturbed trial of the `robust` section
+        (`fgrn_warp.robust.trial_simulations`); () where it is off (the paper's one trial)."""
+        return trial_simulations(self.robust, self.seed, dict(self.simulation), self.trial)
 
     def to_dict(self) -> dict:
         """The resolved config, as written to a run folder's config.yaml."""

@@ -157,24 +157,13 @@ class EvaluatorSpec:
             sensors=config.sensors.to_dict(),
             failure_at_s=config.failure.at_s,
             fitness=config.fitness,
-            trial_simulations=robust_simulations(config),
+            trial_simulations=config.trial_simulations(),
         )
 
     def key(self) -> str:
         import json
 
         return json.dumps(asdict(self), sort_keys=True)
-
-
-def robust_simulations(config) -> tuple[dict, ...]:
-    """The simulation of each perturbed trial of an experiment config's `robust`
-    section (`fgrn_warp.robust.trial_simulations`), () where it is off."""
-    robust = getattr(config, "robust", None)
-    if robust is None or not robust.on:
-        return ()
-    from fgrn_warp.robust import trial_simulations
-
-    return trial_simulations(robust, config.seed, dict(config.simulation), config.trial)
 
 
 MAX_WORKERS = 100_000  # the most --workers takes (fewer start: `fgrn_warp.evaluators.useful_workers`)

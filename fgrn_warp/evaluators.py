@@ -98,6 +98,8 @@ def make_evaluator(source, workers=None, device: str | None = None):
         runs, worlds_per_run = source.runs, source.ga.population + source.ga.children
     chosen = parse_workers(workers)
     cards = card_workers(chosen, spec.device, runs, worlds_per_run)  # bad input: before anything starts
+    from fgrn_warp.sim.robust import evaluator_of_spec  # the physics, loaded when an evaluator is made
+
     local = evaluator_of_spec(spec)
     if cards is not None:
         pool = W.card_pool(cards)
@@ -137,19 +139,6 @@ def make_evaluator(source, workers=None, device: str | None = None):
     pool = W.PoolEvaluator(spec, chosen, device_name=local.device_name, backend_name=local.backend_name, local=local)
     pool.note = note
     return pool
-
-
-def evaluator_of_spec(spec: EvaluatorSpec):
-    """The evaluator of `spec` in this process: an episode evaluator, or where the spec
-    has perturbed trials (`trial_simulations`) a `fgrn_warp.robust.RobustEvaluator` of
-    one episode evaluator each. Worker processes build theirs with it too."""
-    if spec.trial_simulations:
-        from fgrn_warp.robust import RobustEvaluator
-
-        return RobustEvaluator(spec)
-    from fgrn_warp.sim.episode import EpisodeEvaluator
-
-    return EpisodeEvaluator.from_spec(spec)
 
 
 def useful_workers(chosen, cores: int, largest_batch: int = 0) -> tuple[object, str | None]:

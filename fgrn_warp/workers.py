@@ -57,7 +57,7 @@ def _evaluator(spec: EvaluatorSpec):
         from fgrn_warp.devices import init_warp
 
         init_warp(spec.device)
-        from fgrn_warp.evaluators import evaluator_of_spec
+        from fgrn_warp.sim.robust import evaluator_of_spec
 
         evaluator = _EVALUATORS[spec.key()] = evaluator_of_spec(spec)
     return evaluator

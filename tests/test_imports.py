@@ -32,6 +32,7 @@ RECORD_EVALUATION = (
     "fgrn_warp.fgrn",
     "fgrn_warp.sim",
     "fgrn_warp.config",
+    "fgrn_warp.robust",
     "fgrn_warp.evo.run_folder",
     "fgrn_warp.engines",
 )
@@ -48,8 +49,11 @@ ALLOWED = {
     "fgrn_warp.fgrn": BASE,
     "fgrn_warp.robot": BASE,
     "fgrn_warp.sim": (*BASE, "fgrn_warp.fgrn", "fgrn_warp.robot", "fgrn_warp.evaluation"),
+    # The robust section and its K perturbed simulations (the evaluator is fgrn_warp.sim.robust's).
+    "fgrn_warp.robust": (*BASE, "fgrn_warp.sim.config"),
     "fgrn_warp.config": (
         *BASE,
+        "fgrn_warp.robust",
         "fgrn_warp.evaluation",
         "fgrn_warp.fgrn",
         "fgrn_warp.robot.morphology",

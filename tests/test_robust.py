@@ -16,8 +16,9 @@ from fgrn_warp.evaluators import make_evaluator
 from fgrn_warp.evo.evolution import resume_evolution
 from fgrn_warp.fgrn.genome import Genome, random_genome
 from fgrn_warp.reevaluation import evaluate_bests, reevaluate
-from fgrn_warp.robust import ROBUST_KEY, RobustEvaluator, RobustSettings, environments, trial_simulations
+from fgrn_warp.robust import ROBUST_KEY, RobustSettings, environments, trial_simulations
 from fgrn_warp.sim.episode import EpisodeEvaluator
+from fgrn_warp.sim.robust import RobustEvaluator
 
 TINY = {
     "runs": 1,
