@@ -3,15 +3,18 @@ text that must be UTF-8, and YAML whose mappings may not repeat a key (PyYAML ke
 the last of two equal keys without a word, so `seed: 1` then `seed: 2` would run seed
 2). Every file is read within limits, checked before it is parsed: its size
 (`MAX_BYTES`, `MAX_YAML_CHARS`, `MAX_RECORD_BYTES`), its nesting (`MAX_DEPTH`) and, in YAML, the nodes its
-aliases add (`MAX_ALIAS_NODES`).
+aliases add (`MAX_ALIAS_NODES`). A file named `*.gz` is read through gzip, its limit on
+what it holds once unpacked.
 Errors name the file and the limit and rise as the caller's error class. The packaged files
 (robots, experiments, champions) are found here, the one place, with
 `importlib.resources`. A leaf module: it imports only `fgrn_warp.errors`."""
 
 from __future__ import annotations
 
+import gzip
 import json
 import re
+import zlib
 from importlib import resources
 from pathlib import Path
 
@@ -31,17 +34,20 @@ MAX_ALIAS_NODES = 100_000  # the nodes YAML aliases may add to a document (a "bi
 
 
 def read_text(path: str | Path, what: str, error: type[FgrnError], limit: int = MAX_BYTES) -> str:
-    """The UTF-8 text of `path`, at most `limit` bytes; an unreadable, larger or non-UTF-8
-    file is an `error` naming it."""
+    """The UTF-8 text of `path`, at most `limit` bytes (unpacked, for a `*.gz`); an
+    unreadable, larger, damaged or non-UTF-8 file is an `error` naming it."""
     path = Path(path)
     try:
-        with open(path, "rb") as f:  # at most one byte past the limit: /dev/zero has no size to stat
+        # At most one byte past the limit: /dev/zero has no size to stat, a small .gz may unpack to gigabytes.
+        with gzip.open(path, "rb") if path.suffix == ".gz" else open(path, "rb") as f:
             data = f.read(limit + 1)
         if len(data) > limit:
             size = path.stat().st_size
             known = f" ({size} bytes)" if size > limit else ""
             raise error(f"{path}: the {what} is over the limit of {limit} bytes{known}")
         return data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")  # as open() in text mode reads it
+    except (gzip.BadGzipFile, EOFError, zlib.error) as exc:  # BadGzipFile is an OSError: caught first
+        raise error(f"{path}: not a whole gzip file ({exc}); the {what} is damaged or cut short") from None
     except OSError as exc:
         raise error(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
     except UnicodeDecodeError as exc:

@@ -4,6 +4,9 @@ progress display)."""
 
 from __future__ import annotations
 
+import gzip
+from pathlib import Path
+
 from fgrn_warp.evo.listeners import Checkpointer, drive
 from fgrn_warp.report.run_report import RunReport
 
@@ -19,3 +22,9 @@ def physics(config, out, argv=None):
     from fgrn_warp.evo.evolution import start_evolution
 
     return start_evolution(config, out, make_evaluator(config), argv=argv)
+
+
+def record_text(path: Path) -> str:
+    """The text a run folder's file holds, unpacked where it is gzip'd (checkpoint.json.gz)."""
+    path = Path(path)
+    return gzip.decompress(path.read_bytes()).decode() if path.suffix == ".gz" else path.read_text(errors="replace")

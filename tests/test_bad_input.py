@@ -198,6 +198,6 @@ def test_a_bad_field_of_a_robot_file(tmp_path, capsys, change, needles):
 
 def test_a_folder_that_is_no_run_folder(tmp_path, capsys):
     refused(capsys, ["resume", str(tmp_path / "nowhere")], "no such run folder")
-    refused(capsys, ["resume", str(tmp_path)], "checkpoint.json is missing")
+    refused(capsys, ["resume", str(tmp_path)], "checkpoint.json.gz is missing")
     refused(capsys, ["report", str(tmp_path), "--out", str(tmp_path / "report")], "config.yaml is missing")
     assert sorted(tmp_path.iterdir()) == []

@@ -12,6 +12,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from evolving import record_text
 
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import load_evolution
@@ -22,7 +23,7 @@ from fgrn_warp.report.run_report import write_report
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
-RUN_FOLDERS = sorted(p.parent.relative_to(ROOT) for p in RESULTS.rglob("checkpoint.json"))
+RUN_FOLDERS = sorted(p.parent.relative_to(ROOT) for p in RESULTS.rglob("checkpoint.json*"))
 EXPERIMENT2 = sorted(p.parent.relative_to(ROOT) for p in RESULTS.rglob("experiment2.json"))
 REPORT = RESULTS / "report-20261217"
 
@@ -60,12 +61,18 @@ ABSOLUTE = re.compile(r'(^|["\s=(])/(work|home|tmp|root|Users|mnt|scratch)/')
 
 def older(folder: Path) -> bool:
     """Committed in the format before the state file (its run goes on elsewhere)."""
-    return json.loads((folder / rf.CHECKPOINT).read_text())["format"] == rf.RUN_FORMAT
+    return rf.read_checkpoint(folder)[1]["format"] == rf.RUN_FORMAT
 
 
 def test_the_committed_folders_are_found():
     assert len(RUN_FOLDERS) >= 18 and len(EXPERIMENT2) >= 3 and len(REPORTED) == 5
     assert len(REPORTS["sensing-20261221"][2]) == 7  # the four experiments and their three blind twins
+
+
+def test_the_committed_checkpoints_are_gzipd():
+    """Each committed state is checkpoint.json.gz (~25× smaller than plain), which
+    `python tools/compress_results.py docs/results` makes of a plain one."""
+    assert [f for f in RUN_FOLDERS if rf.checkpoint_path(ROOT / f).name != rf.CHECKPOINT] == []
 
 
 @pytest.mark.parametrize("folder", RUN_FOLDERS, ids=str)
@@ -75,7 +82,7 @@ def test_a_committed_run_folder_reads_and_checks(folder, tmp_path):
     path = tmp_path / folder
     if older(path):
         migrate([path])
-        assert not [p for p in path.rglob("*") if p.is_file() and ABSOLUTE.search(p.read_text(errors="replace"))]
+        assert not [p for p in path.rglob("*") if p.is_file() and ABSOLUTE.search(record_text(p))]
     done = load_evolution(path)
     # A long run may be committed part-way (to be resumed); a finished one has its summary.
     assert done.complete == (path / "summary.md").is_file(), folder
@@ -94,9 +101,9 @@ def test_no_committed_record_holds_an_absolute_path():
         p.relative_to(ROOT)
         for p in RESULTS.rglob("*")
         if p.is_file()
-        and p.suffix in (".json", ".yaml", ".md", ".csv", ".txt")
+        and p.suffix in (".json", ".yaml", ".md", ".csv", ".txt", ".gz")
         and not any(p.is_relative_to(ROOT / f) for f in skipped)
-        and ABSOLUTE.search(p.read_text(errors="replace"))
+        and ABSOLUTE.search(record_text(p))
     ]
     assert not found
 

@@ -9,12 +9,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from evolving import run_to_end
+from evolving import record_text, run_to_end
 
 from fgrn_warp.cli import main
 from fgrn_warp.config import load_experiment
 from fgrn_warp.errors import ConfigError, RunFolderError
 from fgrn_warp.evaluation import EvaluationResult
+from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import start_evolution
 from fgrn_warp.evo.listeners import Checkpointer
 from fgrn_warp.evo.synthetic import SyntheticEvaluator, landscape_velocity
@@ -78,7 +79,7 @@ def whole(sources, tmp_path_factory):
 
 def ga_state(folder):
     """A child's checkpoint less where and when it ran (sessions, timings, digest)."""
-    data = json.loads((folder / "checkpoint.json").read_text())
+    data = rf.read_checkpoint(folder)[1]
     for row in data["history"]:
         del row["evaluations_per_s"]
     return {k: v for k, v in data.items() if k not in ("sessions", "provenance", "resolved_from", "digest")}
@@ -243,7 +244,7 @@ def test_migrate_converts_an_old_experiment2_folder_and_it_continues_to_the_same
     with pytest.raises(RunFolderError, match="convert it once: python -m fgrn_warp migrate"):
         record.read_state(old)
     migrate([source, old])
-    texts = [p.read_text() for p in tmp_path.rglob("*") if p.is_file()]
+    texts = [record_text(p) for p in tmp_path.rglob("*") if p.is_file()]
     assert not [t for t in texts if re.search(r'"/(tmp|work|home)/', t)]
     assert not list(tmp_path.rglob("initial_population.json"))
     settings = settings_for([source], generations=4, runs=2)
@@ -539,7 +540,7 @@ def test_one_writer_per_experiment_folder(sources, whole, tmp_path, capsys):
     finally:
         holder.kill()
         holder.wait()
-    child = next(p for p in whole.iterdir() if (p / "checkpoint.json").is_file())
+    child = next(p for p in whole.iterdir() if rf.checkpoint_path(p) is not None)
     holder = subprocess.Popen(
         [sys.executable, "-c", HOLDER, str(whole)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
     )

@@ -8,6 +8,7 @@ read is as it was. About a minute in all (`EXAMPLES` each)."""
 from __future__ import annotations
 
 import copy
+import gzip
 import json
 import os
 from pathlib import Path
@@ -21,6 +22,7 @@ from hypothesis import strategies as st
 from fgrn_warp import evaluators
 from fgrn_warp.cli import main
 from fgrn_warp.config import EXPERIMENTS_DIR, load_experiment
+from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import start_evolution
 from fgrn_warp.evo.state import state_digest
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
@@ -204,16 +206,17 @@ def signed_state(text: str) -> str:
 @given(st.data(), st.booleans())
 def test_a_hostile_checkpoint(run_folder, scratch, capsys, data, signed):
     """`signed`: the digest made again over the change, as if fgrn_warp had written it."""
-    path = run_folder / "checkpoint.json"
-    good = path.read_text()
+    path = run_folder / rf.CHECKPOINT
+    packed = path.read_bytes()
+    good = gzip.decompress(packed).decode()
     body = json.dumps({k: v for k, v in json.loads(good).items() if k != "digest"})
     try:
         changed = data.draw(mutated(body if signed else good, "json"))
         if signed:
             changed = signed_state(changed)
-        path.write_text(changed)
+        path.write_bytes(gzip.compress(changed.encode()))
         holds(capsys, ["resume", run_folder, "--quiet"], path, run_folder)
     finally:
-        path.write_text(good)
+        path.write_bytes(packed)
     assert not list(run_folder.glob(".fgrn-warp*"))
     assert os.listdir(scratch) == []

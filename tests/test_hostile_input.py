@@ -6,6 +6,7 @@ nothing lost."""
 from __future__ import annotations
 
 import errno
+import gzip
 import json
 import os
 import re
@@ -22,6 +23,7 @@ from evolving import run_to_end
 from fgrn_warp import evaluators, folders
 from fgrn_warp.cli import main
 from fgrn_warp.config import EXPERIMENTS_DIR, load_experiment
+from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import start_evolution
 from fgrn_warp.evo.state import state_digest
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
@@ -78,12 +80,19 @@ def no_simulation(monkeypatch):
 
 
 def edit_state(folder: Path, change) -> None:
-    """checkpoint.json changed and its digest made again, as if fgrn_warp had written it."""
-    path = folder / "checkpoint.json"
-    data = json.loads(path.read_text())
+    """checkpoint.json.gz changed and its digest made again, as if fgrn_warp had written it."""
+    path, data = rf.read_checkpoint(folder)
     change(data)
     data["digest"] = state_digest(data)
-    path.write_text(json.dumps(data))
+    rf.atomic_write_json(path, data, indent=None)
+
+
+def unpacked(folder: Path) -> Path:
+    """The folder's checkpoint as fgrn_warp 0.2.0 wrote it, plain (checkpoint.json), to edit as text."""
+    path, data = rf.read_checkpoint(folder)
+    rf.atomic_write_json(folder / rf.PLAIN_CHECKPOINT, data, indent=None)
+    path.unlink()
+    return folder / rf.PLAIN_CHECKPOINT
 
 
 # ---- 1. deep nesting ------------------------------------------------------------------------
@@ -158,6 +167,17 @@ def test_2_files_over_the_size_limits(tmp_path, capsys, no_simulation):
     genome.write_text(" " * MAX_BYTES + Path(CHAMPION).read_text())
     one_error(capsys, ["evaluate", str(genome), "--robot", "two_wheeler"], str(genome), f"limit of {MAX_BYTES} bytes")
     one_error(capsys, ["robot", "show", "/dev/zero"], "/dev/zero: the robot file is over the limit")  # no size to stat
+
+
+def test_2_a_gzipd_checkpoint_that_unpacks_past_the_limit(tmp_path, capsys, synthetic, monkeypatch):
+    """A small .gz may unpack to gigabytes: the limit is on what it unpacks to, and
+    reading stops one byte past it."""
+    folder = synthetic_run(tmp_path)
+    monkeypatch.setattr(rf, "MAX_RECORD_BYTES", 2**20)
+    (folder / rf.CHECKPOINT).write_bytes(gzip.compress(b" " * (2**24)))  # 16 KB that unpack to 16 MB
+    before = snapshot(folder)
+    one_error(capsys, ["resume", str(folder)], str(folder / rf.CHECKPOINT), f"over the limit of {2**20} bytes")
+    assert snapshot(folder) == before
 
 
 # ---- 3. genome size -------------------------------------------------------------------------
@@ -266,7 +286,7 @@ def test_7_a_disk_that_fills_mid_run_leaves_no_temp_file_and_the_checkpoint_whol
     tmp_path, capsys, monkeypatch, synthetic
 ):
     folder = synthetic_run(tmp_path)
-    before = (folder / "checkpoint.json").read_bytes()
+    before = (folder / rf.CHECKPOINT).read_bytes()
 
     def full(fd):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
@@ -277,7 +297,7 @@ def test_7_a_disk_that_fills_mid_run_leaves_no_temp_file_and_the_checkpoint_whol
         capsys, ["resume", str(folder), "--quiet"], "checkpoint.json", "free space", f"resume {folder}", limit=600
     )
     assert "No space left on device" in line
-    assert (folder / "checkpoint.json").read_bytes() == before
+    assert (folder / rf.CHECKPOINT).read_bytes() == before
     assert not list(folder.rglob("*.tmp")) and not (folder / LOCK).exists()
 
 
@@ -315,7 +335,7 @@ def test_7_a_disk_too_full_for_the_lock_leaves_no_lock_file(tmp_path, capsys, mo
 @pytest.mark.parametrize("number", ["NaN", "Infinity", "-Infinity", "1e999"])
 def test_8_a_non_finite_number_in_the_checkpoint(tmp_path, capsys, synthetic, number):
     folder = synthetic_run(tmp_path)
-    path = folder / "checkpoint.json"
+    path = unpacked(folder)
     text = path.read_text()
     key = '"velocity": '
     start = text.index(key) + len(key)
@@ -328,10 +348,10 @@ def test_8_a_non_finite_number_in_the_checkpoint(tmp_path, capsys, synthetic, nu
 
 def test_8_a_nan_where_no_field_check_looks(tmp_path, capsys, synthetic):
     folder = synthetic_run(tmp_path)
-    path = folder / "checkpoint.json"
-    data = json.loads(path.read_text())
+    path = folder / rf.CHECKPOINT
+    data = rf.read_checkpoint(folder)[1]
     data["provenance"]["odd"] = float("nan")
-    path.write_text(json.dumps(data))
+    path.write_bytes(gzip.compress(json.dumps(data).encode()))
     before = snapshot(folder)
     one_error(capsys, ["resume", str(folder)], str(path), "holds a number that is not finite")
     assert snapshot(folder) == before

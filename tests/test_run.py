@@ -3,6 +3,7 @@ that cannot be resumed, extending a run, and converting folders of an older form
 
 import argparse
 import csv
+import gzip
 import json
 import os
 import re
@@ -14,7 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
-from evolving import run_to_end
+from evolving import record_text, run_to_end
 
 from fgrn_warp import evaluators
 from fgrn_warp.config import load_experiment
@@ -46,7 +47,7 @@ def csv_without_timing(folder):
 
 def state_without_timing(folder):
     """The checkpoint's GA state: less the folder's record (where and when it ran), timings and its digest."""
-    data = json.loads((folder / "checkpoint.json").read_text())
+    data = rf.read_checkpoint(folder)[1]
     for row in data["history"]:
         del row["evaluations_per_s"]
     return {k: v for k, v in data.items() if k not in ("sessions", "provenance", "resolved_from", "digest")}
@@ -64,12 +65,17 @@ def snapshot(folder):
 
 
 def edit_json(path, change, sign=False):
-    """Change a JSON file; `sign`: its digest made again, as if fgrn_warp had written it."""
-    data = json.loads(path.read_text())
+    """Change a JSON file (gzip'd where it is named .gz); `sign`: its digest made again,
+    as if fgrn_warp had written it."""
+    data = json.loads(gzip.decompress(path.read_bytes()) if path.suffix == ".gz" else path.read_text())
     change(data)
     if sign:
         data["digest"] = state_digest(data)
-    path.write_text(json.dumps(data))
+    text = json.dumps(data)  # as it is: a NaN too, which fgrn_warp never writes
+    if path.suffix == ".gz":
+        path.write_bytes(gzip.compress(text.encode()))
+    else:
+        path.write_text(text)
 
 
 def parse(argv):
@@ -97,7 +103,7 @@ def stopped(tmp_path):
 def test_run_folder_contents(uninterrupted):
     folder = uninterrupted
     assert folder.name.startswith("crawler-") and folder.name.endswith("-s1")
-    for name in ("config.yaml", "manifest.json", "checkpoint.json", "generations.csv", "fig7.png", "summary.md"):
+    for name in ("config.yaml", "manifest.json", "checkpoint.json.gz", "generations.csv", "fig7.png", "summary.md"):
         assert (folder / name).is_file(), name
     assert (folder / "run-00/best.json").is_file() and (folder / "run-01/best.json").is_file()
     assert not list(folder.rglob(".*.tmp"))
@@ -115,7 +121,7 @@ def test_run_folder_contents(uninterrupted):
     assert best["run"] == 1 and best["genome"]["format"] == "fgrn-genome/1"
     assert len(load_genome(folder / "run-01" / "best.json")) == len(best["genome"]["genes"])
     assert max(float(r["best_ever"]) for r in rows if r["run"] == "1") == best["velocity"]
-    state = json.loads((folder / "checkpoint.json").read_text())
+    state = rf.read_checkpoint(folder)[1]
     assert state["format"] == "fgrn-state/1" and state["generation"] == 6 and state["initial"] is None
     # Every derived file is what the state makes.
     before = snapshot(folder)
@@ -129,13 +135,13 @@ def test_the_checkpoint_at_creation_holds_the_whole_state(tmp_path):
     from it; no path in any file is absolute."""
     evolution = start_evolution(small_config(), tmp_path, SyntheticEvaluator())
     folder = evolution.folder
-    assert sorted(p.name for p in folder.iterdir()) == ["checkpoint.json", "config.yaml", "manifest.json"]
-    state = json.loads((folder / "checkpoint.json").read_text())
+    assert sorted(p.name for p in folder.iterdir()) == ["checkpoint.json.gz", "config.yaml", "manifest.json"]
+    state = rf.read_checkpoint(folder)[1]
     assert state["generation"] == 0 and [len(p) for p in state["initial"]] == [8, 8]
     assert state["config"] == load_experiment(folder / "config.yaml").to_dict()
     resolved = "Resolved from assets/experiments/crawler_fl2_up.yaml (with overrides runs=2"
     assert resolved in (folder / "config.yaml").read_text()
-    assert not [p for p in folder.rglob("*") if p.is_file() and re.search(r'[" ]/(tmp|work|home)/', p.read_text())]
+    assert not [p for p in folder.rglob("*") if p.is_file() and re.search(r'[" ]/(tmp|work|home)/', record_text(p))]
     run_to_end(resume_evolution(folder, synthetic))
     assert csv_without_timing(folder)[0]["generation"] == "0"
 
@@ -167,31 +173,31 @@ def test_a_run_killed_at_any_write_resumes_to_the_uninterrupted_run(tmp_path, mo
     is the state's: killed there, nothing began, and the folder says so)."""
     config = small_config(**{"ga.generations": 3})
     whole = run_to_end(start_evolution(config, tmp_path / "whole", SyntheticEvaluator())).folder
-    write, writes = rf.atomic_write_text, []
+    write, writes = rf.atomic_write_bytes, []
 
     def kill_at(k):
-        def killed(path, text):
+        def killed(path, data):
             writes.append(path.name)
             if len(writes) == k + 1:
-                path.with_name(f".{path.name}.tmp").write_text(text[: len(text) // 2])
+                path.with_name(f".{path.name}.tmp").write_bytes(data[: len(data) // 2])
                 raise KeyboardInterrupt
-            write(path, text)
+            write(path, data)
 
         return killed
 
-    monkeypatch.setattr(rf, "atomic_write_text", kill_at(-2))
+    monkeypatch.setattr(rf, "atomic_write_bytes", kill_at(-2))
     run_to_end(start_evolution(config, tmp_path / "count", SyntheticEvaluator()))
     total = len(writes)
     assert total == 3 + 3 * 6 + 5 + 1  # creation, each generation, the end, the summary
     for k in range(total):
         writes.clear()
-        monkeypatch.setattr(rf, "atomic_write_text", kill_at(k))
+        monkeypatch.setattr(rf, "atomic_write_bytes", kill_at(k))
         with pytest.raises(KeyboardInterrupt):
             run_to_end(start_evolution(config, tmp_path / str(k), SyntheticEvaluator()))
-        monkeypatch.setattr(rf, "atomic_write_text", write)
+        monkeypatch.setattr(rf, "atomic_write_bytes", write)
         (folder,) = (tmp_path / str(k)).iterdir()
         if k == 0:
-            with pytest.raises(RunFolderError, match="checkpoint.json is missing"):
+            with pytest.raises(RunFolderError, match="checkpoint.json.gz is missing"):
                 resume_evolution(folder, synthetic)
             continue
         run_to_end(resume_evolution(folder, synthetic))
@@ -238,7 +244,7 @@ def test_sigkill_at_random_moments_then_resume_gives_the_uninterrupted_run(tmp_p
         child.send_signal(signal.SIGKILL)
         child.wait()
         (folder,) = out.iterdir()
-        if not (folder / "checkpoint.json").exists():
+        if rf.checkpoint_path(folder) is None:
             continue  # killed before its first write: nothing began
         try:
             run_to_end(resume_evolution(folder, synthetic))
@@ -250,25 +256,30 @@ def test_sigkill_at_random_moments_then_resume_gives_the_uninterrupted_run(tmp_p
 
 
 def sign(change):
-    return lambda f: edit_json(f / "checkpoint.json", change, sign=True)
+    return lambda f: edit_json(f / rf.CHECKPOINT, change, sign=True)
 
 
 @pytest.mark.parametrize(
     "damage, message",
     [
-        (lambda f: (f / "checkpoint.json").write_text('{"format": "fgrn-state/1", "gen'), "not valid JSON"),
-        (lambda f: edit_json(f / "checkpoint.json", lambda d: d.update(format="fgrn-state/0")), "another version"),
         (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d.update(format="fgrn-run/1")),
+            lambda f: (f / rf.CHECKPOINT).write_bytes(gzip.compress(b'{"format": "fgrn-state/1", "gen')),
+            "not valid JSON",
+        ),
+        (lambda f: (f / rf.CHECKPOINT).write_bytes((f / rf.CHECKPOINT).read_bytes()[:-100]), "not a whole gzip file"),
+        (lambda f: (f / rf.CHECKPOINT).write_bytes(b"not gzip"), "not a whole gzip file"),
+        (lambda f: edit_json(f / rf.CHECKPOINT, lambda d: d.update(format="fgrn-state/0")), "another version"),
+        (
+            lambda f: edit_json(f / rf.CHECKPOINT, lambda d: d.update(format="fgrn-run/1")),
             r"field 'format' is 'fgrn-run/1'.*convert it once: python -m fgrn_warp migrate",
         ),
         # Any change after it was written, however plausible: the digest says so.
         (
-            lambda f: edit_json(f / "checkpoint.json", lambda d: d["runs"][0]["population"][2].update(velocity=0.0)),
-            r"checkpoint.json: field 'digest' does not match the state it holds",
+            lambda f: edit_json(f / rf.CHECKPOINT, lambda d: d["runs"][0]["population"][2].update(velocity=0.0)),
+            r"checkpoint.json.gz: field 'digest' does not match the state it holds",
         ),
         # A state that fgrn_warp would never write, its digest made again: the item and the field.
-        (sign(lambda d: d.update(runs={})), r"checkpoint.json: field 'runs' must be a list, got \{\}"),
+        (sign(lambda d: d.update(runs={})), r"checkpoint.json.gz: field 'runs' must be a list, got \{\}"),
         (sign(lambda d: d["runs"][1]["population"][0]["genome"].update(genes=[])), "run 1 individual 0"),
         (sign(lambda d: d["runs"][1]["rng"]["state"].update(state=-1)), r"run 1: field 'rng' is not a PCG64 state"),
         (
@@ -280,8 +291,11 @@ def sign(change):
         (sign(lambda d: d.update(bogus=1)), r"unknown field\(s\) \['bogus'\]"),
         (sign(lambda d: d["history"][3].update(best="fast")), r"field 'history' row 3: field 'best' must be a finite"),
         (sign(lambda d: d.update(generation="one")), r"field 'generation' must be an integer, got 'one'"),
-        (sign(lambda d: d["config"]["ga"].update(lifespan=0)), r"checkpoint.json: field 'config': field 'ga.lifespan'"),
-        (lambda f: (f / "checkpoint.json").unlink(), "checkpoint.json is missing"),
+        (
+            sign(lambda d: d["config"]["ga"].update(lifespan=0)),
+            r"checkpoint.json.gz: field 'config': field 'ga.lifespan'",
+        ),
+        (lambda f: (f / rf.CHECKPOINT).unlink(), "checkpoint.json.gz is missing"),
     ],
 )
 def test_a_damaged_checkpoint_is_refused_and_left_alone(stopped, damage, message):
@@ -290,6 +304,47 @@ def test_a_damaged_checkpoint_is_refused_and_left_alone(stopped, damage, message
     with pytest.raises(RunFolderError, match=message):
         resume_evolution(stopped, synthetic)
     assert snapshot(stopped) == before
+
+
+def plain_checkpoint(folder):
+    """`folder` as fgrn_warp 0.2.0 wrote it: its state in a plain checkpoint.json."""
+    gzipped = folder / rf.CHECKPOINT
+    (folder / rf.PLAIN_CHECKPOINT).write_bytes(gzip.decompress(gzipped.read_bytes()))
+    gzipped.unlink()
+    return folder
+
+
+def test_the_checkpoint_is_gzipd_the_same_bytes_for_the_same_state(stopped, tmp_path):
+    state = load_evolution(stopped).state
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    state.write(copy)
+    assert (copy / rf.CHECKPOINT).read_bytes() == (stopped / rf.CHECKPOINT).read_bytes()
+    assert (stopped / rf.CHECKPOINT).read_bytes()[:2] == b"\x1f\x8b"
+
+
+def test_a_folder_with_a_plain_checkpoint_reads_and_resumes_to_the_uninterrupted_run(stopped, uninterrupted):
+    """A folder of 0.2.0 or before: read as it is (the same state, the same digest);
+    its first save writes checkpoint.json.gz and removes checkpoint.json, so the folder
+    never holds two states."""
+    digest = rf.read_checkpoint(stopped)[1]["digest"]
+    before = load_evolution(stopped).state
+    plain_checkpoint(stopped)
+    path, data = rf.read_checkpoint(stopped)
+    assert path.name == "checkpoint.json" and data["digest"] == digest
+    assert load_evolution(stopped).state == before
+    run_to_end(resume_evolution(stopped, synthetic))
+    assert not (stopped / rf.PLAIN_CHECKPOINT).exists() and (stopped / rf.CHECKPOINT).is_file()
+    assert_same_run(stopped, uninterrupted)
+
+
+def test_where_both_checkpoints_are_there_the_gzipd_one_is_read(stopped):
+    """A crash between writing checkpoint.json.gz and removing checkpoint.json: the
+    gzip'd one is the newer, and it is the one read."""
+    newer = load_evolution(stopped).state
+    (stopped / rf.PLAIN_CHECKPOINT).write_text('{"format": "fgrn-state/1", "older": true}')
+    assert rf.checkpoint_path(stopped) == stopped / rf.CHECKPOINT
+    assert load_evolution(stopped).state == newer
 
 
 def test_the_state_is_the_truth_derived_files_are_made_again(tmp_path, stopped, uninterrupted):
@@ -402,7 +457,7 @@ def test_continue_from_another_run_folder(tmp_path, uninterrupted):
     the source is not needed to resume, and the record names it relative to the folder."""
     source = tmp_path / "source"
     shutil.copytree(uninterrupted, source)
-    final = json.loads((source / "checkpoint.json").read_text())["runs"][1]["population"]
+    final = rf.read_checkpoint(source)[1]["runs"][1]["population"]
     evaluator = RecordingEvaluator()
     whole = run_to_end(start_evolution(continuing(source, tmp_path), tmp_path / "whole2", evaluator)).folder
     assert [g.to_dict() for g in evaluator.batches_seen[0]] == [ind["genome"] for ind in final]
@@ -512,7 +567,7 @@ def test_a_population_thinned_by_the_lifespan_resumes(tmp_path):
     config = small_config(**{"ga.children": 2, "ga.lifespan": 1})
     whole = run_to_end(start_evolution(config, tmp_path / "whole", SyntheticEvaluator())).folder
     cut = run_to_end(start_evolution(config, tmp_path / "cut", SyntheticEvaluator()), stop_after=2).folder
-    assert len(json.loads((cut / "checkpoint.json").read_text())["runs"][0]["population"]) == 2
+    assert len(rf.read_checkpoint(cut)[1]["runs"][0]["population"]) == 2
     run_to_end(resume_evolution(cut, synthetic))
     assert_same_run(cut, whole)
 
@@ -617,7 +672,7 @@ def legacy(name, tmp_path):
 
 def absolute_paths(folder):
     return [
-        p for p in folder.rglob("*") if p.is_file() and re.search(r'(^|["\s=])/(tmp|work|home|root)/', p.read_text())
+        p for p in folder.rglob("*") if p.is_file() and re.search(r'(^|["\s=])/(tmp|work|home|root)/', record_text(p))
     ]
 
 
@@ -629,7 +684,7 @@ def test_migrate_converts_an_old_folder_and_resume_gives_the_uninterrupted_run(t
     assert absolute_paths(folder)
     with pytest.raises(
         RunFolderError,
-        match="convert it once: python -m fgrn_warp migrate" if name == "stopped" else "checkpoint.json is missing",
+        match="convert it once: python -m fgrn_warp migrate" if name == "stopped" else "checkpoint.json.gz is missing",
     ):
         resume_evolution(folder, synthetic)
     from fgrn_warp.cli import main

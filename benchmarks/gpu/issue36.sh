@@ -24,7 +24,7 @@ pids=()
 for e in $EXPS; do
   open=""
   for d in runs/i36/$e-*/; do
-    [ -f "$d/checkpoint.json" ] && [ ! -f "$d/summary.md" ] && open="$d"
+    { [ -f "$d/checkpoint.json.gz" ] || [ -f "$d/checkpoint.json" ]; } && [ ! -f "$d/summary.md" ] && open="$d"
     [ -f "$d/summary.md" ] && open="done"
   done
   if [ "$open" = done ]; then continue; fi

@@ -1,20 +1,24 @@
 """A run folder: the self-describing record of one `evolve` invocation (docs/runs.md).
 
     runs/<name>-<YYYYmmdd-HHMMSS>-s<seed>/
-      checkpoint.json    the state, the truth (fgrn_warp.evo.state): config, RNG states, populations, sessions
+      checkpoint.json.gz the state, the truth (fgrn_warp.evo.state): config, RNG states, populations, sessions
+                         (gzip; a folder of 0.2.0 or before has it plain, checkpoint.json: `checkpoint_path`)
       config.yaml, manifest.json, generations.csv, run-NN/best.json   made from it (`write_derived`)
       fig7.png, summary.md   written when the last generation is done
       reevaluated.json   each run's best re-evaluated alone on the CPU (`reevaluate`)
 
 Every file is written whole to a temporary file and moved into place with `os.replace`,
-so a reader (or a crash) never sees half a file. Paths inside the records are relative
-to the folder that holds them (`portable`): a committed folder reads the same from any clone.
+so a reader (or a crash) never sees half a file. A file named `*.gz` is written gzip'd,
+with no name and a time of 0 in its header, so the same record gives the same bytes.
+Paths inside the records are relative to the folder that holds them (`portable`): a
+committed folder reads the same from any clone.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import gzip
 import hashlib
 import io
 import json
@@ -44,7 +48,8 @@ from fgrn_warp.provenance import package_versions
 RUN_FORMAT = "fgrn-run/1"  # of manifest.json and best.json (the state has its own: fgrn_warp.evo.state)
 CONFIG = "config.yaml"
 MANIFEST = "manifest.json"
-CHECKPOINT = "checkpoint.json"
+CHECKPOINT = "checkpoint.json.gz"  # the state, gzip'd (~25× smaller: a run folder's bulk)
+PLAIN_CHECKPOINT = "checkpoint.json"  # the state as fgrn_warp 0.2.0 and before wrote it; read still
 GENERATIONS = "generations.csv"
 FIGURE = "fig7.png"
 SUMMARY = "summary.md"
@@ -52,19 +57,51 @@ REEVALUATED = "reevaluated.json"  # written by `reevaluate`, not by evolution
 REEVALUATION_FORMAT = "fgrn-reevaluation/1"
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """`path` replaced whole by `text`, or left as it was: a write that fails (a full disk,
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """`path` replaced whole by `data`, or left as it was: a write that fails (a full disk,
     a folder made read-only) removes its temporary file and is a RunFolderError saying
-    what to free or fix."""
-    with replacing(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as f:
-        f.write(text)
+    what to free or fix. Every file of a run folder is written here."""
+    with replacing(path) as tmp, open(tmp, "wb") as f:
+        f.write(data)
         f.flush()
         os.fsync(f.fileno())
 
 
+def atomic_write_text(path: Path, text: str) -> None:
+    """`path` replaced whole by `text` in UTF-8, its line ends as they are (`atomic_write_bytes`)."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
 def atomic_write_json(path: Path, data, indent: int | None = 1) -> None:
-    """`indent=None` for big files: one line, but json's C encoder (10× faster)."""
-    atomic_write_text(path, json.dumps(data, indent=indent, allow_nan=False) + "\n")
+    """`indent=None` for big files: one line, but json's C encoder (10× faster). A `path`
+    ending in .gz is written gzip'd, the same bytes for the same data (mtime 0, no name)."""
+    text = json.dumps(data, indent=indent, allow_nan=False) + "\n"
+    if Path(path).suffix == ".gz":
+        atomic_write_bytes(path, gzip.compress(text.encode("utf-8"), compresslevel=9, mtime=0))
+    else:
+        atomic_write_text(path, text)
+
+
+def read_checkpoint(folder: str | Path) -> tuple[Path, dict]:
+    """The state file of run folder `folder` (`checkpoint_path`) and the JSON object it
+    holds, unchecked (`fgrn_warp.evo.state.EvolutionState.read` checks it); a folder
+    without one is a RunFolderError."""
+    path = checkpoint_path(folder)
+    if path is None:
+        raise RunFolderError(f"{folder}: not a run folder, or one made before its first write: {CHECKPOINT} is missing")
+    return path, json_object(path, "checkpoint")
+
+
+def checkpoint_path(folder: str | Path) -> Path | None:
+    """The state file of run folder `folder`: checkpoint.json.gz, else the plain
+    checkpoint.json of a folder of 0.2.0 or before; None where it has neither. Where both
+    are there (a crash between writing the first and removing the second) the gzip'd one
+    is the newer: `EvolutionState.write` writes it before it removes the plain one."""
+    for name in (CHECKPOINT, PLAIN_CHECKPOINT):
+        path = Path(folder) / name
+        if path.is_file():
+            return path
+    return None
 
 
 def best_path(folder: Path, run: int) -> Path:

@@ -1,13 +1,13 @@
 """The whole state of an evolution as one value, and the GA's ask/tell over it.
 
-A run folder's checkpoint.json is this state written whole (atomically) with its
-digest: the config, each run's RNG state and ranked population, generation 0's
-genomes until they are evaluated (drawn from the seeds, or another folder's final
-populations with `continue_from`), the history of generations.csv, and the folder's
-record (where the config came from, the package versions and git commit, one session
-per `evolve` or `resume`). Every other file of the folder is made from it
-(`EvolutionState.write_derived`), so a crash between two writes loses nothing: the
-next save writes them all again.
+A run folder's checkpoint.json.gz is this state written whole (atomically, gzip'd) with
+its digest (of the state, not of the file's bytes): the config, each run's RNG state and
+ranked population, generation 0's genomes until they are evaluated (drawn from the
+seeds, or another folder's final populations with `continue_from`), the history of
+generations.csv, and the folder's record (where the config came from, the package
+versions and git commit, one session per `evolve` or `resume`). Every other file of the
+folder is made from it (`EvolutionState.write_derived`), so a crash between two writes
+loses nothing: the next save writes them all again.
 
 `new_state` is a run before generation 0; `propose(state)` gives a generation's genomes
 (one list per run, drawn from the runs' own streams) and `accept(state, proposal,
@@ -140,9 +140,13 @@ class EvolutionState:
         )
 
     def write(self, folder: Path) -> None:
-        """checkpoint.json, the state and its digest, written whole; then every file made from it."""
+        """checkpoint.json.gz, the state and its digest, written whole; then every file made
+        from it. A folder of 0.2.0 or before (a plain checkpoint.json) is written gzip'd from
+        its first save on: the plain file goes once the gzip'd one is in place, and a crash
+        between the two leaves the newer state where the reader looks first."""
         data = self.to_dict()
         rf.atomic_write_json(Path(folder) / rf.CHECKPOINT, {**data, "digest": state_digest(data)}, indent=None)
+        (Path(folder) / rf.PLAIN_CHECKPOINT).unlink(missing_ok=True)
         self.write_derived(Path(folder))
 
     def write_derived(self, folder: Path) -> None:
@@ -207,14 +211,9 @@ class EvolutionState:
         """A run folder's state; anything missing, damaged, changed since it was written
         or of another format is a RunFolderError naming the file and the field."""
         folder = Path(folder)
-        path = folder / rf.CHECKPOINT
         if not folder.is_dir():
             raise RunFolderError(f"{folder}: no such run folder")
-        if not path.is_file():
-            raise RunFolderError(
-                f"{folder}: not a run folder, or one made before its first write: {rf.CHECKPOINT} is missing"
-            )
-        data = rf.json_object(path, "checkpoint")
+        path, data = rf.read_checkpoint(folder)
         if data.get("format") != STATE_FORMAT:
             older = data.get("format") == rf.RUN_FORMAT  # the checkpoint before the state was one file
             raise RunFolderError(

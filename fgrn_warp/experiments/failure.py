@@ -312,7 +312,7 @@ def child_evolution(
 ) -> Evolution | None:
     """A child's Evolution: begun where it has no state yet, else resumed; None once reported."""
     child_folder = folder / child["folder"]
-    if not (child_folder / rf.CHECKPOINT).is_file():  # named in the record, never begun
+    if rf.checkpoint_path(child_folder) is None:  # named in the record, never begun
         config = child_config(child, by_name, settings, device)
         return start_evolution(config, folder, evaluator_for(config), argv=argv, name=child["folder"])
     try:

@@ -68,7 +68,7 @@ def relocated(text: str, folder: Path) -> str:
 
 def _plan_run_folder(folder: Path):
     """What converting `folder` writes, as a function; nothing is written here."""
-    path = folder / rf.CHECKPOINT
+    path = rf.checkpoint_path(folder) or folder / rf.PLAIN_CHECKPOINT  # an old format's is plain
     old = rf.json_object(path, path.name) if path.is_file() else None
     if old is not None and old.get("format") == STATE_FORMAT:
         state = EvolutionState.read(folder)
@@ -97,7 +97,7 @@ def _plan_run_folder(folder: Path):
             rf.atomic_write_text(folder / rf.CONFIG, "\n".join([header, *lines[1:]]) + "\n")
             if manifest:
                 rf.atomic_write_json(folder / rf.MANIFEST, data)
-            return f"{folder}: no {rf.CHECKPOINT} (a record of its generations alone): its paths made relative"
+            return f"{folder}: no {rf.PLAIN_CHECKPOINT} (a record of its generations alone): its paths made relative"
 
         return paths_only
     if old is not None:
