@@ -6,7 +6,8 @@
   an experiment or simulation config, a robot, genome or champion file, FGRN options,
   a command-line argument, a device, what a replay or trace is asked for.
 - `RunFolderError`: a run folder or an Experiment 2 folder that cannot be read,
-  resumed or migrated (missing, incomplete, corrupt, changed or from another version).
+  resumed or converted (missing, incomplete, corrupt, changed or from another version;
+  `migrate_advice` says how to convert the oldest format).
 - `WorkerError`: a worker process or Ray task that died or raised while evaluating a
   batch. Not an `FgrnError`, since the input is not at fault: a caller's
   `except FgrnError` (or `except ValueError`) never takes a crashed worker for bad input.
@@ -38,4 +39,11 @@ class WorkerError(RuntimeError):
     """A worker process or Ray task died or raised while evaluating a batch."""
 
 
-__all__ = ["ConfigError", "FgrnError", "RunFolderError", "WorkerError"]
+def migrate_advice(folder) -> str:
+    """The fix a RunFolderError gives for `folder`, of a format from before a run
+    folder's state was one file (`fgrn-run/1`): a one-off script of fgrn_warp's
+    repository, tools/migrate.py, not a command of the package."""
+    return f"convert it once, in a clone of fgrn_warp's repository: python tools/migrate.py {folder}"
+
+
+__all__ = ["ConfigError", "FgrnError", "RunFolderError", "WorkerError", "migrate_advice"]

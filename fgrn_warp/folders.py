@@ -3,7 +3,7 @@ each can be written.
 
 `hold(folder)` takes a folder's lock (`LOCK`, an `fcntl.flock` on a file in it) for as
 long as the command writes there: `evolve`, `resume`, `failure`, `reevaluate`, `report`,
-`robustness`, `sensor-map` and `migrate` each hold every folder they write. A second
+`robustness` and `sensor-map` (and tools/migrate.py) each hold every folder they write. A second
 writer is refused with a `RunFolderError` naming the folder and the holder's pid. The
 lock is the kernel's, on an open file: a process that dies (SIGKILL included) lets go
 of it, so the file a killed command leaves behind blocks nobody. One process may hold

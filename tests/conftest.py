@@ -1,9 +1,11 @@
-"""Fixtures: the vendored reference data (tests/data) and a quiet Warp."""
+"""Fixtures: the vendored reference data (tests/data), the repository's tools/ and a quiet Warp."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -18,6 +20,17 @@ def data_json(relative: str):
     if not path.exists():
         pytest.fail(f"reference data {path} is missing from the checkout")
     return json.loads(path.read_text())
+
+
+def tool(name: str):
+    """The module of tools/NAME.py, a script of the repository outside the package."""
+    if f"tools.{name}" not in sys.modules:
+        path = Path(__file__).resolve().parents[1] / "tools" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(f"tools.{name}", path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[f"tools.{name}"]
 
 
 @pytest.fixture(scope="session")

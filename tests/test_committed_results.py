@@ -1,7 +1,6 @@
 """The result folders committed under docs/results, which the docs cite: each one still
 reads and checks with today's code (a format change that orphaned them fails here;
-one committed part-way still resumes; one committed in the format before the state
-file, while it runs elsewhere, converts), none holds an absolute path, the
+one committed part-way still resumes), each state is gzip'd, none holds an absolute path, the
 Experiment 2 records' Table 3 is what their own numbers give, and the committed report
 is what `report` makes of the committed folders today, from this clone or a copy
 elsewhere."""
@@ -17,7 +16,6 @@ from evolving import record_text
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import load_evolution
 from fgrn_warp.experiments.failure import FailureSettings
-from fgrn_warp.experiments.migrate import migrate
 from fgrn_warp.experiments.record import read_state, table3_numbers
 from fgrn_warp.report.run_report import write_report
 
@@ -59,11 +57,6 @@ REPORTS = {
 ABSOLUTE = re.compile(r'(^|["\s=(])/(work|home|tmp|root|Users|mnt|scratch)/')
 
 
-def older(folder: Path) -> bool:
-    """Committed in the format before the state file (its run goes on elsewhere)."""
-    return rf.read_checkpoint(folder)[1]["format"] == rf.RUN_FORMAT
-
-
 def test_the_committed_folders_are_found():
     assert len(RUN_FOLDERS) >= 18 and len(EXPERIMENT2) >= 3 and len(REPORTED) == 5
     assert len(REPORTS["sensing-20261221"][2]) == 7  # the four experiments and their three blind twins
@@ -80,9 +73,6 @@ def test_a_committed_run_folder_reads_and_checks(folder, tmp_path):
     # On a copy: the checks write the derived files again, never into the clone.
     shutil.copytree(ROOT / folder, tmp_path / folder)
     path = tmp_path / folder
-    if older(path):
-        migrate([path])
-        assert not [p for p in path.rglob("*") if p.is_file() and ABSOLUTE.search(record_text(p))]
     done = load_evolution(path)
     # A long run may be committed part-way (to be resumed); a finished one has its summary.
     assert done.complete == (path / "summary.md").is_file(), folder
@@ -96,13 +86,11 @@ def test_a_committed_run_folder_reads_and_checks(folder, tmp_path):
 
 
 def test_no_committed_record_holds_an_absolute_path():
-    skipped = {f for f in RUN_FOLDERS if older(ROOT / f)}  # converted by the test above
     found = [
         p.relative_to(ROOT)
         for p in RESULTS.rglob("*")
         if p.is_file()
         and p.suffix in (".json", ".yaml", ".md", ".csv", ".txt", ".gz")
-        and not any(p.is_relative_to(ROOT / f) for f in skipped)
         and ABSOLUTE.search(record_text(p))
     ]
     assert not found

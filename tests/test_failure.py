@@ -236,14 +236,14 @@ def test_migrate_converts_an_old_experiment2_folder_and_it_continues_to_the_same
     """An Experiment 2 folder written before the state file (absolute paths, children
     with initial_population.json), stopped after generation 1, and its source: converted,
     the same command finishes it as it finishes one begun today."""
-    from fgrn_warp.experiments.migrate import migrate
+    from conftest import tool
 
     shutil.copytree(Path(__file__).parent / "data" / "legacy" / "exp2", tmp_path / "exp2")
     (source,) = (tmp_path / "exp2" / "runs").iterdir()
     (old,) = (tmp_path / "exp2" / "out").iterdir()
-    with pytest.raises(RunFolderError, match="convert it once: python -m fgrn_warp migrate"):
+    with pytest.raises(RunFolderError, match="in a clone of fgrn_warp's repository: python tools/migrate.py"):
         record.read_state(old)
-    migrate([source, old])
+    tool("migrate").migrate([source, old])
     texts = [record_text(p) for p in tmp_path.rglob("*") if p.is_file()]
     assert not [t for t in texts if re.search(r'"/(tmp|work|home)/', t)]
     assert not list(tmp_path.rglob("initial_population.json"))

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import tool
 from evolving import record_text, run_to_end
 
 from fgrn_warp import evaluators
@@ -25,7 +26,6 @@ from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import load_evolution, resume_evolution, start_evolution
 from fgrn_warp.evo.state import state_digest
 from fgrn_warp.evo.synthetic import SyntheticEvaluator
-from fgrn_warp.experiments.migrate import migrate
 from fgrn_warp.fgrn.genome import load_genome
 from fgrn_warp.report import cli as report_cli
 
@@ -271,7 +271,7 @@ def sign(change):
         (lambda f: edit_json(f / rf.CHECKPOINT, lambda d: d.update(format="fgrn-state/0")), "another version"),
         (
             lambda f: edit_json(f / rf.CHECKPOINT, lambda d: d.update(format="fgrn-run/1")),
-            r"field 'format' is 'fgrn-run/1'.*convert it once: python -m fgrn_warp migrate",
+            r"field 'format' is 'fgrn-run/1'.*convert it once, in a clone of fgrn_warp's repository: python tools/",
         ),
         # Any change after it was written, however plausible: the digest says so.
         (
@@ -684,16 +684,14 @@ def test_migrate_converts_an_old_folder_and_resume_gives_the_uninterrupted_run(t
     assert absolute_paths(folder)
     with pytest.raises(
         RunFolderError,
-        match="convert it once: python -m fgrn_warp migrate" if name == "stopped" else "checkpoint.json.gz is missing",
+        match="python tools/migrate.py" if name == "stopped" else "checkpoint.json.gz is missing",
     ):
         resume_evolution(folder, synthetic)
-    from fgrn_warp.cli import main
-
-    assert main(["migrate", str(folder)]) == 0
+    assert tool("migrate").main([str(folder)]) == 0
     assert "converted" in capsys.readouterr().out
     assert not absolute_paths(folder) and not (folder / "initial_population.json").exists()
     before = snapshot(folder)
-    assert migrate([folder]) == [f"{folder}: in today's format already; its derived files made again"]
+    assert tool("migrate").migrate([folder]) == [f"{folder}: in today's format already; its derived files made again"]
     assert snapshot(folder) == before
     run_to_end(resume_evolution(folder, synthetic))
     assert_same_run(folder, uninterrupted, EQUAL_FILES[1:])
@@ -724,7 +722,7 @@ def test_migrate_refuses_a_bad_folder_and_changes_nothing(tmp_path, damage, mess
     damage(bad)
     before = [snapshot(good), snapshot(bad)]
     with pytest.raises(RunFolderError, match=message):
-        migrate([good, bad])
+        tool("migrate").migrate([good, bad])
     assert [snapshot(good), snapshot(bad)] == before
 
 
@@ -741,7 +739,7 @@ def test_a_migrated_folder_from_before_the_fgrn_options_resumes_under_the_first_
     (folder / "config.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     for name in ("checkpoint.json", "manifest.json"):
         edit_json(folder / name, lambda d: (d.get("config", {}).pop("fgrn", None), d.pop("fgrn", None)))
-    migrate([folder])
+    tool("migrate").migrate([folder])
     first = small_config(**{"fgrn.behavioural_ct_check": True, "fgrn.command_threshold": 1 / 3})
     whole = run_to_end(start_evolution(first, tmp_path / "whole", SyntheticEvaluator())).folder
     resumed = resume_evolution(folder, synthetic)

@@ -2,7 +2,7 @@
 
     python tools/compress_results.py docs/results [MORE_FOLDERS…]
 
-fgrn_warp 0.3.0 writes a run folder's state as checkpoint.json.gz and reads a plain
+fgrn_warp after 0.2.0 writes a run folder's state as checkpoint.json.gz and reads a plain
 checkpoint.json of an older folder as it is (writing it gzip'd from its first save on);
 this converts such folders at once, e.g. the results committed under docs/results. Each
 checkpoint is read and checked first (`EvolutionState.read`: format, digest, fields),

@@ -1,5 +1,11 @@
-"""`migrate FOLDER…` (docs/runs.md): run folders and Experiment 2 folders written before
-a folder's state was one file, converted in place, once.
+"""Run folders and Experiment 2 folders written before a folder's state was one file
+(checkpoint format `fgrn-run/1`), converted in place, once (docs/runs.md):
+
+    python tools/migrate.py FOLDER…
+
+Not part of the package (the package's `migrate` command up to 0.2.0): a one-off
+conversion of an old format, which the package's readers refuse with a line saying to
+run this.
 
 A run folder then kept its state in four files (config.yaml, manifest.json, a
 checkpoint of format `fgrn-run/1`, initial_population.json) and Experiment 2 its record
@@ -14,19 +20,22 @@ its derived files made again.
 
 from __future__ import annotations
 
+import argparse
 import os
 import re
+import sys
 from dataclasses import fields
 from pathlib import Path
 
 from fgrn_warp.config import ExperimentConfig, recorded_simulation
-from fgrn_warp.errors import ConfigError, RunFolderError
+from fgrn_warp.errors import ConfigError, FgrnError, RunFolderError
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.evolution import source_populations
 from fgrn_warp.evo.state import STATE_FORMAT, EvolutionState, new_state
 from fgrn_warp.experiments.record import FORMAT, OLD_FORMAT, STATE, Experiment2, check_record, moved_paths
 from fgrn_warp.fgrn.genome import Genome
 from fgrn_warp.fields import shown
+from fgrn_warp.folders import hold
 from fgrn_warp.provenance import provenance as current_provenance
 
 INITIAL_POPULATION = "initial_population.json"  # generation 0 of a continuation, before the state held it
@@ -203,3 +212,21 @@ def _plan_experiment2(folder: Path):
         return [*lines, f"{folder}: Experiment 2 record in format {FORMAT}, its paths relative"]
 
     return commit
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("folders", metavar="FOLDER", nargs="+", help="run folders and Experiment 2 folders")
+    args = parser.parse_args(argv)
+    try:
+        with hold(*args.folders):
+            for line in migrate(args.folders):
+                print(line)
+    except FgrnError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from fgrn_warp.config import ExperimentConfig, recorded_simulation
-from fgrn_warp.errors import ConfigError, RunFolderError
+from fgrn_warp.errors import ConfigError, RunFolderError, migrate_advice
 from fgrn_warp.evaluation import EvaluationResult
 from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.ga import (
@@ -218,7 +218,7 @@ class EvolutionState:
             older = data.get("format") == rf.RUN_FORMAT  # the checkpoint before the state was one file
             raise RunFolderError(
                 f"{path}: field 'format' is {data.get('format')!r}; this fgrn_warp reads {STATE_FORMAT!r}"
-                + (f" (convert it once: python -m fgrn_warp migrate {folder})" if older else " (another version)")
+                + (f" ({migrate_advice(folder)})" if older else " (another version)")
             )
         try:
             digest = state_digest(data)

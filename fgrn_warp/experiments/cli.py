@@ -1,4 +1,4 @@
-"""The `ablate`, `robustness`, `sensor-map`, `failure` and `migrate` commands (docs/experiments.md,
+"""The `ablate`, `robustness`, `sensor-map` and `failure` commands (docs/experiments.md,
 docs/runs.md). `add_parser(subparsers)` registers them (`fgrn_warp.cli` lists this module
 in `COMMANDS`); bad input rises as an `FgrnError` naming the folder, module or option (`fgrn_warp.cli.main`: exit 2)."""
 
@@ -105,21 +105,6 @@ def add_parser(subparsers) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress display")
     add_workers(p)
     p.set_defaults(run=cmd_failure)
-
-    p = subparsers.add_parser(
-        "migrate", help="convert run folders and Experiment 2 folders of an older fgrn_warp to today's format, in place"
-    )
-    p.add_argument("folders", metavar="FOLDER", nargs="+", help="run folders and Experiment 2 folders")
-    p.set_defaults(run=cmd_migrate)
-
-
-def cmd_migrate(args) -> int:
-    from fgrn_warp.experiments.migrate import migrate
-
-    with hold(*args.folders):
-        for line in migrate(args.folders):
-            print(line)
-    return 0
 
 
 def _with_workers(args, evaluator_for, made: list | None = None):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fgrn_warp.errors import RunFolderError
+from fgrn_warp.errors import RunFolderError, migrate_advice
 from fgrn_warp.fields import is_finite_number, shown
 from fgrn_warp.files import MAX_RECORD_BYTES, read_json_file
 
@@ -174,7 +174,7 @@ class Experiment2:
         data = read_json_file(path, "experiment record", RunFolderError, MAX_RECORD_BYTES)
         found = data.get("format") if isinstance(data, dict) else None
         if found != FORMAT:
-            how = f"convert it once: python -m fgrn_warp migrate {folder}" if found == OLD_FORMAT else "another version"
+            how = migrate_advice(folder) if found == OLD_FORMAT else "another version"
             raise RunFolderError(f"{path}: format {found!r}, this fgrn_warp reads {FORMAT!r} ({how})")
         digest = data.pop("digest", None)
         check_record(data, path)
