@@ -22,7 +22,7 @@ if ! running; then
   if [ -z "$(folder)" ]; then
     setsid nohup python3 -m fgrn_warp evolve crawler --seed 2 --runs 100 --device cuda:0 --no-media \
       --quiet --out "$DIR" >>"$DIR/log.txt" 2>&1 < /dev/null &
-  elif python3 -c 'import gzip,json,os,sys; f=sys.argv[1]; d=json.load(gzip.open(f + ".gz") if os.path.exists(f + ".gz") else open(f)); sys.exit(d["generation"] >= d["config"]["ga"]["generations"])' "$(folder)/checkpoint.json"; then
+  elif python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); sys.exit(d["generation"] >= d["config"]["ga"]["generations"])' "$(folder)/checkpoint.json"; then
     setsid nohup python3 -m fgrn_warp resume --device cuda:0 --quiet "$(folder)" >>"$DIR/log.txt" 2>&1 < /dev/null &
   fi
   sleep 5
