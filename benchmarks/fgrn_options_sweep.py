@@ -52,7 +52,7 @@ def settings(thetas: list[float]) -> dict[str, FgrnOptions]:
 
 
 def folder_for(parent: Path) -> Path | None:
-    found = sorted(p for p in parent.glob("*/") if rf.checkpoint_path(p) is not None) if parent.is_dir() else []
+    found = sorted(p for p in parent.glob("*/") if rf.RunFolder(p).begun) if parent.is_dir() else []
     return found[-1] if found else None
 
 

@@ -65,7 +65,7 @@ def test_the_committed_folders_are_found():
 def test_the_committed_checkpoints_are_gzipd():
     """Each committed state is checkpoint.json.gz (~25× smaller than plain), which
     `python tools/compress_results.py docs/results` makes of a plain one."""
-    assert [f for f in RUN_FOLDERS if rf.checkpoint_path(ROOT / f).name != rf.CHECKPOINT] == []
+    assert [f for f in RUN_FOLDERS if rf.RunFolder(ROOT / f).checkpoint_path.name != rf.CHECKPOINT] == []
 
 
 @pytest.mark.parametrize("folder", RUN_FOLDERS, ids=str)

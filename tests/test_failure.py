@@ -79,7 +79,7 @@ def whole(sources, tmp_path_factory):
 
 def ga_state(folder):
     """A child's checkpoint less where and when it ran (sessions, timings, digest)."""
-    data = rf.read_checkpoint(folder)[1]
+    data = rf.RunFolder(folder).checkpoint()[1]
     for row in data["history"]:
         del row["evaluations_per_s"]
     return {k: v for k, v in data.items() if k not in ("sessions", "provenance", "resolved_from", "digest")}
@@ -540,7 +540,7 @@ def test_one_writer_per_experiment_folder(sources, whole, tmp_path, capsys):
     finally:
         holder.kill()
         holder.wait()
-    child = next(p for p in whole.iterdir() if rf.checkpoint_path(p) is not None)
+    child = next(p for p in whole.iterdir() if rf.RunFolder(p).begun)
     holder = subprocess.Popen(
         [sys.executable, "-c", HOLDER, str(whole)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
     )

@@ -81,7 +81,7 @@ def no_simulation(monkeypatch):
 
 def edit_state(folder: Path, change) -> None:
     """checkpoint.json.gz changed and its digest made again, as if fgrn_warp had written it."""
-    path, data = rf.read_checkpoint(folder)
+    path, data = rf.RunFolder(folder).checkpoint()
     change(data)
     data["digest"] = state_digest(data)
     rf.atomic_write_json(path, data, indent=None)
@@ -89,7 +89,7 @@ def edit_state(folder: Path, change) -> None:
 
 def unpacked(folder: Path) -> Path:
     """The folder's checkpoint as fgrn_warp 0.2.0 wrote it, plain (checkpoint.json), to edit as text."""
-    path, data = rf.read_checkpoint(folder)
+    path, data = rf.RunFolder(folder).checkpoint()
     rf.atomic_write_json(folder / rf.PLAIN_CHECKPOINT, data, indent=None)
     path.unlink()
     return folder / rf.PLAIN_CHECKPOINT
@@ -349,7 +349,7 @@ def test_8_a_non_finite_number_in_the_checkpoint(tmp_path, capsys, synthetic, nu
 def test_8_a_nan_where_no_field_check_looks(tmp_path, capsys, synthetic):
     folder = synthetic_run(tmp_path)
     path = folder / rf.CHECKPOINT
-    data = rf.read_checkpoint(folder)[1]
+    data = rf.RunFolder(folder).checkpoint()[1]
     data["provenance"]["odd"] = float("nan")
     path.write_bytes(gzip.compress(json.dumps(data).encode()))
     before = snapshot(folder)

@@ -47,7 +47,7 @@ def csv_without_timing(folder):
 
 def state_without_timing(folder):
     """The checkpoint's GA state: less the folder's record (where and when it ran), timings and its digest."""
-    data = rf.read_checkpoint(folder)[1]
+    data = rf.RunFolder(folder).checkpoint()[1]
     for row in data["history"]:
         del row["evaluations_per_s"]
     return {k: v for k, v in data.items() if k not in ("sessions", "provenance", "resolved_from", "digest")}
@@ -121,7 +121,7 @@ def test_run_folder_contents(uninterrupted):
     assert best["run"] == 1 and best["genome"]["format"] == "fgrn-genome/1"
     assert len(load_genome(folder / "run-01" / "best.json")) == len(best["genome"]["genes"])
     assert max(float(r["best_ever"]) for r in rows if r["run"] == "1") == best["velocity"]
-    state = rf.read_checkpoint(folder)[1]
+    state = rf.RunFolder(folder).checkpoint()[1]
     assert state["format"] == "fgrn-state/1" and state["generation"] == 6 and state["initial"] is None
     # Every derived file is what the state makes.
     before = snapshot(folder)
@@ -136,7 +136,7 @@ def test_the_checkpoint_at_creation_holds_the_whole_state(tmp_path):
     evolution = start_evolution(small_config(), tmp_path, SyntheticEvaluator())
     folder = evolution.folder
     assert sorted(p.name for p in folder.iterdir()) == ["checkpoint.json.gz", "config.yaml", "manifest.json"]
-    state = rf.read_checkpoint(folder)[1]
+    state = rf.RunFolder(folder).checkpoint()[1]
     assert state["generation"] == 0 and [len(p) for p in state["initial"]] == [8, 8]
     assert state["config"] == load_experiment(folder / "config.yaml").to_dict()
     resolved = "Resolved from assets/experiments/crawler_fl2_up.yaml (with overrides runs=2"
@@ -244,7 +244,7 @@ def test_sigkill_at_random_moments_then_resume_gives_the_uninterrupted_run(tmp_p
         child.send_signal(signal.SIGKILL)
         child.wait()
         (folder,) = out.iterdir()
-        if rf.checkpoint_path(folder) is None:
+        if not rf.RunFolder(folder).begun:
             continue  # killed before its first write: nothing began
         try:
             run_to_end(resume_evolution(folder, synthetic))
@@ -327,10 +327,10 @@ def test_a_folder_with_a_plain_checkpoint_reads_and_resumes_to_the_uninterrupted
     """A folder of 0.2.0 or before: read as it is (the same state, the same digest);
     its first save writes checkpoint.json.gz and removes checkpoint.json, so the folder
     never holds two states."""
-    digest = rf.read_checkpoint(stopped)[1]["digest"]
+    digest = rf.RunFolder(stopped).checkpoint()[1]["digest"]
     before = load_evolution(stopped).state
     plain_checkpoint(stopped)
-    path, data = rf.read_checkpoint(stopped)
+    path, data = rf.RunFolder(stopped).checkpoint()
     assert path.name == "checkpoint.json" and data["digest"] == digest
     assert load_evolution(stopped).state == before
     run_to_end(resume_evolution(stopped, synthetic))
@@ -343,7 +343,7 @@ def test_where_both_checkpoints_are_there_the_gzipd_one_is_read(stopped):
     gzip'd one is the newer, and it is the one read."""
     newer = load_evolution(stopped).state
     (stopped / rf.PLAIN_CHECKPOINT).write_text('{"format": "fgrn-state/1", "older": true}')
-    assert rf.checkpoint_path(stopped) == stopped / rf.CHECKPOINT
+    assert rf.RunFolder(stopped).checkpoint_path == stopped / rf.CHECKPOINT
     assert load_evolution(stopped).state == newer
 
 
@@ -457,7 +457,7 @@ def test_continue_from_another_run_folder(tmp_path, uninterrupted):
     the source is not needed to resume, and the record names it relative to the folder."""
     source = tmp_path / "source"
     shutil.copytree(uninterrupted, source)
-    final = rf.read_checkpoint(source)[1]["runs"][1]["population"]
+    final = rf.RunFolder(source).checkpoint()[1]["runs"][1]["population"]
     evaluator = RecordingEvaluator()
     whole = run_to_end(start_evolution(continuing(source, tmp_path), tmp_path / "whole2", evaluator)).folder
     assert [g.to_dict() for g in evaluator.batches_seen[0]] == [ind["genome"] for ind in final]
@@ -567,7 +567,7 @@ def test_a_population_thinned_by_the_lifespan_resumes(tmp_path):
     config = small_config(**{"ga.children": 2, "ga.lifespan": 1})
     whole = run_to_end(start_evolution(config, tmp_path / "whole", SyntheticEvaluator())).folder
     cut = run_to_end(start_evolution(config, tmp_path / "cut", SyntheticEvaluator()), stop_after=2).folder
-    assert len(rf.read_checkpoint(cut)[1]["runs"][0]["population"]) == 2
+    assert len(rf.RunFolder(cut).checkpoint()[1]["runs"][0]["population"]) == 2
     run_to_end(resume_evolution(cut, synthetic))
     assert_same_run(cut, whole)
 

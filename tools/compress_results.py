@@ -30,7 +30,7 @@ def compress_folder(folder: Path) -> tuple[int, int]:
     plain = folder / rf.PLAIN_CHECKPOINT
     with hold(folder):
         state = EvolutionState.read(folder)  # refuses a damaged or foreign checkpoint before anything is written
-        if rf.checkpoint_path(folder) != plain:
+        if rf.RunFolder(folder).checkpoint_path != plain:
             raise FgrnError(f"{folder}: holds {rf.CHECKPOINT} and {rf.PLAIN_CHECKPOINT}; remove the older by hand")
         raw = plain.read_bytes()
         rf.atomic_write_bytes(folder / rf.CHECKPOINT, gzip.compress(raw, compresslevel=9, mtime=0))

@@ -77,7 +77,7 @@ def relocated(text: str, folder: Path) -> str:
 
 def _plan_run_folder(folder: Path):
     """What converting `folder` writes, as a function; nothing is written here."""
-    path = rf.checkpoint_path(folder) or folder / rf.PLAIN_CHECKPOINT  # an old format's is plain
+    path = rf.RunFolder(folder).checkpoint_path or folder / rf.PLAIN_CHECKPOINT  # an old format's is plain
     old = rf.json_object(path, path.name) if path.is_file() else None
     if old is not None and old.get("format") == STATE_FORMAT:
         state = EvolutionState.read(folder)

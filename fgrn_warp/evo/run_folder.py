@@ -2,7 +2,7 @@
 
     runs/<name>-<YYYYmmdd-HHMMSS>-s<seed>/
       checkpoint.json.gz the state, the truth (fgrn_warp.evo.state): config, RNG states, populations, sessions
-                         (gzip; a folder of 0.2.0 or before has it plain, checkpoint.json: `checkpoint_path`)
+                         (gzip; a folder of 0.2.0 or before has it plain, checkpoint.json: `RunFolder`)
       config.yaml, manifest.json, generations.csv, run-NN/best.json   made from it (`write_derived`)
       fig7.png, summary.md   written when the last generation is done
       reevaluated.json   each run's best re-evaluated alone on the CPU (`reevaluate`)
@@ -80,28 +80,6 @@ def atomic_write_json(path: Path, data, indent: int | None = 1) -> None:
         atomic_write_bytes(path, gzip.compress(text.encode("utf-8"), compresslevel=9, mtime=0))
     else:
         atomic_write_text(path, text)
-
-
-def read_checkpoint(folder: str | Path) -> tuple[Path, dict]:
-    """The state file of run folder `folder` (`checkpoint_path`) and the JSON object it
-    holds, unchecked (`fgrn_warp.evo.state.EvolutionState.read` checks it); a folder
-    without one is a RunFolderError."""
-    path = checkpoint_path(folder)
-    if path is None:
-        raise RunFolderError(f"{folder}: not a run folder, or one made before its first write: {CHECKPOINT} is missing")
-    return path, json_object(path, "checkpoint")
-
-
-def checkpoint_path(folder: str | Path) -> Path | None:
-    """The state file of run folder `folder`: checkpoint.json.gz, else the plain
-    checkpoint.json of a folder of 0.2.0 or before; None where it has neither. Where both
-    are there (a crash between writing the first and removing the second) the gzip'd one
-    is the newer: `EvolutionState.write` writes it before it removes the plain one."""
-    for name in (CHECKPOINT, PLAIN_CHECKPOINT):
-        path = Path(folder) / name
-        if path.is_file():
-            return path
-    return None
 
 
 def best_path(folder: Path, run: int) -> Path:
@@ -419,3 +397,78 @@ def read_generations(folder: Path) -> list[dict]:
             raise RunFolderError(f"{path}: corrupt row {i + 2}: column {odd!r} is {values[odd]}, not a finite number")
         parsed.append(values)
     return parsed
+
+
+# ---- the one reader ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    """A run folder as its consumers read it (issue 48): each method reads one of its
+    files, and a missing, corrupt or foreign file is a RunFolderError naming it. The
+    state is `checkpoint()` (checked by `fgrn_warp.evo.state.EvolutionState.read`);
+    the rest is made from it (`EvolutionState.write_derived`) or by `reevaluate`.
+
+    Every reader of the checkpoint goes through here, so that a folder of 0.2.0 or
+    before (a plain checkpoint.json) reads as one of today's (checkpoint.json.gz).
+    Readers of the derived files still call the functions below it (`read_config`,
+    `read_bests`, `read_generations`, `Reevaluation.current`), which these methods are."""
+
+    path: Path
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "path", Path(self.path))
+
+    @property
+    def checkpoint_path(self) -> Path | None:
+        """The state file: checkpoint.json.gz, else the plain checkpoint.json of a folder
+        of 0.2.0 or before; None where it has neither (nothing began). Where both are
+        there (killed between writing the first and removing the second) the gzip'd one
+        is the newer: `EvolutionState.write` writes it before it removes the plain one."""
+        for name in (CHECKPOINT, PLAIN_CHECKPOINT):
+            if (self.path / name).is_file():
+                return self.path / name
+        return None
+
+    @property
+    def begun(self) -> bool:
+        """Whether the folder holds a state (its first write was done)."""
+        return self.checkpoint_path is not None
+
+    @property
+    def summarised(self) -> bool:
+        """Whether summary.md is there: the run's end was written."""
+        return (self.path / SUMMARY).is_file()
+
+    def checkpoint(self) -> tuple[Path, dict]:
+        """The state file and the JSON object it holds, unchecked."""
+        path = self.checkpoint_path
+        if path is None:
+            raise RunFolderError(
+                f"{self.path}: not a run folder, or one made before its first write: {CHECKPOINT} is missing"
+            )
+        return path, json_object(path, "checkpoint")
+
+    def config(self) -> ExperimentConfig:
+        """config.yaml (`read_config`)."""
+        return read_config(self.path)
+
+    def manifest(self) -> dict:
+        """manifest.json, of format `RUN_FORMAT`."""
+        return read_json(self.path / MANIFEST, "manifest")
+
+    def generations(self) -> list[dict]:
+        """generations.csv, its numbers parsed (`read_generations`)."""
+        return read_generations(self.path)
+
+    def best(self, run: int) -> BestOfRun:
+        """run-NN/best.json of `run`."""
+        return BestOfRun.read(best_path(self.path, run))
+
+    def bests(self) -> list[tuple[int, BestOfRun]]:
+        """(run, record) of every run-NN/best.json present, by run (`read_bests`)."""
+        return read_bests(self.path)
+
+    def reevaluation(self, bests: list[BestOfRun]) -> Reevaluation | None:
+        """reevaluated.json where it re-evaluated exactly `bests` (`Reevaluation.current`)."""
+        return Reevaluation.current(self.path, bests)

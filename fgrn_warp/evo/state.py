@@ -213,7 +213,7 @@ class EvolutionState:
         folder = Path(folder)
         if not folder.is_dir():
             raise RunFolderError(f"{folder}: no such run folder")
-        path, data = rf.read_checkpoint(folder)
+        path, data = rf.RunFolder(folder).checkpoint()
         if data.get("format") != STATE_FORMAT:
             older = data.get("format") == rf.RUN_FORMAT  # the checkpoint before the state was one file
             raise RunFolderError(

@@ -312,11 +312,11 @@ def child_evolution(
 ) -> Evolution | None:
     """A child's Evolution: begun where it has no state yet, else resumed; None once reported."""
     child_folder = folder / child["folder"]
-    if rf.checkpoint_path(child_folder) is None:  # named in the record, never begun
+    if not rf.RunFolder(child_folder).begun:  # named in the record, never begun
         config = child_config(child, by_name, settings, device)
         return start_evolution(config, folder, evaluator_for(config), argv=argv, name=child["folder"])
     try:
-        if load_evolution(child_folder).complete and (child_folder / rf.SUMMARY).exists():
+        if load_evolution(child_folder).complete and rf.RunFolder(child_folder).summarised:
             return None
         return resume_evolution(child_folder, evaluator_for, device=device, argv=argv)
     except RunFolderError as exc:

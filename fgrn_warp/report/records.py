@@ -49,16 +49,17 @@ def load_run_folder(folder: str | Path) -> RunFolderRecord:
     folder = Path(folder)
     if not folder.is_dir():
         raise RunFolderError(f"{folder}: no such run folder")
-    config = rf.read_config(folder)
-    rf.read_json(folder / rf.MANIFEST, "manifest")
-    rows = rf.read_generations(folder)
+    run_folder = rf.RunFolder(folder)
+    config = run_folder.config()
+    run_folder.manifest()
+    rows = run_folder.generations()
     done = 1 + max((r["generation"] for r in rows), default=-1)
     if len(rows) != done * config.runs:
         raise RunFolderError(
             f"{folder / rf.GENERATIONS}: {len(rows)} rows for {done} generations of {config.runs} runs"
         )
-    best = [rf.BestOfRun.read(rf.best_path(folder, run)) for run in range(config.runs)]
-    return RunFolderRecord(folder, config, rows, best, done, rf.Reevaluation.current(folder, best))
+    best = [run_folder.best(run) for run in range(config.runs)]
+    return RunFolderRecord(folder, config, rows, best, done, run_folder.reevaluation(best))
 
 
 def group_by_experiment(records: list[RunFolderRecord]) -> dict[str, list[RunFolderRecord]]:
