@@ -1,20 +1,24 @@
 """A run folder: the self-describing record of one `evolve` invocation (docs/runs.md).
 
     runs/<name>-<YYYYmmdd-HHMMSS>-s<seed>/
-      checkpoint.json    the state, the truth (fgrn_warp.evo.state): config, RNG states, populations, sessions
+      checkpoint.json.gz the state, the truth (fgrn_warp.evo.state): config, RNG states, populations, sessions
+                         (gzip; a folder of 0.2.0 or before has it plain, checkpoint.json: `RunFolder`)
       config.yaml, manifest.json, generations.csv, run-NN/best.json   made from it (`write_derived`)
       fig7.png, summary.md   written when the last generation is done
       reevaluated.json   each run's best re-evaluated alone on the CPU (`reevaluate`)
 
 Every file is written whole to a temporary file and moved into place with `os.replace`,
-so a reader (or a crash) never sees half a file. Paths inside the records are relative
-to the folder that holds them (`portable`): a committed folder reads the same from any clone.
+so a reader (or a crash) never sees half a file. A file named `*.gz` is written gzip'd,
+with no name and a time of 0 in its header, so the same record gives the same bytes.
+Paths inside the records are relative to the folder that holds them (`portable`): a
+committed folder reads the same from any clone.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import gzip
 import hashlib
 import io
 import json
@@ -44,7 +48,8 @@ from fgrn_warp.provenance import package_versions
 RUN_FORMAT = "fgrn-run/1"  # of manifest.json and best.json (the state has its own: fgrn_warp.evo.state)
 CONFIG = "config.yaml"
 MANIFEST = "manifest.json"
-CHECKPOINT = "checkpoint.json"
+CHECKPOINT = "checkpoint.json.gz"  # the state, gzip'd (~25× smaller: a run folder's bulk)
+PLAIN_CHECKPOINT = "checkpoint.json"  # the state as fgrn_warp 0.2.0 and before wrote it; read still
 GENERATIONS = "generations.csv"
 FIGURE = "fig7.png"
 SUMMARY = "summary.md"
@@ -52,19 +57,29 @@ REEVALUATED = "reevaluated.json"  # written by `reevaluate`, not by evolution
 REEVALUATION_FORMAT = "fgrn-reevaluation/1"
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """`path` replaced whole by `text`, or left as it was: a write that fails (a full disk,
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """`path` replaced whole by `data`, or left as it was: a write that fails (a full disk,
     a folder made read-only) removes its temporary file and is a RunFolderError saying
-    what to free or fix."""
-    with replacing(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as f:
-        f.write(text)
+    what to free or fix. Every file of a run folder is written here."""
+    with replacing(path) as tmp, open(tmp, "wb") as f:
+        f.write(data)
         f.flush()
         os.fsync(f.fileno())
 
 
+def atomic_write_text(path: Path, text: str) -> None:
+    """`path` replaced whole by `text` in UTF-8, its line ends as they are (`atomic_write_bytes`)."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
 def atomic_write_json(path: Path, data, indent: int | None = 1) -> None:
-    """`indent=None` for big files: one line, but json's C encoder (10× faster)."""
-    atomic_write_text(path, json.dumps(data, indent=indent, allow_nan=False) + "\n")
+    """`indent=None` for big files: one line, but json's C encoder (10× faster). A `path`
+    ending in .gz is written gzip'd, the same bytes for the same data (mtime 0, no name)."""
+    text = json.dumps(data, indent=indent, allow_nan=False) + "\n"
+    if Path(path).suffix == ".gz":
+        atomic_write_bytes(path, gzip.compress(text.encode("utf-8"), compresslevel=9, mtime=0))
+    else:
+        atomic_write_text(path, text)
 
 
 def best_path(folder: Path, run: int) -> Path:
@@ -388,3 +403,78 @@ def read_generations(folder: Path) -> list[dict]:
             raise RunFolderError(f"{path}: corrupt row {i + 2}: column {odd!r} is {values[odd]}, not a finite number")
         parsed.append(values)
     return parsed
+
+
+# ---- the one reader ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    """A run folder as its consumers read it (issue 48): each method reads one of its
+    files, and a missing, corrupt or foreign file is a RunFolderError naming it. The
+    state is `checkpoint()` (checked by `fgrn_warp.evo.state.EvolutionState.read`);
+    the rest is made from it (`EvolutionState.write_derived`) or by `reevaluate`.
+
+    Every reader of the checkpoint goes through here, so that a folder of 0.2.0 or
+    before (a plain checkpoint.json) reads as one of today's (checkpoint.json.gz).
+    Readers of the derived files still call the functions below it (`read_config`,
+    `read_bests`, `read_generations`, `Reevaluation.current`), which these methods are."""
+
+    path: Path
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "path", Path(self.path))
+
+    @property
+    def checkpoint_path(self) -> Path | None:
+        """The state file: checkpoint.json.gz, else the plain checkpoint.json of a folder
+        of 0.2.0 or before; None where it has neither (nothing began). Where both are
+        there (killed between writing the first and removing the second) the gzip'd one
+        is the newer: `EvolutionState.write` writes it before it removes the plain one."""
+        for name in (CHECKPOINT, PLAIN_CHECKPOINT):
+            if (self.path / name).is_file():
+                return self.path / name
+        return None
+
+    @property
+    def begun(self) -> bool:
+        """Whether the folder holds a state (its first write was done)."""
+        return self.checkpoint_path is not None
+
+    @property
+    def summarised(self) -> bool:
+        """Whether summary.md is there: the run's end was written."""
+        return (self.path / SUMMARY).is_file()
+
+    def checkpoint(self) -> tuple[Path, dict]:
+        """The state file and the JSON object it holds, unchecked."""
+        path = self.checkpoint_path
+        if path is None:
+            raise RunFolderError(
+                f"{self.path}: not a run folder, or one made before its first write: {CHECKPOINT} is missing"
+            )
+        return path, json_object(path, "checkpoint")
+
+    def config(self) -> ExperimentConfig:
+        """config.yaml (`read_config`)."""
+        return read_config(self.path)
+
+    def manifest(self) -> dict:
+        """manifest.json, of format `RUN_FORMAT`."""
+        return read_json(self.path / MANIFEST, "manifest")
+
+    def generations(self) -> list[dict]:
+        """generations.csv, its numbers parsed (`read_generations`)."""
+        return read_generations(self.path)
+
+    def best(self, run: int) -> BestOfRun:
+        """run-NN/best.json of `run`."""
+        return BestOfRun.read(best_path(self.path, run))
+
+    def bests(self) -> list[tuple[int, BestOfRun]]:
+        """(run, record) of every run-NN/best.json present, by run (`read_bests`)."""
+        return read_bests(self.path)
+
+    def reevaluation(self, bests: list[BestOfRun]) -> Reevaluation | None:
+        """reevaluated.json where it re-evaluated exactly `bests` (`Reevaluation.current`)."""
+        return Reevaluation.current(self.path, bests)
