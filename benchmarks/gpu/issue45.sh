@@ -26,13 +26,9 @@ POWER=docs/results/crawler-power-20261222
 dir_of() { case "$1" in exp2) echo "$POWER" ;; robust) echo runs/robust ;; esac; }
 running() { pgrep -f "fgrn_warp .*$(dir_of "$1")" >/dev/null; }
 any_running() { for j in $JOBS; do running "$j" && return 0; done; return 1; }
-finished() {  # a run folder's state says it is done (checkpoint.json.gz or, before 0.3, checkpoint.json)
-  python3 - "$1" <<'EOF'
-import sys
-from fgrn_warp.evo.run_folder import read_checkpoint
-state = read_checkpoint(sys.argv[1])
-sys.exit(0 if state["generation"] >= state["config"]["ga"]["generations"] else 1)
-EOF
+finished() {  # a run folder's state says it is done (checkpoint.json.gz, or a plain one of 0.2.0)
+  python3 -c 'import sys; from fgrn_warp.evo.run_folder import RunFolder
+_, s = RunFolder(sys.argv[1]).checkpoint(); sys.exit(s["generation"] < s["config"]["ga"]["generations"])' "$1"
 }
 begin() {  # JOB SUBCOMMAND ARGS…: start it in its own session unless it runs
   local job=$1 log; shift; log="$(dir_of "$job")/log-$job.txt"
