@@ -36,12 +36,12 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+import episode_hooks as testing  # benchmarks/episode_hooks.py, beside this script
 import numpy as np
 import warp as wp
 
 from fgrn_warp.devices import cpu_model, device_description, init_warp
 from fgrn_warp.fgrn import genome as G
-from fgrn_warp.sim import testing
 from fgrn_warp.sim.episode import EpisodeEvaluator
 
 RESULTS = Path(__file__).resolve().parent / "results"

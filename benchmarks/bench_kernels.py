@@ -20,13 +20,13 @@ from pathlib import Path
 
 import numpy as np
 import warp as wp
+from episode_hooks import bytes_per_cell_tick  # benchmarks/episode_hooks.py, beside this script
 
 from fgrn_warp.devices import device_description, init_warp
 from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn import kernels as K
 from fgrn_warp.fgrn import types as T
 from fgrn_warp.fgrn.reference import ReferenceCell, rasterise
-from fgrn_warp.sim.testing import bytes_per_cell_tick
 
 CELLS_PER_GENOME = 8
 N_INPUTS = 9

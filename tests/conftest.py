@@ -22,15 +22,16 @@ def data_json(relative: str):
     return json.loads(path.read_text())
 
 
-def tool(name: str):
-    """The module of tools/NAME.py, a script of the repository outside the package."""
-    if f"tools.{name}" not in sys.modules:
-        path = Path(__file__).resolve().parents[1] / "tools" / f"{name}.py"
-        spec = importlib.util.spec_from_file_location(f"tools.{name}", path)
+def tool(name: str, folder: str = "tools"):
+    """The module of FOLDER/NAME.py (tools/ or benchmarks/), a script of the repository
+    outside the package."""
+    if f"{folder}.{name}" not in sys.modules:
+        path = Path(__file__).resolve().parents[1] / folder / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(f"{folder}.{name}", path)
         module = importlib.util.module_from_spec(spec)
         sys.modules[spec.name] = module
         spec.loader.exec_module(module)
-    return sys.modules[f"tools.{name}"]
+    return sys.modules[f"{folder}.{name}"]
 
 
 @pytest.fixture(scope="session")

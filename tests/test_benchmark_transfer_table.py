@@ -3,12 +3,12 @@ best on every engine as the share of its own engine's speed. The committed recor
 column is the folders' committed re-evaluation (the CPU is deterministic), and the table
 is their shares."""
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import tool
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDS = sorted((ROOT / "benchmarks" / "results" / "transfer-table").glob("*.json"))
@@ -16,10 +16,7 @@ RECORDS = sorted((ROOT / "benchmarks" / "results" / "transfer-table").glob("*.js
 
 @pytest.fixture(scope="module")
 def transfer_table():
-    spec = importlib.util.spec_from_file_location("bench_transfer_table", ROOT / "benchmarks" / "transfer_table.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return tool("transfer_table", "benchmarks")
 
 
 @pytest.mark.parametrize("path", RECORDS, ids=lambda p: p.stem)

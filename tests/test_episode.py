@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import cuda_devices
+from conftest import cuda_devices, tool
 from handmade import rotate_where
 
 from fgrn_warp.errors import ConfigError
@@ -14,9 +14,10 @@ from fgrn_warp.fgrn import genome as G
 from fgrn_warp.fgrn.genome import save_genome
 from fgrn_warp.fgrn.trace import trace_reference
 from fgrn_warp.robot.morphology import module_inputs
-from fgrn_warp.sim import testing
 from fgrn_warp.sim.episode import EpisodeEvaluator
 from fgrn_warp.sim.trial import Trial
+
+testing = tool("episode_hooks", "benchmarks")  # the benchmarks' hooks into an episode
 
 SHORT = {"settle_s": 1.0, "control_period_s": 1.5, "decisions": 4, "duration_s": 6.0}
 SHORT_LAST_STEPS = 300  # 6.0 - 3 x 1.5 = 1.5 s at 5 ms

@@ -354,7 +354,9 @@ def test_bad_cell_owner_is_rejected(warp_cpu):
 
 def test_bytes_per_cell_tick_counts_shared_tables_once_per_genome(warp_cpu):
     batch = K.put_genomes([G.random_genome(np.random.default_rng(1))], device="cpu")
-    from fgrn_warp.sim.testing import bytes_per_cell_tick
+    from conftest import tool
+
+    bytes_per_cell_tick = tool("episode_hooks", "benchmarks").bytes_per_cell_tick
 
     alone, shared = bytes_per_cell_tick(batch, 9, 1.0), bytes_per_cell_tick(batch, 9, 8.0)
     assert alone["upper_bound"] == shared["upper_bound"] > alone["compulsory"] > shared["compulsory"]

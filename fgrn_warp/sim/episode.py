@@ -212,7 +212,7 @@ class Episode:
         return contextlib.nullcontext() if self.stream is None else wp.ScopedStream(self.stream)
 
     def _tick(self, genomes: GenomeBatch, cells: CellState) -> None:
-        """The cells' step of a decision: one FGRN tick (fgrn_warp.sim.testing swaps it
+        """The cells' step of a decision: one FGRN tick (benchmarks/episode_hooks.py swaps it
         for a replay of logged commands to time the physics alone)."""
         tick(genomes, cells, self.inputs)
 

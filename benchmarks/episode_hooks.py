@@ -1,4 +1,4 @@
-"""Hooks for the benchmarks and the tests, kept out of the core classes.
+"""Hooks for the benchmarks and the tests, kept out of the package (issue 48).
 
 Nothing of the evolution, the replay or any command uses this module. It reaches into
 an `Episode` to time its parts apart (`benchmarks/bench_episode.py`) and counts the
