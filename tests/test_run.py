@@ -406,6 +406,31 @@ def test_cli_evolve_stop_resume_report(tmp_path, monkeypatch, capsys):
         args.run(args)
 
 
+def test_an_interrupt_between_the_checkpoint_and_its_files_leaves_them_the_checkpoints(tmp_path, monkeypatch, capsys):
+    """Ctrl-C (or SIGTERM) after a generation's checkpoint is written and before
+    generations.csv and the bests are: the command makes them the checkpoint's again."""
+    from fgrn_warp.evo.state import EvolutionState
+
+    monkeypatch.setattr(evaluators, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
+    derived, calls = EvolutionState.write_derived, []
+
+    def interrupted(self, folder):
+        calls.append(self.generation)
+        if self.generation == 2 and calls.count(2) == 1:  # generation 1's checkpoint is whole, its files not
+            raise KeyboardInterrupt
+        derived(self, folder)
+
+    monkeypatch.setattr(EvolutionState, "write_derived", interrupted)
+    argv = ["evolve", "two_wheeler", "--runs", "2", "--pop", "6", "--generations", "5", "--out", str(tmp_path)]
+    args = parse([*argv, "--quiet"])
+    assert args.run(args) == 130
+    (folder,) = tmp_path.iterdir()
+    state = EvolutionState.read(folder)
+    assert state.generation == 2 and calls.count(2) == 2  # written again by the command
+    assert [int(r["generation"]) for r in csv_without_timing(folder)] == [0, 0, 1, 1]
+    assert "interrupted; continue with" in capsys.readouterr().err
+
+
 def test_non_finite_velocities_are_invalid():
     import numpy as np
 
