@@ -408,7 +408,8 @@ def test_cli_evolve_stop_resume_report(tmp_path, monkeypatch, capsys):
 
 def test_an_interrupt_between_the_checkpoint_and_its_files_leaves_them_the_checkpoints(tmp_path, monkeypatch, capsys):
     """Ctrl-C (or SIGTERM) after a generation's checkpoint is written and before
-    generations.csv and the bests are: the command makes them the checkpoint's again."""
+    generations.csv and the bests are: the state's write finishes them before the
+    interrupt ends the command."""
     from fgrn_warp.evo.state import EvolutionState
 
     monkeypatch.setattr(evaluators, "make_evaluator", lambda config, workers=None: SyntheticEvaluator())
@@ -426,7 +427,7 @@ def test_an_interrupt_between_the_checkpoint_and_its_files_leaves_them_the_check
     assert args.run(args) == 130
     (folder,) = tmp_path.iterdir()
     state = EvolutionState.read(folder)
-    assert state.generation == 2 and calls.count(2) == 2  # written again by the command
+    assert state.generation == 2 and calls.count(2) == 2  # written again before the interrupt went on
     assert [int(r["generation"]) for r in csv_without_timing(folder)] == [0, 0, 1, 1]
     assert "interrupted; continue with" in capsys.readouterr().err
 

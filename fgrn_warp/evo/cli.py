@@ -23,7 +23,6 @@ from fgrn_warp.config import (
     with_trial_seconds,
 )
 from fgrn_warp.errors import ConfigError, FgrnError, WorkerError
-from fgrn_warp.evo import run_folder as rf
 from fgrn_warp.evo.listeners import Checkpointer, Listener
 from fgrn_warp.folders import check_out_folder, check_writable, hold
 from fgrn_warp.logs import log
@@ -270,7 +269,6 @@ def _run_logged(evolutions: list, args, progress_display, run_side_by_side) -> i
             run_side_by_side(evolutions, listeners, stop_after=args.stop_after)
     except KeyboardInterrupt:
         # The checkpoint of each evolution's last finished generation is on disk, whole.
-        _derived_from_checkpoints(evolutions)
         print(f"interrupted; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}", file=sys.stderr)
         log.debug(f"interrupted; continue with: python -m fgrn_warp resume {_open_folders(evolutions)}")
         return 130
@@ -315,20 +313,6 @@ class GenerationLog(Listener):
 
     def finished(self, evolution) -> None:
         log.debug(f"{evolution.config.name}: finished; report and media next", extra={"folder": evolution.folder})
-
-
-def _derived_from_checkpoints(evolutions) -> None:
-    """An interrupt can land between a generation's checkpoint and the files made from it
-    (generations.csv, best.json): make those the checkpoint's again, so that the folder
-    says what its state says (resume would, but a user reads the folder first)."""
-    from fgrn_warp.evo.state import EvolutionState
-
-    for e in evolutions:
-        if rf.RunFolder(e.folder).begun:
-            try:
-                EvolutionState.read(e.folder).write_derived(Path(e.folder))
-            except FgrnError as exc:  # the state itself is whole (written atomically): say so and go on
-                print(f"warning: {exc}", file=sys.stderr)
 
 
 def _open_folders(evolutions) -> str:

@@ -143,11 +143,18 @@ class EvolutionState:
         """checkpoint.json.gz, the state and its digest, written whole; then every file made
         from it. A folder of 0.2.0 or before (a plain checkpoint.json) is written gzip'd from
         its first save on: the plain file goes once the gzip'd one is in place, and a crash
-        between the two leaves the newer state where the reader looks first."""
+        between the two leaves the newer state where the reader looks first. Ctrl-C or
+        SIGTERM once the state is written lets its files follow it before it goes on, so
+        that the folder says what its state says (`resume` would, but a user reads the
+        folder first)."""
         data = self.to_dict()
         rf.atomic_write_json(Path(folder) / rf.CHECKPOINT, {**data, "digest": state_digest(data)}, indent=None)
-        (Path(folder) / rf.PLAIN_CHECKPOINT).unlink(missing_ok=True)
-        self.write_derived(Path(folder))
+        try:
+            (Path(folder) / rf.PLAIN_CHECKPOINT).unlink(missing_ok=True)
+            self.write_derived(Path(folder))
+        except KeyboardInterrupt:
+            self.write_derived(Path(folder))
+            raise
 
     def write_derived(self, folder: Path) -> None:
         """config.yaml, manifest.json and, once a generation is done, generations.csv and
