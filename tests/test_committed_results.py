@@ -102,7 +102,8 @@ def test_a_committed_experiment2_record_gives_its_table3(folder):
     if not state["complete"]:  # committed part-way, to be continued: every child begun resumes
         begun = [ROOT / folder / c["folder"] for c in state["children"] if (ROOT / folder / c["folder"]).is_dir()]
         assert begun and state["results"] is None and state["table3"] is None, folder
-        assert all(not load_evolution(path).complete for path in begun[-1:]), folder
+        evolutions = [load_evolution(path) for path in begun]  # each reads and checks: it resumes
+        assert not evolutions[-1].complete, folder  # the one the experiment goes on with
     else:
         assert state["table3"] == table3_numbers(state)
     recorded = state["settings"]
